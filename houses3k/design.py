@@ -1,0 +1,564 @@
+"""Sampling a house design: the concrete dimensions of every volume, roof, opening and feature.
+
+A design depends only on (dataset seed, batch, geometry number), never on the texture set, so
+the 5 sets of one geometry share it exactly. Categorical choices (structure, roof, walls,
+windows) cycle through a per-batch shuffled deck built from the batch's weights, so the 50
+geometries of a batch cover its whole style family instead of clustering on the likeliest
+combination; continuous dimensions are drawn from the geometry's own stream.
+
+Frame: metres, z up, ground at z = 0, the street front faces +y. The main volume is centred
+on the origin before the final recentring of the footprint.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+
+from houses3k.seeding import derive_seed, rng_for
+from houses3k.solids import Face, axis_face, polygon, polygon_faces
+from houses3k.vocabulary import Vocabulary
+
+WING_OVERLAP_M = 0.4   # wings reach this far into the main volume so the union is one body
+WING_INSET_M = 0.3     # wings stop short of the main volume's corners to avoid coplanar walls
+EDGE_MARGIN_M = 0.6    # free wall left at each end of a facade
+WINDOW_GAP_M = 0.45    # least wall between two openings
+
+
+@dataclass
+class RoofSpec:
+    style: str
+    shape: str
+    pitch_deg: float
+    fascia_m: float
+    thickness_m: float
+    overhang_m: float
+    ridge_axis: str = "x"          # "x" or "y": the direction the ridge runs
+    parapet_m: float = 0.0
+    lower_pitch_deg: float = 0.0   # mansard / gambrel lower slope
+    lower_height_m: float = 0.0
+    high_side: int = 1             # shed roofs: +1 high on the + side across the ridge
+
+
+@dataclass
+class Volume:
+    """A prismatic block of the house with its own roof: rectangular, or a polygonal tower."""
+
+    name: str
+    kind: str                       # main | wing | garage | tower
+    x0: float
+    x1: float
+    y0: float
+    y1: float
+    floor_z: float                  # floor level of the lowest storey (m above ground)
+    storeys: int
+    storey_h: float
+    roof: RoofSpec
+    tower_sides: int = 0            # > 0 for towers: a regular polygon inscribed in the rect
+
+    @property
+    def top_z(self) -> float:
+        return self.floor_z + self.storeys * self.storey_h
+
+    @property
+    def centre(self) -> tuple[float, float]:
+        return ((self.x0 + self.x1) / 2, (self.y0 + self.y1) / 2)
+
+    def tower_polygon(self) -> np.ndarray:
+        cx, cy = self.centre
+        r = (self.x1 - self.x0) / 2
+        return polygon(cx, cy, r, self.tower_sides, phase=math.pi / self.tower_sides)
+
+    def faces(self) -> dict[str, Face]:
+        if self.tower_sides:
+            return {f"facet{i}": f for i, f in
+                    enumerate(polygon_faces(self.tower_polygon(), 0.0, self.top_z))}
+        return {s: axis_face(s, self.x0, self.x1, self.y0, self.y1, 0.0, self.top_z)
+                for s in ("front", "back", "left", "right")}
+
+
+@dataclass
+class Opening:
+    """A window or door on a wall face: centred at ``u`` along the face, bottom at ``z0``."""
+
+    kind: str                      # window | door | garage | bay
+    style: str
+    host: str                      # name of the volume whose face carries it
+    face: Face
+    u: float
+    z0: float
+    width: float
+    height: float
+    params: dict[str, Any]
+
+
+@dataclass
+class Porch:
+    layout: str
+    roof: str
+    x0: float
+    x1: float
+    y0: float                      # wall line the porch stands on (front face of main)
+    depth: float
+    deck_z: float
+    roof_z: float                  # underside of the porch roof at the wall
+    railing: bool
+    column_style: str
+    column: dict[str, Any]
+    wrap_side: str = ""            # wraparound: "right" or "left"
+    wrap_x: float = 0.0            # wall line of the wrapped side
+    wrap_y0: float = 0.0
+    wrap_y1: float = 0.0
+    door_u: float = 0.0            # x of the door, for the gap in the railing and the steps
+
+
+@dataclass
+class Chimney:
+    style: str
+    cx: float
+    cy: float
+    width: float
+    depth: float
+    z0: float
+    z1: float
+    cap_m: float
+    round: bool
+
+
+@dataclass
+class Balcony:
+    style: str
+    face: Face
+    u: float
+    width: float
+    depth: float
+    floor_z: float
+    slab_m: float
+    railing_height_m: float
+    balusters: bool
+
+
+@dataclass
+class Dormer:
+    style: str
+    roof: str
+    cx: float
+    front_y: float
+    back_y: float
+    width: float
+    z0: float
+    wall_top: float
+    pitch_deg: float
+    window: Opening | None = None
+
+
+@dataclass
+class HouseDesign:
+    """Everything needed to build one geometry, plus the style choices for ``meta.json``."""
+
+    batch: int
+    number: int
+    seed: int
+    style: dict[str, Any]
+    volumes: list[Volume]
+    openings: list[Opening] = field(default_factory=list)
+    porch: Porch | None = None
+    chimneys: list[Chimney] = field(default_factory=list)
+    balconies: list[Balcony] = field(default_factory=list)
+    dormers: list[Dormer] = field(default_factory=list)
+    walls: dict[str, Any] = field(default_factory=dict)
+    trims: dict[str, Any] = field(default_factory=dict)
+    plinth_h: float = 0.4
+
+    def summary(self) -> dict[str, Any]:
+        """Style choices and counts, JSON-ready."""
+        return {
+            **self.style,
+            "volumes": [{"name": v.name, "kind": v.kind, "storeys": v.storeys,
+                         "roof": v.roof.style, "size_m": [round(v.x1 - v.x0, 3), round(v.y1 - v.y0, 3)]}
+                        for v in self.volumes],
+            "windows": sum(o.kind in ("window", "bay") for o in self.openings),
+            "doors": sum(o.kind in ("door", "garage") for o in self.openings),
+            "dormers": len(self.dormers), "chimneys": len(self.chimneys),
+            "balconies": len(self.balconies),
+            "porch": self.porch.layout if self.porch else "none",
+        }
+
+
+# ---------------------------------------------------------------------------------------------
+# sampling helpers
+
+def _u(rng: np.random.Generator, r: list[float]) -> float:
+    return float(r[0] + (r[1] - r[0]) * rng.random())
+
+
+def _deck_choice(seed: int, batch: int, what: str, number: int, weights: dict[str, float]) -> str:
+    """Choice for geometry ``number`` from a per-batch shuffled deck of ``weights``.
+
+    The deck holds each option in proportion to its weight; geometry n takes card
+    (n - 1) mod deck size, so every option shows up across a batch's 50 geometries.
+    """
+    names = sorted(weights)
+    total = sum(weights.values())
+    deck: list[str] = []
+    for name in names:
+        deck += [name] * max(1, round(12 * weights[name] / total))
+    order = rng_for(seed, "deck", batch, what).permutation(len(deck))
+    return deck[int(order[(number - 1) % len(deck)])]
+
+
+def _weighted(rng: np.random.Generator, weights: dict[str, float]) -> str:
+    names = sorted(weights)
+    p = np.array([weights[n] for n in names], dtype=np.float64)
+    return names[int(rng.choice(len(names), p=p / p.sum()))]
+
+
+def _roof_spec(vocab: Vocabulary, style: str, rng: np.random.Generator, overhang: float,
+               ridge_axis: str) -> RoofSpec:
+    r = vocab.roofs[style]
+    shape = r["shape"]
+    spec = RoofSpec(style=style, shape=shape, pitch_deg=_u(rng, r["pitch_deg"]),
+                    fascia_m=_u(rng, r["fascia_m"]), thickness_m=_u(rng, r["thickness_m"]),
+                    overhang_m=overhang, ridge_axis=ridge_axis, parapet_m=_u(rng, r["parapet_m"]),
+                    lower_pitch_deg=_u(rng, r["lower_pitch_deg"]),
+                    lower_height_m=_u(rng, r["lower_height_m"]),
+                    high_side=1 if rng.random() < 0.5 else -1)
+    if shape == "flat" and spec.parapet_m > 0:
+        spec.overhang_m = 0.0   # a parapet stands on the wall line
+    return spec
+
+
+def _intervals_minus(lo: float, hi: float, blocks: list[tuple[float, float]]) -> list[tuple[float, float]]:
+    free = [(lo, hi)]
+    for a, b in sorted(blocks):
+        nxt = []
+        for x, y in free:
+            if b <= x or a >= y:
+                nxt.append((x, y))
+                continue
+            if a > x:
+                nxt.append((x, a))
+            if b < y:
+                nxt.append((b, y))
+        free = nxt
+    return [(x, y) for x, y in free if y - x > 1e-6]
+
+
+def _face_blocks(face: Face, own: Volume, volumes: list[Volume], z: float) -> list[tuple[float, float]]:
+    """u-intervals of an axis-aligned ``face`` hidden by other volumes (and their eaves) that
+    stand in front of it at height ``z``."""
+    nx, ny = face.normal
+    blocks = []
+    for v in volumes:
+        if v is own:
+            continue
+        roof_top = v.top_z + v.roof.overhang_m + 3.0
+        if roof_top < z:
+            continue
+        pad = v.roof.overhang_m + 0.35
+        x0, x1, y0, y1 = v.x0 - pad, v.x1 + pad, v.y0 - pad, v.y1 + pad
+        ox, oy = face.origin
+        # the band just outside the face: an occluder reaching into it hides that stretch
+        if abs(ny) > 0.5:
+            line, n, lo, hi, t, o = oy, ny, y0, y1, face.tangent[0], ox
+            c0, c1 = x0, x1
+        else:
+            line, n, lo, hi, t, o = ox, nx, x0, x1, face.tangent[1], oy
+            c0, c1 = y0, y1
+        band = sorted((line - 0.1 * n, line + 0.6 * n))
+        if hi < band[0] or lo > band[1]:
+            continue
+        us = sorted(((c - o) * t) for c in (c0, c1))
+        blocks.append((us[0], us[1]))
+    return blocks
+
+
+def _place_row(free: list[tuple[float, float]], width: float, spacing: float) -> list[float]:
+    """Centres of evenly spaced openings of ``width`` in the free u-intervals."""
+    out: list[float] = []
+    for a, b in free:
+        length = b - a
+        if length < width + 0.2:
+            continue
+        n = max(1, int(round(length / spacing)))
+        while n > 1 and n * width + (n - 1) * WINDOW_GAP_M > length:
+            n -= 1
+        out += [a + length * (i + 0.5) / n for i in range(n)]
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+
+def sample_design(vocab: Vocabulary, batch: int, number: int, seed: int = 0) -> HouseDesign:
+    """The design of geometry ``number`` (1-50) of ``batch`` (1-12) for dataset ``seed``."""
+    style = vocab.batches[batch]
+    gseed = derive_seed(seed, "geometry", batch, number)
+    rng = np.random.Generator(np.random.PCG64(gseed))
+
+    def deck(what: str) -> str:
+        return _deck_choice(seed, batch, what, number, style[what])
+
+    structure_name = deck("structures")
+    structure = vocab.structures[structure_name]
+    wall_name = deck("walls")
+    wall = vocab.walls[wall_name]
+    roof_style = deck("roofs")
+    window_style = deck("windows")
+    door_style = deck("doors")
+    porch_style = deck("porches")
+    if structure["force_porch"] and porch_style == "none":
+        porch_style = next(p for p in sorted(style["porches"]) if p != "none") \
+            if any(p != "none" for p in style["porches"]) else "front_porch"
+    dormer_style = _weighted(rng, style["dormers"])
+    chimney_style = _weighted(rng, style["chimneys"])
+    balcony_style = _weighted(rng, style["balconies"])
+    column_style = _weighted(rng, style["columns"])
+
+    storeys = max(structure["min_storeys"], int(rng.integers(style["storeys"][0], style["storeys"][1] + 1)))
+    storey_h = _u(rng, wall["storey_height_m"])
+    plinth = _u(rng, wall["plinth_height_m"])
+    if porch_style != "none":
+        plinth = max(plinth, _u(rng, vocab.porches[porch_style]["deck_m"]))
+    W = _u(rng, style["width_m"])
+    D = _u(rng, style["depth_m"])
+    overhang = _u(rng, style["overhang_m"])
+    if vocab.roofs[roof_style]["shape"] in ("mansard", "gambrel"):
+        overhang = min(overhang, 0.35)
+
+    main_ridge = "x" if W >= D or vocab.roofs[roof_style]["shape"] == "shed" else "y"
+    main = Volume("main", "main", -W / 2, W / 2, -D / 2, D / 2, plinth, storeys, storey_h,
+                  _roof_spec(vocab, roof_style, rng, overhang, main_ridge))
+    volumes = [main]
+
+    for i, wing in enumerate(structure["wing"]):
+        side = wing["side"]
+        along_len = W if side in ("front", "back") else D
+        across_len = D if side in ("front", "back") else W
+        kind = wing["kind"]
+        if kind == "tower":
+            radius = _u(rng, [1.5, 2.2])
+            corner_x = main.x1 if wing["align"] == "end" else main.x0
+            if wing["align"] == "centre":
+                corner_x = main.x0 + 0.25 * W
+            cx, cy = corner_x, main.y1 - 0.2
+            t_storeys = storeys + wing["storeys"][0]
+            t_roof = RoofSpec(style="turret", shape="pyramid", pitch_deg=_u(rng, [55, 65]),
+                              fascia_m=0.15, thickness_m=0.25, overhang_m=0.3, ridge_axis="x")
+            volumes.append(Volume(f"tower{i}", "tower", cx - radius, cx + radius, cy - radius,
+                                  cy + radius, plinth, t_storeys, storey_h, t_roof, tower_sides=8))
+            continue
+        w = max(3.0, _u(rng, wing["width"]) * along_len)
+        d = max(2.5, _u(rng, wing["depth"]) * across_len)
+        w = min(w, along_len - 2 * WING_INSET_M)
+        if wing["align"] == "start":
+            a0 = -along_len / 2 + WING_INSET_M
+        elif wing["align"] == "end":
+            a0 = along_len / 2 - WING_INSET_M - w
+        else:
+            a0 = -w / 2
+        a1 = a0 + w
+        if side == "front":
+            rect = (a0, a1, D / 2 - WING_OVERLAP_M, D / 2 + d)
+        elif side == "back":
+            rect = (a0, a1, -D / 2 - d, -D / 2 + WING_OVERLAP_M)
+        elif side == "right":
+            rect = (W / 2 - WING_OVERLAP_M, W / 2 + d, a0, a1)
+        else:
+            rect = (-W / 2 - d, -W / 2 + WING_OVERLAP_M, a0, a1)
+        if kind == "garage":
+            w_storeys, floor_z, w_h = 1, 0.0, max(2.8, storey_h)
+        else:
+            w_storeys = max(1, storeys + int(rng.integers(wing["storeys"][0], wing["storeys"][1] + 1)))
+            floor_z, w_h = plinth + wing["level"] * storey_h, storey_h
+        # A wing's ridge runs away from the main volume, so its gable faces out.
+        ridge = "y" if side in ("front", "back") else "x"
+        w_roof_style = roof_style
+        if kind == "garage" and vocab.roofs[roof_style]["shape"] in ("mansard", "gambrel", "pyramid"):
+            w_roof_style = "hip"
+        w_roof = _roof_spec(vocab, w_roof_style, rng, overhang, ridge)
+        if w_roof.shape == "shed":
+            w_roof.ridge_axis = "x"
+        volumes.append(Volume(f"wing{i}", kind, *rect, floor_z, w_storeys, w_h, w_roof))
+
+    design = HouseDesign(batch=batch, number=number, seed=gseed, volumes=volumes, style={},
+                         walls={"name": wall_name, **wall}, trims=vocab.trims, plinth_h=plinth)
+
+    # --- openings ------------------------------------------------------------------------
+    win_weights = {k: v for k, v in style["windows"].items() if k != "bay"} or {"sash": 1.0}
+    bays = 0
+    if window_style == "bay":
+        bays = 1 + int(rng.random() < 0.5)
+        window_style = _weighted(rng, win_weights)
+    wstyle = vocab.windows[window_style]
+    win_w, win_h = _u(rng, wstyle["width_m"]), _u(rng, wstyle["height_m"])
+    win_params = {**wstyle, "mullions": int(rng.integers(wstyle["mullions"][0], wstyle["mullions"][1] + 1)),
+                  "transoms": int(rng.integers(wstyle["transoms"][0], wstyle["transoms"][1] + 1))}
+    spacing = _u(rng, style["window_spacing_m"])
+    dstyle = vocab.doors[door_style]
+    door_w, door_h = _u(rng, dstyle["width_m"]), _u(rng, dstyle["height_m"])
+
+    main_front = main.faces()["front"]
+    free_front = _intervals_minus(EDGE_MARGIN_M, main_front.length - EDGE_MARGIN_M,
+                                  _face_blocks(main_front, main, volumes, main.floor_z + 1.0))
+    longest = max(free_front, key=lambda ab: ab[1] - ab[0]) if free_front else (1.0, main_front.length - 1.0)
+    door_u = (longest[0] + longest[1]) / 2 + (longest[1] - longest[0]) * (rng.random() - 0.5) * 0.3
+    door_u = min(max(door_u, longest[0] + door_w / 2 + 0.3), longest[1] - door_w / 2 - 0.3)
+    design.openings.append(Opening("door", door_style, "main", main_front, door_u, main.floor_z,
+                                   door_w, min(door_h, storey_h - 0.35), dict(dstyle)))
+
+    for vol in volumes:
+        vfaces = vol.faces()
+        for fname, face in vfaces.items():
+            if vol.tower_sides:
+                mid = face.point(face.length / 2, 0.0)
+                away = (mid[0] - main.centre[0]) * face.normal[0] + (mid[1] - main.centre[1]) * face.normal[1]
+                inside = main.x0 - 0.2 < mid[0] < main.x1 + 0.2 and main.y0 - 0.2 < mid[1] < main.y1 + 0.2
+                if away <= 0.5 or inside or int(fname[5:]) % 2:
+                    continue
+            for k in range(vol.storeys):
+                fz = vol.floor_z + k * vol.storey_h
+                top = fz + vol.storey_h - 0.3
+                if vol.kind == "garage":
+                    if fname == "front":
+                        g = vocab.doors["garage"] if "garage" in vocab.doors else dstyle
+                        gw = min(_u(rng, g["width_m"]), face.length - 1.2)
+                        design.openings.append(Opening("garage", "garage", vol.name, face, face.length / 2,
+                                                       0.0, gw, min(_u(rng, g["height_m"]), vol.top_z - 0.5), dict(g)))
+                        continue
+                    w_here, h_here = min(win_w, 0.9), min(win_h, 0.8)
+                elif vol.tower_sides:
+                    w_here, h_here = min(win_w, face.length - 0.5), win_h
+                else:
+                    w_here, h_here = win_w, win_h
+                h_here = min(h_here, vol.storey_h - 0.6)
+                z0 = max(fz + 0.35, top - h_here)
+                if vol.tower_sides:
+                    us = [face.length / 2] if face.length > w_here + 0.3 else []
+                else:
+                    blocks = _face_blocks(face, vol, volumes, z0)
+                    if vol is main and fname == "front" and k == 0:
+                        blocks.append((door_u - door_w / 2 - 0.5, door_u + door_w / 2 + 0.5))
+                    free = _intervals_minus(EDGE_MARGIN_M, face.length - EDGE_MARGIN_M, blocks)
+                    us = _place_row(free, w_here, spacing)
+                for u in us:
+                    kind = "window"
+                    params = win_params
+                    w_use = w_here
+                    if bays and vol is main and fname in ("front", "back") and k == 0 and u + 1.4 < face.length:
+                        bays -= 1
+                        kind = "bay"
+                        params = {**win_params, **{"bay": True}}
+                        w_use = min(w_here * 1.6, 2.4)
+                    design.openings.append(Opening(kind, window_style if kind == "window" else "bay",
+                                                   vol.name, face, u, z0, w_use, h_here, params))
+
+    # --- porch ---------------------------------------------------------------------------
+    if porch_style != "none":
+        p = vocab.porches[porch_style]
+        depth = _u(rng, p["depth_m"])
+        roof_z = min(main.floor_z + storey_h + 0.15, main.top_z - 0.1)
+        door_x = main_front.point(door_u, 0.0)[0]
+        if p["layout"] == "portico":
+            half = door_w / 2 + 0.9
+            x0, x1 = door_x - half, door_x + half
+            roof_z = main.floor_z + door_h + 0.45
+        else:
+            a, b = longest
+            xa, xb = sorted((main_front.point(a, 0)[0], main_front.point(b, 0)[0]))
+            span = max(3.0, _u(rng, p["width"]) * (xb - xa))
+            span = min(span, xb - xa + 2 * EDGE_MARGIN_M - 0.2)
+            x0 = min(max(door_x - span / 2, xa - EDGE_MARGIN_M + 0.1), xb + EDGE_MARGIN_M - 0.1 - span)
+            x1 = x0 + span
+        porch = Porch(layout=p["layout"], roof=p["roof"], x0=x0, x1=x1, y0=main.y1, depth=depth,
+                      deck_z=main.floor_z, roof_z=roof_z, railing=p["railing"],
+                      column_style=column_style, column={**vocab.columns[column_style],
+                                                         "width": _u(rng, vocab.columns[column_style]["width_m"])},
+                      door_u=door_x)
+        if p["layout"] == "wraparound":
+            right = main.faces()["right"]
+            blocks = _face_blocks(right, main, volumes, main.floor_z + 1.0)
+            if not blocks:
+                porch.wrap_side, porch.wrap_x = "right", main.x1
+                porch.wrap_y0, porch.wrap_y1 = main.y0 + 0.8, main.y1
+                porch.x1 = main.x1 + depth
+            else:
+                porch.layout = "front"
+        design.porch = porch
+
+    # --- roof features -------------------------------------------------------------------
+    from houses3k.roofs import eave_z, ridge_z, surface_z   # roofs depend on design types only
+
+    shape = main.roof.shape
+    if (dormer_style != "none" and shape in ("gable", "hip", "mansard", "gambrel")
+            and main.roof.ridge_axis == "x"):
+        ds = vocab.dormers[dormer_style]
+        n_d = 1 + int(rng.integers(0, 3))
+        dw = _u(rng, ds["width_m"])
+        span_x = (main.x1 - main.x0) - 2.0 - (main.y1 - main.y0 if shape == "hip" else 0.0)
+        n_d = max(0, min(n_d, int(span_x // (dw + 1.0))))
+        setback = 0.35
+        front_y = main.y1 - setback
+        s = main.roof.overhang_m + setback
+        z_surf = surface_z(main.roof, s, main)
+        win_h_d = 0.9
+        z_win0 = z_surf + 0.2
+        wall_top = z_win0 + win_h_d + 0.25
+        pd = _u(rng, ds["pitch_deg"])
+        d_rise = (dw / 2 + 0.15) * math.tan(math.radians(pd)) if ds["roof"] == "gable" else 0.3
+        if wall_top + d_rise + 0.3 < ridge_z(main):
+            xs = [main.x0 + (main.x1 - main.x0) * (i + 1) / (n_d + 1) for i in range(n_d)]
+            dstyle_w = {**vocab.windows.get("casement", wstyle), "mullions": 1, "transoms": 0,
+                        "sill": False, "shutters": False, "bay": False}
+            for cx in xs:
+                dorm = Dormer(dormer_style, ds["roof"], cx, front_y, (main.y0 + main.y1) / 2, dw,
+                              eave_z(main) - 0.1, wall_top, pd)
+                dface = axis_face("front", cx - dw / 2, cx + dw / 2, dorm.back_y, front_y, 0.0, wall_top)
+                dorm.window = Opening("window", "dormer", "dormer", dface, dw / 2, z_win0,
+                                      dw - 0.5, win_h_d, dstyle_w)
+                design.dormers.append(dorm)
+
+    if chimney_style != "none":
+        c = vocab.chimneys[chimney_style]
+        cw, cd = _u(rng, c["width_m"]), _u(rng, c["depth_m"])
+        end = 1 if rng.random() < 0.5 else -1
+        if main.roof.ridge_axis == "x":
+            cx = (main.x1 - cw / 2 - 0.6) if end > 0 else (main.x0 + cw / 2 + 0.6)
+            cy = (rng.random() - 0.5) * 0.3 * (main.y1 - main.y0)
+        else:
+            cy = (main.y1 - cd / 2 - 0.6) if end > 0 else (main.y0 + cd / 2 + 0.6)
+            cx = (rng.random() - 0.5) * 0.3 * (main.x1 - main.x0)
+        top = ridge_z(main) + _u(rng, c["above_ridge_m"])
+        design.chimneys.append(Chimney(chimney_style, cx, cy, cw, cd, main.top_z - 0.5, top,
+                                       c["cap_m"], c["round"]))
+
+    if balcony_style != "none" and main.storeys >= 2:
+        b = vocab.balconies[balcony_style]
+        ups = [o for o in design.openings if o.kind == "window" and o.host == "main"
+               and o.face is main_front and o.z0 > main.floor_z + storey_h]
+        if ups:
+            target = ups[len(ups) // 2]
+            bw = min(_u(rng, b["width_m"]), target.width + 2.0)
+            fz = main.floor_z + storey_h
+            # the window behind the balcony becomes a glazed door down to the balcony floor
+            target.kind, target.z0 = "window", fz + 0.05
+            target.height = min(2.2, storey_h - 0.4)
+            target.width = max(1.0, min(target.width, bw - 0.6))
+            target.params = {**target.params, "sill": False, "shutters": False}
+            design.balconies.append(Balcony(balcony_style, main_front, target.u, bw,
+                                            _u(rng, b["depth_m"]), fz, b["slab_m"],
+                                            b["railing_height_m"], b["balusters"]))
+
+    design.style = {
+        "batch_style": style["name"], "structure": structure_name, "walls": wall_name,
+        "roof": roof_style, "windows": window_style, "doors": door_style, "porch": porch_style,
+        "dormers": dormer_style, "chimney": chimney_style, "balcony": balcony_style,
+        "columns": column_style, "storeys": storeys,
+    }
+    return design
+
+
+def design_to_dict(design: HouseDesign) -> dict[str, Any]:
+    """Full design as plain data (for debugging and inspection)."""
+    return asdict(design)

@@ -1,0 +1,227 @@
+"""Building a house in memory: design -> tagged solid -> canonical watertight mesh -> textures.
+
+:func:`build_geometry` makes the geometry shared by a geometry's 5 texture sets;
+:func:`build_house` adds one set's textures. Neither touches the disk.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Any
+
+import manifold3d as m3d
+import numpy as np
+
+from houses3k.balconies import add_balcony
+from houses3k.chimneys import add_chimney
+from houses3k.design import HouseDesign, sample_design
+from houses3k.doors import add_door
+from houses3k.dormers import add_dormer
+from houses3k.naming import HouseId, parse_house_id
+from houses3k.porches import add_porch
+from houses3k.roofs import add_roof
+from houses3k.solids import Assembly
+from houses3k.vocabulary import Vocabulary, load_vocabulary
+from houses3k.walls import add_walls
+from houses3k.windows import add_window
+
+#: Materials in a fixed order: a triangle's material index points into this tuple.
+MATERIALS = ("wall", "wall_alt", "roof", "trim", "frame", "sill", "shutter", "glass", "door",
+             "garage_door", "plinth", "chimney", "floor", "column", "railing")
+
+#: Vertex positions are rounded to this grid (m) so files and memory agree exactly.
+QUANTUM_M = 1e-6
+
+
+class NotWatertightError(RuntimeError):
+    """A house failed a watertightness check (the message names the house and the check)."""
+
+
+@dataclass
+class Geometry:
+    """The welded, canonical mesh of one geometry.
+
+    ``vertices`` (V, 3) float64 metres, z up, ground at z = 0, footprint centred on the origin;
+    ``faces`` (F, 3) int64 counter-clockwise seen from outside; ``face_material`` (F,) index into
+    :data:`MATERIALS`; ``face_part`` (F,) the part each triangle comes from, numbered in
+    canonical order (parts are manifold3d original ids, renumbered).
+    """
+
+    key: str
+    design: HouseDesign
+    vertices: np.ndarray
+    faces: np.ndarray
+    face_material: np.ndarray
+    face_part: np.ndarray
+    genus: int
+    volume_m3: float
+    area_m2: float
+
+    @cached_property
+    def face_normals(self) -> np.ndarray:
+        """(F, 3) unit normals."""
+        tri = self.vertices[self.faces]
+        n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+        return n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+
+    @cached_property
+    def face_areas(self) -> np.ndarray:
+        tri = self.vertices[self.faces]
+        return 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+
+    @property
+    def bounds(self) -> np.ndarray:
+        """(2, 3) min and max corner in metres."""
+        return np.stack([self.vertices.min(0), self.vertices.max(0)])
+
+
+def assemble(design: HouseDesign) -> tuple[m3d.Manifold, dict[int, str]]:
+    """Union every part of ``design`` into one manifold; returns it and its id -> material map."""
+    asm = Assembly()
+    for vol in design.volumes:
+        add_walls(asm, vol, design)
+        add_roof(asm, vol)
+    for o in design.openings:
+        if o.kind in ("door", "garage"):
+            covered = design.porch is not None and o.kind == "door"
+            add_door(asm, o, covered)
+        else:
+            add_window(asm, o)
+    if design.porch is not None:
+        add_porch(asm, design.porch)
+    for c in design.chimneys:
+        add_chimney(asm, c)
+    for b in design.balconies:
+        add_balcony(asm, b)
+    for d in design.dormers:
+        add_dormer(asm, d)
+    return asm.solid(), asm.materials
+
+
+def _canonical_mesh(solid: m3d.Manifold, materials: dict[int, str], key: str):
+    mesh = solid.to_mesh64()
+    verts = np.asarray(mesh.vert_properties, dtype=np.float64).reshape(len(np.asarray(mesh.vert_properties)), -1)[:, :3]
+    tris = np.asarray(mesh.tri_verts, dtype=np.int64).reshape(-1, 3)
+    merge_from = np.asarray(mesh.merge_from_vert, dtype=np.int64)
+    if merge_from.size:
+        remap = np.arange(len(verts))
+        remap[merge_from] = np.asarray(mesh.merge_to_vert, dtype=np.int64)
+        tris = remap[tris]
+    run_index = np.asarray(mesh.run_index, dtype=np.int64)
+    run_ids = np.asarray(mesh.run_original_id, dtype=np.int64)
+    tri_run = np.repeat(np.arange(len(run_ids)), np.diff(run_index) // 3)  # run_index counts corners
+    mat_lookup = {name: i for i, name in enumerate(MATERIALS)}
+    try:
+        run_mat = np.array([mat_lookup[materials[int(i)]] for i in run_ids], dtype=np.int64)
+    except KeyError as exc:
+        raise NotWatertightError(f"{key}: a triangle comes from an untagged part ({exc})") from None
+    tri_mat = run_mat[tri_run]
+    tri_part_raw = run_ids[tri_run]
+
+    # Recentre the footprint; quantise so written files and memory hold the same numbers.
+    lo, hi = verts.min(0), verts.max(0)
+    verts = verts - np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, lo[2]])
+    verts = np.round(verts / QUANTUM_M) * QUANTUM_M
+    verts[np.abs(verts) < QUANTUM_M / 2] = 0.0   # no negative zeros in the files
+    # Canonical order, independent of manifold's process-global id counter and of how many
+    # houses a worker built before: vertices sorted by position, triangles by content.
+    uniq, inverse = np.unique(verts, axis=0, return_inverse=True)
+    tris = inverse.reshape(-1)[tris]
+    keep = (tris[:, 0] != tris[:, 1]) & (tris[:, 1] != tris[:, 2]) & (tris[:, 0] != tris[:, 2])
+    tris, tri_mat, tri_part_raw = tris[keep], tri_mat[keep], tri_part_raw[keep]
+    roll = np.argmin(tris, axis=1)
+    idx = (roll[:, None] + np.arange(3)[None, :]) % 3
+    tris = np.take_along_axis(tris, idx, axis=1)
+    order = np.lexsort((tris[:, 2], tris[:, 1], tris[:, 0], tri_mat))
+    tris, tri_mat, tri_part_raw = tris[order], tri_mat[order], tri_part_raw[order]
+    _, first = np.unique(tri_part_raw, return_index=True)
+    part_rank = np.empty(len(first), dtype=np.int64)
+    part_rank[np.argsort(first, kind="stable")] = np.arange(len(first))
+    tri_part = part_rank[np.searchsorted(np.unique(tri_part_raw), tri_part_raw)]
+    return uniq, tris, tri_mat, tri_part
+
+
+#: Components below this volume (m^3) are boolean residue, not parts of the house.
+RESIDUE_M3 = 1e-6
+
+
+def _single_body(solid: m3d.Manifold, key: str) -> m3d.Manifold:
+    """The house's one solid body.
+
+    Booleans between nearly coincident hull faces can leave zero-volume sheets and thin
+    sealed cavities (negative-volume shells) inside the walls; neither is visible surface, so
+    they are dropped. Any second body with real volume is a floating part: an error.
+    """
+    parts = solid.decompose()
+    if len(parts) == 1:
+        return solid
+    bodies = [p for p in parts if p.volume() > RESIDUE_M3]
+    if len(bodies) != 1:
+        raise NotWatertightError(f"{key}: the house is {len(bodies)} separate bodies, expected one")
+    return bodies[0]
+
+
+def build_geometry(batch: int, number: int, seed: int = 0, vocab: Vocabulary | None = None) -> Geometry:
+    """Build and verify the geometry of ``BAT{batch}_*_HOUSE{number}`` (shared by sets A-E)."""
+    vocab = vocab or load_vocabulary()
+    key = f"BAT{batch}_HOUSE{number}"
+    design = sample_design(vocab, batch, number, seed)
+    solid, materials = assemble(design)
+    status = solid.status()
+    if status != m3d.Error.NoError:
+        raise NotWatertightError(f"{key}: manifold3d status {status.name}, expected NoError")
+    if solid.is_empty():
+        raise NotWatertightError(f"{key}: the assembled solid is empty")
+    solid = _single_body(solid, key)
+    verts, faces, mats, parts = _canonical_mesh(solid, materials, key)
+    return Geometry(key=key, design=design, vertices=verts, faces=faces, face_material=mats,
+                    face_part=parts, genus=int(solid.genus()), volume_m3=float(solid.volume()),
+                    area_m2=float(solid.surface_area()))
+
+
+@dataclass
+class House:
+    """One textured house in memory.
+
+    ``geometry`` is shared with the other sets; ``uv`` (F, 3, 2) per-corner texture coordinates
+    into ``texture`` (H, W, 3) uint8 sRGB, the house's atlas; ``paints`` names the paint of each
+    material; ``meta`` the JSON-ready description written to ``meta.json``.
+    """
+
+    id: HouseId
+    geometry: Geometry
+    uv: np.ndarray
+    texture: np.ndarray
+    paints: dict[str, str]
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    def to_trimesh(self):
+        """A textured ``trimesh.Trimesh`` (vertices split along UV seams)."""
+        import trimesh
+        from PIL import Image
+
+        g = self.geometry
+        corners = g.faces.reshape(-1)
+        verts = g.vertices[corners]
+        faces = np.arange(len(corners)).reshape(-1, 3)
+        visual = trimesh.visual.TextureVisuals(uv=self.uv.reshape(-1, 2),
+                                               image=Image.fromarray(self.texture))
+        return trimesh.Trimesh(verts, faces, visual=visual, process=False)
+
+
+def build_house(house_id: str | HouseId, seed: int = 0, detail: float = 1.0, variant: int = 0,
+                vocab: Vocabulary | None = None, geometry: Geometry | None = None,
+                texels_per_m: float | None = None) -> House:
+    """Build house ``house_id`` (e.g. ``"BAT6_SETA_HOUSE44"``) in memory, textured.
+
+    ``detail`` scales texture detail (the texture QC raises it), ``variant`` re-seeds the
+    textures; ``geometry`` may be passed to reuse the geometry of another set.
+    """
+    from houses3k.textures import DEFAULT_TEXELS_PER_M, texture_house
+
+    hid = house_id if isinstance(house_id, HouseId) else parse_house_id(house_id)
+    vocab = vocab or load_vocabulary()
+    if geometry is None:
+        geometry = build_geometry(hid.batch, hid.number, seed, vocab)
+    return texture_house(hid, geometry, vocab, seed=seed, detail=detail, variant=variant,
+                         texels_per_m=texels_per_m or DEFAULT_TEXELS_PER_M)
