@@ -1,0 +1,151 @@
+"""UV atlas: every planar face of every part gets its own chart, mapped by planar projection at a
+fixed texel density and packed into one texture atlas per house.
+
+A chart is the set of triangles that share a part and a plane (normal and offset, quantised to
+1e-3). Charts never share texels, so no region of texture repeats anywhere on the house, and
+patterns are painted in each chart's own metric coordinates (bricks keep their real size).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+PAD_TEXELS = 1   # bleed around each chart so bilinear filtering never reads a neighbour
+
+
+@dataclass(eq=False)
+class Atlas:
+    """Chart layout of one geometry.
+
+    Per chart (C,): ``x0``, ``y0`` top-left texel of the padded chart, ``w``, ``h`` its padded
+    size in texels, ``umin``, ``vmin`` the chart's origin in its plane (m), ``material`` and
+    ``part``; ``basis`` (C, 2, 3) the in-plane unit axes (u horizontal, v up the face).
+    ``rotated`` (C,) bool: the chart lies in the atlas turned a quarter (its u runs down the
+    atlas rows), so tall charts pack as wide ones; ``face_chart`` (F,) the chart of each triangle; ``uv`` (F, 3, 2) texture coordinates in
+    [0, 1] (v up, as OBJ and USD expect); ``width`` x ``height`` texels; ``texels_per_m``.
+    """
+
+    width: int
+    height: int
+    texels_per_m: float
+    x0: np.ndarray
+    y0: np.ndarray
+    w: np.ndarray
+    h: np.ndarray
+    umin: np.ndarray
+    vmin: np.ndarray
+    material: np.ndarray
+    part: np.ndarray
+    basis: np.ndarray
+    rotated: np.ndarray
+    face_chart: np.ndarray
+    uv: np.ndarray
+
+    def chart_map(self) -> np.ndarray:
+        """(height, width) int32: the chart each texel belongs to, -1 where none."""
+        out = np.full((self.height, self.width), -1, dtype=np.int32)
+        for c in range(len(self.x0)):
+            out[self.y0[c]:self.y0[c] + self.h[c], self.x0[c]:self.x0[c] + self.w[c]] = c
+        return out
+
+    @cached_property
+    def texels(self):
+        """Every chart texel, charts in material order so each material is one slice.
+
+        Returns ``flat`` (N,) index into the row-major atlas, ``chart`` (N,), ``lu``, ``lv``
+        (N,) float32 metric in-plane coordinates of the texel centres (m), and ``bounds``:
+        material index -> (start, stop) into those arrays.
+        """
+        order = np.lexsort((np.arange(len(self.x0)), self.material))
+        sizes = (self.w * self.h)[order]
+        chart = np.repeat(order, sizes)
+        starts = np.repeat(np.cumsum(sizes) - sizes, sizes)
+        k = np.arange(len(chart), dtype=np.int64) - starts
+        w = self.w[chart]
+        r, c = k // w, k % w
+        flat = (self.y0[chart] + r) * self.width + self.x0[chart] + c
+        along_x = ((c + 0.5 - PAD_TEXELS) / self.texels_per_m).astype(np.float32)
+        along_y = ((r + 0.5 - PAD_TEXELS) / self.texels_per_m).astype(np.float32)
+        rot = self.rotated[chart]
+        lu = self.umin[chart].astype(np.float32) + np.where(rot, along_y, along_x)
+        lv = self.vmin[chart].astype(np.float32) + np.where(rot, along_x, along_y)
+        mats = self.material[order]
+        ends = np.cumsum(sizes)
+        bounds = {}
+        for m in np.unique(mats).tolist():
+            idx = np.nonzero(mats == m)[0]
+            bounds[m] = (int(ends[idx[0]] - sizes[idx[0]]), int(ends[idx[-1]]))
+        return flat, chart, lu, lv, bounds
+
+
+def _plane_basis(normals: np.ndarray) -> np.ndarray:
+    """(C, 2, 3) orthonormal in-plane axes: u horizontal where the face is not flat, v = n x u."""
+    n = normals / np.linalg.norm(normals, axis=1, keepdims=True)
+    up = np.abs(n[:, 2]) < 0.9
+    u = np.where(up[:, None], np.stack([-n[:, 1], n[:, 0], np.zeros(len(n))], axis=1),
+                 np.array([1.0, 0.0, 0.0]) - n[:, :1] * n)
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    v = np.cross(n, u)
+    return np.stack([u, v], axis=1)
+
+
+def build_atlas(vertices: np.ndarray, faces: np.ndarray, face_normals: np.ndarray,
+                face_material: np.ndarray, face_part: np.ndarray, texels_per_m: float) -> Atlas:
+    """Lay out the charts of a mesh (vertices (V, 3) m, faces (F, 3)) at ``texels_per_m``."""
+    tri = vertices[faces]
+    offset = np.einsum("ij,ij->i", face_normals, tri[:, 0])
+    key = np.column_stack([face_part, np.round(face_normals * 1000).astype(np.int64),
+                           np.round(offset * 1000).astype(np.int64)])
+    _, first, face_chart = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    face_chart = face_chart.reshape(-1)
+    n_charts = len(first)
+    # Chart normal from the area-weighted mean of its triangles.
+    cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    cn = np.zeros((n_charts, 3))
+    np.add.at(cn, face_chart, cross)
+    basis = _plane_basis(cn)
+    pu = np.einsum("fkj,fj->fk", tri, basis[face_chart, 0])
+    pv = np.einsum("fkj,fj->fk", tri, basis[face_chart, 1])
+    umin = np.full(n_charts, np.inf)
+    vmin = np.full(n_charts, np.inf)
+    umax = np.full(n_charts, -np.inf)
+    vmax = np.full(n_charts, -np.inf)
+    np.minimum.at(umin, face_chart, pu.min(1))
+    np.minimum.at(vmin, face_chart, pv.min(1))
+    np.maximum.at(umax, face_chart, pu.max(1))
+    np.maximum.at(vmax, face_chart, pv.max(1))
+    cu = np.ceil((umax - umin) * texels_per_m).astype(np.int64) + 2 * PAD_TEXELS
+    cv = np.ceil((vmax - vmin) * texels_per_m).astype(np.int64) + 2 * PAD_TEXELS
+    rotated = cv > cu
+    w = np.where(rotated, cv, cu)
+    h = np.where(rotated, cu, cv)
+
+    # Shelf packing, tallest first; ties by chart index so the layout is deterministic.
+    area = int((w * h).sum())
+    width = int(max(256, math.ceil(max(math.sqrt(area * 1.08), float(w.max())) / 64) * 64))
+    order = np.lexsort((np.arange(n_charts), -h))
+    x0 = np.zeros(n_charts, dtype=np.int64)
+    y0 = np.zeros(n_charts, dtype=np.int64)
+    cx = cy = row_h = 0
+    for c in order.tolist():
+        if cx + w[c] > width:
+            cy += row_h
+            cx = row_h = 0
+        x0[c], y0[c] = cx, cy
+        cx += int(w[c])
+        row_h = max(row_h, int(h[c]))
+    height = int(math.ceil((cy + row_h) / 16) * 16)
+
+    fc = face_chart
+    du = (pu - umin[fc, None]) * texels_per_m
+    dv = (pv - vmin[fc, None]) * texels_per_m
+    rot = rotated[fc, None]
+    tu = (x0[fc, None] + PAD_TEXELS + np.where(rot, dv, du)) / width
+    tv = 1.0 - (y0[fc, None] + PAD_TEXELS + np.where(rot, du, dv)) / height
+    uv = np.stack([tu, tv], axis=2)
+    return Atlas(width=width, height=height, texels_per_m=float(texels_per_m), x0=x0, y0=y0, w=w, h=h,
+                 umin=umin, vmin=vmin, material=face_material[first], part=face_part[first],
+                 basis=basis, rotated=rotated, face_chart=face_chart, uv=uv)
