@@ -184,7 +184,8 @@ class House:
     """One textured house in memory.
 
     ``geometry`` is shared with the other sets; ``uv`` (F, 3, 2) per-corner texture coordinates
-    into ``texture`` (H, W, 3) uint8 sRGB, the house's atlas; ``paints`` names the paint of each
+    into ``texture`` (H, W, 3) uint8 sRGB, the house's atlas; ``face_chart`` (F,) the atlas chart
+    of each triangle; ``paints`` names the paint of each
     material; ``meta`` the JSON-ready description written to ``meta.json``.
     """
 
@@ -192,6 +193,7 @@ class House:
     geometry: Geometry
     uv: np.ndarray
     texture: np.ndarray
+    face_chart: np.ndarray
     paints: dict[str, str]
     meta: dict[str, Any] = field(default_factory=dict)
 

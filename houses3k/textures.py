@@ -354,4 +354,5 @@ def texture_house(hid: HouseId, geometry, vocab: Vocabulary, seed: int = 0, deta
         "texture": {"width": atlas.width, "height": atlas.height, "texels_per_m": texels_per_m,
                     "charts": int(len(atlas.x0)), "detail": detail, "variant": variant, "flat": flat},
     }
-    return House(id=hid, geometry=geometry, uv=atlas.uv, texture=image, paints=paints, meta=meta)
+    return House(id=hid, geometry=geometry, uv=atlas.uv, texture=image, face_chart=atlas.face_chart,
+                 paints=paints, meta=meta)

@@ -1,0 +1,1 @@
+"""Exporters: each takes an in-memory :class:`houses3k.house.House` and writes atomically."""

@@ -1,0 +1,80 @@
+"""Writing one house's folder: OBJ+MTL+PNG, USD, ground-truth PLY, then ``meta.json`` last.
+
+``meta.json`` records the sha256 and size of every other file, so a house is complete exactly
+when its ``meta.json`` exists and the files match it; anything else is redone.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+from houses3k.atomic import remove_stale_temps, sha256_file, write_text
+from houses3k.export.obj import encode_png, write_obj
+from houses3k.export.ply import write_ply
+from houses3k.export.usd import write_usd
+from houses3k.groundtruth import ground_truth_points
+from houses3k.house import House
+from houses3k.watertight import verify_obj
+
+FORMATS = ("obj", "usd")
+
+
+def dumps(data: Any) -> str:
+    """Canonical JSON: sorted keys, fixed separators, newline at the end (byte-stable)."""
+    return json.dumps(data, sort_keys=True, indent=1, separators=(",", ": ")) + "\n"
+
+
+def write_house(house: House, out_dir: Path, formats: tuple[str, ...], gt=None) -> dict[str, Any]:
+    """Write ``house`` under ``out_dir`` in its dataset folder; returns the written meta."""
+    folder = out_dir / house.id.relative_dir()
+    folder.mkdir(parents=True, exist_ok=True)
+    remove_stale_temps(folder)
+    stem = str(house.id)
+    written: list[Path] = []
+    png = encode_png(house.texture)
+    if "obj" in formats:
+        written += write_obj(house, folder, stem, png)
+        verify_obj(folder / f"{stem}.obj", expect_faces=len(house.geometry.faces))
+    if "usd" in formats:
+        if "obj" not in formats:
+            from houses3k.atomic import write_bytes
+            from houses3k.export.obj import texture_name
+
+            write_bytes(folder / texture_name(stem), png)
+            written.append(folder / texture_name(stem))
+        written.append(write_usd(house, folder, stem))
+    pts, nrm = gt if gt is not None else ground_truth_points(house.geometry, house.meta["seed"])
+    written.append(write_ply(folder / f"{stem}_gt.ply", pts, nrm,
+                             f"Houses3K {stem} ground truth, {len(pts)} points, metres"))
+    meta = dict(house.meta)
+    meta["formats"] = sorted(formats)
+    meta["files"] = {p.name: {"sha256": sha256_file(p), "size": p.stat().st_size} for p in sorted(written)}
+    write_text(folder / "meta.json", dumps(meta))
+    return meta
+
+
+def read_complete_meta(folder: Path, expect: dict[str, Any], check_hashes: bool = True) -> dict | None:
+    """The house's meta if the folder holds a complete house made with the ``expect`` settings
+    (generator version, seed, formats, texture settings) and every file matches; else None."""
+    meta_path = folder / "meta.json"
+    try:
+        meta = json.loads(meta_path.read_text())
+    except (FileNotFoundError, json.JSONDecodeError, UnicodeDecodeError):
+        return None
+    for key, value in expect.items():
+        if key == "texture":
+            if any(meta.get("texture", {}).get(k) != v for k, v in value.items()):
+                return None
+        elif meta.get(key) != value:
+            return None
+    for name, info in meta.get("files", {}).items():
+        p = folder / name
+        try:
+            if p.stat().st_size != info["size"]:
+                return None
+        except FileNotFoundError:
+            return None
+        if check_hashes and sha256_file(p) != info["sha256"]:
+            return None
+    return meta

@@ -1,0 +1,73 @@
+"""Wavefront OBJ + MTL + the texture atlas as PNG (loads in trimesh and Blender with textures)."""
+from __future__ import annotations
+
+import io
+from pathlib import Path
+
+import numpy as np
+from PIL import Image
+
+from houses3k.atomic import write_bytes, write_text
+from houses3k.house import MATERIALS, House
+
+PNG_COMPRESS_LEVEL = 1   # zlib level: the atlas is noise, so higher levels buy little
+
+
+def texture_name(stem: str) -> str:
+    return f"{stem}_albedo.png"
+
+
+def encode_png(image: np.ndarray) -> bytes:
+    buf = io.BytesIO()
+    Image.fromarray(image).save(buf, format="PNG", compress_level=PNG_COMPRESS_LEVEL)
+    return buf.getvalue()
+
+
+def corner_uvs(house: House) -> tuple[np.ndarray, np.ndarray]:
+    """Unique texture coordinates and each corner's index into them: a vertex has one UV per
+    chart it belongs to. Returns (T, 2) uvs and (F, 3) indices."""
+    g = house.geometry
+    chart = house.face_chart
+    n_charts = int(chart.max()) + 1
+    key = g.faces * n_charts + chart[:, None]
+    uniq, first, inverse = np.unique(key.reshape(-1), return_index=True, return_inverse=True)
+    uv = house.uv.reshape(-1, 2)[first]
+    return uv, inverse.reshape(-1, 3)
+
+
+def obj_text(house: House, stem: str) -> str:
+    g = house.geometry
+    uv, uv_idx = corner_uvs(house)
+    out = [f"# Houses3K {house.id} (generator {house.meta['generator_version']}); metres, Z up\n",
+           f"mtllib {stem}.mtl\n", f"o {house.id}\n"]
+    out.append(("v %.6f %.6f %.6f\n" * len(g.vertices)) % tuple(g.vertices.ravel().tolist()))
+    out.append(("vt %.6f %.6f\n" * len(uv)) % tuple(uv.ravel().tolist()))
+    f = np.stack([g.faces + 1, uv_idx + 1], axis=2).reshape(len(g.faces), 6)
+    mats = g.face_material
+    starts = np.flatnonzero(np.r_[True, mats[1:] != mats[:-1]])
+    ends = np.r_[starts[1:], len(mats)]
+    for s, e in zip(starts.tolist(), ends.tolist()):
+        out.append(f"usemtl {MATERIALS[mats[s]]}\n")
+        out.append(("f %d/%d %d/%d %d/%d\n" * (e - s)) % tuple(f[s:e].ravel().tolist()))
+    return "".join(out)
+
+
+def mtl_text(house: House, stem: str) -> str:
+    used = sorted(set(int(m) for m in np.unique(house.geometry.face_material)))
+    out = [f"# Houses3K {house.id} materials\n"]
+    for mi in used:
+        name = MATERIALS[mi]
+        spec = "0.6 0.6 0.6" if name == "glass" else "0.0 0.0 0.0"
+        out.append(f"newmtl {name}\nKa 1.0 1.0 1.0\nKd 1.0 1.0 1.0\nKs {spec}\nd 1.0\nillum 2\n"
+                   f"map_Kd {texture_name(stem)}\n\n")
+    return "".join(out)
+
+
+def write_obj(house: House, directory: Path, stem: str, png: bytes | None = None) -> list[Path]:
+    """Write ``stem.obj``, ``stem.mtl`` and the atlas PNG into ``directory``."""
+    directory.mkdir(parents=True, exist_ok=True)
+    tex = directory / texture_name(stem)
+    write_bytes(tex, png if png is not None else encode_png(house.texture))
+    write_text(directory / f"{stem}.mtl", mtl_text(house, stem))
+    write_text(directory / f"{stem}.obj", obj_text(house, stem))
+    return [directory / f"{stem}.obj", directory / f"{stem}.mtl", tex]

@@ -1,0 +1,153 @@
+"""``houses3k generate``: rebuild the dataset on disk, in parallel, resumable, deterministic.
+
+One task is one geometry (its texture sets share the mesh), run in a worker process that
+writes its houses' folders directly: the output directory must be visible to every worker.
+Each file is written atomically and ``meta.json`` last, so an interrupted run leaves no partial
+house that a rerun would trust. The manifest is rebuilt from the metas of every complete house
+on disk, sorted, so it does not depend on order or worker count.
+"""
+from __future__ import annotations
+
+import json
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from houses3k.atomic import sha256_file, write_text
+from houses3k.export.house_files import FORMATS, dumps, read_complete_meta, write_house
+from houses3k.naming import HouseId, parse_int_range, parse_set_range
+from houses3k.version import GENERATOR_VERSION
+
+
+@dataclass
+class GenerateConfig:
+    """Settings of a dataset generation run."""
+
+    out: Path = field(default=Path("out/houses3k"), metadata={"help": "output directory (the dataset root)"})
+    batches: str = field(default="1-12", metadata={"help": "batches to build, e.g. 1-12 or 1,6"})
+    sets: str = field(default="A-E", metadata={"help": "texture sets, e.g. A-E or A"})
+    houses: str = field(default="1-50", metadata={"help": "geometry numbers, e.g. 1-50 or 44"})
+    formats: str = field(default="obj,usd", metadata={"help": "mesh formats: obj, usd or obj,usd"})
+    workers: int = field(default=0, metadata={"help": "worker processes (0 = all cores)"})
+    seed: int = field(default=0, metadata={"help": "dataset seed; every house seed derives from it and the house id"})
+    texels_per_m: float = field(default=25.0, metadata={"help": "texture resolution in texels per metre"})
+    progress: bool = field(default=True, metadata={"help": "show a progress bar"})
+
+    def format_tuple(self) -> tuple[str, ...]:
+        fmts = tuple(sorted({f.strip().lower() for f in self.formats.split(",") if f.strip()}))
+        bad = [f for f in fmts if f not in FORMATS]
+        if bad or not fmts:
+            raise ValueError(f"formats: unknown {', '.join(bad) or '(none given)'}; choose from {', '.join(FORMATS)}")
+        return fmts
+
+    def house_ids(self) -> list[HouseId]:
+        batches = parse_int_range(self.batches, 1, 12, "batches")
+        numbers = parse_int_range(self.houses, 1, 50, "houses")
+        sets = parse_set_range(self.sets)
+        return [HouseId(b, s, n) for b in batches for n in numbers for s in sets]
+
+
+def _expect(cfg: GenerateConfig, fmts: tuple[str, ...]) -> dict[str, Any]:
+    return {"generator_version": GENERATOR_VERSION, "seed": cfg.seed, "formats": list(fmts),
+            "texture": {"texels_per_m": cfg.texels_per_m}}
+
+
+def _overrides(out: Path) -> dict[str, dict[str, Any]]:
+    """Texture detail/variant per house set by the texture QC's redesign loop."""
+    path = out / "texture_overrides.json"
+    if not path.exists():
+        return {}
+    try:
+        return json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{path}: not valid JSON ({exc})") from None
+
+
+def build_and_write(batch: int, number: int, sets: tuple[str, ...], out: str, seed: int,
+                    fmts: tuple[str, ...], texels_per_m: float,
+                    overrides: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
+    """Worker task: build one geometry and write the houses of ``sets``; returns their metas."""
+    from houses3k.groundtruth import ground_truth_points
+    from houses3k.house import build_geometry, build_house
+    from houses3k.vocabulary import load_vocabulary
+
+    vocab = load_vocabulary()
+    geometry = build_geometry(batch, number, seed, vocab)
+    gt = ground_truth_points(geometry, seed)
+    metas = []
+    for s in sets:
+        hid = HouseId(batch, s, number)
+        ov = overrides.get(str(hid), {})
+        house = build_house(hid, seed=seed, vocab=vocab, geometry=geometry, texels_per_m=texels_per_m,
+                            detail=float(ov.get("detail", 1.0)), variant=int(ov.get("variant", 0)))
+        metas.append(write_house(house, Path(out), fmts, gt=gt))
+    return metas
+
+
+def generate(cfg: GenerateConfig) -> dict[str, Any]:
+    """Run the generation described by ``cfg``; returns the manifest it wrote."""
+    from tqdm import tqdm
+
+    from houses3k.executor import run_tasks
+    from houses3k.vocabulary import load_vocabulary
+
+    load_vocabulary()   # a broken module file fails here, before any worker starts
+    fmts = cfg.format_tuple()
+    ids = cfg.house_ids()
+    out = Path(cfg.out)
+    out.mkdir(parents=True, exist_ok=True)
+    expect = _expect(cfg, fmts)
+    overrides = _overrides(out)
+    todo: dict[tuple[int, int], list[str]] = {}
+    done = 0
+    for hid in ids:
+        exp = dict(expect)
+        ov = overrides.get(str(hid))
+        if ov:
+            exp["texture"] = {**exp["texture"], "detail": float(ov.get("detail", 1.0)),
+                              "variant": int(ov.get("variant", 0))}
+        if read_complete_meta(out / hid.relative_dir(), exp) is None:
+            todo.setdefault((hid.batch, hid.number), []).append(hid.set)
+        else:
+            done += 1
+    tasks = [(b, n, tuple(sets), str(out), cfg.seed, fmts, cfg.texels_per_m, overrides)
+             for (b, n), sets in sorted(todo.items())]
+    bar = tqdm(total=len(ids), initial=done, unit="house", desc="houses3k generate",
+               disable=not cfg.progress, file=sys.stderr, dynamic_ncols=True)
+    try:
+        for _task, metas in run_tasks(build_and_write, tasks, cfg.workers):
+            bar.update(len(metas))
+    except KeyboardInterrupt:
+        bar.close()
+        print(f"\ninterrupted: {bar.n} of {len(ids)} houses complete; rerun the same command to resume",
+              file=sys.stderr)
+        raise
+    bar.close()
+    return write_manifest(out, cfg.seed)
+
+
+def write_manifest(out: Path, seed: int) -> dict[str, Any]:
+    """Write ``out/manifest.json`` listing every file of every complete house on disk."""
+    files = []
+    houses = 0
+    for meta_path in sorted(out.glob("BATCH_*/Set_*/*/meta.json")):
+        try:
+            meta = json.loads(meta_path.read_text())
+        except json.JSONDecodeError:
+            continue
+        folder = meta_path.parent
+        rel = folder.relative_to(out).as_posix()
+        houses += 1
+        for name, info in sorted(meta.get("files", {}).items()):
+            files.append({"path": f"{rel}/{name}", "sha256": info["sha256"], "size": info["size"]})
+        files.append({"path": f"{rel}/meta.json", "sha256": sha256_file(meta_path),
+                      "size": meta_path.stat().st_size})
+    files.sort(key=lambda f: f["path"])
+    import hashlib
+
+    digest = hashlib.sha256(dumps(files).encode()).hexdigest()
+    manifest = {"dataset": "Houses3K", "generator_version": GENERATOR_VERSION, "seed": seed,
+                "houses": houses, "dataset_hash": digest, "files": files}
+    write_text(out / "manifest.json", dumps(manifest))
+    return manifest
