@@ -73,15 +73,19 @@ def build_and_write(batch: int, number: int, sets: tuple[str, ...], out: str, se
     from houses3k.vocabulary import load_vocabulary
 
     vocab = load_vocabulary()
-    geometry = build_geometry(batch, number, seed, vocab)
-    gt = ground_truth_points(geometry, seed)
-    metas = []
-    for s in sets:
-        hid = HouseId(batch, s, number)
-        ov = overrides.get(str(hid), {})
-        house = build_house(hid, seed=seed, vocab=vocab, geometry=geometry, texels_per_m=texels_per_m,
-                            detail=float(ov.get("detail", 1.0)), variant=int(ov.get("variant", 0)))
-        metas.append(write_house(house, Path(out), fmts, gt=gt))
+    hid = f"BAT{batch}_HOUSE{number}"
+    try:
+        geometry = build_geometry(batch, number, seed, vocab)
+        gt = ground_truth_points(geometry, seed)
+        metas = []
+        for s in sets:
+            hid = HouseId(batch, s, number)
+            ov = overrides.get(str(hid), {})
+            house = build_house(hid, seed=seed, vocab=vocab, geometry=geometry, texels_per_m=texels_per_m,
+                                detail=float(ov.get("detail", 1.0)), variant=int(ov.get("variant", 0)))
+            metas.append(write_house(house, Path(out), fmts, gt=gt))
+    except Exception as exc:   # the worker's traceback loses which house it was building
+        raise RuntimeError(f"{hid}: {type(exc).__name__}: {exc}") from exc
     return metas
 
 

@@ -56,6 +56,8 @@ class Geometry:
     genus: int
     volume_m3: float
     area_m2: float
+    offset: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    """(3,) m subtracted from design coordinates to recentre the footprint on the origin."""
 
     @cached_property
     def face_normals(self) -> np.ndarray:
@@ -120,7 +122,8 @@ def _canonical_mesh(solid: m3d.Manifold, materials: dict[int, str], key: str):
 
     # Recentre the footprint; quantise so written files and memory hold the same numbers.
     lo, hi = verts.min(0), verts.max(0)
-    verts = verts - np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, lo[2]])
+    offset = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, lo[2]])
+    verts = verts - offset
     verts = np.round(verts / QUANTUM_M) * QUANTUM_M
     verts[np.abs(verts) < QUANTUM_M / 2] = 0.0   # no negative zeros in the files
     # Canonical order, independent of manifold's process-global id counter and of how many
@@ -138,7 +141,7 @@ def _canonical_mesh(solid: m3d.Manifold, materials: dict[int, str], key: str):
     part_rank = np.empty(len(first), dtype=np.int64)
     part_rank[np.argsort(first, kind="stable")] = np.arange(len(first))
     tri_part = part_rank[np.searchsorted(np.unique(tri_part_raw), tri_part_raw)]
-    return uniq, tris, tri_mat, tri_part
+    return uniq, tris, tri_mat, tri_part, offset
 
 
 #: Components below this volume (m^3) are boolean residue, not parts of the house.
@@ -161,6 +164,26 @@ def _single_body(solid: m3d.Manifold, key: str) -> m3d.Manifold:
     return bodies[0]
 
 
+def closed_manifold_problem(faces: np.ndarray) -> str | None:
+    """None if every edge of ``faces`` is shared by exactly two triangles with opposite
+    directions (a closed, oriented 2-manifold once vertices are merged by position), else what
+    is wrong."""
+    directed = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
+    und = np.sort(directed, axis=1)
+    _, counts = np.unique(und, axis=0, return_counts=True)
+    if (counts != 2).any():
+        return f"{int((counts != 2).sum())} edges not shared by exactly two triangles"
+    _, dcounts = np.unique(directed, axis=0, return_counts=True)
+    if (dcounts != 1).any():
+        return f"{int((dcounts != 1).sum())} edges used twice in the same direction (inconsistent winding)"
+    return None
+
+
+#: Tolerances (m) tried, in order, to repair pinches: parts that touch along an exact edge are
+#: valid to manifold3d (distinct vertices at one position) but not once merged by position.
+PINCH_REPAIR_M = (1e-5, 1e-4)
+
+
 def build_geometry(batch: int, number: int, seed: int = 0, vocab: Vocabulary | None = None) -> Geometry:
     """Build and verify the geometry of ``BAT{batch}_*_HOUSE{number}`` (shared by sets A-E)."""
     vocab = vocab or load_vocabulary()
@@ -173,10 +196,19 @@ def build_geometry(batch: int, number: int, seed: int = 0, vocab: Vocabulary | N
     if solid.is_empty():
         raise NotWatertightError(f"{key}: the assembled solid is empty")
     solid = _single_body(solid, key)
-    verts, faces, mats, parts = _canonical_mesh(solid, materials, key)
+    verts, faces, mats, parts, offset = _canonical_mesh(solid, materials, key)
+    problem = closed_manifold_problem(faces)
+    for tol in PINCH_REPAIR_M:
+        if problem is None:
+            break
+        solid = _single_body(solid.simplify(tol), key)
+        verts, faces, mats, parts, offset = _canonical_mesh(solid, materials, key)
+        problem = closed_manifold_problem(faces)
+    if problem is not None:
+        raise NotWatertightError(f"{key}: merged by position, the mesh has {problem}")
     return Geometry(key=key, design=design, vertices=verts, faces=faces, face_material=mats,
                     face_part=parts, genus=int(solid.genus()), volume_m3=float(solid.volume()),
-                    area_m2=float(solid.surface_area()))
+                    area_m2=float(solid.surface_area()), offset=offset)
 
 
 @dataclass

@@ -82,8 +82,10 @@ class Atlas:
 
 
 def _plane_basis(normals: np.ndarray) -> np.ndarray:
-    """(C, 2, 3) orthonormal in-plane axes: u horizontal where the face is not flat, v = n x u."""
-    n = normals / np.linalg.norm(normals, axis=1, keepdims=True)
+    """(C, 2, 3) orthonormal in-plane axes: u horizontal where the face is not flat, v = n x u.
+    Zero normals (charts of zero-area slivers, which booleans can leave) get +z."""
+    length = np.linalg.norm(normals, axis=1, keepdims=True)
+    n = np.where(length > 1e-12, normals / np.maximum(length, 1e-300), np.array([0.0, 0.0, 1.0]))
     up = np.abs(n[:, 2]) < 0.9
     u = np.where(up[:, None], np.stack([-n[:, 1], n[:, 0], np.zeros(len(n))], axis=1),
                  np.array([1.0, 0.0, 0.0]) - n[:, :1] * n)
@@ -106,6 +108,8 @@ def build_atlas(vertices: np.ndarray, faces: np.ndarray, face_normals: np.ndarra
     cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     cn = np.zeros((n_charts, 3))
     np.add.at(cn, face_chart, cross)
+    weak = np.linalg.norm(cn, axis=1) < 1e-12   # only slivers: fall back to the quantised key normal
+    cn[weak] = key[first[weak], 1:4].astype(np.float64)
     basis = _plane_basis(cn)
     pu = np.einsum("fkj,fj->fk", tri, basis[face_chart, 0])
     pv = np.einsum("fkj,fj->fk", tri, basis[face_chart, 1])

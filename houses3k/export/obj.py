@@ -71,3 +71,42 @@ def write_obj(house: House, directory: Path, stem: str, png: bytes | None = None
     write_text(directory / f"{stem}.mtl", mtl_text(house, stem))
     write_text(directory / f"{stem}.obj", obj_text(house, stem))
     return [directory / f"{stem}.obj", directory / f"{stem}.mtl", tex]
+
+
+def read_obj(path: str | Path):
+    """Read an OBJ written by :func:`write_obj`: (vertices (V, 3) m, faces (F, 3), uv (F, 3, 2),
+    texture (H, W, 3) uint8 or None, face material index (F,)). Raises ``ValueError`` naming the
+    file on anything it cannot read."""
+    path = Path(path)
+    verts, uvs, faces, mats = [], [], [], []
+    current = 0
+    tex_name = None
+    lookup = {name: i for i, name in enumerate(MATERIALS)}
+    try:
+        for line in path.read_text().splitlines():
+            if line.startswith("v "):
+                verts.append(line[2:])
+            elif line.startswith("vt "):
+                uvs.append(line[3:])
+            elif line.startswith("f "):
+                faces.append(line[2:].replace("/", " "))
+                mats.append(current)
+            elif line.startswith("usemtl "):
+                current = lookup.get(line[7:].strip(), 0)
+            elif line.startswith("mtllib "):
+                mtl = path.parent / line[7:].strip()
+                for m in mtl.read_text().splitlines() if mtl.exists() else []:
+                    if m.startswith("map_Kd "):
+                        tex_name = m[7:].strip()
+        v = np.array(" ".join(verts).split(), dtype=np.float64).reshape(-1, 3)
+        t = np.array(" ".join(uvs).split(), dtype=np.float64).reshape(-1, 2)
+        f = np.array(" ".join(faces).split(), dtype=np.int64).reshape(-1, 6) - 1
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{path}: not a readable OBJ ({exc})") from None
+    if not len(f) or f[:, 0::2].max() >= len(v) or (len(t) and f[:, 1::2].max() >= len(t)):
+        raise ValueError(f"{path}: faces refer to missing vertices (truncated file?)")
+    texture = None
+    if tex_name and (path.parent / tex_name).exists():
+        texture = np.asarray(Image.open(path.parent / tex_name).convert("RGB"))
+    uv = t[f[:, 1::2]] if len(t) else None
+    return v, f[:, 0::2], uv, texture, np.asarray(mats, dtype=np.int64)

@@ -1,0 +1,37 @@
+# Fresh-machine entry points: `make demo` (install + main job on a small default) and
+# `make test` (install + the whole test suite, as CI runs it).
+PY ?= python3
+VENV ?= .venv
+BIN := $(VENV)/bin
+
+.PHONY: setup demo test perf clean
+
+# open3d needs the system library libusb-1.0 to import: install it where it is missing.
+$(VENV)/.installed: pyproject.toml constraints.txt
+	@if ! ldconfig -p 2>/dev/null | grep -q 'libusb-1.0.so.0'; then \
+	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+	    echo "installing libusb-1.0-0 (needed by open3d)"; \
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq libusb-1.0-0 >/dev/null; \
+	  else \
+	    echo "open3d needs libusb-1.0: install it (Debian/Ubuntu: sudo apt-get install libusb-1.0-0)"; exit 1; \
+	  fi; \
+	fi
+	$(PY) -m venv $(VENV)
+	$(BIN)/pip install -q --upgrade pip
+	$(BIN)/pip install -q -c constraints.txt -e '.[test]'
+	@touch $@
+
+setup: $(VENV)/.installed
+
+demo: setup
+	$(BIN)/houses3k generate --out out/houses3k --batches 6 --sets A-B --houses 40-44
+	$(BIN)/houses3k show BAT6_SETA_HOUSE44 --out out/BAT6_SETA_HOUSE44.png
+
+test: setup
+	$(BIN)/python -m pytest -q -ra
+
+perf: setup
+	$(BIN)/python perf/generate.py
+
+clean:
+	rm -rf out .pytest_cache

@@ -1,0 +1,1 @@
+"""The Houses3K view-planning benchmark (not built yet; see the open issues)."""

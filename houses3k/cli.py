@@ -1,0 +1,107 @@
+"""The ``houses3k`` command: generate the dataset, preview a house, draw a gallery, check the
+module files."""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from houses3k.cliargs import add_dataclass_args, dataclass_from_args
+
+
+def _cmd_generate(ns: argparse.Namespace) -> int:
+    from houses3k.generate import GenerateConfig, generate
+
+    cfg = dataclass_from_args(GenerateConfig, ns)
+    cfg.format_tuple()
+    cfg.house_ids()
+    if cfg.workers < 0:
+        raise ValueError(f"workers: must be 0 (all cores) or more, got {cfg.workers}")
+    manifest = generate(cfg)
+    print(f"{manifest['houses']} houses in {cfg.out} (dataset hash {manifest['dataset_hash'][:16]}); "
+          f"manifest: {Path(cfg.out) / 'manifest.json'}")
+    return 0
+
+
+def _cmd_show(ns: argparse.Namespace) -> int:
+    from houses3k.gallery import render_house, save_png
+    from houses3k.house import build_house
+    from houses3k.naming import parse_house_id
+
+    hid = parse_house_id(ns.house_id)
+    house = build_house(hid, seed=ns.seed)
+    img = render_house(house, ns.width, ns.height, ns.azimuth, ns.elevation)
+    save_png(img, ns.out)
+    print(f"{hid}: {house.meta['style']['batch_style']}, {house.meta['style']['structure']}, "
+          f"{house.meta['style']['roof']} roof, {house.meta['triangles']} triangles -> {ns.out}")
+    return 0
+
+
+def _cmd_gallery(ns: argparse.Namespace) -> int:
+    from houses3k.gallery import contact_sheet, save_png
+    from houses3k.naming import parse_int_range, parse_set_range
+
+    batches = parse_int_range(ns.batches, 1, 12, "batches")
+    sets = parse_set_range(ns.sets)
+    img = contact_sheet(batches, sets, lambda b: 44 if ns.house is None else ns.house, seed=ns.seed)
+    save_png(img, ns.out)
+    print(f"gallery of {len(batches)} batches x {len(sets)} sets -> {ns.out}")
+    return 0
+
+
+def _cmd_modules(ns: argparse.Namespace) -> int:
+    from houses3k.vocabulary import load_vocabulary
+
+    v = load_vocabulary(ns.dir)
+    print(f"{v.root}: {len(v.structures)} structures, {len(v.roofs)} roofs, {len(v.windows)} windows, "
+          f"{len(v.doors)} doors, {sum(len(p) for p in v.paints.values())} paints, {len(v.batches)} batches: OK")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from houses3k.generate import GenerateConfig
+
+    p = argparse.ArgumentParser(prog="houses3k", description="Procedural Houses3K dataset.")
+    sub = p.add_subparsers(dest="command", required=True)
+    g = sub.add_parser("generate", help="build houses and write OBJ/USD, ground truth and a manifest")
+    add_dataclass_args(g, GenerateConfig)
+    g.set_defaults(func=_cmd_generate)
+
+    s = sub.add_parser("show", help="render a preview of one house")
+    s.add_argument("house_id", help="e.g. BAT6_SETA_HOUSE44")
+    s.add_argument("--out", type=Path, required=True, help="PNG file to write")
+    s.add_argument("--seed", type=int, default=0, help="dataset seed (default: 0)")
+    s.add_argument("--width", type=int, default=640)
+    s.add_argument("--height", type=int, default=480)
+    s.add_argument("--azimuth", type=float, default=30.0, help="view azimuth in degrees")
+    s.add_argument("--elevation", type=float, default=22.0, help="view elevation in degrees")
+    s.set_defaults(func=_cmd_show)
+
+    c = sub.add_parser("gallery", help="contact sheet: one house per batch (rows) and set (columns)")
+    c.add_argument("--out", type=Path, required=True, help="PNG file to write")
+    c.add_argument("--batches", default="1-12")
+    c.add_argument("--sets", default="A-E")
+    c.add_argument("--house", type=int, default=None, help="geometry number shown (default 44)")
+    c.add_argument("--seed", type=int, default=0)
+    c.set_defaults(func=_cmd_gallery)
+
+    m = sub.add_parser("modules", help="validate the module files and summarise them")
+    m.add_argument("--dir", type=Path, default=None, help="module directory (default: assets/modules)")
+    m.set_defaults(func=_cmd_modules)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    ns = parser.parse_args(argv)
+    try:
+        return ns.func(ns)
+    except KeyboardInterrupt:
+        return 130
+    except (ValueError, FileNotFoundError) as exc:   # includes ModuleFileError
+        print(f"houses3k {ns.command}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

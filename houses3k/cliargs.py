@@ -1,0 +1,35 @@
+"""Command lines generated from typed config dataclasses: one flag per field, the field's
+``help`` metadata as its documentation, the dataclass default as the flag's default."""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import typing
+from pathlib import Path
+from typing import Any, TypeVar
+
+T = TypeVar("T")
+
+
+def add_dataclass_args(parser: argparse.ArgumentParser, cls: type, skip: tuple[str, ...] = ()) -> None:
+    hints = typing.get_type_hints(cls)
+    for f in dataclasses.fields(cls):
+        if f.name in skip:
+            continue
+        flag = "--" + f.name.replace("_", "-")
+        typ = hints[f.name]
+        help_ = f.metadata.get("help", "")
+        default = f.default if f.default is not dataclasses.MISSING else f.default_factory()  # type: ignore[misc]
+        if typ is bool:
+            parser.add_argument(flag, dest=f.name, action=argparse.BooleanOptionalAction, default=default,
+                                help=help_)
+        else:
+            conv = Path if typ is Path else typ
+            parser.add_argument(flag, dest=f.name, type=conv, default=default,
+                                help=f"{help_} (default: {default})")
+
+
+def dataclass_from_args(cls: type[T], ns: argparse.Namespace, **extra: Any) -> T:
+    kw = {f.name: getattr(ns, f.name) for f in dataclasses.fields(cls) if hasattr(ns, f.name)}
+    kw.update(extra)
+    return cls(**kw)

@@ -1,0 +1,229 @@
+"""A CPU renderer on Embree ray casting (``open3d.t.geometry.RaycastingScene``).
+
+One ray per pixel centre (optional supersampling), pinhole intrinsics, poses as camera-to-world
+matrices in the OpenCV convention (x right, y down, z forward). Outputs: RGB (uint8), planar
+z-depth (float32, in scene units; ``inf`` where a ray hits nothing), and on request normals,
+material ids (-1 for background, -2 for the ground) and a house mask. Shading: bilinear texture
+lookup at the hit's barycentric UVs, Lambertian sun plus sky ambient, an optional grass ground
+at z = 0 and a plain sky. Many poses render in one call.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+SKY_RGB = np.array([0.72, 0.80, 0.90], dtype=np.float32)
+
+
+@dataclass(frozen=True)
+class Camera:
+    """Pinhole intrinsics in pixels. Default: the paper's 640x480, fx = fy = 320 (90 degree
+    horizontal field of view), principal point at the image centre."""
+
+    width: int = 640
+    height: int = 480
+    fx: float = 320.0
+    fy: float = 320.0
+    cx: float = 320.0
+    cy: float = 240.0
+
+    def resized(self, width: int, height: int) -> "Camera":
+        """The same field of view at another resolution."""
+        sx, sy = width / self.width, height / self.height
+        return replace(self, width=width, height=height, fx=self.fx * sx, fy=self.fy * sy,
+                       cx=self.cx * sx, cy=self.cy * sy)
+
+    @property
+    def hfov_deg(self) -> float:
+        return math.degrees(2 * math.atan(self.width / (2 * self.fx)))
+
+
+def look_at(eye, target=(0.0, 0.0, 0.0), up=(0.0, 0.0, 1.0)) -> np.ndarray:
+    """(4, 4) camera-to-world matrix of a camera at ``eye`` looking at ``target``."""
+    eye, target, up = (np.asarray(v, dtype=np.float64) for v in (eye, target, up))
+    z = target - eye
+    z /= np.linalg.norm(z)
+    x = np.cross(z, up)
+    if np.linalg.norm(x) < 1e-9:   # looking straight up or down
+        x = np.cross(z, np.array([0.0, 1.0, 0.0]))
+    x /= np.linalg.norm(x)
+    y = np.cross(z, x)
+    m = np.eye(4)
+    m[:3, 0], m[:3, 1], m[:3, 2], m[:3, 3] = x, y, z, eye
+    return m
+
+
+def orbit_position(azimuth_deg, elevation_deg, distance, target=(0.0, 0.0, 0.0)) -> np.ndarray:
+    """Camera position on the Scan-RL orbit: x = d cos(el) sin(az), y = d cos(el) cos(az),
+    z = d sin(el), around ``target``; angles in degrees, distance in scene units."""
+    az, el = np.radians(azimuth_deg), np.radians(elevation_deg)
+    off = np.stack([np.cos(el) * np.sin(az), np.cos(el) * np.cos(az), np.sin(el)], axis=-1)
+    return np.asarray(target, dtype=np.float64) + np.asarray(distance, dtype=np.float64)[..., None] * off
+
+
+def orbit_pose(azimuth_deg: float, elevation_deg: float, distance: float,
+               target=(0.0, 0.0, 0.0)) -> np.ndarray:
+    """(4, 4) camera-to-world pose on the orbit, looking at ``target``."""
+    return look_at(orbit_position(azimuth_deg, elevation_deg, distance, target), target)
+
+
+def _grass(rng: np.random.Generator, size: int = 512) -> np.ndarray:
+    from PIL import Image
+
+    base = np.array([0.29, 0.42, 0.18], dtype=np.float32)
+    out = np.zeros((size, size), dtype=np.float32)
+    for cell, amp in ((2, 0.18), (8, 0.12), (32, 0.1), (128, 0.08)):
+        g = rng.random((size // cell + 2, size // cell + 2), dtype=np.float32)
+        out += amp * (np.asarray(Image.fromarray(g, "F").resize((size, size), Image.BICUBIC)) - 0.5)
+    return np.clip(base[None, None, :] * (1 + 2.2 * out[..., None]), 0, 1)
+
+
+class Scene:
+    """A textured triangle mesh (and optional ground) ready to render.
+
+    ``vertices`` (V, 3), ``faces`` (F, 3), ``uv`` (F, 3, 2) per-corner texture coordinates,
+    ``texture`` (H, W, 3) uint8 (or None for plain grey), ``face_material`` (F,) ints.
+    ``ground_size`` > 0 adds a grass square of that half-width at z = 0.
+    """
+
+    def __init__(self, vertices: np.ndarray, faces: np.ndarray, uv: np.ndarray | None = None,
+                 texture: np.ndarray | None = None, face_material: np.ndarray | None = None,
+                 ground_size: float = 0.0, sun_dir=(0.45, -0.35, 0.82), ambient: float = 0.45,
+                 seed: int = 0):
+        import open3d as o3d
+
+        self.vertices = np.asarray(vertices, dtype=np.float32)
+        self.faces = np.asarray(faces, dtype=np.uint32)
+        self.uv = None if uv is None else np.asarray(uv, dtype=np.float32)
+        self.texture = None if texture is None else np.asarray(texture, dtype=np.float32) / 255.0
+        self.face_material = (np.zeros(len(self.faces), dtype=np.int32) if face_material is None
+                              else np.asarray(face_material, dtype=np.int32))
+        tri = self.vertices[self.faces].astype(np.float64)
+        n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+        self.normals = (n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-30)).astype(np.float32)
+        sun = np.asarray(sun_dir, dtype=np.float32)
+        self.sun = sun / np.linalg.norm(sun)
+        self.ambient = float(ambient)
+        self._scene = o3d.t.geometry.RaycastingScene()
+        self._house_id = self._scene.add_triangles(o3d.core.Tensor(self.vertices),
+                                                   o3d.core.Tensor(self.faces))
+        self.ground_size = float(ground_size)
+        self._ground_id = None
+        if ground_size > 0:
+            g = ground_size
+            gv = np.array([[-g, -g, 0], [g, -g, 0], [g, g, 0], [-g, g, 0]], dtype=np.float32)
+            gf = np.array([[0, 1, 2], [0, 2, 3]], dtype=np.uint32)
+            self._ground_id = self._scene.add_triangles(o3d.core.Tensor(gv), o3d.core.Tensor(gf))
+            self._grass = _grass(np.random.Generator(np.random.PCG64(seed)))
+
+    @classmethod
+    def from_house(cls, house, scale: float = 1.0, ground: bool = False, flat_grey: bool = False,
+                   **kw) -> "Scene":
+        """Scene of a :class:`houses3k.house.House`, positions multiplied by ``scale``."""
+        g = house.geometry
+        size = float(np.abs(g.bounds[:, :2]).max()) * scale * 6 if ground else 0.0
+        return cls(g.vertices * scale, g.faces, house.uv, None if flat_grey else house.texture,
+                   g.face_material, ground_size=size, **kw)
+
+    def rays(self, poses: np.ndarray, camera: Camera, supersample: int = 1) -> np.ndarray:
+        """(N, H*s, W*s, 6) float32 rays whose t is the planar depth (direction z = 1 in the
+        camera frame)."""
+        s = supersample
+        W, H = camera.width * s, camera.height * s
+        u = (np.arange(W, dtype=np.float64) + 0.5) / s
+        v = (np.arange(H, dtype=np.float64) + 0.5) / s
+        dx = (u - camera.cx) / camera.fx
+        dy = (v - camera.cy) / camera.fy
+        d_cam = np.stack(np.broadcast_arrays(dx[None, :], dy[:, None], np.ones((H, W))), axis=-1)
+        poses = np.asarray(poses, dtype=np.float64).reshape(-1, 4, 4)
+        d_world = np.einsum("nij,hwj->nhwi", poses[:, :3, :3], d_cam)
+        o_world = np.broadcast_to(poses[:, None, None, :3, 3], d_world.shape)
+        return np.concatenate([o_world, d_world], axis=-1).astype(np.float32)
+
+    def cast(self, rays: np.ndarray, nthreads: int = 0) -> dict[str, np.ndarray]:
+        """Raw hits: t (planar depth), geometry id, primitive id, barycentric uv."""
+        import open3d as o3d
+
+        res = self._scene.cast_rays(o3d.core.Tensor(np.ascontiguousarray(rays)), nthreads=nthreads)
+        return {k: res[k].numpy() for k in ("t_hit", "geometry_ids", "primitive_ids", "primitive_uvs")}
+
+    def render(self, poses: np.ndarray, camera: Camera = Camera(), supersample: int = 1,
+               outputs: tuple[str, ...] = ("rgb", "depth"), nthreads: int = 0) -> dict[str, np.ndarray]:
+        """Render one (4, 4) pose or a stack (N, 4, 4): each output has a leading N axis.
+
+        ``rgb`` (N, H, W, 3) uint8; ``depth`` (N, H, W) float32 planar depth of the house and
+        ground (``inf`` on a miss); ``normals`` (N, H, W, 3); ``material`` (N, H, W) int32;
+        ``mask`` (N, H, W) bool, true on the house.
+        """
+        poses = np.asarray(poses, dtype=np.float64).reshape(-1, 4, 4)
+        rays = self.rays(poses, camera, supersample)
+        hit = self.cast(rays, nthreads)
+        gid, prim, bary, t = hit["geometry_ids"], hit["primitive_ids"], hit["primitive_uvs"], hit["t_hit"]
+        on_house = gid == self._house_id
+        on_ground = (gid == self._ground_id) if self._ground_id is not None else np.zeros_like(on_house)
+        out: dict[str, np.ndarray] = {}
+        if "rgb" in outputs or "normals" in outputs:
+            shape = t.shape
+            rgb = np.broadcast_to(SKY_RGB, shape + (3,)).copy()
+            nrm = np.zeros(shape + (3,), dtype=np.float32)
+            hp = prim[on_house].astype(np.int64)
+            if hp.size:
+                b = bary[on_house]
+                w0 = (1 - b[:, 0] - b[:, 1])[:, None]
+                n = self.normals[hp]
+                nrm[on_house] = n
+                if self.texture is not None and self.uv is not None:
+                    uvc = self.uv[hp]
+                    uv = w0 * uvc[:, 0] + b[:, :1] * uvc[:, 1] + b[:, 1:2] * uvc[:, 2]
+                    albedo = _bilinear(self.texture, uv)
+                else:
+                    albedo = np.full((len(hp), 3), 0.7, dtype=np.float32)
+                shade = self.ambient + (1 - self.ambient) * np.clip(n @ self.sun, 0, 1)
+                rgb[on_house] = albedo * shade[:, None]
+            if on_ground.any():
+                pts = rays[..., :3][on_ground] + rays[..., 3:][on_ground] * t[on_ground][:, None]
+                gs = self._grass.shape[0]
+                ij = np.mod(np.floor(pts[:, :2] / (self.ground_size / 40) * gs), gs).astype(np.int64)
+                rgb[on_ground] = self._grass[ij[:, 1], ij[:, 0]] * (self.ambient + (1 - self.ambient) * self.sun[2])
+                nrm[on_ground] = (0, 0, 1)
+            if supersample > 1:
+                rgb = _pool(rgb, supersample)
+                nrm = _pool(nrm, supersample)
+            out["rgb"] = (np.clip(rgb, 0, 1) * 255 + 0.5).astype(np.uint8)
+            if "normals" in outputs:
+                out["normals"] = nrm
+        s = supersample
+        if "depth" in outputs:
+            d = np.where(on_house | on_ground, t, np.inf).astype(np.float32)
+            out["depth"] = d[:, ::s, ::s] if s > 1 else d
+        if "material" in outputs:
+            mat = np.full(t.shape, -1, dtype=np.int32)
+            mat[on_house] = self.face_material[prim[on_house].astype(np.int64)]
+            mat[on_ground] = -2
+            out["material"] = mat[:, ::s, ::s] if s > 1 else mat
+        if "mask" in outputs:
+            out["mask"] = on_house[:, ::s, ::s] if s > 1 else on_house
+        return out
+
+
+def _bilinear(tex: np.ndarray, uv: np.ndarray) -> np.ndarray:
+    H, W = tex.shape[:2]
+    x = np.clip(uv[:, 0] * W - 0.5, 0, W - 1.001)
+    y = np.clip((1.0 - uv[:, 1]) * H - 0.5, 0, H - 1.001)
+    x0, y0 = x.astype(np.int64), y.astype(np.int64)
+    fx, fy = (x - x0)[:, None], (y - y0)[:, None]
+    return ((tex[y0, x0] * (1 - fx) + tex[y0, x0 + 1] * fx) * (1 - fy)
+            + (tex[y0 + 1, x0] * (1 - fx) + tex[y0 + 1, x0 + 1] * fx) * fy)
+
+
+def _pool(img: np.ndarray, s: int) -> np.ndarray:
+    n, h, w = img.shape[:3]
+    return img.reshape(n, h // s, s, w // s, s, -1).mean(axis=(2, 4))
+
+
+def framing_distance(radius: float, camera: Camera = Camera(), margin: float = 1.15) -> float:
+    """Distance at which a sphere of ``radius`` fills the camera's narrower field of view."""
+    half = math.atan(min(camera.width / (2 * camera.fx), camera.height / (2 * camera.fy)))
+    return margin * radius / math.sin(half)

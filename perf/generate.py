@@ -1,0 +1,57 @@
+"""Houses per second of dataset generation, against a reference measured in the same run.
+
+Reference: every house built on its own (geometry, atlas and texel table rebuilt for each of
+the 5 texture sets), as a naive generator would. Measured: the generator's task, which builds a
+geometry once and textures and writes its 5 sets. Both write all formats and run the
+trimesh reload check, in one process.
+
+    python perf/generate.py [--houses 1-4] [--batches 1,6,10]
+"""
+from __future__ import annotations
+
+import argparse
+import shutil
+import tempfile
+import time
+from pathlib import Path
+
+from houses3k.export.house_files import write_house
+from houses3k.generate import build_and_write
+from houses3k.house import build_house
+from houses3k.naming import SETS, HouseId, parse_int_range
+from houses3k.vocabulary import load_vocabulary
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--batches", default="1,6,10")
+    ap.add_argument("--houses", default="1-2")
+    args = ap.parse_args()
+    batches = parse_int_range(args.batches, 1, 12, "batches")
+    numbers = parse_int_range(args.houses, 1, 50, "houses")
+    vocab = load_vocabulary()
+    build_and_write(1, 1, ("A",), tempfile.mkdtemp(), 0, ("obj", "usd"), 25.0, {})   # warm imports
+    work = Path(tempfile.mkdtemp())
+    n = len(batches) * len(numbers) * len(SETS)
+
+    t = time.perf_counter()
+    for b in batches:
+        for k in numbers:
+            for s in SETS:
+                write_house(build_house(HouseId(b, s, k), vocab=vocab), work / "ref", ("obj", "usd"))
+    ref = n / (time.perf_counter() - t)
+
+    t = time.perf_counter()
+    for b in batches:
+        for k in numbers:
+            build_and_write(b, k, tuple(SETS), str(work / "gen"), 0, ("obj", "usd"), 25.0, {})
+    gen = n / (time.perf_counter() - t)
+    shutil.rmtree(work)
+    print(f"houses: {n} (batches {args.batches}, geometries {args.houses}, sets A-E), one process")
+    print(f"reference, each house built alone : {ref:6.2f} houses/s")
+    print(f"generator, geometry shared by sets: {gen:6.2f} houses/s")
+    print(f"ratio generator / reference       : {gen / ref:6.2f}x")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,65 @@
+"""Environment settings. Every default is the paper's (see the reference facts); every number is
+a field, so a setup is a config, not code."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from scanrl.tsdf import TSDFConfig
+
+
+@dataclass
+class EnvConfig:
+    """Scan-RL environment settings. Angles in degrees, distances in scene units (1 unit = 1 cm)."""
+
+    action_space: str = field(default="discrete", metadata={"help": "discrete (6 actions) or continuous (d_az, d_el, d_dist)"})
+    azimuth_step_deg: float = field(default=45.0, metadata={"help": "discrete azimuth step (45 or 22.5)"})
+    elevation_levels_deg: tuple[float, ...] = field(default=(10.0, 45.0, 80.0), metadata={"help": "discrete elevation levels (multi-house: 10/45/80; single-house: 20/45/70)"})
+    distance_levels: tuple[float, ...] = field(default=(100.0, 125.0, 150.0), metadata={"help": "discrete distance levels (3 levels: 100/125/150, 2 levels: 100/125)"})
+    start_azimuth_deg: float = field(default=0.0, metadata={"help": "start azimuth"})
+    start_elevation_deg: float = field(default=45.0, metadata={"help": "start elevation"})
+    start_distance: float | None = field(default=None, metadata={"help": "start distance (default: the farthest level / max distance)"})
+    continuous_range: tuple[float, float, float] = field(default=(45.0, 35.0, 25.0), metadata={"help": "continuous action bounds +-(d_az deg, d_el deg, d_dist units)"})
+    elevation_range_deg: tuple[float, float] = field(default=(10.0, 80.0), metadata={"help": "continuous elevation clamp"})
+    min_distance: float = field(default=100.0, metadata={"help": "continuous: closest camera distance"})
+    max_distance: float = field(default=150.0, metadata={"help": "continuous: farthest camera distance (125 or 150)"})
+    image_size: int = field(default=84, metadata={"help": "observation side in pixels"})
+    frame_stack: int = field(default=6, metadata={"help": "frames in an observation: the current one and the previous 5"})
+    obs_supersample: int = field(default=1, metadata={"help": "rays per observation pixel side (anti-aliasing, as resizing a larger render)"})
+    depth_width: int = field(default=160, metadata={"help": "depth image width used for fusion (pixels)"})
+    depth_height: int = field(default=120, metadata={"help": "depth image height used for fusion (pixels)"})
+    tsdf: TSDFConfig = field(default_factory=TSDFConfig, metadata={"help": "reconstruction settings"})
+    coverage_threshold: float = field(default=2.8, metadata={"help": "GT point observed if surface within this distance (units)"})
+    terminal_coverage: float = field(default=0.96, metadata={"help": "episode ends with the bonus above this coverage (fraction)"})
+    k_c: float = field(default=1.0, metadata={"help": "reward per percentage point of new coverage"})
+    k_x: float = field(default=0.02, metadata={"help": "reward cost per unit of camera movement"})
+    step_penalty: float = field(default=2.0, metadata={"help": "reward cost per step"})
+    terminal_bonus: float = field(default=100.0, metadata={"help": "reward on reaching the terminal coverage"})
+    max_steps: int = field(default=100, metadata={"help": "truncation limit (100 training, 50 evaluation)"})
+    scene_radius: float = field(default=75.0, metadata={"help": "targets are scaled to fit a sphere of this radius (units)"})
+    ground: bool = field(default=True, metadata={"help": "render a grass ground in the observations (never fused)"})
+    seed: int = field(default=0, metadata={"help": "dataset seed of the houses"})
+    keep_frames: bool = field(default=False, metadata={"help": "keep every (depth, pose) of the episode (for the re-fusion reference)"})
+
+    def validate(self) -> None:
+        if self.action_space not in ("discrete", "continuous"):
+            raise ValueError(f"action_space must be 'discrete' or 'continuous', got {self.action_space!r}")
+        if sorted(self.elevation_levels_deg) != list(self.elevation_levels_deg) or not self.elevation_levels_deg:
+            raise ValueError(f"elevation_levels_deg must be increasing, got {self.elevation_levels_deg}")
+        if sorted(self.distance_levels) != list(self.distance_levels) or not self.distance_levels:
+            raise ValueError(f"distance_levels must be increasing, got {self.distance_levels}")
+        if min(self.distance_levels) <= self.scene_radius or self.min_distance <= self.scene_radius:
+            raise ValueError("camera distances must exceed scene_radius (the camera would enter the house)")
+        if not 0 < self.terminal_coverage <= 1:
+            raise ValueError(f"terminal_coverage is a fraction in (0, 1], got {self.terminal_coverage}")
+
+    def start_pose_distance(self) -> float:
+        if self.start_distance is not None:
+            return float(self.start_distance)
+        return float(max(self.distance_levels) if self.action_space == "discrete" else self.max_distance)
+
+
+def single_house_config(levels: int = 3, azimuth_step_deg: float = 45.0, **kw) -> EnvConfig:
+    """The paper's single-house setups: elevations 20/45/70, 2 or 3 distance levels."""
+    dist = (100.0, 125.0, 150.0) if levels == 3 else (100.0, 125.0)
+    return EnvConfig(elevation_levels_deg=(20.0, 45.0, 70.0), distance_levels=dist,
+                     azimuth_step_deg=azimuth_step_deg, **kw)

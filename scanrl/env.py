@@ -1,0 +1,183 @@
+"""The Scan-RL Gymnasium environment: a camera on an orbit around a house, grayscale image
+observations, TSDF fusion of depth and a reward for surface coverage.
+
+Reward (the paper's): if coverage exceeds the terminal coverage, ``terminal_bonus`` and the
+episode ends; otherwise ``k_c * dC - k_x * dX - step_penalty``, with dC the coverage gained in
+percentage points and dX the camera's Euclidean move in units. ``info`` carries every term.
+"""
+from __future__ import annotations
+
+from collections import OrderedDict
+from dataclasses import replace
+from typing import Any, Sequence
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from houses3k.render import Camera, look_at
+from scanrl.config import EnvConfig
+from scanrl.poses import Pose, continuous_step, discrete_step
+from scanrl.targets import Target, house_target
+from scanrl.tsdf import TSDF
+
+LUMA = np.array([0.299, 0.587, 0.114], dtype=np.float32)
+
+
+class ScanEnv(gym.Env):
+    """Next-best-view scanning of one target per episode.
+
+    ``house`` (an id), ``houses`` (a list of ids, one drawn per episode from the env's RNG) or
+    ``target`` (a :class:`scanrl.targets.Target`, e.g. the bunny); ``data_dir`` reads houses
+    from a generated dataset instead of building them in memory. ``config`` or keyword
+    overrides of :class:`EnvConfig` fields.
+
+    Observation: (frame_stack, image_size, image_size) uint8, channel 0 the current grayscale
+    frame, channel k the frame k steps earlier (the reset frame repeated at the start).
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
+
+    def __init__(self, house: str | None = None, houses: Sequence[str] | None = None,
+                 target: Target | None = None, data_dir: str | None = None,
+                 config: EnvConfig | None = None, render_mode: str | None = None, **overrides: Any):
+        super().__init__()
+        cfg = replace(config or EnvConfig(), **overrides)
+        cfg.validate()
+        self.cfg = cfg
+        if target is None and house is None and not houses:
+            house = "BAT6_SETA_HOUSE44"
+        self._fixed_target = target
+        self._house_ids = list(houses) if houses else ([house] if house else [])
+        for h in self._house_ids:
+            from houses3k.naming import parse_house_id
+
+            parse_house_id(h)   # an unknown house fails here, with the expected form
+        self._data_dir = data_dir
+        self._targets: OrderedDict[str, Target] = OrderedDict()
+        self.render_mode = render_mode
+        s = cfg.image_size
+        self.observation_space = spaces.Box(0, 255, shape=(cfg.frame_stack, s, s), dtype=np.uint8)
+        if cfg.action_space == "discrete":
+            self.action_space = spaces.Discrete(6)
+        else:
+            lim = np.asarray(cfg.continuous_range, dtype=np.float32)
+            self.action_space = spaces.Box(-lim, lim, dtype=np.float32)
+        self.obs_camera = Camera().resized(s, s)
+        self.depth_camera = Camera().resized(cfg.depth_width, cfg.depth_height)
+        self.grid = TSDF(cfg.tsdf)
+        self.target: Target | None = None
+        self._frames = np.zeros((cfg.frame_stack, s, s), dtype=np.uint8)
+        self._last_rgb: np.ndarray | None = None
+        self.pose = Pose(cfg.start_azimuth_deg, cfg.start_elevation_deg, cfg.start_pose_distance())
+        self.coverage = 0.0
+        self.steps = 0
+        self.path: list[Pose] = []
+        self.coverage_curve: list[float] = []
+        self.frames: list[tuple[np.ndarray, np.ndarray]] = []
+
+    # ------------------------------------------------------------------------------------
+    def _get_target(self, name: str) -> Target:
+        t = self._targets.get(name)
+        if t is None:
+            t = house_target(name, seed=self.cfg.seed, data_dir=self._data_dir, radius=self.cfg.scene_radius,
+                             tsdf=self.cfg.tsdf, threshold=self.cfg.coverage_threshold, ground=self.cfg.ground)
+            self._targets[name] = t
+            while len(self._targets) > 8:   # bounded memory when a split has hundreds of houses
+                self._targets.popitem(last=False)
+        return t
+
+    def camera_pose(self, pose: Pose | None = None) -> np.ndarray:
+        """(4, 4) camera-to-world matrix of ``pose`` (default: the current pose)."""
+        return look_at((pose or self.pose).position(), (0.0, 0.0, 0.0))
+
+    def _observe(self) -> tuple[np.ndarray, np.ndarray]:
+        """Render the current view: (grayscale image, depth of the target only)."""
+        assert self.target is not None
+        m = self.camera_pose()
+        scene = self.target.scene
+        obs = scene.render(m, self.obs_camera, supersample=self.cfg.obs_supersample, outputs=("rgb",))["rgb"][0]
+        dep = scene.render(m, self.depth_camera, outputs=("depth", "mask"))
+        depth = np.where(dep["mask"][0], dep["depth"][0], np.inf)   # the ground is never fused
+        self._last_rgb = obs
+        gray = (obs.astype(np.float32) @ LUMA + 0.5).astype(np.uint8)
+        return gray, depth
+
+    def _fuse(self, depth: np.ndarray) -> float:
+        c = self.depth_camera
+        if self.cfg.keep_frames:
+            self.frames.append((depth, self.camera_pose()))
+        self.grid.integrate(depth, self.camera_pose(), c.fx, c.fy, c.cx, c.cy)
+        return self.target.probe.coverage(self.grid)
+
+    # ------------------------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        options = options or {}
+        if self._fixed_target is not None:
+            self.target = self._fixed_target
+        else:
+            name = options.get("house")
+            if name is None:
+                name = self._house_ids[int(self.np_random.integers(len(self._house_ids)))]
+            self.target = self._get_target(name)
+        cfg = self.cfg
+        self.pose = Pose(cfg.start_azimuth_deg, cfg.start_elevation_deg, cfg.start_pose_distance())
+        self.grid.reset()
+        self.frames: list[tuple[np.ndarray, np.ndarray]] = []
+        gray, depth = self._observe()
+        self.coverage = self._fuse(depth)
+        self._frames[:] = gray
+        self.steps = 0
+        self.path = [self.pose]
+        self.coverage_curve = [self.coverage]
+        return self._frames.copy(), self._info(reward_terms=None, moved=0.0)
+
+    def step(self, action):
+        if self.target is None:
+            raise RuntimeError("call reset() before step()")
+        cfg = self.cfg
+        old = self.pose
+        if cfg.action_space == "discrete":
+            a = action.item() if isinstance(action, np.ndarray) and action.size == 1 else action
+            if isinstance(a, float) and (not np.isfinite(a) or a != int(a)):
+                raise ValueError(f"discrete action must be an integer 0..5, got {action!r}")
+            self.pose = discrete_step(old, int(a) if isinstance(a, (float, np.floating)) else a,
+                                      cfg.azimuth_step_deg, cfg.elevation_levels_deg, cfg.distance_levels)
+        else:
+            self.pose = continuous_step(old, action, cfg.continuous_range, cfg.elevation_range_deg,
+                                        (cfg.min_distance, cfg.max_distance))
+        moved = float(np.linalg.norm(self.pose.position() - old.position()))
+        gray, depth = self._observe()
+        before = self.coverage
+        self.coverage = self._fuse(depth)
+        self._frames[1:] = self._frames[:-1].copy()
+        self._frames[0] = gray
+        self.steps += 1
+        self.path.append(self.pose)
+        self.coverage_curve.append(self.coverage)
+        terminated = self.coverage > cfg.terminal_coverage
+        d_cov_pct = 100.0 * (self.coverage - before)
+        terms = {"coverage": cfg.k_c * d_cov_pct, "movement": -cfg.k_x * moved, "step": -cfg.step_penalty,
+                 "terminal": 0.0}
+        if terminated:
+            terms = {"coverage": 0.0, "movement": 0.0, "step": 0.0, "terminal": cfg.terminal_bonus}
+        reward = float(sum(terms.values()))
+        truncated = (not terminated) and self.steps >= cfg.max_steps
+        return self._frames.copy(), reward, terminated, truncated, self._info(terms, moved, d_cov_pct)
+
+    def _info(self, reward_terms, moved: float, d_cov_pct: float = 0.0) -> dict[str, Any]:
+        return {"coverage": self.coverage, "coverage_pct": 100.0 * self.coverage,
+                "delta_coverage_pct": d_cov_pct, "pose": self.pose.as_array(), "position": self.pose.position(),
+                "distance_moved": moved, "step": self.steps, "reward_terms": reward_terms,
+                "house": self.target.name if self.target else None,
+                "scale": self.target.scale if self.target else None}
+
+    def render(self):
+        if self.render_mode == "rgb_array":
+            return self._last_rgb
+        return None
+
+    def reconstruction_points(self) -> np.ndarray:
+        """(M, 3) surface points of the current reconstruction (scene units)."""
+        return self.grid.surface_points()

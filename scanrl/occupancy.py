@@ -1,0 +1,105 @@
+"""A probabilistic occupancy grid (log-odds, updated by casting each depth ray) and
+volumetric information gain of candidate views, after Isler et al. (2016): the
+"unobserved voxel" gain counts never-observed cells a view's rays would traverse before they
+hit a cell believed occupied."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+L_FREE, L_OCC, L_MIN, L_MAX = -0.4, 0.85, -2.0, 3.5
+
+
+@njit(cache=True, nogil=True)
+def _update(logodds, seen, depth, pose, fx, fy, cx, cy, lo, voxel, n, max_depth, stride):
+    H, W = depth.shape
+    ox, oy, oz = pose[0, 3], pose[1, 3], pose[2, 3]
+    for r in range(0, H, stride):
+        for c in range(0, W, stride):
+            dx = (c + 0.5 - cx) / fx
+            dy = (r + 0.5 - cy) / fy
+            L = math.sqrt(dx * dx + dy * dy + 1.0)
+            wx = (pose[0, 0] * dx + pose[0, 1] * dy + pose[0, 2]) / L
+            wy = (pose[1, 0] * dx + pose[1, 1] * dy + pose[1, 2]) / L
+            wz = (pose[2, 0] * dx + pose[2, 1] * dy + pose[2, 2]) / L
+            z = depth[r, c]
+            hit = z > 0.0 and z < np.inf and z * L <= max_depth
+            rng = z * L if hit else max_depth
+            t = 0.0
+            while t < rng - voxel:
+                ix = int(math.floor((ox + t * wx - lo) / voxel))
+                iy = int(math.floor((oy + t * wy - lo) / voxel))
+                iz = int(math.floor((oz + t * wz - lo) / voxel))
+                if 0 <= ix < n and 0 <= iy < n and 0 <= iz < n:
+                    f = (ix * n + iy) * n + iz
+                    logodds[f] = max(L_MIN, logodds[f] + L_FREE)
+                    seen[f] = 1
+                t += voxel * 0.5
+            if hit:
+                ix = int(math.floor((ox + rng * wx - lo) / voxel))
+                iy = int(math.floor((oy + rng * wy - lo) / voxel))
+                iz = int(math.floor((oz + rng * wz - lo) / voxel))
+                if 0 <= ix < n and 0 <= iy < n and 0 <= iz < n:
+                    f = (ix * n + iy) * n + iz
+                    logodds[f] = min(L_MAX, logodds[f] + L_OCC)
+                    seen[f] = 1
+
+
+@njit(cache=True, nogil=True)
+def _gain(logodds, seen, pose, fx, fy, cx, cy, W, H, lo, voxel, n, max_depth):
+    ox, oy, oz = pose[0, 3], pose[1, 3], pose[2, 3]
+    total = 0
+    for r in range(H):
+        for c in range(W):
+            dx = (c + 0.5 - cx) / fx
+            dy = (r + 0.5 - cy) / fy
+            L = math.sqrt(dx * dx + dy * dy + 1.0)
+            wx = (pose[0, 0] * dx + pose[0, 1] * dy + pose[0, 2]) / L
+            wy = (pose[1, 0] * dx + pose[1, 1] * dy + pose[1, 2]) / L
+            wz = (pose[2, 0] * dx + pose[2, 1] * dy + pose[2, 2]) / L
+            t = 0.0
+            last = -1
+            while t < max_depth:
+                ix = int(math.floor((ox + t * wx - lo) / voxel))
+                iy = int(math.floor((oy + t * wy - lo) / voxel))
+                iz = int(math.floor((oz + t * wz - lo) / voxel))
+                t += voxel * 0.5
+                if not (0 <= ix < n and 0 <= iy < n and 0 <= iz < n):
+                    continue
+                f = (ix * n + iy) * n + iz
+                if f == last:
+                    continue
+                last = f
+                if logodds[f] > 0.8:   # believed occupied: the ray stops
+                    break
+                if seen[f] == 0:
+                    total += 1
+    return total
+
+
+class OccupancyGrid:
+    """Log-odds occupancy over ``[lo, hi]^3`` at ``voxel`` units (coarser than the TSDF)."""
+
+    def __init__(self, lo: float = -100.0, hi: float = 100.0, voxel: float = 2.0, max_depth: float = 100.0):
+        self.lo, self.voxel, self.max_depth = float(lo), float(voxel), float(max_depth)
+        self.n = int(round((hi - lo) / voxel))
+        self.logodds = np.zeros(self.n ** 3, dtype=np.float32)
+        self.seen = np.zeros(self.n ** 3, dtype=np.uint8)
+        # the ground under the target is known solid: no view can see below it
+        z = self.lo + (np.arange(self.n) + 0.5) * self.voxel
+        below = (z < 0).reshape(1, 1, -1) & np.ones((self.n, self.n, 1), dtype=bool)
+        self.logodds[below.reshape(-1)] = L_MAX
+        self.seen[below.reshape(-1)] = 1
+
+    def update(self, depth: np.ndarray, pose: np.ndarray, fx, fy, cx, cy, stride: int = 2) -> None:
+        _update(self.logodds, self.seen, np.ascontiguousarray(depth, dtype=np.float32),
+                np.ascontiguousarray(pose, dtype=np.float64), float(fx), float(fy), float(cx), float(cy),
+                self.lo, self.voxel, self.n, self.max_depth, stride)
+
+    def unobserved_gain(self, pose: np.ndarray, camera, rays: tuple[int, int] = (32, 24)) -> int:
+        """Never-observed cells the rays of a coarse ``rays`` image from ``pose`` would cross."""
+        c = camera.resized(*rays)
+        return int(_gain(self.logodds, self.seen, np.ascontiguousarray(pose, dtype=np.float64),
+                         c.fx, c.fy, c.cx, c.cy, rays[0], rays[1], self.lo, self.voxel, self.n, self.max_depth))

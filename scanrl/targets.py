@@ -1,0 +1,108 @@
+"""Scan targets: a house (built in memory or read from a generated dataset) or any mesh, scaled
+into the paper's scene frame with its ground-truth points, ready to render and to score.
+
+Scene frame: the paper's units (1 unit = 1 Unreal cm). The target is scaled uniformly to fit in a
+sphere of ``radius`` units (default 75) around the origin with its base at z = 0, so a camera at
+100 units or more never enters it. ``scale`` is units per metre of the source mesh.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from houses3k.render import Scene
+from scanrl.coverage import CoverageProbe
+from scanrl.tsdf import TSDFConfig
+
+
+@dataclass
+class Target:
+    """``name``; ``vertices`` (V, 3) and ``gt_points`` (P, 3) in scene units; ``scale``."""
+
+    name: str
+    scene: Scene
+    vertices: np.ndarray
+    faces: np.ndarray
+    gt_points: np.ndarray
+    scale: float
+    probe: CoverageProbe
+
+    @property
+    def height(self) -> float:
+        return float(self.vertices[:, 2].max())
+
+
+def fit_scale(vertices_m: np.ndarray, radius: float) -> float:
+    """Units per metre that fit ``vertices_m`` (base at z = 0, footprint centred) in a sphere."""
+    return float(radius / np.linalg.norm(vertices_m, axis=1).max())
+
+
+def make_target(name: str, vertices_m: np.ndarray, faces: np.ndarray, gt_m: np.ndarray, uv=None, texture=None,
+                face_material=None, radius: float = 75.0, tsdf: TSDFConfig = TSDFConfig(),
+                threshold: float = 2.8, ground: bool = True, recentre: bool = False) -> Target:
+    v = np.asarray(vertices_m, dtype=np.float64)
+    gt = np.asarray(gt_m, dtype=np.float64)
+    if recentre:   # arbitrary meshes: footprint on the origin, base on the ground
+        lo, hi = v.min(0), v.max(0)
+        shift = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, lo[2]])
+        v, gt = v - shift, gt - shift
+    scale = fit_scale(v, radius)
+    vs, gts = v * scale, gt * scale
+    scene = Scene(vs, faces, uv, texture, face_material, ground_size=radius * 8 if ground else 0.0)
+    return Target(name=name, scene=scene, vertices=vs, faces=np.asarray(faces), gt_points=gts, scale=scale,
+                  probe=CoverageProbe(gts, tsdf, threshold))
+
+
+def house_target(house_id: str, seed: int = 0, data_dir: str | Path | None = None, **kw) -> Target:
+    """The target for a Houses3K house: from ``data_dir`` (a generated dataset) if given, else
+    built in memory by :func:`houses3k.build_house`. Raises ``ValueError`` naming a bad id and
+    ``FileNotFoundError`` naming a missing dataset path or file."""
+    from houses3k.naming import parse_house_id
+
+    hid = parse_house_id(house_id)
+    if data_dir is None:
+        from houses3k import build_house
+        from houses3k.groundtruth import ground_truth_points
+
+        house = build_house(hid, seed=seed)
+        g = house.geometry
+        pts, _ = ground_truth_points(g, seed)
+        return make_target(str(hid), g.vertices, g.faces, pts, house.uv, house.texture, g.face_material, **kw)
+    from houses3k.export.obj import read_obj
+    from houses3k.export.ply import read_ply
+
+    root = Path(data_dir)
+    if not root.is_dir():
+        raise FileNotFoundError(f"dataset path {root} does not exist (generate one with `houses3k generate --out {root}`)")
+    folder = root / hid.relative_dir()
+    obj = folder / f"{hid}.obj"
+    ply = folder / f"{hid}_gt.ply"
+    for p in (obj, ply):
+        if not p.exists():
+            raise FileNotFoundError(f"{p}: missing from the dataset (is {hid} generated?)")
+    verts, faces, uv, texture, mats = read_obj(obj)
+    pts, _ = read_ply(ply)
+    return make_target(str(hid), verts, faces, pts, uv, texture, mats, **kw)
+
+
+def mesh_target(path: str | Path, n_points: int = 10_000, seed: int = 0, **kw) -> Target:
+    """A target from any mesh file trimesh reads (e.g. the Stanford Bunny), untextured, with
+    ``n_points`` ground-truth points sampled uniformly by area."""
+    import trimesh
+
+    from houses3k.groundtruth import sample_surface
+    from houses3k.seeding import rng_for
+
+    mesh = trimesh.load(str(path), force="mesh", process=True)
+    v = np.asarray(mesh.vertices, dtype=np.float64)
+    lo, hi = v.min(0), v.max(0)
+    v = v - np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, lo[2]])
+    f = np.asarray(mesh.faces)
+    tri = v[f]
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    areas = 0.5 * np.linalg.norm(n, axis=1)
+    normals = n / np.maximum(2 * areas[:, None], 1e-30)
+    pts, _, _ = sample_surface(v, f, normals, areas, n_points, rng_for(seed, "mesh-gt", Path(path).name))
+    return make_target(Path(path).stem, v, f, pts, **kw)

@@ -1,0 +1,209 @@
+"""TSDF fusion (Curless and Levoy) of depth images into a dense voxel grid.
+
+Fusion is sparse: each depth pixel's ray is sampled at voxel spacing within the truncation band
+around its surface point, and only those voxels are updated. Their signed distances are the
+projective distances along the camera's z axis (depth minus the voxel's depth), clipped to the
+truncation and normalised to [-1, 1]. Within one frame, all samples that land in a voxel are
+averaged before the running weighted average is updated. So fusing frames one at a time
+(:meth:`TSDF.integrate`) gives the same grid as re-fusing every frame from scratch at every step
+(:func:`refuse_all`, the paper's way, kept as the reference for tests and ``perf/``).
+
+Units are scene units (the paper's: 1 unit = 1 cm); the grid spans ``[lo, hi]^3``.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numba import njit
+
+
+@dataclass
+class TSDFConfig:
+    """Reconstruction settings (defaults: the paper's)."""
+
+    voxel: float = field(default=1.0, metadata={"help": "voxel size (scene units)"})
+    lo: float = field(default=-100.0, metadata={"help": "grid lower bound on every axis (units)"})
+    hi: float = field(default=100.0, metadata={"help": "grid upper bound on every axis (units)"})
+    truncation_voxels: float = field(default=5.0, metadata={"help": "truncation distance in voxels"})
+    max_depth: float = field(default=100.0, metadata={"help": "depth readings farther than this are discarded (units)"})
+    surface_band: float = field(default=0.2, metadata={"help": "|tsdf| below this (normalised) with weight > 0 is surface"})
+
+    @property
+    def dims(self) -> int:
+        return int(round((self.hi - self.lo) / self.voxel))
+
+
+class TSDF:
+    """A dense TSDF grid: ``tsdf`` (n^3,) float32 in [-1, 1] and ``weight`` (n^3,) float32,
+    flattened in (x, y, z) C order; voxel centres at ``lo + (i + 0.5) * voxel``."""
+
+    def __init__(self, cfg: TSDFConfig = TSDFConfig()):
+        self.cfg = cfg
+        n = cfg.dims
+        self.n = n
+        self.tsdf = np.ones(n ** 3, dtype=np.float32)
+        self.weight = np.zeros(n ** 3, dtype=np.float32)
+        # per-frame scratch: sums and counts of the samples falling in each voxel
+        self._acc = np.zeros(n ** 3, dtype=np.float64)
+        self._cnt = np.zeros(n ** 3, dtype=np.int32)
+        self._touched = np.empty(0, dtype=np.int64)
+        self._old_t = np.empty(0, dtype=np.float32)
+        self._old_w = np.empty(0, dtype=np.float32)
+        self._undo_n = 0
+
+    def reset(self) -> None:
+        self.tsdf.fill(1.0)
+        self.weight.fill(0.0)
+
+    def integrate(self, depth: np.ndarray, pose: np.ndarray, fx: float, fy: float, cx: float, cy: float) -> int:
+        """Fuse one depth image (weight 1 per observed voxel); returns how many voxels changed.
+
+        ``depth`` (H, W) planar depth (``inf`` or 0 = no reading), ``pose`` (4, 4)
+        camera-to-world in OpenCV axes (x right, y down, z forward).
+        """
+        cfg = self.cfg
+        depth = np.ascontiguousarray(depth, dtype=np.float32)
+        K = int(np.ceil(cfg.truncation_voxels))
+        cap = depth.size * (2 * K + 1)
+        if self._touched.size < cap:
+            self._touched = np.empty(cap, dtype=np.int64)
+            self._old_t = np.empty(cap, dtype=np.float32)
+            self._old_w = np.empty(cap, dtype=np.float32)
+        n = int(_fuse(depth, np.ascontiguousarray(pose, dtype=np.float64), float(fx), float(fy),
+                      float(cx), float(cy), float(cfg.lo), float(cfg.voxel), self.n,
+                      float(cfg.truncation_voxels * cfg.voxel), float(cfg.max_depth), K,
+                      self.tsdf, self.weight, self._acc, self._cnt, self._touched, self._old_t, self._old_w))
+        self._undo_n = n
+        return n
+
+    def undo(self) -> None:
+        """Revert the last :meth:`integrate` (for one-step look-ahead planners)."""
+        n = self._undo_n
+        idx = self._touched[:n]
+        self.tsdf[idx] = self._old_t[:n]
+        self.weight[idx] = self._old_w[:n]
+        self._undo_n = 0
+
+    def surface_mask(self) -> np.ndarray:
+        """(n^3,) bool: voxels with weight > 0 and |tsdf| below the surface band."""
+        return (self.weight > 0) & (np.abs(self.tsdf) < self.cfg.surface_band)
+
+    def surface_points(self) -> np.ndarray:
+        """(M, 3) centres of the surface voxels (scene units): the reconstruction's point cloud."""
+        idx = np.nonzero(self.surface_mask())[0]
+        n = self.n
+        ijk = np.stack([idx // (n * n), (idx // n) % n, idx % n], axis=1)
+        return self.cfg.lo + (ijk + 0.5) * self.cfg.voxel
+
+    def voxel_index(self, points: np.ndarray) -> np.ndarray:
+        """Flat index of the voxel containing each point (-1 outside the grid)."""
+        ijk = np.floor((np.asarray(points) - self.cfg.lo) / self.cfg.voxel).astype(np.int64)
+        ok = ((ijk >= 0) & (ijk < self.n)).all(axis=1)
+        flat = (ijk[:, 0] * self.n + ijk[:, 1]) * self.n + ijk[:, 2]
+        return np.where(ok, flat, -1)
+
+
+@njit(cache=True, nogil=True)
+def _fuse(depth, pose, fx, fy, cx, cy, lo, voxel, n, trunc, max_depth, K, tsdf, weight, acc, cnt, touched,
+          old_t, old_w):
+    H, W = depth.shape
+    ox, oy, oz = pose[0, 3], pose[1, 3], pose[2, 3]
+    nt = 0
+    for r in range(H):
+        for c in range(W):
+            z = depth[r, c]
+            if not (z > 0.0 and z < np.inf):
+                continue
+            dx = (c + 0.5 - cx) / fx
+            dy = (r + 0.5 - cy) / fy
+            L = math.sqrt(dx * dx + dy * dy + 1.0)
+            if z * L > max_depth:   # the sensor range bounds the distance from the camera
+                continue
+            wx = pose[0, 0] * dx + pose[0, 1] * dy + pose[0, 2]
+            wy = pose[1, 0] * dx + pose[1, 1] * dy + pose[1, 2]
+            wz = pose[2, 0] * dx + pose[2, 1] * dy + pose[2, 2]
+            step = voxel / L
+            for k in range(-K, K + 1):
+                zs = z + k * step
+                if zs <= 0.0:
+                    continue
+                ix = int(math.floor((ox + zs * wx - lo) / voxel))
+                iy = int(math.floor((oy + zs * wy - lo) / voxel))
+                iz = int(math.floor((oz + zs * wz - lo) / voxel))
+                if ix < 0 or iy < 0 or iz < 0 or ix >= n or iy >= n or iz >= n:
+                    continue
+                # projective signed distance of the voxel centre along this ray
+                zc = ((lo + (ix + 0.5) * voxel - ox) * pose[0, 2] + (lo + (iy + 0.5) * voxel - oy) * pose[1, 2]
+                      + (lo + (iz + 0.5) * voxel - oz) * pose[2, 2])
+                d = (z - zc) * L
+                if d < -trunc:
+                    continue
+                f = (ix * n + iy) * n + iz
+                if cnt[f] == 0:
+                    touched[nt] = f
+                    nt += 1
+                acc[f] += min(1.0, d / trunc)
+                cnt[f] += 1
+    for i in range(nt):
+        f = touched[i]
+        s = acc[f] / cnt[f]
+        w = weight[f]
+        old_t[i] = tsdf[f]
+        old_w[i] = w
+        tsdf[f] = (tsdf[f] * w + s) / (w + 1.0)
+        weight[f] = w + 1.0
+        acc[f] = 0.0
+        cnt[f] = 0
+    return nt
+
+
+def dense_integrate(grid: "TSDF", depth: np.ndarray, pose: np.ndarray, fx: float, fy: float, cx: float,
+                    cy: float, chunk: int = 1 << 21) -> None:
+    """Classic voxel-projection fusion (every voxel centre projected into the image): an
+    independent implementation of the same reconstruction, for the reference and the tests."""
+    cfg = grid.cfg
+    n = grid.n
+    trunc = cfg.truncation_voxels * cfg.voxel
+    H, W = depth.shape
+    world_to_cam = np.linalg.inv(pose)
+    for start in range(0, n ** 3, chunk):
+        flat = np.arange(start, min(start + chunk, n ** 3))
+        ijk = np.stack([flat // (n * n), (flat // n) % n, flat % n], axis=1)
+        centres = cfg.lo + (ijk + 0.5) * cfg.voxel
+        cam = centres @ world_to_cam[:3, :3].T + world_to_cam[:3, 3]
+        zc = cam[:, 2]
+        ok = zc > 1e-6
+        u = np.full(len(flat), -1, dtype=np.int64)
+        v = np.full(len(flat), -1, dtype=np.int64)
+        u[ok] = np.floor(cam[ok, 0] / zc[ok] * fx + cx).astype(np.int64)
+        v[ok] = np.floor(cam[ok, 1] / zc[ok] * fy + cy).astype(np.int64)
+        ok &= (u >= 0) & (u < W) & (v >= 0) & (v < H)
+        z = np.full(len(flat), np.nan)
+        z[ok] = depth[v[ok], u[ok]]
+        ok &= np.isfinite(z) & (z > 0)
+        L = np.sqrt(((u + 0.5 - cx) / fx) ** 2 + ((v + 0.5 - cy) / fy) ** 2 + 1.0)
+        ok &= z * L <= cfg.max_depth
+        d = (z - zc) * L
+        ok &= (d >= -trunc) & (d <= trunc)
+        sel = flat[ok]
+        s = np.minimum(1.0, d[ok] / trunc).astype(np.float32)
+        w = grid.weight[sel]
+        grid.tsdf[sel] = (grid.tsdf[sel] * w + s) / (w + 1.0)
+        grid.weight[sel] = w + 1.0
+
+
+def refuse_all(frames: list[tuple[np.ndarray, np.ndarray]], cfg: TSDFConfig, intrinsics,
+               dense: bool = True) -> "TSDF":
+    """The paper's reconstruction: a fresh grid with every (depth, pose) frame fused again.
+    ``dense`` uses the voxel-projection fusion (:func:`dense_integrate`), else the ray kernel."""
+    grid = TSDF(cfg)
+    for depth, pose in frames:
+        if dense:
+            dense_integrate(grid, depth, pose, *intrinsics)
+        else:
+            grid.integrate(depth, pose, *intrinsics)
+    return grid
+
+

@@ -1,0 +1,39 @@
+import shutil
+from pathlib import Path
+
+import pytest
+
+from houses3k.generate import GenerateConfig, generate
+from houses3k.vocabulary import DEFAULT_MODULES_DIR, load_vocabulary
+
+
+@pytest.fixture(scope="session")
+def vocab():
+    return load_vocabulary()
+
+
+@pytest.fixture(scope="session")
+def small_dataset(tmp_path_factory):
+    """Two geometries (batches 1 and 6, house 44) in sets A and B, all formats."""
+    out = tmp_path_factory.mktemp("dataset")
+    manifest = generate(GenerateConfig(out=out, batches="1,6", sets="A-B", houses="44", workers=1,
+                                       progress=False))
+    return out, manifest
+
+
+@pytest.fixture()
+def modules_copy(tmp_path):
+    """A writable copy of assets/modules to break."""
+    dst = tmp_path / "modules"
+    shutil.copytree(DEFAULT_MODULES_DIR, dst)
+    return dst
+
+
+def pytest_configure(config):
+    config.addinivalue_line("markers", "slow: end-to-end tests that take more than a few seconds")
+
+
+def house_dir(root: Path, hid: str) -> Path:
+    from houses3k.naming import parse_house_id
+
+    return root / parse_house_id(hid).relative_dir()

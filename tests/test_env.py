@@ -1,0 +1,144 @@
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import scanrl  # noqa: F401  (registers the ids)
+from scanrl.baselines import circular_plan, run_episode
+from scanrl.config import EnvConfig, single_house_config
+from scanrl.coverage import coverage_kdtree
+from scanrl.env import ScanEnv
+from scanrl.tsdf import TSDFConfig, refuse_all
+
+HOUSE = "BAT1_SETA_HOUSE3"
+
+
+@pytest.fixture(scope="module")
+def env():
+    return ScanEnv(house=HOUSE, config=single_house_config(levels=3, keep_frames=True, max_steps=40))
+
+
+def test_check_env_passes_for_both_ids():
+    from gymnasium.utils.env_checker import check_env
+
+    for env_id in ("ScanRL-v0", "ScanRLContinuous-v0"):
+        e = gym.make(env_id, house=HOUSE)
+        check_env(e.unwrapped, skip_render_check=True)
+        obs, info = e.reset(seed=1)
+        assert obs.shape == (6, 84, 84) and obs.dtype == np.uint8
+        assert (obs == obs[0]).all()          # the reset frame is repeated
+        assert info["scale"] > 1
+
+
+def test_house_fits_the_scene_sphere(env):
+    env.reset(seed=0)
+    t = env.target
+    assert np.linalg.norm(t.vertices, axis=1).max() == pytest.approx(75.0, rel=1e-6)
+    assert t.vertices[:, 2].min() == pytest.approx(0.0, abs=1e-9)
+
+
+def test_reward_equals_the_formula_and_coverage_the_kdtree_definition(env):
+    obs, info = env.reset(seed=0)
+    prev = info["coverage"]
+    for a in circular_plan("circ2", env)[:14]:
+        obs, r, term, trunc, info = env.step(a)
+        if term:
+            assert r == 100.0 and info["coverage"] > 0.96
+            break
+        expected = 1.0 * 100 * (info["coverage"] - prev) - 0.02 * info["distance_moved"] - 2.0
+        assert r == pytest.approx(expected, abs=1e-9)
+        assert sum(info["reward_terms"].values()) == pytest.approx(r)
+        kd = coverage_kdtree(env.reconstruction_points(), env.target.gt_points, 2.8)
+        assert info["coverage"] == pytest.approx(kd, abs=1e-12)
+        prev = info["coverage"]
+    assert info["coverage"] > 0.5
+
+
+def test_incremental_fusion_matches_the_paper_refusion():
+    cfg = single_house_config(levels=3, keep_frames=True, tsdf=TSDFConfig(voxel=2.0), coverage_threshold=2.8)
+    e = ScanEnv(house=HOUSE, config=cfg)
+    e.reset(seed=0)
+    for a in circular_plan("circ3", e)[:10]:
+        e.step(a)
+    c = e.depth_camera
+    dense = refuse_all(e.frames, cfg.tsdf, (c.fx, c.fy, c.cx, c.cy), dense=True)
+    same_kernel = refuse_all(e.frames, cfg.tsdf, (c.fx, c.fy, c.cx, c.cy), dense=False)
+    assert np.array_equal(same_kernel.tsdf, e.grid.tsdf) and np.array_equal(same_kernel.weight, e.grid.weight)
+    cov_dense = e.target.probe.coverage(dense)
+    assert abs(cov_dense - e.coverage) < 0.01                # within one percentage point
+    a, b = dense.surface_mask(), e.grid.surface_mask()
+    assert (a & b).sum() / (a | b).sum() > 0.6
+
+
+def test_circular_paths_visit_the_reference_poses():
+    env = ScanEnv(house=HOUSE, config=single_house_config(levels=3, terminal_coverage=1.0))
+    r = run_episode(env, "circ1", max_steps=12)
+    p = [tuple(round(x, 6) for x in q) for q in r.path]
+    assert p[0] == (0.0, 45.0, 150.0)
+    assert p[1] == (0.0, 70.0, 150.0)        # up to the top ring
+    assert p[3] == (0.0, 70.0, 100.0)        # moved in to 100
+    assert p[4] == (45.0, 70.0, 100.0)       # circling
+    r = run_episode(env, "circ2", max_steps=12)
+    p = [tuple(round(x, 6) for x in q) for q in r.path]
+    assert p[2] == (0.0, 45.0, 100.0) and p[9] == (315.0, 45.0, 100.0) and p[10] == (315.0, 20.0, 100.0)
+    r = run_episode(env, "circ3", max_steps=4)
+    p = [tuple(round(x, 6) for x in q) for q in r.path]
+    assert p[1] == (0.0, 20.0, 150.0) and p[3] == (0.0, 20.0, 100.0)
+    assert len(circular_plan("circ27", env)) == 27
+
+
+def test_clamps_and_wraps(env):
+    env.reset(seed=0)
+    _, r, *_ , info = env.step(1)
+    assert info["pose"][0] == 315.0                      # wraps below 0
+    env.step(4)                                          # already at the farthest level
+    assert env.pose.distance == 150.0
+    env.step(2), env.step(2)
+    assert env.pose.elevation_deg == 70.0                # clamped at the top level
+    _, r, *_, info = env.step(2)
+    assert info["distance_moved"] == 0.0 and r == pytest.approx(100 * info["delta_coverage_pct"] / 100 - 2.0)
+
+
+def test_seeding_gives_identical_episodes():
+    houses = ["BAT1_SETA_HOUSE3", "BAT1_SETB_HOUSE3", "BAT2_SETA_HOUSE1"]
+    runs = []
+    for _ in range(2):
+        e = ScanEnv(houses=houses, config=EnvConfig(max_steps=6))
+        obs, info = e.reset(seed=7)
+        rng = np.random.Generator(np.random.PCG64(3))
+        trace = [info["house"], obs.copy()]
+        for _ in range(6):
+            obs, r, *_ = e.step(int(rng.integers(6)))
+            trace += [r, obs.copy()]
+        runs.append(trace)
+    assert runs[0][0] == runs[1][0]
+    for a, b in zip(runs[0][1:], runs[1][1:]):
+        assert np.array_equal(a, b)
+
+
+def test_bad_actions_and_unknown_houses_give_clear_errors(tmp_path):
+    e = ScanEnv(house=HOUSE, action_space="continuous")
+    e.reset(seed=0)
+    with pytest.raises(ValueError, match="NaN"):
+        e.step(np.array([np.nan, 0, 0], dtype=np.float32))
+    with pytest.raises(ValueError, match="out of range"):
+        e.step(np.array([90, 0, 0], dtype=np.float32))
+    d = ScanEnv(house=HOUSE)
+    d.reset(seed=0)
+    with pytest.raises(ValueError, match="integer 0..5"):
+        d.step(7)
+    with pytest.raises(ValueError, match="not a house id"):
+        ScanEnv(house="BAT6_HOUSE44")
+    with pytest.raises(FileNotFoundError, match="does not exist"):
+        ScanEnv(house=HOUSE, data_dir=str(tmp_path / "nope")).reset(seed=0)
+
+
+def test_a_generated_dataset_scans_like_the_in_memory_house(small_dataset):
+    root, _ = small_dataset
+    a = ScanEnv(house="BAT6_SETA_HOUSE44", data_dir=str(root), config=EnvConfig(max_steps=5))
+    b = ScanEnv(house="BAT6_SETA_HOUSE44", config=EnvConfig(max_steps=5))
+    for e in (a, b):
+        e.reset(seed=0)
+        for act in (5, 5, 0, 0):
+            e.step(act)
+    assert a.coverage == pytest.approx(b.coverage, abs=0.005)
+    assert a.coverage > 0.2

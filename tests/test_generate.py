@@ -1,0 +1,99 @@
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from houses3k.cli import main
+from houses3k.generate import GenerateConfig, generate
+from tests.conftest import house_dir
+
+
+def _tree_hashes(root):
+    import hashlib
+
+    return {p.relative_to(root).as_posix(): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(root.rglob("*")) if p.is_file()}
+
+
+@pytest.mark.slow
+def test_same_files_whatever_the_order_and_worker_count(tmp_path, small_dataset):
+    ref_root, ref_manifest = small_dataset
+    out = tmp_path / "b"
+    # another order: set B first, then batch 6 alone, then everything, with two workers
+    generate(GenerateConfig(out=out, batches="6,1", sets="B", houses="44", workers=1, progress=False))
+    generate(GenerateConfig(out=out, batches="6", sets="A", houses="44", workers=1, progress=False))
+    manifest = generate(GenerateConfig(out=out, batches="1,6", sets="A-B", houses="44", workers=2,
+                                       progress=False))
+    assert manifest == ref_manifest
+    assert _tree_hashes(out) == _tree_hashes(ref_root)
+
+
+def test_rerun_skips_complete_houses_and_redoes_a_half_written_one(tmp_path):
+    out = tmp_path / "ds"
+    cfg = GenerateConfig(out=out, batches="2", sets="A-B", houses="3", workers=1, progress=False)
+    first = generate(cfg)
+    a, b = house_dir(out, "BAT2_SETA_HOUSE3"), house_dir(out, "BAT2_SETB_HOUSE3")
+    mtime_a = (a / "meta.json").stat().st_mtime_ns
+    obj_b = b / "BAT2_SETB_HOUSE3.obj"
+    obj_b.write_bytes(obj_b.read_bytes()[: obj_b.stat().st_size // 2])   # half-written file
+    (b / ".BAT2_SETB_HOUSE3.tmp-123.png").write_bytes(b"junk")           # leftover of a crash
+    again = generate(cfg)
+    assert (a / "meta.json").stat().st_mtime_ns == mtime_a                # untouched
+    assert again == first                                                  # redone, identical
+    assert not list(b.glob("*.tmp-*"))
+
+
+@pytest.mark.slow
+def test_a_killed_run_resumes_to_the_same_dataset(tmp_path, small_dataset):
+    ref_root, ref_manifest = small_dataset
+    out = tmp_path / "killed"
+    cmd = [sys.executable, "-m", "houses3k.cli", "generate", "--out", str(out), "--batches", "1,6",
+           "--sets", "A-B", "--houses", "44", "--workers", "1", "--no-progress"]
+    proc = subprocess.Popen(cmd, start_new_session=True)
+    deadline = time.time() + 120
+    while time.time() < deadline and not list(out.glob("BATCH_*/Set_*/*/meta.json")):
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)   # no chance to clean up: the harshest interruption
+    proc.wait()
+    done = list(out.glob("BATCH_*/Set_*/*/meta.json"))
+    assert 1 <= len(done) < 4
+    assert not (out / "manifest.json").exists()
+    manifest = generate(GenerateConfig(out=out, batches="1,6", sets="A-B", houses="44", workers=1,
+                                       progress=False))
+    assert manifest == ref_manifest
+    assert _tree_hashes(out) == _tree_hashes(ref_root)
+
+
+@pytest.mark.parametrize("args,message", [
+    (["--batches", "0-3"], "batches: '0-3' is outside 1-12"),
+    (["--sets", "A-G"], "sets: 'A-G' is outside A-E"),
+    (["--houses", "51"], "houses: '51' is outside 1-50"),
+    (["--formats", "obj,fbx"], "formats: unknown fbx"),
+    (["--workers", "-2"], "workers: must be 0"),
+])
+def test_bad_cli_arguments_give_clear_errors(tmp_path, capsys, args, message):
+    rc = main(["generate", "--out", str(tmp_path / "x"), "--no-progress", *args])
+    assert rc == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()
+
+
+def test_broken_module_file_stops_the_cli_before_any_work(modules_copy, tmp_path, capsys, monkeypatch):
+    (modules_copy / "walls.toml").write_text("[plain]\nstorey_height_m = 'tall'\n")
+    monkeypatch.setenv("HOUSES3K_MODULES", str(modules_copy))
+    rc = main(["generate", "--out", str(tmp_path / "x"), "--no-progress", "--houses", "1", "--batches", "1"])
+    err = capsys.readouterr().err
+    assert rc == 2 and "walls.toml: [plain].storey_height_m" in err
+
+
+def test_show_writes_a_picture(tmp_path):
+    from PIL import Image
+
+    out = tmp_path / "h.png"
+    assert main(["show", "BAT1_SETA_HOUSE2", "--out", str(out), "--width", "160", "--height", "120"]) == 0
+    img = Image.open(out)
+    assert img.size == (160, 120)
+    assert len(set(img.convert("RGB").getdata())) > 200   # a textured house, not a blank
