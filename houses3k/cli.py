@@ -49,6 +49,21 @@ def _cmd_gallery(ns: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_qc(ns: argparse.Namespace) -> int:
+    from houses3k.naming import parse_int_range, parse_set_range
+    from houses3k.qc import QCConfig, run_qc
+
+    if not Path(ns.out).is_dir():
+        raise FileNotFoundError(f"dataset path {ns.out} does not exist (run `houses3k generate --out {ns.out}` first)")
+    cfg = dataclass_from_args(QCConfig, ns)
+    report = run_qc(Path(ns.out), cfg, seed=ns.seed, batches=parse_int_range(ns.batches, 1, 12, "batches"),
+                    sets=parse_set_range(ns.sets), max_tries=ns.max_tries, workers=ns.workers,
+                    progress=ns.progress)
+    print(f"texture QC: {report['passed']} / {report['total']} houses pass; "
+          f"{len(report['redesigned'])} sets redesigned; report: {Path(ns.out) / 'qc' / 'report.md'}")
+    return 0
+
+
 def _cmd_modules(ns: argparse.Namespace) -> int:
     from houses3k.vocabulary import load_vocabulary
 
@@ -84,6 +99,19 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--house", type=int, default=None, help="geometry number shown (default 44)")
     c.add_argument("--seed", type=int, default=0)
     c.set_defaults(func=_cmd_gallery)
+
+    from houses3k.qc import QCConfig
+
+    q = sub.add_parser("qc", help="texture QC: 108 circular views of 2 houses a set through pycolmap SfM")
+    q.add_argument("--out", type=Path, required=True, help="the dataset directory (written by generate)")
+    q.add_argument("--batches", default="1-12")
+    q.add_argument("--sets", default="A-E")
+    q.add_argument("--seed", type=int, default=0, help="dataset seed (default: 0)")
+    q.add_argument("--max-tries", type=int, default=3, help="checks per set, redesigns included (default: 3)")
+    q.add_argument("--workers", type=int, default=0, help="processes (0 = all cores)")
+    q.add_argument("--progress", action=argparse.BooleanOptionalAction, default=True)
+    add_dataclass_args(q, QCConfig)
+    q.set_defaults(func=_cmd_qc)
 
     m = sub.add_parser("modules", help="validate the module files and summarise them")
     m.add_argument("--dir", type=Path, default=None, help="module directory (default: assets/modules)")

@@ -23,6 +23,12 @@ def add_dataclass_args(parser: argparse.ArgumentParser, cls: type, skip: tuple[s
         if typ is bool:
             parser.add_argument(flag, dest=f.name, action=argparse.BooleanOptionalAction, default=default,
                                 help=help_)
+        elif typing.get_origin(typ) is tuple:
+            item = typing.get_args(typ)[0]
+            parser.add_argument(flag, dest=f.name, type=item, nargs="+", default=default,
+                                help=f"{help_} (default: {' '.join(map(str, default))})")
+        elif not isinstance(typ, type) or typ not in (int, float, str, Path):
+            continue   # nested configs and optional values are not flags
         else:
             conv = Path if typ is Path else typ
             parser.add_argument(flag, dest=f.name, type=conv, default=default,
@@ -30,6 +36,7 @@ def add_dataclass_args(parser: argparse.ArgumentParser, cls: type, skip: tuple[s
 
 
 def dataclass_from_args(cls: type[T], ns: argparse.Namespace, **extra: Any) -> T:
-    kw = {f.name: getattr(ns, f.name) for f in dataclasses.fields(cls) if hasattr(ns, f.name)}
+    kw = {f.name: (tuple(v) if isinstance(v, list) else v)
+          for f in dataclasses.fields(cls) if hasattr(ns, f.name) for v in [getattr(ns, f.name)]}
     kw.update(extra)
     return cls(**kw)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from functools import lru_cache
 
 import numpy as np
 
@@ -130,17 +131,15 @@ class Scene:
     def rays(self, poses: np.ndarray, camera: Camera, supersample: int = 1) -> np.ndarray:
         """(N, H*s, W*s, 6) float32 rays whose t is the planar depth (direction z = 1 in the
         camera frame)."""
-        s = supersample
-        W, H = camera.width * s, camera.height * s
-        u = (np.arange(W, dtype=np.float64) + 0.5) / s
-        v = (np.arange(H, dtype=np.float64) + 0.5) / s
-        dx = (u - camera.cx) / camera.fx
-        dy = (v - camera.cy) / camera.fy
-        d_cam = np.stack(np.broadcast_arrays(dx[None, :], dy[:, None], np.ones((H, W))), axis=-1)
+        d_cam = _camera_directions(camera, supersample)            # (H, W, 3)
+        H, W = d_cam.shape[:2]
         poses = np.asarray(poses, dtype=np.float64).reshape(-1, 4, 4)
-        d_world = np.einsum("nij,hwj->nhwi", poses[:, :3, :3], d_cam)
-        o_world = np.broadcast_to(poses[:, None, None, :3, 3], d_world.shape)
-        return np.concatenate([o_world, d_world], axis=-1).astype(np.float32)
+        flat = d_cam.reshape(-1, 3)
+        out = np.empty((len(poses), H * W, 6), dtype=np.float32)
+        for i, m in enumerate(poses):   # one small GEMM per pose beats a batched 3x3 per ray
+            out[i, :, :3] = m[:3, 3]
+            np.matmul(flat, m[:3, :3].T.astype(np.float32), out=out[i, :, 3:])
+        return out.reshape(len(poses), H, W, 6)
 
     def cast(self, rays: np.ndarray, nthreads: int = 0) -> dict[str, np.ndarray]:
         """Raw hits: t (planar depth), geometry id, primitive id, barycentric uv."""
@@ -157,9 +156,25 @@ class Scene:
         ground (``inf`` on a miss); ``normals`` (N, H, W, 3); ``material`` (N, H, W) int32;
         ``mask`` (N, H, W) bool, true on the house.
         """
+        return self.render_multi(poses, [(camera, outputs, supersample)], nthreads)[0]
+
+    def render_multi(self, poses: np.ndarray, specs: list[tuple[Camera, tuple[str, ...], int]],
+                     nthreads: int = 0) -> list[dict[str, np.ndarray]]:
+        """Several cameras (``specs`` of (camera, outputs, supersample)) at every pose, all rays
+        in one Embree launch; one output dict per spec, as :meth:`render` returns."""
         poses = np.asarray(poses, dtype=np.float64).reshape(-1, 4, 4)
-        rays = self.rays(poses, camera, supersample)
-        hit = self.cast(rays, nthreads)
+        all_rays = [self.rays(poses, cam, ss) for cam, _, ss in specs]
+        hit = self.cast(np.concatenate([r.reshape(-1, 6) for r in all_rays]), nthreads)
+        out, off = [], 0
+        for (cam, outputs, ss), rays in zip(specs, all_rays):
+            n = rays.shape[0] * rays.shape[1] * rays.shape[2]
+            part = {k: v[off:off + n].reshape(rays.shape[:3] + v.shape[1:]) for k, v in hit.items()}
+            off += n
+            out.append(self._shade(rays, part, outputs, ss))
+        return out
+
+    def _shade(self, rays: np.ndarray, hit: dict[str, np.ndarray], outputs: tuple[str, ...],
+               supersample: int) -> dict[str, np.ndarray]:
         gid, prim, bary, t = hit["geometry_ids"], hit["primitive_ids"], hit["primitive_uvs"], hit["t_hit"]
         on_house = gid == self._house_id
         on_ground = (gid == self._ground_id) if self._ground_id is not None else np.zeros_like(on_house)
@@ -206,6 +221,20 @@ class Scene:
         if "mask" in outputs:
             out["mask"] = on_house[:, ::s, ::s] if s > 1 else on_house
         return out
+
+
+@lru_cache(maxsize=32)
+def _camera_directions(camera: Camera, supersample: int) -> np.ndarray:
+    """(H*s, W*s, 3) float32 camera-frame directions with z = 1, read-only."""
+    s = supersample
+    W, H = camera.width * s, camera.height * s
+    u = (np.arange(W, dtype=np.float64) + 0.5) / s
+    v = (np.arange(H, dtype=np.float64) + 0.5) / s
+    dx = (u - camera.cx) / camera.fx
+    dy = (v - camera.cy) / camera.fy
+    d = np.stack(np.broadcast_arrays(dx[None, :], dy[:, None], np.ones((H, W))), axis=-1).astype(np.float32)
+    d.setflags(write=False)
+    return d
 
 
 def _bilinear(tex: np.ndarray, uv: np.ndarray) -> np.ndarray:

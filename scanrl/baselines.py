@@ -105,7 +105,7 @@ def oracle_action(env: ScanEnv) -> int:
         dep = env.target.scene.render(m, c, outputs=("depth", "mask"))
         depth = np.where(dep["mask"][0], dep["depth"][0], np.inf)
         env.grid.integrate(depth, m, c.fx, c.fy, c.cx, c.cy)
-        cov = env.target.probe.coverage(env.grid)
+        cov = env.grid.tracked_coverage
         env.grid.undo()
         r = cfg.k_c * 100 * (cov - env.coverage) - cfg.k_x * float(np.linalg.norm(nxt.position() - here.position()))
         if r > best_r:
@@ -145,7 +145,7 @@ class InfoGainPlanner:
             if nxt == here:
                 scores.append(-np.inf)
                 continue
-            gain = self.grid.unobserved_gain(env.camera_pose(nxt), env.depth_camera)
+            gain = self.grid.unobserved_gain(env.camera_pose(nxt), env.depth_camera, bound=env.cfg.scene_radius)
             scores.append(gain - self.travel_cost * float(np.linalg.norm(nxt.position() - here.position())))
         return int(np.argmax(scores))
 

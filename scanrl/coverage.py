@@ -40,6 +40,17 @@ class CoverageProbe:
         self.owner = np.concatenate(owner).astype(np.int64)
         self.n_points = len(gt_points)
 
+    def voxel_table(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The probe inverted, for incremental tracking: (sorted unique voxels (U,), row
+        offsets (U+1,), owning GT point of each entry): voxel ``voxels[i]`` is within reach of
+        points ``owners[offsets[i]:offsets[i+1]]``."""
+        order = np.argsort(self.index, kind="stable")
+        vox = self.index[order]
+        owners = self.owner[order]
+        uniq, starts = np.unique(vox, return_index=True)
+        offsets = np.append(starts, len(vox)).astype(np.int64)
+        return uniq, offsets, owners
+
     def observed(self, surface: np.ndarray) -> np.ndarray:
         """(P,) bool: points with a surface voxel (``surface`` (n^3,) bool) within reach."""
         hit = surface[self.index]

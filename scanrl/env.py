@@ -29,7 +29,8 @@ class ScanEnv(gym.Env):
 
     ``house`` (an id), ``houses`` (a list of ids, one drawn per episode from the env's RNG) or
     ``target`` (a :class:`scanrl.targets.Target`, e.g. the bunny); ``data_dir`` reads houses
-    from a generated dataset instead of building them in memory. ``config`` or keyword
+    from a generated dataset instead of building them in memory; ``target_cache`` a dict of
+    built targets to share with other envs. ``config`` or keyword
     overrides of :class:`EnvConfig` fields.
 
     Observation: (frame_stack, image_size, image_size) uint8, channel 0 the current grayscale
@@ -40,7 +41,8 @@ class ScanEnv(gym.Env):
 
     def __init__(self, house: str | None = None, houses: Sequence[str] | None = None,
                  target: Target | None = None, data_dir: str | None = None,
-                 config: EnvConfig | None = None, render_mode: str | None = None, **overrides: Any):
+                 config: EnvConfig | None = None, render_mode: str | None = None,
+                 target_cache: OrderedDict | None = None, **overrides: Any):
         super().__init__()
         cfg = replace(config or EnvConfig(), **overrides)
         cfg.validate()
@@ -54,7 +56,8 @@ class ScanEnv(gym.Env):
 
             parse_house_id(h)   # an unknown house fails here, with the expected form
         self._data_dir = data_dir
-        self._targets: OrderedDict[str, Target] = OrderedDict()
+        # shared by the envs of a vector env, so envs scanning one house render it in one call
+        self._targets: OrderedDict[str, Target] = OrderedDict() if target_cache is None else target_cache
         self.render_mode = render_mode
         s = cfg.image_size
         self.observation_space = spaces.Box(0, 255, shape=(cfg.frame_stack, s, s), dtype=np.uint8)
@@ -67,6 +70,7 @@ class ScanEnv(gym.Env):
         self.depth_camera = Camera().resized(cfg.depth_width, cfg.depth_height)
         self.grid = TSDF(cfg.tsdf)
         self.target: Target | None = None
+        self._tracking: Target | None = None
         self._frames = np.zeros((cfg.frame_stack, s, s), dtype=np.uint8)
         self._last_rgb: np.ndarray | None = None
         self.pose = Pose(cfg.start_azimuth_deg, cfg.start_elevation_deg, cfg.start_pose_distance())
@@ -96,19 +100,19 @@ class ScanEnv(gym.Env):
         assert self.target is not None
         m = self.camera_pose()
         scene = self.target.scene
-        obs = scene.render(m, self.obs_camera, supersample=self.cfg.obs_supersample, outputs=("rgb",))["rgb"][0]
-        dep = scene.render(m, self.depth_camera, outputs=("depth", "mask"))
-        depth = np.where(dep["mask"][0], dep["depth"][0], np.inf)   # the ground is never fused
-        self._last_rgb = obs
-        gray = (obs.astype(np.float32) @ LUMA + 0.5).astype(np.uint8)
-        return gray, depth
+        obs, dep = scene.render_multi(m, self.view_specs())
+        return self.gray_and_depth(obs["rgb"][0], dep["depth"][0], dep["mask"][0])
+
+    def view_specs(self):
+        """What one step renders: the observation and the depth image for fusion."""
+        return [(self.obs_camera, ("rgb",), self.cfg.obs_supersample), (self.depth_camera, ("depth", "mask"), 1)]
 
     def _fuse(self, depth: np.ndarray) -> float:
         c = self.depth_camera
         if self.cfg.keep_frames:
             self.frames.append((depth, self.camera_pose()))
         self.grid.integrate(depth, self.camera_pose(), c.fx, c.fy, c.cx, c.cy)
-        return self.target.probe.coverage(self.grid)
+        return self.grid.tracked_coverage
 
     # ------------------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -124,6 +128,9 @@ class ScanEnv(gym.Env):
         cfg = self.cfg
         self.pose = Pose(cfg.start_azimuth_deg, cfg.start_elevation_deg, cfg.start_pose_distance())
         self.grid.reset()
+        if self._tracking is not self.target:
+            self.grid.track(self.target.probe)
+            self._tracking = self.target
         self.frames: list[tuple[np.ndarray, np.ndarray]] = []
         gray, depth = self._observe()
         self.coverage = self._fuse(depth)
@@ -134,21 +141,32 @@ class ScanEnv(gym.Env):
         return self._frames.copy(), self._info(reward_terms=None, moved=0.0)
 
     def step(self, action):
+        moved = self._advance(action)
+        gray, depth = self._observe()
+        return self._finish(gray, depth, moved)
+
+    def _advance(self, action) -> float:
+        """Move the camera by ``action``; returns the distance moved (units)."""
         if self.target is None:
             raise RuntimeError("call reset() before step()")
         cfg = self.cfg
         old = self.pose
         if cfg.action_space == "discrete":
             a = action.item() if isinstance(action, np.ndarray) and action.size == 1 else action
-            if isinstance(a, float) and (not np.isfinite(a) or a != int(a)):
-                raise ValueError(f"discrete action must be an integer 0..5, got {action!r}")
-            self.pose = discrete_step(old, int(a) if isinstance(a, (float, np.floating)) else a,
-                                      cfg.azimuth_step_deg, cfg.elevation_levels_deg, cfg.distance_levels)
+            if isinstance(a, (float, np.floating)):
+                if not np.isfinite(a) or a != int(a):
+                    raise ValueError(f"discrete action must be an integer 0..5, got {action!r}")
+                a = int(a)
+            self.pose = discrete_step(old, a, cfg.azimuth_step_deg, cfg.elevation_levels_deg, cfg.distance_levels)
         else:
             self.pose = continuous_step(old, action, cfg.continuous_range, cfg.elevation_range_deg,
                                         (cfg.min_distance, cfg.max_distance))
-        moved = float(np.linalg.norm(self.pose.position() - old.position()))
-        gray, depth = self._observe()
+        return float(np.linalg.norm(self.pose.position() - old.position()))
+
+    def _finish(self, gray: np.ndarray, depth: np.ndarray, moved: float):
+        """Fuse the new view, score it, and return the step's (obs, reward, terminated,
+        truncated, info)."""
+        cfg = self.cfg
         before = self.coverage
         self.coverage = self._fuse(depth)
         self._frames[1:] = self._frames[:-1].copy()
@@ -165,6 +183,11 @@ class ScanEnv(gym.Env):
         reward = float(sum(terms.values()))
         truncated = (not terminated) and self.steps >= cfg.max_steps
         return self._frames.copy(), reward, terminated, truncated, self._info(terms, moved, d_cov_pct)
+
+    def gray_and_depth(self, rgb: np.ndarray, depth: np.ndarray, mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Observation frame and fusable depth from raw renders (the ground is never fused)."""
+        self._last_rgb = rgb
+        return (rgb.astype(np.float32) @ LUMA + 0.5).astype(np.uint8), np.where(mask, depth, np.inf)
 
     def _info(self, reward_terms, moved: float, d_cov_pct: float = 0.0) -> dict[str, Any]:
         return {"coverage": self.coverage, "coverage_pct": 100.0 * self.coverage,

@@ -48,7 +48,7 @@ def _update(logodds, seen, depth, pose, fx, fy, cx, cy, lo, voxel, n, max_depth,
 
 
 @njit(cache=True, nogil=True)
-def _gain(logodds, seen, pose, fx, fy, cx, cy, W, H, lo, voxel, n, max_depth):
+def _gain(logodds, seen, pose, fx, fy, cx, cy, W, H, lo, voxel, n, max_depth, bound):
     ox, oy, oz = pose[0, 3], pose[1, 3], pose[2, 3]
     total = 0
     for r in range(H):
@@ -75,7 +75,12 @@ def _gain(logodds, seen, pose, fx, fy, cx, cy, W, H, lo, voxel, n, max_depth):
                 if logodds[f] > 0.8:   # believed occupied: the ray stops
                     break
                 if seen[f] == 0:
-                    total += 1
+                    # only unknown space where the target can be: its bounding sphere above ground
+                    x = lo + (ix + 0.5) * voxel
+                    y = lo + (iy + 0.5) * voxel
+                    z = lo + (iz + 0.5) * voxel
+                    if z >= 0.0 and x * x + y * y + z * z <= bound * bound:
+                        total += 1
     return total
 
 
@@ -98,8 +103,11 @@ class OccupancyGrid:
                 np.ascontiguousarray(pose, dtype=np.float64), float(fx), float(fy), float(cx), float(cy),
                 self.lo, self.voxel, self.n, self.max_depth, stride)
 
-    def unobserved_gain(self, pose: np.ndarray, camera, rays: tuple[int, int] = (32, 24)) -> int:
-        """Never-observed cells the rays of a coarse ``rays`` image from ``pose`` would cross."""
+    def unobserved_gain(self, pose: np.ndarray, camera, rays: tuple[int, int] = (32, 24),
+                        bound: float = 75.0) -> int:
+        """Never-observed cells within ``bound`` units of the origin (and above ground) that the
+        rays of a coarse ``rays`` image from ``pose`` would cross before an occupied cell."""
         c = camera.resized(*rays)
         return int(_gain(self.logodds, self.seen, np.ascontiguousarray(pose, dtype=np.float64),
-                         c.fx, c.fy, c.cx, c.cy, rays[0], rays[1], self.lo, self.voxel, self.n, self.max_depth))
+                         c.fx, c.fy, c.cx, c.cy, rays[0], rays[1], self.lo, self.voxel, self.n, self.max_depth,
+                         float(bound)))

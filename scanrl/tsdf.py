@@ -52,10 +52,41 @@ class TSDF:
         self._old_t = np.empty(0, dtype=np.float32)
         self._old_w = np.empty(0, dtype=np.float32)
         self._undo_n = 0
+        # coverage tracking (see track()): voxel -> row of the probe table, per-point counts
+        self._slot = np.full(0, -1, dtype=np.int32)
+        self._offsets = np.zeros(1, dtype=np.int64)
+        self._owners = np.zeros(0, dtype=np.int64)
+        self._counts = np.zeros(0, dtype=np.int32)
+        self._covered = np.zeros(1, dtype=np.int64)
+        self._tracked: np.ndarray | None = None
 
     def reset(self) -> None:
         self.tsdf.fill(1.0)
         self.weight.fill(0.0)
+        self._counts[:] = 0
+        self._covered[0] = 0
+
+    def track(self, probe) -> None:
+        """Keep coverage of ``probe`` (a :class:`scanrl.coverage.CoverageProbe`) up to date
+        while fusing: each changed voxel adjusts the surface-voxel count of the ground-truth
+        points within its reach, so coverage costs what fusion touched, not the whole grid.
+        Call on an empty grid (after :meth:`reset`)."""
+        if self._slot.size != self.n ** 3:
+            self._slot = np.full(self.n ** 3, -1, dtype=np.int32)
+        if self._tracked is not None:
+            self._slot[self._tracked] = -1
+        vox, offsets, owners = probe.voxel_table()
+        self._slot[vox] = np.arange(len(vox), dtype=np.int32)
+        self._tracked = vox
+        self._offsets, self._owners = offsets, owners
+        self._counts = np.zeros(probe.n_points, dtype=np.int32)
+        self._covered = np.zeros(1, dtype=np.int64)
+        self._n_points = probe.n_points
+
+    @property
+    def tracked_coverage(self) -> float:
+        """Coverage of the tracked probe, in [0, 1] (see :meth:`track`)."""
+        return float(self._covered[0]) / max(1, self._counts.size)
 
     def integrate(self, depth: np.ndarray, pose: np.ndarray, fx: float, fy: float, cx: float, cy: float) -> int:
         """Fuse one depth image (weight 1 per observed voxel); returns how many voxels changed.
@@ -74,16 +105,16 @@ class TSDF:
         n = int(_fuse(depth, np.ascontiguousarray(pose, dtype=np.float64), float(fx), float(fy),
                       float(cx), float(cy), float(cfg.lo), float(cfg.voxel), self.n,
                       float(cfg.truncation_voxels * cfg.voxel), float(cfg.max_depth), K,
-                      self.tsdf, self.weight, self._acc, self._cnt, self._touched, self._old_t, self._old_w))
+                      self.tsdf, self.weight, self._acc, self._cnt, self._touched, self._old_t, self._old_w,
+                      self._slot, self._offsets, self._owners, self._counts, self._covered,
+                      float(cfg.surface_band)))
         self._undo_n = n
         return n
 
     def undo(self) -> None:
-        """Revert the last :meth:`integrate` (for one-step look-ahead planners)."""
-        n = self._undo_n
-        idx = self._touched[:n]
-        self.tsdf[idx] = self._old_t[:n]
-        self.weight[idx] = self._old_w[:n]
+        """Revert the last :meth:`integrate`, tracked coverage included (for look-ahead)."""
+        _undo(self._undo_n, self._touched, self._old_t, self._old_w, self.tsdf, self.weight, self._slot,
+              self._offsets, self._owners, self._counts, self._covered, float(self.cfg.surface_band))
         self._undo_n = 0
 
     def surface_mask(self) -> np.ndarray:
@@ -107,7 +138,7 @@ class TSDF:
 
 @njit(cache=True, nogil=True)
 def _fuse(depth, pose, fx, fy, cx, cy, lo, voxel, n, trunc, max_depth, K, tsdf, weight, acc, cnt, touched,
-          old_t, old_w):
+          old_t, old_w, slot, offsets, owners, counts, covered, band):
     H, W = depth.shape
     ox, oy, oz = pose[0, 3], pose[1, 3], pose[2, 3]
     nt = 0
@@ -152,11 +183,40 @@ def _fuse(depth, pose, fx, fy, cx, cy, lo, voxel, n, trunc, max_depth, K, tsdf, 
         w = weight[f]
         old_t[i] = tsdf[f]
         old_w[i] = w
+        was = w > 0.0 and abs(tsdf[f]) < band
         tsdf[f] = (tsdf[f] * w + s) / (w + 1.0)
         weight[f] = w + 1.0
         acc[f] = 0.0
         cnt[f] = 0
+        if slot.size:
+            now = abs(tsdf[f]) < band
+            if now != was and slot[f] >= 0:
+                _recount(slot[f], 1 if now else -1, offsets, owners, counts, covered)
     return nt
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _recount(row, delta, offsets, owners, counts, covered):
+    for j in range(offsets[row], offsets[row + 1]):
+        p = owners[j]
+        before = counts[p]
+        counts[p] = before + delta
+        if before == 0 and delta > 0:
+            covered[0] += 1
+        elif before == 1 and delta < 0:
+            covered[0] -= 1
+
+
+@njit(cache=True, nogil=True)
+def _undo(nt, touched, old_t, old_w, tsdf, weight, slot, offsets, owners, counts, covered, band):
+    for i in range(nt - 1, -1, -1):
+        f = touched[i]
+        now = weight[f] > 0.0 and abs(tsdf[f]) < band
+        was = old_w[i] > 0.0 and abs(old_t[i]) < band
+        tsdf[f] = old_t[i]
+        weight[f] = old_w[i]
+        if slot.size and now != was and slot[f] >= 0:
+            _recount(slot[f], 1 if was else -1, offsets, owners, counts, covered)
 
 
 def dense_integrate(grid: "TSDF", depth: np.ndarray, pose: np.ndarray, fx: float, fy: float, cx: float,

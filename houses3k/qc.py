@@ -1,0 +1,380 @@
+"""Texture quality control: can structure-from-motion reconstruct the house from its textures?
+
+For each (batch, set), 2 representative houses (a deterministic choice) are rendered from 108
+views on a circular path (36 azimuths x 3 elevations) over a plain background, with no textured
+ground. A ground would let SfM register every image of an untextured house while covering 1%
+of it. pycolmap then runs SIFT on the CPU, sequential matching along a snake-ordered path (each
+image's neighbours in the sequence are its neighbours in space) and incremental mapping. A
+house passes when enough images register, the SfM cameras land on the true ones after a
+similarity alignment, and above all the aligned SfM points cover the house's ground-truth
+surface. Thresholds are config fields; see the README for the measurements behind them.
+"""
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import tempfile
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from PIL import Image
+
+from houses3k.render import Camera, Scene, framing_distance, orbit_pose
+
+
+@dataclass
+class QCConfig:
+    """Texture QC settings."""
+
+    width: int = field(default=480, metadata={"help": "rendered view width (px)"})
+    height: int = field(default=360, metadata={"help": "rendered view height (px)"})
+    azimuths: int = field(default=36, metadata={"help": "views per ring"})
+    elevations_deg: tuple[float, ...] = field(default=(12.0, 30.0, 50.0), metadata={"help": "ring elevations"})
+    distance_factor: float = field(default=0.55, metadata={"help": "camera distance as a multiple of the framing distance"})
+    max_features: int = field(default=4096, metadata={"help": "SIFT features per image"})
+    overlap: int = field(default=10, metadata={"help": "sequential matching: neighbours matched per image"})
+    max_runtime_s: float = field(default=120.0, metadata={"help": "cap on incremental mapping (s)"})
+    min_registered: float = field(default=0.9, metadata={"help": "share of views that must register"})
+    max_camera_error: float = field(default=0.02, metadata={"help": "mean camera-centre error after alignment, as a share of the camera distance"})
+    coverage_threshold_m: float = field(default=0.25, metadata={"help": "GT point covered if an aligned SfM point is this close (m)"})
+    min_coverage: float = field(default=0.3, metadata={"help": "share of GT points that must be covered"})
+    supersample: int = field(default=2, metadata={"help": "anti-aliasing of the renders"})
+
+    @property
+    def n_views(self) -> int:
+        return self.azimuths * len(self.elevations_deg)
+
+
+@dataclass
+class QCResult:
+    house: str
+    registered: int
+    views: int
+    points: int
+    reprojection_error_px: float
+    camera_error: float
+    sfm_coverage: float
+    passed: bool
+    seconds: float
+    detail: float = 1.0
+    variant: int = 0
+    tries: int = 1
+    failure: str = ""
+
+
+def view_poses(house, cfg: QCConfig) -> tuple[np.ndarray, Camera]:
+    """(N, 4, 4) camera-to-world poses of the QC path in snake order, and the camera."""
+    cam = Camera().resized(cfg.width, cfg.height)
+    lo, hi = house.geometry.bounds
+    radius = float(np.linalg.norm(np.maximum(np.abs(lo), np.abs(hi))))
+    target = (0.0, 0.0, float(hi[2]) * 0.4)
+    d = framing_distance(radius, cam) * cfg.distance_factor
+    poses = []
+    els = list(cfg.elevations_deg)
+    for k in range(cfg.azimuths):
+        az = 360.0 * k / cfg.azimuths
+        for el in (els if k % 2 == 0 else els[::-1]):   # snake: neighbours in order are neighbours in space
+            poses.append(orbit_pose(az, el, d, target))
+    return np.stack(poses), cam
+
+
+def render_views(house, cfg: QCConfig, out_dir: Path, flat_grey: bool = False) -> tuple[list[str], np.ndarray, Camera]:
+    poses, cam = view_poses(house, cfg)
+    scene = Scene.from_house(house, ground=False, flat_grey=flat_grey)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    names = []
+    for i in range(0, len(poses), 12):
+        rgb = scene.render(poses[i:i + 12], cam, supersample=cfg.supersample, outputs=("rgb",))["rgb"]
+        for k, img in enumerate(rgb):
+            name = f"view_{i + k:03d}.png"
+            Image.fromarray(img).save(out_dir / name)
+            names.append(name)
+    return names, poses, cam
+
+
+def umeyama(src: np.ndarray, dst: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+    """Similarity (s, R, t) minimising |s R src + t - dst|^2 over (N, 3) point pairs."""
+    mu_s, mu_d = src.mean(0), dst.mean(0)
+    xs, xd = src - mu_s, dst - mu_d
+    cov = xd.T @ xs / len(src)
+    U, S, Vt = np.linalg.svd(cov)
+    D = np.eye(3)
+    if np.linalg.det(U) * np.linalg.det(Vt) < 0:
+        D[2, 2] = -1
+    R = U @ D @ Vt
+    var = (xs ** 2).sum() / len(src)
+    s = float(np.trace(np.diag(S) @ D) / var) if var > 0 else 1.0
+    return s, R, mu_d - s * R @ mu_s
+
+
+def run_sfm(image_dir: Path, names: list[str], cam: Camera, work: Path, cfg: QCConfig):
+    """pycolmap: SIFT on the CPU, sequential matching, incremental mapping. Returns the largest
+    reconstruction or None."""
+    import pycolmap
+
+    db = work / "database.db"
+    if db.exists():
+        db.unlink()
+    reader = pycolmap.ImageReaderOptions()
+    reader.camera_model = "PINHOLE"
+    reader.camera_params = f"{cam.fx},{cam.fy},{cam.cx},{cam.cy}"
+    extraction = pycolmap.FeatureExtractionOptions()
+    extraction.sift.max_num_features = cfg.max_features
+    extraction.num_threads = 1
+    pycolmap.extract_features(db, image_dir, image_names=names, camera_mode=pycolmap.CameraMode.SINGLE,
+                              reader_options=reader, extraction_options=extraction, device=pycolmap.Device.cpu)
+    pairing = pycolmap.SequentialPairingOptions()
+    pairing.overlap = cfg.overlap
+    pairing.loop_detection = False
+    matching = pycolmap.FeatureMatchingOptions()
+    matching.num_threads = 1
+    pycolmap.match_sequential(db, pairing_options=pairing, matching_options=matching, device=pycolmap.Device.cpu)
+    opts = pycolmap.IncrementalPipelineOptions()
+    opts.multiple_models = False
+    opts.num_threads = 1
+    opts.ba_refine_focal_length = False
+    opts.ba_refine_principal_point = False
+    opts.ba_refine_extra_params = False
+    opts.max_runtime_seconds = int(cfg.max_runtime_s)
+    opts.random_seed = 0            # deterministic RANSAC and mapping
+    opts.extract_colors = False
+    out = work / "sparse"
+    out.mkdir(exist_ok=True)
+    recs = pycolmap.incremental_mapping(db, image_dir, out, options=opts)
+    if not recs:
+        return None
+    return max(recs.values(), key=lambda r: r.num_reg_images())
+
+
+def evaluate(rec, names: list[str], poses: np.ndarray, gt_points: np.ndarray, cfg: QCConfig) -> dict[str, Any]:
+    """Registered views, reprojection error, camera error after a similarity alignment of the
+    SfM cameras to the true ones, and the share of GT points near an aligned SfM point."""
+    from scipy.spatial import cKDTree
+
+    out = {"registered": 0, "points": 0, "reprojection_error_px": float("nan"), "camera_error": float("inf"),
+           "sfm_coverage": 0.0, "aligned_points": np.zeros((0, 3))}
+    if rec is None:
+        return out
+    index = {n: i for i, n in enumerate(names)}
+    sfm_c, true_c = [], []
+    for image in rec.images.values():
+        if not image.has_pose:
+            continue
+        i = index.get(image.name)
+        if i is None:
+            continue
+        sfm_c.append(np.asarray(image.projection_center()))
+        true_c.append(poses[i][:3, 3])
+    out["registered"] = len(sfm_c)
+    out["points"] = int(rec.num_points3D())
+    out["reprojection_error_px"] = float(rec.compute_mean_reprojection_error())
+    if len(sfm_c) < 3:
+        return out
+    sfm_c, true_c = np.asarray(sfm_c), np.asarray(true_c)
+    s, R, t = umeyama(sfm_c, true_c)
+    aligned_c = (s * (R @ sfm_c.T)).T + t
+    dist = float(np.linalg.norm(true_c, axis=1).mean())
+    out["camera_error"] = float(np.linalg.norm(aligned_c - true_c, axis=1).mean() / dist)
+    pts = np.asarray([p.xyz for p in rec.points3D.values()]).reshape(-1, 3)
+    aligned = (s * (R @ pts.T)).T + t if len(pts) else pts
+    out["aligned_points"] = aligned
+    if len(aligned):
+        d, _ = cKDTree(aligned).query(gt_points, k=1)
+        out["sfm_coverage"] = float((d <= cfg.coverage_threshold_m).mean())
+    return out
+
+
+def check_house(house, gt_points: np.ndarray, cfg: QCConfig, keep_dir: Path | None = None,
+                flat_grey: bool = False) -> tuple[QCResult, dict[str, Any]]:
+    """Render, reconstruct and judge one house (in memory)."""
+    import time
+
+    t0 = time.perf_counter()
+    work = Path(tempfile.mkdtemp(prefix="houses3k-qc-"))
+    try:
+        img_dir = work / "images"
+        names, poses, cam = render_views(house, cfg, img_dir, flat_grey=flat_grey)
+        rec = run_sfm(img_dir, names, cam, work, cfg)
+        ev = evaluate(rec, names, poses, gt_points, cfg)
+        if keep_dir is not None:
+            keep_dir.mkdir(parents=True, exist_ok=True)
+            shutil.copy(img_dir / names[1], keep_dir / "sample_view.png")
+            ev["sample_pose"], ev["camera"] = poses[1], cam
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    n = cfg.n_views
+    reasons = []
+    if ev["registered"] < cfg.min_registered * n:
+        reasons.append(f"registered {ev['registered']}/{n} < {cfg.min_registered:.0%}")
+    if not ev["camera_error"] <= cfg.max_camera_error:
+        reasons.append(f"camera error {ev['camera_error']:.3f} > {cfg.max_camera_error}")
+    if ev["sfm_coverage"] < cfg.min_coverage:
+        reasons.append(f"SfM coverage {ev['sfm_coverage']:.2f} < {cfg.min_coverage}")
+    res = QCResult(house=str(house.id), registered=ev["registered"], views=n, points=ev["points"],
+                   reprojection_error_px=ev["reprojection_error_px"], camera_error=ev["camera_error"],
+                   sfm_coverage=ev["sfm_coverage"], passed=not reasons, seconds=time.perf_counter() - t0,
+                   detail=float(house.meta["texture"]["detail"]), variant=int(house.meta["texture"]["variant"]),
+                   failure="; ".join(reasons))
+    return res, ev
+
+
+def overlay_picture(sample: Path, points: np.ndarray, pose: np.ndarray, cam: Camera, out: Path) -> None:
+    """The sample view with the aligned SfM points projected over it (red), side by side."""
+    img = Image.open(sample).convert("RGB")
+    arr = np.asarray(img).copy()
+    if len(points):
+        w2c = np.linalg.inv(pose)
+        pc = points @ w2c[:3, :3].T + w2c[:3, 3]
+        front = pc[:, 2] > 1e-3
+        u = (pc[front, 0] / pc[front, 2] * cam.fx + cam.cx).astype(int)
+        v = (pc[front, 1] / pc[front, 2] * cam.fy + cam.cy).astype(int)
+        ok = (u >= 0) & (u < cam.width) & (v >= 0) & (v < cam.height)
+        arr[v[ok], u[ok]] = (230, 30, 30)
+    side = Image.new("RGB", (cam.width * 2 + 8, cam.height), (255, 255, 255))
+    side.paste(img, (0, 0))
+    side.paste(Image.fromarray(arr), (cam.width + 8, 0))
+    side.save(out)
+
+
+def representatives(batch: int, set_: str, seed: int = 0, k: int = 2) -> list[int]:
+    """The ``k`` geometry numbers checked for a (batch, set): a deterministic draw."""
+    from houses3k.seeding import rng_for
+
+    return sorted((rng_for(seed, "qc", batch, set_).choice(50, size=k, replace=False) + 1).tolist())
+
+
+def _qc_task(hid: str, seed: int, detail: float, variant: int, cfg: QCConfig, pictures: str) -> dict[str, Any]:
+    from houses3k.groundtruth import ground_truth_points
+    from houses3k.house import build_house
+
+    house = build_house(hid, seed=seed, detail=detail, variant=variant)
+    gt, _ = ground_truth_points(house.geometry, seed)
+    keep = Path(pictures) / f"{hid}_d{detail:g}_v{variant}"
+    res, ev = check_house(house, gt, cfg, keep_dir=keep)
+    overlay_picture(keep / "sample_view.png", ev["aligned_points"], ev["sample_pose"], ev["camera"],
+                    Path(pictures) / f"{hid}_d{detail:g}_v{variant}.png")
+    shutil.rmtree(keep, ignore_errors=True)
+    return asdict(res)
+
+
+def run_qc(out: Path, cfg: QCConfig = QCConfig(), seed: int = 0, batches: list[int] | None = None,
+           sets: list[str] | None = None, max_tries: int = 3, workers: int = 0, progress: bool = True,
+           reexport: bool = True) -> dict[str, Any]:
+    """QC every (batch, set) of the dataset in ``out``, redesign failing sets, write the report."""
+    from tqdm import tqdm
+
+    from houses3k.atomic import write_text
+    from houses3k.executor import run_tasks
+    from houses3k.export.house_files import dumps
+    from houses3k.naming import SETS
+
+    batches = batches or list(range(1, 13))
+    sets = sets or list(SETS)
+    qc_dir = out / "qc"
+    pictures = qc_dir / "pictures"
+    results_dir = qc_dir / "results"
+    pictures.mkdir(parents=True, exist_ok=True)
+    results_dir.mkdir(parents=True, exist_ok=True)
+    ov_path = out / "texture_overrides.json"
+    overrides: dict[str, dict[str, Any]] = json.loads(ov_path.read_text()) if ov_path.exists() else {}
+    state = {(b, s): {"tries": 1, "detail": 1.0, "variant": 0, "history": []} for b in batches for s in sets}
+    for (b, s), st in state.items():   # resume a redesign that an earlier run recorded
+        ov = overrides.get(f"BAT{b}_SET{s}_HOUSE1")
+        if ov:
+            st.update(detail=float(ov["detail"]), variant=int(ov["variant"]), tries=int(ov.get("tries", 1)))
+    final: dict[str, dict[str, Any]] = {}
+    pending = set(state)
+    bar = tqdm(total=len(state) * 2, desc="houses3k qc", unit="house", disable=not progress)
+    while pending:
+        tasks, cached = [], []
+        for (b, s) in sorted(pending):
+            st = state[(b, s)]
+            for n in representatives(b, s, seed):
+                hid = f"BAT{b}_SET{s}_HOUSE{n}"
+                path = results_dir / f"{hid}_d{st['detail']:g}_v{st['variant']}.json"
+                if path.exists():
+                    cached.append(json.loads(path.read_text()))
+                else:
+                    tasks.append((hid, seed, st["detail"], st["variant"], cfg, str(pictures)))
+        got = list(cached)
+        for task, res in run_tasks(_qc_task, tasks, workers):
+            hid = task[0]
+            write_text(results_dir / f"{hid}_d{task[2]:g}_v{task[3]}.json", dumps(res))
+            got.append(res)
+            bar.update()
+        bar.update(len(cached))
+        by_set: dict[tuple[int, str], list[dict]] = {}
+        for r in got:
+            b = int(r["house"][3:r["house"].index("_")])
+            s = r["house"].split("_SET")[1][0]
+            by_set.setdefault((b, s), []).append(r)
+        nxt = set()
+        for key in sorted(pending):
+            st = state[key]
+            rs = by_set.get(key, [])
+            for r in rs:
+                r["tries"] = st["tries"]
+                final[r["house"]] = r
+            if all(r["passed"] for r in rs) or st["tries"] >= max_tries:
+                continue
+            st["history"].append({"detail": st["detail"], "variant": st["variant"],
+                                  "failures": [r["failure"] for r in rs if not r["passed"]]})
+            st["detail"] = round(st["detail"] * 1.6, 3)
+            st["variant"] += 1
+            st["tries"] += 1
+            b, s = key
+            for n in range(1, 51):
+                overrides[f"BAT{b}_SET{s}_HOUSE{n}"] = {"detail": st["detail"], "variant": st["variant"],
+                                                        "tries": st["tries"]}
+            write_text(ov_path, dumps(overrides))
+            bar.total += 2
+            nxt.add(key)
+        pending = nxt
+    bar.close()
+    changed = sorted(k for k, st in state.items() if st["history"])
+    if reexport and changed:
+        from houses3k.generate import GenerateConfig, generate
+
+        for b, s in changed:   # the dataset on disk must hold the textures that passed
+            generate(GenerateConfig(out=out, batches=str(b), sets=s, seed=seed, progress=progress))
+    report = {"config": {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(cfg).items()},
+              "seed": seed, "houses": [final[k] for k in sorted(final)],
+              "redesigned": [{"batch": b, "set": s, "history": state[(b, s)]["history"],
+                              "final": {"detail": state[(b, s)]["detail"], "variant": state[(b, s)]["variant"]}}
+                             for b, s in changed],
+              "passed": sum(r["passed"] for r in final.values()), "total": len(final)}
+    write_text(qc_dir / "report.json", dumps(report))
+    write_text(qc_dir / "report.md", report_markdown(report))
+    return report
+
+
+def report_markdown(report: dict[str, Any]) -> str:
+    lines = [f"# Texture QC: {report['passed']} / {report['total']} houses pass", "",
+             f"Criteria: registered >= {report['config']['min_registered']:.0%} of "
+             f"{report['config']['azimuths'] * len(report['config']['elevations_deg'])} views, camera error <= "
+             f"{report['config']['max_camera_error']} of the camera distance, SfM coverage >= "
+             f"{report['config']['min_coverage']:.0%} of GT points within {report['config']['coverage_threshold_m']} m.", ""]
+    by_batch: dict[int, list] = {}
+    for r in report["houses"]:
+        by_batch.setdefault(int(r["house"][3:r["house"].index("_")]), []).append(r)
+    for b in sorted(by_batch):
+        lines += [f"## Batch {b}", "", "| house | registered | points | reproj. px | camera err | SfM coverage | tries | result |",
+                  "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+        for r in by_batch[b]:
+            lines.append(f"| {r['house']} | {r['registered']}/{r['views']} | {r['points']} | "
+                         f"{r['reprojection_error_px']:.2f} | {r['camera_error']:.3f} | {r['sfm_coverage']:.1%} | "
+                         f"{r['tries']} | {'pass' if r['passed'] else 'FAIL: ' + r['failure']} |")
+        lines.append("")
+        for r in by_batch[b][::2]:
+            lines.append(f"![{r['house']}](pictures/{r['house']}_d{r['detail']:g}_v{r['variant']}.png)")
+        lines.append("")
+    if report["redesigned"]:
+        lines += ["## Redesigned sets", ""]
+        for d in report["redesigned"]:
+            lines.append(f"- batch {d['batch']} set {d['set']}: {len(d['history'])} redesign(s), final detail "
+                         f"{d['final']['detail']}, variant {d['final']['variant']}; failures: "
+                         + "; ".join(f for h in d["history"] for f in h["failures"]))
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,85 @@
+"""A vectorised Scan-RL environment: N environments stepped together.
+
+Envs that scan the same target in a step are rendered in one batched call (one Embree launch
+for all their poses); fusion and scoring then run per env in a thread pool (the fusion kernel
+and open3d release the GIL). Autoreset follows gymnasium's default (next step): the step after
+an episode ends resets that env and ignores its action.
+"""
+from __future__ import annotations
+
+from concurrent.futures import ThreadPoolExecutor
+from typing import Any
+
+import numpy as np
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from scanrl.env import ScanEnv
+
+
+class ScanVecEnv(VectorEnv):
+    """``num_envs`` copies of :class:`scanrl.env.ScanEnv` built with the same arguments."""
+
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP}
+
+    def __init__(self, num_envs: int, threads: int | None = None, **env_kwargs: Any):
+        from houses3k.executor import default_workers
+
+        from collections import OrderedDict
+
+        cache: OrderedDict = OrderedDict()
+        self.envs = [ScanEnv(target_cache=cache, **env_kwargs) for _ in range(num_envs)]
+        self.num_envs = num_envs
+        self.single_observation_space = self.envs[0].observation_space
+        self.single_action_space = self.envs[0].action_space
+        self.observation_space = batch_space(self.single_observation_space, num_envs)
+        self.action_space = batch_space(self.single_action_space, num_envs)
+        self._pool = ThreadPoolExecutor(threads or default_workers())
+        self._needs_reset = np.zeros(num_envs, dtype=bool)
+
+    def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None):
+        seeds = seed if isinstance(seed, list) else [None if seed is None else seed + i for i in range(self.num_envs)]
+        out = list(self._pool.map(lambda ie: ie[1].reset(seed=seeds[ie[0]], options=options), enumerate(self.envs)))
+        self._needs_reset[:] = False
+        return np.stack([o for o, _ in out]), self._infos([i for _, i in out])
+
+    def step(self, actions):
+        n = self.num_envs
+        moved = np.zeros(n)
+        active = [i for i in range(n) if not self._needs_reset[i]]
+        for i in active:
+            moved[i] = self.envs[i]._advance(actions[i])
+        # one batched render per target
+        groups: dict[int, list[int]] = {}
+        for i in active:
+            groups.setdefault(id(self.envs[i].target), []).append(i)
+        frames: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        for idx in groups.values():
+            e0 = self.envs[idx[0]]
+            poses = np.stack([self.envs[i].camera_pose() for i in idx])
+            obs, dep = e0.target.scene.render_multi(poses, e0.view_specs())
+            for k, i in enumerate(idx):
+                frames[i] = self.envs[i].gray_and_depth(obs["rgb"][k], dep["depth"][k], dep["mask"][k])
+
+        def finish(i: int):
+            e = self.envs[i]
+            if self._needs_reset[i]:
+                obs, info = e.reset()
+                return obs, 0.0, False, False, info
+            return e._finish(*frames[i], moved[i])
+
+        results = list(self._pool.map(finish, range(n)))
+        obs = np.stack([r[0] for r in results])
+        rewards = np.array([r[1] for r in results], dtype=np.float64)
+        term = np.array([r[2] for r in results])
+        trunc = np.array([r[3] for r in results])
+        self._needs_reset = term | trunc
+        return obs, rewards, term, trunc, self._infos([r[4] for r in results])
+
+    @staticmethod
+    def _infos(infos: list[dict]) -> dict[str, Any]:
+        keys = ("coverage", "distance_moved", "step", "house")
+        return {k: np.array([i[k] for i in infos], dtype=object if k == "house" else None) for k in keys}
+
+    def close_extras(self, **kwargs) -> None:
+        self._pool.shutdown(wait=False)

@@ -1,0 +1,76 @@
+import numpy as np
+import pytest
+
+from scanrl.baselines import InfoGainPlanner, oracle_action, run_episode
+from scanrl.config import EnvConfig, single_house_config
+from scanrl.env import ScanEnv
+from scanrl.vector import ScanVecEnv
+
+HOUSE = "BAT1_SETA_HOUSE3"
+
+
+def test_undo_restores_the_grid_and_the_tracked_coverage():
+    env = ScanEnv(house=HOUSE)
+    env.reset(seed=0)
+    env.step(5)
+    tsdf, weight, cov = env.grid.tsdf.copy(), env.grid.weight.copy(), env.grid.tracked_coverage
+    c = env.depth_camera
+    _, depth = env._observe()
+    env.grid.integrate(depth * 0.98, env.camera_pose(), c.fx, c.fy, c.cx, c.cy)
+    assert not np.array_equal(env.grid.tsdf, tsdf)
+    env.grid.undo()
+    assert np.array_equal(env.grid.tsdf, tsdf) and np.array_equal(env.grid.weight, weight)
+    assert env.grid.tracked_coverage == cov
+
+
+def test_oracle_beats_random_and_baselines_report_what_they_did():
+    env = ScanEnv(house=HOUSE, config=single_house_config(levels=3, max_steps=15))
+    oracle = run_episode(env, "oracle", max_steps=15)
+    rand = run_episode(env, "random", max_steps=15, seed=3)
+    assert oracle.final_coverage > rand.final_coverage
+    assert len(oracle.coverage) == oracle.steps + 1 and len(oracle.path) == oracle.steps + 1
+    from houses3k.render import orbit_position
+
+    p = np.array(oracle.path)
+    positions = orbit_position(p[:, 0], p[:, 1], p[:, 2])
+    assert oracle.distance == pytest.approx(np.linalg.norm(np.diff(positions, axis=0), axis=1).sum())
+
+
+def test_infogain_planner_prefers_unseen_space():
+    env = ScanEnv(house=HOUSE, config=EnvConfig(max_steps=12))
+    r = run_episode(env, "infogain", max_steps=12)
+    assert r.final_coverage > 0.5
+    assert len(set(r.path)) > 6          # it moves around rather than dithering
+
+
+def test_circular_plan_in_the_continuous_space_uses_the_largest_actions():
+    env = ScanEnv(house=HOUSE, config=EnvConfig(action_space="continuous", max_steps=8, terminal_coverage=1.0))
+    r = run_episode(env, "circ2", max_steps=4)
+    assert [p[2] for p in r.path[:3]] == [150.0, 125.0, 100.0]
+    assert r.path[3][0] == pytest.approx(45.0)
+
+
+def test_vector_env_matches_single_envs():
+    venv = ScanVecEnv(2, house=HOUSE, config=EnvConfig(max_steps=4))
+    obs, info = venv.reset(seed=[0, 0])
+    singles = [ScanEnv(house=HOUSE, config=EnvConfig(max_steps=4)) for _ in range(2)]
+    s_obs = [e.reset(seed=0)[0] for e in singles]
+    assert np.array_equal(obs[0], s_obs[0])
+    for acts in ([5, 0], [0, 5], [2, 3]):
+        obs, rew, term, trunc, info = venv.step(np.array(acts))
+        for i, e in enumerate(singles):
+            o, r, *_ = e.step(acts[i])
+            assert np.array_equal(obs[i], o) and rew[i] == pytest.approx(r)
+    obs, rew, term, trunc, info = venv.step(np.array([0, 0]))
+    assert trunc.all()                       # max_steps 4
+    obs, rew, term, trunc, info = venv.step(np.array([0, 0]))  # next-step autoreset
+    assert (rew == 0).all() and (info["step"] == 0).all()
+
+
+def test_cli_baseline_prints_and_plots(tmp_path, capsys):
+    from scanrl.cli import main
+
+    out = tmp_path / "circ.png"
+    assert main(["baseline", "circ2", "circ3", "--house", HOUSE, "--max-steps", "10", "--plot", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "circ2" in text and "coverage per step" in text and out.stat().st_size > 10_000

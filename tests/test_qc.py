@@ -1,0 +1,47 @@
+import numpy as np
+import pytest
+
+from houses3k.groundtruth import ground_truth_points
+from houses3k.house import build_house
+from houses3k.qc import QCConfig, check_house, representatives, umeyama
+
+# small images and fewer views; the check itself (pycolmap SIFT, matching, mapping, alignment,
+# SfM coverage) is the real one
+SMALL = QCConfig(width=320, height=240, azimuths=18, elevations_deg=(15.0, 35.0), max_features=2048,
+                 overlap=8, min_registered=0.85)
+
+
+@pytest.mark.slow
+def test_untextured_house_fails_and_textured_passes():
+    house = build_house("BAT1_SETA_HOUSE3")
+    gt, _ = ground_truth_points(house.geometry, 0)
+    textured, ev = check_house(house, gt, SMALL)
+    flat, _ = check_house(house, gt, SMALL, flat_grey=True)
+    assert textured.passed, textured.failure
+    assert textured.registered >= 0.85 * SMALL.n_views and textured.camera_error < 0.02
+    assert not flat.passed
+    assert flat.sfm_coverage < 0.05 and flat.registered < 0.5 * SMALL.n_views
+    assert len(ev["aligned_points"]) == textured.points
+
+
+def test_umeyama_recovers_a_similarity():
+    rng = np.random.default_rng(0)
+    src = rng.normal(size=(50, 3))
+    a = 0.7
+    R = np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1]])
+    dst = 2.5 * src @ R.T + np.array([1.0, -2.0, 3.0])
+    s, R2, t = umeyama(src, dst)
+    assert s == pytest.approx(2.5) and np.allclose(R2, R) and np.allclose(t, [1, -2, 3])
+
+
+def test_representatives_are_deterministic_and_distinct():
+    a = representatives(6, "A", 0)
+    assert a == representatives(6, "A", 0) and len(set(a)) == 2 and all(1 <= n <= 50 for n in a)
+    assert len({tuple(representatives(b, s, 0)) for b in range(1, 13) for s in "ABCDE"}) > 30
+
+
+def test_qc_config_is_a_cli(tmp_path, capsys):
+    from houses3k.cli import main
+
+    rc = main(["qc", "--out", str(tmp_path / "missing")])
+    assert rc == 2 and "does not exist" in capsys.readouterr().err
