@@ -66,7 +66,6 @@ class ScanEnv(gym.Env):
         else:
             lim = np.asarray(cfg.continuous_range, dtype=np.float32)
             self.action_space = spaces.Box(-lim, lim, dtype=np.float32)
-        self.obs_camera = Camera().resized(s, s)
         self.depth_camera = Camera().resized(cfg.depth_width, cfg.depth_height)
         self.grid = TSDF(cfg.tsdf)
         self.target: Target | None = None
@@ -100,12 +99,8 @@ class ScanEnv(gym.Env):
         assert self.target is not None
         m = self.camera_pose()
         scene = self.target.scene
-        obs, dep = scene.render_multi(m, self.view_specs())
-        return self.gray_and_depth(obs["rgb"][0], dep["depth"][0], dep["mask"][0])
-
-    def view_specs(self):
-        """What one step renders: the observation and the depth image for fusion."""
-        return [(self.obs_camera, ("rgb",), self.cfg.obs_supersample), (self.depth_camera, ("depth", "mask"), 1)]
+        out = scene.render(m, self.depth_camera, outputs=("rgb", "depth", "mask"))
+        return self.gray_and_depth(out["rgb"][0], out["depth"][0], out["mask"][0])
 
     def _fuse(self, depth: np.ndarray) -> float:
         c = self.depth_camera
@@ -185,9 +180,15 @@ class ScanEnv(gym.Env):
         return self._frames.copy(), reward, terminated, truncated, self._info(terms, moved, d_cov_pct)
 
     def gray_and_depth(self, rgb: np.ndarray, depth: np.ndarray, mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Observation frame and fusable depth from raw renders (the ground is never fused)."""
+        """Observation frame and fusable depth from one render, as the paper did: the RGB image
+        to grayscale, resized to the observation size (box filter); the ground is never fused."""
+        from PIL import Image
+
         self._last_rgb = rgb
-        return (rgb.astype(np.float32) @ LUMA + 0.5).astype(np.uint8), np.where(mask, depth, np.inf)
+        gray = (rgb.astype(np.float32) @ LUMA + 0.5).astype(np.uint8)
+        s = self.cfg.image_size
+        small = np.asarray(Image.fromarray(gray).resize((s, s), Image.BOX))
+        return small, np.where(mask, depth, np.inf)
 
     def _info(self, reward_terms, moved: float, d_cov_pct: float = 0.0) -> dict[str, Any]:
         return {"coverage": self.coverage, "coverage_pct": 100.0 * self.coverage,

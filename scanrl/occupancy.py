@@ -12,6 +12,17 @@ from numba import njit
 L_FREE, L_OCC, L_MIN, L_MAX = -0.4, 0.85, -2.0, 3.5
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _voxel(x, y, z, lo, voxel, n):
+    """Flat index of the cell containing (x, y, z), or -1 outside the grid."""
+    ix = int(math.floor((x - lo) / voxel))
+    iy = int(math.floor((y - lo) / voxel))
+    iz = int(math.floor((z - lo) / voxel))
+    if 0 <= ix < n and 0 <= iy < n and 0 <= iz < n:
+        return (ix * n + iy) * n + iz
+    return -1
+
+
 @njit(cache=True, nogil=True)
 def _update(logodds, seen, depth, pose, fx, fy, cx, cy, lo, voxel, n, max_depth, stride):
     H, W = depth.shape
@@ -29,20 +40,14 @@ def _update(logodds, seen, depth, pose, fx, fy, cx, cy, lo, voxel, n, max_depth,
             rng = z * L if hit else max_depth
             t = 0.0
             while t < rng - voxel:
-                ix = int(math.floor((ox + t * wx - lo) / voxel))
-                iy = int(math.floor((oy + t * wy - lo) / voxel))
-                iz = int(math.floor((oz + t * wz - lo) / voxel))
-                if 0 <= ix < n and 0 <= iy < n and 0 <= iz < n:
-                    f = (ix * n + iy) * n + iz
+                f = _voxel(ox + t * wx, oy + t * wy, oz + t * wz, lo, voxel, n)
+                if f >= 0:
                     logodds[f] = max(L_MIN, logodds[f] + L_FREE)
                     seen[f] = 1
                 t += voxel * 0.5
             if hit:
-                ix = int(math.floor((ox + rng * wx - lo) / voxel))
-                iy = int(math.floor((oy + rng * wy - lo) / voxel))
-                iz = int(math.floor((oz + rng * wz - lo) / voxel))
-                if 0 <= ix < n and 0 <= iy < n and 0 <= iz < n:
-                    f = (ix * n + iy) * n + iz
+                f = _voxel(ox + rng * wx, oy + rng * wy, oz + rng * wz, lo, voxel, n)
+                if f >= 0:
                     logodds[f] = min(L_MAX, logodds[f] + L_OCC)
                     seen[f] = 1
 
@@ -62,25 +67,17 @@ def _gain(logodds, seen, pose, fx, fy, cx, cy, W, H, lo, voxel, n, max_depth, bo
             t = 0.0
             last = -1
             while t < max_depth:
-                ix = int(math.floor((ox + t * wx - lo) / voxel))
-                iy = int(math.floor((oy + t * wy - lo) / voxel))
-                iz = int(math.floor((oz + t * wz - lo) / voxel))
+                x, y, z = ox + t * wx, oy + t * wy, oz + t * wz
                 t += voxel * 0.5
-                if not (0 <= ix < n and 0 <= iy < n and 0 <= iz < n):
-                    continue
-                f = (ix * n + iy) * n + iz
-                if f == last:
+                f = _voxel(x, y, z, lo, voxel, n)
+                if f < 0 or f == last:
                     continue
                 last = f
                 if logodds[f] > 0.8:   # believed occupied: the ray stops
                     break
-                if seen[f] == 0:
-                    # only unknown space where the target can be: its bounding sphere above ground
-                    x = lo + (ix + 0.5) * voxel
-                    y = lo + (iy + 0.5) * voxel
-                    z = lo + (iz + 0.5) * voxel
-                    if z >= 0.0 and x * x + y * y + z * z <= bound * bound:
-                        total += 1
+                # only unknown space where the target can be: its bounding sphere above ground
+                if seen[f] == 0 and z >= 0.0 and x * x + y * y + z * z <= bound * bound:
+                    total += 1
     return total
 
 

@@ -57,9 +57,9 @@ class ScanVecEnv(VectorEnv):
         for idx in groups.values():
             e0 = self.envs[idx[0]]
             poses = np.stack([self.envs[i].camera_pose() for i in idx])
-            obs, dep = e0.target.scene.render_multi(poses, e0.view_specs())
+            out = e0.target.scene.render(poses, e0.depth_camera, outputs=("rgb", "depth", "mask"))
             for k, i in enumerate(idx):
-                frames[i] = self.envs[i].gray_and_depth(obs["rgb"][k], dep["depth"][k], dep["mask"][k])
+                frames[i] = self.envs[i].gray_and_depth(out["rgb"][k], out["depth"][k], out["mask"][k])
 
         def finish(i: int):
             e = self.envs[i]

@@ -142,3 +142,19 @@ def test_a_generated_dataset_scans_like_the_in_memory_house(small_dataset):
             e.step(act)
     assert a.coverage == pytest.approx(b.coverage, abs=0.005)
     assert a.coverage > 0.2
+
+
+def test_the_bunny_is_a_target_too():
+    from pathlib import Path
+
+    from scanrl.targets import mesh_target
+
+    bunny = Path(__file__).resolve().parents[1] / "assets" / "targets" / "stanford_bunny.ply"
+    t = mesh_target(bunny)
+    assert np.linalg.norm(t.vertices, axis=1).max() == pytest.approx(75.0)
+    assert abs(t.vertices[:, 2].min()) < 1e-9 and len(t.gt_points) == 10_000
+    e = ScanEnv(target=t, config=EnvConfig(azimuth_step_deg=22.5, terminal_coverage=0.9, ground=False))
+    e.reset(seed=0)
+    for a in (5, 5, 0, 0, 0, 0):
+        e.step(a)
+    assert 0.2 < e.coverage < 0.9
