@@ -49,8 +49,10 @@ class GenerateConfig:
 
 
 def _expect(cfg: GenerateConfig, fmts: tuple[str, ...]) -> dict[str, Any]:
+    # detail and variant always take part: a house redesigned by the QC and later reset to the
+    # defaults must be redone, not trusted
     return {"generator_version": GENERATOR_VERSION, "seed": cfg.seed, "formats": list(fmts),
-            "texture": {"texels_per_m": cfg.texels_per_m}}
+            "texture": {"texels_per_m": cfg.texels_per_m, "detail": 1.0, "variant": 0}}
 
 
 def _overrides(out: Path) -> dict[str, dict[str, Any]]:

@@ -3,8 +3,8 @@
 For each (batch, set), 2 representative houses (a deterministic choice) are rendered from 108
 views on a circular path (36 azimuths x 3 elevations) over a plain background, with no textured
 ground. A ground would let SfM register every image of an untextured house while covering 1%
-of it. pycolmap then runs SIFT on the CPU, sequential matching along a snake-ordered path (each
-image's neighbours in the sequence are its neighbours in space) and incremental mapping. A
+of it. pycolmap then runs SIFT on the CPU, matches each view with its neighbours along the
+circular path (the circle closed, see :func:`view_pairs`) and runs incremental mapping. A
 house passes when enough images register, the SfM cameras land on the true ones after a
 similarity alignment, and above all the aligned SfM points cover the house's ground-truth
 surface. Thresholds are config fields; see the README for the measurements behind them.
@@ -35,7 +35,7 @@ class QCConfig:
     elevations_deg: tuple[float, ...] = field(default=(12.0, 30.0, 50.0), metadata={"help": "ring elevations"})
     distance_factor: float = field(default=0.55, metadata={"help": "camera distance as a multiple of the framing distance"})
     max_features: int = field(default=4096, metadata={"help": "SIFT features per image"})
-    overlap: int = field(default=10, metadata={"help": "sequential matching: neighbours matched per image"})
+    neighbours: int = field(default=3, metadata={"help": "each view is matched with the views up to this many azimuth steps ahead, at every elevation (the circle closes)"})
     max_runtime_s: float = field(default=120.0, metadata={"help": "cap on incremental mapping (s)"})
     min_registered: float = field(default=0.9, metadata={"help": "share of views that must register"})
     max_camera_error: float = field(default=0.02, metadata={"help": "mean camera-centre error after alignment, as a share of the camera distance"})
@@ -63,6 +63,28 @@ class QCResult:
     variant: int = 0
     tries: int = 1
     failure: str = ""
+
+
+def view_pairs(cfg: QCConfig) -> list[tuple[int, int]]:
+    """Image pairs to match, indexed like :func:`view_poses`: each view with the other
+    elevations at its azimuth and with every view up to ``neighbours`` azimuth steps ahead,
+    wrapping past 360 degrees so the path's two ends meet (sequential matching never links
+    them, and one feature-poor view then cuts the whole circle)."""
+    n_el = len(cfg.elevations_deg)
+
+    def index(k: int, e: int) -> int:   # the snake order of view_poses
+        k %= cfg.azimuths
+        return k * n_el + (e if k % 2 == 0 else n_el - 1 - e)
+
+    pairs = set()
+    for k in range(cfg.azimuths):
+        for e in range(n_el):
+            for dk in range(0, cfg.neighbours + 1):
+                for e2 in range(n_el):
+                    a, b = index(k, e), index(k + dk, e2)
+                    if a != b:
+                        pairs.add((min(a, b), max(a, b)))
+    return sorted(pairs)
 
 
 def view_poses(house, cfg: QCConfig) -> tuple[np.ndarray, Camera]:
@@ -111,9 +133,11 @@ def umeyama(src: np.ndarray, dst: np.ndarray) -> tuple[float, np.ndarray, np.nda
 
 
 def run_sfm(image_dir: Path, names: list[str], cam: Camera, work: Path, cfg: QCConfig):
-    """pycolmap: SIFT on the CPU, sequential matching, incremental mapping. Returns the largest
-    reconstruction or None."""
+    """pycolmap: SIFT on the CPU, matching of the path's neighbouring views, incremental
+    mapping. Returns the largest reconstruction or None."""
     import pycolmap
+
+    pycolmap.logging.minloglevel = 2   # errors only: its progress lines would bury ours
 
     db = work / "database.db"
     if db.exists():
@@ -126,12 +150,13 @@ def run_sfm(image_dir: Path, names: list[str], cam: Camera, work: Path, cfg: QCC
     extraction.num_threads = 1
     pycolmap.extract_features(db, image_dir, image_names=names, camera_mode=pycolmap.CameraMode.SINGLE,
                               reader_options=reader, extraction_options=extraction, device=pycolmap.Device.cpu)
-    pairing = pycolmap.SequentialPairingOptions()
-    pairing.overlap = cfg.overlap
-    pairing.loop_detection = False
+    pair_file = work / "pairs.txt"
+    pair_file.write_text("".join(f"{names[a]} {names[b]}\n" for a, b in view_pairs(cfg) if b < len(names)))
+    pairing = pycolmap.ImportedPairingOptions()
+    pairing.match_list_path = str(pair_file)
     matching = pycolmap.FeatureMatchingOptions()
     matching.num_threads = 1
-    pycolmap.match_sequential(db, pairing_options=pairing, matching_options=matching, device=pycolmap.Device.cpu)
+    pycolmap.match_image_pairs(db, matching_options=matching, pairing_options=pairing, device=pycolmap.Device.cpu)
     opts = pycolmap.IncrementalPipelineOptions()
     opts.multiple_models = False
     opts.num_threads = 1
@@ -246,6 +271,13 @@ def representatives(batch: int, set_: str, seed: int = 0, k: int = 2) -> list[in
     return sorted((rng_for(seed, "qc", batch, set_).choice(50, size=k, replace=False) + 1).tolist())
 
 
+def config_digest(cfg: QCConfig) -> str:
+    """Short hash of the QC settings: cached results are only reused under the same ones."""
+    import hashlib
+
+    return hashlib.sha256(json.dumps(asdict(cfg), sort_keys=True).encode()).hexdigest()[:10]
+
+
 def _qc_task(hid: str, seed: int, detail: float, variant: int, cfg: QCConfig, pictures: str) -> dict[str, Any]:
     from houses3k.groundtruth import ground_truth_points
     from houses3k.house import build_house
@@ -294,7 +326,7 @@ def run_qc(out: Path, cfg: QCConfig = QCConfig(), seed: int = 0, batches: list[i
             st = state[(b, s)]
             for n in representatives(b, s, seed):
                 hid = f"BAT{b}_SET{s}_HOUSE{n}"
-                path = results_dir / f"{hid}_d{st['detail']:g}_v{st['variant']}.json"
+                path = results_dir / f"{hid}_d{st['detail']:g}_v{st['variant']}_{config_digest(cfg)}.json"
                 if path.exists():
                     cached.append(json.loads(path.read_text()))
                 else:
@@ -302,7 +334,7 @@ def run_qc(out: Path, cfg: QCConfig = QCConfig(), seed: int = 0, batches: list[i
         got = list(cached)
         for task, res in run_tasks(_qc_task, tasks, workers):
             hid = task[0]
-            write_text(results_dir / f"{hid}_d{task[2]:g}_v{task[3]}.json", dumps(res))
+            write_text(results_dir / f"{hid}_d{task[2]:g}_v{task[3]}_{config_digest(cfg)}.json", dumps(res))
             got.append(res)
             bar.update()
         bar.update(len(cached))

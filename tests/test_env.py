@@ -17,6 +17,8 @@ def env():
     return ScanEnv(house=HOUSE, config=single_house_config(levels=3, keep_frames=True, max_steps=40))
 
 
+# the continuous actions are in the paper's degrees and units on purpose; agents rescale them
+@pytest.mark.filterwarnings("ignore:.*symmetric and normalized:UserWarning")
 def test_check_env_passes_for_both_ids():
     from gymnasium.utils.env_checker import check_env
 

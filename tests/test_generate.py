@@ -46,6 +46,20 @@ def test_rerun_skips_complete_houses_and_redoes_a_half_written_one(tmp_path):
     assert not list(b.glob("*.tmp-*"))
 
 
+def test_texture_overrides_are_applied_and_undone(tmp_path):
+    import json
+
+    out = tmp_path / "ds"
+    cfg = GenerateConfig(out=out, batches="3", sets="B", houses="7", workers=1, progress=False)
+    plain = generate(cfg)
+    (out / "texture_overrides.json").write_text(json.dumps({"BAT3_SETB_HOUSE7": {"detail": 1.6, "variant": 1}}))
+    redesigned = generate(cfg)
+    meta = json.loads((house_dir(out, "BAT3_SETB_HOUSE7") / "meta.json").read_text())
+    assert meta["texture"]["detail"] == 1.6 and redesigned["dataset_hash"] != plain["dataset_hash"]
+    (out / "texture_overrides.json").unlink()
+    assert generate(cfg) == plain            # back to the default textures, byte for byte
+
+
 @pytest.mark.slow
 def test_a_killed_run_resumes_to_the_same_dataset(tmp_path, small_dataset):
     ref_root, ref_manifest = small_dataset
@@ -94,6 +108,9 @@ def test_show_writes_a_picture(tmp_path):
 
     out = tmp_path / "h.png"
     assert main(["show", "BAT1_SETA_HOUSE2", "--out", str(out), "--width", "160", "--height", "120"]) == 0
+    import numpy as np
+
     img = Image.open(out)
     assert img.size == (160, 120)
-    assert len(set(img.convert("RGB").getdata())) > 200   # a textured house, not a blank
+    colours = np.unique(np.asarray(img.convert("RGB")).reshape(-1, 3), axis=0)
+    assert len(colours) > 200   # a textured house, not a blank

@@ -8,7 +8,7 @@ from houses3k.qc import QCConfig, check_house, representatives, umeyama
 # small images and fewer views; the check itself (pycolmap SIFT, matching, mapping, alignment,
 # SfM coverage) is the real one
 SMALL = QCConfig(width=320, height=240, azimuths=18, elevations_deg=(15.0, 35.0), max_features=2048,
-                 overlap=8, min_registered=0.85)
+                 neighbours=2, min_registered=0.85)
 
 
 @pytest.mark.slow
@@ -45,3 +45,17 @@ def test_qc_config_is_a_cli(tmp_path, capsys):
 
     rc = main(["qc", "--out", str(tmp_path / "missing")])
     assert rc == 2 and "does not exist" in capsys.readouterr().err
+
+
+def test_matching_pairs_close_the_circle():
+    from houses3k.qc import view_pairs
+
+    cfg = QCConfig()
+    pairs = set(view_pairs(cfg))
+    n_el = len(cfg.elevations_deg)
+    last_az = [(cfg.azimuths - 1) * n_el + e for e in range(n_el)]
+    first_az = list(range(n_el))
+    # views of the last azimuth are matched with views of the first: the path has no end
+    assert all((a, b) in pairs for a in first_az for b in last_az)
+    assert all(0 <= a < b < cfg.n_views for a, b in pairs)
+    assert len(pairs) < 12 * cfg.n_views          # far fewer than exhaustive (5,778)
