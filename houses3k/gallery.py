@@ -8,7 +8,7 @@ import numpy as np
 from PIL import Image, ImageDraw
 
 from houses3k.atomic import atomic_path
-from houses3k.naming import SETS, HouseId
+from houses3k.naming import HouseId
 from houses3k.render import Camera, Scene, framing_distance, orbit_pose
 
 
@@ -60,5 +60,3 @@ def contact_sheet(batches: list[int], sets: list[str], number_for_batch, seed: i
     bar.close()
     return np.asarray(sheet)
 
-
-__all__ = ["render_house", "contact_sheet", "save_png", "SETS"]

@@ -14,6 +14,7 @@ from dataclasses import dataclass, replace
 from functools import lru_cache
 
 import numpy as np
+from numba import njit
 
 SKY_RGB = np.array([0.72, 0.80, 0.90], dtype=np.float32)
 
@@ -97,13 +98,14 @@ class Scene:
 
         self.vertices = np.asarray(vertices, dtype=np.float32)
         self.faces = np.asarray(faces, dtype=np.uint32)
-        self.uv = None if uv is None else np.asarray(uv, dtype=np.float32)
-        self.texture = None if texture is None else np.asarray(texture, dtype=np.float32) / 255.0
+        self.uv = None if uv is None else np.ascontiguousarray(uv, dtype=np.float32)
+        self.texture = None if texture is None else np.ascontiguousarray(texture, dtype=np.float32) / 255.0
         self.face_material = (np.zeros(len(self.faces), dtype=np.int32) if face_material is None
                               else np.asarray(face_material, dtype=np.int32))
         tri = self.vertices[self.faces].astype(np.float64)
         n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-        self.normals = (n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-30)).astype(np.float32)
+        self.normals = np.ascontiguousarray(n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-30),
+                                            dtype=np.float32)
         sun = np.asarray(sun_dir, dtype=np.float32)
         self.sun = sun / np.linalg.norm(sun)
         self.ambient = float(ambient)
@@ -181,28 +183,17 @@ class Scene:
         out: dict[str, np.ndarray] = {}
         if "rgb" in outputs or "normals" in outputs:
             shape = t.shape
-            rgb = np.broadcast_to(SKY_RGB, shape + (3,)).copy()
+            rgb = np.empty(shape + (3,), dtype=np.float32)
             nrm = np.zeros(shape + (3,), dtype=np.float32)
-            hp = prim[on_house].astype(np.int64)
-            if hp.size:
-                b = bary[on_house]
-                w0 = (1 - b[:, 0] - b[:, 1])[:, None]
-                n = self.normals[hp]
-                nrm[on_house] = n
-                if self.texture is not None and self.uv is not None:
-                    uvc = self.uv[hp]
-                    uv = w0 * uvc[:, 0] + b[:, :1] * uvc[:, 1] + b[:, 1:2] * uvc[:, 2]
-                    albedo = _bilinear(self.texture, uv)
-                else:
-                    albedo = np.full((len(hp), 3), 0.7, dtype=np.float32)
-                shade = self.ambient + (1 - self.ambient) * np.clip(n @ self.sun, 0, 1)
-                rgb[on_house] = albedo * shade[:, None]
-            if on_ground.any():
-                pts = rays[..., :3][on_ground] + rays[..., 3:][on_ground] * t[on_ground][:, None]
-                gs = self._grass.shape[0]
-                ij = np.mod(np.floor(pts[:, :2] / (self.ground_size / 40) * gs), gs).astype(np.int64)
-                rgb[on_ground] = self._grass[ij[:, 1], ij[:, 0]] * (self.ambient + (1 - self.ambient) * self.sun[2])
-                nrm[on_ground] = (0, 0, 1)
+            tex = self.texture if self.texture is not None and self.uv is not None else _NO_TEXTURE
+            uv = self.uv if self.uv is not None else _NO_UV
+            grass = self._grass if self._ground_id is not None else _NO_TEXTURE
+            _shade_kernel(gid.reshape(-1), prim.reshape(-1), bary.reshape(-1, 2), t.reshape(-1),
+                          rays.reshape(-1, 6), np.int64(self._house_id),
+                          np.int64(-1 if self._ground_id is None else self._ground_id),
+                          self.normals, uv, tex, grass, self.sun, np.float32(self.ambient),
+                          np.float32(self.ground_size / 40 if self.ground_size else 1.0), SKY_RGB,
+                          rgb.reshape(-1, 3), nrm.reshape(-1, 3))
             if supersample > 1:
                 rgb = _pool(rgb, supersample)
                 nrm = _pool(nrm, supersample)
@@ -221,6 +212,56 @@ class Scene:
         if "mask" in outputs:
             out["mask"] = on_house[:, ::s, ::s] if s > 1 else on_house
         return out
+
+
+_NO_TEXTURE = np.zeros((1, 1, 3), dtype=np.float32)
+_NO_UV = np.zeros((1, 3, 2), dtype=np.float32)
+
+
+@njit(cache=True, nogil=True)
+def _shade_kernel(gid, prim, bary, t, rays, house_id, ground_id, normals, uv, tex, grass, sun, ambient,
+                  grass_tile, sky, rgb, nrm):
+    """Per pixel: texture at the hit's barycentric UV (bilinear), Lambert sun + ambient; grass
+    on the ground; sky elsewhere. One pass instead of a dozen whole-image numpy passes."""
+    H, W = tex.shape[0], tex.shape[1]
+    textured = H > 1
+    gs = grass.shape[0]
+    for i in range(gid.shape[0]):
+        g = gid[i]
+        if g == house_id:
+            f = prim[i]
+            b1, b2 = bary[i, 0], bary[i, 1]
+            b0 = 1.0 - b1 - b2
+            nx, ny, nz = normals[f, 0], normals[f, 1], normals[f, 2]
+            nrm[i, 0], nrm[i, 1], nrm[i, 2] = nx, ny, nz
+            lam = nx * sun[0] + ny * sun[1] + nz * sun[2]
+            shade = ambient + (1.0 - ambient) * (lam if lam > 0.0 else 0.0)
+            if textured:
+                u = b0 * uv[f, 0, 0] + b1 * uv[f, 1, 0] + b2 * uv[f, 2, 0]
+                v = b0 * uv[f, 0, 1] + b1 * uv[f, 1, 1] + b2 * uv[f, 2, 1]
+                x = min(max(u * W - 0.5, 0.0), W - 1.001)
+                y = min(max((1.0 - v) * H - 0.5, 0.0), H - 1.001)
+                x0, y0 = int(x), int(y)
+                fx, fy = x - x0, y - y0
+                for c in range(3):
+                    top = tex[y0, x0, c] * (1 - fx) + tex[y0, x0 + 1, c] * fx
+                    bot = tex[y0 + 1, x0, c] * (1 - fx) + tex[y0 + 1, x0 + 1, c] * fx
+                    rgb[i, c] = (top * (1 - fy) + bot * fy) * shade
+            else:
+                for c in range(3):
+                    rgb[i, c] = 0.7 * shade
+        elif g == ground_id:
+            px = rays[i, 0] + rays[i, 3] * t[i]
+            py = rays[i, 1] + rays[i, 4] * t[i]
+            gi = int(math.floor(px / grass_tile * gs)) % gs
+            gj = int(math.floor(py / grass_tile * gs)) % gs
+            shade = ambient + (1.0 - ambient) * sun[2]
+            for c in range(3):
+                rgb[i, c] = grass[gj, gi, c] * shade
+            nrm[i, 2] = 1.0
+        else:
+            for c in range(3):
+                rgb[i, c] = sky[c]
 
 
 @lru_cache(maxsize=32)

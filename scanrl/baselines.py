@@ -63,7 +63,6 @@ def circular_plan(name: str, env: ScanEnv) -> list[int]:
             plan += [2] * (levels_above[0] - bottom)
             for i, lvl in enumerate(levels_above):
                 plan += ring + ([2] if i < len(levels_above) - 1 else [])
-        plan += [3] * 0
     elif name == "circ3":
         plan = [3] * (mid - bottom) + [5] * n_in
         for lvl in range(bottom, n_el):

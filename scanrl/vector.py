@@ -39,7 +39,8 @@ class ScanVecEnv(VectorEnv):
 
     def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None):
         seeds = seed if isinstance(seed, list) else [None if seed is None else seed + i for i in range(self.num_envs)]
-        out = list(self._pool.map(lambda ie: ie[1].reset(seed=seeds[ie[0]], options=options), enumerate(self.envs)))
+        # one after another: parallel resets would each build a house that is not cached yet
+        out = [e.reset(seed=seeds[i], options=options) for i, e in enumerate(self.envs)]
         self._needs_reset[:] = False
         return np.stack([o for o, _ in out]), self._infos([i for _, i in out])
 
@@ -61,14 +62,10 @@ class ScanVecEnv(VectorEnv):
             for k, i in enumerate(idx):
                 frames[i] = self.envs[i].gray_and_depth(out["rgb"][k], out["depth"][k], out["mask"][k])
 
-        def finish(i: int):
-            e = self.envs[i]
-            if self._needs_reset[i]:
-                obs, info = e.reset()
-                return obs, 0.0, False, False, info
-            return e._finish(*frames[i], moved[i])
-
-        results = list(self._pool.map(finish, range(n)))
+        # autoresets in this thread, like the resets above; fusion and scoring in the pool
+        resets = {i: self.envs[i].reset() for i in range(n) if self._needs_reset[i]}
+        done = dict(zip(active, self._pool.map(lambda i: self.envs[i]._finish(*frames[i], moved[i]), active)))
+        results = [done[i] if i in done else (resets[i][0], 0.0, False, False, resets[i][1]) for i in range(n)]
         obs = np.stack([r[0] for r in results])
         rewards = np.array([r[1] for r in results], dtype=np.float64)
         term = np.array([r[2] for r in results])
