@@ -23,18 +23,24 @@ def _voxel(x, y, z, lo, voxel, n):
     return -1
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _pixel_ray(pose, r, c, fx, fy, cx, cy):
+    """Unit world direction of pixel (r, c)'s ray, and its length per unit of planar depth."""
+    dx = (c + 0.5 - cx) / fx
+    dy = (r + 0.5 - cy) / fy
+    L = math.sqrt(dx * dx + dy * dy + 1.0)
+    return ((pose[0, 0] * dx + pose[0, 1] * dy + pose[0, 2]) / L,
+            (pose[1, 0] * dx + pose[1, 1] * dy + pose[1, 2]) / L,
+            (pose[2, 0] * dx + pose[2, 1] * dy + pose[2, 2]) / L, L)
+
+
 @njit(cache=True, nogil=True)
 def _update(logodds, seen, depth, pose, fx, fy, cx, cy, lo, voxel, n, max_depth, stride):
     H, W = depth.shape
     ox, oy, oz = pose[0, 3], pose[1, 3], pose[2, 3]
     for r in range(0, H, stride):
         for c in range(0, W, stride):
-            dx = (c + 0.5 - cx) / fx
-            dy = (r + 0.5 - cy) / fy
-            L = math.sqrt(dx * dx + dy * dy + 1.0)
-            wx = (pose[0, 0] * dx + pose[0, 1] * dy + pose[0, 2]) / L
-            wy = (pose[1, 0] * dx + pose[1, 1] * dy + pose[1, 2]) / L
-            wz = (pose[2, 0] * dx + pose[2, 1] * dy + pose[2, 2]) / L
+            wx, wy, wz, L = _pixel_ray(pose, r, c, fx, fy, cx, cy)
             z = depth[r, c]
             hit = z > 0.0 and z < np.inf and z * L <= max_depth
             rng = z * L if hit else max_depth
@@ -58,12 +64,7 @@ def _gain(logodds, seen, pose, fx, fy, cx, cy, W, H, lo, voxel, n, max_depth, bo
     total = 0
     for r in range(H):
         for c in range(W):
-            dx = (c + 0.5 - cx) / fx
-            dy = (r + 0.5 - cy) / fy
-            L = math.sqrt(dx * dx + dy * dy + 1.0)
-            wx = (pose[0, 0] * dx + pose[0, 1] * dy + pose[0, 2]) / L
-            wy = (pose[1, 0] * dx + pose[1, 1] * dy + pose[1, 2]) / L
-            wz = (pose[2, 0] * dx + pose[2, 1] * dy + pose[2, 2]) / L
+            wx, wy, wz, _ = _pixel_ray(pose, r, c, fx, fy, cx, cy)
             t = 0.0
             last = -1
             while t < max_depth:
