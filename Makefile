@@ -31,7 +31,10 @@ test: setup
 	$(BIN)/python -m pytest -q -ra
 
 perf: setup
+	$(BIN)/pip install -q -c constraints.txt -e '.[perf]'
 	$(BIN)/python perf/generate.py
+	$(BIN)/python perf/render.py
+	$(BIN)/python perf/env_step.py
 
 clean:
 	rm -rf out .pytest_cache

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from scanrl.baselines import InfoGainPlanner, oracle_action, run_episode
+from scanrl.baselines import run_episode
 from scanrl.config import EnvConfig, single_house_config
 from scanrl.env import ScanEnv
 from scanrl.vector import ScanVecEnv
