@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 
 from houses3k.design import Porch
 from houses3k.solids import Assembly, box, frustum, hull, polygon

@@ -12,7 +12,6 @@ surface. Thresholds are config fields; see the README for the measurements behin
 from __future__ import annotations
 
 import json
-import math
 import shutil
 import tempfile
 from dataclasses import asdict, dataclass, field
@@ -233,7 +232,7 @@ def check_house(house, gt_points: np.ndarray, cfg: QCConfig, keep_dir: Path | No
     n = cfg.n_views
     reasons = []
     if ev["registered"] < cfg.min_registered * n:
-        reasons.append(f"registered {ev['registered']}/{n} < {cfg.min_registered:.0%}")
+        reasons.append(f"registered {ev['registered']}/{n} ({ev['registered'] / n:.0%}) < {cfg.min_registered:.0%}")
     if not ev["camera_error"] <= cfg.max_camera_error:
         reasons.append(f"camera error {ev['camera_error']:.3f} > {cfg.max_camera_error}")
     if ev["sfm_coverage"] < cfg.min_coverage:
