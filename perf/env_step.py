@@ -60,8 +60,7 @@ def main() -> None:
     t = time.perf_counter()
     for a in random_actions(args.ref_steps):
         ref_env._advance(int(a))
-        ref_env._observe()                    # the same render cost
-        gray, depth = ref_env._observe()
+        gray, depth = ref_env._observe()      # the same render as the env's step
         ref_env.frames.append((depth, ref_env.camera_pose()))
         grid = refuse_all(ref_env.frames, ref_env.cfg.tsdf, intr, dense=True)
         coverage_kdtree(grid.surface_points(), ref_env.target.gt_points, ref_env.cfg.coverage_threshold)

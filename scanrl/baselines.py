@@ -100,9 +100,7 @@ def oracle_action(env: ScanEnv) -> int:
         nxt = _next_pose(env, a)
         if nxt == here:
             continue
-        m = env.camera_pose(nxt)
-        dep = env.target.scene.render(m, c, outputs=("depth", "mask"))
-        depth = np.where(dep["mask"][0], dep["depth"][0], np.inf)
+        depth, m = env.fusable_depth(nxt)
         env.grid.integrate(depth, m, c.fx, c.fy, c.cx, c.cy)
         cov = env.grid.tracked_coverage
         env.grid.undo()
@@ -131,9 +129,7 @@ class InfoGainPlanner:
 
     def observe(self, env: ScanEnv) -> None:
         c = env.depth_camera
-        m = env.camera_pose()
-        dep = env.target.scene.render(m, c, outputs=("depth", "mask"))
-        depth = np.where(dep["mask"][0], dep["depth"][0], np.inf)
+        depth, m = env.fusable_depth()
         self.grid.update(depth, m, c.fx, c.fy, c.cx, c.cy)
 
     def action(self, env: ScanEnv) -> int:

@@ -102,11 +102,19 @@ class ScanEnv(gym.Env):
         out = scene.render(m, self.depth_camera, outputs=("rgb", "depth", "mask"))
         return self.gray_and_depth(out["rgb"][0], out["depth"][0], out["mask"][0])
 
+    def fusable_depth(self, pose: Pose | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(depth of the target only, camera-to-world matrix) seen from ``pose`` (default: the
+        current one), without the observation image: what look-ahead planners fuse."""
+        m = self.camera_pose(pose)
+        dep = self.target.scene.render(m, self.depth_camera, outputs=("depth", "mask"))
+        return np.where(dep["mask"][0], dep["depth"][0], np.inf), m
+
     def _fuse(self, depth: np.ndarray) -> float:
         c = self.depth_camera
+        m = self.camera_pose()
         if self.cfg.keep_frames:
-            self.frames.append((depth, self.camera_pose()))
-        self.grid.integrate(depth, self.camera_pose(), c.fx, c.fy, c.cx, c.cy)
+            self.frames.append((depth, m))
+        self.grid.integrate(depth, m, c.fx, c.fy, c.cx, c.cy)
         return self.grid.tracked_coverage
 
     # ------------------------------------------------------------------------------------
