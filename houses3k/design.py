@@ -12,7 +12,7 @@ on the origin before the final recentring of the footprint.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -557,8 +557,3 @@ def sample_design(vocab: Vocabulary, batch: int, number: int, seed: int = 0) -> 
         "columns": column_style, "storeys": storeys,
     }
     return design
-
-
-def design_to_dict(design: HouseDesign) -> dict[str, Any]:
-    """Full design as plain data (for debugging and inspection)."""
-    return asdict(design)

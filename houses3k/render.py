@@ -278,16 +278,6 @@ def _camera_directions(camera: Camera, supersample: int) -> np.ndarray:
     return d
 
 
-def _bilinear(tex: np.ndarray, uv: np.ndarray) -> np.ndarray:
-    H, W = tex.shape[:2]
-    x = np.clip(uv[:, 0] * W - 0.5, 0, W - 1.001)
-    y = np.clip((1.0 - uv[:, 1]) * H - 0.5, 0, H - 1.001)
-    x0, y0 = x.astype(np.int64), y.astype(np.int64)
-    fx, fy = (x - x0)[:, None], (y - y0)[:, None]
-    return ((tex[y0, x0] * (1 - fx) + tex[y0, x0 + 1] * fx) * (1 - fy)
-            + (tex[y0 + 1, x0] * (1 - fx) + tex[y0 + 1, x0 + 1] * fx) * fy)
-
-
 def _pool(img: np.ndarray, s: int) -> np.ndarray:
     n, h, w = img.shape[:3]
     return img.reshape(n, h // s, s, w // s, s, -1).mean(axis=(2, 4))

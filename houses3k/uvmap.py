@@ -44,13 +44,6 @@ class Atlas:
     face_chart: np.ndarray
     uv: np.ndarray
 
-    def chart_map(self) -> np.ndarray:
-        """(height, width) int32: the chart each texel belongs to, -1 where none."""
-        out = np.full((self.height, self.width), -1, dtype=np.int32)
-        for c in range(len(self.x0)):
-            out[self.y0[c]:self.y0[c] + self.h[c], self.x0[c]:self.x0[c] + self.w[c]] = c
-        return out
-
     @cached_property
     def texels(self):
         """Every chart texel, charts in material order so each material is one slice.

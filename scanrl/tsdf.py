@@ -128,13 +128,6 @@ class TSDF:
         ijk = np.stack([idx // (n * n), (idx // n) % n, idx % n], axis=1)
         return self.cfg.lo + (ijk + 0.5) * self.cfg.voxel
 
-    def voxel_index(self, points: np.ndarray) -> np.ndarray:
-        """Flat index of the voxel containing each point (-1 outside the grid)."""
-        ijk = np.floor((np.asarray(points) - self.cfg.lo) / self.cfg.voxel).astype(np.int64)
-        ok = ((ijk >= 0) & (ijk < self.n)).all(axis=1)
-        flat = (ijk[:, 0] * self.n + ijk[:, 1]) * self.n + ijk[:, 2]
-        return np.where(ok, flat, -1)
-
 
 @njit(cache=True, nogil=True)
 def _fuse(depth, pose, fx, fy, cx, cy, lo, voxel, n, trunc, max_depth, K, tsdf, weight, acc, cnt, touched,
