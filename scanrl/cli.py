@@ -1,8 +1,10 @@
-"""The ``scanrl`` command: run the non-learned baselines on a house."""
+"""The ``scanrl`` command: baselines, training, evaluation, ONNX export and the paper's experiments."""
 from __future__ import annotations
 
 import argparse
 import sys
+
+import numpy as np
 
 
 def _env_from_args(ns):
@@ -39,6 +41,69 @@ def _cmd_baseline(ns) -> int:
     return 0
 
 
+def _cmd_train(ns) -> int:
+    from scanrl.agents.runconfig import load_config
+    from scanrl.agents.train import train
+
+    cfg = load_config(ns.config, episodes=ns.episodes, seed=ns.seed, name=ns.name, extractor=ns.extractor)
+    r = train(cfg, out=ns.out, progress=not ns.quiet)
+    print(f"{cfg.name}: {r.episodes} episodes, {r.timesteps} env steps; this run {r.wall_s:.0f} s "
+          f"({r.steps_per_s:.1f} env steps/s); policy -> {r.policy}")
+    return 0
+
+
+def _eval_env(ns, policy):
+    from pathlib import Path
+
+    from scanrl.agents.runconfig import load_config
+    from scanrl.agents.train import make_env
+
+    config = ns.config
+    if config is None:
+        beside = Path(ns.policy).parent / "config.toml"
+        if beside.exists():
+            config = beside
+        else:
+            config = "single_3lv_45" if policy.spec.kind == "discrete" else "single_continuous_150"
+    cfg = load_config(config)
+    if ns.house:
+        cfg.house, cfg.houses, cfg.target_mesh = ns.house, (), ""
+    if ns.data_dir:
+        cfg.data_dir = ns.data_dir
+    return make_env(cfg)
+
+
+def _cmd_eval(ns) -> int:
+    from scanrl.agents.evaluate import evaluate
+    from scanrl.agents.policy_file import load_policy
+
+    policy = load_policy(ns.policy)
+    env = _eval_env(ns, policy)
+    results = evaluate(policy, env, episodes=ns.episodes, max_steps=ns.max_steps, seed=ns.seed)
+    for i, r in enumerate(results):
+        print(f"episode {i}: {r.house} steps {r.steps:3d}  distance {r.distance:7.1f} units  "
+              f"final coverage {100 * r.final_coverage:5.1f}%  solved {r.solved}")
+    solved = [r for r in results if r.solved]
+    print(f"solved {len(solved)}/{len(results)}; mean steps {np.mean([r.steps for r in results]):.1f}, "
+          f"mean distance {np.mean([r.distance for r in results]):.1f} units")
+    return 0
+
+
+def _cmd_export(ns) -> int:
+    from scanrl.agents.onnx_export import export_onnx
+
+    diff = export_onnx(ns.policy, ns.onnx)
+    print(f"{ns.onnx}: written; onnxruntime matches torch (max |diff| {diff:.2e}, same greedy actions)")
+    return 0
+
+
+def _cmd_experiment(ns) -> int:
+    from scanrl import experiments
+
+    experiments.run(ns.name, out=ns.out, runs=ns.runs, episodes=ns.episodes, seeds=ns.seeds)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     from scanrl.baselines import BASELINES
 
@@ -59,6 +124,44 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--seed", type=int, default=0)
     b.add_argument("--plot", default=None, help="PNG: coverage curves and camera paths")
     b.set_defaults(func=_cmd_baseline)
+
+    from scanrl.agents.networks import EXTRACTORS
+    from scanrl.agents.runconfig import bundled_configs
+
+    t = sub.add_parser("train", help="train a DQN/DDPG agent from a config (resumable)")
+    t.add_argument("config", help=f"a TOML file or a bundled config: {', '.join(bundled_configs())}")
+    t.add_argument("--out", default="results/runs", help="runs directory (the run goes to OUT/NAME)")
+    t.add_argument("--name", default=None, help="run name (default: the config's)")
+    t.add_argument("--episodes", type=int, default=None, help="override the config's episodes")
+    t.add_argument("--seed", type=int, default=None, help="override the config's seed")
+    t.add_argument("--extractor", choices=EXTRACTORS, default=None, help="override the feature extractor")
+    t.add_argument("--quiet", action="store_true", help="no progress bar")
+    t.set_defaults(func=_cmd_train)
+
+    e = sub.add_parser("eval", help="evaluate a policy (.onnx or a scanrl .zip) greedily")
+    e.add_argument("policy")
+    e.add_argument("--house", default=None, help="house id (default: the config's)")
+    e.add_argument("--config", default=None, help="env config (default: the run's config.toml beside the policy)")
+    e.add_argument("--data-dir", default=None)
+    e.add_argument("--episodes", type=int, default=1)
+    e.add_argument("--max-steps", type=int, default=50, help="evaluation step limit (paper: 50)")
+    e.add_argument("--seed", type=int, default=0)
+    e.set_defaults(func=_cmd_eval)
+
+    x = sub.add_parser("export", help="export a trained policy to ONNX, checked against torch")
+    x.add_argument("policy", help="policy.zip written by scanrl train")
+    x.add_argument("--onnx", required=True, help="output .onnx file")
+    x.set_defaults(func=_cmd_export)
+
+    from scanrl.experiments import EXPERIMENTS
+
+    r = sub.add_parser("experiment", help="the paper's experiments: " + ", ".join(EXPERIMENTS))
+    r.add_argument("name", choices=EXPERIMENTS)
+    r.add_argument("--out", default="results", help="results directory")
+    r.add_argument("--runs", default="results/runs", help="training runs directory (trained once, reused)")
+    r.add_argument("--episodes", type=int, default=None, help="override training episodes (default: the configs')")
+    r.add_argument("--seeds", type=int, default=1, help="training seeds per setup")
+    r.set_defaults(func=_cmd_experiment)
     return p
 
 
@@ -66,7 +169,7 @@ def main(argv=None) -> int:
     ns = build_parser().parse_args(argv)
     try:
         return ns.func(ns)
-    except (ValueError, FileNotFoundError) as exc:
+    except (ValueError, FileNotFoundError) as exc:   # PolicyFileError and config errors included
         print(f"scanrl {ns.command}: error: {exc}", file=sys.stderr)
         return 2
 

@@ -106,3 +106,7 @@ def mesh_target(path: str | Path, n_points: int = 10_000, seed: int = 0, **kw) -
     normals = n / np.maximum(2 * areas[:, None], 1e-30)
     pts, _, _ = sample_surface(v, f, normals, areas, n_points, rng_for(seed, "mesh-gt", Path(path).name))
     return make_target(Path(path).stem, v, f, pts, **kw)
+
+
+#: The Stanford Bunny (public domain, Stanford 3D Scanning Repository), shipped with the project.
+BUNNY_PATH = Path(__file__).resolve().parents[1] / "assets" / "targets" / "stanford_bunny.ply"

@@ -1,0 +1,84 @@
+"""``scanrl export``: a trained policy as an ONNX file (observation in, action out), checked
+against the torch policy by running onnxruntime on the same inputs."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import nn
+
+from houses3k.atomic import atomic_path
+
+
+class _DQNHead(nn.Module):
+    """uint8 (N, C, H, W) -> (action int64 (N,), q_values float32 (N, A))."""
+
+    def __init__(self, q_net: nn.Module):
+        super().__init__()
+        self.q_net = q_net
+
+    def forward(self, obs: torch.Tensor):
+        q = self.q_net(obs.float())   # SB3 divides image observations by 255 inside
+        return q.argmax(dim=1), q
+
+
+class _ActorHead(nn.Module):
+    """uint8 (N, C, H, W) -> action float32 (N, D) in the env's units."""
+
+    def __init__(self, actor: nn.Module, low: np.ndarray, high: np.ndarray):
+        super().__init__()
+        self.actor = actor
+        self.register_buffer("low", torch.as_tensor(low, dtype=torch.float32))
+        self.register_buffer("high", torch.as_tensor(high, dtype=torch.float32))
+
+    def forward(self, obs: torch.Tensor):
+        a = self.actor(obs.float())   # tanh, in [-1, 1]
+        return self.low + 0.5 * (a + 1.0) * (self.high - self.low)
+
+
+def torch_head(model) -> tuple[nn.Module, list[str]]:
+    if hasattr(model, "q_net"):
+        return _DQNHead(model.q_net).eval(), ["action", "q_values"]
+    space = model.action_space
+    return _ActorHead(model.actor, space.low, space.high).eval(), ["action"]
+
+
+def export_onnx(policy_zip: str | Path, onnx_path: str | Path, check_batch: int = 8, seed: int = 0) -> float:
+    """Export a ``scanrl train`` policy to ``onnx_path``; returns the largest absolute difference
+    between onnxruntime's and torch's outputs on ``check_batch`` random observations. Raises
+    :class:`~scanrl.agents.policy_file.PolicyFileError` if the export does not match."""
+    import onnx
+
+    from scanrl.agents.policy_file import OnnxPolicy, PolicyFileError, SB3Policy
+
+    src = SB3Policy(policy_zip)
+    head, outputs = torch_head(src.model)
+    c, h, w = src.spec.obs_shape
+    example = torch.zeros(2, c, h, w, dtype=torch.uint8)
+    onnx_path = Path(onnx_path)
+    with atomic_path(onnx_path) as tmp:
+        batch = torch.export.Dim("batch", min=1, max=4096)
+        prog = torch.onnx.export(head, (example,), dynamo=True, input_names=["obs"], output_names=outputs,
+                                 dynamic_shapes=({0: batch},), external_data=False, verbose=False, report=False)
+        prog.save(str(tmp))
+        onnx.checker.check_model(str(tmp), full_check=True)
+        # compare before the file is published
+        rng = np.random.Generator(np.random.PCG64(seed))
+        obs = rng.integers(0, 256, size=(check_batch, c, h, w), dtype=np.uint8)
+        with torch.no_grad():
+            ref = head(torch.from_numpy(obs))
+        ref = [r.numpy() for r in (ref if isinstance(ref, tuple) else (ref,))]
+        sess = OnnxPolicy(tmp).session
+        got = sess.run(outputs, {"obs": obs})
+        diff = 0.0
+        for name, r, g in zip(outputs, ref, got):
+            if name == "action" and r.dtype.kind == "i":
+                if not np.array_equal(r, g):
+                    raise PolicyFileError(onnx_path, "exported greedy actions differ from torch's")
+            else:
+                diff = max(diff, float(np.max(np.abs(r - g))))
+        scale = max(1.0, max(float(np.max(np.abs(r))) for r in ref))
+        if diff > 1e-4 * scale:
+            raise PolicyFileError(onnx_path, f"exported outputs differ from torch's by {diff:.3g}")
+    return diff

@@ -1,0 +1,156 @@
+"""Policies from files, behind one interface: ``act(obs) -> actions`` on a batch of
+(N, frame_stack, 84, 84) uint8 observations, greedy.
+
+- ``.onnx``: run by onnxruntime (what the leaderboard takes: no pickles, no code). Input: one
+  uint8 tensor (N, C, H, W); output ``action``: int64 (N,) for the discrete space or float32
+  (N, 3) for the continuous one (and optionally ``q_values``).
+- ``.zip``: a stable-baselines3 model saved by ``scanrl train``. Loading one unpickles it, which
+  can run code: load only your own.
+
+Every failure (missing, truncated or corrupt file, wrong shapes or types) is a
+:class:`PolicyFileError` naming the file and the problem.
+"""
+from __future__ import annotations
+
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+
+class PolicyFileError(ValueError):
+    """A policy file that cannot be used: ``path`` and what is wrong with it."""
+
+    def __init__(self, path: str | Path, problem: str):
+        self.path, self.problem = str(path), problem
+        super().__init__(f"{path}: {problem}")
+
+
+@dataclass
+class PolicySpec:
+    """``kind`` "discrete" (``n_actions``) or "continuous" (``action_dim``); observation shape (C, H, W)."""
+
+    kind: str
+    obs_shape: tuple[int, int, int]
+    n_actions: int = 0
+    action_dim: int = 0
+
+
+class OnnxPolicy:
+    """An ONNX policy run by onnxruntime on the CPU, one thread by default (evaluations run
+    several in parallel)."""
+
+    def __init__(self, path: str | Path, threads: int = 1):
+        import onnxruntime as ort
+
+        self.path = Path(path)
+        if not self.path.is_file():
+            raise PolicyFileError(path, "no such file")
+        opts = ort.SessionOptions()
+        opts.intra_op_num_threads = threads
+        opts.inter_op_num_threads = 1
+        try:
+            self.session = ort.InferenceSession(str(self.path), opts, providers=["CPUExecutionProvider"])
+        except Exception as exc:   # onnxruntime raises its own exception types for bad graphs
+            raise PolicyFileError(path, f"not a loadable ONNX model ({type(exc).__name__}: {str(exc).splitlines()[0][:200]})") from None
+        self.spec = onnx_io_spec(self.session, path)
+        self.input_name = self.session.get_inputs()[0].name
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        obs = np.ascontiguousarray(obs, dtype=np.uint8)
+        if obs.ndim == 3:
+            obs = obs[None]
+        (action,) = self.session.run(["action"], {self.input_name: obs})
+        if self.spec.kind == "continuous" and not np.all(np.isfinite(action)):
+            raise PolicyFileError(self.path, "the policy returned a non-finite action")
+        return action
+
+
+def onnx_io_spec(session, path: str | Path) -> PolicySpec:
+    """Check an onnxruntime session's inputs and outputs against the policy contract."""
+    ins = session.get_inputs()
+    if len(ins) != 1:
+        raise PolicyFileError(path, f"expected exactly one input (the observation), found {len(ins)}")
+    inp = ins[0]
+    if inp.type != "tensor(uint8)":
+        raise PolicyFileError(path, f"input {inp.name!r} must be uint8, found {inp.type}")
+    shape = inp.shape
+    if len(shape) != 4 or not all(isinstance(d, int) for d in shape[1:]):
+        raise PolicyFileError(path, f"input {inp.name!r} must be (N, C, H, W) with fixed C, H, W, found {shape}")
+    outs = {o.name: o for o in session.get_outputs()}
+    if "action" not in outs:
+        raise PolicyFileError(path, f"no output named 'action' (outputs: {', '.join(outs) or 'none'})")
+    out = outs["action"]
+    obs_shape = tuple(int(d) for d in shape[1:])
+    if out.type == "tensor(int64)" and len(out.shape) == 1:
+        n = outs["q_values"].shape[1] if "q_values" in outs and isinstance(outs["q_values"].shape[1], int) else 6
+        return PolicySpec("discrete", obs_shape, n_actions=int(n))
+    if out.type == "tensor(float)" and len(out.shape) == 2 and isinstance(out.shape[1], int):
+        return PolicySpec("continuous", obs_shape, action_dim=int(out.shape[1]))
+    raise PolicyFileError(path, f"output 'action' must be int64 (N,) or float32 (N, D), found {out.type} {out.shape}")
+
+
+class SB3Policy:
+    """A stable-baselines3 model saved by ``scanrl train`` (trusted files only)."""
+
+    def __init__(self, path: str | Path):
+        from scanrl.agents.train import algo_class
+
+        self.path = Path(path)
+        if not self.path.is_file():
+            raise PolicyFileError(path, "no such file")
+        try:
+            with zipfile.ZipFile(self.path) as zf:
+                names = zf.namelist()
+                bad = zf.testzip()
+        except zipfile.BadZipFile as exc:
+            raise PolicyFileError(path, f"not a stable-baselines3 model (bad zip: {exc})") from None
+        if bad is not None or "data" not in names or "policy.pth" not in names:
+            raise PolicyFileError(path, "not a stable-baselines3 model (no data/policy.pth entries, or a corrupt entry)")
+        import json
+
+        with zipfile.ZipFile(self.path) as zf:
+            data = json.loads(zf.read("data"))
+        algo = "dqn" if "exploration_initial_eps" in data else "ddpg"   # DQN's own hyperparameter
+        try:
+            self.model = algo_class(algo).load(self.path, device="cpu")
+        except Exception as exc:
+            raise PolicyFileError(path, f"could not load the model ({type(exc).__name__}: {exc})") from None
+        osp = self.model.observation_space
+        if len(osp.shape) != 3:
+            raise PolicyFileError(path, f"observation must be (C, H, W), the model has {osp.shape}")
+        asp = self.model.action_space
+        if hasattr(asp, "n"):
+            self.spec = PolicySpec("discrete", tuple(osp.shape), n_actions=int(asp.n))
+        else:
+            self.spec = PolicySpec("continuous", tuple(osp.shape), action_dim=int(asp.shape[0]))
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        action, _ = self.model.predict(obs, deterministic=True)
+        return np.asarray(action)
+
+
+def load_policy(path: str | Path):
+    """An :class:`OnnxPolicy` or :class:`SB3Policy` by the file's extension."""
+    p = Path(path)
+    if p.suffix == ".onnx":
+        return OnnxPolicy(p)
+    if p.suffix == ".zip":
+        return SB3Policy(p)
+    raise PolicyFileError(path, "unknown policy format: expected .onnx or .zip (stable-baselines3)")
+
+
+def check_compatible(policy, env) -> None:
+    """Raise :class:`PolicyFileError` if ``policy`` cannot drive ``env``."""
+    spec = policy.spec
+    if tuple(spec.obs_shape) != tuple(env.observation_space.shape):
+        raise PolicyFileError(policy.path, f"policy takes observations {spec.obs_shape}, the env gives "
+                                           f"{tuple(env.observation_space.shape)}")
+    if spec.kind == "discrete":
+        if not hasattr(env.action_space, "n") or spec.n_actions != env.action_space.n:
+            raise PolicyFileError(policy.path, f"discrete policy with {spec.n_actions} actions cannot drive the env's "
+                                               f"{env.action_space}")
+    elif hasattr(env.action_space, "n") or spec.action_dim != env.action_space.shape[0]:
+        raise PolicyFileError(policy.path, f"continuous policy with {spec.action_dim}-d actions cannot drive the env's "
+                                           f"{env.action_space}")

@@ -1,0 +1,145 @@
+"""Training runs as typed configs: :class:`TrainConfig` (with a nested
+:class:`scanrl.config.EnvConfig`), read from TOML files. The bundled setups live in
+``scanrl/agents/configs/*.toml``, one file per experiment setup; ``scanrl train NAME`` takes a
+bundled name or a path."""
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from scanrl.config import EnvConfig
+
+CONFIG_DIR = Path(__file__).parent / "configs"
+
+
+@dataclass
+class TrainConfig:
+    """One training run. Steps are env steps; rates per gradient step."""
+
+    name: str = field(default="run", metadata={"help": "run name: outputs go to OUT/NAME"})
+    algo: str = field(default="dqn", metadata={"help": "dqn (discrete actions) or ddpg (continuous)"})
+    house: str = field(default="BAT6_SETA_HOUSE44", metadata={"help": "house to scan (single-house runs)"})
+    houses: tuple[str, ...] = field(default=(), metadata={"help": "houses drawn one per episode (multi-house runs); overrides house"})
+    target_mesh: str = field(default="", metadata={"help": "a mesh to scan instead of a house ('bunny' = the bundled Stanford Bunny)"})
+    data_dir: str = field(default="", metadata={"help": "a generated dataset to read houses from (default: build them in memory)"})
+    episodes: int = field(default=500, metadata={"help": "training episodes"})
+    seed: int = field(default=0, metadata={"help": "seed of the agent, its exploration and the env"})
+    extractor: str = field(default="nature", metadata={"help": "feature extractor: nature (strided, the default) or paper (stride-1 + max-pooling)"})
+    features_dim: int = field(default=256, metadata={"help": "width of the dense layer after the convolutions"})
+    learning_rate: float = field(default=2.5e-4, metadata={"help": "DQN: Adam learning rate"})
+    gamma: float = field(default=0.95, metadata={"help": "discount (DQN 0.95; the ddpg configs set 0.99)"})
+    buffer_size: int = field(default=10_000, metadata={"help": "replay capacity in transitions (DQN 10,000; DDPG 20,000)"})
+    batch_size: int = field(default=32, metadata={"help": "minibatch (32 single-house, 10 multi-house)"})
+    learning_starts: int = field(default=100, metadata={"help": "env steps before the first gradient step"})
+    tau: float = field(default=0.01, metadata={"help": "soft target update rate, every step (DQN 0.01; DDPG 0.001)"})
+    double: bool = field(default=True, metadata={"help": "DQN: double-DQN targets"})
+    loss: str = field(default="mse", metadata={"help": "DQN loss: mse (the paper's) or huber"})
+    epsilon_start: float = field(default=1.0, metadata={"help": "DQN: initial exploration rate"})
+    epsilon_decay: float = field(default=0.999, metadata={"help": "DQN: epsilon multiplied by this every step"})
+    epsilon_min: float = field(default=0.05, metadata={"help": "DQN: exploration floor"})
+    actor_lr: float = field(default=5e-6, metadata={"help": "DDPG: actor learning rate"})
+    critic_lr: float = field(default=5e-5, metadata={"help": "DDPG: critic learning rate"})
+    ou_theta: float = field(default=0.15, metadata={"help": "DDPG: OU mean reversion"})
+    ou_sigma: float = field(default=1.0, metadata={"help": "DDPG: initial OU scale (in [-1, 1] action units)"})
+    ou_sigma_min: float = field(default=0.1, metadata={"help": "DDPG: OU scale after annealing"})
+    ou_anneal_steps: int = field(default=1000, metadata={"help": "DDPG: steps over which the OU scale anneals"})
+    checkpoint_every: int = field(default=25, metadata={"help": "episodes between checkpoints (model, replay, progress)"})
+    torch_threads: int = field(default=0, metadata={"help": "torch CPU threads (0 = all cores)"})
+    env: EnvConfig = field(default_factory=EnvConfig, metadata={"help": "the environment ([env] table)"})
+
+    def validate(self) -> None:
+        if self.algo not in ("dqn", "ddpg"):
+            raise ValueError(f"algo must be 'dqn' or 'ddpg', got {self.algo!r}")
+        want = "discrete" if self.algo == "dqn" else "continuous"
+        if self.env.action_space != want:
+            raise ValueError(f"{self.algo} needs env.action_space = {want!r}, got {self.env.action_space!r}")
+        if self.episodes < 1:
+            raise ValueError(f"episodes must be >= 1, got {self.episodes}")
+        self.env.validate()
+
+
+def _build(cls: type, data: dict[str, Any], where: str) -> Any:
+    hints = typing.get_type_hints(cls)
+    names = {f.name for f in dataclasses.fields(cls)}
+    unknown = sorted(set(data) - names)
+    if unknown:
+        raise ValueError(f"{where}: unknown key(s) {', '.join(unknown)} (known: {', '.join(sorted(names))})")
+    kw: dict[str, Any] = {}
+    for key, value in data.items():
+        typ = hints[key]
+        if dataclasses.is_dataclass(typ):
+            if not isinstance(value, dict):
+                raise ValueError(f"{where}: [{key}] must be a table")
+            kw[key] = _build(typ, value, f"{where} [{key}]")
+        elif typing.get_origin(typ) is tuple:
+            if not isinstance(value, list):
+                raise ValueError(f"{where}: {key} must be a list, got {value!r}")
+            kw[key] = tuple(value)
+        elif typ is float and isinstance(value, int) and not isinstance(value, bool):
+            kw[key] = float(value)
+        else:
+            base = typing.get_args(typ)[0] if typing.get_origin(typ) in (typing.Union, getattr(__import__('types'), 'UnionType', None)) else typ
+            if isinstance(base, type) and not isinstance(value, base):
+                raise ValueError(f"{where}: {key} must be {base.__name__}, got {value!r}")
+            kw[key] = value
+    return cls(**kw)
+
+
+def bundled_configs() -> list[str]:
+    return sorted(p.stem for p in CONFIG_DIR.glob("*.toml"))
+
+
+def load_config(name_or_path: str | Path, **overrides: Any) -> TrainConfig:
+    """A :class:`TrainConfig` from a TOML file or a bundled config name; keyword overrides
+    replace top-level fields. Errors name the file and the key."""
+    p = Path(name_or_path)
+    if not p.exists():
+        cand = CONFIG_DIR / f"{name_or_path}.toml"
+        if not cand.exists():
+            raise FileNotFoundError(f"{name_or_path}: no such config file or bundled config "
+                                    f"(bundled: {', '.join(bundled_configs())})")
+        p = cand
+    try:
+        data = tomllib.loads(p.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"{p}: not valid TOML: {exc}") from None
+    data.setdefault("name", p.stem)
+    cfg = _build(TrainConfig, data, str(p))
+    cfg = dataclasses.replace(cfg, **{k: v for k, v in overrides.items() if v is not None})
+    try:
+        cfg.validate()
+    except ValueError as exc:
+        raise ValueError(f"{p}: {exc}") from None
+    return cfg
+
+
+def config_to_toml(cfg: TrainConfig) -> str:
+    """The config as TOML (what a run directory keeps next to its outputs)."""
+    def fmt(v: Any) -> str:
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, str):
+            return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+        if isinstance(v, (tuple, list)):
+            return "[" + ", ".join(fmt(x) for x in v) + "]"
+        if v is None:
+            raise TypeError
+        return repr(v)
+
+    def table(obj: Any, prefix: str) -> list[str]:
+        lines, subs = [], []
+        for f in dataclasses.fields(obj):
+            v = getattr(obj, f.name)
+            if dataclasses.is_dataclass(v):
+                subs.append((f.name, v))
+            elif v is not None:
+                lines.append(f"{f.name} = {fmt(v)}")
+        for name, v in subs:
+            lines += ["", f"[{prefix}{name}]"] + table(v, f"{prefix}{name}.")
+        return lines
+
+    return "\n".join(table(cfg, "")) + "\n"

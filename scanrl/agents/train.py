@@ -1,0 +1,216 @@
+"""``scanrl train``: one seeded, resumable training run of a :class:`TrainConfig`.
+
+A run directory ``OUT/NAME`` holds ``config.toml``, ``episodes.csv`` (one row per episode:
+reward, steps, final coverage, distance, solved, env steps, wall seconds), SB3's ``progress.csv``
+and TensorBoard logs under ``tb/``, a checkpoint (``checkpoint/``: model, replay buffer, state)
+written atomically every ``checkpoint_every`` episodes and on Ctrl-C, and ``policy.zip`` when done.
+Rerunning the same command resumes from the checkpoint; a finished run is not redone.
+"""
+from __future__ import annotations
+
+import csv
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+
+from houses3k.atomic import atomic_path, write_text
+from scanrl.agents.runconfig import TrainConfig, config_to_toml
+
+EPISODE_FIELDS = ("episode", "reward", "steps", "coverage", "distance", "solved", "timesteps", "wall_s")
+
+
+def make_env(cfg: TrainConfig):
+    """The :class:`scanrl.env.ScanEnv` of a run (house, houses or mesh target)."""
+    from scanrl.env import ScanEnv
+    from scanrl.targets import BUNNY_PATH, mesh_target
+
+    e = cfg.env
+    if cfg.target_mesh:
+        path = BUNNY_PATH if cfg.target_mesh == "bunny" else Path(cfg.target_mesh)
+        if not path.exists():
+            raise FileNotFoundError(f"target mesh {path} does not exist")
+        target = mesh_target(path, radius=e.scene_radius, tsdf=e.tsdf, threshold=e.coverage_threshold,
+                             ground=e.ground)
+        return ScanEnv(target=target, config=e)
+    return ScanEnv(house=None if cfg.houses else cfg.house, houses=list(cfg.houses) or None,
+                   data_dir=cfg.data_dir or None, config=e)
+
+
+def build_model(cfg: TrainConfig, venv, log_dir: Path | None):
+    from scanrl.agents.networks import extractor_class
+
+    policy_kwargs = {"features_extractor_class": extractor_class(cfg.extractor),
+                     "features_extractor_kwargs": {"features_dim": cfg.features_dim}}
+    common = dict(buffer_size=cfg.buffer_size, batch_size=cfg.batch_size, learning_starts=cfg.learning_starts,
+                  tau=cfg.tau, gamma=cfg.gamma, train_freq=1, gradient_steps=1, seed=cfg.seed, device="cpu",
+                  verbose=0, tensorboard_log=None,
+                  # observations stored once (next = the following slot): 10,000 x 6x84x84 is 423 MB, not 847
+                  optimize_memory_usage=True, replay_buffer_kwargs={"handle_timeout_termination": False})
+    if cfg.algo == "dqn":
+        from scanrl.agents.dqn import DoubleDQN
+
+        policy_kwargs["net_arch"] = []   # Dense 256 in the extractor, then the 6 Q-values
+        return DoubleDQN("CnnPolicy", venv, learning_rate=cfg.learning_rate, double=cfg.double, loss=cfg.loss,
+                         exploration_initial_eps=cfg.epsilon_start, exploration_final_eps=cfg.epsilon_min,
+                         epsilon_decay=cfg.epsilon_decay, target_update_interval=1, max_grad_norm=10.0,
+                         policy_kwargs=policy_kwargs, **common)
+    from scanrl.agents.ddpg import AnnealedOUNoise, PaperDDPG
+
+    # actor: conv stack -> tanh (scaled to the range by SB3); critic: conv stack -> 256 -> [action] -> 128 -> 1
+    policy_kwargs["net_arch"] = {"pi": [], "qf": [128]}
+    noise = AnnealedOUNoise(venv.action_space.shape[0], sigma=cfg.ou_sigma, sigma_min=cfg.ou_sigma_min,
+                            theta=cfg.ou_theta, anneal_steps=cfg.ou_anneal_steps, seed=cfg.seed)
+    return PaperDDPG("CnnPolicy", venv, actor_lr=cfg.actor_lr, critic_lr=cfg.critic_lr, action_noise=noise,
+                     policy_kwargs=policy_kwargs, **common)
+
+
+def algo_class(algo: str):
+    if algo == "dqn":
+        from scanrl.agents.dqn import DoubleDQN
+        return DoubleDQN
+    from scanrl.agents.ddpg import PaperDDPG
+    return PaperDDPG
+
+
+@dataclass
+class RunResult:
+    """What a finished run left: its directory, the episodes it trained, env steps, wall time
+    (seconds, this invocation only) and env steps per second during training."""
+
+    run_dir: Path
+    episodes: int
+    timesteps: int
+    wall_s: float
+    steps_per_s: float
+
+    @property
+    def policy(self) -> Path:
+        return self.run_dir / "policy.zip"
+
+
+def _without_episodes(toml_text: str) -> str:
+    return "\n".join(line for line in toml_text.splitlines() if not line.startswith("episodes ="))
+
+
+def _read_state(ckpt: Path) -> dict | None:
+    try:
+        return json.loads((ckpt / "state.json").read_text())
+    except FileNotFoundError:
+        return None
+
+
+def _read_episodes(path: Path, keep: int) -> list[dict]:
+    if not path.exists():
+        return []
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))[:keep]
+
+
+def train(cfg: TrainConfig, out: str | Path = "results/runs", progress: bool = True) -> RunResult:
+    """Train ``cfg`` into ``out/cfg.name``, resuming from its checkpoint if one exists."""
+    import torch
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.logger import configure
+    from stable_baselines3.common.vec_env import DummyVecEnv
+    from tqdm import tqdm
+
+    from houses3k.executor import default_workers
+
+    cfg.validate()
+    run_dir = Path(out) / cfg.name
+    ckpt = run_dir / "checkpoint"
+    run_dir.mkdir(parents=True, exist_ok=True)
+    cfg_text = config_to_toml(cfg)
+    old = run_dir / "config.toml"
+    if old.exists() and _without_episodes(old.read_text()) != _without_episodes(cfg_text):
+        raise ValueError(f"{run_dir} holds a run of a different config: remove it or pick another name "
+                         "(only episodes may change, to extend a run)")
+    write_text(run_dir / "config.toml", cfg_text)
+    done = _read_episodes(run_dir / "episodes.csv", 10**9)
+    if (run_dir / "policy.zip").exists() and len(done) >= cfg.episodes:
+        steps = int(done[-1]["timesteps"]) if done else 0
+        return RunResult(run_dir, len(done), steps, 0.0, 0.0)
+
+    torch.set_num_threads(cfg.torch_threads or default_workers())
+    env = make_env(cfg)
+    venv = DummyVecEnv([lambda: env])
+    venv.seed(cfg.seed)
+    state = _read_state(ckpt)
+    cls = algo_class(cfg.algo)
+    if state is not None:
+        model = cls.load(ckpt / "model.zip", env=venv, device="cpu")
+        model.load_replay_buffer(ckpt / "replay.pkl")
+        if cfg.algo == "ddpg" and state.get("noise_calls") is not None:
+            model.action_noise.calls = int(state["noise_calls"])
+        rows = _read_episodes(run_dir / "episodes.csv", state["episodes"])
+    else:
+        model = build_model(cfg, venv, run_dir)
+        rows = []
+    model.set_logger(configure(str(run_dir / "sb3"), ["csv", "tensorboard"]))
+
+    def checkpoint(done_rows: list[dict]) -> None:
+        with atomic_path(ckpt / "model.zip") as tmp:
+            model.save(tmp)
+        with atomic_path(ckpt / "replay.pkl") as tmp:
+            model.save_replay_buffer(tmp)
+        with atomic_path(run_dir / "episodes.csv") as tmp:
+            with open(tmp, "w", newline="") as fh:
+                w = csv.DictWriter(fh, EPISODE_FIELDS)
+                w.writeheader()
+                w.writerows(done_rows)
+        noise = getattr(model, "action_noise", None)
+        write_text(ckpt / "state.json", json.dumps({"episodes": len(done_rows), "timesteps": int(model.num_timesteps),
+                                                    "noise_calls": getattr(noise, "calls", None)}))
+
+    t0 = time.perf_counter()
+    start_steps = int(model.num_timesteps)
+    wall_before = float(rows[-1]["wall_s"]) if rows else 0.0
+
+    class Progress(BaseCallback):
+        def __init__(self):
+            super().__init__()
+            self.ep_reward = 0.0
+            self.ep_dist = 0.0
+            self.bar = tqdm(total=cfg.episodes, initial=len(rows), desc=f"train {cfg.name}", unit="ep",
+                            disable=not progress, dynamic_ncols=True)
+
+        def _on_step(self) -> bool:
+            info = self.locals["infos"][0]
+            self.ep_reward += float(self.locals["rewards"][0])
+            self.ep_dist += float(info["distance_moved"])
+            if not self.locals["dones"][0]:
+                return True
+            rows.append({"episode": len(rows) + 1, "reward": round(self.ep_reward, 4), "steps": info["step"],
+                         "coverage": round(info["coverage"], 6), "distance": round(self.ep_dist, 3),
+                         "solved": int(info["coverage"] > cfg.env.terminal_coverage),
+                         "timesteps": int(self.num_timesteps),
+                         "wall_s": round(wall_before + time.perf_counter() - t0, 2)})
+            self.ep_reward = self.ep_dist = 0.0
+            self.bar.update(1)
+            sps = (self.num_timesteps - start_steps) / max(1e-9, time.perf_counter() - t0)
+            last = rows[-1]
+            self.bar.set_postfix(reward=f"{last['reward']:.0f}", cov=f"{100 * last['coverage']:.1f}%",
+                                 steps=last["steps"], eps=f"{getattr(self.model, 'exploration_rate', 0):.2f}",
+                                 sps=f"{sps:.0f}")
+            if len(rows) % cfg.checkpoint_every == 0 or len(rows) >= cfg.episodes:
+                checkpoint(rows)
+            return len(rows) < cfg.episodes
+
+    cb = Progress()
+    (run_dir / "policy.zip").unlink(missing_ok=True)   # extending a finished run: the policy is republished at the end
+    try:
+        if len(rows) < cfg.episodes:
+            model.learn(total_timesteps=10**9, callback=cb, reset_num_timesteps=state is None, log_interval=10**9)
+    except KeyboardInterrupt:
+        checkpoint(rows)   # what was trained is kept; the next run resumes here
+        cb.bar.close()
+        raise
+    cb.bar.close()
+    checkpoint(rows)
+    with atomic_path(run_dir / "policy.zip") as tmp:
+        model.save(tmp)
+    wall = time.perf_counter() - t0
+    steps = int(model.num_timesteps)
+    return RunResult(run_dir, len(rows), steps, wall, (steps - start_steps) / max(wall, 1e-9))
