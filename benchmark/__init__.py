@@ -1,1 +1,3 @@
-"""The Houses3K view-planning benchmark (not built yet; see the open issues)."""
+"""The Houses3K next-best-view benchmark: versioned splits, scoring, Table 3 runs, the GenNBV
+protocol and a leaderboard of submitted ONNX policies. Imports ``scanrl`` and ``houses3k``;
+neither imports it."""

@@ -1,0 +1,136 @@
+"""The ``benchmark`` command: runs (Table 3, the GenNBV protocol), splits, and the leaderboard."""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+DEFAULT_DB = "results/leaderboard/leaderboard.sqlite"
+
+
+def _cmd_run(ns) -> int:
+    from benchmark import runs
+    from benchmark.protocol import budget
+    from houses3k.naming import parse_int_range
+
+    if ns.protocol == "gennbv":
+        md = runs.run_gennbv(out=ns.out, policy=ns.policy, data_dir=ns.data_dir, workers=ns.workers,
+                             houses=ns.houses)
+    else:
+        b = budget(ns.budget, **({"episodes": ns.episodes} if ns.episodes else {}))
+        md = runs.run(ns.split, parse_int_range(ns.batches, 1, 12, "--batches"), b, out=ns.out,
+                      data_dir=ns.data_dir, workers=ns.workers)
+    print(open(md).read())
+    print(f"-> {md}")
+    return 0
+
+
+def _cmd_splits(ns) -> int:
+    from benchmark.splits import KINDS, load_split, split_info
+
+    for kind in KINDS:
+        info = split_info(kind)
+        batches = [0] if kind == "gennbv" else range(1, 13)
+        sizes = [(len(s.train), len(s.test)) for b in batches for s in [load_split(kind, b)]]
+        print(f"{kind:9s} {info['split_version']}: train/test {sizes[0][0]}/{sizes[0][1]} a batch; dataset "
+              f"{info['dataset_version']['dataset_hash'][:16]}")
+    return 0
+
+
+def _limits(ns):
+    from benchmark.leaderboard import Limits
+
+    return Limits(wall_s=ns.time_limit, memory_bytes=int(ns.memory_limit_gb * 2**30), max_houses=ns.max_houses)
+
+
+def _cmd_submit(ns) -> int:
+    from benchmark.leaderboard import submit, table_text
+
+    row = submit(ns.db, ns.policy, ns.name, ns.track, _limits(ns), ns.workers)
+    print(f"accepted: row {row} on the {ns.track} track")
+    print(table_text(ns.db, ns.track))
+    return 0
+
+
+def _cmd_baselines(ns) -> int:
+    from benchmark.leaderboard import add_baselines, table_text
+
+    add_baselines(ns.db, ns.track, tuple(ns.players), _limits(ns), ns.workers)
+    print(table_text(ns.db, ns.track))
+    return 0
+
+
+def _cmd_leaderboard(ns) -> int:
+    from benchmark.leaderboard import rows, table_text
+
+    if ns.json:
+        print(json.dumps(rows(ns.db, ns.track), indent=1))
+    else:
+        print(table_text(ns.db, ns.track))
+    if ns.html:
+        from benchmark.html import write_html
+
+        print(f"-> {write_html(ns.db, ns.html)}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from benchmark.tracks import TRACKS
+
+    p = argparse.ArgumentParser(prog="benchmark", description="Houses3K next-best-view benchmark.")
+    sub = p.add_subparsers(dest="command", required=True)
+    r = sub.add_parser("run", help="train and score Scan-RL per batch (Table 3), or the GenNBV protocol")
+    r.add_argument("--split", choices=("random", "geometry"), default="geometry")
+    r.add_argument("--batches", default="1-12")
+    r.add_argument("--budget", choices=("paper", "small"), default="small")
+    r.add_argument("--episodes", type=int, default=None, help="override the budget's training episodes")
+    r.add_argument("--protocol", choices=("paper", "gennbv"), default="paper")
+    r.add_argument("--policy", default=None, help="gennbv: also score this policy (.onnx or .zip) as Scan-RL")
+    r.add_argument("--houses", type=int, default=0, help="gennbv: score the first N test houses only (0 = all 50)")
+    r.add_argument("--data-dir", default=None, help="a generated dataset (default: build houses in memory)")
+    r.add_argument("--out", default="results/benchmark")
+    r.add_argument("--workers", type=int, default=0, help="evaluation processes (0 = all cores)")
+    r.set_defaults(func=_cmd_run)
+
+    s = sub.add_parser("splits", help="show the shipped split files and their versions")
+    s.set_defaults(func=_cmd_splits)
+
+    def limits(q):
+        q.add_argument("--db", default=DEFAULT_DB)
+        q.add_argument("--track", choices=TRACKS, required=True)
+        q.add_argument("--time-limit", type=float, default=3600.0, help="evaluation wall seconds")
+        q.add_argument("--memory-limit-gb", type=float, default=16.0, help="evaluation address space (GiB)")
+        q.add_argument("--max-houses", type=int, default=0, help="houses per group (0 = the whole track)")
+        q.add_argument("--workers", type=int, default=0)
+
+    u = sub.add_parser("submit", help="validate, score and record an ONNX policy")
+    u.add_argument("policy", help="an .onnx file (observation in, action out)")
+    u.add_argument("--name", required=True)
+    limits(u)
+    u.set_defaults(func=_cmd_submit)
+
+    b = sub.add_parser("baselines", help="score and record the non-learned baselines on a track")
+    b.add_argument("--players", nargs="+", default=["circ27", "random", "infogain", "oracle"])
+    limits(b)
+    b.set_defaults(func=_cmd_baselines)
+
+    lb = sub.add_parser("leaderboard", help="print the leaderboard (or write --html / --json)")
+    lb.add_argument("--db", default=DEFAULT_DB)
+    lb.add_argument("--track", choices=TRACKS, default=None)
+    lb.add_argument("--html", default=None, help="write a static, sortable page here")
+    lb.add_argument("--json", action="store_true")
+    lb.set_defaults(func=_cmd_leaderboard)
+    return p
+
+
+def main(argv=None) -> int:
+    ns = build_parser().parse_args(argv)
+    try:
+        return ns.func(ns)
+    except (ValueError, FileNotFoundError) as exc:   # SubmissionError, LeaderboardError, SplitError included
+        print(f"benchmark {ns.command}: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

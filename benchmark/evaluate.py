@@ -1,0 +1,101 @@
+"""Scoring a player (a baseline by name, or a policy file) on a list of houses, in parallel.
+
+Houses are split into chunks, one task each, run by :func:`houses3k.executor.run_tasks` (local
+processes over all cores by default); each chunk builds its own environment. Episode ``i`` of the
+list uses seed ``protocol.eval_seed + i`` whichever process runs it, so scores do not depend on
+the number of workers.
+"""
+from __future__ import annotations
+
+import hashlib
+from dataclasses import asdict
+from pathlib import Path
+
+from benchmark.metrics import score_episode
+from benchmark.protocol import Protocol
+from scanrl.config import EnvConfig
+
+BASELINE_PLAYERS = ("circ27", "random", "infogain", "oracle", "circ1", "circ2", "circ3")
+
+
+def sha256_of(path: str | Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def player_id(player: str) -> dict:
+    """What names a player in a score record: its name and, for a file, its sha256."""
+    if player in BASELINE_PLAYERS:
+        return {"player": player, "policy_sha256": ""}
+    return {"player": Path(player).name, "policy_sha256": sha256_of(player)}
+
+
+def _eval_chunk(player: str, houses: list[str], first_index: int, env_cfg: dict, horizon: int, seed: int,
+                data_dir: str | None) -> list[dict]:
+    import torch
+
+    from scanrl.baselines import run_episode
+    from scanrl.config import EnvConfig
+    from scanrl.env import ScanEnv
+    from scanrl.tsdf import TSDFConfig
+
+    torch.set_num_threads(1)   # one process a core: threads inside would oversubscribe
+    tsdf = TSDFConfig(**env_cfg.pop("tsdf"))
+    cfg = EnvConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in env_cfg.items()}, tsdf=tsdf)
+    env = ScanEnv(houses=houses, data_dir=data_dir, config=cfg)
+    if player in BASELINE_PLAYERS:
+        policy = player
+    else:
+        from scanrl.agents.evaluate import policy_callable
+        from scanrl.agents.policy_file import check_compatible, load_policy
+
+        loaded = load_policy(player)
+        check_compatible(loaded, env)
+        policy = policy_callable(loaded, Path(player).name)
+    rows = []
+    for k, house in enumerate(houses):
+        r = run_episode(env, policy, max_steps=cfg.max_steps, seed=seed + first_index + k, house=house)
+        s = score_episode(r, env.reconstruction_points(), env.target.gt_points, env.target.scale, horizon)
+        rows.append({"index": first_index + k, **s.as_row()})
+    return rows
+
+
+def evaluate_player(player: str, houses: list[str], env_cfg: EnvConfig, protocol: Protocol = Protocol(),
+                    data_dir: str | None = None, workers: int = 0, progress: bool = True, desc: str = "",
+                    chunk: int = 5) -> list[dict]:
+    """Score ``player`` once on each of ``houses``; rows in the order of ``houses``."""
+    from tqdm import tqdm
+
+    from houses3k.executor import run_tasks
+
+    if player not in BASELINE_PLAYERS and not Path(player).is_file():
+        raise FileNotFoundError(f"{player}: not a baseline ({', '.join(BASELINE_PLAYERS)}) nor a policy file")
+    tasks = [(player, houses[i:i + chunk], i, asdict(env_cfg), protocol.horizon, protocol.eval_seed, data_dir)
+             for i in range(0, len(houses), chunk)]
+    rows: list[dict] = []
+    with tqdm(total=len(houses), desc=desc or f"eval {Path(player).name}", unit="ep", disable=not progress,
+              dynamic_ncols=True) as bar:
+        for _, out in run_tasks(_eval_chunk, tasks, workers):
+            rows += out
+            bar.update(len(out))
+    return sorted(rows, key=lambda r: r["index"])
+
+
+def summarise(rows: list[dict]) -> dict:
+    """Mean scores over episodes: solved ratio, steps and distance (all and solved), AUC,
+    final coverage, Chamfer (units and metres)."""
+    import numpy as np
+
+    if not rows:
+        return {}
+    solved = [r for r in rows if r["solved"]]
+    def mean(key: str, rs: list[dict] = rows) -> float | None:   # None (JSON null) where nothing to average
+        return float(np.mean([float(r[key]) for r in rs])) if rs else None
+
+    return {"episodes": len(rows), "solved_ratio": len(solved) / len(rows), "mean_steps": mean("steps"),
+            "mean_steps_solved": mean("steps", solved), "mean_distance": mean("distance"),
+            "auc_30": mean("auc_30"), "final_coverage_30": mean("final_coverage_30"),
+            "chamfer": mean("chamfer"), "chamfer_m": mean("chamfer_m")}

@@ -1,0 +1,60 @@
+"""The benchmark's fixed task: environment, terminal coverages, step limits, evaluation seeds
+and training budgets. Change any of these and the scores are no longer comparable, which is why
+every score records the versions it was made with."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+from scanrl.config import EnvConfig
+
+PROTOCOL_VERSION = "1"
+
+
+@dataclass(frozen=True)
+class Protocol:
+    """Evaluation settings of the multi-house benchmark (the paper's) and of GenNBV's."""
+
+    terminal_default: float = field(default=0.96, metadata={"help": "terminal coverage (fraction)"})
+    terminal_low: float = field(default=0.87, metadata={"help": "terminal coverage of the hardest batches"})
+    low_batches_random: tuple[int, ...] = field(default=(8, 10), metadata={"help": "batches at terminal_low on the random split"})
+    low_batches_geometry: tuple[int, ...] = field(default=(7, 8, 10), metadata={"help": "batches at terminal_low on the geometry split"})
+    eval_steps: int = field(default=50, metadata={"help": "step limit of an evaluation episode (solved = terminal within it)"})
+    horizon: int = field(default=30, metadata={"help": "steps of the AUC and final-coverage scores"})
+    gennbv_steps: int = field(default=30, metadata={"help": "GenNBV protocol: steps per episode, no early stop"})
+    eval_seed: int = field(default=0, metadata={"help": "first evaluation seed (episode i uses eval_seed + i)"})
+
+    def terminal(self, split: str, batch: int) -> float:
+        low = self.low_batches_geometry if split == "geometry" else self.low_batches_random
+        return self.terminal_low if batch in low else self.terminal_default
+
+    def env_config(self, split: str, batch: int, action_space: str = "discrete") -> EnvConfig:
+        """The multi-house environment: elevations 10/45/80, distances 100/125/150, 45 deg."""
+        if split == "gennbv":
+            # no early stop: coverage never exceeds 1
+            return EnvConfig(action_space=action_space, terminal_coverage=1.0, max_steps=self.gennbv_steps)
+        return EnvConfig(action_space=action_space, terminal_coverage=self.terminal(split, batch),
+                         max_steps=self.eval_steps)
+
+
+@dataclass(frozen=True)
+class Budget:
+    """How much a ``benchmark run`` trains and evaluates per batch."""
+
+    name: str
+    episodes: int = field(metadata={"help": "training episodes per batch and split"})
+    train_eval_houses: int = field(metadata={"help": "train houses evaluated (0 = all 225)"})
+    test_eval_houses: int = field(default=0, metadata={"help": "test houses evaluated (0 = all 25)"})
+    batch_size: int = field(default=10, metadata={"help": "DQN minibatch (the paper's multi-house 10)"})
+    train_max_steps: int = field(default=100, metadata={"help": "training episode step limit"})
+
+
+BUDGETS = {
+    "paper": Budget("paper", episodes=2500, train_eval_houses=0),
+    "small": Budget("small", episodes=40, train_eval_houses=25),
+}
+
+
+def budget(name: str, **overrides) -> Budget:
+    if name not in BUDGETS:
+        raise ValueError(f"unknown budget {name!r} (known: {', '.join(BUDGETS)})")
+    return replace(BUDGETS[name], **overrides)

@@ -1,0 +1,91 @@
+"""Validating a leaderboard submission before anything runs it.
+
+A submission is an ONNX file: one uint8 input (N, 6, 84, 84), an output ``action`` (int64 (N,)
+for the discrete track env, float32 (N, 3) for the continuous one). Checked in this order, and
+rejected at the first failure with a message naming the file: size limit, parse, the ONNX
+checker, standard operators only (the default ONNX domain: no custom or contrib operators,
+no external data), then the input and output shapes and types as onnxruntime sees them.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+MAX_BYTES = 64 * 1024 * 1024
+OBS_SHAPE = (6, 84, 84)
+STANDARD_DOMAINS = ("", "ai.onnx")
+
+
+class SubmissionError(ValueError):
+    """A rejected submission: the file and why."""
+
+    def __init__(self, path: str | Path, problem: str):
+        self.path, self.problem = str(path), problem
+        super().__init__(f"rejected {path}: {problem}")
+
+
+@dataclass(frozen=True)
+class Submission:
+    path: Path
+    sha256: str
+    size: int
+    kind: str   # "discrete" or "continuous"
+
+
+def validate(path: str | Path, max_bytes: int = MAX_BYTES) -> Submission:
+    import onnx
+    from google.protobuf.message import DecodeError
+
+    from benchmark.evaluate import sha256_of
+    from scanrl.agents.policy_file import OnnxPolicy, PolicyFileError
+
+    p = Path(path)
+    if not p.is_file():
+        raise SubmissionError(p, "no such file")
+    size = p.stat().st_size
+    if size > max_bytes:
+        raise SubmissionError(p, f"file is {size / 2**20:.1f} MiB, over the {max_bytes / 2**20:.0f} MiB limit")
+    if size == 0:
+        raise SubmissionError(p, "file is empty")
+    try:
+        model = onnx.load(str(p), load_external_data=False)
+    except (DecodeError, ValueError, RuntimeError) as exc:
+        raise SubmissionError(p, f"not an ONNX model (truncated or corrupt: {type(exc).__name__})") from None
+    if len(model.graph.node) == 0:
+        raise SubmissionError(p, "not an ONNX model (no graph: truncated or corrupt)")
+    try:
+        onnx.checker.check_model(model, full_check=True)
+    except Exception as exc:   # onnx raises ValidationError and shape-inference errors
+        raise SubmissionError(p, f"fails the ONNX checker: {str(exc).splitlines()[0][:200]}") from None
+    for imp in model.opset_import:
+        if imp.domain not in STANDARD_DOMAINS:
+            raise SubmissionError(p, f"imports the non-standard operator set {imp.domain!r}: only standard ONNX "
+                                     "operators are accepted")
+    for node in model.graph.node:
+        if node.domain not in STANDARD_DOMAINS:
+            raise SubmissionError(p, f"uses the custom operator {node.domain}::{node.op_type} (node {node.name!r}): "
+                                     "only standard ONNX operators are accepted")
+    if model.functions:
+        raise SubmissionError(p, "defines local functions: only standard ONNX operators are accepted")
+    for init in model.graph.initializer:
+        if init.data_location == onnx.TensorProto.EXTERNAL:
+            raise SubmissionError(p, f"tensor {init.name!r} refers to external data: submit one self-contained file")
+    try:
+        policy = OnnxPolicy(p)
+    except PolicyFileError as exc:
+        raise SubmissionError(p, exc.problem) from None
+    if tuple(policy.spec.obs_shape) != OBS_SHAPE:
+        raise SubmissionError(p, f"input must be uint8 (N, {', '.join(map(str, OBS_SHAPE))}), "
+                                 f"found (N, {', '.join(map(str, policy.spec.obs_shape))})")
+    if policy.spec.kind == "continuous" and policy.spec.action_dim != 3:
+        raise SubmissionError(p, f"continuous output 'action' must be (N, 3), found (N, {policy.spec.action_dim})")
+    import numpy as np
+
+    try:   # one forward pass on a batch of two: shapes declared are shapes produced
+        out = policy.act(np.zeros((2, *OBS_SHAPE), np.uint8))
+    except Exception as exc:
+        raise SubmissionError(p, f"fails on a test observation: {type(exc).__name__}: {str(exc)[:200]}") from None
+    want = (2,) if policy.spec.kind == "discrete" else (2, 3)
+    if tuple(out.shape) != want:
+        raise SubmissionError(p, f"output 'action' has shape {tuple(out.shape)} for a batch of 2, expected {want}")
+    return Submission(p, sha256_of(p), size, policy.spec.kind)

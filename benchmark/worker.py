@@ -1,0 +1,39 @@
+"""The leaderboard's evaluation process: ``python -m benchmark.worker --player P --track T
+--out FILE``. It runs under the limits its parent set and writes its result file last,
+atomically, so the parent sees a whole result or none."""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+import numpy as np
+
+
+def main(argv=None) -> int:
+    from benchmark.evaluate import evaluate_player, summarise
+    from benchmark.metrics import padded_curve
+    from benchmark.tracks import track_episodes
+    from houses3k.atomic import write_text
+
+    p = argparse.ArgumentParser(prog="benchmark.worker")
+    p.add_argument("--player", required=True)
+    p.add_argument("--track", required=True)
+    p.add_argument("--kind", default="discrete")
+    p.add_argument("--max-houses", type=int, default=0)
+    p.add_argument("--workers", type=int, default=0)
+    p.add_argument("--out", required=True)
+    ns = p.parse_args(argv)
+    rows = []
+    for group in track_episodes(ns.track, ns.kind, ns.max_houses):
+        rows += evaluate_player(ns.player, list(group.houses), group.env, workers=ns.workers, progress=False)
+    horizon = max(len(r["coverage"].split()) for r in rows) - 1
+    curves = [padded_curve([float(c) for c in r["coverage"].split()], horizon) for r in rows]
+    first = float(np.mean([float(r["coverage"].split()[0]) for r in rows]))
+    curve = [first] + [float(x) for x in np.mean(curves, axis=0)]
+    write_text(ns.out, json.dumps({"summary": summarise(rows), "curve": curve, "episodes": rows}))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,272 @@
+"""Benchmark: splits without leaks, metrics against hand-computed values, validated
+submissions, and a leaderboard that never loses or overwrites a row."""
+import json
+import os
+import shutil
+import sqlite3
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from benchmark import metrics
+from benchmark.splits import BATCH6_GEOMETRY_TEST, KINDS, load_split, make_split, split_info
+from houses3k.naming import parse_house_id
+
+
+@pytest.mark.parametrize("kind", ["random", "geometry"])
+def test_splits_are_90_10_and_the_shipped_files_are_reproducible(kind):
+    for b in range(1, 13):
+        sp = load_split(kind, b)
+        assert sp == make_split(kind, b)
+        assert len(sp.train) == 225 and len(sp.test) == 25
+        assert not set(sp.train) & set(sp.test)
+        ids = [parse_house_id(h) for h in sp.train + sp.test]
+        assert {h.batch for h in ids} == {b} and len(set(ids)) == 250
+        per_set = {}
+        for h in map(parse_house_id, sp.test):
+            per_set.setdefault(h.set, set()).add(h.number)
+        assert sorted(per_set) == list("ABCDE") and all(len(v) == 5 for v in per_set.values())
+
+
+def test_geometry_split_has_no_geometry_leak_and_random_split_does():
+    leaks = 0
+    for b in range(1, 13):
+        g = load_split("geometry", b)
+        assert not g.geometries("train") & g.geometries("test"), f"batch {b} leaks geometry"
+        r = load_split("random", b)
+        leaks += len(r.geometries("train") & r.geometries("test"))
+    assert leaks > 0   # the random split is the one that shares geometries, by design
+    b6 = {parse_house_id(h).number for h in load_split("geometry", 6).test}
+    assert b6 == set(BATCH6_GEOMETRY_TEST)
+
+
+def test_gennbv_split_and_versions():
+    sp = load_split("gennbv", 0)
+    assert sp.test == tuple(f"BAT12_SETA_HOUSE{n}" for n in range(1, 51))
+    assert len(sp.train) == 5 * 50 + 6 and "BAT11_SETA_HOUSE6" in sp.train and "BAT11_SETA_HOUSE7" not in sp.train
+    for kind in KINDS:
+        info = split_info(kind)
+        assert info["split_version"] == "v1"
+        assert set(info["dataset_version"]) == {"generator_version", "seed", "dataset_hash"}
+
+
+def test_a_broken_split_file_is_named(tmp_path):
+    from benchmark.splits import SplitError
+
+    p = tmp_path / "geometry-v1.json"
+    p.write_text('{"batches": {"1": {"train": ["BAT1_SETA_HOUSE99"], "test": []}}}')
+    with pytest.raises(SplitError, match="geometry-v1.json: batch 1: house number must be 1..50"):
+        load_split("geometry", 1, path=p)
+    with pytest.raises(SplitError, match="no batch 2"):
+        load_split("geometry", 2, path=p)
+
+
+def test_metrics_by_hand():
+    cov = [0.1, 0.5, 0.7]   # after the first view, then after actions 1 and 2; solved at 2
+    assert metrics.padded_curve(cov, 4).tolist() == [0.5, 0.7, 0.7, 0.7]
+    assert metrics.coverage_auc(cov, 4) == pytest.approx(0.65)
+    assert metrics.final_coverage(cov, 4) == 0.7
+    assert metrics.coverage_auc([0.0, 0.2, 0.4, 0.6, 0.8], 2) == pytest.approx(0.3)
+    ch, acc, comp = metrics.chamfer(np.array([[0.0, 0, 0]]), np.array([[0.0, 0, 0], [2.0, 0, 0]]))
+    assert (acc, comp, ch) == (0.0, 1.0, 0.5)
+    ch, acc, comp = metrics.chamfer(np.array([[0.0, 0, 1], [3.0, 0, 0]]), np.array([[0.0, 0, 0]]))
+    assert acc == pytest.approx(2.0) and comp == pytest.approx(1.0) and ch == pytest.approx(1.5)
+    assert metrics.chamfer(np.zeros((0, 3)), np.zeros((1, 3)))[0] == float("inf")
+
+    from scanrl.baselines import EpisodeResult
+
+    r = EpisodeResult("p", "BAT1_SETA_HOUSE1", 2, 50.0, cov, True, [], [])
+    s = metrics.score_episode(r, np.array([[0.0, 0, 1]]), np.array([[0.0, 0, 0]]), scale=20.0, horizon=4)
+    assert s.chamfer == pytest.approx(1.0) and s.chamfer_m == pytest.approx(0.05) and s.auc_30 == pytest.approx(0.65)
+
+
+def test_protocol_terminal_coverages():
+    from benchmark.protocol import Protocol
+
+    p = Protocol()
+    assert [p.terminal("random", b) for b in (1, 7, 8, 10)] == [0.96, 0.96, 0.87, 0.87]
+    assert [p.terminal("geometry", b) for b in (1, 7, 8, 10)] == [0.96, 0.87, 0.87, 0.87]
+    g = p.env_config("gennbv", 12)
+    assert g.max_steps == 30 and g.terminal_coverage == 1.0
+
+
+# ----------------------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def good_onnx(tmp_path_factory):
+    """An exported (untrained) DQN policy."""
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from scanrl.agents.onnx_export import export_onnx
+    from scanrl.agents.runconfig import TrainConfig
+    from scanrl.agents.train import build_model, make_env
+
+    d = tmp_path_factory.mktemp("policy")
+    cfg = TrainConfig(house="BAT1_SETA_HOUSE3")
+    build_model(cfg, DummyVecEnv([lambda: make_env(cfg)]), None).save(d / "p.zip")
+    export_onnx(d / "p.zip", d / "good.onnx")
+    return d / "good.onnx"
+
+
+def _custom_op(path):
+    import onnx
+    from onnx import TensorProto, helper
+
+    x = helper.make_tensor_value_info("obs", TensorProto.UINT8, ["N", 6, 84, 84])
+    y = helper.make_tensor_value_info("action", TensorProto.INT64, ["N"])
+    node = helper.make_node("MagicPlanner", ["obs"], ["action"], domain="com.example")
+    m = helper.make_model(helper.make_graph([node], "g", [x], [y]),
+                          opset_imports=[helper.make_opsetid("", 17), helper.make_opsetid("com.example", 1)])
+    onnx.save(m, path)
+
+
+def _wrong_shape(path):
+    import onnx
+    from onnx import TensorProto, helper
+
+    x = helper.make_tensor_value_info("obs", TensorProto.UINT8, ["N", 3, 64, 64])
+    y = helper.make_tensor_value_info("action", TensorProto.INT64, ["N"])
+    nodes = [helper.make_node("Cast", ["obs"], ["f"], to=TensorProto.FLOAT),
+             helper.make_node("ReduceMean", ["f"], ["m"], axes=[1, 2, 3], keepdims=0),
+             helper.make_node("Cast", ["m"], ["action"], to=TensorProto.INT64)]
+    onnx.save(helper.make_model(helper.make_graph(nodes, "g", [x], [y]), opset_imports=[helper.make_opsetid("", 13)]), path)
+
+
+def test_bad_submissions_are_rejected_with_clear_messages_and_leave_no_row(tmp_path, good_onnx):
+    from benchmark.leaderboard import rows, submit
+    from benchmark.submission import SubmissionError, validate
+
+    db = tmp_path / "lb.sqlite"
+    trunc = tmp_path / "truncated.onnx"
+    trunc.write_bytes(good_onnx.read_bytes()[: good_onnx.stat().st_size // 3])
+    custom = tmp_path / "custom.onnx"
+    _custom_op(custom)
+    wrong = tmp_path / "wrong.onnx"
+    _wrong_shape(wrong)
+    cases = [(trunc, {}, r"truncated.onnx: not an ONNX model \(truncated or corrupt"),
+             (custom, {}, r"custom.onnx: .*(non-standard operator set 'com.example'|custom operator)"),
+             (wrong, {}, r"wrong.onnx: input must be uint8 \(N, 6, 84, 84\), found \(N, 3, 64, 64\)"),
+             (good_onnx, {"max_bytes": 1000}, r"good.onnx: file is .* over the 0 MiB limit"),
+             (tmp_path / "missing.onnx", {}, "no such file")]
+    for path, kw, msg in cases:
+        with pytest.raises(SubmissionError, match=msg):
+            validate(path, **kw)
+    for path in (trunc, custom, wrong):
+        with pytest.raises(SubmissionError):
+            submit(db, path, "bad", "gennbv")
+    assert rows(db) == []
+
+
+def test_submission_lands_once_and_rows_are_never_overwritten(tmp_path, good_onnx):
+    from benchmark.leaderboard import LeaderboardError, Limits, connect, rows, submit
+
+    db = tmp_path / "lb.sqlite"
+    limits = Limits(wall_s=300, max_houses=1)
+    rid = submit(db, good_onnx, "untrained dqn", "gennbv", limits, workers=1)
+    (row,) = rows(db)
+    assert row["id"] == rid and row["episodes"] == 1 and row["track"] == "gennbv"
+    curve = json.loads(row["curve"])   # one episode: the mean curve is its curve
+    assert len(curve) == 31 and row["auc_30"] == pytest.approx(np.mean(curve[1:]))
+    assert row["final_coverage_30"] == pytest.approx(curve[-1])
+    assert row["dataset_hash"] and row["split_version"] == "v1" and len(row["sha256"]) == 64
+    with pytest.raises(LeaderboardError, match=f"already on the gennbv track as row {rid}"):
+        submit(db, good_onnx, "same file again", "gennbv", limits)
+    copy = tmp_path / "renamed.onnx"
+    shutil.copy(good_onnx, copy)
+    with pytest.raises(LeaderboardError, match="identical file"):
+        submit(db, copy, "renamed copy", "gennbv", limits)
+    con = connect(db)
+    with pytest.raises(sqlite3.DatabaseError, match="never overwritten"):
+        con.execute("UPDATE results SET auc_30 = 1.0")
+    with pytest.raises(sqlite3.DatabaseError, match="never deleted"):
+        con.execute("DELETE FROM results")
+    assert con.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
+    con.close()
+    # an evaluation that dies (here: its memory limit) or overruns its time leaves no row
+    with pytest.raises(LeaderboardError, match="failed .* no row written"):
+        submit(db, good_onnx, "dies", "geometry", Limits(memory_bytes=300 * 2**20, max_houses=1))
+    with pytest.raises(LeaderboardError, match="passed the 1 s limit"):
+        submit(db, good_onnx, "slow", "random", Limits(wall_s=1, max_houses=1))
+    assert len(rows(db)) == 1
+
+
+def test_hidden_track_needs_the_operator_seed(monkeypatch):
+    from benchmark.tracks import track_episodes
+
+    monkeypatch.delenv("HOUSES3K_HIDDEN_SEED", raising=False)
+    monkeypatch.setattr("benchmark.tracks.OPERATOR_CONFIG", Path("/nonexistent/leaderboard.toml"))
+    with pytest.raises(ValueError, match="HOUSES3K_HIDDEN_SEED"):
+        track_episodes("hidden")
+    monkeypatch.setenv("HOUSES3K_HIDDEN_SEED", "12345")
+    a = track_episodes("hidden")
+    assert len(a) == 12 and sum(len(g.houses) for g in a) == 60 and a[0].env.seed == 12345
+    assert track_episodes("hidden")[3].houses == a[3].houses
+    monkeypatch.setenv("HOUSES3K_HIDDEN_SEED", "999")
+    assert [g.houses for g in track_episodes("hidden")] != [g.houses for g in a]
+
+
+def _chromium() -> str | None:
+    return shutil.which("chromium") or shutil.which("chromium-browser") or shutil.which("google-chrome")
+
+
+def test_leaderboard_page_in_headless_chromium(tmp_path):
+    """The page lists every row, marks the baselines, and sorts on a header click."""
+    from benchmark.html import write_html
+    from benchmark.leaderboard import _insert, connect
+
+    browser = _chromium()
+    if browser is None:
+        if os.environ.get("CI"):
+            pytest.fail("chromium is needed for this test in CI (make setup installs it)")
+        pytest.skip("no chromium on this machine")
+    db = tmp_path / "lb.sqlite"
+    con = connect(db)
+    for i, (name, base, auc) in enumerate([("circ27", True, 0.80), ("my policy", False, 0.86), ("random", True, 0.5)]):
+        doc = {"summary": {"episodes": 5, "solved_ratio": auc, "mean_steps": 20 - i, "mean_distance": 900.0,
+                           "auc_30": auc, "final_coverage_30": auc + 0.05, "chamfer": 1.2, "chamfer_m": 0.01},
+               "curve": list(np.linspace(0.3, auc, 31)), "eval_wall_s": 1.0}
+        _insert(con, name, "gennbv", f"sha{i}", "discrete", doc, baseline=base)
+    con.close()
+    page = write_html(db, tmp_path / "board.html")
+    # click the "mean steps" header (column 3) after load, then dump the DOM
+    clicker = tmp_path / "click.html"
+    clicker.write_text(page.read_text().replace("</body>", "<script>document.querySelectorAll('th')[3].click();"
+                                                             "</script></body>"))
+    flags = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+             "--disable-background-networking", "--disable-component-update", "--disable-sync",
+             f"--user-data-dir={tmp_path / 'profile'}"]
+    dom = subprocess.run([browser, *flags, "--dump-dom", clicker.as_uri()], capture_output=True, text=True,
+                         timeout=120).stdout
+    assert dom.count("<tr class=\"baseline\"") == 2 and dom.count("<tr class=\"submission\"") == 1
+    order = [dom.index(f'data-v="{n}"') for n in ("random", "my policy", "circ27")]
+    assert order == sorted(order), "sorting by mean steps (ascending) did not reorder the rows"
+    shot = tmp_path / "board.png"
+    subprocess.run([browser, *flags, f"--screenshot={shot}", "--window-size=1200,1400", page.as_uri()],
+                   capture_output=True, timeout=120)
+    assert shot.exists() and shot.stat().st_size > 10_000
+    out = Path(os.environ.get("BENCHMARK_SCREENSHOT_DIR", tmp_path))
+    out.mkdir(parents=True, exist_ok=True)
+    if out != tmp_path:
+        shutil.copy(shot, out / "leaderboard.png")
+
+
+def test_benchmark_run_of_one_tiny_batch_resumes(tmp_path):
+    from benchmark import runs
+    from benchmark.protocol import Budget
+
+    b = Budget("tiny", episodes=2, train_eval_houses=1, test_eval_houses=1, train_max_steps=8)
+    doc = runs.run_batch("geometry", 1, b, tmp_path, workers=1, progress=False)
+    assert doc["train_episodes"] == 2 and doc["dataset_version"]["dataset_hash"]
+    for key in ("train/scanrl", "train/circ27", "test/scanrl", "test/circ27"):
+        s = doc["results"][key]["summary"]
+        assert s["episodes"] == 1 and 0 <= s["solved_ratio"] <= 1
+    test_house = doc["results"]["test/scanrl"]["episodes"][0]["house"]
+    assert test_house in load_split("geometry", 1).test
+    assert doc["results"]["test/circ27"]["episodes"][0]["steps"] <= 27
+    path = tmp_path / "geometry" / "batch_01.json"
+    before = path.read_bytes()
+    again = runs.run_batch("geometry", 1, b, tmp_path, workers=1, progress=False)   # resumed: nothing redone
+    assert again == doc and path.read_bytes() == before
+    md, csv_path, png = runs.table3(tmp_path, "tiny")
+    assert "| 1 |" in md.read_text() and png.stat().st_size > 0 and csv_path.exists()
