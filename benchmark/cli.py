@@ -15,11 +15,12 @@ def _cmd_run(ns) -> int:
 
     if ns.protocol == "gennbv":
         md = runs.run_gennbv(out=ns.out, policy=ns.policy, data_dir=ns.data_dir, workers=ns.workers,
-                             houses=ns.houses)
+                             houses=ns.houses, executor=ns.executor, ray_address=ns.ray_address or None)
     else:
         b = budget(ns.budget, **({"episodes": ns.episodes} if ns.episodes else {}))
         md = runs.run(ns.split, parse_int_range(ns.batches, 1, 12, "--batches"), b, out=ns.out,
-                      data_dir=ns.data_dir, workers=ns.workers)
+                      data_dir=ns.data_dir, workers=ns.workers, executor=ns.executor,
+                      ray_address=ns.ray_address or None)
     print(open(md).read())
     print(f"-> {md}")
     return 0
@@ -90,6 +91,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--data-dir", default=None, help="a generated dataset (default: build houses in memory)")
     r.add_argument("--out", default="results/benchmark")
     r.add_argument("--workers", type=int, default=0, help="evaluation processes (0 = all cores)")
+    r.add_argument("--executor", choices=("local", "ray"), default="local", help="local processes or a Ray cluster")
+    r.add_argument("--ray-address", default="", help="Ray cluster address (default: a local Ray instance)")
     r.set_defaults(func=_cmd_run)
 
     s = sub.add_parser("splits", help="show the shipped split files and their versions")

@@ -26,11 +26,15 @@ def sha256_of(path: str | Path) -> str:
     return h.hexdigest()
 
 
-def player_id(player: str) -> dict:
-    """What names a player in a score record: its name and, for a file, its sha256."""
-    if player in BASELINE_PLAYERS:
-        return {"player": player, "policy_sha256": ""}
-    return {"player": Path(player).name, "policy_sha256": sha256_of(player)}
+def policy_digest(path: str | Path) -> str:
+    """sha256 naming a policy: of the file for ONNX; of the weights (``policy.pth``) inside a
+    stable-baselines3 zip, whose other entries carry save times and system details."""
+    import zipfile
+
+    if Path(path).suffix == ".zip":
+        with zipfile.ZipFile(path) as zf:
+            return hashlib.sha256(zf.read("policy.pth")).hexdigest()
+    return sha256_of(path)
 
 
 def _eval_chunk(player: str, houses: list[str], first_index: int, env_cfg: dict, horizon: int, seed: int,
@@ -65,7 +69,7 @@ def _eval_chunk(player: str, houses: list[str], first_index: int, env_cfg: dict,
 
 def evaluate_player(player: str, houses: list[str], env_cfg: EnvConfig, protocol: Protocol = Protocol(),
                     data_dir: str | None = None, workers: int = 0, progress: bool = True, desc: str = "",
-                    chunk: int = 5) -> list[dict]:
+                    chunk: int = 5, executor: str = "local", ray_address: str | None = None) -> list[dict]:
     """Score ``player`` once on each of ``houses``; rows in the order of ``houses``."""
     from tqdm import tqdm
 
@@ -78,7 +82,7 @@ def evaluate_player(player: str, houses: list[str], env_cfg: EnvConfig, protocol
     rows: list[dict] = []
     with tqdm(total=len(houses), desc=desc or f"eval {Path(player).name}", unit="ep", disable=not progress,
               dynamic_ncols=True) as bar:
-        for _, out in run_tasks(_eval_chunk, tasks, workers):
+        for _, out in run_tasks(_eval_chunk, tasks, workers, executor, ray_address):
             rows += out
             bar.update(len(out))
     return sorted(rows, key=lambda r: r["index"])

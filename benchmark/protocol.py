@@ -46,6 +46,8 @@ class Budget:
     test_eval_houses: int = field(default=0, metadata={"help": "test houses evaluated (0 = all 25)"})
     batch_size: int = field(default=10, metadata={"help": "DQN minibatch (the paper's multi-house 10)"})
     train_max_steps: int = field(default=100, metadata={"help": "training episode step limit"})
+    torch_threads: int = field(default=0, metadata={"help": "training threads (0: all cores locally, 1 in a Ray task); "
+                                                            "equal counts give bit-identical policies"})
 
 
 BUDGETS = {

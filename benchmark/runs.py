@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmark.evaluate import evaluate_player, sha256_of, summarise
+from benchmark.evaluate import evaluate_player, policy_digest, summarise
 from benchmark.protocol import PROTOCOL_VERSION, Budget, Protocol
 from benchmark.splits import load_split, split_info
 from houses3k.atomic import atomic_path, write_text
@@ -39,35 +39,47 @@ def eval_houses(houses: tuple[str, ...], n: int, key: str) -> list[str]:
     return [houses[i] for i in sorted(pick)]
 
 
-def run_batch(split: str, batch: int, budget: Budget, out: Path, protocol: Protocol = Protocol(),
-              data_dir: str | None = None, workers: int = 0, progress: bool = True) -> dict:
-    """Train and score one batch of one split; returns (and writes) its result document."""
+def train_batch(split: str, batch: int, budget: Budget, out: str, data_dir: str | None = None,
+                progress: bool = True, torch_threads: int = 0, protocol: Protocol = Protocol()) -> dict:
+    """Train (or resume, or reuse) the batch's Scan-RL DQN; where its policy is and what it cost."""
     from scanrl.agents.runconfig import TrainConfig
     from scanrl.agents.train import train
 
+    sp = load_split(split, batch)
+    t0 = time.perf_counter()
+    env_eval = protocol.env_config(split, batch)
+    cfg = TrainConfig(name=f"{split}_batch{batch:02d}_{budget.name}", houses=sp.train, episodes=budget.episodes,
+                      batch_size=budget.batch_size, data_dir=data_dir or "", torch_threads=torch_threads,
+                      env=replace(env_eval, max_steps=budget.train_max_steps))
+    run = train(cfg, out=Path(out) / "runs", progress=progress)
+    return {"policy": str(run.policy), "episodes": run.episodes, "timesteps": run.timesteps,
+            "wall_s": round(time.perf_counter() - t0, 1)}
+
+
+def run_batch(split: str, batch: int, budget: Budget, out: Path, protocol: Protocol = Protocol(),
+              data_dir: str | None = None, workers: int = 0, progress: bool = True, trained: dict | None = None,
+              executor: str = "local", ray_address: str | None = None) -> dict:
+    """Train and score one batch of one split; returns (and writes) its result document."""
     path = out / split / f"batch_{batch:02d}.json"
     if path.exists():
         return json.loads(path.read_text())
     sp = load_split(split, batch)
     t0 = time.perf_counter()
     env_eval = protocol.env_config(split, batch)
-    cfg = TrainConfig(name=f"{split}_batch{batch:02d}_{budget.name}", houses=sp.train, episodes=budget.episodes,
-                      batch_size=budget.batch_size, data_dir=data_dir or "",
-                      env=replace(env_eval, max_steps=budget.train_max_steps))
-    run = train(cfg, out=out / "runs", progress=progress)
-    t_train = time.perf_counter() - t0
+    run = trained or train_batch(split, batch, budget, str(out), data_dir, progress, budget.torch_threads, protocol)
     parts = {"train": eval_houses(sp.train, budget.train_eval_houses, f"{split}-{batch}-train"),
              "test": eval_houses(sp.test, budget.test_eval_houses, f"{split}-{batch}-test")}
     doc = {"split": split, "batch": batch, "budget": budget.name, "terminal_coverage": env_eval.terminal_coverage,
-           **versions(split), "train_episodes": run.episodes, "train_env_steps": run.timesteps,
-           "train_wall_s": round(t_train, 1), "results": {}}
+           **versions(split), "train_episodes": run["episodes"], "train_env_steps": run["timesteps"],
+           "train_wall_s": run["wall_s"], "results": {}}
     for part, houses in parts.items():
-        for player, name in ((str(run.policy), "scanrl"), ("circ27", "circ27")):
+        for player, name in ((run["policy"], "scanrl"), ("circ27", "circ27")):
             rows = evaluate_player(player, houses, env_eval, protocol, data_dir, workers, progress,
-                                   desc=f"{split} batch {batch} {part} {name}")
+                                   desc=f"{split} batch {batch} {part} {name}", executor=executor,
+                                   ray_address=ray_address)
             doc["results"][f"{part}/{name}"] = {"summary": summarise(rows), "episodes": rows}
-    doc["policy_sha256"] = sha256_of(run.policy)
-    doc["wall_s"] = round(time.perf_counter() - t0, 1)
+    doc["policy_sha256"] = policy_digest(run["policy"])
+    doc["wall_s"] = round(run["wall_s"] + time.perf_counter() - t0, 1)
     write_text(path, json.dumps(doc, indent=1) + "\n")
     return doc
 
@@ -153,11 +165,25 @@ def _plot(docs: dict, path: Path, budget: str) -> Path:
 
 
 def run(split: str, batches: list[int], budget: Budget, out: str | Path = "results/benchmark",
-        data_dir: str | None = None, workers: int = 0, progress: bool = True) -> Path:
+        data_dir: str | None = None, workers: int = 0, progress: bool = True, executor: str = "local",
+        ray_address: str | None = None) -> Path:
+    """Every batch of ``split``. Local: batch after batch, training on all cores, evaluating
+    in a process pool. Ray: every batch's training is one task on the cluster, then every
+    batch's evaluation runs as episode-chunk tasks."""
+    from houses3k.executor import run_tasks
+
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    todo = [b for b in batches if not (out / split / f"batch_{b:02d}.json").exists()]
+    trained: dict[int, dict] = {}
+    if executor == "ray" and todo:
+        tasks = [(split, b, budget, str(out), data_dir, False, budget.torch_threads or 1) for b in todo]
+        for task, res in run_tasks(train_batch, tasks, workers, "ray", ray_address):
+            trained[task[1]] = res
+            print(f"{split} batch {task[1]}: trained ({res['wall_s'] / 60:.1f} min)", flush=True)
     for b in batches:
-        doc = run_batch(split, b, budget, out, data_dir=data_dir, workers=workers, progress=progress)
+        doc = run_batch(split, b, budget, out, data_dir=data_dir, workers=workers, progress=progress,
+                        trained=trained.get(b), executor=executor, ray_address=ray_address)
         print(f"{split} batch {b}: test Scan-RL {_cell(doc, 'test', 'scanrl')}, Circ {_cell(doc, 'test', 'circ27')}; "
               f"train Scan-RL {_cell(doc, 'train', 'scanrl')}, Circ {_cell(doc, 'train', 'circ27')} "
               f"({doc['wall_s'] / 60:.1f} min)", flush=True)
@@ -166,7 +192,8 @@ def run(split: str, batches: list[int], budget: Budget, out: str | Path = "resul
 
 
 def run_gennbv(out: str | Path = "results/benchmark", policy: str | None = None, data_dir: str | None = None,
-               workers: int = 0, progress: bool = True, houses: int = 0) -> Path:
+               workers: int = 0, progress: bool = True, houses: int = 0, executor: str = "local",
+               ray_address: str | None = None) -> Path:
     """The GenNBV protocol's table for our baselines (and a Scan-RL policy, if given)."""
     from benchmark.published import GENNBV
 
@@ -185,7 +212,8 @@ def run_gennbv(out: str | Path = "results/benchmark", policy: str | None = None,
         if key.exists():
             results[label] = json.loads(key.read_text())
             continue
-        rows = evaluate_player(player, test, env_cfg, protocol, data_dir, workers, progress, desc=f"gennbv {label}")
+        rows = evaluate_player(player, test, env_cfg, protocol, data_dir, workers, progress, desc=f"gennbv {label}",
+                               executor=executor, ray_address=ray_address)
         doc = {"player": label, **versions("gennbv"), "summary": summarise(rows), "episodes": rows}
         write_text(key, json.dumps(doc, indent=1) + "\n")
         results[label] = doc

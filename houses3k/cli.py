@@ -17,6 +17,8 @@ def _cmd_generate(ns: argparse.Namespace) -> int:
     cfg.house_ids()
     if cfg.workers < 0:
         raise ValueError(f"workers: must be 0 (all cores) or more, got {cfg.workers}")
+    if cfg.executor not in ("local", "ray"):
+        raise ValueError(f"executor: must be local or ray, got {cfg.executor!r}")
     manifest = generate(cfg)
     print(f"{manifest['houses']} houses in {cfg.out} (dataset hash {manifest['dataset_hash'][:16]}); "
           f"manifest: {Path(cfg.out) / 'manifest.json'}")
@@ -58,7 +60,7 @@ def _cmd_qc(ns: argparse.Namespace) -> int:
     cfg = dataclass_from_args(QCConfig, ns)
     report = run_qc(Path(ns.out), cfg, seed=ns.seed, batches=parse_int_range(ns.batches, 1, 12, "batches"),
                     sets=parse_set_range(ns.sets), max_tries=ns.max_tries, workers=ns.workers,
-                    progress=ns.progress)
+                    progress=ns.progress, executor=ns.executor, ray_address=ns.ray_address or None)
     print(f"texture QC: {report['passed']} / {report['total']} houses pass; "
           f"{len(report['redesigned'])} sets redesigned; report: {Path(ns.out) / 'qc' / 'report.md'}")
     return 0
@@ -109,6 +111,8 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--seed", type=int, default=0, help="dataset seed (default: 0)")
     q.add_argument("--max-tries", type=int, default=3, help="checks per set, redesigns included (default: 3)")
     q.add_argument("--workers", type=int, default=0, help="processes (0 = all cores)")
+    q.add_argument("--executor", choices=("local", "ray"), default="local", help="local processes or a Ray cluster")
+    q.add_argument("--ray-address", default="", help="Ray cluster address (default: a local Ray instance)")
     q.add_argument("--progress", action=argparse.BooleanOptionalAction, default=True)
     add_dataclass_args(q, QCConfig)
     q.set_defaults(func=_cmd_qc)

@@ -30,6 +30,8 @@ class GenerateConfig:
     houses: str = field(default="1-50", metadata={"help": "geometry numbers, e.g. 1-50 or 44"})
     formats: str = field(default="obj,usd", metadata={"help": "mesh formats: obj, usd or obj,usd"})
     workers: int = field(default=0, metadata={"help": "worker processes (0 = all cores)"})
+    executor: str = field(default="local", metadata={"help": "local (processes on this machine) or ray (a Ray cluster)"})
+    ray_address: str = field(default="", metadata={"help": "Ray cluster address (default: a local Ray instance)"})
     seed: int = field(default=0, metadata={"help": "dataset seed; every house seed derives from it and the house id"})
     texels_per_m: float = field(default=25.0, metadata={"help": "texture resolution in texels per metre"})
     progress: bool = field(default=True, metadata={"help": "show a progress bar"})
@@ -122,7 +124,7 @@ def generate(cfg: GenerateConfig) -> dict[str, Any]:
     bar = tqdm(total=len(ids), initial=done, unit="house", desc="houses3k generate",
                disable=not cfg.progress, file=sys.stderr, dynamic_ncols=True)
     try:
-        for _task, metas in run_tasks(build_and_write, tasks, cfg.workers):
+        for _task, metas in run_tasks(build_and_write, tasks, cfg.workers, cfg.executor, cfg.ray_address or None):
             bar.update(len(metas))
     except KeyboardInterrupt:
         bar.close()

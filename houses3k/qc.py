@@ -293,7 +293,7 @@ def _qc_task(hid: str, seed: int, detail: float, variant: int, cfg: QCConfig, pi
 
 def run_qc(out: Path, cfg: QCConfig = QCConfig(), seed: int = 0, batches: list[int] | None = None,
            sets: list[str] | None = None, max_tries: int = 3, workers: int = 0, progress: bool = True,
-           reexport: bool = True) -> dict[str, Any]:
+           reexport: bool = True, executor: str = "local", ray_address: str | None = None) -> dict[str, Any]:
     """QC every (batch, set) of the dataset in ``out``, redesign failing sets, write the report."""
     from tqdm import tqdm
 
@@ -331,7 +331,7 @@ def run_qc(out: Path, cfg: QCConfig = QCConfig(), seed: int = 0, batches: list[i
                 else:
                     tasks.append((hid, seed, st["detail"], st["variant"], cfg, str(pictures)))
         got = list(cached)
-        for task, res in run_tasks(_qc_task, tasks, workers):
+        for task, res in run_tasks(_qc_task, tasks, workers, executor, ray_address):
             hid = task[0]
             write_text(results_dir / f"{hid}_d{task[2]:g}_v{task[3]}_{config_digest(cfg)}.json", dumps(res))
             got.append(res)
@@ -370,7 +370,8 @@ def run_qc(out: Path, cfg: QCConfig = QCConfig(), seed: int = 0, batches: list[i
         from houses3k.generate import GenerateConfig, generate
 
         for b, s in changed:   # the dataset on disk must hold the textures that passed
-            generate(GenerateConfig(out=out, batches=str(b), sets=s, seed=seed, progress=progress))
+            generate(GenerateConfig(out=out, batches=str(b), sets=s, seed=seed, progress=progress, workers=workers,
+                                    executor=executor, ray_address=ray_address or ""))
     report = {"config": {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(cfg).items()},
               "seed": seed, "houses": [final[k] for k in sorted(final)],
               "redesigned": [{"batch": b, "set": s, "history": state[(b, s)]["history"],
