@@ -4,7 +4,7 @@ PY ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 
-.PHONY: setup demo test perf clean
+.PHONY: setup browser demo test perf clean
 
 # open3d needs the system library libusb-1.0 to import: install it where it is missing.
 $(VENV)/.installed: pyproject.toml constraints.txt
@@ -27,7 +27,18 @@ demo: setup
 	$(BIN)/houses3k generate --out out/houses3k --batches 6 --sets A-B --houses 40-44
 	$(BIN)/houses3k show BAT6_SETA_HOUSE44 --out out/BAT6_SETA_HOUSE44.png
 
-test: setup
+# the leaderboard page's test runs it in headless Chromium: install Debian's where missing (as root)
+browser:
+	@if ! command -v chromium >/dev/null; then \
+	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+	    echo "installing chromium (for the leaderboard page test)"; \
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null; \
+	  else \
+	    echo "no chromium: the leaderboard page test will be skipped (install Debian's chromium to run it)"; \
+	  fi; \
+	fi
+
+test: setup browser
 	$(BIN)/python -m pytest -q -ra
 
 perf: setup
@@ -35,6 +46,7 @@ perf: setup
 	$(BIN)/python perf/generate.py
 	$(BIN)/python perf/render.py
 	$(BIN)/python perf/env_step.py
+	$(BIN)/python perf/agents.py
 
 clean:
 	rm -rf out .pytest_cache

@@ -136,7 +136,7 @@ def test_onnx_export_matches_torch(tmp_path, algo):
         assert np.all(np.abs(a_onnx) <= lim + 1e-4)
 
 
-def test_bad_policy_files_give_clear_errors(tmp_path):
+def test_bad_policy_files_give_clear_errors(tmp_path, capsys):
     import onnx
     from onnx import TensorProto, helper
 
@@ -149,8 +149,12 @@ def test_bad_policy_files_give_clear_errors(tmp_path):
     trunc.write_bytes(zpath.read_bytes()[: 2000])
     with pytest.raises(PolicyFileError, match=r"trunc.zip: not a stable-baselines3 model"):
         load_policy(trunc)
+    from scanrl.cli import main as scanrl_main
+
+    assert scanrl_main(["eval", str(trunc)]) == 2   # the command says so and exits 2, no traceback
     garbage = tmp_path / "garbage.onnx"
     garbage.write_bytes(b"\x08\x07 not a protobuf" * 10)
+    assert "trunc.zip: not a stable-baselines3 model" in capsys.readouterr().err
     with pytest.raises(PolicyFileError, match=r"garbage.onnx: not a loadable ONNX model"):
         load_policy(garbage)
     # a well-formed ONNX file with the wrong observation shape: loads, but cannot drive the env
