@@ -20,7 +20,8 @@ import numpy as np
 from benchmark.evaluate import evaluate_player, policy_digest, summarise
 from benchmark.protocol import PROTOCOL_VERSION, Budget, Protocol
 from benchmark.splits import load_split, split_info
-from houses3k.atomic import atomic_path, write_text
+from houses3k.atomic import write_text
+from scanrl.plots import save_figure
 from houses3k.seeding import rng_for
 from houses3k.version import __version__
 
@@ -158,9 +159,7 @@ def _plot(docs: dict, path: Path, budget: str) -> Path:
     axes[1].legend(fontsize=8, loc="lower right")
     fig.suptitle(f"Houses solved within 50 steps (budget {budget})")
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=100, format="png")
-    plt.close(fig)
+    save_figure(fig, path, dpi=100)
     return path
 
 

@@ -22,7 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
-from houses3k.atomic import atomic_path, write_text
+from houses3k.atomic import write_text
+from scanrl.plots import save_figure
 
 EXPERIMENTS = ("table1", "table2", "curves", "figure1", "bunny", "all")
 EVAL_STEPS = 50
@@ -177,10 +178,7 @@ def curves(out: Path, runs, seeds: int) -> Path:
         ax.axis("off")
     fig.suptitle("Scan-RL training: cumulative reward per episode")
     fig.tight_layout()
-    path = out / "training_curves.png"
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=100, format="png")
-    plt.close(fig)
+    path = save_figure(fig, out / "training_curves.png", dpi=100)
     return path
 
 
@@ -221,10 +219,7 @@ def figure1(out: Path, runs, episodes: int | None, setup: str = "single_3lv_45")
         ax2.set_box_aspect((1, 1, 0.6))
     fig.suptitle(f"{cfg.house}, {LABELS[setup]}: camera paths (start *) and reconstructions")
     fig.tight_layout()
-    path = out / "figure1_paths.png"
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=100, format="png")
-    plt.close(fig)
+    path = save_figure(fig, out / "figure1_paths.png", dpi=100)
     return path
 
 
@@ -292,10 +287,7 @@ def bunny(out: Path, runs, episodes: int | None, goal: float = 0.90) -> Path:
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="lower right")
     fig.tight_layout()
-    path = out / "bunny_coverage.png"
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=110, format="png")
-    plt.close(fig)
+    path = save_figure(fig, out / "bunny_coverage.png", dpi=110)
     rows = [{"policy": r.policy, "coverage_per_step": " ".join(f"{100 * c:.2f}" for c in r.coverage)} for r in results]
     _write_csv(out / "bunny_coverage.csv", rows)
     return path

@@ -6,6 +6,19 @@ from pathlib import Path
 import numpy as np
 
 
+def save_figure(fig, path: str | Path, dpi: int = 100) -> Path:
+    """Write a matplotlib figure as PNG atomically (no half-written picture) and close it."""
+    import matplotlib.pyplot as plt
+
+    from houses3k.atomic import atomic_path
+
+    path = Path(path)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=dpi, format="png")
+    plt.close(fig)
+    return path
+
+
 def plot_episodes(results, target, out: str | Path, title: str = "") -> Path:
     """Coverage-per-step curves of ``results`` (EpisodeResult) and their camera paths around
     ``target``'s ground-truth points (seen from above), side by side, as one PNG."""
@@ -14,7 +27,6 @@ def plot_episodes(results, target, out: str | Path, title: str = "") -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from houses3k.atomic import atomic_path
     from houses3k.render import orbit_position
 
     fig = plt.figure(figsize=(12, 5))
@@ -42,8 +54,4 @@ def plot_episodes(results, target, out: str | Path, title: str = "") -> Path:
     ax2.legend(fontsize=8)
     fig.suptitle(title or target.name)
     fig.tight_layout()
-    out = Path(out)
-    with atomic_path(out) as tmp:
-        fig.savefig(tmp, dpi=110, format="png")
-    plt.close(fig)
-    return out
+    return save_figure(fig, out, dpi=110)
