@@ -76,6 +76,14 @@ def _table_rows(setups, runs, seeds: int, episodes: int | None) -> list[dict]:
             rows.append({"setup": setup, "policy": circ, "seed": "", "steps": r.steps, "distance": round(r.distance, 1),
                          "final_coverage": round(100 * r.final_coverage, 2), "solved": int(r.solved),
                          "train_wall_s": "", "train_env_steps": "", "train_steps_per_s": ""})
+        if setup in TABLE1:
+            from scanrl.bounds import fewest_steps
+
+            b = fewest_steps(_eval_env(load_config(setup)), max_steps=EVAL_STEPS)
+            rows.append({"setup": setup, "policy": "fewest", "seed": "", "steps": b.steps if b.steps else "",
+                         "distance": "", "final_coverage": round(100 * b.replayed_coverage, 2),
+                         "solved": int(b.steps is not None), "train_wall_s": "", "train_env_steps": "",
+                         "train_steps_per_s": "", "best_one_shorter": round(100 * b.best_short, 2)})
         for seed in range(seeds):
             cfg, run = _trained(setup, runs, seed, episodes)
             env = _eval_env(cfg)
@@ -110,8 +118,13 @@ def _markdown(rows: list[dict], setups, title: str, with_distance: bool) -> str:
     lines = [f"# {title}", "", "Steps (and distance covered, in units) to the terminal coverage of 96%, greedy "
              f"evaluation, limit {EVAL_STEPS} steps; the paper's numbers in brackets. A run that does not reach "
              "96% shows its final coverage.", ""]
-    head = "| setup | Circ 1 | Circ 2 | Circ 3 | Scan-RL | Scan-RL training |"
-    lines += [head, "|---|---|---|---|---|---|"]
+    fewest = any(r["policy"] == "fewest" for r in rows)
+    if fewest:
+        lines += ["'Fewest' is the fewest steps any discrete policy needs, by a beam search over action sequences "
+                  "(scanrl.bounds), with the best coverage one step shorter; the sequence it found, replayed, "
+                  "gives the coverage shown.", ""]
+    head = "| setup | Circ 1 | Circ 2 | Circ 3 | Scan-RL | Scan-RL training |" + (" fewest possible |" if fewest else "")
+    lines += [head, "|---|---|---|---|---|---|" + ("---|" if fewest else "")]
     for setup in setups:
         paper_steps, paper_dist = PAPER.get(setup, ((None,) * 4, None))
         cells = []
@@ -130,13 +143,20 @@ def _markdown(rows: list[dict], setups, title: str, with_distance: bool) -> str:
             cells.append(", ".join(parts) + f" {ref}")
         tr = [r for r in rows if r["setup"] == setup and r["policy"] == "scanrl"]
         train = ", ".join(f"{float(r['train_wall_s']) / 60:.1f} min, {r['train_steps_per_s']} steps/s" for r in tr)
-        lines.append(f"| {LABELS[setup]} | " + " | ".join(cells) + f" | {train} |")
+        extra = ""
+        if fewest:
+            f = [r for r in rows if r["setup"] == setup and r["policy"] == "fewest"]
+            extra = (f" {f[0]['steps']} ({f[0]['final_coverage']}%; best in {f[0]['steps'] - 1}: "
+                     f"{f[0]['best_one_shorter']}%) |" if f and f[0]["steps"] else " - |")
+        lines.append(f"| {LABELS[setup]} | " + " | ".join(cells) + f" | {train} |" + extra)
     return "\n".join(lines) + "\n"
 
 
 def table(which: str, out: Path, runs, seeds: int, episodes: int | None) -> Path:
     setups = TABLE1 if which == "table1" else TABLE2
     rows = _table_rows(setups, runs, seeds, episodes)
+    keys = list(dict.fromkeys(k for r in rows for k in r))
+    rows = [{k: r.get(k, "") for k in keys} for r in rows]
     _write_csv(out / f"{which}.csv", rows)
     title = ("Table 1: single house, discrete actions" if which == "table1"
              else "Table 2: single house, continuous actions")

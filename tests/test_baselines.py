@@ -74,3 +74,18 @@ def test_cli_baseline_prints_and_plots(tmp_path, capsys):
     assert main(["baseline", "circ2", "circ3", "--house", HOUSE, "--max-steps", "10", "--plot", str(out)]) == 0
     text = capsys.readouterr().out
     assert "circ2" in text and "coverage per step" in text and out.stat().st_size > 10_000
+
+
+def test_fewest_steps_bound_is_no_worse_than_any_circular_plan():
+    from scanrl.bounds import fewest_steps
+
+    cfg = single_house_config(levels=2, max_steps=30, terminal_coverage=0.8, depth_width=80, depth_height=60)
+    env = ScanEnv(house=HOUSE, config=cfg)
+    b = fewest_steps(env, max_steps=20, beam=500)
+    assert b.steps is not None and len(b.actions) == b.steps
+    assert b.best_short <= 0.8 < b.union_coverage
+    # the replayed sequence really scans (fusion of several views differs a little from the union)
+    assert abs(b.replayed_coverage - b.union_coverage) < 0.03
+    for name in ("circ1", "circ2", "circ3"):
+        r = run_episode(env, name, max_steps=30)
+        assert r.solved and r.steps >= b.steps - 1
