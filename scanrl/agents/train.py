@@ -191,9 +191,11 @@ def train(cfg: TrainConfig, out: str | Path = "results/runs", progress: bool = T
             self.bar.update(1)
             sps = (self.num_timesteps - start_steps) / max(1e-9, time.perf_counter() - t0)
             last = rows[-1]
+            noise = getattr(self.model, "action_noise", None)
+            explore = ({"eps": f"{self.model.exploration_rate:.2f}"} if noise is None
+                       else {"sigma": f"{noise.current_sigma():.2f}"})
             self.bar.set_postfix(reward=f"{last['reward']:.0f}", cov=f"{100 * last['coverage']:.1f}%",
-                                 steps=last["steps"], eps=f"{getattr(self.model, 'exploration_rate', 0):.2f}",
-                                 sps=f"{sps:.0f}")
+                                 steps=last["steps"], **explore, sps=f"{sps:.0f}")
             if len(rows) % cfg.checkpoint_every == 0 or len(rows) >= cfg.episodes:
                 checkpoint(rows)
             return len(rows) < cfg.episodes
