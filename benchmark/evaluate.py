@@ -37,8 +37,9 @@ def policy_digest(path: str | Path) -> str:
     return sha256_of(path)
 
 
-def _eval_chunk(player: str, houses: list[str], first_index: int, env_cfg: dict, horizon: int, seed: int,
-                data_dir: str | None) -> list[dict]:
+def _eval_chunk(players: tuple[str, ...], houses: list[str], first_index: int, env_cfg: dict, horizon: int,
+                seed: int, data_dir: str | None) -> dict[str, list[dict]]:
+    """Every player on every house of the chunk; each house is built once for all players."""
     import torch
 
     from scanrl.baselines import run_episode
@@ -50,42 +51,53 @@ def _eval_chunk(player: str, houses: list[str], first_index: int, env_cfg: dict,
     tsdf = TSDFConfig(**env_cfg.pop("tsdf"))
     cfg = EnvConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in env_cfg.items()}, tsdf=tsdf)
     env = ScanEnv(houses=houses, data_dir=data_dir, config=cfg)
-    if player in BASELINE_PLAYERS:
-        policy = player
-    else:
-        from scanrl.agents.evaluate import policy_callable
-        from scanrl.agents.policy_file import check_compatible, load_policy
+    policies = {}
+    for player in players:
+        if player in BASELINE_PLAYERS:
+            policies[player] = player
+        else:
+            from scanrl.agents.evaluate import policy_callable
+            from scanrl.agents.policy_file import check_compatible, load_policy
 
-        loaded = load_policy(player)
-        check_compatible(loaded, env)
-        policy = policy_callable(loaded, Path(player).name)
-    rows = []
+            loaded = load_policy(player)
+            check_compatible(loaded, env)
+            policies[player] = policy_callable(loaded, Path(player).name)
+    rows: dict[str, list[dict]] = {p: [] for p in players}
     for k, house in enumerate(houses):
-        r = run_episode(env, policy, max_steps=cfg.max_steps, seed=seed + first_index + k, house=house)
-        s = score_episode(r, env.reconstruction_points(), env.target.gt_points, env.target.scale, horizon)
-        rows.append({"index": first_index + k, **s.as_row()})
+        for player, policy in policies.items():
+            r = run_episode(env, policy, max_steps=cfg.max_steps, seed=seed + first_index + k, house=house)
+            s = score_episode(r, env.reconstruction_points(), env.target.gt_points, env.target.scale, horizon)
+            rows[player].append({"index": first_index + k, **s.as_row()})
     return rows
 
 
-def evaluate_player(player: str, houses: list[str], env_cfg: EnvConfig, protocol: Protocol = Protocol(),
-                    data_dir: str | None = None, workers: int = 0, progress: bool = True, desc: str = "",
-                    chunk: int = 5, executor: str = "local", ray_address: str | None = None) -> list[dict]:
-    """Score ``player`` once on each of ``houses``; rows in the order of ``houses``."""
+def evaluate_players(players: list[str], houses: list[str], env_cfg: EnvConfig, protocol: Protocol = Protocol(),
+                     data_dir: str | None = None, workers: int = 0, progress: bool = True, desc: str = "",
+                     chunk: int = 5, executor: str = "local", ray_address: str | None = None) -> dict[str, list[dict]]:
+    """Score each of ``players`` (baseline names or policy files) once on each of ``houses``;
+    per player, rows in the order of ``houses``."""
     from tqdm import tqdm
 
     from houses3k.executor import run_tasks
 
-    if player not in BASELINE_PLAYERS and not Path(player).is_file():
-        raise FileNotFoundError(f"{player}: not a baseline ({', '.join(BASELINE_PLAYERS)}) nor a policy file")
-    tasks = [(player, houses[i:i + chunk], i, asdict(env_cfg), protocol.horizon, protocol.eval_seed, data_dir)
+    for player in players:
+        if player not in BASELINE_PLAYERS and not Path(player).is_file():
+            raise FileNotFoundError(f"{player}: not a baseline ({', '.join(BASELINE_PLAYERS)}) nor a policy file")
+    tasks = [(tuple(players), houses[i:i + chunk], i, asdict(env_cfg), protocol.horizon, protocol.eval_seed, data_dir)
              for i in range(0, len(houses), chunk)]
-    rows: list[dict] = []
-    with tqdm(total=len(houses), desc=desc or f"eval {Path(player).name}", unit="ep", disable=not progress,
-              dynamic_ncols=True) as bar:
-        for _, out in run_tasks(_eval_chunk, tasks, workers, executor, ray_address):
-            rows += out
-            bar.update(len(out))
-    return sorted(rows, key=lambda r: r["index"])
+    rows: dict[str, list[dict]] = {p: [] for p in players}
+    with tqdm(total=len(houses), desc=desc or "eval", unit="house", disable=not progress, dynamic_ncols=True) as bar:
+        for task, out in run_tasks(_eval_chunk, tasks, workers, executor, ray_address):
+            for p in players:
+                rows[p] += out[p]
+            bar.update(len(task[1]))
+    return {p: sorted(r, key=lambda x: x["index"]) for p, r in rows.items()}
+
+
+def evaluate_player(player: str, houses: list[str], env_cfg: EnvConfig, protocol: Protocol = Protocol(),
+                    **kw) -> list[dict]:
+    """:func:`evaluate_players` for one player."""
+    return evaluate_players([player], houses, env_cfg, protocol, **kw)[player]
 
 
 def summarise(rows: list[dict]) -> dict:

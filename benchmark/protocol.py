@@ -52,7 +52,8 @@ class Budget:
 
 BUDGETS = {
     "paper": Budget("paper", episodes=2500, train_eval_houses=0),
-    "small": Budget("small", episodes=40, train_eval_houses=25),
+    # a smoke-sized run: the whole 12-batch x 2-split table in well under an hour on 2 cores
+    "small": Budget("small", episodes=20, train_eval_houses=10, train_max_steps=50),
 }
 
 

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmark.evaluate import evaluate_player, policy_digest, summarise
+from benchmark.evaluate import evaluate_players, policy_digest, summarise
 from benchmark.protocol import PROTOCOL_VERSION, Budget, Protocol
 from benchmark.splits import load_split, split_info
 from houses3k.atomic import write_text
@@ -74,11 +74,11 @@ def run_batch(split: str, batch: int, budget: Budget, out: Path, protocol: Proto
            **versions(split), "train_episodes": run["episodes"], "train_env_steps": run["timesteps"],
            "train_wall_s": run["wall_s"], "results": {}}
     for part, houses in parts.items():
+        got = evaluate_players([run["policy"], "circ27"], houses, env_eval, protocol, data_dir=data_dir,
+                               workers=workers, progress=progress, desc=f"{split} batch {batch} {part}",
+                               executor=executor, ray_address=ray_address)
         for player, name in ((run["policy"], "scanrl"), ("circ27", "circ27")):
-            rows = evaluate_player(player, houses, env_eval, protocol, data_dir, workers, progress,
-                                   desc=f"{split} batch {batch} {part} {name}", executor=executor,
-                                   ray_address=ray_address)
-            doc["results"][f"{part}/{name}"] = {"summary": summarise(rows), "episodes": rows}
+            doc["results"][f"{part}/{name}"] = {"summary": summarise(got[player]), "episodes": got[player]}
     doc["policy_sha256"] = policy_digest(run["policy"])
     doc["wall_s"] = round(run["wall_s"] + time.perf_counter() - t0, 1)
     write_text(path, json.dumps(doc, indent=1) + "\n")
@@ -206,16 +206,18 @@ def run_gennbv(out: str | Path = "results/benchmark", policy: str | None = None,
     if policy:
         players.append((policy, "scan-rl"))
     results = {}
+    key = {player: out / "gennbv" / f"{Path(player).stem}.json" for player, _ in players}
+    todo = [p for p, _ in players if not key[p].exists()]
+    if todo:   # all players in one pass: each house is built once for all of them
+        got = evaluate_players(todo, test, env_cfg, protocol, data_dir=data_dir, workers=workers, progress=progress,
+                               desc="gennbv", executor=executor, ray_address=ray_address)
+        for player, label in players:
+            if player in got:
+                doc = {"player": label, **versions("gennbv"), "summary": summarise(got[player]),
+                       "episodes": got[player]}
+                write_text(key[player], json.dumps(doc, indent=1) + "\n")
     for player, label in players:
-        key = out / "gennbv" / f"{Path(player).stem}.json"
-        if key.exists():
-            results[label] = json.loads(key.read_text())
-            continue
-        rows = evaluate_player(player, test, env_cfg, protocol, data_dir, workers, progress, desc=f"gennbv {label}",
-                               executor=executor, ray_address=ray_address)
-        doc = {"player": label, **versions("gennbv"), "summary": summarise(rows), "episodes": rows}
-        write_text(key, json.dumps(doc, indent=1) + "\n")
-        results[label] = doc
+        results[label] = json.loads(key[player].read_text())
     lines = ["# GenNBV protocol on our Houses3K", "",
              f"Batch 12, set A, houses 1-{len(test)}; {protocol.gennbv_steps} steps, no early stop. AUC = mean coverage "
              "after steps 1-30; accuracy = symmetric Chamfer distance between the TSDF surface voxels and the GT "
