@@ -47,6 +47,7 @@ perf: setup
 	$(BIN)/python perf/render.py
 	$(BIN)/python perf/env_step.py
 	$(BIN)/python perf/agents.py
+	$(BIN)/python perf/executor.py
 
 clean:
 	rm -rf out .pytest_cache

@@ -87,7 +87,7 @@ def _table_rows(setups, runs, seeds: int, episodes: int | None) -> list[dict]:
         for seed in range(seeds):
             cfg, run = _trained(setup, runs, seed, episodes)
             env = _eval_env(cfg)
-            (r,) = evaluate(SB3Policy(run.policy), env, episodes=1, max_steps=EVAL_STEPS)
+            (r,) = evaluate(SB3Policy(run.best_policy), env, episodes=1, max_steps=EVAL_STEPS)
             ep = _episodes(run.run_dir)
             wall = float(ep[-1]["wall_s"]) if ep else float("nan")
             total = int(ep[-1]["timesteps"]) if ep else 0
@@ -217,7 +217,7 @@ def figure1(out: Path, runs, episodes: int | None, setup: str = "single_3lv_45")
     cfg, run = _trained(setup, runs, 0, episodes)
     env = _eval_env(cfg)
     panels = []
-    for name, pol in (("Circ 2", "circ2"), ("Scan-RL", policy_callable(SB3Policy(run.policy)))):
+    for name, pol in (("Circ 2", "circ2"), ("Scan-RL", policy_callable(SB3Policy(run.best_policy)))):
         r = run_episode(env, pol, max_steps=EVAL_STEPS)
         panels.append((name, r, env.reconstruction_points()))
     fig = plt.figure(figsize=(13, 9))
@@ -294,7 +294,7 @@ def bunny(out: Path, runs, episodes: int | None, goal: float = 0.90) -> Path:
     # the curves run the full length: no early stop at the terminal coverage
     ev = make_env(dataclasses.replace(cfg, env=dataclasses.replace(cfg.env, terminal_coverage=1.0, max_steps=30)))
     results = [run_episode(ev, pol, max_steps=30) for pol in
-               (policy_callable(SB3Policy(run.policy), "Scan-RL"), "infogain", "circ1", "circ2")]
+               (policy_callable(SB3Policy(run.best_policy), "Scan-RL"), "infogain", "circ1", "circ2")]
     fig, ax = plt.subplots(figsize=(7, 4.5))
     for r in results:
         ax.plot(range(len(r.coverage)), 100 * np.asarray(r.coverage), "-o", ms=3,

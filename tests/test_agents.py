@@ -203,6 +203,12 @@ def test_training_checkpoints_and_resumes_after_a_kill(tmp_path):
     assert after[: kept + 1] == before[: kept + 1]
     assert r.policy.exists()
     assert not list((out / "tiny").rglob("*.tmp-*"))
+    # every checkpoint ran the greedy policy once; the best of them is kept
+    evals = (out / "tiny" / "evals.csv").read_text().splitlines()[1:]
+    assert [int(e.split(",")[0]) for e in evals] == [2, 4, 6]
+    best = max(evals, key=lambda e: float(e.split(",")[1]))
+    assert best.endswith(",1") and r.best_policy == out / "tiny" / "best.zip"
+    assert load_policy(r.best_policy).spec.kind == "discrete"
     # a finished run is not redone
     again = train(load_config(cfg_file), out=out, progress=False)
     assert again.episodes == 6 and again.wall_s == 0.0

@@ -48,6 +48,8 @@ class TrainConfig:
     ou_sigma_min: float = field(default=0.1, metadata={"help": "DDPG: OU scale after annealing"})
     ou_anneal_steps: int = field(default=1000, metadata={"help": "DDPG: steps over which the OU scale anneals"})
     checkpoint_every: int = field(default=25, metadata={"help": "episodes between checkpoints (model, replay, progress)"})
+    keep_best: bool = field(default=True, metadata={"help": "at each checkpoint, run the greedy policy (50 steps) and keep the best one as best.zip"})
+    eval_houses: int = field(default=1, metadata={"help": "houses of that greedy check (the first of houses; single-house runs: the house)"})
     torch_threads: int = field(default=0, metadata={"help": "torch CPU threads (0 = all cores)"})
     env: EnvConfig = field(default_factory=EnvConfig, metadata={"help": "the environment ([env] table)"})
 

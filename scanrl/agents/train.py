@@ -4,6 +4,9 @@ A run directory ``OUT/NAME`` holds ``config.toml``, ``episodes.csv`` (one row pe
 reward, steps, final coverage, distance, solved, env steps, wall seconds), SB3's ``progress.csv``
 and TensorBoard logs under ``tb/``, a checkpoint (``checkpoint/``: model, replay buffer, state)
 written atomically every ``checkpoint_every`` episodes and on Ctrl-C, and ``policy.zip`` when done.
+With ``keep_best``, every checkpoint also runs the greedy policy (``evals.csv``) and keeps the
+best so far as ``best.zip``: off-policy training can collapse late (DDPG does), and the policy
+to use is the best one seen, not the last.
 Rerunning the same command resumes from the checkpoint; a finished run is not redone.
 """
 from __future__ import annotations
@@ -11,14 +14,30 @@ from __future__ import annotations
 import csv
 import json
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
+import numpy as np
 
 from houses3k.atomic import atomic_path, write_text
 from scanrl.agents.runconfig import TrainConfig, config_to_toml
 
 EPISODE_FIELDS = ("episode", "reward", "steps", "coverage", "distance", "solved", "timesteps", "wall_s")
+EVAL_FIELDS = ("episode", "greedy_return", "steps", "coverage", "best")
+
+
+def greedy_return(model, env, houses: list[str | None]) -> tuple[float, float, float]:
+    """Mean (return, steps, final coverage) of the greedy policy over ``houses`` from the start pose."""
+    out = []
+    for house in houses:
+        obs, _ = env.reset(seed=0, options={"house": house} if house else None)
+        total, done, steps = 0.0, False, 0
+        while not done:
+            action, _ = model.predict(obs, deterministic=True)
+            obs, r, term, trunc, _ = env.step(int(action) if np.ndim(action) == 0 else action)
+            total, steps, done = total + r, steps + 1, term or trunc
+        out.append((total, steps, env.coverage))
+    return tuple(float(np.mean(v)) for v in zip(*out))
 
 
 def make_env(cfg: TrainConfig):
@@ -89,6 +108,12 @@ class RunResult:
     def policy(self) -> Path:
         return self.run_dir / "policy.zip"
 
+    @property
+    def best_policy(self) -> Path:
+        """The best greedy policy seen at a checkpoint (``policy.zip`` if none was kept)."""
+        best = self.run_dir / "best.zip"
+        return best if best.exists() else self.policy
+
 
 def _without_episodes(toml_text: str) -> str:
     return "\n".join(line for line in toml_text.splitlines() if not line.startswith("episodes ="))
@@ -149,8 +174,32 @@ def train(cfg: TrainConfig, out: str | Path = "results/runs", progress: bool = T
         model = build_model(cfg, venv, run_dir)
         rows = []
     model.set_logger(configure(str(run_dir / "sb3"), ["csv", "tensorboard"]))
+    best_return = [float("-inf") if state is None else float(state.get("best_return", float("-inf")))]
+    eval_env = None
+    if cfg.keep_best:
+        eval_env = make_env(replace(cfg, env=replace(cfg.env, max_steps=50)))
+        eval_houses = list(cfg.houses[:cfg.eval_houses]) or [None]
 
-    def checkpoint(done_rows: list[dict]) -> None:
+    def evaluate_and_keep_best(episodes: int) -> None:
+        ret, steps, cov = greedy_return(model, eval_env, eval_houses)
+        better = ret > best_return[0]
+        if better:
+            best_return[0] = ret
+            with atomic_path(run_dir / "best.zip") as tmp:
+                model.save(tmp)
+        old = (run_dir / "evals.csv").read_text() if (run_dir / "evals.csv").exists() else ",".join(EVAL_FIELDS) + "\n"
+        kept = [line for line in old.splitlines()[1:] if int(line.split(",")[0]) < episodes]
+        row = f"{episodes},{ret:.4f},{steps:.2f},{cov:.6f},{int(better)}"
+        write_text(run_dir / "evals.csv", "\n".join([",".join(EVAL_FIELDS), *kept, row]) + "\n")
+
+    saved_at = [-1]
+
+    def checkpoint(done_rows: list[dict], evaluate: bool = True) -> None:
+        if saved_at[0] == len(done_rows):
+            return
+        saved_at[0] = len(done_rows)
+        if evaluate and eval_env is not None and done_rows:
+            evaluate_and_keep_best(len(done_rows))
         with atomic_path(ckpt / "model.zip") as tmp:
             model.save(tmp)
         with atomic_path(ckpt / "replay.pkl") as tmp:
@@ -162,7 +211,8 @@ def train(cfg: TrainConfig, out: str | Path = "results/runs", progress: bool = T
                 w.writerows(done_rows)
         noise = getattr(model, "action_noise", None)
         write_text(ckpt / "state.json", json.dumps({"episodes": len(done_rows), "timesteps": int(model.num_timesteps),
-                                                    "noise_calls": getattr(noise, "calls", None)}))
+                                                    "noise_calls": getattr(noise, "calls", None),
+                                                    "best_return": best_return[0]}))
 
     t0 = time.perf_counter()
     start_steps = int(model.num_timesteps)
@@ -206,7 +256,7 @@ def train(cfg: TrainConfig, out: str | Path = "results/runs", progress: bool = T
         if len(rows) < cfg.episodes:
             model.learn(total_timesteps=10**9, callback=cb, reset_num_timesteps=state is None, log_interval=10**9)
     except KeyboardInterrupt:
-        checkpoint(rows)   # what was trained is kept; the next run resumes here
+        checkpoint(rows, evaluate=False)   # what was trained is kept; the next run resumes here
         cb.bar.close()
         raise
     cb.bar.close()
