@@ -13,11 +13,12 @@ def _cmd_run(ns) -> int:
     from benchmark.protocol import budget
     from houses3k.naming import parse_int_range
 
+    b = budget(ns.budget, **({"episodes": ns.episodes} if ns.episodes else {}))
     if ns.protocol == "gennbv":
         md = runs.run_gennbv(out=ns.out, policy=ns.policy, data_dir=ns.data_dir, workers=ns.workers,
-                             houses=ns.houses, executor=ns.executor, ray_address=ns.ray_address or None)
+                             houses=ns.houses, executor=ns.executor, ray_address=ns.ray_address or None,
+                             budget=b)
     else:
-        b = budget(ns.budget, **({"episodes": ns.episodes} if ns.episodes else {}))
         md = runs.run(ns.split, parse_int_range(ns.batches, 1, 12, "--batches"), b, out=ns.out,
                       data_dir=ns.data_dir, workers=ns.workers, executor=ns.executor,
                       ray_address=ns.ray_address or None)
@@ -86,7 +87,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--budget", choices=("paper", "small"), default="small")
     r.add_argument("--episodes", type=int, default=None, help="override the budget's training episodes")
     r.add_argument("--protocol", choices=("paper", "gennbv"), default="paper")
-    r.add_argument("--policy", default=None, help="gennbv: also score this policy (.onnx or .zip) as Scan-RL")
+    r.add_argument("--policy", default=None, help="gennbv: score this policy (.onnx or .zip) as Scan-RL (default: train one with --budget "
+                        "on the protocol's train houses)")
     r.add_argument("--houses", type=int, default=0, help="gennbv: score the first N test houses only (0 = all 50)")
     r.add_argument("--data-dir", default=None, help="a generated dataset (default: build houses in memory)")
     r.add_argument("--out", default="results/benchmark")

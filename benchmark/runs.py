@@ -192,8 +192,9 @@ def run(split: str, batches: list[int], budget: Budget, out: str | Path = "resul
 
 def run_gennbv(out: str | Path = "results/benchmark", policy: str | None = None, data_dir: str | None = None,
                workers: int = 0, progress: bool = True, houses: int = 0, executor: str = "local",
-               ray_address: str | None = None) -> Path:
-    """The GenNBV protocol's table for our baselines (and a Scan-RL policy, if given)."""
+               ray_address: str | None = None, budget: Budget | None = None) -> Path:
+    """The GenNBV protocol's table for our baselines and Scan-RL: ``policy`` if given, else one
+    trained with ``budget`` on the protocol's train houses (none if both are None)."""
     from benchmark.published import GENNBV
 
     out = Path(out)
@@ -203,6 +204,17 @@ def run_gennbv(out: str | Path = "results/benchmark", policy: str | None = None,
     env_cfg = protocol.env_config("gennbv", 12)
     players = [("random", "random"), ("circ27", "uniform hemisphere (circular, 27 views)"),
                ("infogain", "information gain"), ("oracle", "greedy oracle")]
+    if policy is None and budget is not None:
+        # Scan-RL trained on the protocol's own train houses (batches 1-5 and 11, set A), with
+        # the multi-house env and terminal coverage
+        from scanrl.agents.runconfig import TrainConfig
+        from scanrl.agents.train import train
+
+        env = protocol.env_config("random", 1)
+        cfg = TrainConfig(name=f"gennbv_{budget.name}", houses=sp.train, episodes=budget.episodes,
+                          batch_size=budget.batch_size, data_dir=data_dir or "",
+                          env=replace(env, max_steps=budget.train_max_steps))
+        policy = str(train(cfg, out=out / "runs", progress=progress).policy)
     if policy:
         players.append((policy, "scan-rl"))
     results = {}

@@ -270,3 +270,18 @@ def test_benchmark_run_of_one_tiny_batch_resumes(tmp_path):
     assert again == doc and path.read_bytes() == before
     md, csv_path, png = runs.table3(tmp_path, "tiny")
     assert "| 1 |" in md.read_text() and png.stat().st_size > 0 and csv_path.exists()
+
+
+def test_gennbv_protocol_table_has_every_method(tmp_path):
+    from benchmark import runs
+    from benchmark.protocol import Budget
+
+    md = runs.run_gennbv(out=tmp_path, houses=1, workers=1, progress=False,
+                         budget=Budget("tiny", episodes=1, train_eval_houses=1, train_max_steps=4))
+    text = md.read_text()
+    for label in ("| random |", "| uniform hemisphere", "| information gain |", "| greedy oracle |", "| scan-rl |",
+                  "gennbv (published only)"):
+        assert label in text, label
+    doc = json.loads((tmp_path / "gennbv" / "circ27.json").read_text())
+    (ep,) = doc["episodes"]
+    assert ep["house"] == "BAT12_SETA_HOUSE1" and len(ep["coverage"].split()) == 28   # circ27: 27 steps, no early stop
