@@ -132,3 +132,60 @@ def test_ray_benchmark_run_is_identical_to_local(ray_local, tmp_path):
             for e in part["episodes"]:
                 e.pop("policy")
     assert docs["local"] == docs["ray"]
+
+
+def _kill_one_worker_during(job, find_workers, timeout=120.0):
+    """Run ``job`` in a thread; SIGKILL the first worker process ``find_workers`` reports once it
+    shows up. Returns (job's result, pid killed)."""
+    import threading
+    import time
+
+    out, killed = {}, []
+    t = threading.Thread(target=lambda: out.setdefault("r", job()))
+    t.start()
+    deadline = time.time() + timeout
+    while t.is_alive() and not killed and time.time() < deadline:
+        for proc in find_workers():
+            try:
+                proc.kill()
+                killed.append(proc.pid)
+                break
+            except Exception:
+                continue
+        time.sleep(0.02)
+    t.join(timeout)
+    return out.get("r"), killed
+
+
+def _generation(out, **kw):
+    from houses3k.generate import GenerateConfig, generate
+
+    return generate(GenerateConfig(out=out, batches="4", sets="A-C", houses="1-4", formats="obj", progress=False, **kw))
+
+
+def test_generation_survives_a_killed_local_worker(tmp_path):
+    import psutil
+
+    reference = _generation(tmp_path / "ref", workers=1)
+    me = psutil.Process()
+
+    def pool_workers():
+        return [c for c in me.children(recursive=True) if "multiprocessing" in " ".join(c.cmdline())
+                and "resource_tracker" not in " ".join(c.cmdline())]
+
+    got, killed = _kill_one_worker_during(lambda: _generation(tmp_path / "killed", workers=2), pool_workers)
+    assert killed, "no worker was killed"
+    assert got["dataset_hash"] == reference["dataset_hash"] and got["houses"] == 12
+
+
+def test_generation_survives_a_killed_ray_worker(ray_local, tmp_path):
+    import psutil
+
+    reference = _generation(tmp_path / "ref", workers=1)
+
+    def ray_workers():
+        return [p for p in psutil.process_iter(["cmdline"]) if "ray::build_and_write" in " ".join(p.info["cmdline"] or [])]
+
+    got, killed = _kill_one_worker_during(lambda: _generation(tmp_path / "killed", executor="ray"), ray_workers)
+    assert killed, "no Ray worker was seen running a task"
+    assert got["dataset_hash"] == reference["dataset_hash"] and got["houses"] == 12
