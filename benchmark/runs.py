@@ -19,7 +19,7 @@ import numpy as np
 
 from benchmark.evaluate import evaluate_players, policy_digest, summarise
 from benchmark.protocol import PROTOCOL_VERSION, Budget, Protocol
-from benchmark.splits import load_split, split_info
+from benchmark.splits import check_dataset, load_split, split_info
 from houses3k.atomic import write_text
 from scanrl.plots import save_figure
 from houses3k.seeding import rng_for
@@ -171,6 +171,7 @@ def run(split: str, batches: list[int], budget: Budget, out: str | Path = "resul
     batch's evaluation runs as episode-chunk tasks."""
     from houses3k.executor import run_tasks
 
+    check_dataset(data_dir, split)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     todo = [b for b in batches if not (out / split / f"batch_{b:02d}.json").exists()]
@@ -197,6 +198,7 @@ def run_gennbv(out: str | Path = "results/benchmark", policy: str | None = None,
     trained with ``budget`` on the protocol's train houses (none if both are None)."""
     from benchmark.published import GENNBV
 
+    check_dataset(data_dir, "gennbv")
     out = Path(out)
     protocol = Protocol()
     sp = load_split("gennbv", 0)

@@ -32,7 +32,7 @@ BATCH6_GEOMETRY_TEST = (19, 30, 37, 38, 45)
 #: the generator's manifest hash of the full dataset (12 batches x 5 sets x 50, seed 0),
 #: measured by `houses3k generate --out DIR` (see the README)
 DATASET_VERSION = {"generator_version": GENERATOR_VERSION, "seed": 0,
-                   "dataset_hash": "PENDING"}
+                   "dataset_hash": "7a1581375cb46bc02e236a9e246b1b08048841ac170534cbfdc38d82ff6fabc6"}
 
 
 class SplitError(ValueError):
@@ -129,3 +129,21 @@ def split_info(kind: str) -> dict:
     """The split file's versions: split_version, seed and dataset_version."""
     doc = json.loads(split_path(kind).read_text())
     return {"split": kind, "split_version": doc["split_version"], "dataset_version": doc["dataset_version"]}
+
+
+def check_dataset(data_dir: str | Path | None, kind: str) -> None:
+    """Refuse a dataset directory whose manifest hash is not the one the split was made for
+    (houses built in memory, ``data_dir`` None, are the generator's own and always match)."""
+    if not data_dir:
+        return
+    manifest = Path(data_dir) / "manifest.json"
+    try:
+        have = json.loads(manifest.read_text())["dataset_hash"]
+    except FileNotFoundError:
+        raise SplitError(f"{manifest}: missing (generate the dataset with `houses3k generate --out {data_dir}`)") from None
+    except (json.JSONDecodeError, KeyError) as exc:
+        raise SplitError(f"{manifest}: unreadable ({exc})") from None
+    want = split_info(kind)["dataset_version"]["dataset_hash"]
+    if have != want:
+        raise SplitError(f"{manifest}: dataset hash {have[:16]}... is not the {want[:16]}... the {kind} split was "
+                         "made for: scores would not be comparable (regenerate with the default seed and settings)")

@@ -1,6 +1,7 @@
 """Benchmark: splits without leaks, metrics against hand-computed values, validated
 submissions, and a leaderboard that never loses or overwrites a row."""
 import json
+import re
 import os
 import shutil
 import sqlite3
@@ -50,6 +51,7 @@ def test_gennbv_split_and_versions():
         info = split_info(kind)
         assert info["split_version"] == "v1"
         assert set(info["dataset_version"]) == {"generator_version", "seed", "dataset_hash"}
+        assert re.fullmatch("[0-9a-f]{64}", info["dataset_version"]["dataset_hash"])
 
 
 def test_a_broken_split_file_is_named(tmp_path):
@@ -285,3 +287,14 @@ def test_gennbv_protocol_table_has_every_method(tmp_path):
     doc = json.loads((tmp_path / "gennbv" / "circ27.json").read_text())
     (ep,) = doc["episodes"]
     assert ep["house"] == "BAT12_SETA_HOUSE1" and len(ep["coverage"].split()) == 28   # circ27: 27 steps, no early stop
+
+
+def test_a_dataset_of_another_version_is_refused(small_dataset, tmp_path):
+    from benchmark.splits import SplitError, check_dataset
+
+    root, _ = small_dataset   # 4 houses: not the full dataset the splits were made for
+    with pytest.raises(SplitError, match="is not the 7a1581375cb46bc0"):
+        check_dataset(root, "geometry")
+    with pytest.raises(SplitError, match="manifest.json: missing"):
+        check_dataset(tmp_path, "geometry")
+    check_dataset(None, "geometry")

@@ -115,8 +115,19 @@ class RunResult:
         return best if best.exists() else self.policy
 
 
-def _without_episodes(toml_text: str) -> str:
-    return "\n".join(line for line in toml_text.splitlines() if not line.startswith("episodes ="))
+def _same_run(config_file: Path, cfg: TrainConfig) -> bool:
+    """Whether the run in ``config_file``'s directory is ``cfg`` but for its episodes (which a
+    rerun may raise, to extend it). Fields added since that run was made take their defaults."""
+    import dataclasses
+    import tomllib
+
+    from scanrl.agents.runconfig import _build
+
+    try:
+        old = _build(TrainConfig, tomllib.loads(config_file.read_text()), str(config_file))
+    except (ValueError, tomllib.TOMLDecodeError):
+        return False
+    return dataclasses.replace(old, episodes=cfg.episodes) == cfg
 
 
 def _read_state(ckpt: Path) -> dict | None:
@@ -149,7 +160,7 @@ def train(cfg: TrainConfig, out: str | Path = "results/runs", progress: bool = T
     run_dir.mkdir(parents=True, exist_ok=True)
     cfg_text = config_to_toml(cfg)
     old = run_dir / "config.toml"
-    if old.exists() and _without_episodes(old.read_text()) != _without_episodes(cfg_text):
+    if old.exists() and not _same_run(old, cfg):
         raise ValueError(f"{run_dir} holds a run of a different config: remove it or pick another name "
                          "(only episodes may change, to extend a run)")
     write_text(run_dir / "config.toml", cfg_text)
