@@ -103,9 +103,9 @@ def test_ray_evaluation_scores_equal_local(ray_local):
 @pytest.mark.slow
 def test_ray_qc_is_identical_to_local(ray_local, tmp_path):
     from houses3k.generate import GenerateConfig, generate
-    from houses3k.qc import QCConfig, run_qc, representatives
+    from houses3k.qc import run_qc, representatives
 
-    small = QCConfig(width=240, height=180, azimuths=12, elevations_deg=(20.0, 40.0), max_features=1024)
+    from test_qc import SMALL as small   # a config under which SfM reconstructs these houses
     reports = {}
     nums = ",".join(map(str, representatives(3, "A")))
     for ex in ("local", "ray"):
@@ -114,7 +114,8 @@ def test_ray_qc_is_identical_to_local(ray_local, tmp_path):
         rep = run_qc(out, small, batches=[3], sets=["A"], max_tries=1, progress=False, reexport=False,
                      executor=ex, workers=2)
         reports[ex] = [{k: v for k, v in h.items() if k != "seconds"} for h in rep["houses"]]
-    assert reports["local"] == reports["ray"] and len(reports["local"]) == 2
+    assert len(reports["local"]) == 2 and all(h["registered"] > 0 for h in reports["local"])
+    assert json.dumps(reports["local"]) == json.dumps(reports["ray"])   # NaN-safe equality
 
 
 def test_ray_benchmark_run_is_identical_to_local(ray_local, tmp_path):
