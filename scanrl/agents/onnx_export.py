@@ -2,6 +2,7 @@
 against the torch policy by running onnxruntime on the same inputs."""
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -48,9 +49,14 @@ def export_onnx(policy_zip: str | Path, onnx_path: str | Path, check_batch: int 
     """Export a ``scanrl train`` policy to ``onnx_path``; returns the largest absolute difference
     between onnxruntime's and torch's outputs on ``check_batch`` random observations. Raises
     :class:`~scanrl.agents.policy_file.PolicyFileError` if the export does not match."""
+    import logging
+
     import onnx
 
     from scanrl.agents.policy_file import OnnxPolicy, PolicyFileError, SB3Policy
+
+    # the exporter warns once per torchvision operator it could register; policies use none
+    logging.getLogger("torch.onnx._internal.exporter._registration").setLevel(logging.ERROR)
 
     src = SB3Policy(policy_zip)
     head, outputs = torch_head(src.model)
@@ -59,8 +65,10 @@ def export_onnx(policy_zip: str | Path, onnx_path: str | Path, check_batch: int 
     onnx_path = Path(onnx_path)
     with atomic_path(onnx_path) as tmp:
         batch = torch.export.Dim("batch", min=1, max=4096)
-        prog = torch.onnx.export(head, (example,), dynamo=True, input_names=["obs"], output_names=outputs,
-                                 dynamic_shapes=({0: batch},), external_data=False, verbose=False, report=False)
+        with warnings.catch_warnings():   # torch's own deprecation inside the exporter, not ours
+            warnings.filterwarnings("ignore", message=".*LeafSpec.*", category=FutureWarning)
+            prog = torch.onnx.export(head, (example,), dynamo=True, input_names=["obs"], output_names=outputs,
+                                     dynamic_shapes=({0: batch},), external_data=False, verbose=False, report=False)
         prog.save(str(tmp))
         onnx.checker.check_model(str(tmp), full_check=True)
         # compare before the file is published
