@@ -13,17 +13,10 @@ from pathlib import Path
 
 from benchmark.metrics import score_episode
 from benchmark.protocol import Protocol
+from houses3k.atomic import sha256_file
 from scanrl.config import EnvConfig
 
 BASELINE_PLAYERS = ("circ27", "random", "infogain", "oracle", "circ1", "circ2", "circ3")
-
-
-def sha256_of(path: str | Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
 
 
 def policy_digest(path: str | Path) -> str:
@@ -34,7 +27,7 @@ def policy_digest(path: str | Path) -> str:
     if Path(path).suffix == ".zip":
         with zipfile.ZipFile(path) as zf:
             return hashlib.sha256(zf.read("policy.pth")).hexdigest()
-    return sha256_of(path)
+    return sha256_file(path)
 
 
 def _eval_chunk(players: tuple[str, ...], houses: list[str], first_index: int, env_cfg: dict, horizon: int,

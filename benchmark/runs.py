@@ -8,8 +8,6 @@ rerun resumes with the next batch; the training run itself resumes from its chec
 """
 from __future__ import annotations
 
-import csv
-import io
 import json
 import time
 from dataclasses import replace
@@ -20,7 +18,7 @@ import numpy as np
 from benchmark.evaluate import evaluate_players, policy_digest, summarise
 from benchmark.protocol import PROTOCOL_VERSION, Budget, Protocol
 from benchmark.splits import check_dataset, load_split, split_info
-from houses3k.atomic import write_text
+from houses3k.atomic import write_csv, write_text
 from scanrl.plots import save_figure
 from houses3k.seeding import rng_for
 from houses3k.version import __version__
@@ -125,12 +123,8 @@ def table3(out: Path, budget: str) -> tuple[Path, Path, Path]:
         lines.append(f"| {b} | " + " | ".join(cells) + f" | {mins} |")
     md = out / f"table3_{budget}.md"
     write_text(md, "\n".join(lines) + "\n")
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, list(rows[0]))
-    w.writeheader()
-    w.writerows(rows)
     cp = out / f"table3_{budget}.csv"
-    write_text(cp, buf.getvalue())
+    write_csv(cp, rows)
     png = _plot(docs, out / f"table3_{budget}.png", budget)
     return md, cp, png
 

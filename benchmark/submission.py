@@ -36,7 +36,7 @@ def validate(path: str | Path, max_bytes: int = MAX_BYTES) -> Submission:
     import onnx
     from google.protobuf.message import DecodeError
 
-    from benchmark.evaluate import sha256_of
+    from houses3k.atomic import sha256_file
     from scanrl.agents.policy_file import OnnxPolicy, PolicyFileError
 
     p = Path(path)
@@ -88,4 +88,4 @@ def validate(path: str | Path, max_bytes: int = MAX_BYTES) -> Submission:
     want = (2,) if policy.spec.kind == "discrete" else (2, 3)
     if tuple(out.shape) != want:
         raise SubmissionError(p, f"output 'action' has shape {tuple(out.shape)} for a batch of 2, expected {want}")
-    return Submission(p, sha256_of(p), size, policy.spec.kind)
+    return Submission(p, sha256_file(p), size, policy.spec.kind)

@@ -40,6 +40,18 @@ def write_text(target: str | os.PathLike[str], text: str) -> None:
     write_bytes(target, text.encode("utf-8"))
 
 
+def write_csv(target: str | os.PathLike[str], rows: list[dict], fields: tuple[str, ...] | list[str] | None = None) -> None:
+    """Write ``rows`` (dicts) as CSV with a header, atomically; ``fields`` default to the first row's keys."""
+    import csv
+    import io
+
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, list(fields) if fields is not None else list(rows[0]))
+    w.writeheader()
+    w.writerows(rows)
+    write_text(target, buf.getvalue())
+
+
 def remove_stale_temps(directory: str | os.PathLike[str]) -> int:
     """Delete leftovers of interrupted writes in ``directory``; returns how many."""
     n = 0

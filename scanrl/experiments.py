@@ -14,15 +14,13 @@ Outputs: Markdown + CSV tables and PNG figures under ``OUT``.
 """
 from __future__ import annotations
 
-import csv
 import dataclasses
-import io
 import json
 from pathlib import Path
 
 import numpy as np
 
-from houses3k.atomic import write_text
+from houses3k.atomic import write_csv, write_text
 from scanrl.plots import save_figure
 
 EXPERIMENTS = ("table1", "table2", "curves", "figure1", "bunny", "all")
@@ -99,19 +97,9 @@ def _table_rows(setups, runs, seeds: int, episodes: int | None) -> list[dict]:
 
 
 def _episodes(run_dir: Path) -> list[dict]:
-    p = Path(run_dir) / "episodes.csv"
-    if not p.exists():
-        return []
-    with open(p, newline="") as fh:
-        return list(csv.DictReader(fh))
+    from scanrl.agents.train import read_episodes
 
-
-def _write_csv(path: Path, rows: list[dict]) -> None:
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, list(rows[0]))
-    w.writeheader()
-    w.writerows(rows)
-    write_text(path, buf.getvalue())
+    return read_episodes(Path(run_dir) / "episodes.csv")
 
 
 def _markdown(rows: list[dict], setups, title: str, with_distance: bool) -> str:
@@ -157,7 +145,7 @@ def table(which: str, out: Path, runs, seeds: int, episodes: int | None) -> Path
     rows = _table_rows(setups, runs, seeds, episodes)
     keys = list(dict.fromkeys(k for r in rows for k in r))
     rows = [{k: r.get(k, "") for k in keys} for r in rows]
-    _write_csv(out / f"{which}.csv", rows)
+    write_csv(out / f"{which}.csv", rows)
     title = ("Table 1: single house, discrete actions" if which == "table1"
              else "Table 2: single house, continuous actions")
     md = _markdown(rows, setups, title, with_distance=True)
@@ -309,7 +297,7 @@ def bunny(out: Path, runs, episodes: int | None, goal: float = 0.90) -> Path:
     fig.tight_layout()
     path = save_figure(fig, out / "bunny_coverage.png", dpi=110)
     rows = [{"policy": r.policy, "coverage_per_step": " ".join(f"{100 * c:.2f}" for c in r.coverage)} for r in results]
-    _write_csv(out / "bunny_coverage.csv", rows)
+    write_csv(out / "bunny_coverage.csv", rows)
     return path
 
 

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from houses3k.atomic import atomic_path, write_text
+from houses3k.atomic import atomic_path, write_csv, write_text
 from scanrl.agents.runconfig import TrainConfig, config_to_toml
 
 EPISODE_FIELDS = ("episode", "reward", "steps", "coverage", "distance", "solved", "timesteps", "wall_s")
@@ -137,7 +137,8 @@ def _read_state(ckpt: Path) -> dict | None:
         return None
 
 
-def _read_episodes(path: Path, keep: int) -> list[dict]:
+def read_episodes(path: Path, keep: int | None = None) -> list[dict]:
+    """The rows of a run's ``episodes.csv`` (the first ``keep`` of them), [] if there is none."""
     if not path.exists():
         return []
     with open(path, newline="") as fh:
@@ -164,7 +165,7 @@ def train(cfg: TrainConfig, out: str | Path = "results/runs", progress: bool = T
         raise ValueError(f"{run_dir} holds a run of a different config: remove it or pick another name "
                          "(only episodes may change, to extend a run)")
     write_text(run_dir / "config.toml", cfg_text)
-    done = _read_episodes(run_dir / "episodes.csv", 10**9)
+    done = read_episodes(run_dir / "episodes.csv")
     if (run_dir / "policy.zip").exists() and len(done) >= cfg.episodes:
         steps = int(done[-1]["timesteps"]) if done else 0
         return RunResult(run_dir, len(done), steps, 0.0, 0.0)
@@ -180,7 +181,7 @@ def train(cfg: TrainConfig, out: str | Path = "results/runs", progress: bool = T
         model.load_replay_buffer(ckpt / "replay.pkl")
         if cfg.algo == "ddpg" and state.get("noise_calls") is not None:
             model.action_noise.calls = int(state["noise_calls"])
-        rows = _read_episodes(run_dir / "episodes.csv", state["episodes"])
+        rows = read_episodes(run_dir / "episodes.csv", state["episodes"])
     else:
         model = build_model(cfg, venv, run_dir)
         rows = []
@@ -215,11 +216,7 @@ def train(cfg: TrainConfig, out: str | Path = "results/runs", progress: bool = T
             model.save(tmp)
         with atomic_path(ckpt / "replay.pkl") as tmp:
             model.save_replay_buffer(tmp)
-        with atomic_path(run_dir / "episodes.csv") as tmp:
-            with open(tmp, "w", newline="") as fh:
-                w = csv.DictWriter(fh, EPISODE_FIELDS)
-                w.writeheader()
-                w.writerows(done_rows)
+        write_csv(run_dir / "episodes.csv", done_rows, EPISODE_FIELDS)
         noise = getattr(model, "action_noise", None)
         write_text(ckpt / "state.json", json.dumps({"episodes": len(done_rows), "timesteps": int(model.num_timesteps),
                                                     "noise_calls": getattr(noise, "calls", None),
