@@ -26,7 +26,7 @@ def grad_step_ms(extractor: str, steps: int) -> float:
     from scanrl.agents.train import build_model, make_env
 
     cfg = TrainConfig(extractor=extractor, learning_starts=0)
-    model = build_model(cfg, DummyVecEnv([lambda: make_env(cfg)]), None)
+    model = build_model(cfg, DummyVecEnv([lambda: make_env(cfg)]))
     model.learn(40)   # fills the replay buffer with real observations
     model.train(gradient_steps=2, batch_size=32)
     t = time.perf_counter()
@@ -56,7 +56,7 @@ def main() -> None:
     env = make_env(cfg)
     with tempfile.TemporaryDirectory() as tmp:
         z = Path(tmp) / "p.zip"
-        build_model(cfg, DummyVecEnv([lambda: env]), None).save(z)
+        build_model(cfg, DummyVecEnv([lambda: env])).save(z)
         export_onnx(z, Path(tmp) / "p.onnx")
         onnx_pol, torch_pol = OnnxPolicy(Path(tmp) / "p.onnx", threads=1), SB3Policy(z)
         obs = np.random.Generator(np.random.PCG64(0)).integers(0, 256, (1, 6, 84, 84), dtype=np.uint8)
@@ -79,7 +79,7 @@ def main() -> None:
         if term or trunc:
             env.reset()
     env_only = args.train_steps / (time.perf_counter() - t)
-    model = build_model(TrainConfig(learning_starts=50), DummyVecEnv([lambda: env]), None)
+    model = build_model(TrainConfig(learning_starts=50), DummyVecEnv([lambda: env]))
     model.learn(60)
     t = time.perf_counter()
     model.learn(args.train_steps, reset_num_timesteps=False)

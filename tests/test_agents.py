@@ -108,7 +108,7 @@ def _saved_untrained(tmp_path: Path, algo: str) -> Path:
 
     cfg = tiny_config(tmp_path, algo=algo, env=replace(tiny_config(tmp_path).env,
                                                         action_space="discrete" if algo == "dqn" else "continuous"))
-    model = build_model(cfg, DummyVecEnv([lambda: make_env(cfg)]), None)
+    model = build_model(cfg, DummyVecEnv([lambda: make_env(cfg)]))
     path = tmp_path / f"{algo}.zip"
     model.save(path)
     return path

@@ -106,7 +106,7 @@ def good_onnx(tmp_path_factory):
 
     d = tmp_path_factory.mktemp("policy")
     cfg = TrainConfig(house="BAT1_SETA_HOUSE3")
-    build_model(cfg, DummyVecEnv([lambda: make_env(cfg)]), None).save(d / "p.zip")
+    build_model(cfg, DummyVecEnv([lambda: make_env(cfg)])).save(d / "p.zip")
     export_onnx(d / "p.zip", d / "good.onnx")
     return d / "good.onnx"
 

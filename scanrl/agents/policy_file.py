@@ -104,14 +104,14 @@ class SB3Policy:
             with zipfile.ZipFile(self.path) as zf:
                 names = zf.namelist()
                 bad = zf.testzip()
+                data_bytes = zf.read("data") if bad is None and "data" in names else b""
         except zipfile.BadZipFile as exc:
             raise PolicyFileError(path, f"not a stable-baselines3 model (bad zip: {exc})") from None
         if bad is not None or "data" not in names or "policy.pth" not in names:
             raise PolicyFileError(path, "not a stable-baselines3 model (no data/policy.pth entries, or a corrupt entry)")
         import json
 
-        with zipfile.ZipFile(self.path) as zf:
-            data = json.loads(zf.read("data"))
+        data = json.loads(data_bytes)
         algo = "dqn" if "exploration_initial_eps" in data else "ddpg"   # DQN's own hyperparameter
         try:
             self.model = algo_class(algo).load(self.path, device="cpu")

@@ -28,16 +28,15 @@ EVAL_FIELDS = ("episode", "greedy_return", "steps", "coverage", "best")
 
 def greedy_return(model, env, houses: list[str | None]) -> tuple[float, float, float]:
     """Mean (return, steps, final coverage) of the greedy policy over ``houses`` from the start pose."""
-    out = []
-    for house in houses:
-        obs, _ = env.reset(seed=0, options={"house": house} if house else None)
-        total, done, steps = 0.0, False, 0
-        while not done:
-            action, _ = model.predict(obs, deterministic=True)
-            obs, r, term, trunc, _ = env.step(int(action) if np.ndim(action) == 0 else action)
-            total, steps, done = total + r, steps + 1, term or trunc
-        out.append((total, steps, env.coverage))
-    return tuple(float(np.mean(v)) for v in zip(*out))
+    from scanrl.baselines import run_episode
+
+    def act(_env, obs):
+        action, _ = model.predict(obs, deterministic=True)
+        return int(action) if np.ndim(action) == 0 else action
+
+    out = [run_episode(env, act, seed=0, house=house) for house in houses]
+    return (float(np.mean([sum(r.rewards) for r in out])), float(np.mean([r.steps for r in out])),
+            float(np.mean([r.final_coverage for r in out])))
 
 
 def make_env(cfg: TrainConfig):
@@ -57,7 +56,7 @@ def make_env(cfg: TrainConfig):
                    data_dir=cfg.data_dir or None, config=e)
 
 
-def build_model(cfg: TrainConfig, venv, log_dir: Path | None):
+def build_model(cfg: TrainConfig, venv):
     from scanrl.agents.networks import extractor_class
 
     policy_kwargs = {"features_extractor_class": extractor_class(cfg.extractor),
@@ -183,7 +182,7 @@ def train(cfg: TrainConfig, out: str | Path = "results/runs", progress: bool = T
             model.action_noise.calls = int(state["noise_calls"])
         rows = read_episodes(run_dir / "episodes.csv", state["episodes"])
     else:
-        model = build_model(cfg, venv, run_dir)
+        model = build_model(cfg, venv)
         rows = []
     model.set_logger(configure(str(run_dir / "sb3"), ["csv", "tensorboard"]))
     best_return = [float("-inf") if state is None else float(state.get("best_return", float("-inf")))]
