@@ -27,9 +27,10 @@ def main(argv=None) -> int:
     rows = []
     for group in track_episodes(ns.track, ns.kind, ns.max_houses):
         rows += evaluate_player(ns.player, list(group.houses), group.env, workers=ns.workers, progress=False)
-    horizon = max(len(r["coverage"].split()) for r in rows) - 1
-    curves = [padded_curve([float(c) for c in r["coverage"].split()], horizon) for r in rows]
-    first = float(np.mean([float(r["coverage"].split()[0]) for r in rows]))
+    coverages = [[float(c) for c in r["coverage"].split()] for r in rows]
+    horizon = max(len(c) for c in coverages) - 1
+    curves = [padded_curve(c, horizon) for c in coverages]
+    first = float(np.mean([c[0] for c in coverages]))
     curve = [first] + [float(x) for x in np.mean(curves, axis=0)]
     write_text(ns.out, json.dumps({"summary": summarise(rows), "curve": curve, "episodes": rows}))
     return 0
