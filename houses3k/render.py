@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from functools import lru_cache
 
 import numpy as np
 from numba import njit
@@ -133,15 +132,11 @@ class Scene:
     def rays(self, poses: np.ndarray, camera: Camera, supersample: int = 1) -> np.ndarray:
         """(N, H*s, W*s, 6) float32 rays whose t is the planar depth (direction z = 1 in the
         camera frame)."""
-        d_cam = _camera_directions(camera, supersample)            # (H, W, 3)
-        H, W = d_cam.shape[:2]
-        poses = np.asarray(poses, dtype=np.float64).reshape(-1, 4, 4)
-        flat = d_cam.reshape(-1, 3)
-        out = np.empty((len(poses), H * W, 6), dtype=np.float32)
-        for i, m in enumerate(poses):   # one small GEMM per pose beats a batched 3x3 per ray
-            out[i, :, :3] = m[:3, 3]
-            np.matmul(flat, m[:3, :3].T.astype(np.float32), out=out[i, :, 3:])
-        return out.reshape(len(poses), H, W, 6)
+        poses = np.ascontiguousarray(np.asarray(poses, dtype=np.float64).reshape(-1, 4, 4))
+        s = int(supersample)
+        out = np.empty((len(poses), camera.height * s, camera.width * s, 6), dtype=np.float32)
+        _rays_kernel(poses, float(camera.fx), float(camera.fy), float(camera.cx), float(camera.cy), s, out)
+        return out
 
     def cast(self, rays: np.ndarray, nthreads: int = 0) -> dict[str, np.ndarray]:
         """Raw hits: t (planar depth), geometry id, primitive id, barycentric uv."""
@@ -184,7 +179,10 @@ class Scene:
         if "rgb" in outputs or "normals" in outputs:
             shape = t.shape
             rgb = np.empty(shape + (3,), dtype=np.float32)
-            nrm = np.zeros(shape + (3,), dtype=np.float32)
+            want_normals = "normals" in outputs
+            # the normals buffer is only full size when asked for: at 2x supersampling it
+            # and its pooling cost as much as the colour
+            nrm = np.zeros(shape + (3,) if want_normals else (1, 3), dtype=np.float32)
             tex = self.texture if self.texture is not None and self.uv is not None else _NO_TEXTURE
             uv = self.uv if self.uv is not None else _NO_UV
             grass = self._grass if self._ground_id is not None else _NO_TEXTURE
@@ -193,13 +191,13 @@ class Scene:
                           np.int64(-1 if self._ground_id is None else self._ground_id),
                           self.normals, uv, tex, grass, self.sun, np.float32(self.ambient),
                           np.float32(self.ground_size / 40 if self.ground_size else 1.0), SKY_RGB,
-                          rgb.reshape(-1, 3), nrm.reshape(-1, 3))
-            if supersample > 1:
-                rgb = _pool(rgb, supersample)
-                nrm = _pool(nrm, supersample)
-            out["rgb"] = (np.clip(rgb, 0, 1) * 255 + 0.5).astype(np.uint8)
-            if "normals" in outputs:
-                out["normals"] = nrm
+                          rgb.reshape(-1, 3), nrm.reshape(-1, 3), want_normals)
+            n, h, w = shape
+            ss = supersample
+            out["rgb"] = np.empty((n, h // ss, w // ss, 3), dtype=np.uint8)
+            _pool_to_uint8(rgb, ss, out["rgb"])
+            if want_normals:
+                out["normals"] = _pool(nrm, ss) if ss > 1 else nrm
         s = supersample
         if "depth" in outputs:
             d = np.where(on_house | on_ground, t, np.inf).astype(np.float32)
@@ -220,7 +218,7 @@ _NO_UV = np.zeros((1, 3, 2), dtype=np.float32)
 
 @njit(cache=True, nogil=True)
 def _shade_kernel(gid, prim, bary, t, rays, house_id, ground_id, normals, uv, tex, grass, sun, ambient,
-                  grass_tile, sky, rgb, nrm):
+                  grass_tile, sky, rgb, nrm, want_normals):
     """Per pixel: texture at the hit's barycentric UV (bilinear), Lambert sun + ambient; grass
     on the ground; sky elsewhere. One pass instead of a dozen whole-image numpy passes."""
     H, W = tex.shape[0], tex.shape[1]
@@ -233,7 +231,8 @@ def _shade_kernel(gid, prim, bary, t, rays, house_id, ground_id, normals, uv, te
             b1, b2 = bary[i, 0], bary[i, 1]
             b0 = 1.0 - b1 - b2
             nx, ny, nz = normals[f, 0], normals[f, 1], normals[f, 2]
-            nrm[i, 0], nrm[i, 1], nrm[i, 2] = nx, ny, nz
+            if want_normals:
+                nrm[i, 0], nrm[i, 1], nrm[i, 2] = nx, ny, nz
             lam = nx * sun[0] + ny * sun[1] + nz * sun[2]
             shade = ambient + (1.0 - ambient) * (lam if lam > 0.0 else 0.0)
             if textured:
@@ -258,24 +257,46 @@ def _shade_kernel(gid, prim, bary, t, rays, house_id, ground_id, normals, uv, te
             shade = ambient + (1.0 - ambient) * sun[2]
             for c in range(3):
                 rgb[i, c] = grass[gj, gi, c] * shade
-            nrm[i, 2] = 1.0
+            if want_normals:
+                nrm[i, 2] = 1.0
         else:
             for c in range(3):
                 rgb[i, c] = sky[c]
 
 
-@lru_cache(maxsize=32)
-def _camera_directions(camera: Camera, supersample: int) -> np.ndarray:
-    """(H*s, W*s, 3) float32 camera-frame directions with z = 1, read-only."""
-    s = supersample
-    W, H = camera.width * s, camera.height * s
-    u = (np.arange(W, dtype=np.float64) + 0.5) / s
-    v = (np.arange(H, dtype=np.float64) + 0.5) / s
-    dx = (u - camera.cx) / camera.fx
-    dy = (v - camera.cy) / camera.fy
-    d = np.stack(np.broadcast_arrays(dx[None, :], dy[:, None], np.ones((H, W))), axis=-1).astype(np.float32)
-    d.setflags(write=False)
-    return d
+@njit(cache=True, nogil=True)
+def _rays_kernel(poses, fx, fy, cx, cy, s, out):
+    """Fill ``out`` (N, H, W, 6) with each pose's origin and its pixel directions (camera z = 1)
+    rotated to the world; ``s`` sub-pixels per pixel side."""
+    H, W = out.shape[1], out.shape[2]
+    for i in range(poses.shape[0]):
+        m = poses[i]
+        for r in range(H):
+            dy = ((r + 0.5) / s - cy) / fy
+            for c in range(W):
+                dx = ((c + 0.5) / s - cx) / fx
+                o = out[i, r, c]
+                o[0], o[1], o[2] = m[0, 3], m[1, 3], m[2, 3]
+                o[3] = m[0, 0] * dx + m[0, 1] * dy + m[0, 2]
+                o[4] = m[1, 0] * dx + m[1, 1] * dy + m[1, 2]
+                o[5] = m[2, 0] * dx + m[2, 1] * dy + m[2, 2]
+
+
+@njit(cache=True, nogil=True)
+def _pool_to_uint8(rgb, s, out):
+    """Average ``s`` x ``s`` blocks of float RGB in [0, 1] into uint8 ``out`` (N, H/s, W/s, 3)."""
+    inv = 1.0 / (s * s)
+    for i in range(out.shape[0]):
+        for r in range(out.shape[1]):
+            for c in range(out.shape[2]):
+                for k in range(3):
+                    acc = 0.0
+                    for a in range(s):
+                        for b in range(s):
+                            acc += rgb[i, r * s + a, c * s + b, k]
+                    v = acc * inv
+                    v = 0.0 if v < 0.0 else (1.0 if v > 1.0 else v)
+                    out[i, r, c, k] = np.uint8(v * 255.0 + 0.5)
 
 
 def _pool(img: np.ndarray, s: int) -> np.ndarray:
