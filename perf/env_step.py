@@ -1,9 +1,9 @@
 """Environment steps per second (observation render + depth + fusion + coverage), single env and
-vectorised, against the paper-faithful reference measured in the same run: re-fusing every
-depth frame of the episode from scratch at every step (dense voxel projection), then coverage by
-KD-tree over the extracted surface points.
+vectorised (in one process, and sharded over worker processes), against the paper-faithful
+reference measured in the same run: re-fusing every depth frame of the episode from scratch at
+every step (dense voxel projection), then coverage by KD-tree over the extracted surface points.
 
-    python perf/env_step.py [--steps 200] [--envs 4] [--ref-steps 8]
+    python perf/env_step.py [--steps 300] [--envs 4] [--processes 0] [--ref-steps 8]
 """
 from __future__ import annotations
 
@@ -16,6 +16,7 @@ from scanrl.config import EnvConfig
 from scanrl.coverage import coverage_kdtree
 from scanrl.env import ScanEnv
 from scanrl.tsdf import refuse_all
+from scanrl.sharded import ShardedScanVecEnv
 from scanrl.vector import ScanVecEnv
 
 HOUSE = "BAT6_SETA_HOUSE44"
@@ -29,6 +30,7 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--steps", type=int, default=300)
     ap.add_argument("--envs", type=int, default=4)
+    ap.add_argument("--processes", type=int, default=0, help="shards of the sharded vector env (0: one per core)")
     ap.add_argument("--ref-steps", type=int, default=8)
     args = ap.parse_args()
     cfg = EnvConfig(max_steps=10_000, terminal_coverage=1.0, keep_frames=False)
@@ -44,14 +46,21 @@ def main() -> None:
         env.step(int(a))
     single = args.steps / (time.perf_counter() - t)
 
-    venv = ScanVecEnv(args.envs, house=HOUSE, config=cfg)
-    venv.reset(seed=0)
-    venv.step(random_actions(args.envs, 2))
-    n_vec = max(1, args.steps // args.envs)
-    t = time.perf_counter()
-    for k in range(n_vec):
-        venv.step(random_actions(args.envs, 100 + k))
-    vec = n_vec * args.envs / (time.perf_counter() - t)
+    def vector_rate(venv) -> float:
+        venv.reset(seed=0)
+        venv.step(random_actions(args.envs, 2))   # warm-up
+        n_vec = max(1, args.steps // args.envs)
+        t = time.perf_counter()
+        for k in range(n_vec):
+            venv.step(random_actions(args.envs, 100 + k))
+        rate = n_vec * args.envs / (time.perf_counter() - t)
+        venv.close()
+        return rate
+
+    vec = vector_rate(ScanVecEnv(args.envs, house=HOUSE, config=cfg))
+    sharded_env = ShardedScanVecEnv(args.envs, processes=args.processes or None, house=HOUSE, config=cfg)
+    shards = len(sharded_env._procs)
+    sharded = vector_rate(sharded_env)
 
     ref_env = ScanEnv(house=HOUSE, config=EnvConfig(max_steps=10_000, terminal_coverage=1.0, keep_frames=True))
     ref_env.reset(seed=0)
@@ -71,8 +80,10 @@ def main() -> None:
     print(f"reference, re-fuse all frames + KD-tree ({args.ref_steps}-step episode): {ref:8.2f} steps/s")
     print(f"incremental fusion, tracked coverage, 1 env                  : {single:8.1f} steps/s "
           f"({single / ref:.0f}x reference)")
-    print(f"vectorised, {args.envs} envs                                         : {vec:8.1f} steps/s "
+    print(f"vectorised, {args.envs} envs, one process                            : {vec:8.1f} steps/s "
           f"({vec / ref:.0f}x reference, {vec / single:.2f}x single)")
+    print(f"vectorised, {args.envs} envs over {shards} worker processes                 : {sharded:8.1f} steps/s "
+          f"({sharded / ref:.0f}x reference, {sharded / single:.2f}x single)")
 
 
 if __name__ == "__main__":

@@ -59,6 +59,7 @@ class ScanEnv(gym.Env):
         # shared by the envs of a vector env, so envs scanning one house render it in one call
         self._targets: OrderedDict[str, Target] = OrderedDict() if target_cache is None else target_cache
         self.render_mode = render_mode
+        self.render_threads = 0   # threads of the ray cast, 0 = all cores (a process shard uses 1)
         s = cfg.image_size
         self.observation_space = spaces.Box(0, 255, shape=(cfg.frame_stack, s, s), dtype=np.uint8)
         if cfg.action_space == "discrete":
@@ -99,14 +100,14 @@ class ScanEnv(gym.Env):
         assert self.target is not None
         m = self.camera_pose()
         scene = self.target.scene
-        out = scene.render(m, self.depth_camera, outputs=("rgb", "depth", "mask"))
+        out = scene.render(m, self.depth_camera, outputs=("rgb", "depth", "mask"), nthreads=self.render_threads)
         return self.gray_and_depth(out["rgb"][0], out["depth"][0], out["mask"][0])
 
     def fusable_depth(self, pose: Pose | None = None) -> tuple[np.ndarray, np.ndarray]:
         """(depth of the target only, camera-to-world matrix) seen from ``pose`` (default: the
         current one), without the observation image: what look-ahead planners fuse."""
         m = self.camera_pose(pose)
-        dep = self.target.scene.render(m, self.depth_camera, outputs=("depth", "mask"))
+        dep = self.target.scene.render(m, self.depth_camera, outputs=("depth", "mask"), nthreads=self.render_threads)
         return np.where(dep["mask"][0], dep["depth"][0], np.inf), m
 
     def _fuse(self, depth: np.ndarray) -> float:

@@ -37,17 +37,24 @@ class TSDFConfig:
 
 class TSDF:
     """A dense TSDF grid: ``tsdf`` (n^3,) float32 in [-1, 1] and ``weight`` (n^3,) float32,
-    flattened in (x, y, z) C order; voxel centres at ``lo + (i + 0.5) * voxel``."""
+    flattened in (x, y, z) C order; voxel centres at ``lo + (i + 0.5) * voxel``.
+
+    Both are views of one (n^3, 2) array, so a voxel's value and weight share a cache line:
+    fusion touches voxels at random, and each miss then fetches both.
+    """
 
     def __init__(self, cfg: TSDFConfig = TSDFConfig()):
         self.cfg = cfg
         n = cfg.dims
         self.n = n
-        self.tsdf = np.ones(n ** 3, dtype=np.float32)
-        self.weight = np.zeros(n ** 3, dtype=np.float32)
-        # per-frame scratch: sums and counts of the samples falling in each voxel
-        self._acc = np.zeros(n ** 3, dtype=np.float64)
-        self._cnt = np.zeros(n ** 3, dtype=np.int32)
+        self._state = np.empty((n ** 3, 2), dtype=np.float32)
+        self._state[:, 0] = 1.0
+        self._state[:, 1] = 0.0
+        self.tsdf = self._state[:, 0]
+        self.weight = self._state[:, 1]
+        # per-frame scratch, interleaved for the same reason: the sum and the count of the
+        # samples falling in each voxel
+        self._scratch = np.zeros((n ** 3, 2), dtype=np.float32)
         self._touched = np.empty(0, dtype=np.int64)
         self._old_t = np.empty(0, dtype=np.float32)
         self._old_w = np.empty(0, dtype=np.float32)
@@ -61,8 +68,8 @@ class TSDF:
         self._tracked: np.ndarray | None = None
 
     def reset(self) -> None:
-        self.tsdf.fill(1.0)
-        self.weight.fill(0.0)
+        self._state[:, 0] = 1.0
+        self._state[:, 1] = 0.0
         self._counts[:] = 0
         self._covered[0] = 0
 
@@ -105,7 +112,7 @@ class TSDF:
         n = int(_fuse(depth, np.ascontiguousarray(pose, dtype=np.float64), float(fx), float(fy),
                       float(cx), float(cy), float(cfg.lo), float(cfg.voxel), self.n,
                       float(cfg.truncation_voxels * cfg.voxel), float(cfg.max_depth), K,
-                      self.tsdf, self.weight, self._acc, self._cnt, self._touched, self._old_t, self._old_w,
+                      self._state, self._scratch, self._touched, self._old_t, self._old_w,
                       self._slot, self._offsets, self._owners, self._counts, self._covered,
                       float(cfg.surface_band)))
         self._undo_n = n
@@ -113,7 +120,7 @@ class TSDF:
 
     def undo(self) -> None:
         """Revert the last :meth:`integrate`, tracked coverage included (for look-ahead)."""
-        _undo(self._undo_n, self._touched, self._old_t, self._old_w, self.tsdf, self.weight, self._slot,
+        _undo(self._undo_n, self._touched, self._old_t, self._old_w, self._state, self._slot,
               self._offsets, self._owners, self._counts, self._covered, float(self.cfg.surface_band))
         self._undo_n = 0
 
@@ -130,7 +137,7 @@ class TSDF:
 
 
 @njit(cache=True, nogil=True)
-def _fuse(depth, pose, fx, fy, cx, cy, lo, voxel, n, trunc, max_depth, K, tsdf, weight, acc, cnt, touched,
+def _fuse(depth, pose, fx, fy, cx, cy, lo, voxel, n, trunc, max_depth, K, state, scratch, touched,
           old_t, old_w, slot, offsets, owners, counts, covered, band):
     H, W = depth.shape
     ox, oy, oz = pose[0, 3], pose[1, 3], pose[2, 3]
@@ -165,24 +172,26 @@ def _fuse(depth, pose, fx, fy, cx, cy, lo, voxel, n, trunc, max_depth, K, tsdf, 
                 if d < -trunc:
                     continue
                 f = (ix * n + iy) * n + iz
-                if cnt[f] == 0:
+                if scratch[f, 1] == 0.0:
                     touched[nt] = f
                     nt += 1
-                acc[f] += min(1.0, d / trunc)
-                cnt[f] += 1
+                scratch[f, 0] += min(1.0, d / trunc)
+                scratch[f, 1] += 1.0
     for i in range(nt):
         f = touched[i]
-        s = acc[f] / cnt[f]
-        w = weight[f]
-        old_t[i] = tsdf[f]
+        s = scratch[f, 0] / scratch[f, 1]
+        t0 = state[f, 0]
+        w = state[f, 1]
+        old_t[i] = t0
         old_w[i] = w
-        was = w > 0.0 and abs(tsdf[f]) < band
-        tsdf[f] = (tsdf[f] * w + s) / (w + 1.0)
-        weight[f] = w + 1.0
-        acc[f] = 0.0
-        cnt[f] = 0
+        was = w > 0.0 and abs(t0) < band
+        t1 = (t0 * w + s) / (w + 1.0)
+        state[f, 0] = t1
+        state[f, 1] = w + 1.0
+        scratch[f, 0] = 0.0
+        scratch[f, 1] = 0.0
         if slot.size:
-            now = abs(tsdf[f]) < band
+            now = abs(t1) < band
             if now != was and slot[f] >= 0:
                 _recount(slot[f], 1 if now else -1, offsets, owners, counts, covered)
     return nt
@@ -201,13 +210,13 @@ def _recount(row, delta, offsets, owners, counts, covered):
 
 
 @njit(cache=True, nogil=True)
-def _undo(nt, touched, old_t, old_w, tsdf, weight, slot, offsets, owners, counts, covered, band):
+def _undo(nt, touched, old_t, old_w, state, slot, offsets, owners, counts, covered, band):
     for i in range(nt - 1, -1, -1):
         f = touched[i]
-        now = weight[f] > 0.0 and abs(tsdf[f]) < band
+        now = state[f, 1] > 0.0 and abs(state[f, 0]) < band
         was = old_w[i] > 0.0 and abs(old_t[i]) < band
-        tsdf[f] = old_t[i]
-        weight[f] = old_w[i]
+        state[f, 0] = old_t[i]
+        state[f, 1] = old_w[i]
         if slot.size and now != was and slot[f] >= 0:
             _recount(slot[f], 1 if was else -1, offsets, owners, counts, covered)
 

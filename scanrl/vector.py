@@ -22,19 +22,25 @@ class ScanVecEnv(VectorEnv):
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP}
 
-    def __init__(self, num_envs: int, threads: int | None = None, **env_kwargs: Any):
-        from houses3k.executor import default_workers
-
+    def __init__(self, num_envs: int, threads: int | None = None, render_threads: int = 0, **env_kwargs: Any):
+        """``threads`` for fusion and scoring (default: one per core), ``render_threads`` for
+        the ray cast (0: all cores)."""
         from collections import OrderedDict
+
+        from houses3k.executor import default_workers
 
         cache: OrderedDict = OrderedDict()
         self.envs = [ScanEnv(target_cache=cache, **env_kwargs) for _ in range(num_envs)]
+        for e in self.envs:
+            e.render_threads = render_threads
         self.num_envs = num_envs
         self.single_observation_space = self.envs[0].observation_space
         self.single_action_space = self.envs[0].action_space
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
-        self._pool = ThreadPoolExecutor(threads or default_workers())
+        threads = threads or default_workers()
+        self._pool = ThreadPoolExecutor(threads) if threads > 1 else None
+        self._render_threads = render_threads
         self._needs_reset = np.zeros(num_envs, dtype=bool)
 
     def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None):
@@ -58,13 +64,15 @@ class ScanVecEnv(VectorEnv):
         for idx in groups.values():
             e0 = self.envs[idx[0]]
             poses = np.stack([self.envs[i].camera_pose() for i in idx])
-            out = e0.target.scene.render(poses, e0.depth_camera, outputs=("rgb", "depth", "mask"))
+            out = e0.target.scene.render(poses, e0.depth_camera, outputs=("rgb", "depth", "mask"),
+                                         nthreads=self._render_threads)
             for k, i in enumerate(idx):
                 frames[i] = self.envs[i].gray_and_depth(out["rgb"][k], out["depth"][k], out["mask"][k])
 
         # autoresets in this thread, like the resets above; fusion and scoring in the pool
         resets = {i: self.envs[i].reset() for i in range(n) if self._needs_reset[i]}
-        done = dict(zip(active, self._pool.map(lambda i: self.envs[i]._finish(*frames[i], moved[i]), active)))
+        finish = lambda i: self.envs[i]._finish(*frames[i], moved[i])  # noqa: E731
+        done = dict(zip(active, self._pool.map(finish, active) if self._pool else map(finish, active)))
         results = [done[i] if i in done else (resets[i][0], 0.0, False, False, resets[i][1]) for i in range(n)]
         obs = np.stack([r[0] for r in results])
         rewards = np.array([r[1] for r in results], dtype=np.float64)
@@ -79,4 +87,5 @@ class ScanVecEnv(VectorEnv):
         return {k: np.array([i[k] for i in infos], dtype=object if k == "house" else None) for k in keys}
 
     def close_extras(self, **kwargs) -> None:
-        self._pool.shutdown(wait=False)
+        if self._pool:
+            self._pool.shutdown(wait=False)

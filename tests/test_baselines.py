@@ -67,6 +67,31 @@ def test_vector_env_matches_single_envs():
     assert (rew == 0).all() and (info["step"] == 0).all()
 
 
+def test_sharded_vector_env_steps_like_the_in_process_one():
+    from scanrl.sharded import ShardedScanVecEnv
+
+    cfg = EnvConfig(max_steps=3, terminal_coverage=1.0)
+    local = ScanVecEnv(3, house=HOUSE, config=cfg)
+    sharded = ShardedScanVecEnv(3, processes=2, house=HOUSE, config=cfg)   # shards of 2 and 1 envs
+    try:
+        a_obs, _ = local.reset(seed=7)
+        b_obs, _ = sharded.reset(seed=7)
+        assert np.array_equal(a_obs, b_obs)
+        rng = np.random.Generator(np.random.PCG64(1))
+        for _ in range(5):                     # through a truncation and the autoreset after it
+            acts = rng.integers(0, 6, 3)
+            a, b = local.step(acts), sharded.step(acts)
+            for x, y in zip(a[:4], b[:4]):
+                assert np.array_equal(x, y)
+            assert np.array_equal(a[4]["coverage"], b[4]["coverage"])
+        with pytest.raises(ValueError, match="discrete action must be an integer"):
+            sharded.step(np.array([0, 9, 0]))  # the worker's own error, with its message
+    finally:
+        sharded.close()
+        local.close()
+    assert all(not p.is_alive() for p in sharded._procs)
+
+
 def test_cli_baseline_prints_and_plots(tmp_path, capsys):
     from scanrl.cli import main
 

@@ -1,0 +1,143 @@
+"""A vectorised Scan-RL environment whose envs are split over worker processes.
+
+Each worker process holds a shard of the envs as an in-process :class:`scanrl.vector.ScanVecEnv`
+(so a shard still renders its envs in one batched Embree call) and casts its rays on one
+thread. With one shard per core the shards step side by side; in one process the Python parts
+of a step (poses, observation stacking, info) hold the GIL and keep a 2-core machine from
+reaching twice the single-env rate. Actions go out and results come back over pipes; the
+observations of 4 envs are 170 KB a step, which a pipe carries in well under a millisecond.
+
+Semantics are those of :class:`scanrl.vector.ScanVecEnv` (next-step autoreset; env ``i`` is
+seeded with ``seed + i``), so the same seed gives the same episodes whatever the shard count.
+"""
+from __future__ import annotations
+
+import multiprocessing as mp
+import traceback
+from typing import Any
+
+import numpy as np
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+
+def _shard_worker(conn, num_envs: int, env_kwargs: dict[str, Any]) -> None:
+    from scanrl.vector import ScanVecEnv
+
+    try:
+        venv = ScanVecEnv(num_envs, threads=1, render_threads=1, **env_kwargs)
+    except BaseException as exc:   # report a bad env argument to the parent, not to a log nobody reads
+        conn.send(("error", exc, traceback.format_exc()))
+        conn.close()
+        return
+    conn.send(("ready", None, None))
+    while True:
+        try:
+            cmd, args = conn.recv()
+        except EOFError:           # the parent went away
+            break
+        if cmd == "close":
+            break
+        try:
+            if cmd == "reset":
+                out = venv.reset(seed=args[0], options=args[1])
+            elif cmd == "step":
+                out = venv.step(args)
+            else:
+                raise ValueError(f"unknown command {cmd!r}")
+            conn.send(("ok", out, None))
+        except BaseException as exc:
+            conn.send(("error", exc, traceback.format_exc()))
+    venv.close()
+    conn.close()
+
+
+class ShardedScanVecEnv(VectorEnv):
+    """``num_envs`` Scan-RL envs split over ``processes`` worker processes (default: one per
+    core, at most one per env). Keyword arguments are :class:`scanrl.env.ScanEnv`'s and must
+    pickle (house ids, a config; not a shared target cache)."""
+
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP}
+
+    def __init__(self, num_envs: int, processes: int | None = None, **env_kwargs: Any):
+        from houses3k.executor import default_workers
+        from scanrl.env import ScanEnv
+
+        if num_envs < 1:
+            raise ValueError(f"num_envs must be at least 1, got {num_envs}")
+        if "target_cache" in env_kwargs:
+            raise ValueError("target_cache cannot be shared across processes; each shard keeps its own")
+        probe = ScanEnv(**env_kwargs)   # spaces, and bad arguments fail here, in the caller's process
+        self.single_observation_space = probe.observation_space
+        self.single_action_space = probe.action_space
+        probe.close()
+        del probe
+        self.num_envs = num_envs
+        self.observation_space = batch_space(self.single_observation_space, num_envs)
+        self.action_space = batch_space(self.single_action_space, num_envs)
+        k = max(1, min(num_envs, processes or default_workers()))
+        sizes = [num_envs // k + (1 if i < num_envs % k else 0) for i in range(k)]
+        self._bounds = np.cumsum([0] + sizes)
+        ctx = mp.get_context("spawn")   # open3d and numba state do not survive a fork safely
+        self._conns, self._procs = [], []
+        for i, size in enumerate(sizes):
+            parent, child = ctx.Pipe()
+            p = ctx.Process(target=_shard_worker, args=(child, size, env_kwargs), daemon=True,
+                            name=f"scanrl-shard-{i}")
+            p.start()
+            child.close()
+            self._conns.append(parent)
+            self._procs.append(p)
+        self._closed = False
+        for i in range(k):
+            self._receive(i)
+
+    def _receive(self, i: int):
+        try:
+            status, out, tb = self._conns[i].recv()
+        except (EOFError, ConnectionResetError) as exc:
+            code = self._procs[i].exitcode
+            self.close()
+            raise RuntimeError(f"Scan-RL shard worker {i} died (exit code {code})") from exc
+        if status == "error":   # the worker's own exception (a NaN action stays a ValueError)
+            out.add_note(f"raised in Scan-RL shard worker {i}:\n{tb}")
+            raise out
+        return out
+
+    def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None):
+        n = self.num_envs
+        seeds = seed if isinstance(seed, list) else [None if seed is None else seed + i for i in range(n)]
+        for i, conn in enumerate(self._conns):
+            conn.send(("reset", (list(seeds[self._bounds[i]:self._bounds[i + 1]]), options)))
+        outs = [self._receive(i) for i in range(len(self._conns))]
+        return np.concatenate([o for o, _ in outs]), self._merge([inf for _, inf in outs])
+
+    def step(self, actions):
+        actions = np.asarray(actions)
+        if len(actions) != self.num_envs:
+            raise ValueError(f"expected {self.num_envs} actions, got {len(actions)}")
+        for i, conn in enumerate(self._conns):
+            conn.send(("step", actions[self._bounds[i]:self._bounds[i + 1]]))
+        outs = [self._receive(i) for i in range(len(self._conns))]
+        obs, rew, term, trunc = (np.concatenate([o[j] for o in outs]) for j in range(4))
+        return obs, rew, term, trunc, self._merge([o[4] for o in outs])
+
+    @staticmethod
+    def _merge(infos: list[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
+        return {k: np.concatenate([inf[k] for inf in infos]) for k in infos[0]}
+
+    def close_extras(self, **kwargs) -> None:
+        if getattr(self, "_closed", True):
+            return
+        self._closed = True
+        for conn in self._conns:
+            try:
+                conn.send(("close", None))
+            except (BrokenPipeError, OSError):
+                pass
+        for p in self._procs:
+            p.join(timeout=5)
+            if p.is_alive():
+                p.terminate()
+        for conn in self._conns:
+            conn.close()
