@@ -51,14 +51,14 @@ class GenerateConfig:
 
 
 def _expect(cfg: GenerateConfig, fmts: tuple[str, ...]) -> dict[str, Any]:
-    # detail and variant always take part: a house redesigned by the QC and later reset to the
-    # defaults must be redone, not trusted
+    # generate() adds each house's texture settings (houses3k.redesigns): a house redesigned by
+    # the QC and later reset to the defaults must be redone, not trusted
     return {"generator_version": GENERATOR_VERSION, "seed": cfg.seed, "formats": list(fmts),
-            "texture": {"texels_per_m": cfg.texels_per_m, "detail": 1.0, "variant": 0}}
+            "texture": {"texels_per_m": cfg.texels_per_m}}
 
 
 def _overrides(out: Path) -> dict[str, dict[str, Any]]:
-    """Texture detail/variant per house set by the texture QC's redesign loop."""
+    """Texture settings per house set by the texture QC's redesign loop (see houses3k.redesigns)."""
     path = out / "texture_overrides.json"
     if not path.exists():
         return {}
@@ -84,9 +84,8 @@ def build_and_write(batch: int, number: int, sets: tuple[str, ...], out: str, se
         metas = []
         for s in sets:
             hid = HouseId(batch, s, number)
-            ov = overrides.get(str(hid), {})
             house = build_house(hid, seed=seed, vocab=vocab, geometry=geometry, texels_per_m=texels_per_m,
-                                detail=float(ov.get("detail", 1.0)), variant=int(ov.get("variant", 0)))
+                                overrides=overrides)
             metas.append(write_house(house, Path(out), fmts, gt=gt))
     except Exception as exc:   # the worker's traceback loses which house it was building
         raise RuntimeError(f"{hid}: {type(exc).__name__}: {exc}") from exc
@@ -100,6 +99,8 @@ def generate(cfg: GenerateConfig) -> dict[str, Any]:
     from houses3k.executor import run_tasks
     from houses3k.vocabulary import load_vocabulary
 
+    from houses3k.redesigns import texture_params
+
     load_vocabulary()   # a broken module file fails here, before any worker starts
     fmts = cfg.format_tuple()
     ids = cfg.house_ids()
@@ -109,12 +110,10 @@ def generate(cfg: GenerateConfig) -> dict[str, Any]:
     overrides = _overrides(out)
     todo: dict[tuple[int, int], list[str]] = {}
     done = 0
+    vocab = load_vocabulary()
     for hid in ids:
         exp = dict(expect)
-        ov = overrides.get(str(hid))
-        if ov:
-            exp["texture"] = {**exp["texture"], "detail": float(ov.get("detail", 1.0)),
-                              "variant": int(ov.get("variant", 0))}
+        exp["texture"] = {**exp["texture"], **texture_params(hid, cfg.seed, vocab, overrides).as_dict()}
         if read_complete_meta(out / hid.relative_dir(), exp) is None:
             todo.setdefault((hid.batch, hid.number), []).append(hid.set)
         else:

@@ -243,19 +243,29 @@ class House:
         return trimesh.Trimesh(verts, faces, visual=visual, process=False)
 
 
-def build_house(house_id: str | HouseId, seed: int = 0, detail: float = 1.0, variant: int = 0,
+def build_house(house_id: str | HouseId, seed: int = 0, detail: float | None = None, variant: int | None = None,
                 vocab: Vocabulary | None = None, geometry: Geometry | None = None,
-                texels_per_m: float | None = None) -> House:
+                texels_per_m: float | None = None, contrast: float | None = None,
+                overrides: dict[str, dict[str, Any]] | None = None) -> House:
     """Build house ``house_id`` (e.g. ``"BAT6_SETA_HOUSE44"``) in memory, textured.
 
-    ``detail`` scales texture detail (the texture QC raises it), ``variant`` re-seeds the
-    textures; ``geometry`` may be passed to reuse the geometry of another set.
+    The texture settings are those the dataset on disk has (:func:`houses3k.redesigns.texture_params`:
+    a dataset's ``overrides``, else the adopted QC redesigns, else the defaults); ``detail``
+    (scales texture variation), ``variant`` (re-seeds the textures) and ``contrast`` (fixed-size
+    variation, dark tones lifted) replace them when given. ``geometry`` may be passed to reuse
+    the geometry of another set.
     """
+    from dataclasses import replace
+
+    from houses3k.redesigns import texture_params
     from houses3k.textures import DEFAULT_TEXELS_PER_M, texture_house
 
     hid = house_id if isinstance(house_id, HouseId) else parse_house_id(house_id)
     vocab = vocab or load_vocabulary()
+    params = texture_params(hid, seed, vocab, overrides)
+    given = {"detail": detail, "variant": variant, "contrast": contrast}
+    params = replace(params, **{k: v for k, v in given.items() if v is not None})
     if geometry is None:
         geometry = build_geometry(hid.batch, hid.number, seed, vocab)
-    return texture_house(hid, geometry, vocab, seed=seed, detail=detail, variant=variant,
-                         texels_per_m=texels_per_m or DEFAULT_TEXELS_PER_M)
+    return texture_house(hid, geometry, vocab, seed=seed, detail=float(params.detail), variant=int(params.variant),
+                         contrast=float(params.contrast), texels_per_m=texels_per_m or DEFAULT_TEXELS_PER_M)

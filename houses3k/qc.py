@@ -34,7 +34,11 @@ class QCConfig:
     elevations_deg: tuple[float, ...] = field(default=(12.0, 30.0, 50.0), metadata={"help": "ring elevations"})
     distance_factor: float = field(default=0.55, metadata={"help": "camera distance as a multiple of the framing distance"})
     max_features: int = field(default=4096, metadata={"help": "SIFT features per image"})
-    neighbours: int = field(default=3, metadata={"help": "each view is matched with the views up to this many azimuth steps ahead, at every elevation (the circle closes)"})
+    first_octave: int = field(default=-1, metadata={"help": "SIFT's first octave: -1 doubles the image first (COLMAP's default), 0 starts at the rendered size"})
+    upright: bool = field(default=False, metadata={"help": "SIFT without orientation: the QC cameras never roll"})
+    neighbours: int = field(default=2, metadata={"help": "each view is matched with the views up to this many azimuth steps ahead, at every elevation (the circle closes)"})
+    min_pose_inliers: int = field(default=15, metadata={"help": "2D-3D inliers a view needs to register (COLMAP: 30)"})
+    min_pose_inlier_ratio: float = field(default=0.1, metadata={"help": "share of a view's 2D-3D matches that must be inliers (COLMAP: 0.25); the camera-error check catches a wrong pose"})
     max_runtime_s: float = field(default=120.0, metadata={"help": "cap on incremental mapping (s)"})
     min_registered: float = field(default=0.9, metadata={"help": "share of views that must register"})
     max_camera_error: float = field(default=0.02, metadata={"help": "mean camera-centre error after alignment, as a share of the camera distance"})
@@ -60,6 +64,7 @@ class QCResult:
     seconds: float
     detail: float = 1.0
     variant: int = 0
+    contrast: float = 0.0
     tries: int = 1
     failure: str = ""
 
@@ -107,12 +112,12 @@ def render_views(house, cfg: QCConfig, out_dir: Path, flat_grey: bool = False) -
     scene = Scene.from_house(house, ground=False, flat_grey=flat_grey)
     out_dir.mkdir(parents=True, exist_ok=True)
     names = []
-    for i in range(0, len(poses), 12):
-        rgb = scene.render(poses[i:i + 12], cam, supersample=cfg.supersample, outputs=("rgb",))["rgb"]
-        for k, img in enumerate(rgb):
-            name = f"view_{i + k:03d}.png"
-            Image.fromarray(img).save(out_dir / name)
-            names.append(name)
+    for i, pose in enumerate(poses):   # a view at a time: big ray buffers cost more in page faults than they save
+        # one thread: the QC runs houses side by side, one per core
+        img = scene.render(pose, cam, supersample=cfg.supersample, outputs=("rgb",), nthreads=1)["rgb"][0]
+        name = f"view_{i:03d}.png"
+        Image.fromarray(img).save(out_dir / name, compress_level=1)   # a scratch file, read once
+        names.append(name)
     return names, poses, cam
 
 
@@ -146,6 +151,8 @@ def run_sfm(image_dir: Path, names: list[str], cam: Camera, work: Path, cfg: QCC
     reader.camera_params = f"{cam.fx},{cam.fy},{cam.cx},{cam.cy}"
     extraction = pycolmap.FeatureExtractionOptions()
     extraction.sift.max_num_features = cfg.max_features
+    extraction.sift.first_octave = cfg.first_octave
+    extraction.sift.upright = cfg.upright
     extraction.num_threads = 1
     pycolmap.extract_features(db, image_dir, image_names=names, camera_mode=pycolmap.CameraMode.SINGLE,
                               reader_options=reader, extraction_options=extraction, device=pycolmap.Device.cpu)
@@ -162,6 +169,15 @@ def run_sfm(image_dir: Path, names: list[str], cam: Camera, work: Path, cfg: QCC
     opts.ba_refine_focal_length = False
     opts.ba_refine_principal_point = False
     opts.ba_refine_extra_params = False
+    # the intrinsics are exact: estimating the focal length in each new view's pose is
+    # degenerate where the view sees one plane (a box house's wall), and such views then
+    # fail to register although they match their neighbours with hundreds of inliers
+    opts.mapper.abs_pose_refine_focal_length = False
+    opts.mapper.abs_pose_refine_extra_params = False
+    # a view that sees one wall, its neighbours the wall and the roof, shares few triangulated
+    # points with them: COLMAP's 30 inliers at 25% leave a box house's far side unregistered
+    opts.mapper.abs_pose_min_num_inliers = cfg.min_pose_inliers
+    opts.mapper.abs_pose_min_inlier_ratio = cfg.min_pose_inlier_ratio
     opts.max_runtime_seconds = int(cfg.max_runtime_s)
     opts.random_seed = 0            # deterministic RANSAC and mapping
     opts.extract_colors = False
@@ -241,7 +257,7 @@ def check_house(house, gt_points: np.ndarray, cfg: QCConfig, keep_dir: Path | No
                    reprojection_error_px=ev["reprojection_error_px"], camera_error=ev["camera_error"],
                    sfm_coverage=ev["sfm_coverage"], passed=not reasons, seconds=time.perf_counter() - t0,
                    detail=float(house.meta["texture"]["detail"]), variant=int(house.meta["texture"]["variant"]),
-                   failure="; ".join(reasons))
+                   contrast=float(house.meta["texture"].get("contrast", 0.0)), failure="; ".join(reasons))
     return res, ev
 
 
@@ -277,16 +293,23 @@ def config_digest(cfg: QCConfig) -> str:
     return hashlib.sha256(json.dumps(asdict(cfg), sort_keys=True).encode()).hexdigest()[:10]
 
 
-def _qc_task(hid: str, seed: int, detail: float, variant: int, cfg: QCConfig, pictures: str) -> dict[str, Any]:
+def texture_tag(detail: float, variant: int, contrast: float) -> str:
+    """File-name tag of a texture setting, e.g. ``d1.6_v1_c1``."""
+    return f"d{detail:g}_v{variant}" + (f"_c{contrast:g}" if contrast else "")
+
+
+def _qc_task(hid: str, seed: int, detail: float, variant: int, contrast: float, cfg: QCConfig,
+             pictures: str) -> dict[str, Any]:
     from houses3k.groundtruth import ground_truth_points
     from houses3k.house import build_house
 
-    house = build_house(hid, seed=seed, detail=detail, variant=variant)
+    house = build_house(hid, seed=seed, detail=detail, variant=variant, contrast=contrast)
     gt, _ = ground_truth_points(house.geometry, seed)
-    keep = Path(pictures) / f"{hid}_d{detail:g}_v{variant}"
+    tag = f"{hid}_{texture_tag(detail, variant, contrast)}"
+    keep = Path(pictures) / tag
     res, ev = check_house(house, gt, cfg, keep_dir=keep)
     overlay_picture(keep / "sample_view.png", ev["aligned_points"], ev["sample_pose"], ev["camera"],
-                    Path(pictures) / f"{hid}_d{detail:g}_v{variant}.png")
+                    Path(pictures) / f"{tag}.png")
     shutil.rmtree(keep, ignore_errors=True)
     return asdict(res)
 
@@ -300,7 +323,9 @@ def run_qc(out: Path, cfg: QCConfig = QCConfig(), seed: int = 0, batches: list[i
     from houses3k.atomic import write_text
     from houses3k.executor import run_tasks
     from houses3k.export.house_files import dumps
-    from houses3k.naming import SETS
+    from houses3k.naming import SETS, HouseId
+    from houses3k.redesigns import texture_params
+    from houses3k.vocabulary import load_vocabulary
 
     batches = batches or list(range(1, 13))
     sets = sets or list(SETS)
@@ -311,11 +336,19 @@ def run_qc(out: Path, cfg: QCConfig = QCConfig(), seed: int = 0, batches: list[i
     results_dir.mkdir(parents=True, exist_ok=True)
     ov_path = out / "texture_overrides.json"
     overrides: dict[str, dict[str, Any]] = json.loads(ov_path.read_text()) if ov_path.exists() else {}
-    state = {(b, s): {"tries": 1, "detail": 1.0, "variant": 0, "history": []} for b in batches for s in sets}
-    for (b, s), st in state.items():   # resume a redesign that an earlier run recorded
-        ov = overrides.get(f"BAT{b}_SET{s}_HOUSE1")
-        if ov:
-            st.update(detail=float(ov["detail"]), variant=int(ov["variant"]), tries=int(ov.get("tries", 1)))
+    vocab = load_vocabulary()
+    state = {}
+    for b in batches:
+        for s in sets:
+            # the textures the dataset holds: a redesign an earlier run recorded, else an adopted
+            # one (assets/modules/texture_redesigns.toml), else the defaults
+            hid = HouseId(b, s, 1)
+            p = texture_params(hid, seed, vocab, overrides)
+            entry = overrides.get(str(hid)) or vocab.redesigns.get((seed, b, s)) or {}
+            # a redesign recorded in the dataset keeps its history, so an interrupted run still
+            # re-exports the sets it changed
+            history = list(overrides.get(str(hid), {}).get("history", []))
+            state[(b, s)] = {"tries": int(entry.get("tries", 1)), "history": history, **p.as_dict()}
     final: dict[str, dict[str, Any]] = {}
     pending = set(state)
     bar = tqdm(total=len(state) * 2, desc="houses3k qc", unit="house", disable=not progress)
@@ -325,15 +358,16 @@ def run_qc(out: Path, cfg: QCConfig = QCConfig(), seed: int = 0, batches: list[i
             st = state[(b, s)]
             for n in representatives(b, s, seed):
                 hid = f"BAT{b}_SET{s}_HOUSE{n}"
-                path = results_dir / f"{hid}_d{st['detail']:g}_v{st['variant']}_{config_digest(cfg)}.json"
+                tag = texture_tag(st["detail"], st["variant"], st["contrast"])
+                path = results_dir / f"{hid}_{tag}_{config_digest(cfg)}.json"
                 if path.exists():
                     cached.append(json.loads(path.read_text()))
                 else:
-                    tasks.append((hid, seed, st["detail"], st["variant"], cfg, str(pictures)))
+                    tasks.append((hid, seed, st["detail"], st["variant"], st["contrast"], cfg, str(pictures)))
         got = list(cached)
         for task, res in run_tasks(_qc_task, tasks, workers, executor, ray_address):
             hid = task[0]
-            write_text(results_dir / f"{hid}_d{task[2]:g}_v{task[3]}_{config_digest(cfg)}.json", dumps(res))
+            write_text(results_dir / f"{hid}_{texture_tag(*task[2:5])}_{config_digest(cfg)}.json", dumps(res))
             got.append(res)
             bar.update()
         bar.update(len(cached))
@@ -351,15 +385,19 @@ def run_qc(out: Path, cfg: QCConfig = QCConfig(), seed: int = 0, batches: list[i
                 final[r["house"]] = r
             if all(r["passed"] for r in rs) or st["tries"] >= max_tries:
                 continue
-            st["history"].append({"detail": st["detail"], "variant": st["variant"],
-                                  "failures": [r["failure"] for r in rs if not r["passed"]]})
+            st["history"].append({"detail": st["detail"], "variant": st["variant"], "contrast": st["contrast"],
+                                  "failures": [f"{r['house']}: {r['failure']}" for r in rs if not r["passed"]]})
+            # more variation, re-seeded paints and noise, and variation of a fixed size: raising
+            # the detail alone leaves a dark membrane roof dark and flat
             st["detail"] = round(st["detail"] * 1.6, 3)
             st["variant"] += 1
+            st["contrast"] = round(st["contrast"] + 1.0, 3)
             st["tries"] += 1
             b, s = key
             for n in range(1, 51):
                 overrides[f"BAT{b}_SET{s}_HOUSE{n}"] = {"detail": st["detail"], "variant": st["variant"],
-                                                        "tries": st["tries"]}
+                                                        "contrast": st["contrast"], "tries": st["tries"],
+                                                        "history": st["history"]}
             write_text(ov_path, dumps(overrides))
             bar.total += 2
             nxt.add(key)
@@ -375,12 +413,32 @@ def run_qc(out: Path, cfg: QCConfig = QCConfig(), seed: int = 0, batches: list[i
     report = {"config": {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(cfg).items()},
               "seed": seed, "houses": [final[k] for k in sorted(final)],
               "redesigned": [{"batch": b, "set": s, "history": state[(b, s)]["history"],
-                              "final": {"detail": state[(b, s)]["detail"], "variant": state[(b, s)]["variant"]}}
+                              "final": {k: state[(b, s)][k] for k in ("detail", "variant", "contrast")}}
                              for b, s in changed],
               "passed": sum(r["passed"] for r in final.values()), "total": len(final)}
     write_text(qc_dir / "report.json", dumps(report))
     write_text(qc_dir / "report.md", report_markdown(report))
+    write_text(qc_dir / "texture_redesigns.toml", redesigns_toml(state, final, seed))
     return report
+
+
+def redesigns_toml(state: dict[tuple[int, str], dict[str, Any]], final: dict[str, dict[str, Any]], seed: int) -> str:
+    """Every set whose textures are not the defaults, in the format of
+    ``assets/modules/texture_redesigns.toml``: copying the file there adopts the redesigns, so
+    a fresh generation (and a house built in memory) carries the textures that passed."""
+    lines = ["# Texture redesigns adopted from `houses3k qc` (see houses3k/redesigns.py).", ""]
+    for (b, s), st in sorted(state.items()):
+        if (st["detail"], st["variant"], st["contrast"]) == (1.0, 0, 0.0):
+            continue
+        rs = [r for r in final.values() if r["house"].startswith(f"BAT{b}_SET{s}_")]
+        outcome = ", ".join(f"{r['house']} {'passes' if r['passed'] else 'fails'} "
+                            f"({r['registered']}/{r['views']} views, {r['sfm_coverage']:.0%} coverage)" for r in rs)
+        failed = "; ".join(f for h in st["history"] for f in h["failures"]) or "an earlier QC run"
+        reason = f"failed: {failed}. After try {st['tries']}: {outcome}".replace('"', "'")
+        lines += [f"[BAT{b}_SET{s}]", f"seed = {seed}", f"detail = {float(st['detail'])!r}",
+                  f"variant = {int(st['variant'])}", f"contrast = {float(st['contrast'])!r}",
+                  f"tries = {int(st['tries'])}", f'reason = "{reason}"', ""]
+    return "\n".join(lines)
 
 
 def report_markdown(report: dict[str, Any]) -> str:
@@ -401,12 +459,14 @@ def report_markdown(report: dict[str, Any]) -> str:
                          f"{r['tries']} | {'pass' if r['passed'] else 'FAIL: ' + r['failure']} |")
         lines.append("")
         for r in by_batch[b][::2]:
-            lines.append(f"![{r['house']}](pictures/{r['house']}_d{r['detail']:g}_v{r['variant']}.png)")
+            tag = texture_tag(r["detail"], r["variant"], r.get("contrast", 0.0))
+            lines.append(f"![{r['house']}](pictures/{r['house']}_{tag}.png)")
         lines.append("")
     if report["redesigned"]:
         lines += ["## Redesigned sets", ""]
         for d in report["redesigned"]:
             lines.append(f"- batch {d['batch']} set {d['set']}: {len(d['history'])} redesign(s), final detail "
-                         f"{d['final']['detail']}, variant {d['final']['variant']}; failures: "
+                         f"{d['final']['detail']}, variant {d['final']['variant']}, contrast {d['final']['contrast']}; "
+                         "failures: "
                          + "; ".join(f for h in d["history"] for f in h["failures"]))
     return "\n".join(lines) + "\n"

@@ -6,6 +6,8 @@ per-element colour from a hash of the element's index and the chart, so no two e
 charts are alike. On top, noise at four scales (about 8 cm, 30 cm, 1.3 m and 5 m), stains and,
 on walls, vertical weathering streaks: detail at several scales, which is what
 structure-from-motion needs. ``detail`` scales all variation (the texture QC raises it);
+``contrast`` adds variation of a fixed size and lifts the darkest tones (the QC's fix for dark,
+flat paints, where multiplied variation stays dark and flat);
 ``flat=True`` paints each material in one plain colour (the untextured control of the QC).
 """
 from __future__ import annotations
@@ -288,7 +290,7 @@ def choose_paints(vocab: Vocabulary, hid: HouseId, seed: int, variant: int = 0) 
 
 def paint_atlas(atlas: Atlas, material_names: tuple[str, ...], paints: dict[str, str],
                 vocab: Vocabulary, texture_seed: int, detail: float = 1.0,
-                flat_colors: bool = False) -> np.ndarray:
+                flat_colors: bool = False, contrast: float = 0.0) -> np.ndarray:
     """Paint ``atlas``: (height, width, 3) uint8 sRGB."""
     rng = np.random.Generator(np.random.PCG64(texture_seed))
     H, W = atlas.height, atlas.width
@@ -318,6 +320,16 @@ def paint_atlas(atlas: Atlas, material_names: tuple[str, ...], paints: dict[str,
         col *= (vary - stain)[:, None]
         if group == "wall":
             col *= (1.0 - 0.12 * detail * np.clip(noise["streak"], 0, 1))[:, None]
+        if contrast > 0:
+            # multiplied variation of a near-black membrane is a few grey levels, and speckle at
+            # the texel scale aliases from view to view. SIFT's difference-of-Gaussians finds
+            # blobs: light and dark patches of 0.3-1.3 m with crisp edges, of a size that does
+            # not depend on the paint, on tones lifted off black
+            floor = min(0.3, 0.15 * contrast)
+            col = floor + col * (1.0 - floor)
+            blobs = (np.clip((noise["mid"] - 0.35) * 5, 0, 1) - np.clip((-noise["mid"] - 0.35) * 5, 0, 1)
+                     + 0.6 * (np.clip((noise["coarse"] - 0.4) * 5, 0, 1) - np.clip((-noise["coarse"] - 0.4) * 5, 0, 1)))
+            col += (contrast * 0.12 * blobs)[:, None]
         out[s0:s1] = col
     image = np.full((H * W, 3), 128, dtype=np.uint8)
     image[flat] = (np.clip(out, 0, 1) * 255 + 0.5).astype(np.uint8)
@@ -325,7 +337,8 @@ def paint_atlas(atlas: Atlas, material_names: tuple[str, ...], paints: dict[str,
 
 
 def texture_house(hid: HouseId, geometry, vocab: Vocabulary, seed: int = 0, detail: float = 1.0,
-                  variant: int = 0, texels_per_m: float = DEFAULT_TEXELS_PER_M, flat: bool = False):
+                  variant: int = 0, texels_per_m: float = DEFAULT_TEXELS_PER_M, flat: bool = False,
+                  contrast: float = 0.0):
     """Texture ``geometry`` as house ``hid``: returns a :class:`houses3k.house.House`."""
     from houses3k.house import MATERIALS, House
 
@@ -337,7 +350,7 @@ def texture_house(hid: HouseId, geometry, vocab: Vocabulary, seed: int = 0, deta
         cache[texels_per_m] = atlas
     paints = choose_paints(vocab, hid, seed, variant)
     tseed = derive_seed(seed, "texture", str(hid), variant)
-    image = paint_atlas(atlas, MATERIALS, paints, vocab, tseed, detail=detail, flat_colors=flat)
+    image = paint_atlas(atlas, MATERIALS, paints, vocab, tseed, detail=detail, flat_colors=flat, contrast=contrast)
     used = sorted({MATERIALS[i] for i in np.unique(geometry.face_material).tolist()})
     lo, hi = geometry.bounds
     meta: dict[str, Any] = {
@@ -354,5 +367,7 @@ def texture_house(hid: HouseId, geometry, vocab: Vocabulary, seed: int = 0, deta
         "texture": {"width": atlas.width, "height": atlas.height, "texels_per_m": texels_per_m,
                     "charts": int(len(atlas.x0)), "detail": detail, "variant": variant, "flat": flat},
     }
+    if contrast:   # absent at 0, so houses the QC left alone keep their bytes
+        meta["texture"]["contrast"] = contrast
     return House(id=hid, geometry=geometry, uv=atlas.uv, texture=image, face_chart=atlas.face_chart,
                  paints=paints, meta=meta)

@@ -12,7 +12,7 @@ from __future__ import annotations
 import os
 import re
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 from typing import Any, Callable
@@ -156,6 +156,12 @@ _BATCH_PAINTS = {"wall_paints": "wall", "roof_paints": "roof", "trim_paints": "t
                  "glass_paints": "glass"}
 
 
+_REDESIGN_SPEC: dict[str, tuple[Check, Any]] = {
+    "seed": (_num(0, 2 ** 63 - 1, integer=True), 0), "detail": (_num(0.1, 50.0), 1.0),
+    "variant": (_num(0, 10_000, integer=True), 0), "contrast": (_num(0.0, 10.0), 0.0),
+    "tries": (_num(1, 100, integer=True), 1), "reason": (_text, "")}
+
+
 def _validate_fields(where: str, table: Any, spec: dict[str, tuple[Check, Any]]) -> dict[str, Any]:
     if not isinstance(table, dict):
         raise ModuleFileError(f"{where}: expected a table, got {table!r}")
@@ -209,6 +215,8 @@ class Vocabulary:
     porches: dict[str, dict[str, Any]]
     paints: dict[str, dict[str, dict[str, Any]]]
     batches: dict[int, dict[str, Any]]
+    #: (seed, batch, set) -> the texture QC's adopted redesign: detail, variant, contrast, tries, reason
+    redesigns: dict[tuple[int, int, str], dict[str, Any]] = field(default_factory=dict)
 
 
 def _read_toml(path: Path) -> dict[str, Any]:
@@ -285,22 +293,33 @@ def _load_cached(root: Path) -> Vocabulary:
             "window_spacing_m": (_range(1.2, 8.0), ...)}
         spec.update({k: (lambda v: v, ...) for k in list(_BATCH_REFS) + list(_BATCH_PAINTS)})
         entry = _validate_fields(where, val, spec)
-        for field, ref in _BATCH_REFS.items():
+        for attr, ref in _BATCH_REFS.items():
             known = structures if ref == "structures" else tables[ref]
-            entry[field] = _weights(f"{where}.{field}", entry[field], known,
-                                    allow_none=field in {"porches", "dormers", "chimneys", "balconies"})
-        for field, group in _BATCH_PAINTS.items():
-            v = entry[field]
+            entry[attr] = _weights(f"{where}.{attr}", entry[attr], known,
+                                    allow_none=attr in {"porches", "dormers", "chimneys", "balconies"})
+        for attr, group in _BATCH_PAINTS.items():
+            v = entry[attr]
             if not isinstance(v, list) or not v or not all(isinstance(x, str) for x in v):
-                raise ModuleFileError(f"{where}.{field}: expected a list of paint names, got {v!r}")
+                raise ModuleFileError(f"{where}.{attr}: expected a list of paint names, got {v!r}")
             for name in v:
                 if name not in paints[group]:
-                    raise ModuleFileError(f"{where}.{field}: unknown {group} paint {name!r} "
+                    raise ModuleFileError(f"{where}.{attr}: unknown {group} paint {name!r} "
                                           f"(known: {', '.join(sorted(paints[group]))})")
         if len(set(entry["wall_paints"])) < 6:
             raise ModuleFileError(f"{where}.wall_paints: needs at least 6 distinct paints "
                                   f"(5 texture sets take distinct ones, plus an accent)")
         batches[int(key)] = entry
 
+    path = root / "texture_redesigns.toml"
+    redesigns: dict[tuple[int, int, str], dict[str, Any]] = {}
+    if path.exists():   # optional: the texture QC's adopted fixes (see houses3k.qc)
+        for key, val in _read_toml(path).items():
+            where = f"{path}: [{key}]"
+            m = re.fullmatch(r"BAT(\d+)_SET([A-E])", key)
+            if not m or not 1 <= int(m.group(1)) <= 12:
+                raise ModuleFileError(f"{where}: keys name a batch and texture set, like BAT9_SETB")
+            entry = _validate_fields(where, val, _REDESIGN_SPEC)
+            redesigns[(entry["seed"], int(m.group(1)), m.group(2))] = entry
+
     return Vocabulary(root=root, structures=structures, paints=paints, batches=batches,
-                      **tables)  # type: ignore[arg-type]
+                      redesigns=redesigns, **tables)  # type: ignore[arg-type]

@@ -63,8 +63,9 @@ def read_complete_meta(folder: Path, expect: dict[str, Any], check_hashes: bool 
     except (FileNotFoundError, json.JSONDecodeError, UnicodeDecodeError):
         return None
     for key, value in expect.items():
-        if key == "texture":
-            if any(meta.get("texture", {}).get(k) != v for k, v in value.items()):
+        if key == "texture":   # a meta leaves out a zero contrast (see houses3k.textures)
+            have = {"contrast": 0.0, **meta.get("texture", {})}
+            if any(have.get(k) != v for k, v in value.items()):
                 return None
         elif meta.get(key) != value:
             return None
