@@ -59,3 +59,19 @@ def test_matching_pairs_close_the_circle():
     assert all((a, b) in pairs for a in first_az for b in last_az)
     assert all(0 <= a < b < cfg.n_views for a, b in pairs)
     assert len(pairs) < 12 * cfg.n_views          # far fewer than exhaustive (5,778)
+
+
+def test_the_qc_writes_its_redesigns_in_the_adoptable_format(modules_copy):
+    from houses3k.qc import redesigns_toml
+    from houses3k.vocabulary import load_vocabulary
+
+    state = {(9, "B"): {"detail": 1.6, "variant": 1, "contrast": 1.0, "tries": 2,
+                        "history": [{"failures": ['BAT9_SETB_HOUSE12: registered 7/108 (6%) < 90%']}]},
+             (9, "C"): {"detail": 1.0, "variant": 0, "contrast": 0.0, "tries": 1, "history": []}}
+    final = {"BAT9_SETB_HOUSE12": {"house": "BAT9_SETB_HOUSE12", "passed": True, "registered": 102,
+                                   "views": 108, "sfm_coverage": 0.71}}
+    (modules_copy / "texture_redesigns.toml").write_text(redesigns_toml(state, final, seed=0))
+    red = load_vocabulary(modules_copy).redesigns
+    assert set(red) == {(0, 9, "B")}                     # a set left at the defaults is not listed
+    assert (red[(0, 9, "B")]["detail"], red[(0, 9, "B")]["variant"], red[(0, 9, "B")]["contrast"]) == (1.6, 1, 1.0)
+    assert "registered 7/108" in red[(0, 9, "B")]["reason"] and "102/108" in red[(0, 9, "B")]["reason"]

@@ -44,3 +44,58 @@ def test_textures_are_seeded_by_house_id(vocab):
     v1 = build_house("BAT2_SETB_HOUSE8", vocab=vocab, variant=1)
     assert np.array_equal(a1.texture, a2.texture)
     assert not np.array_equal(a1.texture, v1.texture)
+
+
+def test_contrast_lifts_dark_paints_and_zero_contrast_changes_nothing(vocab):
+    hid = parse_house_id("BAT5_SETA_HOUSE41")   # charcoal panels and a dark membrane roof
+    g = build_geometry(5, 41, 0, vocab)
+    base = texture_house(hid, g, vocab)
+    zero = texture_house(hid, g, vocab, contrast=0.0)
+    lifted = texture_house(hid, g, vocab, contrast=1.0)
+    assert np.array_equal(base.texture, zero.texture) and "contrast" not in zero.meta["texture"]
+    assert lifted.meta["texture"]["contrast"] == 1.0
+    roof = MATERIALS.index("roof")
+    texels = np.zeros(base.texture.shape[:2], dtype=bool)
+    # texels of roof charts: mark each roof face's UV centroid
+    uv = base.uv[g.face_material == roof].mean(axis=1)
+    H, W = texels.shape
+    rows = np.clip(((1 - uv[:, 1]) * H).astype(int), 0, H - 1)
+    cols = np.clip((uv[:, 0] * W).astype(int), 0, W - 1)
+    def lum(t):
+        return t[rows, cols].astype(np.float64).mean(axis=1)
+    assert lum(lifted.texture).mean() > lum(base.texture).mean() + 10   # off black
+    # fixed-size blobs: the spread of roof tones grows whatever the paint's own brightness
+    assert lum(lifted.texture).std() > 1.5 * lum(base.texture).std()
+
+
+def test_texture_settings_come_from_the_dataset_then_the_adopted_redesigns(modules_copy):
+    from houses3k.redesigns import TextureParams, texture_params
+    from houses3k.vocabulary import load_vocabulary
+
+    (modules_copy / "texture_redesigns.toml").write_text(
+        '[BAT2_SETB]\nseed = 0\ndetail = 1.6\nvariant = 1\ncontrast = 1.0\ntries = 2\nreason = "a test"\n')
+    vocab = load_vocabulary(modules_copy)
+    hid = parse_house_id("BAT2_SETB_HOUSE8")
+    assert texture_params(hid, 0, vocab) == TextureParams(1.6, 1, 1.0)
+    assert texture_params(hid, 1, vocab) == TextureParams()            # adopted for seed 0 only
+    assert texture_params(parse_house_id("BAT2_SETC_HOUSE8"), 0, vocab) == TextureParams()
+    ds = {"BAT2_SETB_HOUSE8": {"detail": 2.56, "variant": 2, "contrast": 2.0}}
+    assert texture_params(hid, 0, vocab, ds) == TextureParams(2.56, 2, 2.0)
+    house = build_house(hid, vocab=vocab)   # what the env builds in memory is what generate writes
+    assert house.meta["texture"]["detail"] == 1.6 and house.meta["texture"]["contrast"] == 1.0
+    assert not np.array_equal(house.texture, build_house(hid, vocab=vocab, detail=1.0, variant=0,
+                                                         contrast=0.0).texture)
+
+
+def test_a_bad_redesign_entry_names_the_file_and_key(modules_copy):
+    import pytest
+
+    from houses3k.vocabulary import ModuleFileError, load_vocabulary
+
+    path = modules_copy / "texture_redesigns.toml"
+    path.write_text("[BAT13_SETB]\ndetail = 1.6\n")
+    with pytest.raises(ModuleFileError, match=r"texture_redesigns.toml: \[BAT13_SETB\]: keys name a batch"):
+        load_vocabulary(modules_copy)
+    path.write_text("[BAT2_SETB]\ndetail = -1\n")
+    with pytest.raises(ModuleFileError, match=r"\[BAT2_SETB\]\.detail: expected a number"):
+        load_vocabulary(modules_copy)
