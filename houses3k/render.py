@@ -149,7 +149,8 @@ class Scene:
                outputs: tuple[str, ...] = ("rgb", "depth"), nthreads: int = 0) -> dict[str, np.ndarray]:
         """Render one (4, 4) pose or a stack (N, 4, 4): each output has a leading N axis.
 
-        ``rgb`` (N, H, W, 3) uint8; ``depth`` (N, H, W) float32 planar depth of the house and
+        ``rgb`` (N, H, W, 3) uint8; ``gray`` (N, H, W) uint8 luma (ITU-R 601) of that RGB;
+        ``depth`` (N, H, W) float32 planar depth of the house and
         ground (``inf`` on a miss); ``normals`` (N, H, W, 3); ``material`` (N, H, W) int32;
         ``mask`` (N, H, W) bool, true on the house.
         """
@@ -176,7 +177,7 @@ class Scene:
         on_house = gid == self._house_id
         on_ground = (gid == self._ground_id) if self._ground_id is not None else np.zeros_like(on_house)
         out: dict[str, np.ndarray] = {}
-        if "rgb" in outputs or "normals" in outputs:
+        if "rgb" in outputs or "normals" in outputs or "gray" in outputs:
             shape = t.shape
             rgb = np.empty(shape + (3,), dtype=np.float32)
             want_normals = "normals" in outputs
@@ -196,6 +197,9 @@ class Scene:
             ss = supersample
             out["rgb"] = np.empty((n, h // ss, w // ss, 3), dtype=np.uint8)
             _pool_to_uint8(rgb, ss, out["rgb"])
+            if "gray" in outputs:
+                out["gray"] = np.empty((n, h // ss, w // ss), dtype=np.uint8)
+                _luma(out["rgb"], out["gray"])
             if want_normals:
                 out["normals"] = _pool(nrm, ss) if ss > 1 else nrm
         s = supersample
@@ -280,6 +284,17 @@ def _rays_kernel(poses, fx, fy, cx, cy, s, out):
                 o[3] = m[0, 0] * dx + m[0, 1] * dy + m[0, 2]
                 o[4] = m[1, 0] * dx + m[1, 1] * dy + m[1, 2]
                 o[5] = m[2, 0] * dx + m[2, 1] * dy + m[2, 2]
+
+
+@njit(cache=True, nogil=True)
+def _luma(rgb, out):
+    """ITU-R 601 luma of uint8 RGB (N, H, W, 3), rounded, into uint8 ``out`` (N, H, W)."""
+    for i in range(out.shape[0]):
+        for r in range(out.shape[1]):
+            for c in range(out.shape[2]):
+                y = (np.float32(rgb[i, r, c, 0]) * np.float32(0.299) + np.float32(rgb[i, r, c, 1]) * np.float32(0.587)
+                     + np.float32(rgb[i, r, c, 2]) * np.float32(0.114))
+                out[i, r, c] = np.uint8(y + np.float32(0.5))
 
 
 @njit(cache=True, nogil=True)

@@ -21,9 +21,6 @@ from scanrl.poses import Pose, continuous_step, discrete_step
 from scanrl.targets import Target, house_target
 from scanrl.tsdf import TSDF
 
-LUMA = np.array([0.299, 0.587, 0.114], dtype=np.float32)
-
-
 class ScanEnv(gym.Env):
     """Next-best-view scanning of one target per episode.
 
@@ -60,6 +57,8 @@ class ScanEnv(gym.Env):
         self._targets: OrderedDict[str, Target] = OrderedDict() if target_cache is None else target_cache
         self.render_mode = render_mode
         self.render_threads = 0   # threads of the ray cast, 0 = all cores (a process shard uses 1)
+        self._matrix_of: Pose | None = None
+        self._matrix = np.eye(4)
         s = cfg.image_size
         self.observation_space = spaces.Box(0, 255, shape=(cfg.frame_stack, s, s), dtype=np.uint8)
         if cfg.action_space == "discrete":
@@ -93,15 +92,19 @@ class ScanEnv(gym.Env):
 
     def camera_pose(self, pose: Pose | None = None) -> np.ndarray:
         """(4, 4) camera-to-world matrix of ``pose`` (default: the current pose)."""
-        return look_at((pose or self.pose).position(), (0.0, 0.0, 0.0))
+        pose = pose or self.pose
+        if self._matrix_of is not pose:   # a step renders and fuses from the same pose
+            self._matrix = look_at(pose.position(), (0.0, 0.0, 0.0))
+            self._matrix_of = pose
+        return self._matrix.copy()
 
     def _observe(self) -> tuple[np.ndarray, np.ndarray]:
         """Render the current view: (grayscale image, depth of the target only)."""
         assert self.target is not None
         m = self.camera_pose()
         scene = self.target.scene
-        out = scene.render(m, self.depth_camera, outputs=("rgb", "depth", "mask"), nthreads=self.render_threads)
-        return self.gray_and_depth(out["rgb"][0], out["depth"][0], out["mask"][0])
+        out = scene.render(m, self.depth_camera, outputs=self.render_outputs, nthreads=self.render_threads)
+        return self.frame_from(out, 0)
 
     def fusable_depth(self, pose: Pose | None = None) -> tuple[np.ndarray, np.ndarray]:
         """(depth of the target only, camera-to-world matrix) seen from ``pose`` (default: the
@@ -188,16 +191,22 @@ class ScanEnv(gym.Env):
         truncated = (not terminated) and self.steps >= cfg.max_steps
         return self._frames.copy(), reward, terminated, truncated, self._info(terms, moved, d_cov_pct)
 
-    def gray_and_depth(self, rgb: np.ndarray, depth: np.ndarray, mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Observation frame and fusable depth from one render, as the paper did: the RGB image
-        to grayscale, resized to the observation size (box filter); the ground is never fused."""
+    @property
+    def render_outputs(self) -> tuple[str, ...]:
+        """What a step renders: luma, depth and the house mask; RGB too for ``render()``."""
+        return ("gray", "depth", "mask", "rgb") if self.render_mode == "rgb_array" else ("gray", "depth", "mask")
+
+    def frame_from(self, out: dict[str, np.ndarray], k: int) -> tuple[np.ndarray, np.ndarray]:
+        """Observation frame and fusable depth from render ``out``'s ``k``-th view, as the paper
+        did: the image in grayscale, resized to the observation size (box filter); the ground is
+        never fused."""
         from PIL import Image
 
-        self._last_rgb = rgb
-        gray = (rgb.astype(np.float32) @ LUMA + 0.5).astype(np.uint8)
+        if "rgb" in out:
+            self._last_rgb = out["rgb"][k]
         s = self.cfg.image_size
-        small = np.asarray(Image.fromarray(gray).resize((s, s), Image.BOX))
-        return small, np.where(mask, depth, np.inf)
+        small = np.asarray(Image.fromarray(out["gray"][k]).resize((s, s), Image.BOX))
+        return small, np.where(out["mask"][k], out["depth"][k], np.inf)
 
     def _info(self, reward_terms, moved: float, d_cov_pct: float = 0.0) -> dict[str, Any]:
         return {"coverage": self.coverage, "coverage_pct": 100.0 * self.coverage,

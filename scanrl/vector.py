@@ -64,10 +64,10 @@ class ScanVecEnv(VectorEnv):
         for idx in groups.values():
             e0 = self.envs[idx[0]]
             poses = np.stack([self.envs[i].camera_pose() for i in idx])
-            out = e0.target.scene.render(poses, e0.depth_camera, outputs=("rgb", "depth", "mask"),
+            out = e0.target.scene.render(poses, e0.depth_camera, outputs=e0.render_outputs,
                                          nthreads=self._render_threads)
             for k, i in enumerate(idx):
-                frames[i] = self.envs[i].gray_and_depth(out["rgb"][k], out["depth"][k], out["mask"][k])
+                frames[i] = self.envs[i].frame_from(out, k)
 
         # autoresets in this thread, like the resets above; fusion and scoring in the pool
         resets = {i: self.envs[i].reset() for i in range(n) if self._needs_reset[i]}
