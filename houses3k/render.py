@@ -16,6 +16,11 @@ import numpy as np
 from numba import njit
 
 SKY_RGB = np.array([0.72, 0.80, 0.90], dtype=np.float32)
+#: ray engines: open3d's RaycastingScene (Embree, multithreaded) or embreex (Embree 4 through
+#: Cython, one thread, about 2x the rays per second a thread: the choice for one process a core)
+RAY_BACKENDS = ("open3d", "embreex")
+#: geometry / primitive id of a miss (open3d's)
+INVALID_ID = np.uint32(0xFFFFFFFF)
 
 
 @dataclass(frozen=True)
@@ -92,13 +97,18 @@ class Scene:
     def __init__(self, vertices: np.ndarray, faces: np.ndarray, uv: np.ndarray | None = None,
                  texture: np.ndarray | None = None, face_material: np.ndarray | None = None,
                  ground_size: float = 0.0, sun_dir=(0.45, -0.35, 0.82), ambient: float = 0.45,
-                 seed: int = 0):
+                 seed: int = 0, backend: str = "open3d"):
         import open3d as o3d
+
+        if backend not in RAY_BACKENDS:
+            raise ValueError(f"unknown ray backend {backend!r} (known: {', '.join(RAY_BACKENDS)})")
+        self.backend = backend
 
         self.vertices = np.asarray(vertices, dtype=np.float32)
         self.faces = np.asarray(faces, dtype=np.uint32)
         self.uv = None if uv is None else np.ascontiguousarray(uv, dtype=np.float32)
-        self.texture = None if texture is None else np.ascontiguousarray(texture, dtype=np.float32) / 255.0
+        # kept as uint8 and scaled per lookup: 4x less memory for the random texel reads to miss in
+        self.texture = None if texture is None else np.ascontiguousarray(texture, dtype=np.uint8)
         self.face_material = (np.zeros(len(self.faces), dtype=np.int32) if face_material is None
                               else np.asarray(face_material, dtype=np.int32))
         tri = self.vertices[self.faces].astype(np.float64)
@@ -119,6 +129,18 @@ class Scene:
             gf = np.array([[0, 1, 2], [0, 2, 3]], dtype=np.uint32)
             self._ground_id = self._scene.add_triangles(o3d.core.Tensor(gv), o3d.core.Tensor(gf))
             self._grass = _grass(np.random.Generator(np.random.PCG64(seed)))
+        self._embree = None
+        if backend == "embreex":
+            try:
+                from embreex import rtcore_scene
+                from embreex.mesh_construction import TriangleMesh
+            except ImportError:
+                raise ImportError("the 'embreex' ray backend needs the embreex package: "
+                                  "pip install embreex (or the project's perf extra)") from None
+            self._embree = rtcore_scene.EmbreeScene()
+            TriangleMesh(self._embree, self.vertices[self.faces])   # geometry 0, as in open3d
+            if ground_size > 0:
+                TriangleMesh(self._embree, gv[gf])                  # geometry 1
 
     @classmethod
     def from_house(cls, house, scale: float = 1.0, ground: bool = False, flat_grey: bool = False,
@@ -139,9 +161,19 @@ class Scene:
         return out
 
     def cast(self, rays: np.ndarray, nthreads: int = 0) -> dict[str, np.ndarray]:
-        """Raw hits: t (planar depth), geometry id, primitive id, barycentric uv."""
+        """Raw hits: t (planar depth, ``inf`` on a miss), geometry id and primitive id
+        (``INVALID_ID`` on a miss), barycentric uv. ``nthreads`` applies to open3d (0: all
+        cores); embreex casts on the calling thread."""
         import open3d as o3d
 
+        if self._embree is not None:
+            r = np.ascontiguousarray(rays, dtype=np.float32)
+            res = self._embree.run(np.ascontiguousarray(r[:, :3]), np.ascontiguousarray(r[:, 3:]), output=1)
+            miss = res["geomID"] < 0
+            return {"t_hit": np.where(miss, np.float32(np.inf), res["tfar"]).astype(np.float32),
+                    "geometry_ids": np.where(miss, INVALID_ID, res["geomID"]).astype(np.uint32),
+                    "primitive_ids": np.where(miss, INVALID_ID, res["primID"]).astype(np.uint32),
+                    "primitive_uvs": np.stack([res["u"], res["v"]], axis=1)}
         res = self._scene.cast_rays(o3d.core.Tensor(np.ascontiguousarray(rays)), nthreads=nthreads)
         return {k: res[k].numpy() for k in ("t_hit", "geometry_ids", "primitive_ids", "primitive_uvs")}
 
@@ -186,7 +218,7 @@ class Scene:
             nrm = np.zeros(shape + (3,) if want_normals else (1, 3), dtype=np.float32)
             tex = self.texture if self.texture is not None and self.uv is not None else _NO_TEXTURE
             uv = self.uv if self.uv is not None else _NO_UV
-            grass = self._grass if self._ground_id is not None else _NO_TEXTURE
+            grass = self._grass if self._ground_id is not None else _NO_GRASS
             _shade_kernel(gid.reshape(-1), prim.reshape(-1), bary.reshape(-1, 2), t.reshape(-1),
                           rays.reshape(-1, 6), np.int64(self._house_id),
                           np.int64(-1 if self._ground_id is None else self._ground_id),
@@ -216,7 +248,8 @@ class Scene:
         return out
 
 
-_NO_TEXTURE = np.zeros((1, 1, 3), dtype=np.float32)
+_NO_TEXTURE = np.zeros((1, 1, 3), dtype=np.uint8)
+_NO_GRASS = np.zeros((1, 1, 3), dtype=np.float32)
 _NO_UV = np.zeros((1, 3, 2), dtype=np.float32)
 
 
@@ -247,8 +280,12 @@ def _shade_kernel(gid, prim, bary, t, rays, house_id, ground_id, normals, uv, te
                 x0, y0 = int(x), int(y)
                 fx, fy = x - x0, y - y0
                 for c in range(3):
-                    top = tex[y0, x0, c] * (1 - fx) + tex[y0, x0 + 1, c] * fx
-                    bot = tex[y0 + 1, x0, c] * (1 - fx) + tex[y0 + 1, x0 + 1, c] * fx
+                    t00 = np.float32(tex[y0, x0, c]) / np.float32(255.0)
+                    t01 = np.float32(tex[y0, x0 + 1, c]) / np.float32(255.0)
+                    t10 = np.float32(tex[y0 + 1, x0, c]) / np.float32(255.0)
+                    t11 = np.float32(tex[y0 + 1, x0 + 1, c]) / np.float32(255.0)
+                    top = t00 * (1 - fx) + t01 * fx
+                    bot = t10 * (1 - fx) + t11 * fx
                     rgb[i, c] = (top * (1 - fy) + bot * fy) * shade
             else:
                 for c in range(3):

@@ -3,12 +3,16 @@ vectorised (in one process, and sharded over worker processes), against the pape
 reference measured in the same run: re-fusing every depth frame of the episode from scratch at
 every step (dense voxel projection), then coverage by KD-tree over the extracted surface points.
 
-    python perf/env_step.py [--steps 300] [--envs 4] [--processes 0] [--ref-steps 8]
+    python perf/env_step.py [--steps 600] [--envs 4] [--processes 0] [--ref-steps 8]
+
+Each env first takes 20 steps: a fresh worker's first steps fault in its 200^3 grids' pages,
+which is start-up, not stepping.
 """
 from __future__ import annotations
 
 import argparse
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -28,7 +32,7 @@ def random_actions(n: int, seed: int = 0) -> np.ndarray:
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--steps", type=int, default=300)
+    ap.add_argument("--steps", type=int, default=600)
     ap.add_argument("--envs", type=int, default=4)
     ap.add_argument("--processes", type=int, default=0, help="shards of the sharded vector env (0: one per core)")
     ap.add_argument("--ref-steps", type=int, default=8)
@@ -48,7 +52,8 @@ def main() -> None:
 
     def vector_rate(venv) -> float:
         venv.reset(seed=0)
-        venv.step(random_actions(args.envs, 2))   # warm-up
+        for k in range(20):                       # warm-up: page faults of fresh grids, caches
+            venv.step(random_actions(args.envs, 2 + k))
         n_vec = max(1, args.steps // args.envs)
         t = time.perf_counter()
         for k in range(n_vec):
@@ -61,6 +66,13 @@ def main() -> None:
     sharded_env = ShardedScanVecEnv(args.envs, processes=args.processes or None, house=HOUSE, config=cfg)
     shards = len(sharded_env._procs)
     sharded = vector_rate(sharded_env)
+    try:
+        import embreex  # noqa: F401
+        ecfg = replace(cfg, ray_backend="embreex")
+        sharded_e = vector_rate(ShardedScanVecEnv(args.envs, processes=args.processes or None, house=HOUSE,
+                                                  config=ecfg))
+    except ImportError:
+        sharded_e = None
 
     ref_env = ScanEnv(house=HOUSE, config=EnvConfig(max_steps=10_000, terminal_coverage=1.0, keep_frames=True))
     ref_env.reset(seed=0)
@@ -84,6 +96,9 @@ def main() -> None:
           f"({vec / ref:.0f}x reference, {vec / single:.2f}x single)")
     print(f"vectorised, {args.envs} envs over {shards} worker processes                 : {sharded:8.1f} steps/s "
           f"({sharded / ref:.0f}x reference, {sharded / single:.2f}x single)")
+    if sharded_e is not None:
+        print(f"  the same, embreex ray backend                             : {sharded_e:8.1f} steps/s "
+              f"({sharded_e / ref:.0f}x reference, {sharded_e / single:.2f}x single)")
 
 
 if __name__ == "__main__":

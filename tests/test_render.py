@@ -41,3 +41,26 @@ def test_batched_render_equals_single_renders():
         one = scene.render(p, cam)
         assert np.array_equal(batch["rgb"][i], one["rgb"][0])
         assert np.array_equal(batch["depth"][i], one["depth"][0])
+
+
+def test_the_embreex_backend_renders_what_open3d_renders():
+    import pytest
+
+    from houses3k.house import build_house
+
+    house = build_house("BAT1_SETA_HOUSE3")
+    a = Scene.from_house(house, ground=True)
+    b = Scene.from_house(house, ground=True, backend="embreex")
+    poses = np.stack([orbit_pose(az, 25.0, 22.0, (0.0, 0.0, 2.0)) for az in (0.0, 130.0)])
+    cam = Camera().resized(160, 120)
+    ra = a.render(poses, cam, outputs=("rgb", "depth", "mask", "material"))
+    rb = b.render(poses, cam, outputs=("rgb", "depth", "mask", "material"))
+    assert np.array_equal(ra["mask"], rb["mask"]) and np.array_equal(ra["material"], rb["material"])
+    assert np.array_equal(np.isinf(ra["depth"]), np.isinf(rb["depth"]))
+    fin = np.isfinite(ra["depth"])
+    assert np.abs(ra["depth"][fin] - rb["depth"][fin]).max() < 1e-3          # metres; last-bit differences
+    # a last-bit t can move a hit across a texel edge of the nearest-sampled grass
+    off = np.abs(ra["rgb"].astype(int) - rb["rgb"].astype(int)).max(axis=-1) > 2
+    assert off.mean() < 0.002
+    with pytest.raises(ValueError, match="unknown ray backend 'optix'"):
+        Scene.from_house(house, backend="optix")
