@@ -32,7 +32,7 @@ BATCH6_GEOMETRY_TEST = (19, 30, 37, 38, 45)
 #: the generator's manifest hash of the full dataset (12 batches x 5 sets x 50, seed 0),
 #: measured by `houses3k generate --out DIR` (see the README)
 DATASET_VERSION = {"generator_version": GENERATOR_VERSION, "seed": 0,
-                   "dataset_hash": "7a1581375cb46bc02e236a9e246b1b08048841ac170534cbfdc38d82ff6fabc6"}
+                   "dataset_hash": "a8ca93768ed05af9502d22994fd50996334b0e0fa8b8f48cad448b4b52de6804"}
 
 
 class SplitError(ValueError):

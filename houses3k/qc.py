@@ -243,6 +243,9 @@ def check_house(house, gt_points: np.ndarray, cfg: QCConfig, keep_dir: Path | No
             keep_dir.mkdir(parents=True, exist_ok=True)
             shutil.copy(img_dir / names[1], keep_dir / "sample_view.png")
             ev["sample_pose"], ev["camera"] = poses[1], cam
+            # the true depth of the sample view, so the overlay shows only points the view sees
+            ev["sample_depth"] = Scene.from_house(house, ground=False).render(
+                poses[1], cam, outputs=("depth",), nthreads=1)["depth"][0]
     finally:
         shutil.rmtree(work, ignore_errors=True)
     n = cfg.n_views
@@ -261,8 +264,11 @@ def check_house(house, gt_points: np.ndarray, cfg: QCConfig, keep_dir: Path | No
     return res, ev
 
 
-def overlay_picture(sample: Path, points: np.ndarray, pose: np.ndarray, cam: Camera, out: Path) -> None:
-    """The sample view with the aligned SfM points projected over it (red), side by side."""
+def overlay_picture(sample: Path, points: np.ndarray, pose: np.ndarray, cam: Camera, out: Path,
+                    depth: np.ndarray | None = None) -> None:
+    """The sample view with the aligned SfM points projected over it (red), side by side.
+    With the view's true ``depth`` (H, W), points behind the visible surface (by more than
+    2% + 5 cm) are left out: the far side's points would otherwise show through."""
     img = Image.open(sample).convert("RGB")
     arr = np.asarray(img).copy()
     if len(points):
@@ -272,6 +278,11 @@ def overlay_picture(sample: Path, points: np.ndarray, pose: np.ndarray, cam: Cam
         u = (pc[front, 0] / pc[front, 2] * cam.fx + cam.cx).astype(int)
         v = (pc[front, 1] / pc[front, 2] * cam.fy + cam.cy).astype(int)
         ok = (u >= 0) & (u < cam.width) & (v >= 0) & (v < cam.height)
+        if depth is not None:
+            z = pc[front, 2]
+            seen = np.zeros_like(ok)
+            seen[ok] = z[ok] <= depth[v[ok], u[ok]] * 1.02 + 0.05
+            ok &= seen
         arr[v[ok], u[ok]] = (230, 30, 30)
     side = Image.new("RGB", (cam.width * 2 + 8, cam.height), (255, 255, 255))
     side.paste(img, (0, 0))
@@ -309,9 +320,34 @@ def _qc_task(hid: str, seed: int, detail: float, variant: int, contrast: float, 
     keep = Path(pictures) / tag
     res, ev = check_house(house, gt, cfg, keep_dir=keep)
     overlay_picture(keep / "sample_view.png", ev["aligned_points"], ev["sample_pose"], ev["camera"],
-                    Path(pictures) / f"{tag}.png")
+                    Path(pictures) / f"{tag}.png", depth=ev["sample_depth"])
     shutil.rmtree(keep, ignore_errors=True)
     return asdict(res)
+
+
+def _try_score(rs: list[dict[str, Any]]) -> tuple[int, float]:
+    """Houses passed, then registered share plus SfM coverage: which texture did best."""
+    return (sum(r["passed"] for r in rs),
+            sum(min(1.0, r["registered"] / max(1, r["views"])) + r["sfm_coverage"] for r in rs))
+
+
+def _best_try(key: tuple[int, str], st: dict[str, Any], last: list[dict[str, Any]], results_dir: Path,
+              cfg: QCConfig, seed: int) -> tuple[dict[str, Any], list[dict[str, Any]]] | None:
+    """The texture settings of a set's best try and their results, or None if it is the last
+    try's (earlier tries' results are read back from the per-house cache)."""
+    b, s = key
+    best_params = {k: st[k] for k in ("detail", "variant", "contrast")}
+    best, best_score = None, _try_score(last)
+    for h in st["history"]:
+        params = {"detail": h["detail"], "variant": h["variant"], "contrast": h.get("contrast", 0.0)}
+        rs = []
+        for n in representatives(b, s, seed):
+            path = results_dir / f"BAT{b}_SET{s}_HOUSE{n}_{texture_tag(**params)}_{config_digest(cfg)}.json"
+            if path.exists():
+                rs.append(json.loads(path.read_text()))
+        if len(rs) == len(last) and _try_score(rs) > best_score:
+            best, best_score, best_params = rs, _try_score(rs), params
+    return None if best is None else (best_params, best)
 
 
 def run_qc(out: Path, cfg: QCConfig = QCConfig(), seed: int = 0, batches: list[int] | None = None,
@@ -383,7 +419,23 @@ def run_qc(out: Path, cfg: QCConfig = QCConfig(), seed: int = 0, batches: list[i
             for r in rs:
                 r["tries"] = st["tries"]
                 final[r["house"]] = r
-            if all(r["passed"] for r in rs) or st["tries"] >= max_tries:
+            if all(r["passed"] for r in rs):
+                continue
+            if st["tries"] >= max_tries:
+                # out of tries: keep the texture that did best, which is not always the last
+                # (a stronger redesign can register fewer views)
+                best = _best_try(key, st, rs, results_dir, cfg, seed)
+                if best is not None:
+                    params, best_rs = best
+                    st.update(params)
+                    st["kept"] = params
+                    for r in best_rs:
+                        final[r["house"]] = {**r, "tries": st["tries"]}
+                    b, s = key
+                    for n in range(1, 51):
+                        overrides[f"BAT{b}_SET{s}_HOUSE{n}"] = {**params, "tries": st["tries"],
+                                                                "history": st["history"]}
+                    write_text(ov_path, dumps(overrides))
                 continue
             st["history"].append({"detail": st["detail"], "variant": st["variant"], "contrast": st["contrast"],
                                   "failures": [f"{r['house']}: {r['failure']}" for r in rs if not r["passed"]]})
@@ -434,7 +486,10 @@ def redesigns_toml(state: dict[tuple[int, str], dict[str, Any]], final: dict[str
         outcome = ", ".join(f"{r['house']} {'passes' if r['passed'] else 'fails'} "
                             f"({r['registered']}/{r['views']} views, {r['sfm_coverage']:.0%} coverage)" for r in rs)
         failed = "; ".join(f for h in st["history"] for f in h["failures"]) or "an earlier QC run"
-        reason = f"failed: {failed}. After try {st['tries']}: {outcome}".replace('"', "'")
+        after = (f"After {st['tries']} tries, the best kept (detail {st['kept']['detail']:g}, variant "
+                 f"{st['kept']['variant']}, contrast {st['kept']['contrast']:g})" if st.get("kept")
+                 else f"After try {st['tries']}")
+        reason = f"failed: {failed}. {after}: {outcome}".replace('"', "'")
         lines += [f"[BAT{b}_SET{s}]", f"seed = {seed}", f"detail = {float(st['detail'])!r}",
                   f"variant = {int(st['variant'])}", f"contrast = {float(st['contrast'])!r}",
                   f"tries = {int(st['tries'])}", f'reason = "{reason}"', ""]

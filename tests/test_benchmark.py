@@ -293,7 +293,7 @@ def test_a_dataset_of_another_version_is_refused(small_dataset, tmp_path):
     from benchmark.splits import SplitError, check_dataset
 
     root, _ = small_dataset   # 4 houses: not the full dataset the splits were made for
-    with pytest.raises(SplitError, match="is not the 7a1581375cb46bc0"):
+    with pytest.raises(SplitError, match="is not the a8ca93768ed05af9"):
         check_dataset(root, "geometry")
     with pytest.raises(SplitError, match="manifest.json: missing"):
         check_dataset(tmp_path, "geometry")

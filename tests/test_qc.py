@@ -75,3 +75,23 @@ def test_the_qc_writes_its_redesigns_in_the_adoptable_format(modules_copy):
     assert set(red) == {(0, 9, "B")}                     # a set left at the defaults is not listed
     assert (red[(0, 9, "B")]["detail"], red[(0, 9, "B")]["variant"], red[(0, 9, "B")]["contrast"]) == (1.6, 1, 1.0)
     assert "registered 7/108" in red[(0, 9, "B")]["reason"] and "102/108" in red[(0, 9, "B")]["reason"]
+
+
+def test_the_overlay_leaves_out_points_behind_the_visible_surface(tmp_path):
+    from PIL import Image
+
+    from houses3k.qc import overlay_picture
+    from houses3k.render import Camera
+
+    cam = Camera().resized(64, 48)
+    Image.new("RGB", (64, 48), (255, 255, 255)).save(tmp_path / "view.png")
+    pose = np.eye(4)                                   # camera at the origin looking down +z
+    depth = np.full((48, 64), 2.0, dtype=np.float32)   # a wall 2 m away
+    front = np.array([[0.0, 0.0, 2.0]])                # on the wall: seen
+    behind = np.array([[0.5, 0.0, 4.0]])               # behind it: hidden
+    overlay_picture(tmp_path / "view.png", np.vstack([front, behind]), pose, cam, tmp_path / "a.png", depth=depth)
+    overlay_picture(tmp_path / "view.png", np.vstack([front, behind]), pose, cam, tmp_path / "b.png")
+    def red(p):
+        right = np.asarray(Image.open(p))[:, 64 + 8:]
+        return int(((right[..., 0] == 230) & (right[..., 1] == 30)).sum())
+    assert red(tmp_path / "a.png") == 1 and red(tmp_path / "b.png") == 2
