@@ -428,7 +428,6 @@ def run_qc(out: Path, cfg: QCConfig = QCConfig(), seed: int = 0, batches: list[i
                 if best is not None:
                     params, best_rs = best
                     st.update(params)
-                    st["kept"] = params
                     for r in best_rs:
                         final[r["house"]] = {**r, "tries": st["tries"]}
                     b, s = key
@@ -485,10 +484,13 @@ def redesigns_toml(state: dict[tuple[int, str], dict[str, Any]], final: dict[str
         rs = [r for r in final.values() if r["house"].startswith(f"BAT{b}_SET{s}_")]
         outcome = ", ".join(f"{r['house']} {'passes' if r['passed'] else 'fails'} "
                             f"({r['registered']}/{r['views']} views, {r['sfm_coverage']:.0%} coverage)" for r in rs)
-        failed = "; ".join(f for h in st["history"] for f in h["failures"]) or "an earlier QC run"
-        after = (f"After {st['tries']} tries, the best kept (detail {st['kept']['detail']:g}, variant "
-                 f"{st['kept']['variant']}, contrast {st['kept']['contrast']:g})" if st.get("kept")
-                 else f"After try {st['tries']}")
+        failed = "; ".join(f"try {i + 1}: " + ", ".join(h["failures"]) for i, h in enumerate(st["history"])) \
+            or "an earlier QC run"
+        now = (st["detail"], st["variant"], st["contrast"])
+        # an earlier try's settings, kept because the later ones did worse (also after a resume)
+        kept = any((h["detail"], h["variant"], h.get("contrast", 0.0)) == now for h in st["history"])
+        after = (f"After {st['tries']} tries, the best kept (detail {now[0]:g}, variant {now[1]}, "
+                 f"contrast {now[2]:g})" if kept else f"After try {st['tries']}")
         reason = f"failed: {failed}. {after}: {outcome}".replace('"', "'")
         lines += [f"[BAT{b}_SET{s}]", f"seed = {seed}", f"detail = {float(st['detail'])!r}",
                   f"variant = {int(st['variant'])}", f"contrast = {float(st['contrast'])!r}",
