@@ -16,11 +16,6 @@ import numpy as np
 from numba import njit
 
 SKY_RGB = np.array([0.72, 0.80, 0.90], dtype=np.float32)
-#: ray engines: open3d's RaycastingScene (Embree, multithreaded) or embreex (Embree 4 through
-#: Cython, one thread, about 2x the rays per second a thread: the choice for one process a core)
-RAY_BACKENDS = ("open3d", "embreex")
-#: geometry / primitive id of a miss (open3d's)
-INVALID_ID = np.uint32(0xFFFFFFFF)
 
 
 @dataclass(frozen=True)
@@ -97,12 +92,8 @@ class Scene:
     def __init__(self, vertices: np.ndarray, faces: np.ndarray, uv: np.ndarray | None = None,
                  texture: np.ndarray | None = None, face_material: np.ndarray | None = None,
                  ground_size: float = 0.0, sun_dir=(0.45, -0.35, 0.82), ambient: float = 0.45,
-                 seed: int = 0, backend: str = "open3d"):
+                 seed: int = 0):
         import open3d as o3d
-
-        if backend not in RAY_BACKENDS:
-            raise ValueError(f"unknown ray backend {backend!r} (known: {', '.join(RAY_BACKENDS)})")
-        self.backend = backend
 
         self.vertices = np.asarray(vertices, dtype=np.float32)
         self.faces = np.asarray(faces, dtype=np.uint32)
@@ -124,23 +115,11 @@ class Scene:
         self.ground_size = float(ground_size)
         self._ground_id = None
         if ground_size > 0:
-            g = ground_size
-            gv = np.array([[-g, -g, 0], [g, -g, 0], [g, g, 0], [-g, g, 0]], dtype=np.float32)
-            gf = np.array([[0, 1, 2], [0, 2, 3]], dtype=np.uint32)
-            self._ground_id = self._scene.add_triangles(o3d.core.Tensor(gv), o3d.core.Tensor(gf))
+            # the ground is intersected analytically, not by Embree: two triangles spanning the
+            # whole scene sit in every ray's path through the BVH and cost 40% of the cast. The
+            # house stands on z = 0, so a downward ray that hits it does so before the ground.
+            self._ground_id = self._house_id + 1
             self._grass = _grass(np.random.Generator(np.random.PCG64(seed)))
-        self._embree = None
-        if backend == "embreex":
-            try:
-                from embreex import rtcore_scene
-                from embreex.mesh_construction import TriangleMesh
-            except ImportError:
-                raise ImportError("the 'embreex' ray backend needs the embreex package: "
-                                  "pip install embreex (or the project's perf extra)") from None
-            self._embree = rtcore_scene.EmbreeScene()
-            TriangleMesh(self._embree, self.vertices[self.faces])   # geometry 0, as in open3d
-            if ground_size > 0:
-                TriangleMesh(self._embree, gv[gf])                  # geometry 1
 
     @classmethod
     def from_house(cls, house, scale: float = 1.0, ground: bool = False, flat_grey: bool = False,
@@ -162,20 +141,16 @@ class Scene:
 
     def cast(self, rays: np.ndarray, nthreads: int = 0) -> dict[str, np.ndarray]:
         """Raw hits: t (planar depth, ``inf`` on a miss), geometry id and primitive id
-        (``INVALID_ID`` on a miss), barycentric uv. ``nthreads`` applies to open3d (0: all
-        cores); embreex casts on the calling thread."""
+        (0xFFFFFFFF on a miss), barycentric uv; ``nthreads`` 0 uses all cores."""
         import open3d as o3d
 
-        if self._embree is not None:
-            r = np.ascontiguousarray(rays, dtype=np.float32)
-            res = self._embree.run(np.ascontiguousarray(r[:, :3]), np.ascontiguousarray(r[:, 3:]), output=1)
-            miss = res["geomID"] < 0
-            return {"t_hit": np.where(miss, np.float32(np.inf), res["tfar"]).astype(np.float32),
-                    "geometry_ids": np.where(miss, INVALID_ID, res["geomID"]).astype(np.uint32),
-                    "primitive_ids": np.where(miss, INVALID_ID, res["primID"]).astype(np.uint32),
-                    "primitive_uvs": np.stack([res["u"], res["v"]], axis=1)}
-        res = self._scene.cast_rays(o3d.core.Tensor(np.ascontiguousarray(rays)), nthreads=nthreads)
-        return {k: res[k].numpy() for k in ("t_hit", "geometry_ids", "primitive_ids", "primitive_uvs")}
+        rays = np.ascontiguousarray(rays, dtype=np.float32)
+        res = self._scene.cast_rays(o3d.core.Tensor(rays), nthreads=nthreads)
+        hit = {k: np.array(res[k].numpy()) for k in ("t_hit", "geometry_ids", "primitive_ids", "primitive_uvs")}
+        if self._ground_id is not None:
+            _ground_hits(rays, hit["t_hit"], hit["geometry_ids"], np.float32(self.ground_size),
+                         np.uint32(self._ground_id))
+        return hit
 
     def render(self, poses: np.ndarray, camera: Camera = Camera(), supersample: int = 1,
                outputs: tuple[str, ...] = ("rgb", "depth"), nthreads: int = 0) -> dict[str, np.ndarray]:
@@ -303,6 +278,26 @@ def _shade_kernel(gid, prim, bary, t, rays, house_id, ground_id, normals, uv, te
         else:
             for c in range(3):
                 rgb[i, c] = sky[c]
+
+
+@njit(cache=True, nogil=True)
+def _ground_hits(rays, t, gid, half_width, ground_id):
+    """Rays that miss the house and go down hit the ground square (z = 0, |x|, |y| <=
+    ``half_width``): set their t and geometry id in place."""
+    for i in range(rays.shape[0]):
+        if gid[i] != 0xFFFFFFFF:
+            continue
+        dz = rays[i, 5]
+        if dz >= 0.0:
+            continue
+        tg = -rays[i, 2] / dz
+        if tg <= 0.0:
+            continue
+        x = rays[i, 0] + tg * rays[i, 3]
+        y = rays[i, 1] + tg * rays[i, 4]
+        if abs(x) <= half_width and abs(y) <= half_width:
+            t[i] = tg
+            gid[i] = ground_id
 
 
 @njit(cache=True, nogil=True)

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import time
-from dataclasses import replace
 
 import numpy as np
 
@@ -66,13 +65,6 @@ def main() -> None:
     sharded_env = ShardedScanVecEnv(args.envs, processes=args.processes or None, house=HOUSE, config=cfg)
     shards = len(sharded_env._procs)
     sharded = vector_rate(sharded_env)
-    try:
-        import embreex  # noqa: F401
-        ecfg = replace(cfg, ray_backend="embreex")
-        sharded_e = vector_rate(ShardedScanVecEnv(args.envs, processes=args.processes or None, house=HOUSE,
-                                                  config=ecfg))
-    except ImportError:
-        sharded_e = None
 
     ref_env = ScanEnv(house=HOUSE, config=EnvConfig(max_steps=10_000, terminal_coverage=1.0, keep_frames=True))
     ref_env.reset(seed=0)
@@ -96,9 +88,7 @@ def main() -> None:
           f"({vec / ref:.0f}x reference, {vec / single:.2f}x single)")
     print(f"vectorised, {args.envs} envs over {shards} worker processes                 : {sharded:8.1f} steps/s "
           f"({sharded / ref:.0f}x reference, {sharded / single:.2f}x single)")
-    if sharded_e is not None:
-        print(f"  the same, embreex ray backend                             : {sharded_e:8.1f} steps/s "
-              f"({sharded_e / ref:.0f}x reference, {sharded_e / single:.2f}x single)")
+
 
 
 if __name__ == "__main__":

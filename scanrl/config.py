@@ -36,7 +36,6 @@ class EnvConfig:
     max_steps: int = field(default=100, metadata={"help": "truncation limit (100 training, 50 evaluation)"})
     scene_radius: float = field(default=75.0, metadata={"help": "targets are scaled to fit a sphere of this radius (units)"})
     ground: bool = field(default=True, metadata={"help": "render a grass ground in the observations (never fused)"})
-    ray_backend: str = field(default="open3d", metadata={"help": "ray engine: open3d (multithreaded) or embreex (one thread, about 2x the rays a thread: for ShardedScanVecEnv; pip install embreex)"})
     seed: int = field(default=0, metadata={"help": "dataset seed of the houses"})
     keep_frames: bool = field(default=False, metadata={"help": "keep every (depth, pose) of the episode (for the re-fusion reference)"})
 
@@ -49,10 +48,6 @@ class EnvConfig:
             raise ValueError(f"distance_levels must be increasing, got {self.distance_levels}")
         if min(self.distance_levels) <= self.scene_radius or self.min_distance <= self.scene_radius:
             raise ValueError("camera distances must exceed scene_radius (the camera would enter the house)")
-        from houses3k.render import RAY_BACKENDS
-
-        if self.ray_backend not in RAY_BACKENDS:
-            raise ValueError(f"ray_backend must be one of {', '.join(RAY_BACKENDS)}, got {self.ray_backend!r}")
         if not 0 < self.terminal_coverage <= 1:
             raise ValueError(f"terminal_coverage is a fraction in (0, 1], got {self.terminal_coverage}")
 

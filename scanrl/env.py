@@ -84,8 +84,7 @@ class ScanEnv(gym.Env):
         t = self._targets.get(name)
         if t is None:
             t = house_target(name, seed=self.cfg.seed, data_dir=self._data_dir, radius=self.cfg.scene_radius,
-                             tsdf=self.cfg.tsdf, threshold=self.cfg.coverage_threshold, ground=self.cfg.ground,
-                             ray_backend=self.cfg.ray_backend)
+                             tsdf=self.cfg.tsdf, threshold=self.cfg.coverage_threshold, ground=self.cfg.ground)
             self._targets[name] = t
             while len(self._targets) > 8:   # bounded memory when a split has hundreds of houses
                 self._targets.popitem(last=False)

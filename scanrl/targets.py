@@ -41,8 +41,7 @@ def fit_scale(vertices_m: np.ndarray, radius: float) -> float:
 
 def make_target(name: str, vertices_m: np.ndarray, faces: np.ndarray, gt_m: np.ndarray, uv=None, texture=None,
                 face_material=None, radius: float = 75.0, tsdf: TSDFConfig = TSDFConfig(),
-                threshold: float = 2.8, ground: bool = True, recentre: bool = False,
-                ray_backend: str = "open3d") -> Target:
+                threshold: float = 2.8, ground: bool = True, recentre: bool = False) -> Target:
     v = np.asarray(vertices_m, dtype=np.float64)
     gt = np.asarray(gt_m, dtype=np.float64)
     if recentre:   # arbitrary meshes: footprint on the origin, base on the ground
@@ -51,8 +50,7 @@ def make_target(name: str, vertices_m: np.ndarray, faces: np.ndarray, gt_m: np.n
         v, gt = v - shift, gt - shift
     scale = fit_scale(v, radius)
     vs, gts = v * scale, gt * scale
-    scene = Scene(vs, faces, uv, texture, face_material, ground_size=radius * 8 if ground else 0.0,
-                  backend=ray_backend)
+    scene = Scene(vs, faces, uv, texture, face_material, ground_size=radius * 8 if ground else 0.0)
     return Target(name=name, scene=scene, vertices=vs, faces=np.asarray(faces), gt_points=gts, scale=scale,
                   probe=CoverageProbe(gts, tsdf, threshold))
 

@@ -66,7 +66,8 @@ def test_the_qc_writes_its_redesigns_in_the_adoptable_format(modules_copy):
     from houses3k.vocabulary import load_vocabulary
 
     state = {(9, "B"): {"detail": 1.6, "variant": 1, "contrast": 1.0, "tries": 2,
-                        "history": [{"failures": ['BAT9_SETB_HOUSE12: registered 7/108 (6%) < 90%']}]},
+                        "history": [{"detail": 1.0, "variant": 0, "contrast": 0.0,
+                                     "failures": ['BAT9_SETB_HOUSE12: registered 7/108 (6%) < 90%']}]},
              (9, "C"): {"detail": 1.0, "variant": 0, "contrast": 0.0, "tries": 1, "history": []}}
     final = {"BAT9_SETB_HOUSE12": {"house": "BAT9_SETB_HOUSE12", "passed": True, "registered": 102,
                                    "views": 108, "sfm_coverage": 0.71}}
@@ -74,7 +75,8 @@ def test_the_qc_writes_its_redesigns_in_the_adoptable_format(modules_copy):
     red = load_vocabulary(modules_copy).redesigns
     assert set(red) == {(0, 9, "B")}                     # a set left at the defaults is not listed
     assert (red[(0, 9, "B")]["detail"], red[(0, 9, "B")]["variant"], red[(0, 9, "B")]["contrast"]) == (1.6, 1, 1.0)
-    assert "registered 7/108" in red[(0, 9, "B")]["reason"] and "102/108" in red[(0, 9, "B")]["reason"]
+    reason = red[(0, 9, "B")]["reason"]
+    assert "try 1: BAT9_SETB_HOUSE12: registered 7/108" in reason and "After try 2" in reason and "102/108" in reason
 
 
 def test_the_overlay_leaves_out_points_behind_the_visible_surface(tmp_path):
@@ -95,3 +97,27 @@ def test_the_overlay_leaves_out_points_behind_the_visible_surface(tmp_path):
         right = np.asarray(Image.open(p))[:, 64 + 8:]
         return int(((right[..., 0] == 230) & (right[..., 1] == 30)).sum())
     assert red(tmp_path / "a.png") == 1 and red(tmp_path / "b.png") == 2
+
+
+def test_a_set_out_of_tries_keeps_its_best_try_not_its_last(tmp_path):
+    import json
+
+    from houses3k.qc import _best_try, config_digest, texture_tag
+
+    cfg = QCConfig()
+    reps = representatives(5, "C", 0)
+    def result(n, registered, coverage):
+        return {"house": f"BAT5_SETC_HOUSE{n}", "passed": False, "registered": registered, "views": 108,
+                "sfm_coverage": coverage}
+    tries = [({"detail": 1.0, "variant": 0, "contrast": 0.0}, 60),
+             ({"detail": 1.6, "variant": 1, "contrast": 1.0}, 88)]   # the best
+    for params, reg in tries:
+        for n in reps:
+            (tmp_path / f"BAT5_SETC_HOUSE{n}_{texture_tag(**params)}_{config_digest(cfg)}.json").write_text(
+                json.dumps(result(n, reg, 0.7)))
+    st = {"detail": 2.56, "variant": 2, "contrast": 2.0, "history": [{**p, "failures": []} for p, _ in tries]}
+    last = [result(n, 20, 0.2) for n in reps]                         # the third try did worst
+    params, rs = _best_try((5, "C"), st, last, tmp_path, cfg, 0)
+    assert params == tries[1][0] and all(r["registered"] == 88 for r in rs)
+    better_last = [result(n, 100, 0.8) for n in reps]
+    assert _best_try((5, "C"), st, better_last, tmp_path, cfg, 0) is None

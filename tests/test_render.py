@@ -43,24 +43,25 @@ def test_batched_render_equals_single_renders():
         assert np.array_equal(batch["depth"][i], one["depth"][0])
 
 
-def test_the_embreex_backend_renders_what_open3d_renders():
-    import pytest
 
-    from houses3k.house import build_house
+def test_the_ground_is_hit_where_a_ray_meets_z0_and_the_house_stands_in_front_of_it():
+    import trimesh
 
-    house = build_house("BAT1_SETA_HOUSE3")
-    a = Scene.from_house(house, ground=True)
-    b = Scene.from_house(house, ground=True, backend="embreex")
-    poses = np.stack([orbit_pose(az, 25.0, 22.0, (0.0, 0.0, 2.0)) for az in (0.0, 130.0)])
-    cam = Camera().resized(160, 120)
-    ra = a.render(poses, cam, outputs=("rgb", "depth", "mask", "material"))
-    rb = b.render(poses, cam, outputs=("rgb", "depth", "mask", "material"))
-    assert np.array_equal(ra["mask"], rb["mask"]) and np.array_equal(ra["material"], rb["material"])
-    assert np.array_equal(np.isinf(ra["depth"]), np.isinf(rb["depth"]))
-    fin = np.isfinite(ra["depth"])
-    assert np.abs(ra["depth"][fin] - rb["depth"][fin]).max() < 1e-3          # metres; last-bit differences
-    # a last-bit t can move a hit across a texel edge of the nearest-sampled grass
-    off = np.abs(ra["rgb"].astype(int) - rb["rgb"].astype(int)).max(axis=-1) > 2
-    assert off.mean() < 0.002
-    with pytest.raises(ValueError, match="unknown ray backend 'optix'"):
-        Scene.from_house(house, backend="optix")
+    box = trimesh.creation.box(extents=(2.0, 2.0, 2.0))
+    box.apply_translation((0.0, 0.0, 1.0))                 # standing on the ground
+    scene = Scene(box.vertices, box.faces, ground_size=10.0)
+    cam = Camera().resized(64, 48)
+    pose = look_at((0.0, -8.0, 3.0), (0.0, 0.0, 0.0))
+    out = scene.render(pose, cam, outputs=("depth", "material", "mask"))
+    depth, mat = out["depth"][0], out["material"][0]
+    rays = scene.rays(pose, cam)[0]
+    on_ground = mat == -2
+    assert on_ground.any() and out["mask"][0].any() and (mat == -1).any()   # ground, house and sky
+    # planar depth of the ground pixels: where each ray crosses z = 0
+    t = -rays[..., 2] / rays[..., 5]
+    assert np.allclose(depth[on_ground], t[on_ground], rtol=1e-5)
+    x, y = (rays[..., 0] + t * rays[..., 3]), (rays[..., 1] + t * rays[..., 4])
+    assert (np.abs(x[on_ground]) <= 10).all() and (np.abs(y[on_ground]) <= 10).all()
+    # the house's pixels are nearer than the ground behind them
+    house = out["mask"][0] & (rays[..., 5] < 0)
+    assert (depth[house] <= t[house] + 1e-4).all()
