@@ -97,11 +97,10 @@ def generate(cfg: GenerateConfig) -> dict[str, Any]:
     from tqdm import tqdm
 
     from houses3k.executor import run_tasks
+    from houses3k.redesigns import texture_params
     from houses3k.vocabulary import load_vocabulary
 
-    from houses3k.redesigns import texture_params
-
-    load_vocabulary()   # a broken module file fails here, before any worker starts
+    vocab = load_vocabulary()   # a broken module file fails here, before any worker starts
     fmts = cfg.format_tuple()
     ids = cfg.house_ids()
     out = Path(cfg.out)
@@ -110,7 +109,6 @@ def generate(cfg: GenerateConfig) -> dict[str, Any]:
     overrides = _overrides(out)
     todo: dict[tuple[int, int], list[str]] = {}
     done = 0
-    vocab = load_vocabulary()
     for hid in ids:
         exp = dict(expect)
         exp["texture"] = {**exp["texture"], **texture_params(hid, cfg.seed, vocab, overrides).as_dict()}

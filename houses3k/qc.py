@@ -325,6 +325,21 @@ def _qc_task(hid: str, seed: int, detail: float, variant: int, contrast: float, 
     return asdict(res)
 
 
+def _result_path(results_dir: Path, hid: str, detail: float, variant: int, contrast: float,
+                 cfg: QCConfig) -> Path:
+    """Where one house's result under one texture setting and QC config is cached."""
+    return results_dir / f"{hid}_{texture_tag(detail, variant, contrast)}_{config_digest(cfg)}.json"
+
+
+def _record(overrides: dict[str, dict[str, Any]], key: tuple[int, str], st: dict[str, Any]) -> None:
+    """Put a set's texture settings, tries and history in the dataset's overrides (all 50 houses)."""
+    b, s = key
+    entry = {"detail": st["detail"], "variant": st["variant"], "contrast": st["contrast"],
+             "tries": st["tries"], "history": st["history"]}
+    for n in range(1, 51):
+        overrides[f"BAT{b}_SET{s}_HOUSE{n}"] = dict(entry)
+
+
 def _try_score(rs: list[dict[str, Any]]) -> tuple[int, float]:
     """Houses passed, then registered share plus SfM coverage: which texture did best."""
     return (sum(r["passed"] for r in rs),
@@ -342,7 +357,8 @@ def _best_try(key: tuple[int, str], st: dict[str, Any], last: list[dict[str, Any
         params = {"detail": h["detail"], "variant": h["variant"], "contrast": h.get("contrast", 0.0)}
         rs = []
         for n in representatives(b, s, seed):
-            path = results_dir / f"BAT{b}_SET{s}_HOUSE{n}_{texture_tag(**params)}_{config_digest(cfg)}.json"
+            path = _result_path(results_dir, f"BAT{b}_SET{s}_HOUSE{n}", params["detail"], params["variant"],
+                                params["contrast"], cfg)
             if path.exists():
                 rs.append(json.loads(path.read_text()))
         if len(rs) == len(last) and _try_score(rs) > best_score:
@@ -360,7 +376,7 @@ def run_qc(out: Path, cfg: QCConfig = QCConfig(), seed: int = 0, batches: list[i
     from houses3k.executor import run_tasks
     from houses3k.export.house_files import dumps
     from houses3k.naming import SETS, HouseId
-    from houses3k.redesigns import texture_params
+    from houses3k.redesigns import texture_entry, texture_params
     from houses3k.vocabulary import load_vocabulary
 
     batches = batches or list(range(1, 13))
@@ -380,7 +396,7 @@ def run_qc(out: Path, cfg: QCConfig = QCConfig(), seed: int = 0, batches: list[i
             # one (assets/modules/texture_redesigns.toml), else the defaults
             hid = HouseId(b, s, 1)
             p = texture_params(hid, seed, vocab, overrides)
-            entry = overrides.get(str(hid)) or vocab.redesigns.get((seed, b, s)) or {}
+            entry = texture_entry(hid, seed, vocab, overrides)
             # a redesign recorded in the dataset keeps its history, so an interrupted run still
             # re-exports the sets it changed
             history = list(overrides.get(str(hid), {}).get("history", []))
@@ -394,8 +410,7 @@ def run_qc(out: Path, cfg: QCConfig = QCConfig(), seed: int = 0, batches: list[i
             st = state[(b, s)]
             for n in representatives(b, s, seed):
                 hid = f"BAT{b}_SET{s}_HOUSE{n}"
-                tag = texture_tag(st["detail"], st["variant"], st["contrast"])
-                path = results_dir / f"{hid}_{tag}_{config_digest(cfg)}.json"
+                path = _result_path(results_dir, hid, st["detail"], st["variant"], st["contrast"], cfg)
                 if path.exists():
                     cached.append(json.loads(path.read_text()))
                 else:
@@ -403,7 +418,7 @@ def run_qc(out: Path, cfg: QCConfig = QCConfig(), seed: int = 0, batches: list[i
         got = list(cached)
         for task, res in run_tasks(_qc_task, tasks, workers, executor, ray_address):
             hid = task[0]
-            write_text(results_dir / f"{hid}_{texture_tag(*task[2:5])}_{config_digest(cfg)}.json", dumps(res))
+            write_text(_result_path(results_dir, hid, *task[2:5], cfg), dumps(res))
             got.append(res)
             bar.update()
         bar.update(len(cached))
@@ -430,10 +445,7 @@ def run_qc(out: Path, cfg: QCConfig = QCConfig(), seed: int = 0, batches: list[i
                     st.update(params)
                     for r in best_rs:
                         final[r["house"]] = {**r, "tries": st["tries"]}
-                    b, s = key
-                    for n in range(1, 51):
-                        overrides[f"BAT{b}_SET{s}_HOUSE{n}"] = {**params, "tries": st["tries"],
-                                                                "history": st["history"]}
+                    _record(overrides, key, st)
                     write_text(ov_path, dumps(overrides))
                 continue
             st["history"].append({"detail": st["detail"], "variant": st["variant"], "contrast": st["contrast"],
@@ -444,11 +456,7 @@ def run_qc(out: Path, cfg: QCConfig = QCConfig(), seed: int = 0, batches: list[i
             st["variant"] += 1
             st["contrast"] = round(st["contrast"] + 1.0, 3)
             st["tries"] += 1
-            b, s = key
-            for n in range(1, 51):
-                overrides[f"BAT{b}_SET{s}_HOUSE{n}"] = {"detail": st["detail"], "variant": st["variant"],
-                                                        "contrast": st["contrast"], "tries": st["tries"],
-                                                        "history": st["history"]}
+            _record(overrides, key, st)
             write_text(ov_path, dumps(overrides))
             bar.total += 2
             nxt.add(key)

@@ -34,12 +34,18 @@ class TextureParams:
         return asdict(self)
 
 
+def texture_entry(hid: HouseId, seed: int, vocab: Vocabulary,
+                  overrides: dict[str, dict[str, Any]] | None = None) -> dict[str, Any]:
+    """The record that sets house ``hid``'s texture in the dataset of ``seed``: the dataset's
+    own ``overrides`` entry (keyed by house id), else the adopted redesign of its (batch, set),
+    else an empty dict (the defaults). Besides the settings it may carry ``tries``."""
+    return (overrides or {}).get(str(hid)) or vocab.redesigns.get((seed, hid.batch, hid.set)) or {}
+
+
 def texture_params(hid: HouseId, seed: int, vocab: Vocabulary,
                    overrides: dict[str, dict[str, Any]] | None = None) -> TextureParams:
-    """The texture settings of house ``hid`` in the dataset of ``seed``: the dataset's own
-    ``overrides`` (keyed by house id), else the adopted redesign of its (batch, set), else the
-    defaults."""
-    entry = (overrides or {}).get(str(hid)) or vocab.redesigns.get((seed, hid.batch, hid.set))
+    """The texture settings of house ``hid`` in the dataset of ``seed`` (see :func:`texture_entry`)."""
+    entry = texture_entry(hid, seed, vocab, overrides)
     if not entry:
         return TextureParams()
     return TextureParams(detail=float(entry.get("detail", 1.0)), variant=int(entry.get("variant", 0)),

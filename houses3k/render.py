@@ -146,8 +146,9 @@ class Scene:
 
         rays = np.ascontiguousarray(rays, dtype=np.float32)
         res = self._scene.cast_rays(o3d.core.Tensor(rays), nthreads=nthreads)
-        hit = {k: np.array(res[k].numpy()) for k in ("t_hit", "geometry_ids", "primitive_ids", "primitive_uvs")}
-        if self._ground_id is not None:
+        hit = {k: res[k].numpy() for k in ("t_hit", "geometry_ids", "primitive_ids", "primitive_uvs")}
+        if self._ground_id is not None:   # the two outputs the ground writes to, as our own arrays
+            hit["t_hit"], hit["geometry_ids"] = np.array(hit["t_hit"]), np.array(hit["geometry_ids"])
             _ground_hits(rays, hit["t_hit"], hit["geometry_ids"], np.float32(self.ground_size),
                          np.uint32(self._ground_id))
         return hit

@@ -40,7 +40,6 @@ class ScanVecEnv(VectorEnv):
         self.action_space = batch_space(self.single_action_space, num_envs)
         threads = threads or default_workers()
         self._pool = ThreadPoolExecutor(threads) if threads > 1 else None
-        self._render_threads = render_threads
         self._needs_reset = np.zeros(num_envs, dtype=bool)
 
     def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None):
@@ -65,7 +64,7 @@ class ScanVecEnv(VectorEnv):
             e0 = self.envs[idx[0]]
             poses = np.stack([self.envs[i].camera_pose() for i in idx])
             out = e0.target.scene.render(poses, e0.depth_camera, outputs=e0.render_outputs,
-                                         nthreads=self._render_threads)
+                                         nthreads=e0.render_threads)
             for k, i in enumerate(idx):
                 frames[i] = self.envs[i].frame_from(out, k)
 
