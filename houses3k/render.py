@@ -109,6 +109,12 @@ class Scene:
         sun = np.asarray(sun_dir, dtype=np.float32)
         self.sun = sun / np.linalg.norm(sun)
         self.ambient = float(ambient)
+        # rays that miss the house's bounding box (most of an orbit view: sky and open ground)
+        # skip Embree, whose per-ray cost on a miss is a third of a hit's. The box is grown by
+        # a hair so that no ray that Embree would hit is culled by rounding.
+        lo, hi = self.vertices.min(axis=0).astype(np.float64), self.vertices.max(axis=0).astype(np.float64)
+        pad = 1e-4 * float(np.max(hi - lo)) + 1e-6
+        self._box = np.stack([lo - pad, hi + pad])
         self._scene = o3d.t.geometry.RaycastingScene()
         self._house_id = self._scene.add_triangles(o3d.core.Tensor(self.vertices),
                                                    o3d.core.Tensor(self.faces))
@@ -140,18 +146,46 @@ class Scene:
         return out
 
     def cast(self, rays: np.ndarray, nthreads: int = 0) -> dict[str, np.ndarray]:
-        """Raw hits: t (planar depth, ``inf`` on a miss), geometry id and primitive id
-        (0xFFFFFFFF on a miss), barycentric uv; ``nthreads`` 0 uses all cores."""
+        """Raw hits of (N, 6) rays: t (planar depth, ``inf`` on a miss), geometry id and
+        primitive id (0xFFFFFFFF on a miss), barycentric uv; ``nthreads`` 0 uses all cores."""
+        rays = np.ascontiguousarray(rays, dtype=np.float32).reshape(1, 1, -1, 6)
+        keep = np.empty(rays.shape[2], dtype=np.int64)
+        m = int(_box_hits(rays, self._box, np.array([[0, 1, 0, rays.shape[2]]], dtype=np.int64), 0, keep))
+        return self._cast_kept(rays.reshape(-1, 6), keep[:m], nthreads)
+
+    def _cast_kept(self, rays: np.ndarray, keep: np.ndarray, nthreads: int) -> dict[str, np.ndarray]:
+        """:meth:`cast` of (N, 6) ``rays`` of which only those at indices ``keep`` can hit the
+        house; the rest are misses, or the ground."""
         import open3d as o3d
 
-        rays = np.ascontiguousarray(rays, dtype=np.float32)
-        res = self._scene.cast_rays(o3d.core.Tensor(rays), nthreads=nthreads)
-        hit = {k: res[k].numpy() for k in ("t_hit", "geometry_ids", "primitive_ids", "primitive_uvs")}
-        if self._ground_id is not None:   # the two outputs the ground writes to, as our own arrays
-            hit["t_hit"], hit["geometry_ids"] = np.array(hit["t_hit"]), np.array(hit["geometry_ids"])
+        n = len(rays)
+        hit = {"t_hit": np.full(n, np.inf, dtype=np.float32),
+               "geometry_ids": np.full(n, _MISS, dtype=np.uint32),
+               "primitive_ids": np.full(n, _MISS, dtype=np.uint32),
+               "primitive_uvs": np.zeros((n, 2), dtype=np.float32)}
+        if len(keep):
+            sub = rays if len(keep) == n else rays[keep]
+            res = self._scene.cast_rays(o3d.core.Tensor(sub), nthreads=nthreads)
+            _scatter_hits(keep, res["t_hit"].numpy(), res["geometry_ids"].numpy(),
+                          res["primitive_ids"].numpy(), res["primitive_uvs"].numpy(), hit["t_hit"],
+                          hit["geometry_ids"], hit["primitive_ids"], hit["primitive_uvs"])
+        if self._ground_id is not None:
             _ground_hits(rays, hit["t_hit"], hit["geometry_ids"], np.float32(self.ground_size),
                          np.uint32(self._ground_id))
         return hit
+
+    def _candidates(self, poses: np.ndarray, rays: np.ndarray, camera: Camera, supersample: int,
+                    offset: int) -> np.ndarray:
+        """Flat indices (plus ``offset``) of the (N, H, W, 6) ``rays`` of ``poses`` that meet
+        the house's box. Only the pixels inside the box's projected bounding rectangle are
+        tested: the rest cannot meet it."""
+        n, h, w = rays.shape[:3]
+        windows = np.empty((n, 4), dtype=np.int64)
+        _box_windows(poses, float(camera.fx), float(camera.fy), float(camera.cx), float(camera.cy),
+                     int(supersample), h, w, self._box, windows)
+        keep = np.empty(int(((windows[:, 1] - windows[:, 0]) * (windows[:, 3] - windows[:, 2])).sum()),
+                        dtype=np.int64)
+        return keep[:int(_box_hits(rays, self._box, windows, offset, keep))]
 
     def render(self, poses: np.ndarray, camera: Camera = Camera(), supersample: int = 1,
                outputs: tuple[str, ...] = ("rgb", "depth"), nthreads: int = 0) -> dict[str, np.ndarray]:
@@ -168,9 +202,14 @@ class Scene:
                      nthreads: int = 0) -> list[dict[str, np.ndarray]]:
         """Several cameras (``specs`` of (camera, outputs, supersample)) at every pose, all rays
         in one Embree launch; one output dict per spec, as :meth:`render` returns."""
-        poses = np.asarray(poses, dtype=np.float64).reshape(-1, 4, 4)
+        poses = np.ascontiguousarray(np.asarray(poses, dtype=np.float64).reshape(-1, 4, 4))
         all_rays = [self.rays(poses, cam, ss) for cam, _, ss in specs]
-        hit = self.cast(np.concatenate([r.reshape(-1, 6) for r in all_rays]), nthreads)
+        keep, off = [], 0
+        for (cam, _, ss), rays in zip(specs, all_rays):
+            keep.append(self._candidates(poses, rays, cam, ss, off))
+            off += rays.shape[0] * rays.shape[1] * rays.shape[2]
+        flat = all_rays[0].reshape(-1, 6) if len(specs) == 1 else np.concatenate([r.reshape(-1, 6) for r in all_rays])
+        hit = self._cast_kept(flat, np.concatenate(keep) if len(keep) > 1 else keep[0], nthreads)
         out, off = [], 0
         for (cam, outputs, ss), rays in zip(specs, all_rays):
             n = rays.shape[0] * rays.shape[1] * rays.shape[2]
@@ -279,6 +318,81 @@ def _shade_kernel(gid, prim, bary, t, rays, house_id, ground_id, normals, uv, te
         else:
             for c in range(3):
                 rgb[i, c] = sky[c]
+
+
+_MISS = np.uint32(0xFFFFFFFF)   # Embree's invalid id: what open3d reports for a miss
+
+
+@njit(cache=True, nogil=True)
+def _box_windows(poses, fx, fy, cx, cy, s, H, W, box, out):
+    """Per pose, the pixel window [r0, r1) x [c0, c1) of an (H, W) image (``s`` sub-pixels a
+    side) that holds the projection of ``box``'s corners, a pixel wider on every side; the
+    whole image when a corner is not in front of the camera."""
+    for i in range(poses.shape[0]):
+        m = poses[i]
+        u0, u1, v0, v1 = np.inf, -np.inf, np.inf, -np.inf
+        behind = False
+        for k in range(8):
+            px = box[k & 1, 0] - m[0, 3]
+            py = box[(k >> 1) & 1, 1] - m[1, 3]
+            pz = box[(k >> 2) & 1, 2] - m[2, 3]
+            x = m[0, 0] * px + m[1, 0] * py + m[2, 0] * pz
+            y = m[0, 1] * px + m[1, 1] * py + m[2, 1] * pz
+            z = m[0, 2] * px + m[1, 2] * py + m[2, 2] * pz
+            if z <= 1e-6:
+                behind = True
+                break
+            u = s * (fx * x / z + cx) - 0.5
+            v = s * (fy * y / z + cy) - 0.5
+            u0, u1, v0, v1 = min(u0, u), max(u1, u), min(v0, v), max(v1, v)
+        if behind:
+            out[i, 0], out[i, 1], out[i, 2], out[i, 3] = 0, H, 0, W
+        else:
+            out[i, 0] = min(H, max(0, int(math.floor(v0)) - 1))
+            out[i, 1] = min(H, max(0, int(math.ceil(v1)) + 2))
+            out[i, 2] = min(W, max(0, int(math.floor(u0)) - 1))
+            out[i, 3] = min(W, max(0, int(math.ceil(u1)) + 2))
+
+
+@njit(cache=True, nogil=True)
+def _box_hits(rays, box, windows, offset, keep):
+    """Flat indices (plus ``offset``) of the (N, H, W, 6) rays (origin, direction; t >= 0)
+    within each image's window (``windows`` (N, 4): r0, r1, c0, c1) that meet the
+    axis-aligned ``box`` ((2, 3): min and max corners), into ``keep``; returns how many."""
+    H, W = rays.shape[1], rays.shape[2]
+    m = 0
+    for i in range(rays.shape[0]):
+        for r in range(windows[i, 0], windows[i, 1]):
+            for c in range(windows[i, 2], windows[i, 3]):
+                t0, t1 = 0.0, np.inf
+                for a in range(3):
+                    o = np.float64(rays[i, r, c, a])
+                    d = np.float64(rays[i, r, c, 3 + a])
+                    if d == 0.0:
+                        if o < box[0, a] or o > box[1, a]:
+                            t1 = -1.0
+                        continue
+                    ta = (box[0, a] - o) / d
+                    tb = (box[1, a] - o) / d
+                    if ta > tb:
+                        ta, tb = tb, ta
+                    t0 = max(t0, ta)
+                    t1 = min(t1, tb)
+                if t0 <= t1:
+                    keep[m] = offset + (i * H + r) * W + c
+                    m += 1
+    return m
+
+
+@njit(cache=True, nogil=True)
+def _scatter_hits(keep, t, gid, prim, uv, t_out, gid_out, prim_out, uv_out):
+    for j in range(keep.shape[0]):
+        i = keep[j]
+        t_out[i] = t[j]
+        gid_out[i] = gid[j]
+        prim_out[i] = prim[j]
+        uv_out[i, 0] = uv[j, 0]
+        uv_out[i, 1] = uv[j, 1]
 
 
 @njit(cache=True, nogil=True)

@@ -65,3 +65,29 @@ def test_the_ground_is_hit_where_a_ray_meets_z0_and_the_house_stands_in_front_of
     # the house's pixels are nearer than the ground behind them
     house = out["mask"][0] & (rays[..., 5] < 0)
     assert (depth[house] <= t[house] + 1e-4).all()
+
+
+def test_culling_rays_by_the_house_box_changes_no_hit():
+    """Only rays that meet the house's bounding box reach Embree; every output must be what
+    casting all of them gives, bit for bit, also with the camera inside the box and with
+    supersampling."""
+    import open3d as o3d
+
+    from houses3k import build_house
+
+    house = build_house("BAT6_SETA_HOUSE44", seed=0)
+    scene = Scene.from_house(house, scale=75.0 / np.linalg.norm(house.geometry.vertices, axis=1).max())
+    lo, hi = scene.vertices.min(axis=0), scene.vertices.max(axis=0)
+    inside = (lo + hi) / 2 + np.array([0.3, 0.2, 0.1]) * (hi - lo)
+    poses = [orbit_pose(a, e, d) for a, e, d in ((0, 45, 150), (135, 10, 100), (260, 80, 125))]
+    poses.append(look_at(inside, lo))
+    for cam, ss in ((Camera().resized(80, 60), 1), (Camera().resized(48, 36), 2)):
+        for pose in poses:
+            rays = scene.rays(pose, cam, ss)
+            flat = rays.reshape(-1, 6)
+            full = scene._scene.cast_rays(o3d.core.Tensor(np.ascontiguousarray(flat)), nthreads=1)
+            keep = scene._candidates(pose[None], rays, cam, ss, 0)
+            assert 0 < len(keep) < len(flat) or np.allclose(pose[:3, 3], inside)
+            for got in (scene.cast(flat, nthreads=1), scene._cast_kept(flat, keep, 1)):
+                for k in ("t_hit", "geometry_ids", "primitive_ids", "primitive_uvs"):
+                    assert np.array_equal(got[k], full[k].numpy()), k
