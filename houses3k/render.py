@@ -120,6 +120,7 @@ class Scene:
                                                    o3d.core.Tensor(self.faces))
         self.ground_size = float(ground_size)
         self._ground_id = None
+        self._ground_lut: tuple[np.ndarray, np.ndarray] | None = None   # grass texel -> (RGB, luma), made on first use
         if ground_size > 0:
             # the ground is intersected analytically, not by Embree: two triangles spanning the
             # whole scene sit in every ray's path through the BVH and cost 40% of the cast. The
@@ -220,6 +221,8 @@ class Scene:
 
     def _shade(self, rays: np.ndarray, hit: dict[str, np.ndarray], outputs: tuple[str, ...],
                supersample: int) -> dict[str, np.ndarray]:
+        if supersample == 1 and "normals" not in outputs and ("rgb" in outputs or "gray" in outputs):
+            return self._shade_one_sample(rays, hit, outputs)
         gid, prim, bary, t = hit["geometry_ids"], hit["primitive_ids"], hit["primitive_uvs"], hit["t_hit"]
         on_house = gid == self._house_id
         on_ground = (gid == self._ground_id) if self._ground_id is not None else np.zeros_like(on_house)
@@ -262,55 +265,124 @@ class Scene:
             out["mask"] = on_house[:, ::s, ::s] if s > 1 else on_house
         return out
 
+    def _shade_one_sample(self, rays: np.ndarray, hit: dict[str, np.ndarray],
+                          outputs: tuple[str, ...]) -> dict[str, np.ndarray]:
+        """:meth:`_shade` without supersampling: colour, luma, depth and mask in one pass,
+        straight to their output types (the env's hot path)."""
+        gid, t = hit["geometry_ids"], hit["t_hit"]
+        shape = t.shape
+        if self._ground_id is not None and self._ground_lut is None:
+            self._ground_lut = (np.empty(self._grass.shape, dtype=np.uint8), np.empty(self._grass.shape[:2], dtype=np.uint8))
+            _ground_colours(self._grass, self.sun, np.float32(self.ambient), *self._ground_lut)
+        ground_rgb, ground_gray = self._ground_lut or _NO_GROUND_LUT
+        want_rgb = "rgb" in outputs
+        rgb = np.empty(shape + (3,) if want_rgb else (1, 3), dtype=np.uint8)
+        gray = np.empty(shape, dtype=np.uint8)
+        depth = np.empty(shape, dtype=np.float32)
+        mask = np.empty(shape, dtype=np.bool_)
+        _shade_one_sample(gid.reshape(-1), hit["primitive_ids"].reshape(-1), hit["primitive_uvs"].reshape(-1, 2),
+                          t.reshape(-1), rays.reshape(-1, 6), np.int64(self._house_id),
+                          np.int64(-1 if self._ground_id is None else self._ground_id), self.normals,
+                          self.uv if self.uv is not None else _NO_UV,
+                          self.texture if self.texture is not None and self.uv is not None else _NO_TEXTURE,
+                          ground_rgb, ground_gray, np.float32(self.ground_size / 40 if self.ground_size else 1.0),
+                          self.sun, np.float32(self.ambient), SKY_RGB, want_rgb, rgb.reshape(-1, 3),
+                          gray.reshape(-1), depth.reshape(-1), mask.reshape(-1))
+        out = {"gray": gray, "depth": depth, "mask": mask}
+        if want_rgb:
+            out["rgb"] = rgb
+        if "material" in outputs:
+            mat = np.full(shape, -1, dtype=np.int32)
+            mat[mask] = self.face_material[hit["primitive_ids"][mask].astype(np.int64)]
+            mat[np.isfinite(depth) & ~mask] = -2
+            out["material"] = mat
+        return {k: out[k] for k in outputs if k in out}
+
 
 _NO_TEXTURE = np.zeros((1, 1, 3), dtype=np.uint8)
+_NO_GROUND_LUT = (np.zeros((1, 1, 3), dtype=np.uint8), np.zeros((1, 1), dtype=np.uint8))
 _NO_GRASS = np.zeros((1, 1, 3), dtype=np.float32)
 _NO_UV = np.zeros((1, 3, 2), dtype=np.float32)
+
+
+# texel byte -> float32 byte / 255, exactly as dividing gives it; a lookup is 12 divisions
+# fewer a pixel
+_BYTE_TO_UNIT = np.arange(256, dtype=np.float32) / np.float32(255.0)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _house_rgb(f, b1, b2, normals, uv, tex, sun, ambient, textured):
+    """Colour of a house hit on face ``f`` at barycentrics (``b1``, ``b2``): texture at its UV
+    (bilinear), Lambert sun + ambient."""
+    b0 = 1.0 - b1 - b2
+    lam = normals[f, 0] * sun[0] + normals[f, 1] * sun[1] + normals[f, 2] * sun[2]
+    shade = ambient + (1.0 - ambient) * (lam if lam > 0.0 else 0.0)
+    if not textured:
+        return 0.7 * shade, 0.7 * shade, 0.7 * shade
+    H, W = tex.shape[0], tex.shape[1]
+    u = b0 * uv[f, 0, 0] + b1 * uv[f, 1, 0] + b2 * uv[f, 2, 0]
+    v = b0 * uv[f, 0, 1] + b1 * uv[f, 1, 1] + b2 * uv[f, 2, 1]
+    x = min(max(u * W - 0.5, 0.0), W - 1.001)
+    y = min(max((1.0 - v) * H - 0.5, 0.0), H - 1.001)
+    x0, y0 = int(x), int(y)
+    fx, fy = x - x0, y - y0
+    out = [0.0, 0.0, 0.0]
+    for c in range(3):
+        t00 = _BYTE_TO_UNIT[tex[y0, x0, c]]
+        t01 = _BYTE_TO_UNIT[tex[y0, x0 + 1, c]]
+        t10 = _BYTE_TO_UNIT[tex[y0 + 1, x0, c]]
+        t11 = _BYTE_TO_UNIT[tex[y0 + 1, x0 + 1, c]]
+        top = t00 * (1 - fx) + t01 * fx
+        bot = t10 * (1 - fx) + t11 * fx
+        out[c] = (top * (1 - fy) + bot * fy) * shade
+    return out[0], out[1], out[2]
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _ground_cell(rays, t, i, grass_tile, gs):
+    """Grass texel (row, column) under ground hit ``i``."""
+    px = rays[i, 0] + rays[i, 3] * t[i]
+    py = rays[i, 1] + rays[i, 4] * t[i]
+    return int(math.floor(py / grass_tile * gs)) % gs, int(math.floor(px / grass_tile * gs)) % gs
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _ground_shade(sun, ambient):
+    return ambient + (1.0 - ambient) * sun[2]
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _to_uint8(v):
+    """A colour in [0, 1] (float64) to uint8, rounded: what pooling a pixel's samples ends with."""
+    v = 0.0 if v < 0.0 else (1.0 if v > 1.0 else v)
+    return np.uint8(v * 255.0 + 0.5)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _luma_px(r, g, b):
+    """ITU-R 601 luma of one uint8 RGB pixel, rounded."""
+    y = np.float32(r) * np.float32(0.299) + np.float32(g) * np.float32(0.587) + np.float32(b) * np.float32(0.114)
+    return np.uint8(y + np.float32(0.5))
 
 
 @njit(cache=True, nogil=True)
 def _shade_kernel(gid, prim, bary, t, rays, house_id, ground_id, normals, uv, tex, grass, sun, ambient,
                   grass_tile, sky, rgb, nrm, want_normals):
-    """Per pixel: texture at the hit's barycentric UV (bilinear), Lambert sun + ambient; grass
-    on the ground; sky elsewhere. One pass instead of a dozen whole-image numpy passes."""
-    H, W = tex.shape[0], tex.shape[1]
-    textured = H > 1
+    """Per pixel (float RGB, for pooling supersamples): texture at the hit's barycentric UV
+    (bilinear), Lambert sun + ambient; grass on the ground; sky elsewhere."""
+    textured = tex.shape[0] > 1
     gs = grass.shape[0]
     for i in range(gid.shape[0]):
         g = gid[i]
         if g == house_id:
             f = prim[i]
-            b1, b2 = bary[i, 0], bary[i, 1]
-            b0 = 1.0 - b1 - b2
-            nx, ny, nz = normals[f, 0], normals[f, 1], normals[f, 2]
             if want_normals:
-                nrm[i, 0], nrm[i, 1], nrm[i, 2] = nx, ny, nz
-            lam = nx * sun[0] + ny * sun[1] + nz * sun[2]
-            shade = ambient + (1.0 - ambient) * (lam if lam > 0.0 else 0.0)
-            if textured:
-                u = b0 * uv[f, 0, 0] + b1 * uv[f, 1, 0] + b2 * uv[f, 2, 0]
-                v = b0 * uv[f, 0, 1] + b1 * uv[f, 1, 1] + b2 * uv[f, 2, 1]
-                x = min(max(u * W - 0.5, 0.0), W - 1.001)
-                y = min(max((1.0 - v) * H - 0.5, 0.0), H - 1.001)
-                x0, y0 = int(x), int(y)
-                fx, fy = x - x0, y - y0
-                for c in range(3):
-                    t00 = np.float32(tex[y0, x0, c]) / np.float32(255.0)
-                    t01 = np.float32(tex[y0, x0 + 1, c]) / np.float32(255.0)
-                    t10 = np.float32(tex[y0 + 1, x0, c]) / np.float32(255.0)
-                    t11 = np.float32(tex[y0 + 1, x0 + 1, c]) / np.float32(255.0)
-                    top = t00 * (1 - fx) + t01 * fx
-                    bot = t10 * (1 - fx) + t11 * fx
-                    rgb[i, c] = (top * (1 - fy) + bot * fy) * shade
-            else:
-                for c in range(3):
-                    rgb[i, c] = 0.7 * shade
+                nrm[i, 0], nrm[i, 1], nrm[i, 2] = normals[f, 0], normals[f, 1], normals[f, 2]
+            rgb[i, 0], rgb[i, 1], rgb[i, 2] = _house_rgb(f, bary[i, 0], bary[i, 1], normals, uv, tex, sun,
+                                                         ambient, textured)
         elif g == ground_id:
-            px = rays[i, 0] + rays[i, 3] * t[i]
-            py = rays[i, 1] + rays[i, 4] * t[i]
-            gi = int(math.floor(px / grass_tile * gs)) % gs
-            gj = int(math.floor(py / grass_tile * gs)) % gs
-            shade = ambient + (1.0 - ambient) * sun[2]
+            gj, gi = _ground_cell(rays, t, i, grass_tile, gs)
+            shade = _ground_shade(sun, ambient)
             for c in range(3):
                 rgb[i, c] = grass[gj, gi, c] * shade
             if want_normals:
@@ -318,6 +390,52 @@ def _shade_kernel(gid, prim, bary, t, rays, house_id, ground_id, normals, uv, te
         else:
             for c in range(3):
                 rgb[i, c] = sky[c]
+
+
+@njit(cache=True, nogil=True)
+def _ground_colours(grass, sun, ambient, rgb, gray):
+    """The final uint8 colour and luma of every grass texel, as a one-sample pixel gets them."""
+    shade = _ground_shade(sun, ambient)
+    for j in range(grass.shape[0]):
+        for i in range(grass.shape[1]):
+            for c in range(3):
+                rgb[j, i, c] = _to_uint8(np.float64(np.float32(grass[j, i, c] * shade)))
+            gray[j, i] = _luma_px(rgb[j, i, 0], rgb[j, i, 1], rgb[j, i, 2])
+
+
+@njit(cache=True, nogil=True)
+def _shade_one_sample(gid, prim, bary, t, rays, house_id, ground_id, normals, uv, tex, ground_rgb,
+                      ground_gray, grass_tile, sun, ambient, sky, want_rgb, rgb, gray, depth, mask):
+    """One sample per pixel: colour straight to uint8 RGB (if ``want_rgb``) and luma, with depth
+    (house and ground) and the house mask, in one pass. Equal, bit for bit, to shading floats
+    and then pooling them; the ground's colours come from its per-texel table."""
+    textured = tex.shape[0] > 1
+    gs = ground_rgb.shape[0]
+    sky_u8 = (_to_uint8(np.float64(sky[0])), _to_uint8(np.float64(sky[1])), _to_uint8(np.float64(sky[2])))
+    sky_y = _luma_px(sky_u8[0], sky_u8[1], sky_u8[2])
+    for i in range(gid.shape[0]):
+        g = gid[i]
+        mask[i] = g == house_id
+        if g == house_id:
+            r, gr, b = _house_rgb(prim[i], bary[i, 0], bary[i, 1], normals, uv, tex, sun, ambient, textured)
+            r8 = _to_uint8(np.float64(np.float32(r)))
+            g8 = _to_uint8(np.float64(np.float32(gr)))
+            b8 = _to_uint8(np.float64(np.float32(b)))
+            gray[i] = _luma_px(r8, g8, b8)
+            if want_rgb:
+                rgb[i, 0], rgb[i, 1], rgb[i, 2] = r8, g8, b8
+            depth[i] = t[i]
+        elif g == ground_id:
+            gj, gi = _ground_cell(rays, t, i, grass_tile, gs)
+            gray[i] = ground_gray[gj, gi]
+            if want_rgb:
+                rgb[i, 0], rgb[i, 1], rgb[i, 2] = ground_rgb[gj, gi, 0], ground_rgb[gj, gi, 1], ground_rgb[gj, gi, 2]
+            depth[i] = t[i]
+        else:
+            gray[i] = sky_y
+            if want_rgb:
+                rgb[i, 0], rgb[i, 1], rgb[i, 2] = sky_u8
+            depth[i] = np.inf
 
 
 _MISS = np.uint32(0xFFFFFFFF)   # Embree's invalid id: what open3d reports for a miss
@@ -439,9 +557,7 @@ def _luma(rgb, out):
     for i in range(out.shape[0]):
         for r in range(out.shape[1]):
             for c in range(out.shape[2]):
-                y = (np.float32(rgb[i, r, c, 0]) * np.float32(0.299) + np.float32(rgb[i, r, c, 1]) * np.float32(0.587)
-                     + np.float32(rgb[i, r, c, 2]) * np.float32(0.114))
-                out[i, r, c] = np.uint8(y + np.float32(0.5))
+                out[i, r, c] = _luma_px(rgb[i, r, c, 0], rgb[i, r, c, 1], rgb[i, r, c, 2])
 
 
 @njit(cache=True, nogil=True)
@@ -456,9 +572,7 @@ def _pool_to_uint8(rgb, s, out):
                     for a in range(s):
                         for b in range(s):
                             acc += rgb[i, r * s + a, c * s + b, k]
-                    v = acc * inv
-                    v = 0.0 if v < 0.0 else (1.0 if v > 1.0 else v)
-                    out[i, r, c, k] = np.uint8(v * 255.0 + 0.5)
+                    out[i, r, c, k] = _to_uint8(acc * inv)
 
 
 def _pool(img: np.ndarray, s: int) -> np.ndarray:

@@ -91,3 +91,22 @@ def test_culling_rays_by_the_house_box_changes_no_hit():
             for got in (scene.cast(flat, nthreads=1), scene._cast_kept(flat, keep, 1)):
                 for k in ("t_hit", "geometry_ids", "primitive_ids", "primitive_uvs"):
                     assert np.array_equal(got[k], full[k].numpy()), k
+
+
+def test_one_sample_shading_equals_shading_floats_then_pooling():
+    """The env's one-pass path (colour straight to uint8, the ground from its texel table) must
+    give what the general path (float colour, pooled) gives, which normals force."""
+    from houses3k import build_house
+
+    house = build_house("BAT9_SETB_HOUSE12", seed=0)
+    scene = Scene.from_house(house, scale=75.0 / np.linalg.norm(house.geometry.vertices, axis=1).max(),
+                             ground=True)
+    cam = Camera().resized(96, 72)
+    poses = np.stack([orbit_pose(a, e, d) for a, e, d in ((0, 45, 150), (135, 10, 100), (260, 80, 125))])
+    fast = scene.render(poses, cam, outputs=("rgb", "gray", "depth", "mask", "material"))
+    slow = scene.render(poses, cam, outputs=("rgb", "gray", "depth", "mask", "material", "normals"))
+    assert (fast["material"] == -2).any() and (fast["material"] == -1).any() and fast["mask"].any()
+    for k in fast:
+        assert np.array_equal(fast[k], slow[k]), k
+    gray_only = scene.render(poses, cam, outputs=("gray", "depth"))
+    assert set(gray_only) == {"gray", "depth"} and np.array_equal(gray_only["gray"], slow["gray"])
