@@ -1,5 +1,5 @@
 """Environment steps per second (observation render + depth + fusion + coverage), single env and
-vectorised (in one process, and sharded over worker processes), against the paper-faithful
+vectorised (in one process, and sharded over processes), against the paper-faithful
 reference measured in the same run: re-fusing every depth frame of the episode from scratch at
 every step (dense voxel projection), then coverage by KD-tree over the extracted surface points.
 
@@ -33,7 +33,8 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--steps", type=int, default=600)
     ap.add_argument("--envs", type=int, default=4)
-    ap.add_argument("--processes", type=int, default=0, help="shards of the sharded vector env (0: one per core)")
+    ap.add_argument("--processes", type=int, default=0,
+                    help="processes of the sharded vector env, this one included (0: one per core)")
     ap.add_argument("--ref-steps", type=int, default=8)
     args = ap.parse_args()
     cfg = EnvConfig(max_steps=10_000, terminal_coverage=1.0, keep_frames=False)
@@ -63,7 +64,7 @@ def main() -> None:
 
     vec = vector_rate(ScanVecEnv(args.envs, house=HOUSE, config=cfg))
     sharded_env = ShardedScanVecEnv(args.envs, processes=args.processes or None, house=HOUSE, config=cfg)
-    shards = len(sharded_env._procs)
+    shards = len(sharded_env._procs) + 1
     sharded = vector_rate(sharded_env)
 
     ref_env = ScanEnv(house=HOUSE, config=EnvConfig(max_steps=10_000, terminal_coverage=1.0, keep_frames=True))
@@ -86,7 +87,7 @@ def main() -> None:
           f"({single / ref:.0f}x reference)")
     print(f"vectorised, {args.envs} envs, one process                            : {vec:8.1f} steps/s "
           f"({vec / ref:.0f}x reference, {vec / single:.2f}x single)")
-    print(f"vectorised, {args.envs} envs over {shards} worker processes                 : {sharded:8.1f} steps/s "
+    print(f"vectorised, {args.envs} envs over {shards} processes (this one included)    : {sharded:8.1f} steps/s "
           f"({sharded / ref:.0f}x reference, {sharded / single:.2f}x single)")
 
 

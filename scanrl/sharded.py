@@ -1,11 +1,13 @@
-"""A vectorised Scan-RL environment whose envs are split over worker processes.
+"""A vectorised Scan-RL environment whose envs are split over processes.
 
-Each worker process holds a shard of the envs as an in-process :class:`scanrl.vector.ScanVecEnv`
-(so a shard still renders its envs in one batched Embree call) and casts its rays on one
-thread. With one shard per core the shards step side by side; in one process the Python parts
-of a step (poses, observation stacking, info) hold the GIL and keep a 2-core machine from
-reaching twice the single-env rate. Actions go out and results come back over pipes; the
-observations of 4 envs are 170 KB a step, which a pipe carries in well under a millisecond.
+The envs are split into shards, one per process, each an in-process
+:class:`scanrl.vector.ScanVecEnv` (so a shard still renders its envs in one batched Embree call)
+casting its rays on one thread. The caller's own process steps one shard while worker processes
+step the others. In one process the Python parts of a step (poses, observation stacking, info)
+hold the GIL and keep a 2-core machine from reaching twice the single-env rate. A worker for
+every shard, the caller waiting on them, would leave a core idle for each wake-up of the
+caller between steps: measured at 1.4-1.6 ms of a 7.9 ms step on 2 cores. Actions go out and
+results come back over pipes.
 
 Semantics are those of :class:`scanrl.vector.ScanVecEnv` (next-step autoreset; env ``i`` is
 seeded with ``seed + i``), so the same seed gives the same episodes whatever the shard count.
@@ -53,34 +55,36 @@ def _shard_worker(conn, num_envs: int, env_kwargs: dict[str, Any]) -> None:
 
 
 class ShardedScanVecEnv(VectorEnv):
-    """``num_envs`` Scan-RL envs split over ``processes`` worker processes (default: one per
-    core, at most one per env). Keyword arguments are :class:`scanrl.env.ScanEnv`'s and must
-    pickle (house ids, a config; not a shared target cache)."""
+    """``num_envs`` Scan-RL envs split over ``processes`` processes, the caller's included
+    (default: one per core, at most one per env; 1 steps them all here). Keyword arguments
+    are :class:`scanrl.env.ScanEnv`'s and must pickle (house ids, a config; not a shared
+    target cache)."""
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP}
 
     def __init__(self, num_envs: int, processes: int | None = None, **env_kwargs: Any):
         from houses3k.executor import default_workers
-        from scanrl.env import ScanEnv
+        from scanrl.vector import ScanVecEnv
 
         if num_envs < 1:
             raise ValueError(f"num_envs must be at least 1, got {num_envs}")
         if "target_cache" in env_kwargs:
             raise ValueError("target_cache cannot be shared across processes; each shard keeps its own")
-        probe = ScanEnv(**env_kwargs)   # spaces, and bad arguments fail here, in the caller's process
-        self.single_observation_space = probe.observation_space
-        self.single_action_space = probe.action_space
-        probe.close()
-        del probe
+        k = max(1, min(num_envs, processes or default_workers()))
+        sizes = [num_envs // k + (1 if i < num_envs % k else 0) for i in range(k)]
+        # the last shard, the smallest, is stepped here: this process also gathers the others'
+        # results. Bad arguments fail here, in the caller's process, before any worker starts.
+        self._local = ScanVecEnv(sizes[-1], threads=1, render_threads=1, **env_kwargs)
+        self.single_observation_space = self._local.single_observation_space
+        self.single_action_space = self._local.single_action_space
         self.num_envs = num_envs
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
-        k = max(1, min(num_envs, processes or default_workers()))
-        sizes = [num_envs // k + (1 if i < num_envs % k else 0) for i in range(k)]
         self._bounds = np.cumsum([0] + sizes)
         ctx = mp.get_context("spawn")   # open3d and numba state do not survive a fork safely
         self._conns, self._procs = [], []
-        for i, size in enumerate(sizes):
+        self._closed = False
+        for i, size in enumerate(sizes[:-1]):
             parent, child = ctx.Pipe()
             p = ctx.Process(target=_shard_worker, args=(child, size, env_kwargs), daemon=True,
                             name=f"scanrl-shard-{i}")
@@ -88,28 +92,43 @@ class ShardedScanVecEnv(VectorEnv):
             child.close()
             self._conns.append(parent)
             self._procs.append(p)
-        self._closed = False
-        for i in range(k):
-            self._receive(i)
+        self._gather(lambda: None)
 
-    def _receive(self, i: int):
+    def _gather(self, local_call):
+        """Run ``local_call`` (this process's shard) while the workers run theirs; then every
+        worker's reply, all read before any error is raised so that no reply is left for the
+        next call to mistake for its own."""
+        local_exc = None
         try:
-            status, out, tb = self._conns[i].recv()
-        except (EOFError, ConnectionResetError) as exc:
-            code = self._procs[i].exitcode
-            self.close()
-            raise RuntimeError(f"Scan-RL shard worker {i} died (exit code {code})") from exc
-        if status == "error":   # the worker's own exception (a NaN action stays a ValueError)
-            out.add_note(f"raised in Scan-RL shard worker {i}:\n{tb}")
-            raise out
-        return out
+            local = local_call()
+        except BaseException as exc:
+            local, local_exc = None, exc
+        replies = []
+        for i, conn in enumerate(self._conns):
+            try:
+                replies.append(conn.recv())
+            except (EOFError, ConnectionResetError) as exc:
+                code = self._procs[i].exitcode
+                self.close()
+                raise RuntimeError(f"Scan-RL shard worker {i} died (exit code {code})") from exc
+        if local_exc is not None:
+            raise local_exc
+        for i, (status, out, tb) in enumerate(replies):
+            if status == "error":   # the worker's own exception (a NaN action stays a ValueError)
+                out.add_note(f"raised in Scan-RL shard worker {i}:\n{tb}")
+                raise out
+        return [out for _, out, _ in replies] + [local]
+
+    def _shard(self, values, i: int):
+        return values[self._bounds[i]:self._bounds[i + 1]]
 
     def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None):
         n = self.num_envs
         seeds = seed if isinstance(seed, list) else [None if seed is None else seed + i for i in range(n)]
         for i, conn in enumerate(self._conns):
-            conn.send(("reset", (list(seeds[self._bounds[i]:self._bounds[i + 1]]), options)))
-        outs = [self._receive(i) for i in range(len(self._conns))]
+            conn.send(("reset", (list(self._shard(seeds, i)), options)))
+        outs = self._gather(lambda: self._local.reset(seed=list(self._shard(seeds, len(self._conns))),
+                                                      options=options))
         return np.concatenate([o for o, _ in outs]), self._merge([inf for _, inf in outs])
 
     def step(self, actions):
@@ -117,8 +136,8 @@ class ShardedScanVecEnv(VectorEnv):
         if len(actions) != self.num_envs:
             raise ValueError(f"expected {self.num_envs} actions, got {len(actions)}")
         for i, conn in enumerate(self._conns):
-            conn.send(("step", actions[self._bounds[i]:self._bounds[i + 1]]))
-        outs = [self._receive(i) for i in range(len(self._conns))]
+            conn.send(("step", self._shard(actions, i)))
+        outs = self._gather(lambda: self._local.step(self._shard(actions, len(self._conns))))
         obs, rew, term, trunc = (np.concatenate([o[j] for o in outs]) for j in range(4))
         return obs, rew, term, trunc, self._merge([o[4] for o in outs])
 
@@ -141,3 +160,4 @@ class ShardedScanVecEnv(VectorEnv):
                 p.terminate()
         for conn in self._conns:
             conn.close()
+        self._local.close()

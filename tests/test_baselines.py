@@ -72,7 +72,7 @@ def test_sharded_vector_env_steps_like_the_in_process_one():
 
     cfg = EnvConfig(max_steps=3, terminal_coverage=1.0)
     local = ScanVecEnv(3, house=HOUSE, config=cfg)
-    sharded = ShardedScanVecEnv(3, processes=2, house=HOUSE, config=cfg)   # shards of 2 and 1 envs
+    sharded = ShardedScanVecEnv(3, processes=2, house=HOUSE, config=cfg)   # a worker's shard of 2 envs, the caller's of 1
     try:
         a_obs, _ = local.reset(seed=7)
         b_obs, _ = sharded.reset(seed=7)
@@ -86,6 +86,12 @@ def test_sharded_vector_env_steps_like_the_in_process_one():
             assert np.array_equal(a[4]["coverage"], b[4]["coverage"])
         with pytest.raises(ValueError, match="discrete action must be an integer"):
             sharded.step(np.array([0, 9, 0]))  # the worker's own error, with its message
+        with pytest.raises(ValueError, match="discrete action must be an integer"):
+            sharded.step(np.array([0, 0, 9]))  # the caller's own shard's error
+        # every reply of the failed steps was read: the next ones are this step's, not stale
+        assert np.array_equal(local.reset(seed=3)[0], sharded.reset(seed=3)[0])
+        acts = np.array([1, 2, 3])
+        assert all(np.array_equal(x, y) for x, y in zip(local.step(acts)[:4], sharded.step(acts)[:4]))
     finally:
         sharded.close()
         local.close()
