@@ -1,4 +1,4 @@
-"""TSDF fusion (Curless and Levoy) of depth images into a dense voxel grid.
+"""TSDF fusion (Curless and Levoy) of depth images into a voxel grid (stored in bricks).
 
 Fusion is sparse: each depth pixel's ray is sampled at voxel spacing within the truncation band
 around its surface point, and only those voxels are updated. Their signed distances are the
@@ -35,65 +35,88 @@ class TSDFConfig:
         return int(round((self.hi - self.lo) / self.voxel))
 
 
-class TSDF:
-    """A dense TSDF grid: ``tsdf`` (n^3,) float32 in [-1, 1] and ``weight`` (n^3,) float32,
-    flattened in (x, y, z) C order; voxel centres at ``lo + (i + 0.5) * voxel``.
+BRICK = 8                 # voxels along a brick's side
+_SHIFT = 3                # log2(BRICK): voxel indices are non-negative, so shifts and masks
+_MASK = BRICK - 1         # replace the sign-checking // and % in the hot loop
+_BRICK_VOXELS = BRICK ** 3
 
-    Both are views of one (n^3, 2) array, so a voxel's value and weight share a cache line:
-    fusion touches voxels at random, and each miss then fetches both.
+
+class TSDF:
+    """A TSDF grid of ``n^3`` voxels, stored sparsely in bricks of 8^3 voxels that are allocated
+    on first touch, in touch order, from one pool. A frame touches some 17,000 voxels spread
+    over a 200^3 grid; in a dense 64 MB array each of them was a cache miss to main memory,
+    while a frame's bricks are about 1 MB, adjacent in the pool. Resetting clears the brick
+    table, not 8 million voxels.
+
+    Per voxel the pool holds (tsdf, weight, frame sample sum, frame sample count) as float32,
+    so one cache line serves both phases of a fusion. :attr:`tsdf` and :attr:`weight` give
+    the dense (n^3,) float32 arrays (flattened in (x, y, z) C order, voxel centres at
+    ``lo + (i + 0.5) * voxel``; unobserved voxels tsdf 1, weight 0), built on request.
     """
 
     def __init__(self, cfg: TSDFConfig = TSDFConfig()):
         self.cfg = cfg
         n = cfg.dims
         self.n = n
-        self._state = np.empty((n ** 3, 2), dtype=np.float32)
-        self._state[:, 0] = 1.0
-        self._state[:, 1] = 0.0
-        self.tsdf = self._state[:, 0]
-        self.weight = self._state[:, 1]
-        # per-frame scratch, interleaved for the same reason: the sum and the count of the
-        # samples falling in each voxel
-        self._scratch = np.zeros((n ** 3, 2), dtype=np.float32)
+        nb = -(-n // BRICK)
+        self._nb = nb
+        # brick (bx, by, bz) -> its row in the pool, -1 while untouched
+        self._table = np.full(nb ** 3, -1, dtype=np.int32)
+        # room for every brick, but np.empty only maps the pages that allocated bricks touch;
+        # brick b's voxels are rows b * 512 ... b * 512 + 511, (x, y, z) C order within it
+        self._pool = np.empty((nb ** 3 * _BRICK_VOXELS, 4), dtype=np.float32)
+        self._coords = np.empty((nb ** 3, 3), dtype=np.int32)       # pool row -> brick coordinates
+        self._brick_slot = np.empty(nb ** 3, dtype=np.int32)        # pool row -> its probe brick, or -1
+        self._nalloc = np.zeros(1, dtype=np.int64)
         self._touched = np.empty(0, dtype=np.int64)
         self._old_t = np.empty(0, dtype=np.float32)
         self._old_w = np.empty(0, dtype=np.float32)
         self._undo_n = 0
-        # coverage tracking (see track()): voxel -> row of the probe table, per-point counts
-        self._slot = np.full(0, -1, dtype=np.int32)
+        # coverage tracking (see track()): probe brick table and rows of voxel -> probe-table
+        # slots, per-point counts
+        self._slot_table = np.full(nb ** 3, -1, dtype=np.int32)
+        self._slot_pool = np.full((0, _BRICK_VOXELS), -1, dtype=np.int32)
         self._offsets = np.zeros(1, dtype=np.int64)
         self._owners = np.zeros(0, dtype=np.int64)
         self._counts = np.zeros(0, dtype=np.int32)
         self._covered = np.zeros(1, dtype=np.int64)
-        self._tracked: np.ndarray | None = None
 
     def reset(self) -> None:
-        self._state[:, 0] = 1.0
-        self._state[:, 1] = 0.0
+        self._table[:] = -1
+        self._nalloc[0] = 0
         self._counts[:] = 0
         self._covered[0] = 0
+        self._undo_n = 0
 
     def track(self, probe) -> None:
         """Keep coverage of ``probe`` (a :class:`scanrl.coverage.CoverageProbe`) up to date
         while fusing: each changed voxel adjusts the surface-voxel count of the ground-truth
         points within its reach, so coverage costs what fusion touched, not the whole grid.
         Call on an empty grid (after :meth:`reset`)."""
-        if self._slot.size != self.n ** 3:
-            self._slot = np.full(self.n ** 3, -1, dtype=np.int32)
-        if self._tracked is not None:
-            self._slot[self._tracked] = -1
+        if self._nalloc[0]:
+            raise RuntimeError("track() needs an empty grid: call reset() first")
         vox, offsets, owners = probe.voxel_table()
-        self._slot[vox] = np.arange(len(vox), dtype=np.int32)
-        self._tracked = vox
+        n, B = self.n, BRICK
+        ix, iy, iz = vox // (n * n), (vox // n) % n, vox % n
+        bricks = ((ix // B) * self._nb + iy // B) * self._nb + iz // B
+        uniq, row = np.unique(bricks, return_inverse=True)
+        self._slot_table[:] = -1
+        self._slot_table[uniq] = np.arange(len(uniq), dtype=np.int32)
+        self._slot_pool = np.full((len(uniq), _BRICK_VOXELS), -1, dtype=np.int32)
+        self._slot_pool[row, ((ix % B) * B + iy % B) * B + iz % B] = np.arange(len(vox), dtype=np.int32)
         self._offsets, self._owners = offsets, owners
         self._counts = np.zeros(probe.n_points, dtype=np.int32)
         self._covered = np.zeros(1, dtype=np.int64)
-        self._n_points = probe.n_points
 
     @property
     def tracked_coverage(self) -> float:
         """Coverage of the tracked probe, in [0, 1] (see :meth:`track`)."""
         return float(self._covered[0]) / max(1, self._counts.size)
+
+    @property
+    def allocated_bricks(self) -> int:
+        """Bricks of 8^3 voxels touched since the last reset."""
+        return int(self._nalloc[0])
 
     def integrate(self, depth: np.ndarray, pose: np.ndarray, fx: float, fy: float, cx: float, cy: float) -> int:
         """Fuse one depth image (weight 1 per observed voxel); returns how many voxels changed.
@@ -112,35 +135,94 @@ class TSDF:
         n = int(_fuse(depth, np.ascontiguousarray(pose, dtype=np.float64), float(fx), float(fy),
                       float(cx), float(cy), float(cfg.lo), float(cfg.voxel), self.n,
                       float(cfg.truncation_voxels * cfg.voxel), float(cfg.max_depth), K,
-                      self._state, self._scratch, self._touched, self._old_t, self._old_w,
-                      self._slot, self._offsets, self._owners, self._counts, self._covered,
-                      float(cfg.surface_band)))
+                      self._table, self._pool, self._coords, self._brick_slot, self._nalloc,
+                      self._touched, self._old_t, self._old_w, self._slot_table, self._slot_pool,
+                      self._offsets, self._owners, self._counts, self._covered, float(cfg.surface_band)))
         self._undo_n = n
         return n
 
     def undo(self) -> None:
-        """Revert the last :meth:`integrate`, tracked coverage included (for look-ahead)."""
-        _undo(self._undo_n, self._touched, self._old_t, self._old_w, self._state, self._slot,
-              self._offsets, self._owners, self._counts, self._covered, float(self.cfg.surface_band))
+        """Revert the last :meth:`integrate`, tracked coverage included (for look-ahead). Bricks
+        it allocated stay, unobserved (weight 0)."""
+        _undo(self._undo_n, self._touched, self._old_t, self._old_w, self._pool, self._brick_slot,
+              self._slot_pool, self._offsets, self._owners, self._counts, self._covered,
+              float(self.cfg.surface_band))
         self._undo_n = 0
+
+    def _dense(self, column: int, fill: float) -> np.ndarray:
+        out = np.full(self.n ** 3, fill, dtype=np.float32)
+        _scatter_bricks(self._pool, self._coords, int(self._nalloc[0]), column, self.n, out)
+        return out
+
+    @property
+    def tsdf(self) -> np.ndarray:
+        """(n^3,) float32 normalised signed distances in [-1, 1] (a dense copy)."""
+        return self._dense(0, 1.0)
+
+    @property
+    def weight(self) -> np.ndarray:
+        """(n^3,) float32 fusion weights (a dense copy)."""
+        return self._dense(1, 0.0)
+
+    def surface_mask(self) -> np.ndarray:
+        """(n^3,) bool: voxels with weight > 0 and |tsdf| below the surface band."""
+        out = np.zeros(self.n ** 3, dtype=np.bool_)
+        _surface_bricks(self._pool, self._coords, int(self._nalloc[0]), self.n, float(self.cfg.surface_band), out)
+        return out
+
+    def surface_points(self) -> np.ndarray:
+        """(M, 3) centres of the surface voxels (scene units): the reconstruction's point cloud."""
+        return _mask_centres(self.surface_mask(), self.n, self.cfg)
+
+
+class DenseTSDF:
+    """The same grid as a plain pair of dense (n^3,) arrays, ``tsdf`` and ``weight``: what the
+    paper-faithful reference (:func:`dense_integrate`) writes into."""
+
+    def __init__(self, cfg: TSDFConfig = TSDFConfig()):
+        self.cfg = cfg
+        self.n = cfg.dims
+        self.tsdf = np.ones(self.n ** 3, dtype=np.float32)
+        self.weight = np.zeros(self.n ** 3, dtype=np.float32)
 
     def surface_mask(self) -> np.ndarray:
         """(n^3,) bool: voxels with weight > 0 and |tsdf| below the surface band."""
         return (self.weight > 0) & (np.abs(self.tsdf) < self.cfg.surface_band)
 
     def surface_points(self) -> np.ndarray:
-        """(M, 3) centres of the surface voxels (scene units): the reconstruction's point cloud."""
-        idx = np.nonzero(self.surface_mask())[0]
-        n = self.n
-        ijk = np.stack([idx // (n * n), (idx // n) % n, idx % n], axis=1)
-        return self.cfg.lo + (ijk + 0.5) * self.cfg.voxel
+        """(M, 3) centres of the surface voxels (scene units)."""
+        return _mask_centres(self.surface_mask(), self.n, self.cfg)
+
+
+def _mask_centres(mask: np.ndarray, n: int, cfg: TSDFConfig) -> np.ndarray:
+    idx = np.nonzero(mask)[0]
+    ijk = np.stack([idx // (n * n), (idx // n) % n, idx % n], axis=1)
+    return cfg.lo + (ijk + 0.5) * cfg.voxel
 
 
 @njit(cache=True, nogil=True)
-def _fuse(depth, pose, fx, fy, cx, cy, lo, voxel, n, trunc, max_depth, K, state, scratch, touched,
-          old_t, old_w, slot, offsets, owners, counts, covered, band):
+def _allocate(key, bx, by, bz, table, pool, coords, brick_slot, nalloc, slot_table):
+    """Allocate brick ``key`` (at brick coordinates bx, by, bz), unobserved; its pool row."""
+    b = nalloc[0]
+    nalloc[0] = b + 1
+    table[key] = b
+    coords[b, 0], coords[b, 1], coords[b, 2] = bx, by, bz
+    brick_slot[b] = slot_table[key]
+    base = b * _BRICK_VOXELS
+    for v in range(_BRICK_VOXELS):
+        pool[base + v, 0] = 1.0
+        pool[base + v, 1] = 0.0
+        pool[base + v, 2] = 0.0
+        pool[base + v, 3] = 0.0
+    return b
+
+
+@njit(cache=True, nogil=True)
+def _fuse(depth, pose, fx, fy, cx, cy, lo, voxel, n, trunc, max_depth, K, table, pool, coords, brick_slot,
+          nalloc, touched, old_t, old_w, slot_table, slot_pool, offsets, owners, counts, covered, band):
     H, W = depth.shape
     ox, oy, oz = pose[0, 3], pose[1, 3], pose[2, 3]
+    nb = -(-n // BRICK)
     nt = 0
     for r in range(H):
         for c in range(W):
@@ -171,29 +253,36 @@ def _fuse(depth, pose, fx, fy, cx, cy, lo, voxel, n, trunc, max_depth, K, state,
                 d = (z - zc) * L
                 if d < -trunc:
                     continue
-                f = (ix * n + iy) * n + iz
-                if scratch[f, 1] == 0.0:
-                    touched[nt] = f
-                    nt += 1
-                scratch[f, 0] += min(1.0, d / trunc)
-                scratch[f, 1] += 1.0
+                key = ((ix >> _SHIFT) * nb + (iy >> _SHIFT)) * nb + (iz >> _SHIFT)
+                b = np.int64(table[key])
+                if b < 0:   # out of line: a brick is new a few hundred times an episode
+                    b = _allocate(key, ix >> _SHIFT, iy >> _SHIFT, iz >> _SHIFT, table, pool, coords,
+                                  brick_slot, nalloc, slot_table)
+                f = (b << (3 * _SHIFT)) | ((((ix & _MASK) << _SHIFT) | (iy & _MASK)) << _SHIFT) | (iz & _MASK)
+                count = pool[f, 3]
+                touched[nt] = f             # kept only if first this frame: no branch to mispredict
+                nt += count == 0.0
+                pool[f, 2] += min(1.0, d / trunc)
+                pool[f, 3] = count + 1.0
     for i in range(nt):
         f = touched[i]
-        s = scratch[f, 0] / scratch[f, 1]
-        t0 = state[f, 0]
-        w = state[f, 1]
+        s = pool[f, 2] / pool[f, 3]
+        t0 = pool[f, 0]
+        w = pool[f, 1]
         old_t[i] = t0
         old_w[i] = w
         was = w > 0.0 and abs(t0) < band
         t1 = (t0 * w + s) / (w + 1.0)
-        state[f, 0] = t1
-        state[f, 1] = w + 1.0
-        scratch[f, 0] = 0.0
-        scratch[f, 1] = 0.0
-        if slot.size:
-            now = abs(t1) < band
-            if now != was and slot[f] >= 0:
-                _recount(slot[f], 1 if now else -1, offsets, owners, counts, covered)
+        pool[f, 0] = t1
+        pool[f, 1] = w + 1.0
+        pool[f, 2] = 0.0
+        pool[f, 3] = 0.0
+        now = abs(t1) < band
+        sb = brick_slot[f >> (3 * _SHIFT)]
+        if now != was and sb >= 0:
+            row = slot_pool[sb, f & (_BRICK_VOXELS - 1)]
+            if row >= 0:
+                _recount(row, 1 if now else -1, offsets, owners, counts, covered)
     return nt
 
 
@@ -210,18 +299,45 @@ def _recount(row, delta, offsets, owners, counts, covered):
 
 
 @njit(cache=True, nogil=True)
-def _undo(nt, touched, old_t, old_w, state, slot, offsets, owners, counts, covered, band):
+def _undo(nt, touched, old_t, old_w, pool, brick_slot, slot_pool, offsets, owners, counts, covered, band):
     for i in range(nt - 1, -1, -1):
         f = touched[i]
-        now = state[f, 1] > 0.0 and abs(state[f, 0]) < band
+        now = pool[f, 1] > 0.0 and abs(pool[f, 0]) < band
         was = old_w[i] > 0.0 and abs(old_t[i]) < band
-        state[f, 0] = old_t[i]
-        state[f, 1] = old_w[i]
-        if slot.size and now != was and slot[f] >= 0:
-            _recount(slot[f], 1 if was else -1, offsets, owners, counts, covered)
+        pool[f, 0] = old_t[i]
+        pool[f, 1] = old_w[i]
+        sb = brick_slot[f >> (3 * _SHIFT)]
+        if now != was and sb >= 0:
+            row = slot_pool[sb, f & (_BRICK_VOXELS - 1)]
+            if row >= 0:
+                _recount(row, 1 if was else -1, offsets, owners, counts, covered)
 
 
-def dense_integrate(grid: "TSDF", depth: np.ndarray, pose: np.ndarray, fx: float, fy: float, cx: float,
+@njit(cache=True, nogil=True)
+def _scatter_bricks(pool, coords, nalloc, column, n, out):
+    """Copy ``column`` of the first ``nalloc`` bricks into the dense (n^3,) ``out``."""
+    for b in range(nalloc):
+        for v in range(_BRICK_VOXELS):
+            ix = coords[b, 0] * BRICK + v // (BRICK * BRICK)
+            iy = coords[b, 1] * BRICK + (v // BRICK) % BRICK
+            iz = coords[b, 2] * BRICK + v % BRICK
+            if ix < n and iy < n and iz < n:
+                out[(ix * n + iy) * n + iz] = pool[b * _BRICK_VOXELS + v, column]
+
+
+@njit(cache=True, nogil=True)
+def _surface_bricks(pool, coords, nalloc, n, band, out):
+    for b in range(nalloc):
+        for v in range(_BRICK_VOXELS):
+            f = b * _BRICK_VOXELS + v
+            if pool[f, 1] > 0.0 and abs(pool[f, 0]) < band:
+                ix = coords[b, 0] * BRICK + v // (BRICK * BRICK)
+                iy = coords[b, 1] * BRICK + (v // BRICK) % BRICK
+                iz = coords[b, 2] * BRICK + v % BRICK
+                out[(ix * n + iy) * n + iz] = True
+
+
+def dense_integrate(grid: "DenseTSDF", depth: np.ndarray, pose: np.ndarray, fx: float, fy: float, cx: float,
                     cy: float, chunk: int = 1 << 21) -> None:
     """Classic voxel-projection fusion (every voxel centre projected into the image): an
     independent implementation of the same reconstruction, for the reference and the tests."""
@@ -257,10 +373,11 @@ def dense_integrate(grid: "TSDF", depth: np.ndarray, pose: np.ndarray, fx: float
 
 
 def refuse_all(frames: list[tuple[np.ndarray, np.ndarray]], cfg: TSDFConfig, intrinsics,
-               dense: bool = True) -> "TSDF":
+               dense: bool = True) -> "TSDF | DenseTSDF":
     """The paper's reconstruction: a fresh grid with every (depth, pose) frame fused again.
-    ``dense`` uses the voxel-projection fusion (:func:`dense_integrate`), else the ray kernel."""
-    grid = TSDF(cfg)
+    ``dense`` uses the voxel-projection fusion (:func:`dense_integrate`) into a
+    :class:`DenseTSDF`, else the ray kernel into a :class:`TSDF`."""
+    grid = DenseTSDF(cfg) if dense else TSDF(cfg)
     for depth, pose in frames:
         if dense:
             dense_integrate(grid, depth, pose, *intrinsics)

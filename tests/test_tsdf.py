@@ -1,0 +1,79 @@
+"""The bricked TSDF against a plain dense numpy fusion of the same rule."""
+import numpy as np
+import pytest
+
+from scanrl.config import EnvConfig
+from scanrl.env import ScanEnv
+from scanrl.tsdf import TSDF, TSDFConfig
+
+
+def _numpy_fusion(frames, cfg: TSDFConfig, fx, fy, cx, cy):
+    """Each pixel's ray sampled at voxel spacing within the truncation band; a frame's samples
+    in a voxel averaged, then a running average of weight 1 per frame. Dense (n^3,) arrays."""
+    n, K = cfg.dims, int(np.ceil(cfg.truncation_voxels))
+    trunc = cfg.truncation_voxels * cfg.voxel
+    tsdf, weight = np.ones(n ** 3), np.zeros(n ** 3)
+    for depth, pose in frames:
+        r, c = np.nonzero(np.isfinite(depth) & (depth > 0))
+        z = depth[r, c].astype(np.float64)
+        dx, dy = (c + 0.5 - cx) / fx, (r + 0.5 - cy) / fy
+        L = np.sqrt(dx * dx + dy * dy + 1.0)
+        ok = z * L <= cfg.max_depth
+        z, dx, dy, L = z[ok], dx[ok], dy[ok], L[ok]
+        dirs = np.stack([dx, dy, np.ones_like(dx)], axis=1) @ pose[:3, :3].T
+        sums, counts = np.zeros(n ** 3), np.zeros(n ** 3)
+        for k in range(-K, K + 1):
+            zs = z + k * cfg.voxel / L
+            ijk = np.floor((pose[:3, 3] + zs[:, None] * dirs - cfg.lo) / cfg.voxel).astype(np.int64)
+            keep = (zs > 0) & ((ijk >= 0) & (ijk < n)).all(axis=1)
+            zc = (cfg.lo + (ijk + 0.5) * cfg.voxel - pose[:3, 3]) @ pose[:3, 2]
+            d = (z - zc) * L
+            keep &= d >= -trunc
+            f = (ijk[keep, 0] * n + ijk[keep, 1]) * n + ijk[keep, 2]
+            np.add.at(sums, f, np.minimum(1.0, d[keep] / trunc))
+            np.add.at(counts, f, 1.0)
+        hit = counts > 0
+        tsdf[hit] = (tsdf[hit] * weight[hit] + sums[hit] / counts[hit]) / (weight[hit] + 1)
+        weight[hit] += 1
+    return tsdf, weight
+
+
+def test_bricked_fusion_equals_dense_numpy_fusion():
+    # 2-unit voxels: a 100^3 grid, so its last bricks along each axis are cut at 4 of 8 voxels
+    cfg = TSDFConfig(voxel=2.0)
+    env = ScanEnv(house="BAT1_SETA_HOUSE3", config=EnvConfig(tsdf=cfg, keep_frames=True))
+    env.reset(seed=0)
+    for a in (0, 0, 2, 4, 1):
+        env.step(a)
+    c = env.depth_camera
+    want_t, want_w = _numpy_fusion(env.frames, cfg, c.fx, c.fy, c.cx, c.cy)
+    grid = env.grid
+    assert np.array_equal(grid.weight, want_w.astype(np.float32))
+    assert np.allclose(grid.tsdf, want_t, atol=1e-5)
+    assert want_w.max() >= 2                      # voxels seen from several views
+    surface = grid.surface_mask()
+    assert np.array_equal(surface, (want_w > 0) & (np.abs(want_t) < cfg.surface_band))
+    # the bricks hold only what was seen: a fraction of the grid
+    assert 0 < grid.allocated_bricks < 0.5 * (-(-grid.n // 8)) ** 3
+
+
+def test_reset_empties_the_grid_and_track_needs_an_empty_one():
+    env = ScanEnv(house="BAT1_SETA_HOUSE3")
+    env.reset(seed=0)
+    env.step(0)
+    grid = env.grid
+    assert grid.allocated_bricks > 0 and grid.tracked_coverage > 0
+    with pytest.raises(RuntimeError, match="empty grid"):
+        grid.track(env.target.probe)
+    grid.reset()
+    assert grid.allocated_bricks == 0 and grid.tracked_coverage == 0
+    assert (grid.tsdf == 1).all() and (grid.weight == 0).all() and not grid.surface_mask().any()
+    # a fresh env's first frame fuses the same into a reused pool
+    again = TSDF(grid.cfg)
+    again.track(env.target.probe)
+    grid.track(env.target.probe)
+    _, depth = env._observe()
+    c = env.depth_camera
+    for g in (grid, again):
+        g.integrate(depth, env.camera_pose(), c.fx, c.fy, c.cx, c.cy)
+    assert np.array_equal(grid.tsdf, again.tsdf) and grid.tracked_coverage == again.tracked_coverage
