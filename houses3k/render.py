@@ -46,14 +46,20 @@ def look_at(eye, target=(0.0, 0.0, 0.0), up=(0.0, 0.0, 1.0)) -> np.ndarray:
     eye, target, up = (np.asarray(v, dtype=np.float64) for v in (eye, target, up))
     z = target - eye
     z /= np.linalg.norm(z)
-    x = np.cross(z, up)
+    x = _cross3(z, up)
     if np.linalg.norm(x) < 1e-9:   # looking straight up or down
-        x = np.cross(z, np.array([0.0, 1.0, 0.0]))
+        x = _cross3(z, np.array([0.0, 1.0, 0.0]))
     x /= np.linalg.norm(x)
-    y = np.cross(z, x)
+    y = _cross3(z, x)
     m = np.eye(4)
     m[:3, 0], m[:3, 1], m[:3, 2], m[:3, 3] = x, y, z, eye
     return m
+
+
+def _cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """np.cross of two 3-vectors, term for term, without its general-case overhead (a tenth of
+    an env step's Python time)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 
 
 def orbit_position(azimuth_deg, elevation_deg, distance, target=(0.0, 0.0, 0.0)) -> np.ndarray:

@@ -25,7 +25,13 @@ class Pose:
     distance: float
 
     def position(self) -> np.ndarray:
-        return orbit_position(self.azimuth_deg, self.elevation_deg, self.distance)
+        """(3,) camera position (scene units); computed once per pose, as a step asks for it
+        several times."""
+        p = self.__dict__.get("_position")
+        if p is None:
+            p = orbit_position(self.azimuth_deg, self.elevation_deg, self.distance)
+            object.__setattr__(self, "_position", p)   # a cache, not a field: eq and hash ignore it
+        return p.copy()
 
     def as_array(self) -> np.ndarray:
         return np.array([self.azimuth_deg, self.elevation_deg, self.distance], dtype=np.float64)
