@@ -77,6 +77,7 @@ def orbit_pose(azimuth_deg: float, elevation_deg: float, distance: float,
 
 
 def _grass(rng: np.random.Generator, size: int = 512) -> np.ndarray:
+    assert size & (size - 1) == 0, "the grass tile wraps by masking: its size is a power of two"
     from PIL import Image
 
     base = np.array([0.29, 0.42, 0.18], dtype=np.float32)
@@ -346,10 +347,11 @@ def _house_rgb(f, b1, b2, normals, uv, tex, sun, ambient, textured):
 
 @njit(cache=True, nogil=True, inline="always")
 def _ground_cell(rays, t, i, grass_tile, gs):
-    """Grass texel (row, column) under ground hit ``i``."""
+    """Grass texel (row, column) under ground hit ``i``; ``gs`` a power of two, so the wrap
+    (a floor modulo, also of negative cells) is a mask."""
     px = rays[i, 0] + rays[i, 3] * t[i]
     py = rays[i, 1] + rays[i, 4] * t[i]
-    return int(math.floor(py / grass_tile * gs)) % gs, int(math.floor(px / grass_tile * gs)) % gs
+    return int(math.floor(py / grass_tile * gs)) & (gs - 1), int(math.floor(px / grass_tile * gs)) & (gs - 1)
 
 
 @njit(cache=True, nogil=True, inline="always")
