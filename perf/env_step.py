@@ -3,7 +3,7 @@ vectorised (in one process, and sharded over processes), against the paper-faith
 reference measured in the same run: re-fusing every depth frame of the episode from scratch at
 every step (dense voxel projection), then coverage by KD-tree over the extracted surface points.
 
-    python perf/env_step.py [--steps 600] [--envs 4] [--processes 0] [--ref-steps 8]
+    python perf/env_step.py [--house ID] [--steps 600] [--envs 4] [--processes 0] [--ref-steps 8]
 
 Each env first takes 20 steps: a fresh worker's first steps fault in its 200^3 grids' pages,
 which is start-up, not stepping.
@@ -31,6 +31,7 @@ def random_actions(n: int, seed: int = 0) -> np.ndarray:
 
 def main() -> None:
     ap = argparse.ArgumentParser()
+    ap.add_argument("--house", default=HOUSE, help="house id (default: the paper's single-house one)")
     ap.add_argument("--steps", type=int, default=600)
     ap.add_argument("--envs", type=int, default=4)
     ap.add_argument("--processes", type=int, default=0,
@@ -39,7 +40,7 @@ def main() -> None:
     args = ap.parse_args()
     cfg = EnvConfig(max_steps=10_000, terminal_coverage=1.0, keep_frames=False)
 
-    env = ScanEnv(house=HOUSE, config=cfg)
+    env = ScanEnv(house=args.house, config=cfg)
     env.reset(seed=0)
     for a in random_actions(20, 1):          # warm-up: numba compile, caches
         env.step(int(a))
@@ -62,12 +63,12 @@ def main() -> None:
         venv.close()
         return rate
 
-    vec = vector_rate(ScanVecEnv(args.envs, house=HOUSE, config=cfg))
-    sharded_env = ShardedScanVecEnv(args.envs, processes=args.processes or None, house=HOUSE, config=cfg)
+    vec = vector_rate(ScanVecEnv(args.envs, house=args.house, config=cfg))
+    sharded_env = ShardedScanVecEnv(args.envs, processes=args.processes or None, house=args.house, config=cfg)
     shards = len(sharded_env._procs) + 1
     sharded = vector_rate(sharded_env)
 
-    ref_env = ScanEnv(house=HOUSE, config=EnvConfig(max_steps=10_000, terminal_coverage=1.0, keep_frames=True))
+    ref_env = ScanEnv(house=args.house, config=EnvConfig(max_steps=10_000, terminal_coverage=1.0, keep_frames=True))
     ref_env.reset(seed=0)
     c = ref_env.depth_camera
     intr = (c.fx, c.fy, c.cx, c.cy)
@@ -80,7 +81,7 @@ def main() -> None:
         coverage_kdtree(grid.surface_points(), ref_env.target.gt_points, ref_env.cfg.coverage_threshold)
     ref = args.ref_steps / (time.perf_counter() - t)
 
-    print(f"house {HOUSE}; obs {cfg.image_size}x{cfg.image_size}, depth {cfg.depth_width}x{cfg.depth_height}, "
+    print(f"house {args.house}; obs {cfg.image_size}x{cfg.image_size}, depth {cfg.depth_width}x{cfg.depth_height}, "
           f"TSDF {cfg.tsdf.dims}^3 voxels")
     print(f"reference, re-fuse all frames + KD-tree ({args.ref_steps}-step episode): {ref:8.2f} steps/s")
     print(f"incremental fusion, tracked coverage, 1 env                  : {single:8.1f} steps/s "
