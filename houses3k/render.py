@@ -1,4 +1,5 @@
-"""A CPU renderer on Embree ray casting (``open3d.t.geometry.RaycastingScene``).
+"""A CPU renderer on Embree ray casting (``open3d.t.geometry.RaycastingScene``), or on a
+z-buffer rasteriser (:mod:`houses3k.raster`) that finds the same hits faster for small views.
 
 One ray per pixel centre (optional supersampling), pinhole intrinsics, poses as camera-to-world
 matrices in the OpenCV convention (x right, y down, z forward). Outputs: RGB (uint8), planar
@@ -122,6 +123,9 @@ class Scene:
         lo, hi = self.vertices.min(axis=0).astype(np.float64), self.vertices.max(axis=0).astype(np.float64)
         pad = 1e-4 * float(np.max(hi - lo)) + 1e-6
         self._box = np.stack([lo - pad, hi + pad])
+        from houses3k.raster import closed_outward
+
+        self._closed = closed_outward(self.vertices, self.faces)   # back faces can be culled
         self._scene = o3d.t.geometry.RaycastingScene()
         self._house_id = self._scene.add_triangles(o3d.core.Tensor(self.vertices),
                                                    o3d.core.Tensor(self.faces))
@@ -196,35 +200,68 @@ class Scene:
         return keep[:int(_box_hits(rays, self._box, windows, offset, keep))]
 
     def render(self, poses: np.ndarray, camera: Camera = Camera(), supersample: int = 1,
-               outputs: tuple[str, ...] = ("rgb", "depth"), nthreads: int = 0) -> dict[str, np.ndarray]:
+               outputs: tuple[str, ...] = ("rgb", "depth"), nthreads: int = 0,
+               engine: str = "embree") -> dict[str, np.ndarray]:
         """Render one (4, 4) pose or a stack (N, 4, 4): each output has a leading N axis.
 
         ``rgb`` (N, H, W, 3) uint8; ``gray`` (N, H, W) uint8 luma (ITU-R 601) of that RGB;
         ``depth`` (N, H, W) float32 planar depth of the house and
         ground (``inf`` on a miss); ``normals`` (N, H, W, 3); ``material`` (N, H, W) int32;
-        ``mask`` (N, H, W) bool, true on the house.
+        ``mask`` (N, H, W) bool, true on the house. ``engine`` finds the house's hits:
+        "embree" casts rays, "raster" rasterises the triangles (:mod:`houses3k.raster`; the same
+        hits up to float rounding, several times faster for small views, and falling back to
+        rays when a vertex is behind the camera).
         """
-        return self.render_multi(poses, [(camera, outputs, supersample)], nthreads)[0]
+        return self.render_multi(poses, [(camera, outputs, supersample)], nthreads, engine)[0]
 
     def render_multi(self, poses: np.ndarray, specs: list[tuple[Camera, tuple[str, ...], int]],
-                     nthreads: int = 0) -> list[dict[str, np.ndarray]]:
+                     nthreads: int = 0, engine: str = "embree") -> list[dict[str, np.ndarray]]:
         """Several cameras (``specs`` of (camera, outputs, supersample)) at every pose, all rays
         in one Embree launch; one output dict per spec, as :meth:`render` returns."""
+        if engine not in ("embree", "raster"):
+            raise ValueError(f"engine must be 'embree' or 'raster', got {engine!r}")
         poses = np.ascontiguousarray(np.asarray(poses, dtype=np.float64).reshape(-1, 4, 4))
         all_rays = [self.rays(poses, cam, ss) for cam, _, ss in specs]
-        keep, off = [], 0
-        for (cam, _, ss), rays in zip(specs, all_rays):
-            keep.append(self._candidates(poses, rays, cam, ss, off))
-            off += rays.shape[0] * rays.shape[1] * rays.shape[2]
-        flat = all_rays[0].reshape(-1, 6) if len(specs) == 1 else np.concatenate([r.reshape(-1, 6) for r in all_rays])
-        hit = self._cast_kept(flat, np.concatenate(keep) if len(keep) > 1 else keep[0], nthreads)
-        out, off = [], 0
-        for (cam, outputs, ss), rays in zip(specs, all_rays):
-            n = rays.shape[0] * rays.shape[1] * rays.shape[2]
-            part = {k: v[off:off + n].reshape(rays.shape[:3] + v.shape[1:]) for k, v in hit.items()}
-            off += n
+        hits = [self._raster_hits(poses, rays, cam, ss) for (cam, _, ss), rays in zip(specs, all_rays)] \
+            if engine == "raster" else [None]
+        if any(h is None for h in hits):
+            keep, off = [], 0
+            for (cam, _, ss), rays in zip(specs, all_rays):
+                keep.append(self._candidates(poses, rays, cam, ss, off))
+                off += rays.shape[0] * rays.shape[1] * rays.shape[2]
+            flat = all_rays[0].reshape(-1, 6) if len(specs) == 1 else np.concatenate([r.reshape(-1, 6) for r in all_rays])
+            hit = self._cast_kept(flat, np.concatenate(keep) if len(keep) > 1 else keep[0], nthreads)
+            hits, off = [], 0
+            for rays in all_rays:
+                n = rays.shape[0] * rays.shape[1] * rays.shape[2]
+                hits.append({k: v[off:off + n] for k, v in hit.items()})
+                off += n
+        out = []
+        for (cam, outputs, ss), rays, hit in zip(specs, all_rays, hits):
+            part = {k: v.reshape(rays.shape[:3] + v.shape[1:]) for k, v in hit.items()}
             out.append(self._shade(rays, part, outputs, ss))
         return out
+
+    def _raster_hits(self, poses: np.ndarray, rays: np.ndarray, camera: Camera,
+                     supersample: int) -> dict[str, np.ndarray] | None:
+        """:meth:`cast`'s hits of the (N, H, W, 6) ``rays`` of ``poses``, found by
+        rasterising; None when a pose cannot be rasterised."""
+        from houses3k.raster import rasterize
+
+        n, h, w = rays.shape[:3]
+        t = np.empty((n, h, w), dtype=np.float32)
+        prim = np.empty((n, h, w), dtype=np.uint32)
+        bary = np.empty((n, h, w, 2), dtype=np.float32)
+        for i in range(n):
+            if not rasterize(self.vertices, self.faces, poses[i], camera.fx, camera.fy, camera.cx, camera.cy,
+                             supersample, t[i], prim[i], bary[i], self._closed):
+                return None
+        hit = {"t_hit": t.reshape(-1), "primitive_ids": prim.reshape(-1), "primitive_uvs": bary.reshape(-1, 2),
+               "geometry_ids": np.where(prim.reshape(-1) == _MISS, _MISS, np.uint32(self._house_id)).astype(np.uint32)}
+        if self._ground_id is not None:
+            _ground_hits(rays.reshape(-1, 6), hit["t_hit"], hit["geometry_ids"], np.float32(self.ground_size),
+                         np.uint32(self._ground_id))
+        return hit
 
     def _shade(self, rays: np.ndarray, hit: dict[str, np.ndarray], outputs: tuple[str, ...],
                supersample: int) -> dict[str, np.ndarray]:

@@ -1,6 +1,7 @@
 """Renderer speed: rays per second and frames per second at 84x84 and 640x480 (RGB + depth),
 single and batched, as a ratio against trimesh's Embree ray engine (embreex) casting the same
-rays at the same house in the same run (first hits only, no shading: a floor for the reference).
+rays at the same house in the same run (first hits only, no shading: a floor for the reference);
+and the env's 160x120 view rasterised against ray cast.
 
     pip install -e '.[perf]' && python perf/render.py
 """
@@ -44,6 +45,13 @@ def main() -> None:
         print(f"{w}x{h}: render RGB+depth {1 / ours:8.1f} frames/s ({n / ours / 1e6:5.2f} Mrays/s); "
               f"ray cast only {n / cast / 1e6:5.2f} Mrays/s; trimesh embree {n / ref / 1e6:5.2f} Mrays/s; "
               f"ratio render/trimesh {ref / ours:5.1f}x, cast/trimesh {ref / cast:5.1f}x")
+    cam = Camera().resized(160, 120)   # the env's view: luma, depth and house mask
+    env_pose = orbit_pose(30, 30, 125.0 * r / 75.0)
+    outs = ("gray", "depth", "mask")
+    by_rays = timed(lambda: scene.render(env_pose, cam, outputs=outs, nthreads=1), 200)
+    by_raster = timed(lambda: scene.render(env_pose, cam, outputs=outs, nthreads=1, engine="raster"), 200)
+    print(f"160x120 env view on one thread: ray cast {1000 * by_rays:.3f} ms, rasterised {1000 * by_raster:.3f} ms "
+          f"({by_rays / by_raster:.2f}x)")
     cam = Camera().resized(84, 84)
     poses = np.stack([orbit_pose(a, 30, framing_distance(r)) for a in range(0, 360, 22)])
     batch = timed(lambda: scene.render(poses, cam), 20)

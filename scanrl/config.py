@@ -36,6 +36,7 @@ class EnvConfig:
     max_steps: int = field(default=100, metadata={"help": "truncation limit (100 training, 50 evaluation)"})
     scene_radius: float = field(default=75.0, metadata={"help": "targets are scaled to fit a sphere of this radius (units)"})
     ground: bool = field(default=True, metadata={"help": "render a grass ground in the observations (never fused)"})
+    renderer: str = field(default="raster", metadata={"help": "how views find the house: raster (z-buffer, 4x cheaper at 160x120) or embree (ray casting); the same hits up to float rounding"})
     seed: int = field(default=0, metadata={"help": "dataset seed of the houses"})
     keep_frames: bool = field(default=False, metadata={"help": "keep every (depth, pose) of the episode (for the re-fusion reference)"})
 
@@ -48,6 +49,8 @@ class EnvConfig:
             raise ValueError(f"distance_levels must be increasing, got {self.distance_levels}")
         if min(self.distance_levels) <= self.scene_radius or self.min_distance <= self.scene_radius:
             raise ValueError("camera distances must exceed scene_radius (the camera would enter the house)")
+        if self.renderer not in ("raster", "embree"):
+            raise ValueError(f"renderer must be 'raster' or 'embree', got {self.renderer!r}")
         if not 0 < self.terminal_coverage <= 1:
             raise ValueError(f"terminal_coverage is a fraction in (0, 1], got {self.terminal_coverage}")
 

@@ -103,14 +103,16 @@ class ScanEnv(gym.Env):
         assert self.target is not None
         m = self.camera_pose()
         scene = self.target.scene
-        out = scene.render(m, self.depth_camera, outputs=self.render_outputs, nthreads=self.render_threads)
+        out = scene.render(m, self.depth_camera, outputs=self.render_outputs, nthreads=self.render_threads,
+                           engine=self.cfg.renderer)
         return self.frame_from(out, 0)
 
     def fusable_depth(self, pose: Pose | None = None) -> tuple[np.ndarray, np.ndarray]:
         """(depth of the target only, camera-to-world matrix) seen from ``pose`` (default: the
         current one), without the observation image: what look-ahead planners fuse."""
         m = self.camera_pose(pose)
-        dep = self.target.scene.render(m, self.depth_camera, outputs=("depth", "mask"), nthreads=self.render_threads)
+        dep = self.target.scene.render(m, self.depth_camera, outputs=("depth", "mask"), nthreads=self.render_threads,
+                                       engine=self.cfg.renderer)
         return np.where(dep["mask"][0], dep["depth"][0], np.inf), m
 
     def _fuse(self, depth: np.ndarray) -> float:

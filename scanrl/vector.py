@@ -64,7 +64,7 @@ class ScanVecEnv(VectorEnv):
             e0 = self.envs[idx[0]]
             poses = np.stack([self.envs[i].camera_pose() for i in idx])
             out = e0.target.scene.render(poses, e0.depth_camera, outputs=e0.render_outputs,
-                                         nthreads=e0.render_threads)
+                                         nthreads=e0.render_threads, engine=e0.cfg.renderer)
             for k, i in enumerate(idx):
                 frames[i] = self.envs[i].frame_from(out, k)
 

@@ -1,4 +1,5 @@
 import numpy as np
+import pytest
 
 from houses3k.render import Camera, Scene, look_at, orbit_pose, orbit_position
 
@@ -110,3 +111,44 @@ def test_one_sample_shading_equals_shading_floats_then_pooling():
         assert np.array_equal(fast[k], slow[k]), k
     gray_only = scene.render(poses, cam, outputs=("gray", "depth"))
     assert set(gray_only) == {"gray", "depth"} and np.array_equal(gray_only["gray"], slow["gray"])
+
+
+def test_rasterised_views_find_the_hits_the_ray_caster_finds():
+    from houses3k import build_house
+    from houses3k.raster import closed_outward
+
+    house = build_house("BAT12_SETA_HOUSE1", seed=0)
+    scene = Scene.from_house(house, scale=75.0 / np.linalg.norm(house.geometry.vertices, axis=1).max(),
+                             ground=True)
+    assert scene._closed                                   # so back faces are culled
+    cam = Camera().resized(160, 120)
+    rng = np.random.default_rng(0)
+    poses = np.stack([orbit_pose(rng.uniform(0, 360), rng.uniform(10, 80), rng.uniform(100, 150))
+                      for _ in range(6)])
+    outs = ("gray", "depth", "mask", "material")
+    ray = scene.render(poses, cam, outputs=outs, nthreads=1)
+    ras = scene.render(poses, cam, outputs=outs, nthreads=1, engine="raster")
+    assert ray["mask"].mean() > 0.05
+    assert (ray["material"] == ras["material"]).mean() > 0.999          # house, ground and sky
+    both = ray["mask"] & ras["mask"]
+    assert np.allclose(ras["depth"][both], ray["depth"][both], rtol=1e-4)
+    ground = (ray["material"] == -2) & (ras["material"] == -2)
+    assert np.array_equal(ras["depth"][ground], ray["depth"][ground])  # the same analytic ground
+    assert (np.abs(ras["gray"].astype(int) - ray["gray"]) > 2).mean() < 1e-3
+    # a mesh with a hole is not closed, nor one turned inside out: their back faces must stay
+    v, f = house.geometry.vertices, np.asarray(house.geometry.faces)
+    assert closed_outward(v, f) and not closed_outward(v, f[1:]) and not closed_outward(v, f[:, ::-1])
+
+
+def test_raster_falls_back_to_rays_when_a_vertex_is_behind_the_camera():
+    scene = _box_scene()
+    cam = Camera().resized(32, 24)
+    inside = look_at((0.2, 0.1, 0.3), (1.0, 0.0, 0.0))
+    for pose in (inside, orbit_pose(30.0, 20.0, 6.0)):
+        ray = scene.render(pose, cam, outputs=("depth", "mask"))
+        ras = scene.render(pose, cam, outputs=("depth", "mask"), engine="raster")
+        assert ray["mask"].all() if pose is inside else ray["mask"].any()
+        assert np.array_equal(ray["mask"], ras["mask"])
+        assert np.allclose(ray["depth"][ray["mask"]], ras["depth"][ras["mask"]], rtol=1e-5)
+    with pytest.raises(ValueError, match="engine"):
+        scene.render(inside, cam, engine="opengl")
