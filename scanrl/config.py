@@ -36,7 +36,7 @@ class EnvConfig:
     max_steps: int = field(default=100, metadata={"help": "truncation limit (100 training, 50 evaluation)"})
     scene_radius: float = field(default=75.0, metadata={"help": "targets are scaled to fit a sphere of this radius (units)"})
     ground: bool = field(default=True, metadata={"help": "render a grass ground in the observations (never fused)"})
-    renderer: str = field(default="raster", metadata={"help": "how views find the house: raster (z-buffer, 4x cheaper at 160x120) or embree (ray casting); the same hits up to float rounding"})
+    renderer: str = field(default="raster", metadata={"help": "how views find the house: raster (a z-buffer; finds the hits of a 160x120 view 4x faster) or embree (ray casting); the same hits up to float rounding"})
     seed: int = field(default=0, metadata={"help": "dataset seed of the houses"})
     keep_frames: bool = field(default=False, metadata={"help": "keep every (depth, pose) of the episode (for the re-fusion reference)"})
 

@@ -1,13 +1,13 @@
 """A vectorised Scan-RL environment whose envs are split over processes.
 
 The envs are split into shards, one per process, each an in-process
-:class:`scanrl.vector.ScanVecEnv` (so a shard still renders its envs in one batched Embree call)
+:class:`scanrl.vector.ScanVecEnv` (so a shard still renders its envs in one batched call)
 casting its rays on one thread. The caller's own process steps one shard while worker processes
 step the others. In one process the Python parts of a step (poses, observation stacking, info)
-hold the GIL and keep a 2-core machine from reaching twice the single-env rate. A worker for
-every shard, the caller waiting on them, would leave a core idle for each wake-up of the
-caller between steps: measured at 1.4-1.6 ms of a 7.9 ms step on 2 cores. Actions go out and
-results come back over pipes.
+hold the GIL and keep a 2-core machine from reaching twice the single-env rate. With a worker
+for every shard the caller sat idle while they stepped; stepping a shard itself gives the
+same speed (measured on 2 cores) with one process, and one copy of the houses, fewer. Actions
+go out and results come back over pipes.
 
 Semantics are those of :class:`scanrl.vector.ScanVecEnv` (next-step autoreset; env ``i`` is
 seeded with ``seed + i``), so the same seed gives the same episodes whatever the shard count.

@@ -43,10 +43,11 @@ _BRICK_VOXELS = BRICK ** 3
 
 class TSDF:
     """A TSDF grid of ``n^3`` voxels, stored sparsely in bricks of 8^3 voxels that are allocated
-    on first touch, in touch order, from one pool. A frame touches some 17,000 voxels spread
-    over a 200^3 grid; in a dense 64 MB array each of them was a cache miss to main memory,
-    while a frame's bricks are about 1 MB, adjacent in the pool. Resetting clears the brick
-    table, not 8 million voxels.
+    on first touch, in touch order, from one pool. An episode touches a few hundred of the
+    15,625 bricks of a 200^3 grid, so an env's grid is a few MB instead of the 160 MB that dense
+    arrays (value, weight, frame scratch, coverage slots) took, and a reset clears the brick
+    table instead of 8 million voxels. (Fusion is no faster for it: measured, it is bound by
+    arithmetic and branches, not by cache misses.)
 
     Per voxel the pool holds (tsdf, weight, frame sample sum, frame sample count) as float32,
     so one cache line serves both phases of a fusion. :attr:`tsdf` and :attr:`weight` give
