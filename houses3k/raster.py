@@ -58,7 +58,7 @@ def _rasterize(vertices, faces, pose, fx, fy, cx, cy, s, t, prim, bary, cull_bac
     H, W = t.shape
     nv = vertices.shape[0]
     # camera-frame depth and sub-pixel coordinates of every vertex: the ray of sub-pixel
-    # (r, c) has direction ((c + 0.5) / s - cx) / fx, ((r + 0.5) / s - cy) / fy, 1)
+    # (r, c) has direction (((c + 0.5) / s - cx) / fx, ((r + 0.5) / s - cy) / fy, 1)
     px = np.empty(nv)
     py = np.empty(nv)
     pz = np.empty(nv)
@@ -98,7 +98,7 @@ def _rasterize(vertices, faces, pose, fx, fy, cx, cy, s, t, prim, bary, cull_bac
         for r in range(r0, r1 + 1):
             for c in range(c0, c1 + 1):
                 # screen-space weights of the three vertices; a centre on an edge counts for
-                # both faces that share it, so a closed mesh shows no cracks
+                # both faces that share it (up to rounding), so a closed mesh shows no cracks
                 wa = ((ex - bx) * (r - by) - (ey - by) * (c - bx)) * inv_area
                 wb = ((ax - ex) * (r - ey) - (ay - ey) * (c - ex)) * inv_area
                 we = ((bx - ax) * (r - ay) - (by - ay) * (c - ax)) * inv_area
