@@ -1,8 +1,9 @@
 """A vectorised Scan-RL environment: N environments stepped together.
 
-Envs that scan the same target in a step are rendered in one batched call (one Embree launch
-for all their poses); fusion and scoring then run per env in a thread pool (the fusion kernel
-and open3d release the GIL). Autoreset follows gymnasium's default (next step): the step after
+Envs that scan the same target in a step are rendered in one batched call (for ray casting,
+one Embree launch for all their poses); fusion and scoring then run per env in a thread pool
+(the numba kernels and open3d release the GIL). Rasterising envs (the default) gain nothing
+from a batch, so with a pool each renders its own view there too. Autoreset follows gymnasium's default (next step): the step after
 an episode ends resets that env and ignores its action.
 """
 from __future__ import annotations
@@ -55,9 +56,11 @@ class ScanVecEnv(VectorEnv):
         active = [i for i in range(n) if not self._needs_reset[i]]
         for i in active:
             moved[i] = self.envs[i]._advance(actions[i])
-        # one batched render per target
+        # a rasterised view costs the same alone as in a batch: with a pool, each env renders
+        # its own there, beside the others' fusion. Ray casts batch per target, in one launch.
+        own = self._pool is not None and all(self.envs[i].cfg.renderer == "raster" for i in active)
         groups: dict[int, list[int]] = {}
-        for i in active:
+        for i in [] if own else active:
             groups.setdefault(id(self.envs[i].target), []).append(i)
         frames: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         for idx in groups.values():
@@ -70,7 +73,7 @@ class ScanVecEnv(VectorEnv):
 
         # autoresets in this thread, like the resets above; fusion and scoring in the pool
         resets = {i: self.envs[i].reset() for i in range(n) if self._needs_reset[i]}
-        finish = lambda i: self.envs[i]._finish(*frames[i], moved[i])  # noqa: E731
+        finish = lambda i: self.envs[i]._finish(*(self.envs[i]._observe() if own else frames[i]), moved[i])  # noqa: E731
         done = dict(zip(active, self._pool.map(finish, active) if self._pool else map(finish, active)))
         results = [done[i] if i in done else (resets[i][0], 0.0, False, False, resets[i][1]) for i in range(n)]
         obs = np.stack([r[0] for r in results])
