@@ -160,3 +160,20 @@ def test_the_bunny_is_a_target_too():
     for a in (5, 5, 0, 0, 0, 0):
         e.step(a)
     assert 0.2 < e.coverage < 0.9
+
+
+def test_the_rasteriser_and_the_ray_caster_give_the_same_episode():
+    curves, frames = {}, {}
+    for renderer in ("raster", "embree"):
+        e = ScanEnv(house=HOUSE, config=single_house_config(levels=3, renderer=renderer))
+        obs, _ = e.reset(seed=0)
+        seen = [obs[0]]
+        for a in circular_plan("circ3", e)[:8]:
+            obs, *_ = e.step(a)
+            seen.append(obs[0])
+        curves[renderer], frames[renderer] = np.array(e.coverage_curve), np.stack(seen)
+    assert curves["raster"][-1] > 0.5
+    assert np.abs(curves["raster"] - curves["embree"]).max() < 0.002      # a fifth of a point
+    assert (frames["raster"] != frames["embree"]).mean() < 1e-3
+    with pytest.raises(ValueError, match="renderer"):
+        ScanEnv(house=HOUSE, renderer="opengl")
