@@ -217,7 +217,8 @@ class Scene:
     def render_multi(self, poses: np.ndarray, specs: list[tuple[Camera, tuple[str, ...], int]],
                      nthreads: int = 0, engine: str = "embree") -> list[dict[str, np.ndarray]]:
         """Several cameras (``specs`` of (camera, outputs, supersample)) at every pose, all rays
-        in one Embree launch; one output dict per spec, as :meth:`render` returns."""
+        in one Embree launch (or each view rasterised); one output dict per spec, as
+        :meth:`render` returns."""
         if engine not in ("embree", "raster"):
             raise ValueError(f"engine must be 'embree' or 'raster', got {engine!r}")
         poses = np.ascontiguousarray(np.asarray(poses, dtype=np.float64).reshape(-1, 4, 4))
