@@ -15,7 +15,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from houses3k.render import Camera, look_at
+from houses3k.render import Camera
 from scanrl.config import EnvConfig
 from scanrl.poses import Pose, continuous_step, discrete_step
 from scanrl.targets import Target, house_target
@@ -57,8 +57,6 @@ class ScanEnv(gym.Env):
         self._targets: OrderedDict[str, Target] = OrderedDict() if target_cache is None else target_cache
         self.render_mode = render_mode
         self.render_threads = 0   # threads of the ray cast, 0 = all cores (a process shard uses 1)
-        self._matrix_of: Pose | None = None
-        self._matrix = np.eye(4)
         s = cfg.image_size
         self.observation_space = spaces.Box(0, 255, shape=(cfg.frame_stack, s, s), dtype=np.uint8)
         if cfg.action_space == "discrete":
@@ -92,11 +90,7 @@ class ScanEnv(gym.Env):
 
     def camera_pose(self, pose: Pose | None = None) -> np.ndarray:
         """(4, 4) camera-to-world matrix of ``pose`` (default: the current pose)."""
-        pose = pose or self.pose
-        if self._matrix_of is not pose:   # a step renders and fuses from the same pose
-            self._matrix = look_at(pose.position(), (0.0, 0.0, 0.0))
-            self._matrix_of = pose
-        return self._matrix.copy()
+        return (pose or self.pose).camera_to_world()
 
     def _observe(self) -> tuple[np.ndarray, np.ndarray]:
         """Render the current view: (grayscale image, depth of the target only)."""

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from houses3k.render import orbit_position
+from houses3k.render import look_at, orbit_position
 
 DISCRETE_ACTIONS = ("+azimuth", "-azimuth", "+elevation", "-elevation", "+distance", "-distance")
 
@@ -25,13 +25,22 @@ class Pose:
     distance: float
 
     def position(self) -> np.ndarray:
-        """(3,) camera position (scene units); computed once per pose, as a step asks for it
-        several times."""
-        p = self.__dict__.get("_position")
-        if p is None:
-            p = orbit_position(self.azimuth_deg, self.elevation_deg, self.distance)
-            object.__setattr__(self, "_position", p)   # a cache, not a field: eq and hash ignore it
-        return p.copy()
+        """(3,) camera position (scene units)."""
+        return self._cached("_position", lambda: orbit_position(self.azimuth_deg, self.elevation_deg,
+                                                                 self.distance))
+
+    def camera_to_world(self) -> np.ndarray:
+        """(4, 4) camera-to-world matrix, looking at the origin."""
+        return self._cached("_matrix", lambda: look_at(self.position(), (0.0, 0.0, 0.0)))
+
+    def _cached(self, name: str, make) -> np.ndarray:
+        # computed once per pose, as a step asks for both several times (render, fuse, info);
+        # a cache, not a field: eq and hash ignore it. Callers get copies to change freely.
+        value = self.__dict__.get(name)
+        if value is None:
+            value = make()
+            object.__setattr__(self, name, value)
+        return value.copy()
 
     def as_array(self) -> np.ndarray:
         return np.array([self.azimuth_deg, self.elevation_deg, self.distance], dtype=np.float64)
