@@ -181,10 +181,7 @@ class Scene:
             _scatter_hits(keep, res["t_hit"].numpy(), res["geometry_ids"].numpy(),
                           res["primitive_ids"].numpy(), res["primitive_uvs"].numpy(), hit["t_hit"],
                           hit["geometry_ids"], hit["primitive_ids"], hit["primitive_uvs"])
-        if self._ground_id is not None:
-            _ground_hits(rays, hit["t_hit"], hit["geometry_ids"], np.float32(self.ground_size),
-                         np.uint32(self._ground_id))
-        return hit
+        return self._add_ground(rays, hit)
 
     def _candidates(self, poses: np.ndarray, rays: np.ndarray, camera: Camera, supersample: int,
                     offset: int) -> np.ndarray:
@@ -259,8 +256,12 @@ class Scene:
                 return None
         hit = {"t_hit": t.reshape(-1), "primitive_ids": prim.reshape(-1), "primitive_uvs": bary.reshape(-1, 2),
                "geometry_ids": np.where(prim.reshape(-1) == _MISS, _MISS, np.uint32(self._house_id)).astype(np.uint32)}
+        return self._add_ground(rays.reshape(-1, 6), hit)
+
+    def _add_ground(self, rays: np.ndarray, hit: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """Set the ground's hits among the (N, 6) ``rays`` that missed the house, in place."""
         if self._ground_id is not None:
-            _ground_hits(rays.reshape(-1, 6), hit["t_hit"], hit["geometry_ids"], np.float32(self.ground_size),
+            _ground_hits(rays, hit["t_hit"], hit["geometry_ids"], np.float32(self.ground_size),
                          np.uint32(self._ground_id))
         return hit
 
