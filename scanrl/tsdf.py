@@ -314,14 +314,19 @@ def _undo(nt, touched, old_t, old_w, pool, brick_slot, slot_pool, offsets, owner
                 _recount(row, 1 if was else -1, offsets, owners, counts, covered)
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _brick_voxel(coords, b, v):
+    """Grid indices (ix, iy, iz) of voxel ``v`` of pool brick ``b``."""
+    return (coords[b, 0] * BRICK + v // (BRICK * BRICK), coords[b, 1] * BRICK + (v // BRICK) % BRICK,
+            coords[b, 2] * BRICK + v % BRICK)
+
+
 @njit(cache=True, nogil=True)
 def _scatter_bricks(pool, coords, nalloc, column, n, out):
     """Copy ``column`` of the first ``nalloc`` bricks into the dense (n^3,) ``out``."""
     for b in range(nalloc):
         for v in range(_BRICK_VOXELS):
-            ix = coords[b, 0] * BRICK + v // (BRICK * BRICK)
-            iy = coords[b, 1] * BRICK + (v // BRICK) % BRICK
-            iz = coords[b, 2] * BRICK + v % BRICK
+            ix, iy, iz = _brick_voxel(coords, b, v)
             if ix < n and iy < n and iz < n:
                 out[(ix * n + iy) * n + iz] = pool[b * _BRICK_VOXELS + v, column]
 
@@ -332,9 +337,7 @@ def _surface_bricks(pool, coords, nalloc, n, band, out):
         for v in range(_BRICK_VOXELS):
             f = b * _BRICK_VOXELS + v
             if pool[f, 1] > 0.0 and abs(pool[f, 0]) < band:
-                ix = coords[b, 0] * BRICK + v // (BRICK * BRICK)
-                iy = coords[b, 1] * BRICK + (v // BRICK) % BRICK
-                iz = coords[b, 2] * BRICK + v % BRICK
+                ix, iy, iz = _brick_voxel(coords, b, v)
                 out[(ix * n + iy) * n + iz] = True
 
 

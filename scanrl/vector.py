@@ -3,8 +3,9 @@
 Envs that scan the same target in a step are rendered in one batched call (for ray casting,
 one Embree launch for all their poses); fusion and scoring then run per env in a thread pool
 (the numba kernels and open3d release the GIL). Rasterising envs (the default) gain nothing
-from a batch, so with a pool each renders its own view there too. Autoreset follows gymnasium's default (next step): the step after
-an episode ends resets that env and ignores its action.
+from a batch, so with a pool each renders its own view there too. Autoreset follows
+gymnasium's default (next step): the step after an episode ends resets that env and ignores
+its action.
 """
 from __future__ import annotations
 
@@ -60,8 +61,9 @@ class ScanVecEnv(VectorEnv):
         # its own there, beside the others' fusion. Ray casts batch per target, in one launch.
         own = self._pool is not None and all(self.envs[i].cfg.renderer == "raster" for i in active)
         groups: dict[int, list[int]] = {}
-        for i in [] if own else active:
-            groups.setdefault(id(self.envs[i].target), []).append(i)
+        if not own:
+            for i in active:
+                groups.setdefault(id(self.envs[i].target), []).append(i)
         frames: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         for idx in groups.values():
             e0 = self.envs[idx[0]]
