@@ -137,31 +137,55 @@ def _canonical_mesh(solid: m3d.Manifold, materials: dict[int, str], key: str):
     tris = np.take_along_axis(tris, idx, axis=1)
     order = np.lexsort((tris[:, 2], tris[:, 1], tris[:, 0], tri_mat))
     tris, tri_mat, tri_part_raw = tris[order], tri_mat[order], tri_part_raw[order]
-    _, first = np.unique(tri_part_raw, return_index=True)
-    part_rank = np.empty(len(first), dtype=np.int64)
-    part_rank[np.argsort(first, kind="stable")] = np.arange(len(first))
-    tri_part = part_rank[np.searchsorted(np.unique(tri_part_raw), tri_part_raw)]
-    return uniq, tris, tri_mat, tri_part, offset
+    return uniq, tris, tri_mat, _rank_by_first_use(tri_part_raw), offset
 
 
-#: Components below this volume (m^3) are boolean residue, not parts of the house.
-RESIDUE_M3 = 1e-6
+def _rank_by_first_use(ids: np.ndarray) -> np.ndarray:
+    """Renumber ``ids`` 0, 1, 2, ... in the order they first occur."""
+    uniq, first = np.unique(ids, return_index=True)
+    rank = np.empty(len(first), dtype=np.int64)
+    rank[np.argsort(first, kind="stable")] = np.arange(len(first))
+    return rank[np.searchsorted(uniq, ids)]
 
 
-def _single_body(solid: m3d.Manifold, key: str) -> m3d.Manifold:
-    """The house's one solid body.
+class DetachedPartError(NotWatertightError):
+    """The welded mesh has a second outward shell: a part that does not touch the house."""
 
-    Booleans between nearly coincident hull faces can leave zero-volume sheets and thin
-    sealed cavities (negative-volume shells) inside the walls; neither is visible surface, so
-    they are dropped. Any second body with real volume is a floating part: an error.
+
+def _one_shell(verts: np.ndarray, faces: np.ndarray, mats: np.ndarray, parts: np.ndarray, key: str):
+    """The house as exactly one closed shell of the welded mesh.
+
+    A shell facing inwards (negative volume) is a sealed pocket: air that no camera reaches,
+    such as the gap under one roof's eave where it dips into a wing's roof. Its triangles are
+    dropped, which fills it. Any second shell facing outwards is a detached part: an error.
+    Shells are found on the welded mesh, by shared edges, never by manifold3d's component
+    count, which joins shells that meet at a vertex.
     """
-    parts = solid.decompose()
-    if len(parts) == 1:
-        return solid
-    bodies = [p for p in parts if p.volume() > RESIDUE_M3]
-    if len(bodies) != 1:
-        raise NotWatertightError(f"{key}: the house is {len(bodies)} separate bodies, expected one")
-    return bodies[0]
+    labels = shell_labels(faces)
+    vols = shell_volumes(verts, faces, labels)
+    if len(vols) == 1:
+        return verts, faces, mats, parts
+    main = int(np.argmax(vols))
+    detached = [i for i, v in enumerate(vols) if i != main and v >= 0]
+    if detached:
+        i = detached[0]
+        box = verts[np.unique(faces[labels == i])]
+        lo, hi = box.min(0), box.max(0)
+        raise DetachedPartError(
+            f"{key}: the house is {1 + len(detached)} separate bodies, expected one; a detached part of "
+            f"{vols[i]:.3g} m^3 spans {np.round(hi - lo, 4).tolist()} m at z = {lo[2]:.3f} m")
+    keep = labels == main
+    faces, mats, parts = faces[keep], mats[keep], parts[keep]
+    used = np.unique(faces)
+    remap = np.full(len(verts), -1, dtype=np.int64)
+    remap[used] = np.arange(len(used))
+    return verts[used], remap[faces], mats, _rank_by_first_use(parts)
+
+
+def _euler_genus(verts: np.ndarray, faces: np.ndarray) -> int:
+    """Genus of one closed oriented shell from its Euler characteristic V - E + F = 2 - 2g."""
+    edges = np.unique(np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1), axis=0)
+    return (2 - (len(verts) - len(edges) + len(faces))) // 2
 
 
 def closed_manifold_problem(faces: np.ndarray) -> str | None:
@@ -177,6 +201,38 @@ def closed_manifold_problem(faces: np.ndarray) -> str | None:
     if (dcounts != 1).any():
         return f"{int((dcounts != 1).sum())} edges used twice in the same direction (inconsistent winding)"
     return None
+
+
+def shell_labels(faces: np.ndarray) -> np.ndarray:
+    """(F,) int64: the closed shell each triangle belongs to, triangles being joined when they
+    share an edge (vertex indices already merged by position).
+
+    This is trimesh's ``body_count`` rule. manifold3d's own component count is not used for the
+    check: it can join shells that touch only at a vertex, so it counted one body where the
+    welded mesh had several (an inside cavity, a detached sliver).
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    n = len(faces)
+    if n == 0:
+        return np.zeros(0, dtype=np.int64)
+    edges = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1)
+    tri = np.tile(np.arange(n), 3)
+    order = np.lexsort((edges[:, 1], edges[:, 0]))
+    edges, tri = edges[order], tri[order]
+    same = (edges[1:] == edges[:-1]).all(axis=1)
+    a, b = tri[:-1][same], tri[1:][same]
+    graph = coo_matrix((np.ones(len(a), dtype=np.int8), (a, b)), shape=(n, n))
+    return connected_components(graph, directed=False)[1].astype(np.int64)
+
+
+def shell_volumes(vertices: np.ndarray, faces: np.ndarray, labels: np.ndarray) -> np.ndarray:
+    """Signed volume (m^3) of each shell of :func:`shell_labels`: negative for a cavity (a
+    shell facing inwards)."""
+    tri = vertices[faces]
+    six_v = np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2]))
+    return np.bincount(labels, weights=six_v) / 6.0
 
 
 #: Tolerances (m) tried, in order, to repair pinches: parts that touch along an exact edge are
@@ -195,20 +251,23 @@ def build_geometry(batch: int, number: int, seed: int = 0, vocab: Vocabulary | N
         raise NotWatertightError(f"{key}: manifold3d status {status.name}, expected NoError")
     if solid.is_empty():
         raise NotWatertightError(f"{key}: the assembled solid is empty")
-    solid = _single_body(solid, key)
     verts, faces, mats, parts, offset = _canonical_mesh(solid, materials, key)
     problem = closed_manifold_problem(faces)
     for tol in PINCH_REPAIR_M:
         if problem is None:
             break
-        solid = _single_body(solid.simplify(tol), key)
+        solid = solid.simplify(tol)
         verts, faces, mats, parts, offset = _canonical_mesh(solid, materials, key)
         problem = closed_manifold_problem(faces)
     if problem is not None:
         raise NotWatertightError(f"{key}: merged by position, the mesh has {problem}")
+    verts, faces, mats, parts = _one_shell(verts, faces, mats, parts, key)
+    tri = verts[faces]
+    cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    volume = float(np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2])).sum() / 6.0)
     return Geometry(key=key, design=design, vertices=verts, faces=faces, face_material=mats,
-                    face_part=parts, genus=int(solid.genus()), volume_m3=float(solid.volume()),
-                    area_m2=float(solid.surface_area()), offset=offset)
+                    face_part=parts, genus=_euler_genus(verts, faces), volume_m3=volume,
+                    area_m2=float(0.5 * np.linalg.norm(cross, axis=1).sum()), offset=offset)
 
 
 @dataclass

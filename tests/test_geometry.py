@@ -112,3 +112,71 @@ def test_pinches_are_detected_and_repaired(vocab):
     g = build_geometry(10, 21, 0, vocab)
     assert closed_manifold_problem(g.faces) is None
     assert trimesh.Trimesh(g.vertices, g.faces, process=False).is_watertight
+
+
+def _with_extra_part(monkeypatch, make_part):
+    """build_geometry on BAT1_HOUSE3 with one more part unioned into the assembled solid."""
+    import houses3k.house as house_mod
+
+    real = house_mod.assemble
+
+    def assemble(design):
+        solid, materials = real(design)
+        extra, material = make_part(solid)
+        tagged = extra.as_original()
+        materials[tagged.original_id()] = material
+        return solid + tagged, materials
+
+    monkeypatch.setattr(house_mod, "assemble", assemble)
+
+
+def test_a_house_with_a_detached_sliver_is_refused(vocab, monkeypatch):
+    import manifold3d as m3d
+
+    from houses3k.house import DetachedPartError
+
+    def sliver(solid):   # 9 mm cube floating 5 cm above the roof
+        lo, hi = np.asarray(solid.bounding_box()).reshape(2, 3)
+        return m3d.Manifold.cube([0.009, 0.009, 0.009]).translate([0.0, 0.0, hi[2] + 0.05]), "trim"
+
+    _with_extra_part(monkeypatch, sliver)
+    with pytest.raises(DetachedPartError, match=r"BAT1_HOUSE3: the house is 2 separate bodies, expected one; "
+                                                r"a detached part of 7.29e-07 m\^3 spans \[0.009, 0.009, 0.009\] m"):
+        build_geometry(1, 3, 0, vocab)
+
+
+def test_a_sealed_pocket_is_filled_and_the_house_stays_one_shell(vocab, monkeypatch):
+    import manifold3d as m3d
+
+    from houses3k.house import shell_labels
+
+    plain = build_geometry(1, 3, 0, vocab)
+
+    def hollow_block(solid):   # a 1 m block beside the house with a sealed 0.5 m air pocket inside
+        lo, hi = np.asarray(solid.bounding_box()).reshape(2, 3)
+        block = m3d.Manifold.cube([1.0, 1.0, 1.0]).translate([hi[0] - 0.5, 0.0, 0.0])
+        pocket = m3d.Manifold.cube([0.5, 0.5, 0.5]).translate([hi[0] - 0.25, 0.25, 0.25])
+        return block - pocket, "plinth"
+
+    _with_extra_part(monkeypatch, hollow_block)
+    g = build_geometry(1, 3, 0, vocab)
+    assert len(np.unique(shell_labels(g.faces))) == 1
+    mesh = trimesh.Trimesh(g.vertices, g.faces, process=False)
+    assert mesh.is_watertight and mesh.is_volume and mesh.body_count == 1
+    assert np.isclose(g.volume_m3, mesh.volume, rtol=1e-9)
+    # the block adds at most its solid 1 m^3: the pocket is filled, not subtracted again
+    assert plain.volume_m3 < g.volume_m3 <= plain.volume_m3 + 1.0 + 1e-9
+    assert g.volume_m3 > plain.volume_m3 + 0.5   # beyond the half that is outside the house
+    assert set(np.unique(g.face_part)) == set(range(g.face_part.max() + 1))   # parts numbered without gaps
+
+
+def test_shells_are_counted_by_shared_edges_not_shared_vertices():
+    from houses3k.house import shell_labels, shell_volumes
+
+    # two tetrahedra that meet at one vertex: one manifold3d component, two shells
+    v = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], [-1, 0, 0], [0, -1, 0], [0, 0, -1]], dtype=float)
+    f = np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3], [0, 4, 5], [0, 6, 4], [0, 5, 6], [4, 6, 5]])
+    labels = shell_labels(f)
+    assert len(np.unique(labels)) == 2 and labels[0] != labels[4]
+    vols = shell_volumes(v, f, labels)
+    assert np.allclose(sorted(np.abs(vols)), [1 / 6, 1 / 6])
