@@ -5,7 +5,10 @@ overhang. The roof shell is ``S`` minus ``S`` moved down by the shell's vertical
 overhang has a real soffit underneath (the space under the eaves that a camera can look into);
 the part of the moved-down solid inside the wall footprint fills the space between the wall top
 and the shell (the gable triangles, the attic). The eave height is chosen so that the shell's
-underside meets the wall top exactly on the wall line. Metres, degrees.
+underside passes :data:`SEAT_M` below the wall top on the wall line: the wall and the trims at
+its top reach into the shell instead of touching it, a contact that boolean engines are free to
+resolve either way (manifold3d 4 left sealed slivers there that 3.5 had split off). Metres,
+degrees.
 """
 from __future__ import annotations
 
@@ -20,6 +23,12 @@ from houses3k.solids import Assembly, Manifold, box, hull, polygon, prism
 #: The gable fill reaches this far (m) up into the shell: merely touching, the two would stay
 #: separate bodies after the union.
 FILL_OVERLAP_M = 0.03
+
+#: The inner hull is grown this far (m) sideways along x and y (see :func:`_inner`).
+INNER_GROW_M = 0.01
+
+#: The shell's underside passes this far (m) below the wall top on the wall line.
+SEAT_M = 0.02
 
 
 def _t(deg: float) -> float:
@@ -56,7 +65,11 @@ def eave_z(vol: Volume) -> float:
     r = vol.roof
     if r.shape == "flat":
         return vol.top_z
-    return vol.top_z + shell_drop(vol) - r.fascia_m - r.overhang_m * _t(_eave_pitch(vol))
+    slope = _t(_eave_pitch(vol))
+    # growing the inner hull sideways raises its sloped faces by up to sqrt(2) * grow * slope
+    # (a tower's facets grow along both axes); the seat is measured below that
+    grow_rise = math.sqrt(2.0) * INNER_GROW_M * slope
+    return vol.top_z + shell_drop(vol) - r.fascia_m - r.overhang_m * slope - SEAT_M - grow_rise
 
 
 def _break(vol: Volume) -> tuple[float, float]:
@@ -152,12 +165,12 @@ def _outer_points(vol: Volume) -> np.ndarray:
 
 
 def _inner(points: np.ndarray, drop: float) -> Manifold:
-    """The outer hull moved down by ``drop`` and grown 1 cm sideways: shared vertical planes
+    """The outer hull moved down by ``drop`` and grown :data:`INNER_GROW_M` sideways: shared vertical planes
     between the two would leave zero-thickness sheets in their difference."""
     pts = points.copy()
     centre = (pts[:, :2].min(0) + pts[:, :2].max(0)) / 2
     off = pts[:, :2] - centre
-    pts[:, :2] += 0.01 * np.sign(np.where(np.abs(off) > 1e-9, off, 0.0))
+    pts[:, :2] += INNER_GROW_M * np.sign(np.where(np.abs(off) > 1e-9, off, 0.0))
     pts[:, 2] -= drop
     return hull(pts)
 

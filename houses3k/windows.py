@@ -7,10 +7,17 @@ from houses3k.design import Opening
 from houses3k.solids import Assembly, Face
 
 
+#: The frame reaches this far (m) into the wall around the recess. Its sides laid exactly on the
+#: recess's sides would be a face-to-face contact, which boolean engines may leave as a zero-width
+#: gap (manifold3d 3.5 did on the 45-degree facets of towers, 4.0 did not).
+CONTACT_M = 0.01
+
+
 def _glazing(asm: Assembly, f: Face, u0: float, u1: float, z0: float, z1: float, recess: float,
              frame: float, mullions: int, transoms: int) -> None:
     """Frame, pane and bars filling the recessed opening [u0, u1] x [z0, z1]."""
-    ring = (f.box(u0, u1, -recess - 0.03, -0.02, z0, z1)
+    c = CONTACT_M
+    ring = (f.box(u0 - c, u1 + c, -recess - 0.03, -0.02, z0 - c, z1 + c)
             - f.box(u0 + frame, u1 - frame, -recess - 0.1, 0.1, z0 + frame, z1 - frame))
     asm.insert(ring, "frame")
     asm.insert(f.box(u0 + frame - 0.01, u1 - frame + 0.01, -recess - 0.03, -recess + 0.02,
