@@ -1,13 +1,16 @@
 # Fresh-machine entry points: `make demo` (install + main job on a small default) and
 # `make test` (install + the whole test suite, as CI runs it).
+SHELL := /bin/bash
 PY ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
+# the newest versions pyproject.toml's ranges allow, apart from the lock (make test-latest)
+LATEST ?= .venv-latest
 
-.PHONY: setup browser demo test perf clean
+.PHONY: setup sysdeps browser demo test test-latest lock perf clean
 
 # open3d needs the system library libusb-1.0 to import: install it where it is missing.
-$(VENV)/.installed: pyproject.toml constraints.txt
+sysdeps:
 	@if ! ldconfig -p 2>/dev/null | grep -q 'libusb-1.0.so.0'; then \
 	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
 	    echo "installing libusb-1.0-0 (needed by open3d)"; \
@@ -16,6 +19,9 @@ $(VENV)/.installed: pyproject.toml constraints.txt
 	    echo "open3d needs libusb-1.0: install it (Debian/Ubuntu: sudo apt-get install libusb-1.0-0)"; exit 1; \
 	  fi; \
 	fi
+
+$(VENV)/.installed: pyproject.toml constraints.txt
+	@$(MAKE) --no-print-directory sysdeps
 	$(PY) -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip
 	$(BIN)/pip install -q -c constraints.txt -e '.[test]'
@@ -41,6 +47,25 @@ browser:
 test: setup browser
 	$(BIN)/python -m pytest -q -ra
 
+# The suite against the newest releases the ranges allow, in a venv of its own, to see a break
+# coming before it reaches a fresh install; CI keeps the lock. torch stays at the CPU wheel on
+# disk (any other version is a multi-GB CUDA download). The versions it ran are in $(LATEST)/versions.txt.
+test-latest: sysdeps browser
+	rm -rf $(LATEST)
+	$(PY) -m venv $(LATEST)
+	$(LATEST)/bin/pip install -q --upgrade pip
+	$(LATEST)/bin/pip install -q --upgrade --upgrade-strategy eager 'torch==2.13.0' -e '.[test]'
+	$(LATEST)/bin/pip freeze --exclude-editable | sed 's/+cpu$$//' > $(LATEST)/versions.txt
+	@echo "versions that differ from the lock (< lock, > latest):"; \
+	  diff <(grep -v '^#' constraints.txt | sort -f) <(sort -f $(LATEST)/versions.txt) | grep '^[<>]' || echo "  none"
+	$(LATEST)/bin/python -m pytest -q -ra
+
+# After a green test-latest: take its versions as the new lock (the header is kept). Then
+# regenerate the dataset and update houses3k/release.py: a test holds the two together.
+lock:
+	@test -f $(LATEST)/versions.txt || { echo "run make test-latest first"; exit 1; }
+	{ grep '^#' constraints.txt; cat $(LATEST)/versions.txt; } > constraints.txt.new && mv constraints.txt.new constraints.txt
+
 perf: setup
 	$(BIN)/pip install -q -c constraints.txt -e '.[perf]'
 	$(BIN)/python perf/generate.py
@@ -50,4 +75,4 @@ perf: setup
 	$(BIN)/python perf/executor.py
 
 clean:
-	rm -rf out .pytest_cache
+	rm -rf out .pytest_cache $(LATEST)

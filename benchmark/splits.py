@@ -20,7 +20,7 @@ from pathlib import Path
 
 from houses3k.naming import N_BATCHES, N_HOUSES, SETS, HouseId, parse_house_id
 from houses3k.seeding import rng_for
-from houses3k.version import GENERATOR_VERSION
+from houses3k.release import RELEASED_DATASET, version_differences
 
 SPLIT_DIR = Path(__file__).parent / "splits"
 SPLIT_VERSION = "v1"
@@ -29,10 +29,9 @@ KINDS = ("random", "geometry", "gennbv")
 HELD_OUT = 5
 #: the original geometry split of batch 6
 BATCH6_GEOMETRY_TEST = (19, 30, 37, 38, 45)
-#: the generator's manifest hash of the full dataset (12 batches x 5 sets x 50, seed 0),
-#: measured by `houses3k generate --out DIR` (see the README)
-DATASET_VERSION = {"generator_version": GENERATOR_VERSION, "seed": 0,
-                   "dataset_hash": "a8ca93768ed05af9502d22994fd50996334b0e0fa8b8f48cad448b4b52de6804"}
+#: the published dataset the splits are made for: generator version, seed, manifest hash of the
+#: full dataset and the library versions that made it (houses3k.release)
+DATASET_VERSION = RELEASED_DATASET
 
 
 class SplitError(ValueError):
@@ -138,12 +137,21 @@ def check_dataset(data_dir: str | Path | None, kind: str) -> None:
         return
     manifest = Path(data_dir) / "manifest.json"
     try:
-        have = json.loads(manifest.read_text())["dataset_hash"]
+        doc = json.loads(manifest.read_text())
+        have = doc["dataset_hash"]
     except FileNotFoundError:
         raise SplitError(f"{manifest}: missing (generate the dataset with `houses3k generate --out {data_dir}`)") from None
     except (json.JSONDecodeError, KeyError) as exc:
         raise SplitError(f"{manifest}: unreadable ({exc})") from None
-    want = split_info(kind)["dataset_version"]["dataset_hash"]
+    wanted = split_info(kind)["dataset_version"]
+    want = wanted["dataset_hash"]
     if have != want:
+        differ = version_differences(wanted.get("libraries", {}), doc.get("libraries", {}))
+        if doc.get("generator_version") != wanted.get("generator_version"):
+            differ.insert(0, f"generator {wanted.get('generator_version')} (published) vs "
+                             f"{doc.get('generator_version', 'unrecorded')} (here)")
+        why = ("; versions that differ: " + ", ".join(differ)) if differ else \
+            "; the generator and library versions match, so the seed, the settings or the files differ"
         raise SplitError(f"{manifest}: dataset hash {have[:16]}... is not the {want[:16]}... the {kind} split was "
-                         "made for: scores would not be comparable (regenerate with the default seed and settings)")
+                         f"made for: scores would not be comparable{why} (regenerate with the default seed and "
+                         "settings, with the libraries installed from constraints.txt)")

@@ -17,6 +17,7 @@ from typing import Any
 from houses3k.atomic import sha256_file, write_text
 from houses3k.export.house_files import FORMATS, dumps, read_complete_meta, write_house
 from houses3k.naming import HouseId, parse_int_range, parse_set_range
+from houses3k.release import RELEASED_DATASET, installed_versions, version_differences
 from houses3k.version import GENERATOR_VERSION
 
 
@@ -53,8 +54,10 @@ class GenerateConfig:
 def _expect(cfg: GenerateConfig, fmts: tuple[str, ...]) -> dict[str, Any]:
     # generate() adds each house's texture settings (houses3k.redesigns): a house redesigned by
     # the QC and later reset to the defaults must be redone, not trusted
+    # the library versions too: a house written under other versions has other bytes, and a
+    # resumed run must not mix the two in one dataset
     return {"generator_version": GENERATOR_VERSION, "seed": cfg.seed, "formats": list(fmts),
-            "texture": {"texels_per_m": cfg.texels_per_m}}
+            "texture": {"texels_per_m": cfg.texels_per_m}, "libraries": installed_versions()}
 
 
 def _overrides(out: Path) -> dict[str, dict[str, Any]]:
@@ -102,6 +105,13 @@ def generate(cfg: GenerateConfig) -> dict[str, Any]:
 
     vocab = load_vocabulary()   # a broken module file fails here, before any worker starts
     fmts = cfg.format_tuple()
+    differ = version_differences(RELEASED_DATASET["libraries"], installed_versions())
+    if differ:
+        print("houses3k generate: these libraries differ from the versions the published dataset "
+              f"(hash {RELEASED_DATASET['dataset_hash'][:16]}) was made with:\n  " + "\n  ".join(differ) +
+              "\nthe files and the dataset hash will differ from the published ones, and `benchmark` will refuse "
+              "the dataset; install from the lock (pip install -c constraints.txt ...) to match them",
+              file=sys.stderr)
     ids = cfg.house_ids()
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -153,6 +163,6 @@ def write_manifest(out: Path, seed: int) -> dict[str, Any]:
 
     digest = hashlib.sha256(dumps(files).encode()).hexdigest()
     manifest = {"dataset": "Houses3K", "generator_version": GENERATOR_VERSION, "seed": seed,
-                "houses": houses, "dataset_hash": digest, "files": files}
+                "houses": houses, "dataset_hash": digest, "libraries": installed_versions(), "files": files}
     write_text(out / "manifest.json", dumps(manifest))
     return manifest

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from benchmark import metrics
-from benchmark.splits import BATCH6_GEOMETRY_TEST, KINDS, load_split, make_split, split_info
+from benchmark.splits import BATCH6_GEOMETRY_TEST, DATASET_VERSION, KINDS, load_split, make_split, split_info
 from houses3k.naming import parse_house_id
 
 
@@ -50,8 +50,9 @@ def test_gennbv_split_and_versions():
     for kind in KINDS:
         info = split_info(kind)
         assert info["split_version"] == "v1"
-        assert set(info["dataset_version"]) == {"generator_version", "seed", "dataset_hash"}
+        assert set(info["dataset_version"]) == {"generator_version", "seed", "dataset_hash", "libraries"}
         assert re.fullmatch("[0-9a-f]{64}", info["dataset_version"]["dataset_hash"])
+        assert info["dataset_version"] == DATASET_VERSION   # the files name the published dataset
 
 
 def test_a_broken_split_file_is_named(tmp_path):
@@ -293,8 +294,26 @@ def test_a_dataset_of_another_version_is_refused(small_dataset, tmp_path):
     from benchmark.splits import SplitError, check_dataset
 
     root, _ = small_dataset   # 4 houses: not the full dataset the splits were made for
-    with pytest.raises(SplitError, match="is not the a8ca93768ed05af9"):
+    with pytest.raises(SplitError, match=f"is not the {DATASET_VERSION['dataset_hash'][:16]}"):
         check_dataset(root, "geometry")
     with pytest.raises(SplitError, match="manifest.json: missing"):
         check_dataset(tmp_path, "geometry")
     check_dataset(None, "geometry")
+
+
+def test_a_refused_dataset_names_the_library_versions_that_differ(small_dataset, tmp_path):
+    from benchmark.splits import SplitError, check_dataset
+
+    root, manifest = small_dataset
+    other = tmp_path / "other"
+    other.mkdir()
+    doc = dict(manifest, libraries={**manifest["libraries"], "manifold3d": "3.5.5"})
+    (other / "manifest.json").write_text(json.dumps(doc))
+    with pytest.raises(SplitError) as err:
+        check_dataset(other, "geometry")
+    assert f"manifold3d {DATASET_VERSION['libraries']['manifold3d']} (published) vs 3.5.5 (here)" in str(err.value)
+    # same versions, other files: the message says that the versions are not the cause
+    doc = dict(manifest, libraries=DATASET_VERSION["libraries"], generator_version=DATASET_VERSION["generator_version"])
+    (other / "manifest.json").write_text(json.dumps(doc))
+    with pytest.raises(SplitError, match="versions match, so the seed, the settings or the files differ"):
+        check_dataset(other, "geometry")

@@ -15,6 +15,7 @@ from houses3k.export.ply import write_ply
 from houses3k.export.usd import write_usd
 from houses3k.groundtruth import ground_truth_points
 from houses3k.house import House
+from houses3k.release import installed_versions
 from houses3k.watertight import verify_obj
 
 FORMATS = ("obj", "usd")
@@ -49,6 +50,7 @@ def write_house(house: House, out_dir: Path, formats: tuple[str, ...], gt=None) 
                              f"Houses3K {stem} ground truth, {len(pts)} points, metres"))
     meta = dict(house.meta)
     meta["formats"] = sorted(formats)
+    meta["libraries"] = installed_versions()
     meta["files"] = {p.name: {"sha256": sha256_file(p), "size": p.stat().st_size} for p in sorted(written)}
     write_text(folder / "meta.json", dumps(meta))
     return meta
@@ -56,7 +58,8 @@ def write_house(house: House, out_dir: Path, formats: tuple[str, ...], gt=None) 
 
 def read_complete_meta(folder: Path, expect: dict[str, Any], check_hashes: bool = True) -> dict | None:
     """The house's meta if the folder holds a complete house made with the ``expect`` settings
-    (generator version, seed, formats, texture settings) and every file matches; else None."""
+    (generator version, seed, formats, texture settings, library versions) and every file
+    matches; else None."""
     meta_path = folder / "meta.json"
     try:
         meta = json.loads(meta_path.read_text())
