@@ -1,0 +1,50 @@
+"""The env's episodes stay bit for bit what they were when the record was made: observations
+(sha256 of each step's bytes), rewards and coverage of two fixed episodes on BAT6_SETA_HOUSE44.
+
+The record (tests/data/episode_record.json) was written before the package's modules moved into
+subpackages, to show that the move changed no behaviour. Rewrite it only for a change meant to
+alter episodes, and say so in the commit: ``python -m tests.test_episode_record``.
+"""
+import hashlib
+import json
+from pathlib import Path
+
+import numpy as np
+
+RECORD = Path(__file__).parent / "data" / "episode_record.json"
+
+
+def record() -> dict:
+    import scanrl  # noqa: F401  (registers the gym ids)
+    from scanrl.env import ScanEnv
+
+    out = {}
+    for name, space, steps in (("discrete", "discrete", 30), ("continuous", "continuous", 10)):
+        env = ScanEnv(house="BAT6_SETA_HOUSE44", action_space=space)
+        obs, info = env.reset(seed=0)
+        rng = np.random.default_rng(7)
+        rows = [{"obs": hashlib.sha256(obs.tobytes()).hexdigest(), "coverage": info["coverage"]}]
+        for _ in range(steps):
+            action = int(rng.integers(6)) if space == "discrete" else rng.uniform(-1, 1, 3).astype(np.float32) * \
+                env.action_space.high
+            obs, reward, terminated, truncated, info = env.step(action)
+            rows.append({"obs": hashlib.sha256(obs.tobytes()).hexdigest(), "reward": float(reward),
+                         "coverage": float(info["coverage"]), "end": bool(terminated or truncated)})
+            if terminated or truncated:
+                break
+        out[name] = rows
+    return out
+
+
+def test_the_fixed_episodes_are_unchanged_bit_for_bit():
+    want = json.loads(RECORD.read_text())
+    got = json.loads(json.dumps(record()))
+    for name in want:
+        assert len(got[name]) == len(want[name]), name
+        for k, (g, w) in enumerate(zip(got[name], want[name])):
+            assert g == w, f"{name} episode, step {k}: {g} != {w}"
+
+
+if __name__ == "__main__":
+    RECORD.write_text(json.dumps(record(), indent=1) + "\n")
+    print(f"wrote {RECORD}")
