@@ -11,7 +11,7 @@ DEFAULT_DB = "results/leaderboard/leaderboard.sqlite"
 def _cmd_run(ns) -> int:
     from benchmark import runs
     from benchmark.protocol import budget
-    from houses3k.naming import parse_int_range
+    from houses3k.model.ids import parse_int_range
 
     b = budget(ns.budget, **({"episodes": ns.episodes} if ns.episodes else {}))
     if ns.protocol == "gennbv":

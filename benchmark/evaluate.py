@@ -1,6 +1,6 @@
 """Scoring a player (a baseline by name, or a policy file) on a list of houses, in parallel.
 
-Houses are split into chunks, one task each, run by :func:`houses3k.executor.run_tasks` (local
+Houses are split into chunks, one task each, run by :func:`houses3k.core.executor.run_tasks` (local
 processes over all cores by default); each chunk builds its own environment. Episode ``i`` of the
 list uses seed ``protocol.eval_seed + i`` whichever process runs it, so scores do not depend on
 the number of workers.
@@ -13,7 +13,7 @@ from pathlib import Path
 
 from benchmark.metrics import score_episode
 from benchmark.protocol import Protocol
-from houses3k.atomic import sha256_file
+from houses3k.core.atomic import sha256_file
 from scanrl.config import EnvConfig
 
 BASELINE_PLAYERS = ("circ27", "random", "infogain", "oracle", "circ1", "circ2", "circ3")
@@ -71,7 +71,7 @@ def evaluate_players(players: list[str], houses: list[str], env_cfg: EnvConfig, 
     per player, rows in the order of ``houses``."""
     from tqdm import tqdm
 
-    from houses3k.executor import run_tasks
+    from houses3k.core.executor import run_tasks
 
     for player in players:
         if player not in BASELINE_PLAYERS and not Path(player).is_file():

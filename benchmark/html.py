@@ -10,7 +10,7 @@ from pathlib import Path
 
 from benchmark.leaderboard import rows
 from benchmark.tracks import TRACKS
-from houses3k.atomic import write_text
+from houses3k.core.atomic import write_text
 
 COLUMNS = (("id", "#", "{}"), ("name", "name", "{}"), ("solved_ratio", "solved", "{:.1%}"),
            ("mean_steps", "mean steps", "{:.1f}"), ("mean_distance", "distance (units)", "{:.0f}"),

@@ -23,7 +23,7 @@ from pathlib import Path
 from benchmark.protocol import PROTOCOL_VERSION
 from benchmark.splits import DATASET_VERSION, SPLIT_VERSION
 from benchmark.tracks import TRACKS
-from houses3k.version import __version__
+from houses3k.core.version import __version__
 
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS results (

@@ -18,10 +18,10 @@ import numpy as np
 from benchmark.evaluate import evaluate_players, policy_digest, summarise
 from benchmark.protocol import PROTOCOL_VERSION, Budget, Protocol
 from benchmark.splits import check_dataset, load_split, split_info
-from houses3k.atomic import write_csv, write_text
+from houses3k.core.atomic import write_csv, write_text
+from houses3k.core.seeding import rng_for
+from houses3k.core.version import __version__
 from scanrl.plots import save_figure
-from houses3k.seeding import rng_for
-from houses3k.version import __version__
 
 
 def versions(split: str) -> dict:
@@ -163,7 +163,7 @@ def run(split: str, batches: list[int], budget: Budget, out: str | Path = "resul
     """Every batch of ``split``. Local: batch after batch, training on all cores, evaluating
     in a process pool. Ray: every batch's training is one task on the cluster, then every
     batch's evaluation runs as episode-chunk tasks."""
-    from houses3k.executor import run_tasks
+    from houses3k.core.executor import run_tasks
 
     check_dataset(data_dir, split)
     out = Path(out)

@@ -18,9 +18,9 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
-from houses3k.naming import N_BATCHES, N_HOUSES, SETS, HouseId, parse_house_id
-from houses3k.seeding import rng_for
-from houses3k.release import RELEASED_DATASET, version_differences
+from houses3k.core.release import RELEASED_DATASET, version_differences
+from houses3k.core.seeding import rng_for
+from houses3k.model.ids import N_BATCHES, N_HOUSES, SETS, HouseId, parse_house_id
 
 SPLIT_DIR = Path(__file__).parent / "splits"
 SPLIT_VERSION = "v1"
@@ -30,7 +30,7 @@ HELD_OUT = 5
 #: the original geometry split of batch 6
 BATCH6_GEOMETRY_TEST = (19, 30, 37, 38, 45)
 #: the published dataset the splits are made for: generator version, seed, manifest hash of the
-#: full dataset and the library versions that made it (houses3k.release)
+#: full dataset and the library versions that made it (houses3k.core.release)
 DATASET_VERSION = RELEASED_DATASET
 
 
@@ -88,7 +88,7 @@ def split_path(kind: str) -> Path:
 
 def write_split_files(out_dir: Path = SPLIT_DIR, dataset_version: dict | None = None) -> list[Path]:
     """(Re)write the shipped split files; used once per split version."""
-    from houses3k.atomic import write_text
+    from houses3k.core.atomic import write_text
 
     paths = []
     for kind in KINDS:

@@ -36,7 +36,7 @@ def validate(path: str | Path, max_bytes: int = MAX_BYTES) -> Submission:
     import onnx
     from google.protobuf.message import DecodeError
 
-    from houses3k.atomic import sha256_file
+    from houses3k.core.atomic import sha256_file
     from scanrl.agents.policy_file import OnnxPolicy, PolicyFileError
 
     p = Path(path)

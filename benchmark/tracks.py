@@ -10,14 +10,15 @@
 from __future__ import annotations
 
 import os
-import tomllib
 from dataclasses import dataclass, replace
 from pathlib import Path
 
+import tomllib
+
 from benchmark.protocol import Protocol
 from benchmark.splits import load_split
-from houses3k.naming import N_BATCHES, SETS, HouseId
-from houses3k.seeding import rng_for
+from houses3k.core.seeding import rng_for
+from houses3k.model.ids import N_BATCHES, SETS, HouseId
 from scanrl.config import EnvConfig
 
 TRACKS = ("geometry", "random", "gennbv", "hidden")

@@ -14,7 +14,7 @@ def main(argv=None) -> int:
     from benchmark.evaluate import evaluate_player, summarise
     from benchmark.metrics import padded_curve
     from benchmark.tracks import track_episodes
-    from houses3k.atomic import write_text
+    from houses3k.core.atomic import write_text
 
     p = argparse.ArgumentParser(prog="benchmark.worker")
     p.add_argument("--player", required=True)

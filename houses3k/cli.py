@@ -6,11 +6,11 @@ import argparse
 import sys
 from pathlib import Path
 
-from houses3k.cliargs import add_dataclass_args, dataclass_from_args
+from houses3k.core.cliargs import add_dataclass_args, dataclass_from_args
 
 
 def _cmd_generate(ns: argparse.Namespace) -> int:
-    from houses3k.generate import GenerateConfig, generate
+    from houses3k.dataset import GenerateConfig, generate
 
     cfg = dataclass_from_args(GenerateConfig, ns)
     cfg.format_tuple()
@@ -28,7 +28,7 @@ def _cmd_generate(ns: argparse.Namespace) -> int:
 def _cmd_show(ns: argparse.Namespace) -> int:
     from houses3k.gallery import render_house, save_png
     from houses3k.house import build_house
-    from houses3k.naming import parse_house_id
+    from houses3k.model.ids import parse_house_id
 
     hid = parse_house_id(ns.house_id)
     house = build_house(hid, seed=ns.seed)
@@ -41,7 +41,7 @@ def _cmd_show(ns: argparse.Namespace) -> int:
 
 def _cmd_gallery(ns: argparse.Namespace) -> int:
     from houses3k.gallery import contact_sheet, save_png
-    from houses3k.naming import parse_int_range, parse_set_range
+    from houses3k.model.ids import parse_int_range, parse_set_range
 
     batches = parse_int_range(ns.batches, 1, 12, "batches")
     sets = parse_set_range(ns.sets)
@@ -52,8 +52,9 @@ def _cmd_gallery(ns: argparse.Namespace) -> int:
 
 
 def _cmd_qc(ns: argparse.Namespace) -> int:
-    from houses3k.naming import parse_int_range, parse_set_range
-    from houses3k.qc import QCConfig, run_qc
+    from houses3k.model.ids import parse_int_range, parse_set_range
+    from houses3k.qc.campaign import run_qc
+    from houses3k.qc.config import QCConfig
 
     if not Path(ns.out).is_dir():
         raise FileNotFoundError(f"dataset path {ns.out} does not exist (run `houses3k generate --out {ns.out}` first)")
@@ -67,7 +68,7 @@ def _cmd_qc(ns: argparse.Namespace) -> int:
 
 
 def _cmd_modules(ns: argparse.Namespace) -> int:
-    from houses3k.vocabulary import load_vocabulary
+    from houses3k.model.vocabulary import load_vocabulary
 
     v = load_vocabulary(ns.dir)
     print(f"{v.root}: {len(v.structures)} structures, {len(v.roofs)} roofs, {len(v.windows)} windows, "
@@ -76,7 +77,7 @@ def _cmd_modules(ns: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from houses3k.generate import GenerateConfig
+    from houses3k.dataset import GenerateConfig
 
     p = argparse.ArgumentParser(prog="houses3k", description="Procedural Houses3K dataset.")
     sub = p.add_subparsers(dest="command", required=True)
@@ -102,7 +103,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--seed", type=int, default=0)
     c.set_defaults(func=_cmd_gallery)
 
-    from houses3k.qc import QCConfig
+    from houses3k.qc.config import QCConfig
 
     q = sub.add_parser("qc", help="texture QC: 108 circular views of 2 houses a set through pycolmap SfM")
     q.add_argument("--out", type=Path, required=True, help="the dataset directory (written by generate)")

@@ -7,9 +7,12 @@ from pathlib import Path
 import numpy as np
 from PIL import Image, ImageDraw
 
-from houses3k.atomic import atomic_path
-from houses3k.naming import HouseId
-from houses3k.render import Camera, Scene, framing_distance, orbit_pose
+from houses3k.core.atomic import atomic_path
+from houses3k.house import build_geometry, build_house
+from houses3k.model.ids import HouseId
+from houses3k.model.vocabulary import load_vocabulary
+from houses3k.render.camera import Camera, framing_distance, orbit_pose
+from houses3k.render.scene import Scene
 
 
 def render_house(house, width: int = 640, height: int = 480, azimuth_deg: float = 30.0,
@@ -36,8 +39,6 @@ def contact_sheet(batches: list[int], sets: list[str], number_for_batch, seed: i
     """Rows = batches, columns = sets; ``number_for_batch(b)`` picks the geometry shown."""
     from tqdm import tqdm
 
-    from houses3k.house import build_geometry, build_house
-    from houses3k.vocabulary import load_vocabulary
 
     vocab = load_vocabulary()
     tw, th = tile

@@ -5,76 +5,39 @@
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from functools import cached_property
+from dataclasses import replace
 from typing import Any
 
 import manifold3d as m3d
 import numpy as np
 
-from houses3k.balconies import add_balcony
-from houses3k.chimneys import add_chimney
-from houses3k.design import HouseDesign, sample_design
-from houses3k.doors import add_door
-from houses3k.dormers import add_dormer
-from houses3k.naming import HouseId, parse_house_id
-from houses3k.porches import add_porch
-from houses3k.roofs import add_roof
-from houses3k.solids import Assembly
-from houses3k.vocabulary import Vocabulary, load_vocabulary
-from houses3k.walls import add_walls
-from houses3k.windows import add_window
-
-#: Materials in a fixed order: a triangle's material index points into this tuple.
-MATERIALS = ("wall", "wall_alt", "roof", "trim", "frame", "sill", "shutter", "glass", "door",
-             "garage_door", "plinth", "chimney", "floor", "column", "railing")
+from houses3k.design.sampler import sample_design
+from houses3k.mesh.assembly import Assembly
+from houses3k.mesh.watertight import (
+    NotWatertightError,
+    closed_manifold_problem,
+    euler_genus,
+    one_shell,
+    rank_by_first_use,
+)
+from houses3k.model.design import HouseDesign
+from houses3k.model.house import Geometry, House
+from houses3k.model.ids import HouseId, parse_house_id
+from houses3k.model.materials import MATERIALS
+from houses3k.model.vocabulary import Vocabulary, load_vocabulary
+from houses3k.parts.balconies import add_balcony
+from houses3k.parts.chimneys import add_chimney
+from houses3k.parts.doors import add_door
+from houses3k.parts.dormers import add_dormer
+from houses3k.parts.porches import add_porch
+from houses3k.parts.roofs import add_roof
+from houses3k.parts.walls import add_walls
+from houses3k.parts.windows import add_window
+from houses3k.texture.paint import DEFAULT_TEXELS_PER_M, texture_house
+from houses3k.texture.redesigns import texture_params
 
 #: Vertex positions are rounded to this grid (m) so files and memory agree exactly.
 QUANTUM_M = 1e-6
-
-
-class NotWatertightError(RuntimeError):
-    """A house failed a watertightness check (the message names the house and the check)."""
-
-
-@dataclass
-class Geometry:
-    """The welded, canonical mesh of one geometry.
-
-    ``vertices`` (V, 3) float64 metres, z up, ground at z = 0, footprint centred on the origin;
-    ``faces`` (F, 3) int64 counter-clockwise seen from outside; ``face_material`` (F,) index into
-    :data:`MATERIALS`; ``face_part`` (F,) the part each triangle comes from, numbered in
-    canonical order (parts are manifold3d original ids, renumbered).
-    """
-
-    key: str
-    design: HouseDesign
-    vertices: np.ndarray
-    faces: np.ndarray
-    face_material: np.ndarray
-    face_part: np.ndarray
-    genus: int
-    volume_m3: float
-    area_m2: float
-    offset: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    """(3,) m subtracted from design coordinates to recentre the footprint on the origin."""
-
-    @cached_property
-    def face_normals(self) -> np.ndarray:
-        """(F, 3) unit normals."""
-        tri = self.vertices[self.faces]
-        n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-        return n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
-
-    @cached_property
-    def face_areas(self) -> np.ndarray:
-        tri = self.vertices[self.faces]
-        return 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
-
-    @property
-    def bounds(self) -> np.ndarray:
-        """(2, 3) min and max corner in metres."""
-        return np.stack([self.vertices.min(0), self.vertices.max(0)])
 
 
 def assemble(design: HouseDesign) -> tuple[m3d.Manifold, dict[int, str]]:
@@ -137,102 +100,7 @@ def _canonical_mesh(solid: m3d.Manifold, materials: dict[int, str], key: str):
     tris = np.take_along_axis(tris, idx, axis=1)
     order = np.lexsort((tris[:, 2], tris[:, 1], tris[:, 0], tri_mat))
     tris, tri_mat, tri_part_raw = tris[order], tri_mat[order], tri_part_raw[order]
-    return uniq, tris, tri_mat, _rank_by_first_use(tri_part_raw), offset
-
-
-def _rank_by_first_use(ids: np.ndarray) -> np.ndarray:
-    """Renumber ``ids`` 0, 1, 2, ... in the order they first occur."""
-    uniq, first = np.unique(ids, return_index=True)
-    rank = np.empty(len(first), dtype=np.int64)
-    rank[np.argsort(first, kind="stable")] = np.arange(len(first))
-    return rank[np.searchsorted(uniq, ids)]
-
-
-class DetachedPartError(NotWatertightError):
-    """The welded mesh has a second outward shell: a part that does not touch the house."""
-
-
-def _one_shell(verts: np.ndarray, faces: np.ndarray, mats: np.ndarray, parts: np.ndarray, key: str):
-    """The house as exactly one closed shell of the welded mesh.
-
-    A shell facing inwards (negative volume) is a sealed pocket: air that no camera reaches,
-    such as the gap under one roof's eave where it dips into a wing's roof. Its triangles are
-    dropped, which fills it. Any second shell facing outwards is a detached part: an error.
-    Shells are found on the welded mesh, by shared edges, never by manifold3d's component
-    count, which joins shells that meet at a vertex.
-    """
-    labels = shell_labels(faces)
-    vols = shell_volumes(verts, faces, labels)
-    if len(vols) == 1:
-        return verts, faces, mats, parts
-    main = int(np.argmax(vols))
-    detached = [i for i, v in enumerate(vols) if i != main and v >= 0]
-    if detached:
-        i = detached[0]
-        box = verts[np.unique(faces[labels == i])]
-        lo, hi = box.min(0), box.max(0)
-        raise DetachedPartError(
-            f"{key}: the house is {1 + len(detached)} separate bodies, expected one; a detached part of "
-            f"{vols[i]:.3g} m^3 spans {np.round(hi - lo, 4).tolist()} m at z = {lo[2]:.3f} m")
-    keep = labels == main
-    faces, mats, parts = faces[keep], mats[keep], parts[keep]
-    used = np.unique(faces)
-    remap = np.full(len(verts), -1, dtype=np.int64)
-    remap[used] = np.arange(len(used))
-    return verts[used], remap[faces], mats, _rank_by_first_use(parts)
-
-
-def _euler_genus(verts: np.ndarray, faces: np.ndarray) -> int:
-    """Genus of one closed oriented shell from its Euler characteristic V - E + F = 2 - 2g."""
-    edges = np.unique(np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1), axis=0)
-    return (2 - (len(verts) - len(edges) + len(faces))) // 2
-
-
-def closed_manifold_problem(faces: np.ndarray) -> str | None:
-    """None if every edge of ``faces`` is shared by exactly two triangles with opposite
-    directions (a closed, oriented 2-manifold once vertices are merged by position), else what
-    is wrong."""
-    directed = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
-    und = np.sort(directed, axis=1)
-    _, counts = np.unique(und, axis=0, return_counts=True)
-    if (counts != 2).any():
-        return f"{int((counts != 2).sum())} edges not shared by exactly two triangles"
-    _, dcounts = np.unique(directed, axis=0, return_counts=True)
-    if (dcounts != 1).any():
-        return f"{int((dcounts != 1).sum())} edges used twice in the same direction (inconsistent winding)"
-    return None
-
-
-def shell_labels(faces: np.ndarray) -> np.ndarray:
-    """(F,) int64: the closed shell each triangle belongs to, triangles being joined when they
-    share an edge (vertex indices already merged by position).
-
-    This is trimesh's ``body_count`` rule. manifold3d's own component count is not used for the
-    check: it can join shells that touch only at a vertex, so it counted one body where the
-    welded mesh had several (an inside cavity, a detached sliver).
-    """
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
-    n = len(faces)
-    if n == 0:
-        return np.zeros(0, dtype=np.int64)
-    edges = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1)
-    tri = np.tile(np.arange(n), 3)
-    order = np.lexsort((edges[:, 1], edges[:, 0]))
-    edges, tri = edges[order], tri[order]
-    same = (edges[1:] == edges[:-1]).all(axis=1)
-    a, b = tri[:-1][same], tri[1:][same]
-    graph = coo_matrix((np.ones(len(a), dtype=np.int8), (a, b)), shape=(n, n))
-    return connected_components(graph, directed=False)[1].astype(np.int64)
-
-
-def shell_volumes(vertices: np.ndarray, faces: np.ndarray, labels: np.ndarray) -> np.ndarray:
-    """Signed volume (m^3) of each shell of :func:`shell_labels`: negative for a cavity (a
-    shell facing inwards)."""
-    tri = vertices[faces]
-    six_v = np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2]))
-    return np.bincount(labels, weights=six_v) / 6.0
+    return uniq, tris, tri_mat, rank_by_first_use(tri_part_raw), offset
 
 
 #: Tolerances (m) tried, in order, to repair pinches: parts that touch along an exact edge are
@@ -261,45 +129,13 @@ def build_geometry(batch: int, number: int, seed: int = 0, vocab: Vocabulary | N
         problem = closed_manifold_problem(faces)
     if problem is not None:
         raise NotWatertightError(f"{key}: merged by position, the mesh has {problem}")
-    verts, faces, mats, parts = _one_shell(verts, faces, mats, parts, key)
+    verts, faces, mats, parts = one_shell(verts, faces, mats, parts, key)
     tri = verts[faces]
     cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     volume = float(np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2])).sum() / 6.0)
     return Geometry(key=key, design=design, vertices=verts, faces=faces, face_material=mats,
-                    face_part=parts, genus=_euler_genus(verts, faces), volume_m3=volume,
+                    face_part=parts, genus=euler_genus(verts, faces), volume_m3=volume,
                     area_m2=float(0.5 * np.linalg.norm(cross, axis=1).sum()), offset=offset)
-
-
-@dataclass
-class House:
-    """One textured house in memory.
-
-    ``geometry`` is shared with the other sets; ``uv`` (F, 3, 2) per-corner texture coordinates
-    into ``texture`` (H, W, 3) uint8 sRGB, the house's atlas; ``face_chart`` (F,) the atlas chart
-    of each triangle; ``paints`` names the paint of each
-    material; ``meta`` the JSON-ready description written to ``meta.json``.
-    """
-
-    id: HouseId
-    geometry: Geometry
-    uv: np.ndarray
-    texture: np.ndarray
-    face_chart: np.ndarray
-    paints: dict[str, str]
-    meta: dict[str, Any] = field(default_factory=dict)
-
-    def to_trimesh(self):
-        """A textured ``trimesh.Trimesh`` (vertices split along UV seams)."""
-        import trimesh
-        from PIL import Image
-
-        g = self.geometry
-        corners = g.faces.reshape(-1)
-        verts = g.vertices[corners]
-        faces = np.arange(len(corners)).reshape(-1, 3)
-        visual = trimesh.visual.TextureVisuals(uv=self.uv.reshape(-1, 2),
-                                               image=Image.fromarray(self.texture))
-        return trimesh.Trimesh(verts, faces, visual=visual, process=False)
 
 
 def build_house(house_id: str | HouseId, seed: int = 0, detail: float | None = None, variant: int | None = None,
@@ -308,17 +144,12 @@ def build_house(house_id: str | HouseId, seed: int = 0, detail: float | None = N
                 overrides: dict[str, dict[str, Any]] | None = None) -> House:
     """Build house ``house_id`` (e.g. ``"BAT6_SETA_HOUSE44"``) in memory, textured.
 
-    The texture settings are those the dataset on disk has (:func:`houses3k.redesigns.texture_params`:
+    The texture settings are those the dataset on disk has (:func:`houses3k.texture.redesigns.texture_params`:
     a dataset's ``overrides``, else the adopted QC redesigns, else the defaults); ``detail``
     (scales texture variation), ``variant`` (re-seeds the textures) and ``contrast`` (fixed-size
     variation, dark tones lifted) replace them when given. ``geometry`` may be passed to reuse
     the geometry of another set.
     """
-    from dataclasses import replace
-
-    from houses3k.redesigns import texture_params
-    from houses3k.textures import DEFAULT_TEXELS_PER_M, texture_house
-
     hid = house_id if isinstance(house_id, HouseId) else parse_house_id(house_id)
     vocab = vocab or load_vocabulary()
     params = texture_params(hid, seed, vocab, overrides)

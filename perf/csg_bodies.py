@@ -28,16 +28,17 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from houses3k.executor import run_tasks
-from houses3k.naming import parse_int_range
+from houses3k.core.executor import run_tasks
+from houses3k.model.ids import parse_int_range
 
 
 def count_bodies(batch: int, number: int) -> dict:
     """Shells, cavities and manifold3d components of one geometry's raw union, and the verdict
     of :func:`houses3k.house.build_geometry`."""
-    from houses3k.design import sample_design
-    from houses3k.house import NotWatertightError, assemble, build_geometry, shell_labels, shell_volumes
-    from houses3k.vocabulary import load_vocabulary
+    from houses3k.design.sampler import sample_design
+    from houses3k.house import assemble, build_geometry
+    from houses3k.mesh.watertight import NotWatertightError, shell_labels, shell_volumes
+    from houses3k.model.vocabulary import load_vocabulary
 
     vocab = load_vocabulary()
     solid, _ = assemble(sample_design(vocab, batch, number, 0))

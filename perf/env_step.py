@@ -18,8 +18,8 @@ import numpy as np
 from scanrl.config import EnvConfig
 from scanrl.coverage import coverage_kdtree
 from scanrl.env import ScanEnv
-from scanrl.tsdf import refuse_all
 from scanrl.sharded import ShardedScanVecEnv
+from scanrl.tsdf import refuse_all
 from scanrl.vector import ScanVecEnv
 
 HOUSE = "BAT6_SETA_HOUSE44"

@@ -11,8 +11,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from houses3k.executor import default_workers
-from houses3k.generate import GenerateConfig, generate
+from houses3k.core.executor import default_workers
+from houses3k.dataset import GenerateConfig, generate
 
 
 def main() -> None:

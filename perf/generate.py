@@ -15,11 +15,11 @@ import tempfile
 import time
 from pathlib import Path
 
+from houses3k.dataset import build_and_write
 from houses3k.export.house_files import write_house
-from houses3k.generate import build_and_write
 from houses3k.house import build_house
-from houses3k.naming import SETS, HouseId, parse_int_range
-from houses3k.vocabulary import load_vocabulary
+from houses3k.model.ids import SETS, HouseId, parse_int_range
+from houses3k.model.vocabulary import load_vocabulary
 
 
 def main() -> None:

@@ -12,7 +12,8 @@ import time
 import numpy as np
 
 from houses3k import build_house
-from houses3k.render import Camera, Scene, framing_distance, orbit_pose
+from houses3k.render.camera import Camera, framing_distance, orbit_pose
+from houses3k.render.scene import Scene
 
 
 def timed(fn, repeat: int) -> float:

@@ -15,11 +15,12 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from houses3k.render import Camera
+from houses3k.render.camera import Camera
 from scanrl.config import EnvConfig
 from scanrl.poses import Pose, continuous_step, discrete_step
 from scanrl.targets import Target, house_target
 from scanrl.tsdf import TSDF
+
 
 class ScanEnv(gym.Env):
     """Next-best-view scanning of one target per episode.
@@ -49,7 +50,7 @@ class ScanEnv(gym.Env):
         self._fixed_target = target
         self._house_ids = list(houses) if houses else ([house] if house else [])
         for h in self._house_ids:
-            from houses3k.naming import parse_house_id
+            from houses3k.model.ids import parse_house_id
 
             parse_house_id(h)   # an unknown house fails here, with the expected form
         self._data_dir = data_dir

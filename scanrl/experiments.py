@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from houses3k.atomic import write_csv, write_text
+from houses3k.core.atomic import write_csv, write_text
 from scanrl.plots import save_figure
 
 EXPERIMENTS = ("table1", "table2", "curves", "figure1", "bunny", "all")
@@ -197,7 +197,7 @@ def figure1(out: Path, runs, episodes: int | None, setup: str = "single_3lv_45")
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from houses3k.render import orbit_position
+    from houses3k.render.camera import orbit_position
     from scanrl.agents.evaluate import policy_callable
     from scanrl.agents.policy_file import SB3Policy
     from scanrl.baselines import run_episode

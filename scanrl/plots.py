@@ -10,7 +10,7 @@ def save_figure(fig, path: str | Path, dpi: int = 100) -> Path:
     """Write a matplotlib figure as PNG atomically (no half-written picture) and close it."""
     import matplotlib.pyplot as plt
 
-    from houses3k.atomic import atomic_path
+    from houses3k.core.atomic import atomic_path
 
     path = Path(path)
     with atomic_path(path) as tmp:
@@ -27,7 +27,7 @@ def plot_episodes(results, target, out: str | Path, title: str = "") -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from houses3k.render import orbit_position
+    from houses3k.render.camera import orbit_position
 
     fig = plt.figure(figsize=(12, 5))
     ax1 = fig.add_subplot(1, 2, 1)

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from houses3k.render import look_at, orbit_position
+from houses3k.render.camera import look_at, orbit_position
 
 DISCRETE_ACTIONS = ("+azimuth", "-azimuth", "+elevation", "-elevation", "+distance", "-distance")
 

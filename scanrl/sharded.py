@@ -63,7 +63,7 @@ class ShardedScanVecEnv(VectorEnv):
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP}
 
     def __init__(self, num_envs: int, processes: int | None = None, **env_kwargs: Any):
-        from houses3k.executor import default_workers
+        from houses3k.core.executor import default_workers
         from scanrl.vector import ScanVecEnv
 
         if num_envs < 1:

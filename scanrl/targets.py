@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from houses3k.render import Scene
+from houses3k.render.scene import Scene
 from scanrl.coverage import CoverageProbe
 from scanrl.tsdf import TSDFConfig
 
@@ -59,12 +59,12 @@ def house_target(house_id: str, seed: int = 0, data_dir: str | Path | None = Non
     """The target for a Houses3K house: from ``data_dir`` (a generated dataset) if given, else
     built in memory by :func:`houses3k.build_house`. Raises ``ValueError`` naming a bad id and
     ``FileNotFoundError`` naming a missing dataset path or file."""
-    from houses3k.naming import parse_house_id
+    from houses3k.model.ids import parse_house_id
 
     hid = parse_house_id(house_id)
     if data_dir is None:
         from houses3k import build_house
-        from houses3k.groundtruth import ground_truth_points
+        from houses3k.mesh.groundtruth import ground_truth_points
 
         house = build_house(hid, seed=seed)
         g = house.geometry
@@ -92,8 +92,8 @@ def mesh_target(path: str | Path, n_points: int = 10_000, seed: int = 0, **kw) -
     ``n_points`` ground-truth points sampled uniformly by area."""
     import trimesh
 
-    from houses3k.groundtruth import sample_surface
-    from houses3k.seeding import rng_for
+    from houses3k.core.seeding import rng_for
+    from houses3k.mesh.groundtruth import sample_surface
 
     mesh = trimesh.load(str(path), force="mesh", process=True)
     v = np.asarray(mesh.vertices, dtype=np.float64)

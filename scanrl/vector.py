@@ -29,7 +29,7 @@ class ScanVecEnv(VectorEnv):
         the ray cast (0: all cores)."""
         from collections import OrderedDict
 
-        from houses3k.executor import default_workers
+        from houses3k.core.executor import default_workers
 
         cache: OrderedDict = OrderedDict()
         self.envs = [ScanEnv(target_cache=cache, **env_kwargs) for _ in range(num_envs)]

@@ -3,8 +3,8 @@ from pathlib import Path
 
 import pytest
 
-from houses3k.generate import GenerateConfig, generate
-from houses3k.vocabulary import DEFAULT_MODULES_DIR, load_vocabulary
+from houses3k.dataset import GenerateConfig, generate
+from houses3k.model.vocabulary import DEFAULT_MODULES_DIR, load_vocabulary
 
 
 @pytest.fixture(scope="session")
@@ -34,6 +34,6 @@ def pytest_configure(config):
 
 
 def house_dir(root: Path, hid: str) -> Path:
-    from houses3k.naming import parse_house_id
+    from houses3k.model.ids import parse_house_id
 
     return root / parse_house_id(hid).relative_dir()

@@ -29,7 +29,7 @@ def test_oracle_beats_random_and_baselines_report_what_they_did():
     rand = run_episode(env, "random", max_steps=15, seed=3)
     assert oracle.final_coverage > rand.final_coverage
     assert len(oracle.coverage) == oracle.steps + 1 and len(oracle.path) == oracle.steps + 1
-    from houses3k.render import orbit_position
+    from houses3k.render.camera import orbit_position
 
     p = np.array(oracle.path)
     positions = orbit_position(p[:, 0], p[:, 1], p[:, 2])

@@ -1,8 +1,8 @@
 """Benchmark: splits without leaks, metrics against hand-computed values, validated
 submissions, and a leaderboard that never loses or overwrites a row."""
 import json
-import re
 import os
+import re
 import shutil
 import sqlite3
 import subprocess
@@ -12,8 +12,15 @@ import numpy as np
 import pytest
 
 from benchmark import metrics
-from benchmark.splits import BATCH6_GEOMETRY_TEST, DATASET_VERSION, KINDS, load_split, make_split, split_info
-from houses3k.naming import parse_house_id
+from benchmark.splits import (
+    BATCH6_GEOMETRY_TEST,
+    DATASET_VERSION,
+    KINDS,
+    load_split,
+    make_split,
+    split_info,
+)
+from houses3k.model.ids import parse_house_id
 
 
 @pytest.mark.parametrize("kind", ["random", "geometry"])

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from houses3k.executor import run_tasks
+from houses3k.core.executor import run_tasks
 
 
 def square_or_die_once(i: int, marker_dir: str) -> int:
@@ -79,7 +79,7 @@ def test_ray_task_errors_are_raised(ray_local):
 
 
 def test_ray_generation_is_identical_to_local(ray_local, tmp_path):
-    from houses3k.generate import GenerateConfig, generate
+    from houses3k.dataset import GenerateConfig, generate
 
     kw = dict(batches="2", sets="A-B", houses="3-4", formats="obj", progress=False)
     local = generate(GenerateConfig(out=tmp_path / "local", workers=2, **kw))
@@ -102,10 +102,12 @@ def test_ray_evaluation_scores_equal_local(ray_local):
 
 @pytest.mark.slow
 def test_ray_qc_is_identical_to_local(ray_local, tmp_path):
-    from houses3k.generate import GenerateConfig, generate
-    from houses3k.qc import run_qc, representatives
+    from test_qc import (
+        SMALL as small,  # a config under which SfM reconstructs these houses
+    )
 
-    from test_qc import SMALL as small   # a config under which SfM reconstructs these houses
+    from houses3k.dataset import GenerateConfig, generate
+    from houses3k.qc.campaign import representatives, run_qc
     reports = {}
     nums = ",".join(map(str, representatives(3, "A")))
     for ex in ("local", "ray"):
@@ -159,7 +161,7 @@ def _kill_one_worker_during(job, find_workers, timeout=120.0):
 
 
 def _generation(out, **kw):
-    from houses3k.generate import GenerateConfig, generate
+    from houses3k.dataset import GenerateConfig, generate
 
     return generate(GenerateConfig(out=out, batches="4", sets="A-C", houses="1-4", formats="obj", progress=False, **kw))
 

@@ -7,7 +7,7 @@ import time
 import pytest
 
 from houses3k.cli import main
-from houses3k.generate import GenerateConfig, generate
+from houses3k.dataset import GenerateConfig, generate
 from tests.conftest import house_dir
 
 

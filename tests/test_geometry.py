@@ -2,8 +2,9 @@ import numpy as np
 import pytest
 import trimesh
 
-from houses3k.design import sample_design
-from houses3k.house import MATERIALS, build_geometry, build_house
+from houses3k.design.sampler import sample_design
+from houses3k.house import build_geometry, build_house
+from houses3k.model.materials import MATERIALS
 
 # two geometries from every batch, spread over the numbers
 SAMPLE = [(b, n) for b in range(1, 13) for n in (1 + (7 * b) % 50, 44)]
@@ -61,8 +62,8 @@ def test_sets_share_geometry_exactly_and_differ_in_textures(vocab):
 
 
 def test_the_five_sets_take_five_distinct_wall_paints(vocab):
-    from houses3k.naming import HouseId
-    from houses3k.textures import choose_paints
+    from houses3k.model.ids import HouseId
+    from houses3k.texture.paint import choose_paints
 
     for batch in (1, 6, 12):
         walls = {choose_paints(vocab, HouseId(batch, s, 7), 0)["wall"] for s in "ABCDE"}
@@ -96,10 +97,10 @@ def test_same_geometry_after_building_others_in_the_same_process(vocab):
 
 
 def test_pinches_are_detected_and_repaired(vocab):
-    from houses3k.house import closed_manifold_problem
-
     # two cubes sharing only an edge: valid to manifold3d, not once merged by position
     import manifold3d as m3d
+
+    from houses3k.mesh.watertight import closed_manifold_problem
 
     a = m3d.Manifold.cube([1, 1, 1])
     b = m3d.Manifold.cube([1, 1, 1]).translate([1, 1, 0])
@@ -133,7 +134,7 @@ def _with_extra_part(monkeypatch, make_part):
 def test_a_house_with_a_detached_sliver_is_refused(vocab, monkeypatch):
     import manifold3d as m3d
 
-    from houses3k.house import DetachedPartError
+    from houses3k.mesh.watertight import DetachedPartError
 
     def sliver(solid):   # 9 mm cube floating 5 cm above the roof
         lo, hi = np.asarray(solid.bounding_box()).reshape(2, 3)
@@ -148,7 +149,7 @@ def test_a_house_with_a_detached_sliver_is_refused(vocab, monkeypatch):
 def test_a_sealed_pocket_is_filled_and_the_house_stays_one_shell(vocab, monkeypatch):
     import manifold3d as m3d
 
-    from houses3k.house import shell_labels
+    from houses3k.mesh.watertight import shell_labels
 
     plain = build_geometry(1, 3, 0, vocab)
 
@@ -171,7 +172,7 @@ def test_a_sealed_pocket_is_filled_and_the_house_stays_one_shell(vocab, monkeypa
 
 
 def test_shells_are_counted_by_shared_edges_not_shared_vertices():
-    from houses3k.house import shell_labels, shell_volumes
+    from houses3k.mesh.watertight import shell_labels, shell_volumes
 
     # two tetrahedra that meet at one vertex: one manifold3d component, two shells
     v = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], [-1, 0, 0], [0, -1, 0], [0, 0, -1]], dtype=float)

@@ -1,14 +1,18 @@
 """The lock (constraints.txt), the ranges (pyproject.toml) and the published dataset's record
-(houses3k.release) tell one story, and a generation records and checks its library versions."""
+(houses3k.core.release) tell one story, and a generation records and checks its library versions."""
 import json
 import re
-import tomllib
 from pathlib import Path
 
+import tomllib
 from packaging.requirements import Requirement
 
-from houses3k.generate import GenerateConfig, generate
-from houses3k.release import DATASET_LIBRARIES, RELEASED_DATASET, installed_versions
+from houses3k.core.release import (
+    DATASET_LIBRARIES,
+    RELEASED_DATASET,
+    installed_versions,
+)
+from houses3k.dataset import GenerateConfig, generate
 from tests.conftest import house_dir
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -48,7 +52,7 @@ def test_the_ranges_admit_the_lock_and_stop_below_an_untested_major():
 
 
 def test_a_generation_records_its_libraries_and_warns_when_they_are_not_the_published(tmp_path, monkeypatch, capsys):
-    import houses3k.generate as gen
+    import houses3k.dataset as gen
 
     cfg = GenerateConfig(out=tmp_path / "ds", batches="3", sets="A", houses="2", formats="obj", workers=1, progress=False)
     other = {**installed_versions(), "manifold3d": "0.0.1"}

@@ -1,7 +1,7 @@
 import pytest
 
-from houses3k.naming import HouseId, parse_house_id, parse_int_range, parse_set_range
-from houses3k.seeding import derive_seed
+from houses3k.core.seeding import derive_seed
+from houses3k.model.ids import HouseId, parse_house_id, parse_int_range, parse_set_range
 
 
 def test_house_id_round_trip_and_layout():

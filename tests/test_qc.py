@@ -1,9 +1,11 @@
 import numpy as np
 import pytest
 
-from houses3k.groundtruth import ground_truth_points
 from houses3k.house import build_house
-from houses3k.qc import QCConfig, check_house, representatives, umeyama
+from houses3k.mesh.groundtruth import ground_truth_points
+from houses3k.qc.campaign import check_house, representatives
+from houses3k.qc.config import QCConfig
+from houses3k.qc.sfm import umeyama
 
 # small images and fewer views; the check itself (pycolmap SIFT, matching, mapping, alignment,
 # SfM coverage) is the real one
@@ -48,7 +50,7 @@ def test_qc_config_is_a_cli(tmp_path, capsys):
 
 
 def test_matching_pairs_close_the_circle():
-    from houses3k.qc import view_pairs
+    from houses3k.qc.views import view_pairs
 
     cfg = QCConfig()
     pairs = set(view_pairs(cfg))
@@ -62,8 +64,8 @@ def test_matching_pairs_close_the_circle():
 
 
 def test_the_qc_writes_its_redesigns_in_the_adoptable_format(modules_copy):
-    from houses3k.qc import redesigns_toml
-    from houses3k.vocabulary import load_vocabulary
+    from houses3k.model.vocabulary import load_vocabulary
+    from houses3k.qc.report import redesigns_toml
 
     state = {(9, "B"): {"detail": 1.6, "variant": 1, "contrast": 1.0, "tries": 2,
                         "history": [{"detail": 1.0, "variant": 0, "contrast": 0.0,
@@ -82,8 +84,8 @@ def test_the_qc_writes_its_redesigns_in_the_adoptable_format(modules_copy):
 def test_the_overlay_leaves_out_points_behind_the_visible_surface(tmp_path):
     from PIL import Image
 
-    from houses3k.qc import overlay_picture
-    from houses3k.render import Camera
+    from houses3k.qc.report import overlay_picture
+    from houses3k.render.camera import Camera
 
     cam = Camera().resized(64, 48)
     Image.new("RGB", (64, 48), (255, 255, 255)).save(tmp_path / "view.png")
@@ -102,7 +104,7 @@ def test_the_overlay_leaves_out_points_behind_the_visible_surface(tmp_path):
 def test_a_set_out_of_tries_keeps_its_best_try_not_its_last(tmp_path):
     import json
 
-    from houses3k.qc import _best_try, config_digest, texture_tag
+    from houses3k.qc.campaign import _best_try, config_digest, texture_tag
 
     cfg = QCConfig()
     reps = representatives(5, "C", 0)

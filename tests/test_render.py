@@ -1,7 +1,8 @@
 import numpy as np
 import pytest
 
-from houses3k.render import Camera, Scene, look_at, orbit_pose, orbit_position
+from houses3k.render.camera import Camera, look_at, orbit_pose, orbit_position
+from houses3k.render.scene import Scene
 
 
 def _box_scene():
@@ -115,7 +116,7 @@ def test_one_sample_shading_equals_shading_floats_then_pooling():
 
 def test_rasterised_views_find_the_hits_the_ray_caster_finds():
     from houses3k import build_house
-    from houses3k.raster import closed_outward
+    from houses3k.render.raster import closed_outward
 
     house = build_house("BAT12_SETA_HOUSE1", seed=0)
     scene = Scene.from_house(house, scale=75.0 / np.linalg.norm(house.geometry.vertices, axis=1).max(),

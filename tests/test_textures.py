@@ -1,8 +1,9 @@
 import numpy as np
 
-from houses3k.house import MATERIALS, build_geometry, build_house
-from houses3k.naming import parse_house_id
-from houses3k.textures import texture_house
+from houses3k.house import build_geometry, build_house
+from houses3k.model.ids import parse_house_id
+from houses3k.model.materials import MATERIALS
+from houses3k.texture.paint import texture_house
 
 
 def test_no_two_charts_of_a_material_share_texture(vocab):
@@ -13,7 +14,7 @@ def test_no_two_charts_of_a_material_share_texture(vocab):
     # the two largest wall charts (two facades)
     areas = np.bincount(atlas_charts, weights=g.face_areas * (g.face_material == wall))
     c1, c2 = np.argsort(areas)[-2:]
-    from houses3k.uvmap import build_atlas
+    from houses3k.texture.uvmap import build_atlas
 
     atlas = build_atlas(g.vertices, g.faces, g.face_normals, g.face_material, g.face_part, 25.0)
     def patch(c):
@@ -69,8 +70,8 @@ def test_contrast_lifts_dark_paints_and_zero_contrast_changes_nothing(vocab):
 
 
 def test_texture_settings_come_from_the_dataset_then_the_adopted_redesigns(modules_copy):
-    from houses3k.redesigns import TextureParams, texture_params
-    from houses3k.vocabulary import load_vocabulary
+    from houses3k.model.vocabulary import load_vocabulary
+    from houses3k.texture.redesigns import TextureParams, texture_params
 
     (modules_copy / "texture_redesigns.toml").write_text(
         '[BAT2_SETB]\nseed = 0\ndetail = 1.6\nvariant = 1\ncontrast = 1.0\ntries = 2\nreason = "a test"\n')
@@ -90,7 +91,7 @@ def test_texture_settings_come_from_the_dataset_then_the_adopted_redesigns(modul
 def test_a_bad_redesign_entry_names_the_file_and_key(modules_copy):
     import pytest
 
-    from houses3k.vocabulary import ModuleFileError, load_vocabulary
+    from houses3k.model.vocabulary import ModuleFileError, load_vocabulary
 
     path = modules_copy / "texture_redesigns.toml"
     path.write_text("[BAT13_SETB]\ndetail = 1.6\n")

@@ -1,6 +1,6 @@
 import pytest
 
-from houses3k.vocabulary import ModuleFileError, load_vocabulary
+from houses3k.model.vocabulary import ModuleFileError, load_vocabulary
 
 
 def test_vocabulary_covers_the_style_families(vocab):

@@ -9,14 +9,19 @@ import json
 from pathlib import Path
 from typing import Any
 
-from houses3k.atomic import remove_stale_temps, sha256_file, write_text
-from houses3k.export.obj import encode_png, write_obj
+from houses3k.core.atomic import (
+    remove_stale_temps,
+    sha256_file,
+    write_bytes,
+    write_text,
+)
+from houses3k.core.release import installed_versions
+from houses3k.export.obj import encode_png, texture_name, write_obj
 from houses3k.export.ply import write_ply
 from houses3k.export.usd import write_usd
-from houses3k.groundtruth import ground_truth_points
-from houses3k.house import House
-from houses3k.release import installed_versions
-from houses3k.watertight import verify_obj
+from houses3k.mesh.groundtruth import ground_truth_points
+from houses3k.mesh.watertight import verify_obj
+from houses3k.model.house import House
 
 FORMATS = ("obj", "usd")
 
@@ -39,9 +44,6 @@ def write_house(house: House, out_dir: Path, formats: tuple[str, ...], gt=None) 
         verify_obj(folder / f"{stem}.obj", expect_faces=len(house.geometry.faces))
     if "usd" in formats:
         if "obj" not in formats:
-            from houses3k.atomic import write_bytes
-            from houses3k.export.obj import texture_name
-
             write_bytes(folder / texture_name(stem), png)
             written.append(folder / texture_name(stem))
         written.append(write_usd(house, folder, stem))
@@ -66,7 +68,7 @@ def read_complete_meta(folder: Path, expect: dict[str, Any], check_hashes: bool 
     except (FileNotFoundError, json.JSONDecodeError, UnicodeDecodeError):
         return None
     for key, value in expect.items():
-        if key == "texture":   # a meta leaves out a zero contrast (see houses3k.textures)
+        if key == "texture":   # a meta leaves out a zero contrast (see houses3k.texture.paint)
             have = {"contrast": 0.0, **meta.get("texture", {})}
             if any(have.get(k) != v for k, v in value.items()):
                 return None

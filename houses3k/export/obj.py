@@ -7,8 +7,9 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
-from houses3k.atomic import write_bytes, write_text
-from houses3k.house import MATERIALS, House
+from houses3k.core.atomic import write_bytes, write_text
+from houses3k.model.house import House
+from houses3k.model.materials import MATERIALS
 
 PNG_COMPRESS_LEVEL = 1   # zlib level: the atlas is noise, so higher levels buy little
 

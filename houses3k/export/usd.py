@@ -8,9 +8,10 @@ from pathlib import Path
 import numpy as np
 from pxr import Gf, Sdf, Usd, UsdGeom, UsdShade, Vt
 
-from houses3k.atomic import atomic_path
+from houses3k.core.atomic import atomic_path
 from houses3k.export.obj import corner_uvs, texture_name
-from houses3k.house import MATERIALS, House
+from houses3k.model.house import House
+from houses3k.model.materials import MATERIALS
 
 ROUGHNESS = {"glass": 0.05, "roof": 0.7, "door": 0.5, "frame": 0.5}
 

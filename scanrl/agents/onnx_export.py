@@ -9,7 +9,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from houses3k.atomic import atomic_path
+from houses3k.core.atomic import atomic_path
 
 
 class _DQNHead(nn.Module):

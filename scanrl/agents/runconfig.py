@@ -5,11 +5,12 @@ bundled name or a path."""
 from __future__ import annotations
 
 import dataclasses
-import tomllib
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+import tomllib
 
 from scanrl.config import EnvConfig
 

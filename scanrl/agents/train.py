@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from houses3k.atomic import atomic_path, write_csv, write_text
+from houses3k.core.atomic import atomic_path, write_csv, write_text
 from scanrl.agents.runconfig import TrainConfig, config_to_toml
 
 EPISODE_FIELDS = ("episode", "reward", "steps", "coverage", "distance", "solved", "timesteps", "wall_s")
@@ -118,6 +118,7 @@ def _same_run(config_file: Path, cfg: TrainConfig) -> bool:
     """Whether the run in ``config_file``'s directory is ``cfg`` but for its episodes (which a
     rerun may raise, to extend it). Fields added since that run was made take their defaults."""
     import dataclasses
+
     import tomllib
 
     from scanrl.agents.runconfig import _build
@@ -152,7 +153,7 @@ def train(cfg: TrainConfig, out: str | Path = "results/runs", progress: bool = T
     from stable_baselines3.common.vec_env import DummyVecEnv
     from tqdm import tqdm
 
-    from houses3k.executor import default_workers
+    from houses3k.core.executor import default_workers
 
     cfg.validate()
     run_dir = Path(out) / cfg.name

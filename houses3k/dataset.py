@@ -14,11 +14,20 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from houses3k.atomic import sha256_file, write_text
+from houses3k.core.atomic import sha256_file, write_text
+from houses3k.core.executor import run_tasks
+from houses3k.core.release import (
+    RELEASED_DATASET,
+    installed_versions,
+    version_differences,
+)
+from houses3k.core.version import GENERATOR_VERSION
 from houses3k.export.house_files import FORMATS, dumps, read_complete_meta, write_house
-from houses3k.naming import HouseId, parse_int_range, parse_set_range
-from houses3k.release import RELEASED_DATASET, installed_versions, version_differences
-from houses3k.version import GENERATOR_VERSION
+from houses3k.house import build_geometry, build_house
+from houses3k.mesh.groundtruth import ground_truth_points
+from houses3k.model.ids import HouseId, parse_int_range, parse_set_range
+from houses3k.model.vocabulary import load_vocabulary
+from houses3k.texture.redesigns import texture_params
 
 
 @dataclass
@@ -52,7 +61,7 @@ class GenerateConfig:
 
 
 def _expect(cfg: GenerateConfig, fmts: tuple[str, ...]) -> dict[str, Any]:
-    # generate() adds each house's texture settings (houses3k.redesigns): a house redesigned by
+    # generate() adds each house's texture settings (houses3k.texture.redesigns): a house redesigned by
     # the QC and later reset to the defaults must be redone, not trusted
     # the library versions too: a house written under other versions has other bytes, and a
     # resumed run must not mix the two in one dataset
@@ -61,7 +70,7 @@ def _expect(cfg: GenerateConfig, fmts: tuple[str, ...]) -> dict[str, Any]:
 
 
 def _overrides(out: Path) -> dict[str, dict[str, Any]]:
-    """Texture settings per house set by the texture QC's redesign loop (see houses3k.redesigns)."""
+    """Texture settings per house set by the texture QC's redesign loop (see houses3k.texture.redesigns)."""
     path = out / "texture_overrides.json"
     if not path.exists():
         return {}
@@ -75,10 +84,6 @@ def build_and_write(batch: int, number: int, sets: tuple[str, ...], out: str, se
                     fmts: tuple[str, ...], texels_per_m: float,
                     overrides: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
     """Worker task: build one geometry and write the houses of ``sets``; returns their metas."""
-    from houses3k.groundtruth import ground_truth_points
-    from houses3k.house import build_geometry, build_house
-    from houses3k.vocabulary import load_vocabulary
-
     vocab = load_vocabulary()
     hid = f"BAT{batch}_HOUSE{number}"
     try:
@@ -99,9 +104,6 @@ def generate(cfg: GenerateConfig) -> dict[str, Any]:
     """Run the generation described by ``cfg``; returns the manifest it wrote."""
     from tqdm import tqdm
 
-    from houses3k.executor import run_tasks
-    from houses3k.redesigns import texture_params
-    from houses3k.vocabulary import load_vocabulary
 
     vocab = load_vocabulary()   # a broken module file fails here, before any worker starts
     fmts = cfg.format_tuple()

@@ -11,14 +11,15 @@ from __future__ import annotations
 
 import os
 import re
-import tomllib
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 from typing import Any, Callable
 
+import tomllib
+
 #: Default location of the module files: ``assets/modules`` at the repository root.
-DEFAULT_MODULES_DIR = Path(__file__).resolve().parents[1] / "assets" / "modules"
+DEFAULT_MODULES_DIR = Path(__file__).resolve().parents[2] / "assets" / "modules"
 
 WALL_PATTERNS = {"brick", "siding", "stucco", "stone", "board_batten", "shingle", "timber", "panel"}
 ROOF_PATTERNS = {"clay_tile", "roof_shingle", "slate", "metal_seam", "membrane"}

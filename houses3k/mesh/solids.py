@@ -8,7 +8,7 @@ Units are metres; z is up.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import manifold3d as m3d
 import numpy as np
@@ -114,42 +114,3 @@ def polygon_faces(poly: np.ndarray, z0: float, z1: float) -> list[Face]:
         normal = (float(t[1]), float(-t[0]))  # outward for a counter-clockwise polygon
         faces.append(Face((float(a[0]), float(a[1])), normal, length, z0, z1))
     return faces
-
-
-@dataclass
-class Assembly:
-    """Collects tagged parts in three layers and unions them into one solid.
-
-    ``body`` parts are unioned; ``cuts`` (window and door recesses) are subtracted from the
-    body; ``inserts`` (frames, panes, leaves) are then unioned into the recesses. Each part is
-    registered with :meth:`Manifold.as_original`, so every triangle of the result can be traced
-    back to its part's material through the mesh's run original ids.
-    """
-
-    body: list[Manifold] = field(default_factory=list)
-    cuts: list[Manifold] = field(default_factory=list)
-    inserts: list[Manifold] = field(default_factory=list)
-    materials: dict[int, str] = field(default_factory=dict)
-
-    def _tag(self, solid: Manifold, material: str) -> Manifold:
-        tagged = solid.as_original()
-        self.materials[tagged.original_id()] = material
-        return tagged
-
-    def add(self, solid: Manifold, material: str) -> None:
-        self.body.append(self._tag(solid, material))
-
-    def cut(self, solid: Manifold, material: str) -> None:
-        """Subtract ``solid``; the faces it leaves behind get ``material``."""
-        self.cuts.append(self._tag(solid, material))
-
-    def insert(self, solid: Manifold, material: str) -> None:
-        self.inserts.append(self._tag(solid, material))
-
-    def solid(self) -> Manifold:
-        result = Manifold.batch_boolean(self.body, m3d.OpType.Add)
-        if self.cuts:
-            result = result - Manifold.batch_boolean(self.cuts, m3d.OpType.Add)
-        if self.inserts:
-            result = Manifold.batch_boolean([result] + self.inserts, m3d.OpType.Add)
-        return result

@@ -2,8 +2,8 @@
 parapet. Face coordinates (u, d, z), metres."""
 from __future__ import annotations
 
-from houses3k.design import Balcony
-from houses3k.solids import Assembly
+from houses3k.mesh.assembly import Assembly
+from houses3k.model.design import Balcony
 
 
 def add_balcony(asm: Assembly, b: Balcony) -> None:

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import math
 
-
-from houses3k.design import Porch
-from houses3k.solids import Assembly, box, frustum, hull, polygon
+from houses3k.mesh.assembly import Assembly
+from houses3k.mesh.solids import box, frustum, hull, polygon
+from houses3k.model.design import Porch
 
 SHED_PITCH_DEG = 14.0
 

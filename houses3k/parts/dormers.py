@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import math
 
-from houses3k.design import Dormer
-from houses3k.solids import Assembly, box, hull
-from houses3k.windows import add_window
+from houses3k.mesh.assembly import Assembly
+from houses3k.mesh.solids import box, hull
+from houses3k.model.design import Dormer
+from houses3k.parts.windows import add_window
 
 
 def add_dormer(asm: Assembly, d: Dormer) -> None:

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import math
 
-from houses3k.design import Opening
-from houses3k.solids import Assembly
+from houses3k.mesh.assembly import Assembly
+from houses3k.model.design import Opening
 
 
 def add_door(asm: Assembly, o: Opening, covered: bool) -> None:

@@ -3,9 +3,9 @@ inserted into it, a sill and shutters on the wall, or a bay that stands out of t
 own base and roof. Local face coordinates (u along the wall, d outward, z up), metres."""
 from __future__ import annotations
 
-from houses3k.design import Opening
-from houses3k.solids import Assembly, Face
-
+from houses3k.mesh.assembly import Assembly
+from houses3k.mesh.solids import Face
+from houses3k.model.design import Opening
 
 #: The frame reaches this far (m) into the wall around the recess. Its sides laid exactly on the
 #: recess's sides would be a face-to-face contact, which boolean engines may leave as a zero-width

@@ -12,183 +12,39 @@ on the origin before the final recentring of the footprint.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 
-from houses3k.seeding import derive_seed, rng_for
-from houses3k.solids import Face, axis_face, polygon, polygon_faces
-from houses3k.vocabulary import Vocabulary
+from houses3k.core.seeding import derive_seed, rng_for
+from houses3k.design.roofline import (
+    eave_z,
+    ridge_z,
+    surface_z,
+)
+from houses3k.mesh.solids import Face, axis_face
+from houses3k.model.design import (
+    Balcony,
+    Chimney,
+    Dormer,
+    HouseDesign,
+    Opening,
+    Porch,
+    RoofSpec,
+    Volume,
+)
+from houses3k.model.vocabulary import Vocabulary
 
 WING_OVERLAP_M = 0.4   # wings reach this far into the main volume so the union is one body
+
+
 WING_INSET_M = 0.3     # wings stop short of the main volume's corners to avoid coplanar walls
+
+
 EDGE_MARGIN_M = 0.6    # free wall left at each end of a facade
+
+
 WINDOW_GAP_M = 0.45    # least wall between two openings
 
-
-@dataclass
-class RoofSpec:
-    style: str
-    shape: str
-    pitch_deg: float
-    fascia_m: float
-    thickness_m: float
-    overhang_m: float
-    ridge_axis: str = "x"          # "x" or "y": the direction the ridge runs
-    parapet_m: float = 0.0
-    lower_pitch_deg: float = 0.0   # mansard / gambrel lower slope
-    lower_height_m: float = 0.0
-    high_side: int = 1             # shed roofs: +1 high on the + side across the ridge
-
-
-@dataclass
-class Volume:
-    """A prismatic block of the house with its own roof: rectangular, or a polygonal tower."""
-
-    name: str
-    kind: str                       # main | wing | garage | tower
-    x0: float
-    x1: float
-    y0: float
-    y1: float
-    floor_z: float                  # floor level of the lowest storey (m above ground)
-    storeys: int
-    storey_h: float
-    roof: RoofSpec
-    tower_sides: int = 0            # > 0 for towers: a regular polygon inscribed in the rect
-
-    @property
-    def top_z(self) -> float:
-        return self.floor_z + self.storeys * self.storey_h
-
-    @property
-    def centre(self) -> tuple[float, float]:
-        return ((self.x0 + self.x1) / 2, (self.y0 + self.y1) / 2)
-
-    def tower_polygon(self) -> np.ndarray:
-        cx, cy = self.centre
-        r = (self.x1 - self.x0) / 2
-        return polygon(cx, cy, r, self.tower_sides, phase=math.pi / self.tower_sides)
-
-    def faces(self) -> dict[str, Face]:
-        if self.tower_sides:
-            return {f"facet{i}": f for i, f in
-                    enumerate(polygon_faces(self.tower_polygon(), 0.0, self.top_z))}
-        return {s: axis_face(s, self.x0, self.x1, self.y0, self.y1, 0.0, self.top_z)
-                for s in ("front", "back", "left", "right")}
-
-
-@dataclass
-class Opening:
-    """A window or door on a wall face: centred at ``u`` along the face, bottom at ``z0``."""
-
-    kind: str                      # window | door | garage | bay
-    style: str
-    host: str                      # name of the volume whose face carries it
-    face: Face
-    u: float
-    z0: float
-    width: float
-    height: float
-    params: dict[str, Any]
-
-
-@dataclass
-class Porch:
-    layout: str
-    roof: str
-    x0: float
-    x1: float
-    y0: float                      # wall line the porch stands on (front face of main)
-    depth: float
-    deck_z: float
-    roof_z: float                  # underside of the porch roof at the wall
-    railing: bool
-    column_style: str
-    column: dict[str, Any]
-    wrap_side: str = ""            # wraparound: "right" or "left"
-    wrap_x: float = 0.0            # wall line of the wrapped side
-    wrap_y0: float = 0.0
-    wrap_y1: float = 0.0
-    door_u: float = 0.0            # x of the door, for the gap in the railing and the steps
-
-
-@dataclass
-class Chimney:
-    style: str
-    cx: float
-    cy: float
-    width: float
-    depth: float
-    z0: float
-    z1: float
-    cap_m: float
-    round: bool
-
-
-@dataclass
-class Balcony:
-    style: str
-    face: Face
-    u: float
-    width: float
-    depth: float
-    floor_z: float
-    slab_m: float
-    railing_height_m: float
-    balusters: bool
-
-
-@dataclass
-class Dormer:
-    style: str
-    roof: str
-    cx: float
-    front_y: float
-    back_y: float
-    width: float
-    z0: float
-    wall_top: float
-    pitch_deg: float
-    window: Opening | None = None
-
-
-@dataclass
-class HouseDesign:
-    """Everything needed to build one geometry, plus the style choices for ``meta.json``."""
-
-    batch: int
-    number: int
-    seed: int
-    style: dict[str, Any]
-    volumes: list[Volume]
-    openings: list[Opening] = field(default_factory=list)
-    porch: Porch | None = None
-    chimneys: list[Chimney] = field(default_factory=list)
-    balconies: list[Balcony] = field(default_factory=list)
-    dormers: list[Dormer] = field(default_factory=list)
-    walls: dict[str, Any] = field(default_factory=dict)
-    trims: dict[str, Any] = field(default_factory=dict)
-    plinth_h: float = 0.4
-
-    def summary(self) -> dict[str, Any]:
-        """Style choices and counts, JSON-ready."""
-        return {
-            **self.style,
-            "volumes": [{"name": v.name, "kind": v.kind, "storeys": v.storeys,
-                         "roof": v.roof.style, "size_m": [round(v.x1 - v.x0, 3), round(v.y1 - v.y0, 3)]}
-                        for v in self.volumes],
-            "windows": sum(o.kind in ("window", "bay") for o in self.openings),
-            "doors": sum(o.kind in ("door", "garage") for o in self.openings),
-            "dormers": len(self.dormers), "chimneys": len(self.chimneys),
-            "balconies": len(self.balconies),
-            "porch": self.porch.layout if self.porch else "none",
-        }
-
-
-# ---------------------------------------------------------------------------------------------
-# sampling helpers
 
 def _u(rng: np.random.Generator, r: list[float]) -> float:
     return float(r[0] + (r[1] - r[0]) * rng.random())
@@ -288,8 +144,6 @@ def _place_row(free: list[tuple[float, float]], width: float, spacing: float) ->
         out += [a + length * (i + 0.5) / n for i in range(n)]
     return out
 
-
-# ---------------------------------------------------------------------------------------------
 
 def sample_design(vocab: Vocabulary, batch: int, number: int, seed: int = 0) -> HouseDesign:
     """The design of geometry ``number`` (1-50) of ``batch`` (1-12) for dataset ``seed``."""
@@ -488,7 +342,6 @@ def sample_design(vocab: Vocabulary, batch: int, number: int, seed: int = 0) -> 
         design.porch = porch
 
     # --- roof features -------------------------------------------------------------------
-    from houses3k.roofs import eave_z, ridge_z, surface_z   # roofs depend on design types only
 
     shape = main.roof.shape
     if (dormer_style != "none" and shape in ("gable", "hip", "mansard", "gambrel")

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import math
 
-from houses3k.design import Chimney
-from houses3k.solids import Assembly, box, polygon, prism
+from houses3k.mesh.assembly import Assembly
+from houses3k.mesh.solids import box, polygon, prism
+from houses3k.model.design import Chimney
 
 
 def add_chimney(asm: Assembly, c: Chimney) -> None:

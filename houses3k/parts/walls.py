@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import math
 
-from houses3k.design import HouseDesign, Volume
-from houses3k.solids import Assembly, box, polygon, prism
+from houses3k.mesh.assembly import Assembly
+from houses3k.mesh.solids import box, polygon, prism
+from houses3k.model.design import HouseDesign, Volume
 
 
 def add_walls(asm: Assembly, vol: Volume, design: HouseDesign) -> None:

@@ -18,8 +18,8 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 from typing import Any
 
-from houses3k.naming import HouseId
-from houses3k.vocabulary import Vocabulary
+from houses3k.model.ids import HouseId
+from houses3k.model.vocabulary import Vocabulary
 
 
 @dataclass(frozen=True)

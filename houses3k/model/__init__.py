@@ -1,0 +1,3 @@
+"""The data the generator works on: house ids, the style vocabulary, materials, the design types and
+the in-memory house.
+"""

@@ -1,0 +1,247 @@
+"""Texture quality control: can structure-from-motion reconstruct the house from its textures?
+
+For each (batch, set), 2 representative houses (a deterministic choice) are rendered from 108
+views on a circular path (36 azimuths x 3 elevations) over a plain background, with no textured
+ground. A ground would let SfM register every image of an untextured house while covering 1%
+of it. pycolmap then runs SIFT on the CPU, matches each view with its neighbours along the
+circular path (the circle closed, see :func:`view_pairs`) and runs incremental mapping. A
+house passes when enough images register, the SfM cameras land on the true ones after a
+similarity alignment, and above all the aligned SfM points cover the house's ground-truth
+surface. Thresholds are config fields; see the README for the measurements behind them.
+"""
+from __future__ import annotations
+
+import json
+import shutil
+import tempfile
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from houses3k.core.atomic import write_text
+from houses3k.core.executor import run_tasks
+from houses3k.core.seeding import rng_for
+from houses3k.dataset import GenerateConfig, generate
+from houses3k.export.house_files import dumps
+from houses3k.house import build_house
+from houses3k.mesh.groundtruth import ground_truth_points
+from houses3k.model.ids import SETS, HouseId
+from houses3k.model.vocabulary import load_vocabulary
+from houses3k.qc.config import QCConfig, QCResult, texture_tag
+from houses3k.qc.report import overlay_picture, redesigns_toml, report_markdown
+from houses3k.qc.sfm import evaluate, run_sfm
+from houses3k.qc.views import render_views
+from houses3k.render.scene import Scene
+from houses3k.texture.redesigns import texture_entry, texture_params
+
+
+def check_house(house, gt_points: np.ndarray, cfg: QCConfig, keep_dir: Path | None = None,
+                flat_grey: bool = False) -> tuple[QCResult, dict[str, Any]]:
+    """Render, reconstruct and judge one house (in memory)."""
+    import time
+
+    t0 = time.perf_counter()
+    work = Path(tempfile.mkdtemp(prefix="houses3k-qc-"))
+    try:
+        img_dir = work / "images"
+        names, poses, cam = render_views(house, cfg, img_dir, flat_grey=flat_grey)
+        rec = run_sfm(img_dir, names, cam, work, cfg)
+        ev = evaluate(rec, names, poses, gt_points, cfg)
+        if keep_dir is not None:
+            keep_dir.mkdir(parents=True, exist_ok=True)
+            shutil.copy(img_dir / names[1], keep_dir / "sample_view.png")
+            ev["sample_pose"], ev["camera"] = poses[1], cam
+            # the true depth of the sample view, so the overlay shows only points the view sees
+            ev["sample_depth"] = Scene.from_house(house, ground=False).render(
+                poses[1], cam, outputs=("depth",), nthreads=1)["depth"][0]
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    n = cfg.n_views
+    reasons = []
+    if ev["registered"] < cfg.min_registered * n:
+        reasons.append(f"registered {ev['registered']}/{n} ({ev['registered'] / n:.0%}) < {cfg.min_registered:.0%}")
+    if not ev["camera_error"] <= cfg.max_camera_error:
+        reasons.append(f"camera error {ev['camera_error']:.3f} > {cfg.max_camera_error}")
+    if ev["sfm_coverage"] < cfg.min_coverage:
+        reasons.append(f"SfM coverage {ev['sfm_coverage']:.2f} < {cfg.min_coverage}")
+    res = QCResult(house=str(house.id), registered=ev["registered"], views=n, points=ev["points"],
+                   reprojection_error_px=ev["reprojection_error_px"], camera_error=ev["camera_error"],
+                   sfm_coverage=ev["sfm_coverage"], passed=not reasons, seconds=time.perf_counter() - t0,
+                   detail=float(house.meta["texture"]["detail"]), variant=int(house.meta["texture"]["variant"]),
+                   contrast=float(house.meta["texture"].get("contrast", 0.0)), failure="; ".join(reasons))
+    return res, ev
+
+
+def representatives(batch: int, set_: str, seed: int = 0, k: int = 2) -> list[int]:
+    """The ``k`` geometry numbers checked for a (batch, set): a deterministic draw."""
+    return sorted((rng_for(seed, "qc", batch, set_).choice(50, size=k, replace=False) + 1).tolist())
+
+
+def config_digest(cfg: QCConfig) -> str:
+    """Short hash of the QC settings: cached results are only reused under the same ones."""
+    import hashlib
+
+    return hashlib.sha256(json.dumps(asdict(cfg), sort_keys=True).encode()).hexdigest()[:10]
+
+
+def _qc_task(hid: str, seed: int, detail: float, variant: int, contrast: float, cfg: QCConfig,
+             pictures: str) -> dict[str, Any]:
+    house = build_house(hid, seed=seed, detail=detail, variant=variant, contrast=contrast)
+    gt, _ = ground_truth_points(house.geometry, seed)
+    tag = f"{hid}_{texture_tag(detail, variant, contrast)}"
+    keep = Path(pictures) / tag
+    res, ev = check_house(house, gt, cfg, keep_dir=keep)
+    overlay_picture(keep / "sample_view.png", ev["aligned_points"], ev["sample_pose"], ev["camera"],
+                    Path(pictures) / f"{tag}.png", depth=ev["sample_depth"])
+    shutil.rmtree(keep, ignore_errors=True)
+    return asdict(res)
+
+
+def _result_path(results_dir: Path, hid: str, detail: float, variant: int, contrast: float,
+                 cfg: QCConfig) -> Path:
+    """Where one house's result under one texture setting and QC config is cached."""
+    return results_dir / f"{hid}_{texture_tag(detail, variant, contrast)}_{config_digest(cfg)}.json"
+
+
+def _record(overrides: dict[str, dict[str, Any]], key: tuple[int, str], st: dict[str, Any]) -> None:
+    """Put a set's texture settings, tries and history in the dataset's overrides (all 50 houses)."""
+    b, s = key
+    entry = {"detail": st["detail"], "variant": st["variant"], "contrast": st["contrast"],
+             "tries": st["tries"], "history": st["history"]}
+    for n in range(1, 51):
+        overrides[f"BAT{b}_SET{s}_HOUSE{n}"] = dict(entry)
+
+
+def _try_score(rs: list[dict[str, Any]]) -> tuple[int, float]:
+    """Houses passed, then registered share plus SfM coverage: which texture did best."""
+    return (sum(r["passed"] for r in rs),
+            sum(min(1.0, r["registered"] / max(1, r["views"])) + r["sfm_coverage"] for r in rs))
+
+
+def _best_try(key: tuple[int, str], st: dict[str, Any], last: list[dict[str, Any]], results_dir: Path,
+              cfg: QCConfig, seed: int) -> tuple[dict[str, Any], list[dict[str, Any]]] | None:
+    """The texture settings of a set's best try and their results, or None if it is the last
+    try's (earlier tries' results are read back from the per-house cache)."""
+    b, s = key
+    best_params = {k: st[k] for k in ("detail", "variant", "contrast")}
+    best, best_score = None, _try_score(last)
+    for h in st["history"]:
+        params = {"detail": h["detail"], "variant": h["variant"], "contrast": h.get("contrast", 0.0)}
+        rs = []
+        for n in representatives(b, s, seed):
+            path = _result_path(results_dir, f"BAT{b}_SET{s}_HOUSE{n}", params["detail"], params["variant"],
+                                params["contrast"], cfg)
+            if path.exists():
+                rs.append(json.loads(path.read_text()))
+        if len(rs) == len(last) and _try_score(rs) > best_score:
+            best, best_score, best_params = rs, _try_score(rs), params
+    return None if best is None else (best_params, best)
+
+
+def run_qc(out: Path, cfg: QCConfig = QCConfig(), seed: int = 0, batches: list[int] | None = None,
+           sets: list[str] | None = None, max_tries: int = 3, workers: int = 0, progress: bool = True,
+           reexport: bool = True, executor: str = "local", ray_address: str | None = None) -> dict[str, Any]:
+    """QC every (batch, set) of the dataset in ``out``, redesign failing sets, write the report."""
+    from tqdm import tqdm
+
+
+    batches = batches or list(range(1, 13))
+    sets = sets or list(SETS)
+    qc_dir = out / "qc"
+    pictures = qc_dir / "pictures"
+    results_dir = qc_dir / "results"
+    pictures.mkdir(parents=True, exist_ok=True)
+    results_dir.mkdir(parents=True, exist_ok=True)
+    ov_path = out / "texture_overrides.json"
+    overrides: dict[str, dict[str, Any]] = json.loads(ov_path.read_text()) if ov_path.exists() else {}
+    vocab = load_vocabulary()
+    state = {}
+    for b in batches:
+        for s in sets:
+            # the textures the dataset holds: a redesign an earlier run recorded, else an adopted
+            # one (assets/modules/texture_redesigns.toml), else the defaults
+            hid = HouseId(b, s, 1)
+            p = texture_params(hid, seed, vocab, overrides)
+            entry = texture_entry(hid, seed, vocab, overrides)
+            # a redesign recorded in the dataset keeps its history, so an interrupted run still
+            # re-exports the sets it changed
+            history = list(overrides.get(str(hid), {}).get("history", []))
+            state[(b, s)] = {"tries": int(entry.get("tries", 1)), "history": history, **p.as_dict()}
+    final: dict[str, dict[str, Any]] = {}
+    pending = set(state)
+    bar = tqdm(total=len(state) * 2, desc="houses3k qc", unit="house", disable=not progress)
+    while pending:
+        tasks, cached = [], []
+        for (b, s) in sorted(pending):
+            st = state[(b, s)]
+            for n in representatives(b, s, seed):
+                hid = f"BAT{b}_SET{s}_HOUSE{n}"
+                path = _result_path(results_dir, hid, st["detail"], st["variant"], st["contrast"], cfg)
+                if path.exists():
+                    cached.append(json.loads(path.read_text()))
+                else:
+                    tasks.append((hid, seed, st["detail"], st["variant"], st["contrast"], cfg, str(pictures)))
+        got = list(cached)
+        for task, res in run_tasks(_qc_task, tasks, workers, executor, ray_address):
+            hid = task[0]
+            write_text(_result_path(results_dir, hid, *task[2:5], cfg), dumps(res))
+            got.append(res)
+            bar.update()
+        bar.update(len(cached))
+        by_set: dict[tuple[int, str], list[dict]] = {}
+        for r in got:
+            b = int(r["house"][3:r["house"].index("_")])
+            s = r["house"].split("_SET")[1][0]
+            by_set.setdefault((b, s), []).append(r)
+        nxt = set()
+        for key in sorted(pending):
+            st = state[key]
+            rs = by_set.get(key, [])
+            for r in rs:
+                r["tries"] = st["tries"]
+                final[r["house"]] = r
+            if all(r["passed"] for r in rs):
+                continue
+            if st["tries"] >= max_tries:
+                # out of tries: keep the texture that did best, which is not always the last
+                # (a stronger redesign can register fewer views)
+                best = _best_try(key, st, rs, results_dir, cfg, seed)
+                if best is not None:
+                    params, best_rs = best
+                    st.update(params)
+                    for r in best_rs:
+                        final[r["house"]] = {**r, "tries": st["tries"]}
+                    _record(overrides, key, st)
+                    write_text(ov_path, dumps(overrides))
+                continue
+            st["history"].append({"detail": st["detail"], "variant": st["variant"], "contrast": st["contrast"],
+                                  "failures": [f"{r['house']}: {r['failure']}" for r in rs if not r["passed"]]})
+            # more variation, re-seeded paints and noise, and variation of a fixed size: raising
+            # the detail alone leaves a dark membrane roof dark and flat
+            st["detail"] = round(st["detail"] * 1.6, 3)
+            st["variant"] += 1
+            st["contrast"] = round(st["contrast"] + 1.0, 3)
+            st["tries"] += 1
+            _record(overrides, key, st)
+            write_text(ov_path, dumps(overrides))
+            bar.total += 2
+            nxt.add(key)
+        pending = nxt
+    bar.close()
+    changed = sorted(k for k, st in state.items() if st["history"])
+    if reexport and changed:
+        for b, s in changed:   # the dataset on disk must hold the textures that passed
+            generate(GenerateConfig(out=out, batches=str(b), sets=s, seed=seed, progress=progress, workers=workers,
+                                    executor=executor, ray_address=ray_address or ""))
+    report = {"config": {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(cfg).items()},
+              "seed": seed, "houses": [final[k] for k in sorted(final)],
+              "redesigned": [{"batch": b, "set": s, "history": state[(b, s)]["history"],
+                              "final": {k: state[(b, s)][k] for k in ("detail", "variant", "contrast")}}
+                             for b, s in changed],
+              "passed": sum(r["passed"] for r in final.values()), "total": len(final)}
+    write_text(qc_dir / "report.json", dumps(report))
+    write_text(qc_dir / "report.md", report_markdown(report))
+    write_text(qc_dir / "texture_redesigns.toml", redesigns_toml(state, final, seed))
+    return report

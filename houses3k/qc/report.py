@@ -1,0 +1,94 @@
+"""The QC's outputs: overlay pictures, the redesign file and the Markdown report.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from PIL import Image
+
+from houses3k.qc.config import texture_tag
+from houses3k.render.camera import Camera
+
+
+def overlay_picture(sample: Path, points: np.ndarray, pose: np.ndarray, cam: Camera, out: Path,
+                    depth: np.ndarray | None = None) -> None:
+    """The sample view with the aligned SfM points projected over it (red), side by side.
+    With the view's true ``depth`` (H, W), points behind the visible surface (by more than
+    2% + 5 cm) are left out: the far side's points would otherwise show through."""
+    img = Image.open(sample).convert("RGB")
+    arr = np.asarray(img).copy()
+    if len(points):
+        w2c = np.linalg.inv(pose)
+        pc = points @ w2c[:3, :3].T + w2c[:3, 3]
+        front = pc[:, 2] > 1e-3
+        u = (pc[front, 0] / pc[front, 2] * cam.fx + cam.cx).astype(int)
+        v = (pc[front, 1] / pc[front, 2] * cam.fy + cam.cy).astype(int)
+        ok = (u >= 0) & (u < cam.width) & (v >= 0) & (v < cam.height)
+        if depth is not None:
+            z = pc[front, 2]
+            seen = np.zeros_like(ok)
+            seen[ok] = z[ok] <= depth[v[ok], u[ok]] * 1.02 + 0.05
+            ok &= seen
+        arr[v[ok], u[ok]] = (230, 30, 30)
+    side = Image.new("RGB", (cam.width * 2 + 8, cam.height), (255, 255, 255))
+    side.paste(img, (0, 0))
+    side.paste(Image.fromarray(arr), (cam.width + 8, 0))
+    side.save(out)
+
+
+def redesigns_toml(state: dict[tuple[int, str], dict[str, Any]], final: dict[str, dict[str, Any]], seed: int) -> str:
+    """Every set whose textures are not the defaults, in the format of
+    ``assets/modules/texture_redesigns.toml``: copying the file there adopts the redesigns, so
+    a fresh generation (and a house built in memory) carries the textures that passed."""
+    lines = ["# Texture redesigns adopted from `houses3k qc` (see houses3k/texture/redesigns.py).", ""]
+    for (b, s), st in sorted(state.items()):
+        if (st["detail"], st["variant"], st["contrast"]) == (1.0, 0, 0.0):
+            continue
+        rs = [r for r in final.values() if r["house"].startswith(f"BAT{b}_SET{s}_")]
+        outcome = ", ".join(f"{r['house']} {'passes' if r['passed'] else 'fails'} "
+                            f"({r['registered']}/{r['views']} views, {r['sfm_coverage']:.0%} coverage)" for r in rs)
+        failed = "; ".join(f"try {i + 1}: " + ", ".join(h["failures"]) for i, h in enumerate(st["history"])) \
+            or "an earlier QC run"
+        now = (st["detail"], st["variant"], st["contrast"])
+        # an earlier try's settings, kept because the later ones did worse (also after a resume)
+        kept = any((h["detail"], h["variant"], h.get("contrast", 0.0)) == now for h in st["history"])
+        after = (f"After {st['tries']} tries, the best kept (detail {now[0]:g}, variant {now[1]}, "
+                 f"contrast {now[2]:g})" if kept else f"After try {st['tries']}")
+        reason = f"failed: {failed}. {after}: {outcome}".replace('"', "'")
+        lines += [f"[BAT{b}_SET{s}]", f"seed = {seed}", f"detail = {float(st['detail'])!r}",
+                  f"variant = {int(st['variant'])}", f"contrast = {float(st['contrast'])!r}",
+                  f"tries = {int(st['tries'])}", f'reason = "{reason}"', ""]
+    return "\n".join(lines)
+
+
+def report_markdown(report: dict[str, Any]) -> str:
+    lines = [f"# Texture QC: {report['passed']} / {report['total']} houses pass", "",
+             f"Criteria: registered >= {report['config']['min_registered']:.0%} of "
+             f"{report['config']['azimuths'] * len(report['config']['elevations_deg'])} views, camera error <= "
+             f"{report['config']['max_camera_error']} of the camera distance, SfM coverage >= "
+             f"{report['config']['min_coverage']:.0%} of GT points within {report['config']['coverage_threshold_m']} m.", ""]
+    by_batch: dict[int, list] = {}
+    for r in report["houses"]:
+        by_batch.setdefault(int(r["house"][3:r["house"].index("_")]), []).append(r)
+    for b in sorted(by_batch):
+        lines += [f"## Batch {b}", "", "| house | registered | points | reproj. px | camera err | SfM coverage | tries | result |",
+                  "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+        for r in by_batch[b]:
+            lines.append(f"| {r['house']} | {r['registered']}/{r['views']} | {r['points']} | "
+                         f"{r['reprojection_error_px']:.2f} | {r['camera_error']:.3f} | {r['sfm_coverage']:.1%} | "
+                         f"{r['tries']} | {'pass' if r['passed'] else 'FAIL: ' + r['failure']} |")
+        lines.append("")
+        for r in by_batch[b][::2]:
+            tag = texture_tag(r["detail"], r["variant"], r.get("contrast", 0.0))
+            lines.append(f"![{r['house']}](pictures/{r['house']}_{tag}.png)")
+        lines.append("")
+    if report["redesigned"]:
+        lines += ["## Redesigned sets", ""]
+        for d in report["redesigned"]:
+            lines.append(f"- batch {d['batch']} set {d['set']}: {len(d['history'])} redesign(s), final detail "
+                         f"{d['final']['detail']}, variant {d['final']['variant']}, contrast {d['final']['contrast']}; "
+                         "failures: "
+                         + "; ".join(f for h in d["history"] for f in h["failures"]))
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,2 @@
+"""Textures: the UV atlas, the material patterns, paints, and the QC's redesigns.
+"""

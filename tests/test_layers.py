@@ -1,0 +1,135 @@
+"""The layers, read from the code's imports with ``ast``: data flows assets -> houses3k -> scanrl ->
+benchmark, inside houses3k each room imports only its own room and the rooms below it, and no
+modules import each other in a circle. Function-local imports count like the others: hiding an
+import in a function does not remove the dependency."""
+import ast
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGES = ("houses3k", "scanrl", "benchmark")   # each may import only those before it
+
+#: houses3k's rooms from the bottom up; a module imports its own room or a lower one. Rooms of
+#: one rank do not import each other.
+HOUSES3K_RANKS = {
+    "core": 0,      # atomic writes, executor, seeding, CLI arguments, versions: nothing of the project
+    "mesh": 1,      # manifold3d primitives, the assembly, watertight checks, ground truth
+    "model": 2,     # ids, vocabulary, materials, design types, the in-memory house
+    "design": 3,    # the sampler and the roofline
+    "parts": 4,     # one factory per part kind
+    "texture": 4,   # atlas, patterns, paints, redesigns
+    "render": 5,    # camera, scene, kernels, raster
+    "house": 6,     # build_geometry / build_house
+    "export": 7,    # obj, usd, ply, house folders
+    "dataset": 8,   # generate: the dataset on disk
+    "gallery": 8,   # contact sheets
+    "qc": 9,        # the texture quality check (re-exports the sets it redesigns)
+    "cli": 10, "__init__": 10,
+}
+
+
+def _modules() -> dict[str, Path]:
+    out = {}
+    for pkg in PACKAGES:
+        for f in sorted((ROOT / pkg).rglob("*.py")):
+            parts = list(f.relative_to(ROOT).with_suffix("").parts)
+            if parts[-1] == "__init__":
+                parts = parts[:-1] if len(parts) > 1 else parts
+            out[".".join(parts)] = f
+    return out
+
+
+def _imports(path: Path, modules: dict[str, Path]) -> set[str]:
+    """The project's modules that ``path`` imports anywhere in it (a name imported from a package
+    that is a module of its own counts as that module)."""
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        names = []
+        if isinstance(node, ast.Import):
+            names = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            names = [node.module] + [f"{node.module}.{a.name}" for a in node.names]
+        for name in names:
+            while name and name not in modules:
+                name = name.rpartition(".")[0]
+            if name and name.split(".")[0] in PACKAGES:
+                found.add(name)
+    return found
+
+
+@pytest.fixture(scope="module")
+def graph():
+    modules = _modules()
+    return {m: _imports(p, modules) - {m} for m, p in modules.items()}
+
+
+def _room(module: str) -> str:
+    parts = module.split(".")
+    return parts[1] if len(parts) > 1 else "__init__"
+
+
+def test_a_package_never_imports_one_above_it(graph):
+    bad = [f"{m} imports {t}" for m, ts in graph.items() for t in ts
+           if PACKAGES.index(t.split(".")[0]) > PACKAGES.index(m.split(".")[0])]
+    assert not bad, bad
+
+
+def test_every_houses3k_module_is_in_a_ranked_room(graph):
+    rooms = {_room(m) for m in graph if m.startswith("houses3k")}
+    assert rooms <= set(HOUSES3K_RANKS), f"rooms without a rank: {sorted(rooms - set(HOUSES3K_RANKS))}"
+
+
+def test_a_houses3k_room_imports_only_itself_and_rooms_below(graph):
+    bad = []
+    for m, targets in graph.items():
+        if not m.startswith("houses3k.") or _room(m) == "__init__":
+            continue
+        for t in targets:
+            if not t.startswith("houses3k"):
+                continue
+            a, b = _room(m), _room(t)
+            if a != b and HOUSES3K_RANKS[b] >= HOUSES3K_RANKS[a]:
+                bad.append(f"{m} ({a}, rank {HOUSES3K_RANKS[a]}) imports {t} ({b}, rank {HOUSES3K_RANKS[b]})")
+    assert not bad, "\n".join(sorted(bad))
+
+
+def test_no_import_circles(graph):
+    """Tarjan's strongly connected components: any with two or more modules is a circle."""
+    index, low, stack, on, circles = {}, {}, [], set(), []
+
+    def visit(v):
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on.add(v)
+        for w in graph.get(v, ()):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                circles.append(sorted(comp))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    assert not circles, circles
+
+
+def test_the_checker_sees_a_circle_and_a_layer_break():
+    # the rules above must be able to fail: a two-module circle and a core module importing a part
+    fake = {"houses3k.core.a": {"houses3k.parts.b"}, "houses3k.parts.b": {"houses3k.core.a"}}
+    assert HOUSES3K_RANKS[_room("houses3k.parts.b")] > HOUSES3K_RANKS[_room("houses3k.core.a")]
+    with pytest.raises(AssertionError, match="houses3k.core.a"):
+        test_no_import_circles(fake)
+    with pytest.raises(AssertionError, match="imports houses3k.parts.b"):
+        test_a_houses3k_room_imports_only_itself_and_rooms_below(fake)
