@@ -12,6 +12,8 @@ on the origin before the final recentring of the footprint.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -35,14 +37,8 @@ from houses3k.model.design import (
 from houses3k.model.vocabulary import Vocabulary
 
 WING_OVERLAP_M = 0.4   # wings reach this far into the main volume so the union is one body
-
-
 WING_INSET_M = 0.3     # wings stop short of the main volume's corners to avoid coplanar walls
-
-
 EDGE_MARGIN_M = 0.6    # free wall left at each end of a facade
-
-
 WINDOW_GAP_M = 0.45    # least wall between two openings
 
 
@@ -145,12 +141,36 @@ def _place_row(free: list[tuple[float, float]], width: float, spacing: float) ->
     return out
 
 
-def sample_design(vocab: Vocabulary, batch: int, number: int, seed: int = 0) -> HouseDesign:
-    """The design of geometry ``number`` (1-50) of ``batch`` (1-12) for dataset ``seed``."""
-    style = vocab.batches[batch]
-    gseed = derive_seed(seed, "geometry", batch, number)
-    rng = np.random.Generator(np.random.PCG64(gseed))
+@dataclass
+class _Draft:
+    """What the sampler's stages share: the batch's style family, the geometry's random stream, the
+    choices made so far and the design they build. Metres."""
 
+    vocab: Vocabulary
+    style: dict[str, Any]
+    rng: np.random.Generator
+    choice: dict[str, Any]            # the categorical choices, recorded as ``design.style``
+    structure: dict[str, Any]
+    wall: dict[str, Any]
+    storeys: int = 0
+    storey_h: float = 0.0
+    plinth: float = 0.0
+    width: float = 0.0                # the main volume along x
+    depth: float = 0.0                # the main volume along y
+    overhang: float = 0.0
+    main: Volume | None = None
+    design: HouseDesign | None = None
+    main_front: Face | None = None
+    longest: tuple[float, float] = (0.0, 0.0)   # the main front's longest free stretch (u range)
+    door_u: float = 0.0
+    door_w: float = 0.0
+    door_h: float = 0.0
+    wstyle: dict[str, Any] = field(default_factory=dict)
+
+
+def _choose(vocab: Vocabulary, style: dict[str, Any], rng: np.random.Generator, seed: int, batch: int,
+            number: int) -> _Draft:
+    """Stage 1: the categorical choices, from the batch's decks and weights."""
     def deck(what: str) -> str:
         return _deck_choice(seed, batch, what, number, style[what])
 
@@ -169,24 +189,39 @@ def sample_design(vocab: Vocabulary, batch: int, number: int, seed: int = 0) -> 
     chimney_style = _weighted(rng, style["chimneys"])
     balcony_style = _weighted(rng, style["balconies"])
     column_style = _weighted(rng, style["columns"])
+    choice = {"batch_style": style["name"], "structure": structure_name, "walls": wall_name,
+              "roof": roof_style, "windows": window_style, "doors": door_style, "porch": porch_style,
+              "dormers": dormer_style, "chimney": chimney_style, "balcony": balcony_style,
+              "columns": column_style}
+    return _Draft(vocab, style, rng, choice, structure, wall)
 
-    storeys = max(structure["min_storeys"], int(rng.integers(style["storeys"][0], style["storeys"][1] + 1)))
-    storey_h = _u(rng, wall["storey_height_m"])
-    plinth = _u(rng, wall["plinth_height_m"])
-    if porch_style != "none":
-        plinth = max(plinth, _u(rng, vocab.porches[porch_style]["deck_m"]))
-    W = _u(rng, style["width_m"])
-    D = _u(rng, style["depth_m"])
-    overhang = _u(rng, style["overhang_m"])
-    if vocab.roofs[roof_style]["shape"] in ("mansard", "gambrel"):
-        overhang = min(overhang, 0.35)
 
+def _size(d: _Draft) -> None:
+    """Stage 2: storeys, storey height, plinth, the main volume's footprint and the overhang."""
+    vocab, style, rng, c = d.vocab, d.style, d.rng, d.choice
+    d.storeys = max(d.structure["min_storeys"], int(rng.integers(style["storeys"][0], style["storeys"][1] + 1)))
+    d.storey_h = _u(rng, d.wall["storey_height_m"])
+    d.plinth = _u(rng, d.wall["plinth_height_m"])
+    if c["porch"] != "none":
+        d.plinth = max(d.plinth, _u(rng, vocab.porches[c["porch"]]["deck_m"]))
+    d.width = _u(rng, style["width_m"])
+    d.depth = _u(rng, style["depth_m"])
+    d.overhang = _u(rng, style["overhang_m"])
+    if vocab.roofs[c["roof"]]["shape"] in ("mansard", "gambrel"):
+        d.overhang = min(d.overhang, 0.35)
+
+
+def _volumes(d: _Draft, batch: int, number: int, gseed: int) -> None:
+    """Stage 3: the main volume, its wings and towers, and the design that holds them."""
+    vocab, rng, c = d.vocab, d.rng, d.choice
+    W, D, storeys, storey_h, plinth, overhang = d.width, d.depth, d.storeys, d.storey_h, d.plinth, d.overhang
+    roof_style = c["roof"]
     main_ridge = "x" if W >= D or vocab.roofs[roof_style]["shape"] == "shed" else "y"
     main = Volume("main", "main", -W / 2, W / 2, -D / 2, D / 2, plinth, storeys, storey_h,
                   _roof_spec(vocab, roof_style, rng, overhang, main_ridge))
     volumes = [main]
 
-    for i, wing in enumerate(structure["wing"]):
+    for i, wing in enumerate(d.structure["wing"]):
         side = wing["side"]
         along_len = W if side in ("front", "back") else D
         across_len = D if side in ("front", "back") else W
@@ -204,7 +239,7 @@ def sample_design(vocab: Vocabulary, batch: int, number: int, seed: int = 0) -> 
                                   cy + radius, plinth, t_storeys, storey_h, t_roof, tower_sides=8))
             continue
         w = max(3.0, _u(rng, wing["width"]) * along_len)
-        d = max(2.5, _u(rng, wing["depth"]) * across_len)
+        dd = max(2.5, _u(rng, wing["depth"]) * across_len)
         w = min(w, along_len - 2 * WING_INSET_M)
         if wing["align"] == "start":
             a0 = -along_len / 2 + WING_INSET_M
@@ -214,13 +249,13 @@ def sample_design(vocab: Vocabulary, batch: int, number: int, seed: int = 0) -> 
             a0 = -w / 2
         a1 = a0 + w
         if side == "front":
-            rect = (a0, a1, D / 2 - WING_OVERLAP_M, D / 2 + d)
+            rect = (a0, a1, D / 2 - WING_OVERLAP_M, D / 2 + dd)
         elif side == "back":
-            rect = (a0, a1, -D / 2 - d, -D / 2 + WING_OVERLAP_M)
+            rect = (a0, a1, -D / 2 - dd, -D / 2 + WING_OVERLAP_M)
         elif side == "right":
-            rect = (W / 2 - WING_OVERLAP_M, W / 2 + d, a0, a1)
+            rect = (W / 2 - WING_OVERLAP_M, W / 2 + dd, a0, a1)
         else:
-            rect = (-W / 2 - d, -W / 2 + WING_OVERLAP_M, a0, a1)
+            rect = (-W / 2 - dd, -W / 2 + WING_OVERLAP_M, a0, a1)
         if kind == "garage":
             w_storeys, floor_z, w_h = 1, 0.0, max(2.8, storey_h)
         else:
@@ -236,21 +271,29 @@ def sample_design(vocab: Vocabulary, batch: int, number: int, seed: int = 0) -> 
             w_roof.ridge_axis = "x"
         volumes.append(Volume(f"wing{i}", kind, *rect, floor_z, w_storeys, w_h, w_roof))
 
-    design = HouseDesign(batch=batch, number=number, seed=gseed, volumes=volumes, style={},
-                         walls={"name": wall_name, **wall}, trims=vocab.trims, plinth_h=plinth)
+    d.main = main
+    d.design = HouseDesign(batch=batch, number=number, seed=gseed, volumes=volumes, style={},
+                           walls={"name": c["walls"], **d.wall}, trims=vocab.trims, plinth_h=plinth)
 
-    # --- openings ------------------------------------------------------------------------
+
+def _openings(d: _Draft) -> None:
+    """Stage 4: the front door, then windows in rows on every free stretch of wall, storey by
+    storey; a garage's door; bays on the main volume's ground floor."""
+    vocab, style, rng, c, design, main = d.vocab, d.style, d.rng, d.choice, d.design, d.main
+    volumes, storey_h = design.volumes, d.storey_h
     win_weights = {k: v for k, v in style["windows"].items() if k != "bay"} or {"sash": 1.0}
     bays = 0
+    window_style = c["windows"]
     if window_style == "bay":
         bays = 1 + int(rng.random() < 0.5)
         window_style = _weighted(rng, win_weights)
+    c["windows"] = window_style
     wstyle = vocab.windows[window_style]
     win_w, win_h = _u(rng, wstyle["width_m"]), _u(rng, wstyle["height_m"])
     win_params = {**wstyle, "mullions": int(rng.integers(wstyle["mullions"][0], wstyle["mullions"][1] + 1)),
                   "transoms": int(rng.integers(wstyle["transoms"][0], wstyle["transoms"][1] + 1))}
     spacing = _u(rng, style["window_spacing_m"])
-    dstyle = vocab.doors[door_style]
+    dstyle = vocab.doors[c["doors"]]
     door_w, door_h = _u(rng, dstyle["width_m"]), _u(rng, dstyle["height_m"])
 
     main_front = main.faces()["front"]
@@ -259,8 +302,10 @@ def sample_design(vocab: Vocabulary, batch: int, number: int, seed: int = 0) -> 
     longest = max(free_front, key=lambda ab: ab[1] - ab[0]) if free_front else (1.0, main_front.length - 1.0)
     door_u = (longest[0] + longest[1]) / 2 + (longest[1] - longest[0]) * (rng.random() - 0.5) * 0.3
     door_u = min(max(door_u, longest[0] + door_w / 2 + 0.3), longest[1] - door_w / 2 - 0.3)
-    design.openings.append(Opening("door", door_style, "main", main_front, door_u, main.floor_z,
+    design.openings.append(Opening("door", c["doors"], "main", main_front, door_u, main.floor_z,
                                    door_w, min(door_h, storey_h - 0.35), dict(dstyle)))
+    d.main_front, d.longest, d.door_u, d.door_w, d.door_h, d.wstyle = (main_front, longest, door_u, door_w, door_h,
+                                                                       wstyle)
 
     for vol in volumes:
         vfaces = vol.faces()
@@ -308,105 +353,139 @@ def sample_design(vocab: Vocabulary, batch: int, number: int, seed: int = 0) -> 
                     design.openings.append(Opening(kind, window_style if kind == "window" else "bay",
                                                    vol.name, face, u, z0, w_use, h_here, params))
 
-    # --- porch ---------------------------------------------------------------------------
-    if porch_style != "none":
-        p = vocab.porches[porch_style]
-        depth = _u(rng, p["depth_m"])
-        roof_z = min(main.floor_z + storey_h + 0.15, main.top_z - 0.1)
-        door_x = main_front.point(door_u, 0.0)[0]
-        if p["layout"] == "portico":
-            half = door_w / 2 + 0.9
-            x0, x1 = door_x - half, door_x + half
-            roof_z = main.floor_z + door_h + 0.45
+
+def _porch(d: _Draft) -> None:
+    """Stage 5: the porch (front, wraparound or portico) at the front door."""
+    vocab, rng, c, main, storey_h = d.vocab, d.rng, d.choice, d.main, d.storey_h
+    porch_style, column_style = c["porch"], c["columns"]
+    if porch_style == "none":
+        return
+    door_u, door_w, door_h, main_front, volumes = d.door_u, d.door_w, d.door_h, d.main_front, d.design.volumes
+    p = vocab.porches[porch_style]
+    depth = _u(rng, p["depth_m"])
+    roof_z = min(main.floor_z + storey_h + 0.15, main.top_z - 0.1)
+    door_x = main_front.point(door_u, 0.0)[0]
+    if p["layout"] == "portico":
+        half = door_w / 2 + 0.9
+        x0, x1 = door_x - half, door_x + half
+        roof_z = main.floor_z + door_h + 0.45
+    else:
+        a, b = d.longest
+        xa, xb = sorted((main_front.point(a, 0)[0], main_front.point(b, 0)[0]))
+        span = max(3.0, _u(rng, p["width"]) * (xb - xa))
+        span = min(span, xb - xa + 2 * EDGE_MARGIN_M - 0.2)
+        x0 = min(max(door_x - span / 2, xa - EDGE_MARGIN_M + 0.1), xb + EDGE_MARGIN_M - 0.1 - span)
+        x1 = x0 + span
+    porch = Porch(layout=p["layout"], roof=p["roof"], x0=x0, x1=x1, y0=main.y1, depth=depth,
+                  deck_z=main.floor_z, roof_z=roof_z, railing=p["railing"],
+                  column_style=column_style, column={**vocab.columns[column_style],
+                                                     "width": _u(rng, vocab.columns[column_style]["width_m"])},
+                  door_u=door_x)
+    if p["layout"] == "wraparound":
+        right = main.faces()["right"]
+        blocks = _face_blocks(right, main, volumes, main.floor_z + 1.0)
+        if not blocks:
+            porch.wrap_side, porch.wrap_x = "right", main.x1
+            porch.wrap_y0, porch.wrap_y1 = main.y0 + 0.8, main.y1
+            porch.x1 = main.x1 + depth
         else:
-            a, b = longest
-            xa, xb = sorted((main_front.point(a, 0)[0], main_front.point(b, 0)[0]))
-            span = max(3.0, _u(rng, p["width"]) * (xb - xa))
-            span = min(span, xb - xa + 2 * EDGE_MARGIN_M - 0.2)
-            x0 = min(max(door_x - span / 2, xa - EDGE_MARGIN_M + 0.1), xb + EDGE_MARGIN_M - 0.1 - span)
-            x1 = x0 + span
-        porch = Porch(layout=p["layout"], roof=p["roof"], x0=x0, x1=x1, y0=main.y1, depth=depth,
-                      deck_z=main.floor_z, roof_z=roof_z, railing=p["railing"],
-                      column_style=column_style, column={**vocab.columns[column_style],
-                                                         "width": _u(rng, vocab.columns[column_style]["width_m"])},
-                      door_u=door_x)
-        if p["layout"] == "wraparound":
-            right = main.faces()["right"]
-            blocks = _face_blocks(right, main, volumes, main.floor_z + 1.0)
-            if not blocks:
-                porch.wrap_side, porch.wrap_x = "right", main.x1
-                porch.wrap_y0, porch.wrap_y1 = main.y0 + 0.8, main.y1
-                porch.x1 = main.x1 + depth
-            else:
-                porch.layout = "front"
-        design.porch = porch
+            porch.layout = "front"
+    d.design.porch = porch
 
-    # --- roof features -------------------------------------------------------------------
 
+def _dormers(d: _Draft) -> None:
+    """Stage 6: dormers along the main roof's front slope, where the roof is tall enough."""
+    vocab, rng, main, design = d.vocab, d.rng, d.main, d.design
+    dormer_style = d.choice["dormers"]
     shape = main.roof.shape
-    if (dormer_style != "none" and shape in ("gable", "hip", "mansard", "gambrel")
+    if not (dormer_style != "none" and shape in ("gable", "hip", "mansard", "gambrel")
             and main.roof.ridge_axis == "x"):
-        ds = vocab.dormers[dormer_style]
-        n_d = 1 + int(rng.integers(0, 3))
-        dw = _u(rng, ds["width_m"])
-        span_x = (main.x1 - main.x0) - 2.0 - (main.y1 - main.y0 if shape == "hip" else 0.0)
-        n_d = max(0, min(n_d, int(span_x // (dw + 1.0))))
-        setback = 0.35
-        front_y = main.y1 - setback
-        s = main.roof.overhang_m + setback
-        z_surf = surface_z(main.roof, s, main)
-        win_h_d = 0.9
-        z_win0 = z_surf + 0.2
-        wall_top = z_win0 + win_h_d + 0.25
-        pd = _u(rng, ds["pitch_deg"])
-        d_rise = (dw / 2 + 0.15) * math.tan(math.radians(pd)) if ds["roof"] == "gable" else 0.3
-        if wall_top + d_rise + 0.3 < ridge_z(main):
-            xs = [main.x0 + (main.x1 - main.x0) * (i + 1) / (n_d + 1) for i in range(n_d)]
-            dstyle_w = {**vocab.windows.get("casement", wstyle), "mullions": 1, "transoms": 0,
-                        "sill": False, "shutters": False, "bay": False}
-            for cx in xs:
-                dorm = Dormer(dormer_style, ds["roof"], cx, front_y, (main.y0 + main.y1) / 2, dw,
-                              eave_z(main) - 0.1, wall_top, pd)
-                dface = axis_face("front", cx - dw / 2, cx + dw / 2, dorm.back_y, front_y, 0.0, wall_top)
-                dorm.window = Opening("window", "dormer", "dormer", dface, dw / 2, z_win0,
-                                      dw - 0.5, win_h_d, dstyle_w)
-                design.dormers.append(dorm)
+        return
+    ds = vocab.dormers[dormer_style]
+    n_d = 1 + int(rng.integers(0, 3))
+    dw = _u(rng, ds["width_m"])
+    span_x = (main.x1 - main.x0) - 2.0 - (main.y1 - main.y0 if shape == "hip" else 0.0)
+    n_d = max(0, min(n_d, int(span_x // (dw + 1.0))))
+    setback = 0.35
+    front_y = main.y1 - setback
+    s = main.roof.overhang_m + setback
+    z_surf = surface_z(main.roof, s, main)
+    win_h_d = 0.9
+    z_win0 = z_surf + 0.2
+    wall_top = z_win0 + win_h_d + 0.25
+    pd = _u(rng, ds["pitch_deg"])
+    d_rise = (dw / 2 + 0.15) * math.tan(math.radians(pd)) if ds["roof"] == "gable" else 0.3
+    if wall_top + d_rise + 0.3 < ridge_z(main):
+        xs = [main.x0 + (main.x1 - main.x0) * (i + 1) / (n_d + 1) for i in range(n_d)]
+        dstyle_w = {**vocab.windows.get("casement", d.wstyle), "mullions": 1, "transoms": 0,
+                    "sill": False, "shutters": False, "bay": False}
+        for cx in xs:
+            dorm = Dormer(dormer_style, ds["roof"], cx, front_y, (main.y0 + main.y1) / 2, dw,
+                          eave_z(main) - 0.1, wall_top, pd)
+            dface = axis_face("front", cx - dw / 2, cx + dw / 2, dorm.back_y, front_y, 0.0, wall_top)
+            dorm.window = Opening("window", "dormer", "dormer", dface, dw / 2, z_win0,
+                                  dw - 0.5, win_h_d, dstyle_w)
+            design.dormers.append(dorm)
 
-    if chimney_style != "none":
-        c = vocab.chimneys[chimney_style]
-        cw, cd = _u(rng, c["width_m"]), _u(rng, c["depth_m"])
-        end = 1 if rng.random() < 0.5 else -1
-        if main.roof.ridge_axis == "x":
-            cx = (main.x1 - cw / 2 - 0.6) if end > 0 else (main.x0 + cw / 2 + 0.6)
-            cy = (rng.random() - 0.5) * 0.3 * (main.y1 - main.y0)
-        else:
-            cy = (main.y1 - cd / 2 - 0.6) if end > 0 else (main.y0 + cd / 2 + 0.6)
-            cx = (rng.random() - 0.5) * 0.3 * (main.x1 - main.x0)
-        top = ridge_z(main) + _u(rng, c["above_ridge_m"])
-        design.chimneys.append(Chimney(chimney_style, cx, cy, cw, cd, main.top_z - 0.5, top,
-                                       c["cap_m"], c["round"]))
 
-    if balcony_style != "none" and main.storeys >= 2:
-        b = vocab.balconies[balcony_style]
-        ups = [o for o in design.openings if o.kind == "window" and o.host == "main"
-               and o.face is main_front and o.z0 > main.floor_z + storey_h]
-        if ups:
-            target = ups[len(ups) // 2]
-            bw = min(_u(rng, b["width_m"]), target.width + 2.0)
-            fz = main.floor_z + storey_h
-            # the window behind the balcony becomes a glazed door down to the balcony floor
-            target.kind, target.z0 = "window", fz + 0.05
-            target.height = min(2.2, storey_h - 0.4)
-            target.width = max(1.0, min(target.width, bw - 0.6))
-            target.params = {**target.params, "sill": False, "shutters": False}
-            design.balconies.append(Balcony(balcony_style, main_front, target.u, bw,
-                                            _u(rng, b["depth_m"]), fz, b["slab_m"],
-                                            b["railing_height_m"], b["balusters"]))
+def _chimney(d: _Draft) -> None:
+    """Stage 7: a chimney near one end of the main ridge."""
+    chimney_style, rng, main = d.choice["chimney"], d.rng, d.main
+    if chimney_style == "none":
+        return
+    c = d.vocab.chimneys[chimney_style]
+    cw, cd = _u(rng, c["width_m"]), _u(rng, c["depth_m"])
+    end = 1 if rng.random() < 0.5 else -1
+    if main.roof.ridge_axis == "x":
+        cx = (main.x1 - cw / 2 - 0.6) if end > 0 else (main.x0 + cw / 2 + 0.6)
+        cy = (rng.random() - 0.5) * 0.3 * (main.y1 - main.y0)
+    else:
+        cy = (main.y1 - cd / 2 - 0.6) if end > 0 else (main.y0 + cd / 2 + 0.6)
+        cx = (rng.random() - 0.5) * 0.3 * (main.x1 - main.x0)
+    top = ridge_z(main) + _u(rng, c["above_ridge_m"])
+    d.design.chimneys.append(Chimney(chimney_style, cx, cy, cw, cd, main.top_z - 0.5, top,
+                                     c["cap_m"], c["round"]))
 
-    design.style = {
-        "batch_style": style["name"], "structure": structure_name, "walls": wall_name,
-        "roof": roof_style, "windows": window_style, "doors": door_style, "porch": porch_style,
-        "dormers": dormer_style, "chimney": chimney_style, "balcony": balcony_style,
-        "columns": column_style, "storeys": storeys,
-    }
-    return design
+
+def _balcony(d: _Draft) -> None:
+    """Stage 8: a balcony in front of an upper window of the main front, which becomes a door."""
+    balcony_style, rng, main, design, storey_h = d.choice["balcony"], d.rng, d.main, d.design, d.storey_h
+    if balcony_style == "none" or main.storeys < 2:
+        return
+    b = d.vocab.balconies[balcony_style]
+    ups = [o for o in design.openings if o.kind == "window" and o.host == "main"
+           and o.face is d.main_front and o.z0 > main.floor_z + storey_h]
+    if not ups:
+        return
+    target = ups[len(ups) // 2]
+    bw = min(_u(rng, b["width_m"]), target.width + 2.0)
+    fz = main.floor_z + storey_h
+    # the window behind the balcony becomes a glazed door down to the balcony floor
+    target.kind, target.z0 = "window", fz + 0.05
+    target.height = min(2.2, storey_h - 0.4)
+    target.width = max(1.0, min(target.width, bw - 0.6))
+    target.params = {**target.params, "sill": False, "shutters": False}
+    design.balconies.append(Balcony(balcony_style, d.main_front, target.u, bw,
+                                    _u(rng, b["depth_m"]), fz, b["slab_m"],
+                                    b["railing_height_m"], b["balusters"]))
+
+
+def sample_design(vocab: Vocabulary, batch: int, number: int, seed: int = 0) -> HouseDesign:
+    """The design of geometry ``number`` (1-50) of ``batch`` (1-12) for dataset ``seed``.
+
+    The stages run in a fixed order on one random stream, so each draws what it drew when they
+    were one function: choices, sizes, volumes, openings, porch, dormers, chimney, balcony.
+    """
+    style = vocab.batches[batch]
+    gseed = derive_seed(seed, "geometry", batch, number)
+    rng = np.random.Generator(np.random.PCG64(gseed))
+    d = _choose(vocab, style, rng, seed, batch, number)
+    _size(d)
+    _volumes(d, batch, number, gseed)
+    _openings(d)
+    _porch(d)
+    _dormers(d)
+    _chimney(d)
+    _balcony(d)
+    d.design.style = {**d.choice, "storeys": d.storeys}
+    return d.design
