@@ -45,6 +45,7 @@ browser:
 	fi
 
 test: setup browser
+	$(BIN)/ruff check .
 	$(BIN)/python -m pytest -q -ra
 
 # The suite against the newest releases the ranges allow, in a venv of its own, to see a break
@@ -58,6 +59,7 @@ test-latest: sysdeps browser
 	$(LATEST)/bin/pip freeze --exclude-editable | sed 's/+cpu$$//' > $(LATEST)/versions.txt
 	@echo "versions that differ from the lock (< lock, > latest):"; \
 	  diff <(grep -v '^#' constraints.txt | sort -f) <(sort -f $(LATEST)/versions.txt) | grep '^[<>]' || echo "  none"
+	$(LATEST)/bin/ruff check .
 	$(LATEST)/bin/python -m pytest -q -ra
 
 # After a green test-latest: take its versions as the new lock (the header is kept). Then

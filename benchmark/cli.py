@@ -40,13 +40,14 @@ def _cmd_splits(ns) -> int:
 
 
 def _limits(ns):
-    from benchmark.leaderboard import Limits
+    from benchmark.leaderboard.scoring import Limits
 
     return Limits(wall_s=ns.time_limit, memory_bytes=int(ns.memory_limit_gb * 2**30), max_houses=ns.max_houses)
 
 
 def _cmd_submit(ns) -> int:
-    from benchmark.leaderboard import submit, table_text
+    from benchmark.leaderboard.db import table_text
+    from benchmark.leaderboard.scoring import submit
 
     row = submit(ns.db, ns.policy, ns.name, ns.track, _limits(ns), ns.workers)
     print(f"accepted: row {row} on the {ns.track} track")
@@ -55,7 +56,8 @@ def _cmd_submit(ns) -> int:
 
 
 def _cmd_baselines(ns) -> int:
-    from benchmark.leaderboard import add_baselines, table_text
+    from benchmark.leaderboard.db import table_text
+    from benchmark.leaderboard.scoring import add_baselines
 
     add_baselines(ns.db, ns.track, tuple(ns.players), _limits(ns), ns.workers)
     print(table_text(ns.db, ns.track))
@@ -63,14 +65,14 @@ def _cmd_baselines(ns) -> int:
 
 
 def _cmd_leaderboard(ns) -> int:
-    from benchmark.leaderboard import rows, table_text
+    from benchmark.leaderboard.db import rows, table_text
 
     if ns.json:
         print(json.dumps(rows(ns.db, ns.track), indent=1))
     else:
         print(table_text(ns.db, ns.track))
     if ns.html:
-        from benchmark.html import write_html
+        from benchmark.leaderboard.html import write_html
 
         print(f"-> {write_html(ns.db, ns.html)}")
     return 0
@@ -87,7 +89,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--budget", choices=("paper", "small"), default="small")
     r.add_argument("--episodes", type=int, default=None, help="override the budget's training episodes")
     r.add_argument("--protocol", choices=("paper", "gennbv"), default="paper")
-    r.add_argument("--policy", default=None, help="gennbv: score this policy (.onnx or .zip) as Scan-RL (default: train one with --budget "
+    r.add_argument("--policy", default=None, help="gennbv: score this policy (.onnx or .zip) as Scan-RL (default: "
+                                                  "train one with --budget "
                         "on the protocol's train houses)")
     r.add_argument("--houses", type=int, default=0, help="gennbv: score the first N test houses only (0 = all 50)")
     r.add_argument("--data-dir", default=None, help="a generated dataset (default: build houses in memory)")

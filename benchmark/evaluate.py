@@ -38,7 +38,7 @@ def _eval_chunk(players: tuple[str, ...], houses: list[str], first_index: int, e
     from scanrl.baselines import run_episode
     from scanrl.config import EnvConfig
     from scanrl.env import ScanEnv
-    from scanrl.tsdf import TSDFConfig
+    from scanrl.recon.tsdf import TSDFConfig
 
     torch.set_num_threads(1)   # one process a core: threads inside would oversubscribe
     tsdf = TSDFConfig(**env_cfg.pop("tsdf"))

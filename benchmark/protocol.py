@@ -16,9 +16,15 @@ class Protocol:
 
     terminal_default: float = field(default=0.96, metadata={"help": "terminal coverage (fraction)"})
     terminal_low: float = field(default=0.87, metadata={"help": "terminal coverage of the hardest batches"})
-    low_batches_random: tuple[int, ...] = field(default=(8, 10), metadata={"help": "batches at terminal_low on the random split"})
-    low_batches_geometry: tuple[int, ...] = field(default=(7, 8, 10), metadata={"help": "batches at terminal_low on the geometry split"})
-    eval_steps: int = field(default=50, metadata={"help": "step limit of an evaluation episode (solved = terminal within it)"})
+    low_batches_random: tuple[int, ...] = field(
+        default=(8, 10),
+        metadata={"help": "batches at terminal_low on the random split"})
+    low_batches_geometry: tuple[int, ...] = field(
+        default=(7, 8, 10),
+        metadata={"help": "batches at terminal_low on the geometry split"})
+    eval_steps: int = field(
+        default=50,
+        metadata={"help": "step limit of an evaluation episode (solved = terminal within it)"})
     horizon: int = field(default=30, metadata={"help": "steps of the AUC and final-coverage scores"})
     gennbv_steps: int = field(default=30, metadata={"help": "GenNBV protocol: steps per episode, no early stop"})
     eval_seed: int = field(default=0, metadata={"help": "first evaluation seed (episode i uses eval_seed + i)"})
@@ -46,8 +52,10 @@ class Budget:
     test_eval_houses: int = field(default=0, metadata={"help": "test houses evaluated (0 = all 25)"})
     batch_size: int = field(default=10, metadata={"help": "DQN minibatch (the paper's multi-house 10)"})
     train_max_steps: int = field(default=100, metadata={"help": "training episode step limit"})
-    torch_threads: int = field(default=0, metadata={"help": "training threads (0: all cores locally, 1 in a Ray task); "
-                                                            "equal counts give bit-identical policies"})
+    torch_threads: int = field(
+        default=0,
+        metadata={"help": "training threads (0: all cores locally, 1 in a Ray task); equal counts give bit-identical "
+                          "policies"})
 
 
 BUDGETS = {

@@ -71,7 +71,9 @@ def make_split(kind: str, batch: int = 0, seed: int = SPLIT_SEED) -> Split:
         if batch == 6:
             nums = list(BATCH6_GEOMETRY_TEST)
         else:
-            nums = sorted(int(n) + 1 for n in rng_for(seed, "split", kind, batch).choice(N_HOUSES, HELD_OUT, replace=False))
+            nums = sorted(
+                int(n) + 1 for n in rng_for(seed, "split", kind, batch).choice(N_HOUSES, HELD_OUT, replace=False)
+            )
         held = {s: nums for s in SETS}
     else:
         for s in SETS:
@@ -93,10 +95,17 @@ def write_split_files(out_dir: Path = SPLIT_DIR, dataset_version: dict | None = 
     paths = []
     for kind in KINDS:
         batches = [0] if kind == "gennbv" else list(range(1, N_BATCHES + 1))
-        doc = {"split": kind, "split_version": SPLIT_VERSION, "seed": SPLIT_SEED,
-               "dataset_version": dataset_version or DATASET_VERSION,
-               "batches": {str(b): {"train": list(sp.train), "test": list(sp.test)}
-                           for b in batches for sp in [make_split(kind, b)]}}
+        doc = {
+            "split": kind,
+            "split_version": SPLIT_VERSION,
+            "seed": SPLIT_SEED,
+            "dataset_version": dataset_version or DATASET_VERSION,
+            "batches": {
+                str(b): {"train": list(sp.train), "test": list(sp.test)}
+                for b in batches
+                for sp in [make_split(kind, b)]
+            },
+        }
         p = Path(out_dir) / f"{kind}-{SPLIT_VERSION}.json"
         write_text(p, json.dumps(doc, indent=1) + "\n")
         paths.append(p)
@@ -140,7 +149,9 @@ def check_dataset(data_dir: str | Path | None, kind: str) -> None:
         doc = json.loads(manifest.read_text())
         have = doc["dataset_hash"]
     except FileNotFoundError:
-        raise SplitError(f"{manifest}: missing (generate the dataset with `houses3k generate --out {data_dir}`)") from None
+        raise SplitError(
+            f"{manifest}: missing (generate the dataset with `houses3k generate --out {data_dir}`)"
+        ) from None
     except (json.JSONDecodeError, KeyError) as exc:
         raise SplitError(f"{manifest}: unreadable ({exc})") from None
     wanted = split_info(kind)["dataset_version"]
@@ -148,10 +159,18 @@ def check_dataset(data_dir: str | Path | None, kind: str) -> None:
     if have != want:
         differ = version_differences(wanted.get("libraries", {}), doc.get("libraries", {}))
         if doc.get("generator_version") != wanted.get("generator_version"):
-            differ.insert(0, f"generator {wanted.get('generator_version')} (published) vs "
-                             f"{doc.get('generator_version', 'unrecorded')} (here)")
-        why = ("; versions that differ: " + ", ".join(differ)) if differ else \
-            "; the generator and library versions match, so the seed, the settings or the files differ"
-        raise SplitError(f"{manifest}: dataset hash {have[:16]}... is not the {want[:16]}... the {kind} split was "
-                         f"made for: scores would not be comparable{why} (regenerate with the default seed and "
-                         "settings, with the libraries installed from constraints.txt)")
+            differ.insert(
+                0,
+                f"generator {wanted.get('generator_version')} (published) vs "
+                f"{doc.get('generator_version', 'unrecorded')} (here)",
+            )
+        why = (
+            ("; versions that differ: " + ", ".join(differ))
+            if differ
+            else "; the generator and library versions match, so the seed, the settings or the files differ"
+        )
+        raise SplitError(
+            f"{manifest}: dataset hash {have[:16]}... is not the {want[:16]}... the {kind} split was "
+            f"made for: scores would not be comparable{why} (regenerate with the default seed and "
+            "settings, with the libraries installed from constraints.txt)"
+        )

@@ -49,9 +49,12 @@ def hidden_seed() -> int:
                      f"{OPERATOR_CONFIG} (it is never in the repository)")
 
 
-def track_episodes(track: str, kind: str = "discrete", max_houses: int = 0, protocol: Protocol = Protocol()) -> list[Episodes]:
+def track_episodes(
+    track: str, kind: str = "discrete", max_houses: int = 0, protocol: Protocol = Protocol()
+) -> list[Episodes]:
     """The track's houses, grouped by env config; ``max_houses`` > 0 keeps that many per group
     (for quick runs and tests: such rows say how many episodes they scored)."""
+
     def cut(hs):
         return tuple(hs[:max_houses] if max_houses else hs)
 

@@ -40,7 +40,9 @@ class GenerateConfig:
     houses: str = field(default="1-50", metadata={"help": "geometry numbers, e.g. 1-50 or 44"})
     formats: str = field(default="obj,usd", metadata={"help": "mesh formats: obj, usd or obj,usd"})
     workers: int = field(default=0, metadata={"help": "worker processes (0 = all cores)"})
-    executor: str = field(default="local", metadata={"help": "local (processes on this machine) or ray (a Ray cluster)"})
+    executor: str = field(
+        default="local", metadata={"help": "local (processes on this machine) or ray (a Ray cluster)"}
+    )
     ray_address: str = field(default="", metadata={"help": "Ray cluster address (default: a local Ray instance)"})
     seed: int = field(default=0, metadata={"help": "dataset seed; every house seed derives from it and the house id"})
     texels_per_m: float = field(default=25.0, metadata={"help": "texture resolution in texels per metre"})
@@ -65,8 +67,13 @@ def _expect(cfg: GenerateConfig, fmts: tuple[str, ...]) -> dict[str, Any]:
     # the QC and later reset to the defaults must be redone, not trusted
     # the library versions too: a house written under other versions has other bytes, and a
     # resumed run must not mix the two in one dataset
-    return {"generator_version": GENERATOR_VERSION, "seed": cfg.seed, "formats": list(fmts),
-            "texture": {"texels_per_m": cfg.texels_per_m}, "libraries": installed_versions()}
+    return {
+        "generator_version": GENERATOR_VERSION,
+        "seed": cfg.seed,
+        "formats": list(fmts),
+        "texture": {"texels_per_m": cfg.texels_per_m},
+        "libraries": installed_versions(),
+    }
 
 
 def _overrides(out: Path) -> dict[str, dict[str, Any]]:
@@ -80,9 +87,16 @@ def _overrides(out: Path) -> dict[str, dict[str, Any]]:
         raise ValueError(f"{path}: not valid JSON ({exc})") from None
 
 
-def build_and_write(batch: int, number: int, sets: tuple[str, ...], out: str, seed: int,
-                    fmts: tuple[str, ...], texels_per_m: float,
-                    overrides: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
+def build_and_write(
+    batch: int,
+    number: int,
+    sets: tuple[str, ...],
+    out: str,
+    seed: int,
+    fmts: tuple[str, ...],
+    texels_per_m: float,
+    overrides: dict[str, dict[str, Any]],
+) -> list[dict[str, Any]]:
     """Worker task: build one geometry and write the houses of ``sets``; returns their metas."""
     vocab = load_vocabulary()
     hid = f"BAT{batch}_HOUSE{number}"
@@ -92,10 +106,11 @@ def build_and_write(batch: int, number: int, sets: tuple[str, ...], out: str, se
         metas = []
         for s in sets:
             hid = HouseId(batch, s, number)
-            house = build_house(hid, seed=seed, vocab=vocab, geometry=geometry, texels_per_m=texels_per_m,
-                                overrides=overrides)
+            house = build_house(
+                hid, seed=seed, vocab=vocab, geometry=geometry, texels_per_m=texels_per_m, overrides=overrides
+            )
             metas.append(write_house(house, Path(out), fmts, gt=gt))
-    except Exception as exc:   # the worker's traceback loses which house it was building
+    except Exception as exc:  # the worker's traceback loses which house it was building
         raise RuntimeError(f"{hid}: {type(exc).__name__}: {exc}") from exc
     return metas
 
@@ -104,16 +119,18 @@ def generate(cfg: GenerateConfig) -> dict[str, Any]:
     """Run the generation described by ``cfg``; returns the manifest it wrote."""
     from tqdm import tqdm
 
-
-    vocab = load_vocabulary()   # a broken module file fails here, before any worker starts
+    vocab = load_vocabulary()  # a broken module file fails here, before any worker starts
     fmts = cfg.format_tuple()
     differ = version_differences(RELEASED_DATASET["libraries"], installed_versions())
     if differ:
-        print("houses3k generate: these libraries differ from the versions the published dataset "
-              f"(hash {RELEASED_DATASET['dataset_hash'][:16]}) was made with:\n  " + "\n  ".join(differ) +
-              "\nthe files and the dataset hash will differ from the published ones, and `benchmark` will refuse "
-              "the dataset; install from the lock (pip install -c constraints.txt ...) to match them",
-              file=sys.stderr)
+        print(
+            "houses3k generate: these libraries differ from the versions the published dataset "
+            f"(hash {RELEASED_DATASET['dataset_hash'][:16]}) was made with:\n  "
+            + "\n  ".join(differ)
+            + "\nthe files and the dataset hash will differ from the published ones, and `benchmark` will refuse "
+            "the dataset; install from the lock (pip install -c constraints.txt ...) to match them",
+            file=sys.stderr,
+        )
     ids = cfg.house_ids()
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -128,17 +145,27 @@ def generate(cfg: GenerateConfig) -> dict[str, Any]:
             todo.setdefault((hid.batch, hid.number), []).append(hid.set)
         else:
             done += 1
-    tasks = [(b, n, tuple(sets), str(out), cfg.seed, fmts, cfg.texels_per_m, overrides)
-             for (b, n), sets in sorted(todo.items())]
-    bar = tqdm(total=len(ids), initial=done, unit="house", desc="houses3k generate",
-               disable=not cfg.progress, file=sys.stderr, dynamic_ncols=True)
+    tasks = [
+        (b, n, tuple(sets), str(out), cfg.seed, fmts, cfg.texels_per_m, overrides)
+        for (b, n), sets in sorted(todo.items())
+    ]
+    bar = tqdm(
+        total=len(ids),
+        initial=done,
+        unit="house",
+        desc="houses3k generate",
+        disable=not cfg.progress,
+        file=sys.stderr,
+        dynamic_ncols=True,
+    )
     try:
         for _task, metas in run_tasks(build_and_write, tasks, cfg.workers, cfg.executor, cfg.ray_address or None):
             bar.update(len(metas))
     except KeyboardInterrupt:
         bar.close()
-        print(f"\ninterrupted: {bar.n} of {len(ids)} houses complete; rerun the same command to resume",
-              file=sys.stderr)
+        print(
+            f"\ninterrupted: {bar.n} of {len(ids)} houses complete; rerun the same command to resume", file=sys.stderr
+        )
         raise
     bar.close()
     return write_manifest(out, cfg.seed)
@@ -158,13 +185,19 @@ def write_manifest(out: Path, seed: int) -> dict[str, Any]:
         houses += 1
         for name, info in sorted(meta.get("files", {}).items()):
             files.append({"path": f"{rel}/{name}", "sha256": info["sha256"], "size": info["size"]})
-        files.append({"path": f"{rel}/meta.json", "sha256": sha256_file(meta_path),
-                      "size": meta_path.stat().st_size})
+        files.append({"path": f"{rel}/meta.json", "sha256": sha256_file(meta_path), "size": meta_path.stat().st_size})
     files.sort(key=lambda f: f["path"])
     import hashlib
 
     digest = hashlib.sha256(dumps(files).encode()).hexdigest()
-    manifest = {"dataset": "Houses3K", "generator_version": GENERATOR_VERSION, "seed": seed,
-                "houses": houses, "dataset_hash": digest, "libraries": installed_versions(), "files": files}
+    manifest = {
+        "dataset": "Houses3K",
+        "generator_version": GENERATOR_VERSION,
+        "seed": seed,
+        "houses": houses,
+        "dataset_hash": digest,
+        "libraries": installed_versions(),
+        "files": files,
+    }
     write_text(out / "manifest.json", dumps(manifest))
     return manifest

@@ -16,11 +16,11 @@ import time
 import numpy as np
 
 from scanrl.config import EnvConfig
-from scanrl.coverage import coverage_kdtree
 from scanrl.env import ScanEnv
-from scanrl.sharded import ShardedScanVecEnv
-from scanrl.tsdf import refuse_all
-from scanrl.vector import ScanVecEnv
+from scanrl.recon.coverage import coverage_kdtree
+from scanrl.recon.tsdf import refuse_all
+from scanrl.vector.inprocess import ScanVecEnv
+from scanrl.vector.sharded import ShardedScanVecEnv
 
 HOUSE = "BAT6_SETA_HOUSE44"
 
@@ -74,8 +74,8 @@ def main() -> None:
     intr = (c.fx, c.fy, c.cx, c.cy)
     t = time.perf_counter()
     for a in random_actions(args.ref_steps):
-        ref_env._advance(int(a))
-        gray, depth = ref_env._observe()      # the same render as the env's step
+        ref_env.move(int(a))
+        gray, depth = ref_env.view()      # the same render as the env's step
         ref_env.frames.append((depth, ref_env.camera_pose()))
         grid = refuse_all(ref_env.frames, ref_env.cfg.tsdf, intr, dense=True)
         coverage_kdtree(grid.surface_points(), ref_env.target.gt_points, ref_env.cfg.coverage_threshold)

@@ -38,9 +38,11 @@ def main() -> None:
     for w, h, repeat in ((84, 84, 200), (640, 480, 10)):
         cam = Camera().resized(w, h)
         rays = scene.rays(pose, cam).reshape(-1, 6)
-        ours = timed(lambda: scene.render(pose, cam, outputs=("rgb", "depth")), repeat)
-        cast = timed(lambda: scene.cast(rays), repeat)
-        ref = timed(lambda: engine.intersects_location(rays[:, :3].astype(np.float64), rays[:, 3:].astype(np.float64),
+        # the lambdas run at once, inside the iteration that made cam and rays
+        ours = timed(lambda: scene.render(pose, cam, outputs=("rgb", "depth")), repeat)  # noqa: B023
+        cast = timed(lambda: scene.cast(rays), repeat)  # noqa: B023
+        ref = timed(lambda: engine.intersects_location(rays[:, :3].astype(np.float64),  # noqa: B023
+                                                       rays[:, 3:].astype(np.float64),  # noqa: B023
                                                        multiple_hits=False), max(2, repeat // 10))
         n = w * h
         print(f"{w}x{h}: render RGB+depth {1 / ours:8.1f} frames/s ({n / ours / 1e6:5.2f} Mrays/s); "

@@ -61,7 +61,7 @@ def circular_plan(name: str, env: ScanEnv) -> list[int]:
         levels_above = list(range(mid + 1, n_el))
         if levels_above:
             plan += [2] * (levels_above[0] - bottom)
-            for i, lvl in enumerate(levels_above):
+            for i in range(len(levels_above)):
                 plan += ring + ([2] if i < len(levels_above) - 1 else [])
     elif name == "circ3":
         plan = [3] * (mid - bottom) + [5] * n_in
@@ -121,7 +121,7 @@ class InfoGainPlanner:
     grid: object = field(default=None, repr=False)
 
     def reset(self, env: ScanEnv) -> None:
-        from scanrl.occupancy import OccupancyGrid
+        from scanrl.recon.occupancy import OccupancyGrid
 
         cfg = env.cfg.tsdf
         self.grid = OccupancyGrid(cfg.lo, cfg.hi, self.voxel, cfg.max_depth)

@@ -110,11 +110,17 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="scanrl", description="Scan-RL next-best-view environment.")
     sub = p.add_subparsers(dest="command", required=True)
     b = sub.add_parser("baseline", help="run baselines on a house and print steps, distance and coverage")
-    b.add_argument("names", nargs="+", choices=BASELINES, metavar="NAME", help=f"one or more of: {', '.join(BASELINES)}")
+    b.add_argument(
+        "names", nargs="+", choices=BASELINES, metavar="NAME", help=f"one or more of: {', '.join(BASELINES)}"
+    )
     b.add_argument("--house", default="BAT6_SETA_HOUSE44")
     b.add_argument("--data-dir", default=None, help="a generated dataset (default: build the house in memory)")
-    b.add_argument("--setup", choices=("single", "multi"), default="single",
-                   help="single-house elevations 20/45/70 or multi-house 10/45/80 (default single)")
+    b.add_argument(
+        "--setup",
+        choices=("single", "multi"),
+        default="single",
+        help="single-house elevations 20/45/70 or multi-house 10/45/80 (default single)",
+    )
     b.add_argument("--levels", type=int, choices=(2, 3), default=3, help="distance levels")
     b.add_argument("--azimuth-step", type=float, default=45.0, help="degrees (45 or 22.5)")
     b.add_argument("--action-space", choices=("discrete", "continuous"), default="discrete")
@@ -169,7 +175,7 @@ def main(argv=None) -> int:
     ns = build_parser().parse_args(argv)
     try:
         return ns.func(ns)
-    except (ValueError, FileNotFoundError) as exc:   # PolicyFileError and config errors included
+    except (ValueError, FileNotFoundError) as exc:  # PolicyFileError and config errors included
         print(f"scanrl {ns.command}: error: {exc}", file=sys.stderr)
         return 2
 

@@ -4,41 +4,69 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from scanrl.tsdf import TSDFConfig
+from scanrl.recon.tsdf import TSDFConfig
 
 
 @dataclass
 class EnvConfig:
     """Scan-RL environment settings. Angles in degrees, distances in scene units (1 unit = 1 cm)."""
 
-    action_space: str = field(default="discrete", metadata={"help": "discrete (6 actions) or continuous (d_az, d_el, d_dist)"})
+    action_space: str = field(
+        default="discrete",
+        metadata={"help": "discrete (6 actions) or continuous (d_az, d_el, d_dist)"})
     azimuth_step_deg: float = field(default=45.0, metadata={"help": "discrete azimuth step (45 or 22.5)"})
-    elevation_levels_deg: tuple[float, ...] = field(default=(10.0, 45.0, 80.0), metadata={"help": "discrete elevation levels (multi-house: 10/45/80; single-house: 20/45/70)"})
-    distance_levels: tuple[float, ...] = field(default=(100.0, 125.0, 150.0), metadata={"help": "discrete distance levels (3 levels: 100/125/150, 2 levels: 100/125)"})
+    elevation_levels_deg: tuple[float, ...] = field(
+        default=(10.0, 45.0, 80.0),
+        metadata={"help": "discrete elevation levels (multi-house: 10/45/80; single-house: 20/45/70)"})
+    distance_levels: tuple[float, ...] = field(
+        default=(100.0, 125.0, 150.0),
+        metadata={"help": "discrete distance levels (3 levels: 100/125/150, 2 levels: 100/125)"})
     start_azimuth_deg: float = field(default=0.0, metadata={"help": "start azimuth"})
     start_elevation_deg: float = field(default=45.0, metadata={"help": "start elevation"})
-    start_distance: float | None = field(default=None, metadata={"help": "start distance (default: the farthest level / max distance)"})
-    continuous_range: tuple[float, float, float] = field(default=(45.0, 35.0, 25.0), metadata={"help": "continuous action bounds +-(d_az deg, d_el deg, d_dist units)"})
-    elevation_range_deg: tuple[float, float] = field(default=(10.0, 80.0), metadata={"help": "continuous elevation clamp"})
+    start_distance: float | None = field(
+        default=None,
+        metadata={"help": "start distance (default: the farthest level / max distance)"})
+    continuous_range: tuple[float, float, float] = field(
+        default=(45.0, 35.0, 25.0),
+        metadata={"help": "continuous action bounds +-(d_az deg, d_el deg, d_dist units)"})
+    elevation_range_deg: tuple[float, float] = field(
+        default=(10.0, 80.0),
+        metadata={"help": "continuous elevation clamp"})
     min_distance: float = field(default=100.0, metadata={"help": "continuous: closest camera distance"})
     max_distance: float = field(default=150.0, metadata={"help": "continuous: farthest camera distance (125 or 150)"})
     image_size: int = field(default=84, metadata={"help": "observation side in pixels"})
-    frame_stack: int = field(default=6, metadata={"help": "frames in an observation: the current one and the previous 5"})
-    depth_width: int = field(default=160, metadata={"help": "rendered image width (pixels): depth for fusion, RGB resized to the observation"})
+    frame_stack: int = field(
+        default=6,
+        metadata={"help": "frames in an observation: the current one and the previous 5"})
+    depth_width: int = field(
+        default=160,
+        metadata={"help": "rendered image width (pixels): depth for fusion, RGB resized to the observation"})
     depth_height: int = field(default=120, metadata={"help": "rendered image height (pixels)"})
     tsdf: TSDFConfig = field(default_factory=TSDFConfig, metadata={"help": "reconstruction settings"})
-    coverage_threshold: float = field(default=2.8, metadata={"help": "GT point observed if surface within this distance (units)"})
-    terminal_coverage: float = field(default=0.96, metadata={"help": "episode ends with the bonus above this coverage (fraction)"})
+    coverage_threshold: float = field(
+        default=2.8,
+        metadata={"help": "GT point observed if surface within this distance (units)"})
+    terminal_coverage: float = field(
+        default=0.96,
+        metadata={"help": "episode ends with the bonus above this coverage (fraction)"})
     k_c: float = field(default=1.0, metadata={"help": "reward per percentage point of new coverage"})
     k_x: float = field(default=0.02, metadata={"help": "reward cost per unit of camera movement"})
     step_penalty: float = field(default=2.0, metadata={"help": "reward cost per step"})
     terminal_bonus: float = field(default=100.0, metadata={"help": "reward on reaching the terminal coverage"})
     max_steps: int = field(default=100, metadata={"help": "truncation limit (100 training, 50 evaluation)"})
-    scene_radius: float = field(default=75.0, metadata={"help": "targets are scaled to fit a sphere of this radius (units)"})
+    scene_radius: float = field(
+        default=75.0,
+        metadata={"help": "targets are scaled to fit a sphere of this radius (units)"})
     ground: bool = field(default=True, metadata={"help": "render a grass ground in the observations (never fused)"})
-    renderer: str = field(default="raster", metadata={"help": "how views find the house: raster (a z-buffer; finds the hits of a 160x120 view 4x faster) or embree (ray casting); the same hits up to float rounding"})
+    renderer: str = field(
+        default="raster",
+        metadata={"help": "how views find the house: raster (a z-buffer; cheaper than ray casting for the env's "
+                          "small views, whose rays outnumber the house's triangles) or embree (ray casting); the "
+                          "same hits up to float rounding"})
     seed: int = field(default=0, metadata={"help": "dataset seed of the houses"})
-    keep_frames: bool = field(default=False, metadata={"help": "keep every (depth, pose) of the episode (for the re-fusion reference)"})
+    keep_frames: bool = field(
+        default=False,
+        metadata={"help": "keep every (depth, pose) of the episode (for the re-fusion reference)"})
 
     def validate(self) -> None:
         if self.action_space not in ("discrete", "continuous"):

@@ -18,21 +18,71 @@ from gymnasium import spaces
 from houses3k.render.camera import Camera
 from scanrl.config import EnvConfig
 from scanrl.poses import Pose, continuous_step, discrete_step
+from scanrl.recon.tsdf import TSDF
 from scanrl.targets import Target, house_target
-from scanrl.tsdf import TSDF
+
+#: The parts of a step's reward, the keys of ``info["reward_terms"]``.
+REWARD_TERMS = ("coverage", "movement", "step", "terminal")
 
 
 class ScanEnv(gym.Env):
-    """Next-best-view scanning of one target per episode.
+    """Next-best-view scanning: a camera on an orbit around one target per episode, seeing grayscale
+    images and fusing depth into a TSDF, rewarded for the surface it covers.
 
-    ``house`` (an id), ``houses`` (a list of ids, one drawn per episode from the env's RNG) or
-    ``target`` (a :class:`scanrl.targets.Target`, e.g. the bunny); ``data_dir`` reads houses
-    from a generated dataset instead of building them in memory; ``target_cache`` a dict of
-    built targets to share with other envs. ``config`` or keyword
-    overrides of :class:`EnvConfig` fields.
+    ## Action space
+    ``action_space="discrete"`` (the default): ``Discrete(6)``.
 
-    Observation: (frame_stack, image_size, image_size) uint8, channel 0 the current grayscale
-    frame, channel k the frame k steps earlier (the reset frame repeated at the start).
+    | action | move |
+    |---|---|
+    | 0 | azimuth + ``azimuth_step_deg`` (wraps at 360) |
+    | 1 | azimuth - ``azimuth_step_deg`` |
+    | 2 | one elevation level up (``elevation_levels_deg``; stays at the top level) |
+    | 3 | one elevation level down (stays at the bottom level) |
+    | 4 | one distance level out (``distance_levels``; stays at the farthest) |
+    | 5 | one distance level in (stays at the nearest) |
+
+    ``action_space="continuous"``: ``Box(-r, r, (3,), float32)`` with ``r = continuous_range``, the
+    move (d_azimuth deg, d_elevation deg, d_distance units); elevation clamps to
+    ``elevation_range_deg``, distance to [``min_distance``, ``max_distance``]. An action out of range,
+    NaN or of the wrong shape is a ``ValueError`` naming it.
+
+    ## Observation space
+    ``Box(0, 255, (frame_stack, image_size, image_size), uint8)``, by default (6, 84, 84): channel 0 the
+    current grayscale frame (a 160x120 render, box-filtered to 84x84), channel k the frame k steps
+    earlier; at reset every channel holds the first frame.
+
+    ## Rewards
+    ``k_c * dC - k_x * dX - step_penalty`` per step, with dC the coverage gained in percentage points
+    and dX the camera's Euclidean move in units (defaults 1, 0.02, 2: the paper's); ``terminal_bonus``
+    (100) alone on the step whose coverage exceeds ``terminal_coverage``. Coverage is the share of the
+    target's ground-truth points with a TSDF surface voxel within ``coverage_threshold`` units.
+
+    ## Starting state
+    Azimuth ``start_azimuth_deg`` (0), elevation ``start_elevation_deg`` (45), the farthest distance;
+    an empty TSDF, into which the first view is fused. The target is ``house``, or one of ``houses``
+    drawn from the env's RNG (``reset(seed=)``), or ``options={"house": ID}`` for one reset.
+
+    ## Episode end
+    Terminated when coverage exceeds ``terminal_coverage`` (0.96); truncated after ``max_steps`` (100).
+
+    ## Info
+    The same keys after ``reset`` as after ``step``: ``coverage`` (fraction), ``coverage_pct``,
+    ``delta_coverage_pct``, ``pose`` (azimuth deg, elevation deg, distance units), ``position`` (3,)
+    units, ``distance_moved`` (units), ``step``, ``reward_terms`` (coverage, movement, step, terminal;
+    all zero at reset), ``house`` and ``scale`` (scene units per metre).
+
+    ## Arguments
+    - ``house``: a house id (``"BAT6_SETA_HOUSE44"``, the default when nothing else is given);
+    - ``houses``: house ids, one drawn per episode;
+    - ``target``: a :class:`scanrl.targets.Target` to scan instead (the bunny, say);
+    - ``data_dir``: read houses from a generated dataset instead of building them in memory;
+    - ``config``: an :class:`scanrl.config.EnvConfig`; keyword ``overrides`` replace its fields;
+    - ``render_mode``: ``"rgb_array"`` to keep the colour view for ``render()``;
+    - ``target_cache``: a dict of built targets shared with other envs (a vector env's);
+    - ``render_threads``: threads of a ray-cast view, 0 for all cores (a process shard uses 1).
+
+    Vector envs step an env through its public parts: :meth:`move`, then :meth:`view` (or a
+    batched render and :meth:`frame_from`), then :meth:`score`.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
@@ -40,7 +90,7 @@ class ScanEnv(gym.Env):
     def __init__(self, house: str | None = None, houses: Sequence[str] | None = None,
                  target: Target | None = None, data_dir: str | None = None,
                  config: EnvConfig | None = None, render_mode: str | None = None,
-                 target_cache: OrderedDict | None = None, **overrides: Any):
+                 target_cache: OrderedDict | None = None, render_threads: int = 0, **overrides: Any):
         super().__init__()
         cfg = replace(config or EnvConfig(), **overrides)
         cfg.validate()
@@ -57,7 +107,7 @@ class ScanEnv(gym.Env):
         # shared by the envs of a vector env, so envs scanning one house render it in one call
         self._targets: OrderedDict[str, Target] = OrderedDict() if target_cache is None else target_cache
         self.render_mode = render_mode
-        self.render_threads = 0   # threads of the ray cast, 0 = all cores (a process shard uses 1)
+        self.render_threads = render_threads
         s = cfg.image_size
         self.observation_space = spaces.Box(0, 255, shape=(cfg.frame_stack, s, s), dtype=np.uint8)
         if cfg.action_space == "discrete":
@@ -93,7 +143,7 @@ class ScanEnv(gym.Env):
         """(4, 4) camera-to-world matrix of ``pose`` (default: the current pose)."""
         return (pose or self.pose).camera_to_world()
 
-    def _observe(self) -> tuple[np.ndarray, np.ndarray]:
+    def view(self) -> tuple[np.ndarray, np.ndarray]:
         """Render the current view: (grayscale image, depth of the target only)."""
         assert self.target is not None
         m = self.camera_pose()
@@ -136,20 +186,20 @@ class ScanEnv(gym.Env):
             self.grid.track(self.target.probe)
             self._tracking = self.target
         self.frames: list[tuple[np.ndarray, np.ndarray]] = []
-        gray, depth = self._observe()
+        gray, depth = self.view()
         self.coverage = self._fuse(depth)
         self._frames[:] = gray
         self.steps = 0
         self.path = [self.pose]
         self.coverage_curve = [self.coverage]
-        return self._frames.copy(), self._info(reward_terms=None, moved=0.0)
+        return self._frames.copy(), self._info(dict.fromkeys(REWARD_TERMS, 0.0), moved=0.0)
 
     def step(self, action):
-        moved = self._advance(action)
-        gray, depth = self._observe()
-        return self._finish(gray, depth, moved)
+        moved = self.move(action)
+        gray, depth = self.view()
+        return self.score(gray, depth, moved)
 
-    def _advance(self, action) -> float:
+    def move(self, action) -> float:
         """Move the camera by ``action``; returns the distance moved (units)."""
         if self.target is None:
             raise RuntimeError("call reset() before step()")
@@ -167,7 +217,7 @@ class ScanEnv(gym.Env):
                                         (cfg.min_distance, cfg.max_distance))
         return float(np.linalg.norm(self.pose.position() - old.position()))
 
-    def _finish(self, gray: np.ndarray, depth: np.ndarray, moved: float):
+    def score(self, gray: np.ndarray, depth: np.ndarray, moved: float):
         """Fuse the new view, score it, and return the step's (obs, reward, terminated,
         truncated, info)."""
         cfg = self.cfg

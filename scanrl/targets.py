@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 
 from houses3k.render.scene import Scene
-from scanrl.coverage import CoverageProbe
-from scanrl.tsdf import TSDFConfig
+from scanrl.recon.coverage import CoverageProbe
+from scanrl.recon.tsdf import TSDFConfig
 
 
 @dataclass
@@ -40,8 +40,9 @@ def fit_scale(vertices_m: np.ndarray, radius: float) -> float:
 
 
 def make_target(name: str, vertices_m: np.ndarray, faces: np.ndarray, gt_m: np.ndarray, uv=None, texture=None,
-                face_material=None, radius: float = 75.0, tsdf: TSDFConfig = TSDFConfig(),
+                face_material=None, radius: float = 75.0, tsdf: TSDFConfig | None = None,
                 threshold: float = 2.8, ground: bool = True, recentre: bool = False) -> Target:
+    tsdf = tsdf or TSDFConfig()
     v = np.asarray(vertices_m, dtype=np.float64)
     gt = np.asarray(gt_m, dtype=np.float64)
     if recentre:   # arbitrary meshes: footprint on the origin, base on the ground
@@ -75,7 +76,8 @@ def house_target(house_id: str, seed: int = 0, data_dir: str | Path | None = Non
 
     root = Path(data_dir)
     if not root.is_dir():
-        raise FileNotFoundError(f"dataset path {root} does not exist (generate one with `houses3k generate --out {root}`)")
+        raise FileNotFoundError(f"dataset path {root} does not exist (generate one with `houses3k generate --out "
+                                f"{root}`)")
     folder = root / hid.relative_dir()
     obj = folder / f"{hid}.obj"
     ply = folder / f"{hid}_gt.ply"

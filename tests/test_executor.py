@@ -187,7 +187,8 @@ def test_generation_survives_a_killed_ray_worker(ray_local, tmp_path):
     reference = _generation(tmp_path / "ref", workers=1)
 
     def ray_workers():
-        return [p for p in psutil.process_iter(["cmdline"]) if "ray::build_and_write" in " ".join(p.info["cmdline"] or [])]
+        return [p for p in psutil.process_iter(["cmdline"])
+                if "ray::build_and_write" in " ".join(p.info["cmdline"] or [])]
 
     got, killed = _kill_one_worker_during(lambda: _generation(tmp_path / "killed", executor="ray"), ray_workers)
     assert killed, "no Ray worker was seen running a task"

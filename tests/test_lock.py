@@ -54,14 +54,18 @@ def test_the_ranges_admit_the_lock_and_stop_below_an_untested_major():
 def test_a_generation_records_its_libraries_and_warns_when_they_are_not_the_published(tmp_path, monkeypatch, capsys):
     import houses3k.dataset as gen
 
-    cfg = GenerateConfig(out=tmp_path / "ds", batches="3", sets="A", houses="2", formats="obj", workers=1, progress=False)
+    cfg = GenerateConfig(
+        out=tmp_path / "ds", batches="3", sets="A", houses="2", formats="obj", workers=1, progress=False
+    )
     other = {**installed_versions(), "manifold3d": "0.0.1"}
     monkeypatch.setattr(gen, "installed_versions", lambda: other)
     first = generate(cfg)
-    assert "manifold3d " + RELEASED_DATASET["libraries"]["manifold3d"] + " (published) vs 0.0.1 (here)" in \
-        capsys.readouterr().err
+    assert (
+        "manifold3d " + RELEASED_DATASET["libraries"]["manifold3d"] + " (published) vs 0.0.1 (here)"
+        in capsys.readouterr().err
+    )
     meta = json.loads((house_dir(tmp_path / "ds", "BAT3_SETA_HOUSE2") / "meta.json").read_text())
-    assert meta["libraries"] == installed_versions()   # what the files were really written with
+    assert meta["libraries"] == installed_versions()  # what the files were really written with
     monkeypatch.undo()
     again = generate(cfg)
     assert again["libraries"] == installed_versions()
@@ -71,7 +75,9 @@ def test_a_generation_records_its_libraries_and_warns_when_they_are_not_the_publ
 
 
 def test_a_house_written_under_other_library_versions_is_redone(tmp_path):
-    cfg = GenerateConfig(out=tmp_path / "ds", batches="3", sets="A", houses="2", formats="obj", workers=1, progress=False)
+    cfg = GenerateConfig(
+        out=tmp_path / "ds", batches="3", sets="A", houses="2", formats="obj", workers=1, progress=False
+    )
     generate(cfg)
     meta_path = house_dir(tmp_path / "ds", "BAT3_SETA_HOUSE2") / "meta.json"
     meta = json.loads(meta_path.read_text())

@@ -8,7 +8,7 @@ import html
 import io
 from pathlib import Path
 
-from benchmark.leaderboard import rows
+from benchmark.leaderboard.db import rows
 from benchmark.tracks import TRACKS
 from houses3k.core.atomic import write_text
 
@@ -85,7 +85,9 @@ def write_html(db: str | Path, out: str | Path) -> Path:
         if not rs:
             parts.append("<p>No rows yet.</p>")
             continue
-        head = "".join(f"<th class='{'name' if k == 'name' else ''}'>{html.escape(label)}</th>" for k, label, _ in COLUMNS)
+        head = "".join(
+            f"<th class='{'name' if k == 'name' else ''}'>{html.escape(label)}</th>" for k, label, _ in COLUMNS
+        )
         parts.append(f"<table class='lb' data-track='{track}'><thead><tr>{head}</tr></thead><tbody>")
         for r in rs:
             cells = []

@@ -1,4 +1,4 @@
-"""The leaderboard's evaluation process: ``python -m benchmark.worker --player P --track T
+"""The leaderboard's evaluation process: ``python -m benchmark.leaderboard.worker --player P --track T
 --out FILE``. It runs under the limits its parent set and writes its result file last,
 atomically, so the parent sees a whole result or none."""
 from __future__ import annotations
@@ -16,7 +16,7 @@ def main(argv=None) -> int:
     from benchmark.tracks import track_episodes
     from houses3k.core.atomic import write_text
 
-    p = argparse.ArgumentParser(prog="benchmark.worker")
+    p = argparse.ArgumentParser(prog="benchmark.leaderboard.worker")
     p.add_argument("--player", required=True)
     p.add_argument("--track", required=True)
     p.add_argument("--kind", default="discrete")

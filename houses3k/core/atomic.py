@@ -40,7 +40,9 @@ def write_text(target: str | os.PathLike[str], text: str) -> None:
     write_bytes(target, text.encode("utf-8"))
 
 
-def write_csv(target: str | os.PathLike[str], rows: list[dict], fields: tuple[str, ...] | list[str] | None = None) -> None:
+def write_csv(
+    target: str | os.PathLike[str], rows: list[dict], fields: tuple[str, ...] | list[str] | None = None
+) -> None:
     """Write ``rows`` (dicts) as CSV with a header, atomically; ``fields`` default to the first row's keys."""
     import csv
     import io

@@ -47,7 +47,7 @@ def obj_text(house: House, stem: str) -> str:
     mats = g.face_material
     starts = np.flatnonzero(np.r_[True, mats[1:] != mats[:-1]])
     ends = np.r_[starts[1:], len(mats)]
-    for s, e in zip(starts.tolist(), ends.tolist()):
+    for s, e in zip(starts.tolist(), ends.tolist(), strict=False):
         out.append(f"usemtl {MATERIALS[mats[s]]}\n")
         out.append(("f %d/%d %d/%d %d/%d\n" * (e - s)) % tuple(f[s:e].ravel().tolist()))
     return "".join(out)

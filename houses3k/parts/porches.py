@@ -77,7 +77,7 @@ def add_porch(asm: Assembly, porch: Porch) -> None:
         _column(asm, p, x, yc, deck, z_col)
     door_gap = (p.door_u - 0.75, p.door_u + 0.75)
     if p.railing:
-        for a, b in zip(xs[:-1], xs[1:]):
+        for a, b in zip(xs[:-1], xs[1:], strict=False):
             gap = door_gap if a < p.door_u < b else None
             _railing(asm, [(a + cw / 2, yc), (b - cw / 2, yc)], deck, gap)
     # steps at the door
@@ -116,7 +116,7 @@ def add_porch(asm: Assembly, porch: Porch) -> None:
         for y in ys[:-1]:
             _column(asm, p, xc, y, deck, z_col)
         if p.railing:
-            for a, b in zip(ys[:-1], ys[1:]):
+            for a, b in zip(ys[:-1], ys[1:], strict=False):
                 _railing(asm, [(xc, a + cw / 2), (xc, b - cw / 2)], deck, None)
         x_out = xw + p.depth + 0.3
         z_low = z_high - (x_out - xw + 0.2) * slope

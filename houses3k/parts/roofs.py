@@ -129,6 +129,7 @@ def _add_tower_roof(asm: Assembly, vol: Volume) -> None:
     outer = hull(pts)
     inner = _inner(np.asarray(pts, dtype=np.float64), shell_drop(vol))
     asm.add(outer - inner, "roof")
-    asm.add(inner.translate([0.0, 0.0, FILL_OVERLAP_M]) ^ prism(vol.tower_polygon(), vol.top_z - 0.05, ridge_z(vol) + 1.0), "wall")
+    fill_box = prism(vol.tower_polygon(), vol.top_z - 0.05, ridge_z(vol) + 1.0)
+    asm.add(inner.translate([0.0, 0.0, FILL_OVERLAP_M]) ^ fill_box, "wall")
     # a finial so the cone does not end in a needle
     asm.add(prism(polygon(cx, cy, 0.08, 8), ridge_z(vol) - 0.4, ridge_z(vol) + 0.5), "trim")

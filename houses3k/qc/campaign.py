@@ -140,10 +140,12 @@ def _best_try(key: tuple[int, str], st: dict[str, Any], last: list[dict[str, Any
     return None if best is None else (best_params, best)
 
 
-def run_qc(out: Path, cfg: QCConfig = QCConfig(), seed: int = 0, batches: list[int] | None = None,
+def run_qc(out: Path, cfg: QCConfig | None = None, seed: int = 0, batches: list[int] | None = None,
            sets: list[str] | None = None, max_tries: int = 3, workers: int = 0, progress: bool = True,
            reexport: bool = True, executor: str = "local", ray_address: str | None = None) -> dict[str, Any]:
-    """QC every (batch, set) of the dataset in ``out``, redesign failing sets, write the report."""
+    """QC every (batch, set) of the dataset in ``out``, redesign failing sets, write the report
+    (``cfg`` default: :class:`QCConfig`'s defaults)."""
+    cfg = cfg or QCConfig()
     from tqdm import tqdm
 
 

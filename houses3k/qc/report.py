@@ -64,21 +64,31 @@ def redesigns_toml(state: dict[tuple[int, str], dict[str, Any]], final: dict[str
 
 
 def report_markdown(report: dict[str, Any]) -> str:
-    lines = [f"# Texture QC: {report['passed']} / {report['total']} houses pass", "",
-             f"Criteria: registered >= {report['config']['min_registered']:.0%} of "
-             f"{report['config']['azimuths'] * len(report['config']['elevations_deg'])} views, camera error <= "
-             f"{report['config']['max_camera_error']} of the camera distance, SfM coverage >= "
-             f"{report['config']['min_coverage']:.0%} of GT points within {report['config']['coverage_threshold_m']} m.", ""]
+    lines = [
+        f"# Texture QC: {report['passed']} / {report['total']} houses pass",
+        "",
+        f"Criteria: registered >= {report['config']['min_registered']:.0%} of "
+        f"{report['config']['azimuths'] * len(report['config']['elevations_deg'])} views, camera error <= "
+        f"{report['config']['max_camera_error']} of the camera distance, SfM coverage >= "
+        f"{report['config']['min_coverage']:.0%} of GT points within {report['config']['coverage_threshold_m']} m.",
+        "",
+    ]
     by_batch: dict[int, list] = {}
     for r in report["houses"]:
-        by_batch.setdefault(int(r["house"][3:r["house"].index("_")]), []).append(r)
+        by_batch.setdefault(int(r["house"][3 : r["house"].index("_")]), []).append(r)
     for b in sorted(by_batch):
-        lines += [f"## Batch {b}", "", "| house | registered | points | reproj. px | camera err | SfM coverage | tries | result |",
-                  "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+        lines += [
+            f"## Batch {b}",
+            "",
+            "| house | registered | points | reproj. px | camera err | SfM coverage | tries | result |",
+            "| --- | --- | --- | --- | --- | --- | --- | --- |",
+        ]
         for r in by_batch[b]:
-            lines.append(f"| {r['house']} | {r['registered']}/{r['views']} | {r['points']} | "
-                         f"{r['reprojection_error_px']:.2f} | {r['camera_error']:.3f} | {r['sfm_coverage']:.1%} | "
-                         f"{r['tries']} | {'pass' if r['passed'] else 'FAIL: ' + r['failure']} |")
+            lines.append(
+                f"| {r['house']} | {r['registered']}/{r['views']} | {r['points']} | "
+                f"{r['reprojection_error_px']:.2f} | {r['camera_error']:.3f} | {r['sfm_coverage']:.1%} | "
+                f"{r['tries']} | {'pass' if r['passed'] else 'FAIL: ' + r['failure']} |"
+            )
         lines.append("")
         for r in by_batch[b][::2]:
             tag = texture_tag(r["detail"], r["variant"], r.get("contrast", 0.0))
@@ -87,8 +97,9 @@ def report_markdown(report: dict[str, Any]) -> str:
     if report["redesigned"]:
         lines += ["## Redesigned sets", ""]
         for d in report["redesigned"]:
-            lines.append(f"- batch {d['batch']} set {d['set']}: {len(d['history'])} redesign(s), final detail "
-                         f"{d['final']['detail']}, variant {d['final']['variant']}, contrast {d['final']['contrast']}; "
-                         "failures: "
-                         + "; ".join(f for h in d["history"] for f in h["failures"]))
+            lines.append(
+                f"- batch {d['batch']} set {d['set']}: {len(d['history'])} redesign(s), final detail "
+                f"{d['final']['detail']}, variant {d['final']['variant']}, contrast {d['final']['contrast']}; "
+                "failures: " + "; ".join(f for h in d["history"] for f in h["failures"])
+            )
     return "\n".join(lines) + "\n"

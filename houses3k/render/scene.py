@@ -77,7 +77,7 @@ class Scene:
         self.sun = sun / np.linalg.norm(sun)
         self.ambient = float(ambient)
         # rays that miss the house's bounding box (most of an orbit view: sky and open ground)
-        # skip Embree, whose per-ray cost on a miss is a third of a hit's. The box is grown by
+        # skip Embree, where even a miss pays for a traversal of the BVH. The box is grown by
         # a hair so that no ray that Embree would hit is culled by rounding.
         lo, hi = self.vertices.min(axis=0).astype(np.float64), self.vertices.max(axis=0).astype(np.float64)
         pad = 1e-4 * float(np.max(hi - lo)) + 1e-6
@@ -92,7 +92,7 @@ class Scene:
         self._ground_lut: tuple[np.ndarray, np.ndarray] | None = None   # grass texel -> (RGB, luma), made on first use
         if ground_size > 0:
             # the ground is intersected analytically, not by Embree: two triangles spanning the
-            # whole scene sit in every ray's path through the BVH and cost 40% of the cast. The
+            # whole scene sit in every ray's path through the BVH, which makes every ray dearer. The
             # house stands on z = 0, so a downward ray that hits it does so before the ground.
             self._ground_id = self._house_id + 1
             self._grass = _grass(np.random.Generator(np.random.PCG64(seed)))
@@ -178,28 +178,30 @@ class Scene:
             raise ValueError(f"engine must be 'embree' or 'raster', got {engine!r}")
         poses = np.ascontiguousarray(np.asarray(poses, dtype=np.float64).reshape(-1, 4, 4))
         all_rays = [self.rays(poses, cam, ss) for cam, _, ss in specs]
-        hits = [self._raster_hits(poses, rays, cam, ss) for (cam, _, ss), rays in zip(specs, all_rays)] \
+        hits = [self._raster_hits(poses, rays, cam, ss) for (cam, _, ss), rays in zip(specs, all_rays, strict=False)] \
             if engine == "raster" else [None]
         if any(h is None for h in hits):
             keep, off = [], 0
-            for (cam, _, ss), rays in zip(specs, all_rays):
+            for (cam, _, ss), rays in zip(specs, all_rays, strict=False):
                 keep.append(self._candidates(poses, rays, cam, ss, off))
                 off += rays.shape[0] * rays.shape[1] * rays.shape[2]
-            flat = all_rays[0].reshape(-1, 6) if len(specs) == 1 else np.concatenate([r.reshape(-1, 6) for r in all_rays])
+            flat = (all_rays[0].reshape(-1, 6) if len(specs) == 1
+                    else np.concatenate([r.reshape(-1, 6) for r in all_rays]))
             hit = self._cast_kept(flat, np.concatenate(keep) if len(keep) > 1 else keep[0], nthreads)
             hits, off = [], 0
             for rays in all_rays:
                 n = rays.shape[0] * rays.shape[1] * rays.shape[2]
-                hits.append({k: v[off:off + n] for k, v in hit.items()})
+                hits.append({k: v[off : off + n] for k, v in hit.items()})
                 off += n
         out = []
-        for (cam, outputs, ss), rays, hit in zip(specs, all_rays, hits):
+        for (_cam, outputs, ss), rays, hit in zip(specs, all_rays, hits, strict=False):
             part = {k: v.reshape(rays.shape[:3] + v.shape[1:]) for k, v in hit.items()}
             out.append(self._shade(rays, part, outputs, ss))
         return out
 
-    def _raster_hits(self, poses: np.ndarray, rays: np.ndarray, camera: Camera,
-                     supersample: int) -> dict[str, np.ndarray] | None:
+    def _raster_hits(
+        self, poses: np.ndarray, rays: np.ndarray, camera: Camera, supersample: int
+    ) -> dict[str, np.ndarray] | None:
         """:meth:`cast`'s hits of the (N, H, W, 6) ``rays`` of ``poses``, found by
         rasterising; None when a pose cannot be rasterised."""
         n, h, w = rays.shape[:3]
@@ -207,22 +209,40 @@ class Scene:
         prim = np.empty((n, h, w), dtype=np.uint32)
         bary = np.empty((n, h, w, 2), dtype=np.float32)
         for i in range(n):
-            if not rasterize(self.vertices, self.faces, poses[i], camera.fx, camera.fy, camera.cx, camera.cy,
-                             supersample, t[i], prim[i], bary[i], self._closed):
+            if not rasterize(
+                self.vertices,
+                self.faces,
+                poses[i],
+                camera.fx,
+                camera.fy,
+                camera.cx,
+                camera.cy,
+                supersample,
+                t[i],
+                prim[i],
+                bary[i],
+                self._closed,
+            ):
                 return None
-        hit = {"t_hit": t.reshape(-1), "primitive_ids": prim.reshape(-1), "primitive_uvs": bary.reshape(-1, 2),
-               "geometry_ids": np.where(prim.reshape(-1) == _MISS, _MISS, np.uint32(self._house_id)).astype(np.uint32)}
+        hit = {
+            "t_hit": t.reshape(-1),
+            "primitive_ids": prim.reshape(-1),
+            "primitive_uvs": bary.reshape(-1, 2),
+            "geometry_ids": np.where(prim.reshape(-1) == _MISS, _MISS, np.uint32(self._house_id)).astype(np.uint32),
+        }
         return self._add_ground(rays.reshape(-1, 6), hit)
 
     def _add_ground(self, rays: np.ndarray, hit: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         """Set the ground's hits among the (N, 6) ``rays`` that missed the house, in place."""
         if self._ground_id is not None:
-            _ground_hits(rays, hit["t_hit"], hit["geometry_ids"], np.float32(self.ground_size),
-                         np.uint32(self._ground_id))
+            _ground_hits(
+                rays, hit["t_hit"], hit["geometry_ids"], np.float32(self.ground_size), np.uint32(self._ground_id)
+            )
         return hit
 
-    def _shade(self, rays: np.ndarray, hit: dict[str, np.ndarray], outputs: tuple[str, ...],
-               supersample: int) -> dict[str, np.ndarray]:
+    def _shade(
+        self, rays: np.ndarray, hit: dict[str, np.ndarray], outputs: tuple[str, ...], supersample: int
+    ) -> dict[str, np.ndarray]:
         if supersample == 1 and "normals" not in outputs and ("rgb" in outputs or "gray" in outputs):
             return self._shade_one_sample(rays, hit, outputs)
         gid, prim, bary, t = hit["geometry_ids"], hit["primitive_ids"], hit["primitive_uvs"], hit["t_hit"]
@@ -239,12 +259,26 @@ class Scene:
             tex = self.texture if self.texture is not None and self.uv is not None else _NO_TEXTURE
             uv = self.uv if self.uv is not None else _NO_UV
             grass = self._grass if self._ground_id is not None else _NO_GRASS
-            _shade_kernel(gid.reshape(-1), prim.reshape(-1), bary.reshape(-1, 2), t.reshape(-1),
-                          rays.reshape(-1, 6), np.int64(self._house_id),
-                          np.int64(-1 if self._ground_id is None else self._ground_id),
-                          self.normals, uv, tex, grass, self.sun, np.float32(self.ambient),
-                          np.float32(self.ground_size / 40 if self.ground_size else 1.0), SKY_RGB,
-                          rgb.reshape(-1, 3), nrm.reshape(-1, 3), want_normals)
+            _shade_kernel(
+                gid.reshape(-1),
+                prim.reshape(-1),
+                bary.reshape(-1, 2),
+                t.reshape(-1),
+                rays.reshape(-1, 6),
+                np.int64(self._house_id),
+                np.int64(-1 if self._ground_id is None else self._ground_id),
+                self.normals,
+                uv,
+                tex,
+                grass,
+                self.sun,
+                np.float32(self.ambient),
+                np.float32(self.ground_size / 40 if self.ground_size else 1.0),
+                SKY_RGB,
+                rgb.reshape(-1, 3),
+                nrm.reshape(-1, 3),
+                want_normals,
+            )
             n, h, w = shape
             ss = supersample
             out["rgb"] = np.empty((n, h // ss, w // ss, 3), dtype=np.uint8)
@@ -267,14 +301,18 @@ class Scene:
             out["mask"] = on_house[:, ::s, ::s] if s > 1 else on_house
         return out
 
-    def _shade_one_sample(self, rays: np.ndarray, hit: dict[str, np.ndarray],
-                          outputs: tuple[str, ...]) -> dict[str, np.ndarray]:
+    def _shade_one_sample(
+        self, rays: np.ndarray, hit: dict[str, np.ndarray], outputs: tuple[str, ...]
+    ) -> dict[str, np.ndarray]:
         """:meth:`_shade` without supersampling: colour, luma, depth and mask in one pass,
         straight to their output types (the env's hot path)."""
         gid, t = hit["geometry_ids"], hit["t_hit"]
         shape = t.shape
         if self._ground_id is not None and self._ground_lut is None:
-            self._ground_lut = (np.empty(self._grass.shape, dtype=np.uint8), np.empty(self._grass.shape[:2], dtype=np.uint8))
+            self._ground_lut = (
+                np.empty(self._grass.shape, dtype=np.uint8),
+                np.empty(self._grass.shape[:2], dtype=np.uint8),
+            )
             _ground_colours(self._grass, self.sun, np.float32(self.ambient), *self._ground_lut)
         ground_rgb, ground_gray = self._ground_lut or _NO_GROUND_LUT
         want_rgb = "rgb" in outputs
@@ -282,14 +320,29 @@ class Scene:
         gray = np.empty(shape, dtype=np.uint8)
         depth = np.empty(shape, dtype=np.float32)
         mask = np.empty(shape, dtype=np.bool_)
-        _shade_one_sample(gid.reshape(-1), hit["primitive_ids"].reshape(-1), hit["primitive_uvs"].reshape(-1, 2),
-                          t.reshape(-1), rays.reshape(-1, 6), np.int64(self._house_id),
-                          np.int64(-1 if self._ground_id is None else self._ground_id), self.normals,
-                          self.uv if self.uv is not None else _NO_UV,
-                          self.texture if self.texture is not None and self.uv is not None else _NO_TEXTURE,
-                          ground_rgb, ground_gray, np.float32(self.ground_size / 40 if self.ground_size else 1.0),
-                          self.sun, np.float32(self.ambient), SKY_RGB, want_rgb, rgb.reshape(-1, 3),
-                          gray.reshape(-1), depth.reshape(-1), mask.reshape(-1))
+        _shade_one_sample(
+            gid.reshape(-1),
+            hit["primitive_ids"].reshape(-1),
+            hit["primitive_uvs"].reshape(-1, 2),
+            t.reshape(-1),
+            rays.reshape(-1, 6),
+            np.int64(self._house_id),
+            np.int64(-1 if self._ground_id is None else self._ground_id),
+            self.normals,
+            self.uv if self.uv is not None else _NO_UV,
+            self.texture if self.texture is not None and self.uv is not None else _NO_TEXTURE,
+            ground_rgb,
+            ground_gray,
+            np.float32(self.ground_size / 40 if self.ground_size else 1.0),
+            self.sun,
+            np.float32(self.ambient),
+            SKY_RGB,
+            want_rgb,
+            rgb.reshape(-1, 3),
+            gray.reshape(-1),
+            depth.reshape(-1),
+            mask.reshape(-1),
+        )
         out = {"gray": gray, "depth": depth, "mask": mask}
         if want_rgb:
             out["rgb"] = rgb

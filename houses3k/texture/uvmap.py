@@ -24,8 +24,9 @@ class Atlas:
     size in texels, ``umin``, ``vmin`` the chart's origin in its plane (m), ``material`` and
     ``part``; ``basis`` (C, 2, 3) the in-plane unit axes (u horizontal, v up the face).
     ``rotated`` (C,) bool: the chart lies in the atlas turned a quarter (its u runs down the
-    atlas rows), so tall charts pack as wide ones; ``face_chart`` (F,) the chart of each triangle; ``uv`` (F, 3, 2) texture coordinates in
-    [0, 1] (v up, as OBJ and USD expect); ``width`` x ``height`` texels; ``texels_per_m``.
+    atlas rows), so tall charts pack as wide ones; ``face_chart`` (F,) the chart of each triangle;
+    ``uv`` (F, 3, 2) texture coordinates in [0, 1] (v up, as OBJ and USD expect); ``width`` x ``height``
+    texels; ``texels_per_m``.
     """
 
     width: int
@@ -80,20 +81,28 @@ def _plane_basis(normals: np.ndarray) -> np.ndarray:
     length = np.linalg.norm(normals, axis=1, keepdims=True)
     n = np.where(length > 1e-12, normals / np.maximum(length, 1e-300), np.array([0.0, 0.0, 1.0]))
     up = np.abs(n[:, 2]) < 0.9
-    u = np.where(up[:, None], np.stack([-n[:, 1], n[:, 0], np.zeros(len(n))], axis=1),
-                 np.array([1.0, 0.0, 0.0]) - n[:, :1] * n)
+    u = np.where(
+        up[:, None], np.stack([-n[:, 1], n[:, 0], np.zeros(len(n))], axis=1), np.array([1.0, 0.0, 0.0]) - n[:, :1] * n
+    )
     u /= np.linalg.norm(u, axis=1, keepdims=True)
     v = np.cross(n, u)
     return np.stack([u, v], axis=1)
 
 
-def build_atlas(vertices: np.ndarray, faces: np.ndarray, face_normals: np.ndarray,
-                face_material: np.ndarray, face_part: np.ndarray, texels_per_m: float) -> Atlas:
+def build_atlas(
+    vertices: np.ndarray,
+    faces: np.ndarray,
+    face_normals: np.ndarray,
+    face_material: np.ndarray,
+    face_part: np.ndarray,
+    texels_per_m: float,
+) -> Atlas:
     """Lay out the charts of a mesh (vertices (V, 3) m, faces (F, 3)) at ``texels_per_m``."""
     tri = vertices[faces]
     offset = np.einsum("ij,ij->i", face_normals, tri[:, 0])
-    key = np.column_stack([face_part, np.round(face_normals * 1000).astype(np.int64),
-                           np.round(offset * 1000).astype(np.int64)])
+    key = np.column_stack(
+        [face_part, np.round(face_normals * 1000).astype(np.int64), np.round(offset * 1000).astype(np.int64)]
+    )
     _, first, face_chart = np.unique(key, axis=0, return_index=True, return_inverse=True)
     face_chart = face_chart.reshape(-1)
     n_charts = len(first)
@@ -101,7 +110,7 @@ def build_atlas(vertices: np.ndarray, faces: np.ndarray, face_normals: np.ndarra
     cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     cn = np.zeros((n_charts, 3))
     np.add.at(cn, face_chart, cross)
-    weak = np.linalg.norm(cn, axis=1) < 1e-12   # only slivers: fall back to the quantised key normal
+    weak = np.linalg.norm(cn, axis=1) < 1e-12  # only slivers: fall back to the quantised key normal
     cn[weak] = key[first[weak], 1:4].astype(np.float64)
     basis = _plane_basis(cn)
     pu = np.einsum("fkj,fj->fk", tri, basis[face_chart, 0])
@@ -143,6 +152,20 @@ def build_atlas(vertices: np.ndarray, faces: np.ndarray, face_normals: np.ndarra
     tu = (x0[fc, None] + PAD_TEXELS + np.where(rot, dv, du)) / width
     tv = 1.0 - (y0[fc, None] + PAD_TEXELS + np.where(rot, du, dv)) / height
     uv = np.stack([tu, tv], axis=2)
-    return Atlas(width=width, height=height, texels_per_m=float(texels_per_m), x0=x0, y0=y0, w=w, h=h,
-                 umin=umin, vmin=vmin, material=face_material[first], part=face_part[first],
-                 basis=basis, rotated=rotated, face_chart=face_chart, uv=uv)
+    return Atlas(
+        width=width,
+        height=height,
+        texels_per_m=float(texels_per_m),
+        x0=x0,
+        y0=y0,
+        w=w,
+        h=h,
+        umin=umin,
+        vmin=vmin,
+        material=face_material[first],
+        part=face_part[first],
+        basis=basis,
+        rotated=rotated,
+        face_chart=face_chart,
+        uv=uv,
+    )

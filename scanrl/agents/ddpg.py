@@ -31,7 +31,9 @@ class AnnealedOUNoise(ActionNoise):
 
     def __call__(self) -> np.ndarray:
         s = self.current_sigma()
-        self.x = self.x + self.theta * (0.0 - self.x) * self.dt + s * np.sqrt(self.dt) * self.rng.normal(size=self.n_actions)
+        self.x = (
+            self.x + self.theta * (0.0 - self.x) * self.dt + s * np.sqrt(self.dt) * self.rng.normal(size=self.n_actions)
+        )
         self.calls += 1
         return self.x.astype(np.float32)
 
@@ -49,7 +51,7 @@ class PaperDDPG(DDPG):
     def _update_learning_rate(self, optimizers) -> None:
         # TD3.train passes [actor optimiser, critic optimiser]
         opts = optimizers if isinstance(optimizers, list) else [optimizers]
-        for opt, lr in zip(opts, (self.actor_lr, self.critic_lr)):
+        for opt, lr in zip(opts, (self.actor_lr, self.critic_lr), strict=False):
             for group in opt.param_groups:
                 group["lr"] = lr
         self.logger.record("train/actor_lr", self.actor_lr)

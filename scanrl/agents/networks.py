@@ -2,9 +2,9 @@
 
 ``paper``: the authors' network, stride-1 "same" convolutions, each followed by 2x2 max-pooling
 (Conv 32 8x8, Conv 64 4x4, Conv 64 3x3), then Dense 256. ``nature``: the strided Nature-CNN
-(Conv 32 8x8/4, Conv 64 4x4/2, Conv 64 3x3/1), then Dense 256. Measured on a 2-core CPU, one
-DQN gradient step on a batch of 32 costs 340 ms with ``paper`` and 35 ms with ``nature``
-(perf/agents.py), so ``nature`` is the default.
+(Conv 32 8x8/4, Conv 64 4x4/2, Conv 64 3x3/1), then Dense 256. The strided network's
+gradient step is far cheaper on a CPU, where the paper's stride-1 convolutions run over full-size
+feature maps (``perf/agents.py`` measures both), so ``nature`` is the default.
 """
 from __future__ import annotations
 

@@ -80,7 +80,7 @@ def export_onnx(policy_zip: str | Path, onnx_path: str | Path, check_batch: int 
         sess = OnnxPolicy(tmp).session
         got = sess.run(outputs, {"obs": obs})
         diff = 0.0
-        for name, r, g in zip(outputs, ref, got):
+        for name, r, g in zip(outputs, ref, got, strict=False):
             if name == "action" and r.dtype.kind == "i":
                 if not np.array_equal(r, g):
                     raise PolicyFileError(onnx_path, "exported greedy actions differ from torch's")

@@ -53,7 +53,8 @@ class OnnxPolicy:
         try:
             self.session = ort.InferenceSession(str(self.path), opts, providers=["CPUExecutionProvider"])
         except Exception as exc:   # onnxruntime raises its own exception types for bad graphs
-            raise PolicyFileError(path, f"not a loadable ONNX model ({type(exc).__name__}: {str(exc).splitlines()[0][:200]})") from None
+            raise PolicyFileError(path, f"not a loadable ONNX model ({type(exc).__name__}: "
+                                        f"{str(exc).splitlines()[0][:200]})") from None
         self.spec = onnx_io_spec(self.session, path)
         self.input_name = self.session.get_inputs()[0].name
 
@@ -108,11 +109,13 @@ class SB3Policy:
         except zipfile.BadZipFile as exc:
             raise PolicyFileError(path, f"not a stable-baselines3 model (bad zip: {exc})") from None
         if bad is not None or "data" not in names or "policy.pth" not in names:
-            raise PolicyFileError(path, "not a stable-baselines3 model (no data/policy.pth entries, or a corrupt entry)")
+            raise PolicyFileError(
+                path, "not a stable-baselines3 model (no data/policy.pth entries, or a corrupt entry)"
+            )
         import json
 
         data = json.loads(data_bytes)
-        algo = "dqn" if "exploration_initial_eps" in data else "ddpg"   # DQN's own hyperparameter
+        algo = "dqn" if "exploration_initial_eps" in data else "ddpg"  # DQN's own hyperparameter
         try:
             self.model = algo_class(algo).load(self.path, device="cpu")
         except Exception as exc:
@@ -145,12 +148,16 @@ def check_compatible(policy, env) -> None:
     """Raise :class:`PolicyFileError` if ``policy`` cannot drive ``env``."""
     spec = policy.spec
     if tuple(spec.obs_shape) != tuple(env.observation_space.shape):
-        raise PolicyFileError(policy.path, f"policy takes observations {spec.obs_shape}, the env gives "
-                                           f"{tuple(env.observation_space.shape)}")
+        raise PolicyFileError(
+            policy.path,
+            f"policy takes observations {spec.obs_shape}, the env gives {tuple(env.observation_space.shape)}",
+        )
     if spec.kind == "discrete":
         if not hasattr(env.action_space, "n") or spec.n_actions != env.action_space.n:
-            raise PolicyFileError(policy.path, f"discrete policy with {spec.n_actions} actions cannot drive the env's "
-                                               f"{env.action_space}")
+            raise PolicyFileError(
+                policy.path, f"discrete policy with {spec.n_actions} actions cannot drive the env's {env.action_space}"
+            )
     elif hasattr(env.action_space, "n") or spec.action_dim != env.action_space.shape[0]:
-        raise PolicyFileError(policy.path, f"continuous policy with {spec.action_dim}-d actions cannot drive the env's "
-                                           f"{env.action_space}")
+        raise PolicyFileError(
+            policy.path, f"continuous policy with {spec.action_dim}-d actions cannot drive the env's {env.action_space}"
+        )

@@ -24,16 +24,26 @@ class TrainConfig:
     name: str = field(default="run", metadata={"help": "run name: outputs go to OUT/NAME"})
     algo: str = field(default="dqn", metadata={"help": "dqn (discrete actions) or ddpg (continuous)"})
     house: str = field(default="BAT6_SETA_HOUSE44", metadata={"help": "house to scan (single-house runs)"})
-    houses: tuple[str, ...] = field(default=(), metadata={"help": "houses drawn one per episode (multi-house runs); overrides house"})
-    target_mesh: str = field(default="", metadata={"help": "a mesh to scan instead of a house ('bunny' = the bundled Stanford Bunny)"})
-    data_dir: str = field(default="", metadata={"help": "a generated dataset to read houses from (default: build them in memory)"})
+    houses: tuple[str, ...] = field(
+        default=(),
+        metadata={"help": "houses drawn one per episode (multi-house runs); overrides house"})
+    target_mesh: str = field(
+        default="",
+        metadata={"help": "a mesh to scan instead of a house ('bunny' = the bundled Stanford Bunny)"})
+    data_dir: str = field(
+        default="",
+        metadata={"help": "a generated dataset to read houses from (default: build them in memory)"})
     episodes: int = field(default=500, metadata={"help": "training episodes"})
     seed: int = field(default=0, metadata={"help": "seed of the agent, its exploration and the env"})
-    extractor: str = field(default="nature", metadata={"help": "feature extractor: nature (strided, the default) or paper (stride-1 + max-pooling)"})
+    extractor: str = field(
+        default="nature",
+        metadata={"help": "feature extractor: nature (strided, the default) or paper (stride-1 + max-pooling)"})
     features_dim: int = field(default=256, metadata={"help": "width of the dense layer after the convolutions"})
     learning_rate: float = field(default=2.5e-4, metadata={"help": "DQN: Adam learning rate"})
     gamma: float = field(default=0.95, metadata={"help": "discount (DQN 0.95; the ddpg configs set 0.99)"})
-    buffer_size: int = field(default=10_000, metadata={"help": "replay capacity in transitions (DQN 10,000; DDPG 20,000)"})
+    buffer_size: int = field(
+        default=10_000,
+        metadata={"help": "replay capacity in transitions (DQN 10,000; DDPG 20,000)"})
     batch_size: int = field(default=32, metadata={"help": "minibatch (32 single-house, 10 multi-house)"})
     learning_starts: int = field(default=100, metadata={"help": "env steps before the first gradient step"})
     tau: float = field(default=0.01, metadata={"help": "soft target update rate, every step (DQN 0.01; DDPG 0.001)"})
@@ -48,9 +58,15 @@ class TrainConfig:
     ou_sigma: float = field(default=1.0, metadata={"help": "DDPG: initial OU scale (in [-1, 1] action units)"})
     ou_sigma_min: float = field(default=0.1, metadata={"help": "DDPG: OU scale after annealing"})
     ou_anneal_steps: int = field(default=1000, metadata={"help": "DDPG: steps over which the OU scale anneals"})
-    checkpoint_every: int = field(default=25, metadata={"help": "episodes between checkpoints (model, replay, progress)"})
-    keep_best: bool = field(default=True, metadata={"help": "at each checkpoint, run the greedy policy (50 steps) and keep the best one as best.zip"})
-    eval_houses: int = field(default=1, metadata={"help": "houses of that greedy check (the first of houses; single-house runs: the house)"})
+    checkpoint_every: int = field(
+        default=25,
+        metadata={"help": "episodes between checkpoints (model, replay, progress)"})
+    keep_best: bool = field(
+        default=True,
+        metadata={"help": "at each checkpoint, run the greedy policy (50 steps) and keep the best one as best.zip"})
+    eval_houses: int = field(
+        default=1,
+        metadata={"help": "houses of that greedy check (the first of houses; single-house runs: the house)"})
     torch_threads: int = field(default=0, metadata={"help": "torch CPU threads (0 = all cores)"})
     env: EnvConfig = field(default_factory=EnvConfig, metadata={"help": "the environment ([env] table)"})
 
@@ -85,7 +101,11 @@ def _build(cls: type, data: dict[str, Any], where: str) -> Any:
         elif typ is float and isinstance(value, int) and not isinstance(value, bool):
             kw[key] = float(value)
         else:
-            base = typing.get_args(typ)[0] if typing.get_origin(typ) in (typing.Union, getattr(__import__('types'), 'UnionType', None)) else typ
+            base = (
+                typing.get_args(typ)[0]
+                if typing.get_origin(typ) in (typing.Union, getattr(__import__("types"), "UnionType", None))
+                else typ
+            )
             if isinstance(base, type) and not isinstance(value, base):
                 raise ValueError(f"{where}: {key} must be {base.__name__}, got {value!r}")
             kw[key] = value
@@ -103,8 +123,9 @@ def load_config(name_or_path: str | Path, **overrides: Any) -> TrainConfig:
     if not p.exists():
         cand = CONFIG_DIR / f"{name_or_path}.toml"
         if not cand.exists():
-            raise FileNotFoundError(f"{name_or_path}: no such config file or bundled config "
-                                    f"(bundled: {', '.join(bundled_configs())})")
+            raise FileNotFoundError(
+                f"{name_or_path}: no such config file or bundled config (bundled: {', '.join(bundled_configs())})"
+            )
         p = cand
     try:
         data = tomllib.loads(p.read_text())
@@ -122,6 +143,7 @@ def load_config(name_or_path: str | Path, **overrides: Any) -> TrainConfig:
 
 def config_to_toml(cfg: TrainConfig) -> str:
     """The config as TOML (what a run directory keeps next to its outputs)."""
+
     def fmt(v: Any) -> str:
         if isinstance(v, bool):
             return "true" if v else "false"

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-from scanrl.tsdf import TSDF, TSDFConfig
+from scanrl.recon.tsdf import TSDF, TSDFConfig
 
 
 class CoverageProbe:

@@ -28,7 +28,8 @@ class TSDFConfig:
     hi: float = field(default=100.0, metadata={"help": "grid upper bound on every axis (units)"})
     truncation_voxels: float = field(default=5.0, metadata={"help": "truncation distance in voxels"})
     max_depth: float = field(default=100.0, metadata={"help": "depth readings farther than this are discarded (units)"})
-    surface_band: float = field(default=0.2, metadata={"help": "|tsdf| below this (normalised) with weight > 0 is surface"})
+    surface_band: float = field(default=0.2, metadata={"help": "|tsdf| below this (normalised) with weight > 0 is "
+                                                               "surface"})
 
     @property
     def dims(self) -> int:
@@ -44,8 +45,8 @@ _BRICK_VOXELS = BRICK ** 3
 class TSDF:
     """A TSDF grid of ``n^3`` voxels, stored sparsely in bricks of 8^3 voxels that are allocated
     on first touch, in touch order, from one pool. An episode touches a few hundred of the
-    15,625 bricks of a 200^3 grid, so an env's grid is a few MB instead of the 160 MB that dense
-    arrays (value, weight, frame scratch, coverage slots) took, and a reset clears the brick
+    15,625 bricks of a 200^3 grid, so an env's grid holds only what it touched instead of dense
+    arrays (value, weight, frame scratch, coverage slots) over every voxel, and a reset clears the brick
     table instead of 8 million voxels. (Fusion is no faster for it: measured, it is bound by
     arithmetic and branches, not by cache misses.)
 
@@ -55,7 +56,8 @@ class TSDF:
     ``lo + (i + 0.5) * voxel``; unobserved voxels tsdf 1, weight 0), built on request.
     """
 
-    def __init__(self, cfg: TSDFConfig = TSDFConfig()):
+    def __init__(self, cfg: TSDFConfig | None = None):
+        cfg = cfg or TSDFConfig()
         self.cfg = cfg
         n = cfg.dims
         self.n = n
@@ -180,7 +182,8 @@ class DenseTSDF:
     """The same grid as a plain pair of dense (n^3,) arrays, ``tsdf`` and ``weight``: what the
     paper-faithful reference (:func:`dense_integrate`) writes into."""
 
-    def __init__(self, cfg: TSDFConfig = TSDFConfig()):
+    def __init__(self, cfg: TSDFConfig | None = None):
+        cfg = cfg or TSDFConfig()
         self.cfg = cfg
         self.n = cfg.dims
         self.tsdf = np.ones(self.n ** 3, dtype=np.float32)

@@ -32,9 +32,7 @@ class ScanVecEnv(VectorEnv):
         from houses3k.core.executor import default_workers
 
         cache: OrderedDict = OrderedDict()
-        self.envs = [ScanEnv(target_cache=cache, **env_kwargs) for _ in range(num_envs)]
-        for e in self.envs:
-            e.render_threads = render_threads
+        self.envs = [ScanEnv(target_cache=cache, render_threads=render_threads, **env_kwargs) for _ in range(num_envs)]
         self.num_envs = num_envs
         self.single_observation_space = self.envs[0].observation_space
         self.single_action_space = self.envs[0].action_space
@@ -56,7 +54,7 @@ class ScanVecEnv(VectorEnv):
         moved = np.zeros(n)
         active = [i for i in range(n) if not self._needs_reset[i]]
         for i in active:
-            moved[i] = self.envs[i]._advance(actions[i])
+            moved[i] = self.envs[i].move(actions[i])
         # a rasterised view costs the same alone as in a batch: with a pool, each env renders
         # its own there, beside the others' fusion. Ray casts batch per target, in one launch.
         own = self._pool is not None and all(self.envs[i].cfg.renderer == "raster" for i in active)
@@ -75,8 +73,8 @@ class ScanVecEnv(VectorEnv):
 
         # autoresets in this thread, like the resets above; fusion and scoring in the pool
         resets = {i: self.envs[i].reset() for i in range(n) if self._needs_reset[i]}
-        finish = lambda i: self.envs[i]._finish(*(self.envs[i]._observe() if own else frames[i]), moved[i])  # noqa: E731
-        done = dict(zip(active, self._pool.map(finish, active) if self._pool else map(finish, active)))
+        finish = lambda i: self.envs[i].score(*(self.envs[i].view() if own else frames[i]), moved[i])  # noqa: E731
+        done = dict(zip(active, self._pool.map(finish, active) if self._pool else map(finish, active), strict=False))
         results = [done[i] if i in done else (resets[i][0], 0.0, False, False, resets[i][1]) for i in range(n)]
         obs = np.stack([r[0] for r in results])
         rewards = np.array([r[1] for r in results], dtype=np.float64)
@@ -85,10 +83,13 @@ class ScanVecEnv(VectorEnv):
         self._needs_reset = term | trunc
         return obs, rewards, term, trunc, self._infos([r[4] for r in results])
 
-    @staticmethod
-    def _infos(infos: list[dict]) -> dict[str, Any]:
-        keys = ("coverage", "distance_moved", "step", "house")
-        return {k: np.array([i[k] for i in infos], dtype=object if k == "house" else None) for k in keys}
+    def _infos(self, infos: list[dict]) -> dict[str, Any]:
+        """Gymnasium's vector convention, whole: every key of the envs' infos as an array over the
+        envs, beside a boolean ``_key`` mask of the envs that set it (nested dicts alike)."""
+        out: dict[str, Any] = {}
+        for i, info in enumerate(infos):
+            out = self._add_info(out, info, i)
+        return out
 
     def close_extras(self, **kwargs) -> None:
         if self._pool:

@@ -24,7 +24,7 @@ from gymnasium.vector.utils import batch_space
 
 
 def _shard_worker(conn, num_envs: int, env_kwargs: dict[str, Any]) -> None:
-    from scanrl.vector import ScanVecEnv
+    from scanrl.vector.inprocess import ScanVecEnv
 
     try:
         venv = ScanVecEnv(num_envs, threads=1, render_threads=1, **env_kwargs)
@@ -64,7 +64,7 @@ class ShardedScanVecEnv(VectorEnv):
 
     def __init__(self, num_envs: int, processes: int | None = None, **env_kwargs: Any):
         from houses3k.core.executor import default_workers
-        from scanrl.vector import ScanVecEnv
+        from scanrl.vector.inprocess import ScanVecEnv
 
         if num_envs < 1:
             raise ValueError(f"num_envs must be at least 1, got {num_envs}")
@@ -142,8 +142,11 @@ class ShardedScanVecEnv(VectorEnv):
         return obs, rew, term, trunc, self._merge([o[4] for o in outs])
 
     @staticmethod
-    def _merge(infos: list[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
-        return {k: np.concatenate([inf[k] for inf in infos]) for k in infos[0]}
+    def _merge(infos: list[dict[str, Any]]) -> dict[str, Any]:
+        """The shards' vector infos as one: arrays and ``_key`` masks concatenated in shard order,
+        nested dicts alike."""
+        return {k: ShardedScanVecEnv._merge([inf[k] for inf in infos]) if isinstance(infos[0][k], dict)
+                else np.concatenate([inf[k] for inf in infos]) for k in infos[0]}
 
     def close_extras(self, **kwargs) -> None:
         if getattr(self, "_closed", True):

@@ -140,12 +140,14 @@ def _wrong_shape(path):
     nodes = [helper.make_node("Cast", ["obs"], ["f"], to=TensorProto.FLOAT),
              helper.make_node("ReduceMean", ["f"], ["m"], axes=[1, 2, 3], keepdims=0),
              helper.make_node("Cast", ["m"], ["action"], to=TensorProto.INT64)]
-    onnx.save(helper.make_model(helper.make_graph(nodes, "g", [x], [y]), opset_imports=[helper.make_opsetid("", 13)]), path)
+    graph = helper.make_graph(nodes, "g", [x], [y])
+    onnx.save(helper.make_model(graph, opset_imports=[helper.make_opsetid("", 13)]), path)
 
 
 def test_bad_submissions_are_rejected_with_clear_messages_and_leave_no_row(tmp_path, good_onnx):
-    from benchmark.leaderboard import rows, submit
-    from benchmark.submission import SubmissionError, validate
+    from benchmark.leaderboard.db import rows
+    from benchmark.leaderboard.scoring import submit
+    from benchmark.leaderboard.submission import SubmissionError, validate
 
     db = tmp_path / "lb.sqlite"
     trunc = tmp_path / "truncated.onnx"
@@ -154,11 +156,13 @@ def test_bad_submissions_are_rejected_with_clear_messages_and_leave_no_row(tmp_p
     _custom_op(custom)
     wrong = tmp_path / "wrong.onnx"
     _wrong_shape(wrong)
-    cases = [(trunc, {}, r"truncated.onnx: not an ONNX model \(truncated or corrupt"),
-             (custom, {}, r"custom.onnx: .*(non-standard operator set 'com.example'|custom operator)"),
-             (wrong, {}, r"wrong.onnx: input must be uint8 \(N, 6, 84, 84\), found \(N, 3, 64, 64\)"),
-             (good_onnx, {"max_bytes": 1000}, r"good.onnx: file is .* over the 0 MiB limit"),
-             (tmp_path / "missing.onnx", {}, "no such file")]
+    cases = [
+        (trunc, {}, r"truncated.onnx: not an ONNX model \(truncated or corrupt"),
+        (custom, {}, r"custom.onnx: .*(non-standard operator set 'com.example'|custom operator)"),
+        (wrong, {}, r"wrong.onnx: input must be uint8 \(N, 6, 84, 84\), found \(N, 3, 64, 64\)"),
+        (good_onnx, {"max_bytes": 1000}, r"good.onnx: file is .* over the 0 MiB limit"),
+        (tmp_path / "missing.onnx", {}, "no such file"),
+    ]
     for path, kw, msg in cases:
         with pytest.raises(SubmissionError, match=msg):
             validate(path, **kw)
@@ -169,14 +173,15 @@ def test_bad_submissions_are_rejected_with_clear_messages_and_leave_no_row(tmp_p
 
 
 def test_submission_lands_once_and_rows_are_never_overwritten(tmp_path, good_onnx):
-    from benchmark.leaderboard import LeaderboardError, Limits, connect, rows, submit
+    from benchmark.leaderboard.db import LeaderboardError, connect, rows
+    from benchmark.leaderboard.scoring import Limits, submit
 
     db = tmp_path / "lb.sqlite"
     limits = Limits(wall_s=300, max_houses=1)
     rid = submit(db, good_onnx, "untrained dqn", "gennbv", limits, workers=1)
     (row,) = rows(db)
     assert row["id"] == rid and row["episodes"] == 1 and row["track"] == "gennbv"
-    curve = json.loads(row["curve"])   # one episode: the mean curve is its curve
+    curve = json.loads(row["curve"])  # one episode: the mean curve is its curve
     assert len(curve) == 31 and row["auc_30"] == pytest.approx(np.mean(curve[1:]))
     assert row["final_coverage_30"] == pytest.approx(curve[-1])
     assert row["dataset_hash"] and row["split_version"] == "v1" and len(row["sha256"]) == 64
@@ -222,8 +227,8 @@ def _chromium() -> str | None:
 
 def test_leaderboard_page_in_headless_chromium(tmp_path):
     """The page lists every row, marks the baselines, and sorts on a header click."""
-    from benchmark.html import write_html
-    from benchmark.leaderboard import _insert, connect
+    from benchmark.leaderboard.db import connect, insert_row
+    from benchmark.leaderboard.html import write_html
 
     browser = _chromium()
     if browser is None:
@@ -233,27 +238,51 @@ def test_leaderboard_page_in_headless_chromium(tmp_path):
     db = tmp_path / "lb.sqlite"
     con = connect(db)
     for i, (name, base, auc) in enumerate([("circ27", True, 0.80), ("my policy", False, 0.86), ("random", True, 0.5)]):
-        doc = {"summary": {"episodes": 5, "solved_ratio": auc, "mean_steps": 20 - i, "mean_distance": 900.0,
-                           "auc_30": auc, "final_coverage_30": auc + 0.05, "chamfer": 1.2, "chamfer_m": 0.01},
-               "curve": list(np.linspace(0.3, auc, 31)), "eval_wall_s": 1.0}
-        _insert(con, name, "gennbv", f"sha{i}", "discrete", doc, baseline=base)
+        doc = {
+            "summary": {
+                "episodes": 5,
+                "solved_ratio": auc,
+                "mean_steps": 20 - i,
+                "mean_distance": 900.0,
+                "auc_30": auc,
+                "final_coverage_30": auc + 0.05,
+                "chamfer": 1.2,
+                "chamfer_m": 0.01,
+            },
+            "curve": list(np.linspace(0.3, auc, 31)),
+            "eval_wall_s": 1.0,
+        }
+        insert_row(con, name, "gennbv", f"sha{i}", "discrete", doc, baseline=base)
     con.close()
     page = write_html(db, tmp_path / "board.html")
     # click the "mean steps" header (column 3) after load, then dump the DOM
     clicker = tmp_path / "click.html"
-    clicker.write_text(page.read_text().replace("</body>", "<script>document.querySelectorAll('th')[3].click();"
-                                                             "</script></body>"))
-    flags = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-             "--disable-background-networking", "--disable-component-update", "--disable-sync",
-             f"--user-data-dir={tmp_path / 'profile'}"]
-    dom = subprocess.run([browser, *flags, "--dump-dom", clicker.as_uri()], capture_output=True, text=True,
-                         timeout=120).stdout
-    assert dom.count("<tr class=\"baseline\"") == 2 and dom.count("<tr class=\"submission\"") == 1
+    clicker.write_text(
+        page.read_text().replace("</body>", "<script>document.querySelectorAll('th')[3].click();</script></body>")
+    )
+    flags = [
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--disable-quic",
+        "--no-first-run",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+        f"--user-data-dir={tmp_path / 'profile'}",
+    ]
+    dom = subprocess.run(
+        [browser, *flags, "--dump-dom", clicker.as_uri()], capture_output=True, text=True, timeout=120
+    ).stdout
+    assert dom.count('<tr class="baseline"') == 2 and dom.count('<tr class="submission"') == 1
     order = [dom.index(f'data-v="{n}"') for n in ("random", "my policy", "circ27")]
     assert order == sorted(order), "sorting by mean steps (ascending) did not reorder the rows"
     shot = tmp_path / "board.png"
-    subprocess.run([browser, *flags, f"--screenshot={shot}", "--window-size=1200,1400", page.as_uri()],
-                   capture_output=True, timeout=120)
+    subprocess.run(
+        [browser, *flags, f"--screenshot={shot}", "--window-size=1200,1400", page.as_uri()],
+        capture_output=True,
+        timeout=120,
+    )
     assert shot.exists() and shot.stat().st_size > 10_000
     out = Path(os.environ.get("BENCHMARK_SCREENSHOT_DIR", tmp_path))
     out.mkdir(parents=True, exist_ok=True)
@@ -276,7 +305,7 @@ def test_benchmark_run_of_one_tiny_batch_resumes(tmp_path):
     assert doc["results"]["test/circ27"]["episodes"][0]["steps"] <= 27
     path = tmp_path / "geometry" / "batch_01.json"
     before = path.read_bytes()
-    again = runs.run_batch("geometry", 1, b, tmp_path, workers=1, progress=False)   # resumed: nothing redone
+    again = runs.run_batch("geometry", 1, b, tmp_path, workers=1, progress=False)  # resumed: nothing redone
     assert again == doc and path.read_bytes() == before
     md, csv_path, png = runs.table3(tmp_path, "tiny")
     assert "| 1 |" in md.read_text() and png.stat().st_size > 0 and csv_path.exists()
@@ -286,21 +315,32 @@ def test_gennbv_protocol_table_has_every_method(tmp_path):
     from benchmark import runs
     from benchmark.protocol import Budget
 
-    md = runs.run_gennbv(out=tmp_path, houses=1, workers=1, progress=False,
-                         budget=Budget("tiny", episodes=1, train_eval_houses=1, train_max_steps=4))
+    md = runs.run_gennbv(
+        out=tmp_path,
+        houses=1,
+        workers=1,
+        progress=False,
+        budget=Budget("tiny", episodes=1, train_eval_houses=1, train_max_steps=4),
+    )
     text = md.read_text()
-    for label in ("| random |", "| uniform hemisphere", "| information gain |", "| greedy oracle |", "| scan-rl |",
-                  "gennbv (published only)"):
+    for label in (
+        "| random |",
+        "| uniform hemisphere",
+        "| information gain |",
+        "| greedy oracle |",
+        "| scan-rl |",
+        "gennbv (published only)",
+    ):
         assert label in text, label
     doc = json.loads((tmp_path / "gennbv" / "circ27.json").read_text())
     (ep,) = doc["episodes"]
-    assert ep["house"] == "BAT12_SETA_HOUSE1" and len(ep["coverage"].split()) == 28   # circ27: 27 steps, no early stop
+    assert ep["house"] == "BAT12_SETA_HOUSE1" and len(ep["coverage"].split()) == 28  # circ27: 27 steps, no early stop
 
 
 def test_a_dataset_of_another_version_is_refused(small_dataset, tmp_path):
     from benchmark.splits import SplitError, check_dataset
 
-    root, _ = small_dataset   # 4 houses: not the full dataset the splits were made for
+    root, _ = small_dataset  # 4 houses: not the full dataset the splits were made for
     with pytest.raises(SplitError, match=f"is not the {DATASET_VERSION['dataset_hash'][:16]}"):
         check_dataset(root, "geometry")
     with pytest.raises(SplitError, match="manifest.json: missing"):

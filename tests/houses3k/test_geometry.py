@@ -72,7 +72,9 @@ def test_the_five_sets_take_five_distinct_wall_paints(vocab):
 
 def test_geometries_of_a_batch_differ(vocab):
     designs = [sample_design(vocab, 7, n, 0) for n in range(1, 51)]
-    sizes = {(round(d.volumes[0].x1 - d.volumes[0].x0, 2), round(d.volumes[0].y1 - d.volumes[0].y0, 2)) for d in designs}
+    sizes = {
+        (round(d.volumes[0].x1 - d.volumes[0].x0, 2), round(d.volumes[0].y1 - d.volumes[0].y0, 2)) for d in designs
+    }
     assert len(sizes) == 50
     assert len({d.style["structure"] for d in designs}) >= 4
     assert len({d.style["roof"] for d in designs}) >= 2
@@ -88,7 +90,7 @@ def test_batch6_house44_can_be_scanned_under_its_roof(vocab):
 def test_same_geometry_after_building_others_in_the_same_process(vocab):
     first = build_geometry(8, 3, 0, vocab)
     for n in (1, 2, 4):
-        build_geometry(10, n, 0, vocab)   # advances manifold3d's global id counter
+        build_geometry(10, n, 0, vocab)  # advances manifold3d's global id counter
     again = build_geometry(8, 3, 0, vocab)
     assert np.array_equal(first.vertices, again.vertices)
     assert np.array_equal(first.faces, again.faces)
@@ -136,13 +138,16 @@ def test_a_house_with_a_detached_sliver_is_refused(vocab, monkeypatch):
 
     from houses3k.mesh.watertight import DetachedPartError
 
-    def sliver(solid):   # 9 mm cube floating 5 cm above the roof
+    def sliver(solid):  # 9 mm cube floating 5 cm above the roof
         lo, hi = np.asarray(solid.bounding_box()).reshape(2, 3)
         return m3d.Manifold.cube([0.009, 0.009, 0.009]).translate([0.0, 0.0, hi[2] + 0.05]), "trim"
 
     _with_extra_part(monkeypatch, sliver)
-    with pytest.raises(DetachedPartError, match=r"BAT1_HOUSE3: the house is 2 separate bodies, expected one; "
-                                                r"a detached part of 7.29e-07 m\^3 spans \[0.009, 0.009, 0.009\] m"):
+    with pytest.raises(
+        DetachedPartError,
+        match=r"BAT1_HOUSE3: the house is 2 separate bodies, expected one; "
+        r"a detached part of 7.29e-07 m\^3 spans \[0.009, 0.009, 0.009\] m",
+    ):
         build_geometry(1, 3, 0, vocab)
 
 
@@ -153,7 +158,7 @@ def test_a_sealed_pocket_is_filled_and_the_house_stays_one_shell(vocab, monkeypa
 
     plain = build_geometry(1, 3, 0, vocab)
 
-    def hollow_block(solid):   # a 1 m block beside the house with a sealed 0.5 m air pocket inside
+    def hollow_block(solid):  # a 1 m block beside the house with a sealed 0.5 m air pocket inside
         lo, hi = np.asarray(solid.bounding_box()).reshape(2, 3)
         block = m3d.Manifold.cube([1.0, 1.0, 1.0]).translate([hi[0] - 0.5, 0.0, 0.0])
         pocket = m3d.Manifold.cube([0.5, 0.5, 0.5]).translate([hi[0] - 0.25, 0.25, 0.25])
@@ -167,8 +172,8 @@ def test_a_sealed_pocket_is_filled_and_the_house_stays_one_shell(vocab, monkeypa
     assert np.isclose(g.volume_m3, mesh.volume, rtol=1e-9)
     # the block adds at most its solid 1 m^3: the pocket is filled, not subtracted again
     assert plain.volume_m3 < g.volume_m3 <= plain.volume_m3 + 1.0 + 1e-9
-    assert g.volume_m3 > plain.volume_m3 + 0.5   # beyond the half that is outside the house
-    assert set(np.unique(g.face_part)) == set(range(g.face_part.max() + 1))   # parts numbered without gaps
+    assert g.volume_m3 > plain.volume_m3 + 0.5  # beyond the half that is outside the house
+    assert set(np.unique(g.face_part)) == set(range(g.face_part.max() + 1))  # parts numbered without gaps
 
 
 def test_shells_are_counted_by_shared_edges_not_shared_vertices():

@@ -7,7 +7,9 @@ def test_vocabulary_covers_the_style_families(vocab):
     assert sorted(vocab.batches) == list(range(1, 13))
     shapes = {r["shape"] for r in vocab.roofs.values()}
     assert {"gable", "hip", "flat", "shed", "mansard", "gambrel", "pyramid"} <= shapes
-    assert {"rectangular", "l_shape", "t_shape", "u_shape", "split_level", "garage_wing", "tower"} <= set(vocab.structures)
+    assert {"rectangular", "l_shape", "t_shape", "u_shape", "split_level", "garage_wing", "tower"} <= set(
+        vocab.structures
+    )
     assert any(w["bay"] for w in vocab.windows.values()) and any(w["shutters"] for w in vocab.windows.values())
     assert any(d["garage"] for d in vocab.doors.values()) and any(d["leaves"] == 2 for d in vocab.doors.values())
 

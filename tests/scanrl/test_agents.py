@@ -48,21 +48,38 @@ class _Toy(gym.Env):
         return self.np_random.uniform(-1, 1, 3).astype(np.float32), {}
 
     def step(self, a):
-        return self.np_random.uniform(-1, 1, 3).astype(np.float32), float(a), bool(self.np_random.random() < 0.2), False, {}
+        return (
+            self.np_random.uniform(-1, 1, 3).astype(np.float32),
+            float(a),
+            bool(self.np_random.random() < 0.2),
+            False,
+            {},
+        )
 
 
 def test_double_dqn_train_step_uses_online_argmax_and_target_value(monkeypatch):
-    model = DoubleDQN("MlpPolicy", _Toy(), learning_starts=0, batch_size=16, buffer_size=200, gamma=0.9,
-                      policy_kwargs={"net_arch": [8]}, seed=3, device="cpu")
-    model.learn(64)   # fills the buffer
-    with torch.no_grad():   # make the target net differ, so double and max-Q targets differ
+    model = DoubleDQN(
+        "MlpPolicy",
+        _Toy(),
+        learning_starts=0,
+        batch_size=16,
+        buffer_size=200,
+        gamma=0.9,
+        policy_kwargs={"net_arch": [8]},
+        seed=3,
+        device="cpu",
+    )
+    model.learn(64)  # fills the buffer
+    with torch.no_grad():  # make the target net differ, so double and max-Q targets differ
         for p in model.q_net_target.parameters():
             p.add_(torch.randn_like(p))
     online, target_net = copy.deepcopy(model.q_net), copy.deepcopy(model.q_net_target)
     seen = {}
     real_sample, real_mse = model.replay_buffer.sample, dqn_mod.F.mse_loss
     monkeypatch.setattr(model.replay_buffer, "sample", lambda *a, **k: seen.setdefault("data", real_sample(*a, **k)))
-    monkeypatch.setattr(dqn_mod.F, "mse_loss", lambda cur, tgt: seen.setdefault("target", tgt) is not None and real_mse(cur, tgt))
+    monkeypatch.setattr(
+        dqn_mod.F, "mse_loss", lambda cur, tgt: seen.setdefault("target", tgt) is not None and real_mse(cur, tgt)
+    )
     model.train(gradient_steps=1, batch_size=16)
     d = seen["data"]
     with torch.no_grad():
@@ -74,10 +91,23 @@ def test_double_dqn_train_step_uses_online_argmax_and_target_value(monkeypatch):
 
 
 def tiny_config(tmp_path: Path, **kw) -> TrainConfig:
-    env = EnvConfig(elevation_levels_deg=(20.0, 45.0, 70.0), distance_levels=(100.0, 125.0),
-                    terminal_coverage=0.9, max_steps=25, depth_width=80, depth_height=60)
-    base = dict(name="tiny", house="BAT1_SETA_HOUSE3", episodes=4, learning_starts=32, buffer_size=2000,
-                checkpoint_every=2, env=env)
+    env = EnvConfig(
+        elevation_levels_deg=(20.0, 45.0, 70.0),
+        distance_levels=(100.0, 125.0),
+        terminal_coverage=0.9,
+        max_steps=25,
+        depth_width=80,
+        depth_height=60,
+    )
+    base = dict(
+        name="tiny",
+        house="BAT1_SETA_HOUSE3",
+        episodes=4,
+        learning_starts=32,
+        buffer_size=2000,
+        checkpoint_every=2,
+        env=env,
+    )
     base.update(kw)
     return TrainConfig(**base)
 
@@ -106,8 +136,11 @@ def _saved_untrained(tmp_path: Path, algo: str) -> Path:
 
     from scanrl.agents.train import build_model, make_env
 
-    cfg = tiny_config(tmp_path, algo=algo, env=replace(tiny_config(tmp_path).env,
-                                                        action_space="discrete" if algo == "dqn" else "continuous"))
+    cfg = tiny_config(
+        tmp_path,
+        algo=algo,
+        env=replace(tiny_config(tmp_path).env, action_space="discrete" if algo == "dqn" else "continuous"),
+    )
     model = build_model(cfg, DummyVecEnv([lambda: make_env(cfg)]))
     path = tmp_path / f"{algo}.zip"
     model.save(path)
@@ -146,12 +179,12 @@ def test_bad_policy_files_give_clear_errors(tmp_path, capsys):
         load_policy(tmp_path / "policy.pkl")
     zpath = _saved_untrained(tmp_path, "dqn")
     trunc = tmp_path / "trunc.zip"
-    trunc.write_bytes(zpath.read_bytes()[: 2000])
+    trunc.write_bytes(zpath.read_bytes()[:2000])
     with pytest.raises(PolicyFileError, match=r"trunc.zip: not a stable-baselines3 model"):
         load_policy(trunc)
     from scanrl.cli import main as scanrl_main
 
-    assert scanrl_main(["eval", str(trunc)]) == 2   # the command says so and exits 2, no traceback
+    assert scanrl_main(["eval", str(trunc)]) == 2  # the command says so and exits 2, no traceback
     garbage = tmp_path / "garbage.onnx"
     garbage.write_bytes(b"\x08\x07 not a protobuf" * 10)
     assert "trunc.zip: not a stable-baselines3 model" in capsys.readouterr().err
@@ -161,10 +194,15 @@ def test_bad_policy_files_give_clear_errors(tmp_path, capsys):
     x = helper.make_tensor_value_info("obs", TensorProto.UINT8, ["N", 4, 64, 64])
     y = helper.make_tensor_value_info("action", TensorProto.INT64, ["N"])
     graph = helper.make_graph(
-        [helper.make_node("Cast", ["obs"], ["f"], to=TensorProto.FLOAT),
-         helper.make_node("ReduceMean", ["f"], ["m"], axes=[1, 2, 3], keepdims=0),
-         helper.make_node("Cast", ["m"], ["action"], to=TensorProto.INT64)],
-        "g", [x], [y])
+        [
+            helper.make_node("Cast", ["obs"], ["f"], to=TensorProto.FLOAT),
+            helper.make_node("ReduceMean", ["f"], ["m"], axes=[1, 2, 3], keepdims=0),
+            helper.make_node("Cast", ["m"], ["action"], to=TensorProto.INT64),
+        ],
+        "g",
+        [x],
+        [y],
+    )
     wrong = tmp_path / "wrong_shape.onnx"
     onnx.save(helper.make_model(graph, opset_imports=[helper.make_opsetid("", 13)]), wrong)
     policy = load_policy(wrong)

@@ -4,7 +4,7 @@ import pytest
 from scanrl.baselines import run_episode
 from scanrl.config import EnvConfig, single_house_config
 from scanrl.env import ScanEnv
-from scanrl.vector import ScanVecEnv
+from scanrl.vector.inprocess import ScanVecEnv
 
 HOUSE = "BAT1_SETA_HOUSE3"
 
@@ -15,7 +15,7 @@ def test_undo_restores_the_grid_and_the_tracked_coverage():
     env.step(5)
     tsdf, weight, cov = env.grid.tsdf.copy(), env.grid.weight.copy(), env.grid.tracked_coverage
     c = env.depth_camera
-    _, depth = env._observe()
+    _, depth = env.view()
     env.grid.integrate(depth * 0.98, env.camera_pose(), c.fx, c.fy, c.cx, c.cy)
     assert not np.array_equal(env.grid.tsdf, tsdf)
     env.grid.undo()
@@ -68,20 +68,21 @@ def test_vector_env_matches_single_envs():
 
 
 def test_sharded_vector_env_steps_like_the_in_process_one():
-    from scanrl.sharded import ShardedScanVecEnv
+    from scanrl.vector.sharded import ShardedScanVecEnv
 
     cfg = EnvConfig(max_steps=3, terminal_coverage=1.0)
     local = ScanVecEnv(3, house=HOUSE, config=cfg)
-    sharded = ShardedScanVecEnv(3, processes=2, house=HOUSE, config=cfg)   # a worker's shard of 2 envs, the caller's of 1
+    # a worker's shard of 2 envs, the caller's of 1
+    sharded = ShardedScanVecEnv(3, processes=2, house=HOUSE, config=cfg)
     try:
         a_obs, _ = local.reset(seed=7)
         b_obs, _ = sharded.reset(seed=7)
         assert np.array_equal(a_obs, b_obs)
         rng = np.random.Generator(np.random.PCG64(1))
-        for _ in range(5):                     # through a truncation and the autoreset after it
+        for _ in range(5):  # through a truncation and the autoreset after it
             acts = rng.integers(0, 6, 3)
             a, b = local.step(acts), sharded.step(acts)
-            for x, y in zip(a[:4], b[:4]):
+            for x, y in zip(a[:4], b[:4], strict=False):
                 assert np.array_equal(x, y)
             assert np.array_equal(a[4]["coverage"], b[4]["coverage"])
         with pytest.raises(ValueError, match="discrete action must be an integer"):
@@ -91,7 +92,7 @@ def test_sharded_vector_env_steps_like_the_in_process_one():
         # every reply of the failed steps was read: the next ones are this step's, not stale
         assert np.array_equal(local.reset(seed=3)[0], sharded.reset(seed=3)[0])
         acts = np.array([1, 2, 3])
-        assert all(np.array_equal(x, y) for x, y in zip(local.step(acts)[:4], sharded.step(acts)[:4]))
+        assert all(np.array_equal(x, y) for x, y in zip(local.step(acts)[:4], sharded.step(acts)[:4], strict=False))
     finally:
         sharded.close()
         local.close()
@@ -120,3 +121,33 @@ def test_fewest_steps_bound_is_no_worse_than_any_circular_plan():
     for name in ("circ1", "circ2", "circ3"):
         r = run_episode(env, name, max_steps=30)
         assert r.solved and r.steps >= b.steps - 1
+
+
+def test_info_has_the_same_keys_after_reset_as_after_a_step():
+    env = ScanEnv(house=HOUSE, render_threads=1)
+    assert env.render_threads == 1  # a constructor argument, not set afterwards
+    _, first = env.reset(seed=0)
+    _, _, _, _, later = env.step(0)
+    assert set(first) == set(later)
+    assert set(first["reward_terms"]) == set(later["reward_terms"]) and not any(first["reward_terms"].values())
+
+
+def test_vector_infos_follow_gymnasiums_convention_whole():
+    from scanrl.vector.sharded import ShardedScanVecEnv
+
+    single = ScanEnv(house=HOUSE)
+    _, one = single.reset(seed=0)
+    cfg = EnvConfig(max_steps=2)
+    for venv in (ScanVecEnv(3, house=HOUSE, config=cfg), ShardedScanVecEnv(3, processes=2, house=HOUSE, config=cfg)):
+        try:
+            _, info = venv.reset(seed=0)
+            for k in one:  # every key of a single env's info
+                assert f"_{k}" in info and info[f"_{k}"].all(), k
+                assert isinstance(info[k], dict) or len(info[k]) == 3, k
+            assert set(info["reward_terms"]) == {*one["reward_terms"], *(f"_{k}" for k in one["reward_terms"])}
+            assert info["pose"].shape == (3, 3) and info["position"].shape == (3, 3)
+            for _ in range(3):  # a truncation, then the autoreset step
+                _, _, _, _, info = venv.step(np.array([0, 1, 5]))
+            assert (info["step"] == 0).all() and info["_coverage"].all()
+        finally:
+            venv.close()

@@ -5,9 +5,9 @@ import pytest
 import scanrl  # noqa: F401  (registers the ids)
 from scanrl.baselines import circular_plan, run_episode
 from scanrl.config import EnvConfig, single_house_config
-from scanrl.coverage import coverage_kdtree
 from scanrl.env import ScanEnv
-from scanrl.tsdf import TSDFConfig, refuse_all
+from scanrl.recon.coverage import coverage_kdtree
+from scanrl.recon.tsdf import TSDFConfig, refuse_all
 
 HOUSE = "BAT1_SETA_HOUSE3"
 
@@ -113,7 +113,7 @@ def test_seeding_gives_identical_episodes():
             trace += [r, obs.copy()]
         runs.append(trace)
     assert runs[0][0] == runs[1][0]
-    for a, b in zip(runs[0][1:], runs[1][1:]):
+    for a, b in zip(runs[0][1:], runs[1][1:], strict=False):
         assert np.array_equal(a, b)
 
 
@@ -151,7 +151,7 @@ def test_the_bunny_is_a_target_too():
 
     from scanrl.targets import mesh_target
 
-    bunny = Path(__file__).resolve().parents[1] / "assets" / "targets" / "stanford_bunny.ply"
+    bunny = Path(__file__).resolve().parents[2] / "assets" / "targets" / "stanford_bunny.ply"
     t = mesh_target(bunny)
     assert np.linalg.norm(t.vertices, axis=1).max() == pytest.approx(75.0)
     assert abs(t.vertices[:, 2].min()) < 1e-9 and len(t.gt_points) == 10_000

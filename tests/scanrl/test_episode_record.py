@@ -1,9 +1,9 @@
 """The env's episodes stay bit for bit what they were when the record was made: observations
 (sha256 of each step's bytes), rewards and coverage of two fixed episodes on BAT6_SETA_HOUSE44.
 
-The record (tests/data/episode_record.json) was written before the package's modules moved into
+The record (tests/scanrl/data/episode_record.json) was written before the package's modules moved into
 subpackages, to show that the move changed no behaviour. Rewrite it only for a change meant to
-alter episodes, and say so in the commit: ``python -m tests.test_episode_record``.
+alter episodes, and say so in the commit: ``python -m tests.scanrl.test_episode_record``.
 """
 import hashlib
 import json
@@ -41,7 +41,7 @@ def test_the_fixed_episodes_are_unchanged_bit_for_bit():
     got = json.loads(json.dumps(record()))
     for name in want:
         assert len(got[name]) == len(want[name]), name
-        for k, (g, w) in enumerate(zip(got[name], want[name])):
+        for k, (g, w) in enumerate(zip(got[name], want[name], strict=False)):
             assert g == w, f"{name} episode, step {k}: {g} != {w}"
 
 

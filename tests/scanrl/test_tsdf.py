@@ -4,7 +4,7 @@ import pytest
 
 from scanrl.config import EnvConfig
 from scanrl.env import ScanEnv
-from scanrl.tsdf import TSDF, TSDFConfig
+from scanrl.recon.tsdf import TSDF, TSDFConfig
 
 
 def _numpy_fusion(frames, cfg: TSDFConfig, fx, fy, cx, cy):
@@ -72,7 +72,7 @@ def test_reset_empties_the_grid_and_track_needs_an_empty_one():
     again = TSDF(grid.cfg)
     again.track(env.target.probe)
     grid.track(env.target.probe)
-    _, depth = env._observe()
+    _, depth = env.view()
     c = env.depth_camera
     for g in (grid, again):
         g.integrate(depth, env.camera_pose(), c.fx, c.fy, c.cx, c.cy)

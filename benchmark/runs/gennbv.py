@@ -1,0 +1,59 @@
+"""The GenNBV protocol: batch 12 set A, 30 steps without early stop; our baselines and a Scan-RL
+policy beside GenNBV's published numbers.
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+from pathlib import Path
+
+from benchmark.evaluate import evaluate_players, summarise
+from benchmark.protocol import Budget, Protocol
+from benchmark.runs.batches import versions
+from benchmark.runs.report import gennbv_markdown
+from benchmark.splits import check_dataset, load_split
+from houses3k.core.atomic import write_text
+
+
+def run_gennbv(out: str | Path = "results/benchmark", policy: str | None = None, data_dir: str | None = None,
+               workers: int = 0, progress: bool = True, houses: int = 0, executor: str = "local",
+               ray_address: str | None = None, budget: Budget | None = None) -> Path:
+    """The GenNBV protocol's table for our baselines and Scan-RL: ``policy`` if given, else one
+    trained with ``budget`` on the protocol's train houses (none if both are None)."""
+    check_dataset(data_dir, "gennbv")
+    out = Path(out)
+    protocol = Protocol()
+    sp = load_split("gennbv", 0)
+    test = list(sp.test[:houses] if houses else sp.test)
+    env_cfg = protocol.env_config("gennbv", 12)
+    players = [("random", "random"), ("circ27", "uniform hemisphere (circular, 27 views)"),
+               ("infogain", "information gain"), ("oracle", "greedy oracle")]
+    if policy is None and budget is not None:
+        # Scan-RL trained on the protocol's own train houses (batches 1-5 and 11, set A), with
+        # the multi-house env and terminal coverage
+        from scanrl.agents.runconfig import TrainConfig
+        from scanrl.agents.train import train
+
+        env = protocol.env_config("random", 1)
+        cfg = TrainConfig(name=f"gennbv_{budget.name}", houses=sp.train, episodes=budget.episodes,
+                          batch_size=budget.batch_size, data_dir=data_dir or "",
+                          env=replace(env, max_steps=budget.train_max_steps))
+        policy = str(train(cfg, out=out / "runs", progress=progress).policy)
+    if policy:
+        players.append((policy, "scan-rl"))
+    results = {}
+    key = {player: out / "gennbv" / f"{Path(player).stem}.json" for player, _ in players}
+    todo = [p for p, _ in players if not key[p].exists()]
+    if todo:   # all players in one pass: each house is built once for all of them
+        got = evaluate_players(todo, test, env_cfg, protocol, data_dir=data_dir, workers=workers, progress=progress,
+                               desc="gennbv", executor=executor, ray_address=ray_address)
+        for player, label in players:
+            if player in got:
+                doc = {"player": label, **versions("gennbv"), "summary": summarise(got[player]),
+                       "episodes": got[player]}
+                write_text(key[player], json.dumps(doc, indent=1) + "\n")
+    for player, label in players:
+        results[label] = json.loads(key[player].read_text())
+    md = out / "gennbv.md"
+    write_text(md, gennbv_markdown(results, len(test), protocol))
+    return md

@@ -1,0 +1,126 @@
+"""Table 3 as Markdown, CSV and a PNG of solved ratios, from the per-batch result files.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from benchmark.protocol import Protocol
+from benchmark.published import GENNBV
+from houses3k.core.atomic import write_csv, write_text
+from scanrl.plots import save_figure
+
+
+def solved_cell(doc: dict | None, part: str, player: str) -> str:
+    if doc is None:
+        return "-"
+    s = doc["results"][f"{part}/{player}"]["summary"]
+    return f"{round(s['solved_ratio'] * s['episodes'])}/{s['episodes']}"
+
+
+def table3(out: Path, budget: str) -> tuple[Path, Path, Path]:
+    """Table 3 from the batch files under ``out``: Markdown with the paper's numbers in
+    brackets, a CSV, and a PNG of solved ratios per batch."""
+    from benchmark.published import TABLE3, TABLE3_COLUMNS
+
+    docs = {}
+    for split in ("random", "geometry"):
+        for b in range(1, 13):
+            p = out / split / f"batch_{b:02d}.json"
+            if p.exists():
+                d = json.loads(p.read_text())
+                if d["budget"] == budget:
+                    docs[split, b] = d
+    cols = [(s, part, pl) for s in ("random", "geometry") for part in ("train", "test") for pl in ("scanrl", "circ27")]
+    lines = [f"# Table 3: solved houses per batch (budget `{budget}`)", "",
+             "Solved = terminal coverage within 50 steps (96%; 87% for batches 8 and 10 on the random split and "
+             "7, 8 and 10 on the geometry split). Scan-RL greedy; Circ = the 27-step circular path. Our count "
+             "first, the paper's in brackets. Train columns evaluate the budget's sample of train houses.", "",
+             "| batch | " + " | ".join(f"{s} {part} {'Scan-RL' if pl == 'scanrl' else 'Circ'}" for s, part, pl in cols)
+             + " | train min |", "|" + "---|" * (len(cols) + 2)]
+    rows = []
+    for b in range(1, 13):
+        cells, row = [], {"batch": b}
+        for s, part, pl in cols:
+            c = solved_cell(docs.get((s, b)), part, pl)
+            cells.append(f"{c} [{TABLE3[b][TABLE3_COLUMNS[s, part, pl]]}]")
+            row[f"{s}_{part}_{pl}"] = c
+            row[f"paper_{s}_{part}_{pl}"] = TABLE3[b][TABLE3_COLUMNS[s, part, pl]]
+        mins = " / ".join(
+            f"{docs[s, b]['train_wall_s'] / 60:.1f}" if (s, b) in docs else "-" for s in ("random", "geometry")
+        )
+        rows.append(row)
+        lines.append(f"| {b} | " + " | ".join(cells) + f" | {mins} |")
+    md = out / f"table3_{budget}.md"
+    write_text(md, "\n".join(lines) + "\n")
+    cp = out / f"table3_{budget}.csv"
+    write_csv(cp, rows)
+    png = _plot(docs, out / f"table3_{budget}.png", budget)
+    return md, cp, png
+
+
+def _plot(docs: dict, path: Path, budget: str) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(13, 4.2), sharey=True)
+    x = np.arange(1, 13)
+    for ax, split in zip(axes, ("random", "geometry"), strict=False):
+        for k, (part, pl, style) in enumerate(
+            (("train", "scanrl", "C0"), ("train", "circ27", "C1"), ("test", "scanrl", "C2"), ("test", "circ27", "C3"))
+        ):
+            vals = [
+                docs[split, b]["results"][f"{part}/{pl}"]["summary"]["solved_ratio"] if (split, b) in docs else np.nan
+                for b in x
+            ]
+            ax.bar(
+                x + (k - 1.5) * 0.2,
+                vals,
+                0.2,
+                color=style,
+                label=f"{'Scan-RL' if pl == 'scanrl' else 'Circ (27 steps)'}, {part}",
+            )
+        ax.set_title(f"{split} split")
+        ax.set_xlabel("batch")
+        ax.set_xticks(x)
+        ax.grid(axis="y", alpha=0.3)
+    axes[0].set_ylabel("solved ratio")
+    axes[0].set_ylim(0, 1.05)
+    axes[1].legend(fontsize=8, loc="lower right")
+    fig.suptitle(f"Houses solved within 50 steps (budget {budget})")
+    fig.tight_layout()
+    save_figure(fig, path, dpi=100)
+    return path
+
+
+def gennbv_markdown(results: dict[str, dict], n_houses: int, protocol: Protocol) -> str:
+    """The GenNBV protocol's table: per method (label -> its result document) AUC, final coverage
+    and Chamfer distance, GenNBV's published numbers in brackets, and the published-only rows."""
+    lines = [
+        "# GenNBV protocol on our Houses3K",
+        "",
+        f"Batch 12, set A, houses 1-{n_houses}; {protocol.gennbv_steps} steps, no early stop. AUC = mean coverage "
+        "after steps 1-30; accuracy = symmetric Chamfer distance between the TSDF surface voxels and the GT "
+        "points, in scene units (the paper's cm) and in metres. GenNBV's published numbers in brackets.",
+        "",
+        "| method | AUC (%) | final coverage (%) | Chamfer (units) | Chamfer (m) |",
+        "|---|---|---|---|---|",
+    ]
+    for label, doc in results.items():
+        s = doc["summary"]
+        pub = GENNBV.get(label.split(" (")[0])
+        def ref(i: int, pub=pub) -> str:
+            return f" [{pub[i]}]" if pub else ""
+
+        lines.append(
+            f"| {label} | {100 * s['auc_30']:.1f}{ref(0)} | {100 * s['final_coverage_30']:.1f}{ref(1)} | "
+            f"{s['chamfer']:.2f}{ref(2)} | {s['chamfer_m']:.3f} |"
+        )
+    for name, pub in GENNBV.items():
+        if name not in results and name not in ("uniform hemisphere",):
+            lines.append(f"| {name} (published only) | [{pub[0]}] | [{pub[1]}] | [{pub[2]}] | - |")
+    return "\n".join(lines) + "\n"
