@@ -8,13 +8,23 @@ the number of workers.
 from __future__ import annotations
 
 import hashlib
+import zipfile
 from dataclasses import asdict
 from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
 
 from benchmark.metrics import score_episode
 from benchmark.protocol import Protocol
 from houses3k.core.atomic import sha256_file
+from houses3k.core.executor import run_tasks
+from scanrl.agents.evaluate import policy_callable
+from scanrl.agents.policy_file import check_compatible, load_policy
+from scanrl.baselines import run_episode
 from scanrl.config import EnvConfig
+from scanrl.env import ScanEnv
+from scanrl.recon.tsdf import TSDFConfig
 
 BASELINE_PLAYERS = ("circ27", "random", "infogain", "oracle", "circ1", "circ2", "circ3")
 
@@ -22,8 +32,6 @@ BASELINE_PLAYERS = ("circ27", "random", "infogain", "oracle", "circ1", "circ2", 
 def policy_digest(path: str | Path) -> str:
     """sha256 naming a policy: of the file for ONNX; of the weights (``policy.pth``) inside a
     stable-baselines3 zip, whose other entries carry save times and system details."""
-    import zipfile
-
     if Path(path).suffix == ".zip":
         with zipfile.ZipFile(path) as zf:
             return hashlib.sha256(zf.read("policy.pth")).hexdigest()
@@ -33,12 +41,8 @@ def policy_digest(path: str | Path) -> str:
 def _eval_chunk(players: tuple[str, ...], houses: list[str], first_index: int, env_cfg: dict, horizon: int,
                 seed: int, data_dir: str | None) -> dict[str, list[dict]]:
     """Every player on every house of the chunk; each house is built once for all players."""
+    # torch: heavy, loaded only where a policy is trained or run
     import torch
-
-    from scanrl.baselines import run_episode
-    from scanrl.config import EnvConfig
-    from scanrl.env import ScanEnv
-    from scanrl.recon.tsdf import TSDFConfig
 
     torch.set_num_threads(1)   # one process a core: threads inside would oversubscribe
     tsdf = TSDFConfig(**env_cfg.pop("tsdf"))
@@ -49,9 +53,6 @@ def _eval_chunk(players: tuple[str, ...], houses: list[str], first_index: int, e
         if player in BASELINE_PLAYERS:
             policies[player] = player
         else:
-            from scanrl.agents.evaluate import policy_callable
-            from scanrl.agents.policy_file import check_compatible, load_policy
-
             loaded = load_policy(player)
             check_compatible(loaded, env)
             policies[player] = policy_callable(loaded, Path(player).name)
@@ -69,9 +70,6 @@ def evaluate_players(players: list[str], houses: list[str], env_cfg: EnvConfig, 
                      chunk: int = 5, executor: str = "local", ray_address: str | None = None) -> dict[str, list[dict]]:
     """Score each of ``players`` (baseline names or policy files) once on each of ``houses``;
     per player, rows in the order of ``houses``."""
-    from tqdm import tqdm
-
-    from houses3k.core.executor import run_tasks
 
     for player in players:
         if player not in BASELINE_PLAYERS and not Path(player).is_file():
@@ -96,8 +94,6 @@ def evaluate_player(player: str, houses: list[str], env_cfg: EnvConfig, protocol
 def summarise(rows: list[dict]) -> dict:
     """Mean scores over episodes: solved ratio, steps and distance (all and solved), AUC,
     final coverage, Chamfer (units and metres)."""
-    import numpy as np
-
     if not rows:
         return {}
     solved = [r for r in rows if r["solved"]]

@@ -18,6 +18,7 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
+from houses3k.core.atomic import write_text
 from houses3k.core.release import RELEASED_DATASET, version_differences
 from houses3k.core.seeding import rng_for
 from houses3k.model.ids import N_BATCHES, N_HOUSES, SETS, HouseId, parse_house_id
@@ -90,8 +91,6 @@ def split_path(kind: str) -> Path:
 
 def write_split_files(out_dir: Path = SPLIT_DIR, dataset_version: dict | None = None) -> list[Path]:
     """(Re)write the shipped split files; used once per split version."""
-    from houses3k.core.atomic import write_text
-
     paths = []
     for kind in KINDS:
         batches = [0] if kind == "gennbv" else list(range(1, N_BATCHES + 1))

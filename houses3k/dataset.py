@@ -8,11 +8,14 @@ on disk, sorted, so it does not depend on order or worker count.
 """
 from __future__ import annotations
 
+import hashlib
 import json
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+from tqdm import tqdm
 
 from houses3k.core.atomic import sha256_file, write_text
 from houses3k.core.executor import run_tasks
@@ -25,7 +28,7 @@ from houses3k.core.version import GENERATOR_VERSION
 from houses3k.export.house_files import FORMATS, dumps, read_complete_meta, write_house
 from houses3k.house import build_geometry, build_house
 from houses3k.mesh.groundtruth import ground_truth_points
-from houses3k.model.ids import HouseId, parse_int_range, parse_set_range
+from houses3k.model.ids import HouseId, geometry_key, parse_int_range, parse_set_range
 from houses3k.model.vocabulary import load_vocabulary
 from houses3k.texture.redesigns import texture_params
 
@@ -99,7 +102,7 @@ def build_and_write(
 ) -> list[dict[str, Any]]:
     """Worker task: build one geometry and write the houses of ``sets``; returns their metas."""
     vocab = load_vocabulary()
-    hid = f"BAT{batch}_HOUSE{number}"
+    hid = geometry_key(batch, number)
     try:
         geometry = build_geometry(batch, number, seed, vocab)
         gt = ground_truth_points(geometry, seed)
@@ -117,8 +120,6 @@ def build_and_write(
 
 def generate(cfg: GenerateConfig) -> dict[str, Any]:
     """Run the generation described by ``cfg``; returns the manifest it wrote."""
-    from tqdm import tqdm
-
     vocab = load_vocabulary()  # a broken module file fails here, before any worker starts
     fmts = cfg.format_tuple()
     differ = version_differences(RELEASED_DATASET["libraries"], installed_versions())
@@ -187,7 +188,6 @@ def write_manifest(out: Path, seed: int) -> dict[str, Any]:
             files.append({"path": f"{rel}/{name}", "sha256": info["sha256"], "size": info["size"]})
         files.append({"path": f"{rel}/meta.json", "sha256": sha256_file(meta_path), "size": meta_path.stat().st_size})
     files.sort(key=lambda f: f["path"])
-    import hashlib
 
     digest = hashlib.sha256(dumps(files).encode()).hexdigest()
     manifest = {

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 from PIL import Image, ImageDraw
+from tqdm import tqdm
 
 from houses3k.core.atomic import atomic_path
 from houses3k.house import build_geometry, build_house
@@ -37,8 +38,6 @@ def save_png(image: np.ndarray, path: str | Path) -> Path:
 def contact_sheet(batches: list[int], sets: list[str], number_for_batch, seed: int = 0,
                   tile: tuple[int, int] = (256, 192), progress: bool = True) -> np.ndarray:
     """Rows = batches, columns = sets; ``number_for_batch(b)`` picks the geometry shown."""
-    from tqdm import tqdm
-
 
     vocab = load_vocabulary()
     tw, th = tile

@@ -22,7 +22,7 @@ from houses3k.mesh.watertight import (
 )
 from houses3k.model.design import HouseDesign
 from houses3k.model.house import Geometry, House
-from houses3k.model.ids import HouseId, parse_house_id
+from houses3k.model.ids import HouseId, geometry_key, parse_house_id
 from houses3k.model.materials import MATERIALS
 from houses3k.model.vocabulary import Vocabulary, load_vocabulary
 from houses3k.parts.balconies import add_balcony
@@ -111,7 +111,7 @@ PINCH_REPAIR_M = (1e-5, 1e-4)
 def build_geometry(batch: int, number: int, seed: int = 0, vocab: Vocabulary | None = None) -> Geometry:
     """Build and verify the geometry of ``BAT{batch}_*_HOUSE{number}`` (shared by sets A-E)."""
     vocab = vocab or load_vocabulary()
-    key = f"BAT{batch}_HOUSE{number}"
+    key = geometry_key(batch, number)
     design = sample_design(vocab, batch, number, seed)
     solid, materials = assemble(design)
     status = solid.status()

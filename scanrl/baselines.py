@@ -14,6 +14,7 @@ import numpy as np
 
 from scanrl.env import ScanEnv
 from scanrl.poses import Pose, continuous_step, discrete_step
+from scanrl.recon.occupancy import OccupancyGrid
 
 CIRCULAR = ("circ1", "circ2", "circ3", "circ27")
 BASELINES = CIRCULAR + ("random", "oracle", "infogain")
@@ -121,8 +122,6 @@ class InfoGainPlanner:
     grid: object = field(default=None, repr=False)
 
     def reset(self, env: ScanEnv) -> None:
-        from scanrl.recon.occupancy import OccupancyGrid
-
         cfg = env.cfg.tsdf
         self.grid = OccupancyGrid(cfg.lo, cfg.hi, self.voxel, cfg.max_depth)
         self.observe(env)

@@ -14,7 +14,9 @@ from typing import Any, Sequence
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+from PIL import Image
 
+from houses3k.model.ids import parse_house_id
 from houses3k.render.camera import Camera
 from scanrl.config import EnvConfig
 from scanrl.poses import Pose, continuous_step, discrete_step
@@ -100,8 +102,6 @@ class ScanEnv(gym.Env):
         self._fixed_target = target
         self._house_ids = list(houses) if houses else ([house] if house else [])
         for h in self._house_ids:
-            from houses3k.model.ids import parse_house_id
-
             parse_house_id(h)   # an unknown house fails here, with the expected form
         self._data_dir = data_dir
         # shared by the envs of a vector env, so envs scanning one house render it in one call
@@ -247,8 +247,6 @@ class ScanEnv(gym.Env):
         """Observation frame and fusable depth from render ``out``'s ``k``-th view, as the paper
         did: the image in grayscale, resized to the observation size (box filter); the ground is
         never fused."""
-        from PIL import Image
-
         if "rgb" in out:
             self._last_rgb = out["rgb"][k]
         s = self.cfg.image_size

@@ -5,12 +5,14 @@ from pathlib import Path
 
 import numpy as np
 
+from houses3k.core.atomic import atomic_path
+from houses3k.render.camera import orbit_position
+
 
 def save_figure(fig, path: str | Path, dpi: int = 100) -> Path:
     """Write a matplotlib figure as PNG atomically (no half-written picture) and close it."""
+    # matplotlib: loaded only to draw a figure
     import matplotlib.pyplot as plt
-
-    from houses3k.core.atomic import atomic_path
 
     path = Path(path)
     with atomic_path(path) as tmp:
@@ -22,12 +24,11 @@ def save_figure(fig, path: str | Path, dpi: int = 100) -> Path:
 def plot_episodes(results, target, out: str | Path, title: str = "") -> Path:
     """Coverage-per-step curves of ``results`` (EpisodeResult) and their camera paths around
     ``target``'s ground-truth points (seen from above), side by side, as one PNG."""
+    # matplotlib: loaded only to draw a figure
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from houses3k.render.camera import orbit_position
 
     fig = plt.figure(figsize=(12, 5))
     ax1 = fig.add_subplot(1, 2, 1)

@@ -11,7 +11,14 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import trimesh
 
+from houses3k import build_house
+from houses3k.core.seeding import rng_for
+from houses3k.export.obj import read_obj
+from houses3k.export.ply import read_ply
+from houses3k.mesh.groundtruth import ground_truth_points, sample_surface
+from houses3k.model.ids import parse_house_id
 from houses3k.render.scene import Scene
 from scanrl.recon.coverage import CoverageProbe
 from scanrl.recon.tsdf import TSDFConfig
@@ -60,19 +67,12 @@ def house_target(house_id: str, seed: int = 0, data_dir: str | Path | None = Non
     """The target for a Houses3K house: from ``data_dir`` (a generated dataset) if given, else
     built in memory by :func:`houses3k.build_house`. Raises ``ValueError`` naming a bad id and
     ``FileNotFoundError`` naming a missing dataset path or file."""
-    from houses3k.model.ids import parse_house_id
-
     hid = parse_house_id(house_id)
     if data_dir is None:
-        from houses3k import build_house
-        from houses3k.mesh.groundtruth import ground_truth_points
-
         house = build_house(hid, seed=seed)
         g = house.geometry
         pts, _ = ground_truth_points(g, seed)
         return make_target(str(hid), g.vertices, g.faces, pts, house.uv, house.texture, g.face_material, **kw)
-    from houses3k.export.obj import read_obj
-    from houses3k.export.ply import read_ply
 
     root = Path(data_dir)
     if not root.is_dir():
@@ -92,10 +92,6 @@ def house_target(house_id: str, seed: int = 0, data_dir: str | Path | None = Non
 def mesh_target(path: str | Path, n_points: int = 10_000, seed: int = 0, **kw) -> Target:
     """A target from any mesh file trimesh reads (e.g. the Stanford Bunny), untextured, with
     ``n_points`` ground-truth points sampled uniformly by area."""
-    import trimesh
-
-    from houses3k.core.seeding import rng_for
-    from houses3k.mesh.groundtruth import sample_surface
 
     mesh = trimesh.load(str(path), force="mesh", process=True)
     v = np.asarray(mesh.vertices, dtype=np.float64)

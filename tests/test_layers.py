@@ -133,3 +133,17 @@ def test_the_checker_sees_a_circle_and_a_layer_break():
         test_no_import_circles(fake)
     with pytest.raises(AssertionError, match="imports houses3k.parts.b"):
         test_a_houses3k_room_imports_only_itself_and_rooms_below(fake)
+
+
+def test_house_ids_are_built_and_parsed_only_by_the_ids_module():
+    import re
+
+    hand_made = re.compile(r"""f["'][^"']*BAT\{|_SET\{|split\(["']_SET|index\(["']_["']\)""")
+    bad = []
+    for pkg in PACKAGES:
+        for f in sorted((ROOT / pkg).rglob("*.py")):
+            if f.relative_to(ROOT).as_posix() == "houses3k/model/ids.py":
+                continue
+            bad += [f"{f.relative_to(ROOT)}:{i}" for i, line in enumerate(f.read_text().splitlines(), 1)
+                    if hand_made.search(line)]
+    assert not bad, bad

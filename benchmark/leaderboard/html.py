@@ -6,6 +6,7 @@ from __future__ import annotations
 import base64
 import html
 import io
+import json
 from pathlib import Path
 
 from benchmark.leaderboard.db import rows
@@ -50,8 +51,7 @@ tr.baseline { background: #f7f3e3; font-style: italic; }
 
 
 def _curve_png(track_rows: list[dict], track: str) -> str:
-    import json
-
+    # matplotlib: loaded only to draw a figure
     import matplotlib
 
     matplotlib.use("Agg")

@@ -13,7 +13,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from benchmark.leaderboard.db import LeaderboardError, connect, existing, insert_row
-from benchmark.tracks import TRACKS
+from benchmark.leaderboard.submission import validate
+from benchmark.tracks import TRACKS, hidden_seed
 
 
 @dataclass(frozen=True)
@@ -27,6 +28,7 @@ class Limits:
 
 def _limit_memory(nbytes: int):
     def apply():
+        # resource: Unix only
         import resource
 
         resource.setrlimit(resource.RLIMIT_AS, (nbytes, nbytes))
@@ -84,8 +86,6 @@ def submit(
     db: str | Path, onnx_file: str | Path, name: str, track: str, limits: Limits = Limits(), workers: int = 0
 ) -> int:
     """Validate, score and record a submission; returns its row id."""
-    from benchmark.leaderboard.submission import validate
-
     if track not in TRACKS:
         raise LeaderboardError(f"unknown track {track!r} (known: {', '.join(TRACKS)})")
     if not name or len(name) > 80:
@@ -101,8 +101,6 @@ def submit(
                 f"{sub.sha256[:12]})"
             )
         if track == "hidden":
-            from benchmark.tracks import hidden_seed
-
             hidden_seed()  # fail before the evaluation, not inside it
         doc = score_in_worker(str(Path(onnx_file).resolve()), track, sub.kind, limits, workers)
         return insert_row(con, name, track, sub.sha256, sub.kind, doc, baseline=False)

@@ -11,6 +11,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
+from houses3k.core.atomic import sha256_file
+from scanrl.agents.policy_file import OnnxPolicy, PolicyFileError
+
 MAX_BYTES = 64 * 1024 * 1024
 OBS_SHAPE = (6, 84, 84)
 STANDARD_DOMAINS = ("", "ai.onnx")
@@ -33,11 +38,9 @@ class Submission:
 
 
 def validate(path: str | Path, max_bytes: int = MAX_BYTES) -> Submission:
+    # onnx: loaded only where a policy file is exported or checked
     import onnx
     from google.protobuf.message import DecodeError
-
-    from houses3k.core.atomic import sha256_file
-    from scanrl.agents.policy_file import OnnxPolicy, PolicyFileError
 
     p = Path(path)
     if not p.is_file():
@@ -79,7 +82,6 @@ def validate(path: str | Path, max_bytes: int = MAX_BYTES) -> Submission:
                                  f"found (N, {', '.join(map(str, policy.spec.obs_shape))})")
     if policy.spec.kind == "continuous" and policy.spec.action_dim != 3:
         raise SubmissionError(p, f"continuous output 'action' must be (N, 3), found (N, {policy.spec.action_dim})")
-    import numpy as np
 
     try:   # one forward pass on a batch of two: shapes declared are shapes produced
         out = policy.act(np.zeros((2, *OBS_SHAPE), np.uint8))

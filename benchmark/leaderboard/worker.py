@@ -9,13 +9,13 @@ import sys
 
 import numpy as np
 
+from benchmark.evaluate import evaluate_player, summarise
+from benchmark.metrics import padded_curve
+from benchmark.tracks import track_episodes
+from houses3k.core.atomic import write_text
+
 
 def main(argv=None) -> int:
-    from benchmark.evaluate import evaluate_player, summarise
-    from benchmark.metrics import padded_curve
-    from benchmark.tracks import track_episodes
-    from houses3k.core.atomic import write_text
-
     p = argparse.ArgumentParser(prog="benchmark.leaderboard.worker")
     p.add_argument("--player", required=True)
     p.add_argument("--track", required=True)

@@ -17,8 +17,11 @@ from benchmark.protocol import PROTOCOL_VERSION, Budget, Protocol
 from benchmark.runs.report import solved_cell, table3
 from benchmark.splits import check_dataset, load_split, split_info
 from houses3k.core.atomic import write_text
+from houses3k.core.executor import run_tasks
 from houses3k.core.seeding import rng_for
 from houses3k.core.version import __version__
+from scanrl.agents.runconfig import TrainConfig
+from scanrl.agents.train import train
 
 
 def versions(split: str) -> dict:
@@ -38,9 +41,6 @@ def eval_houses(houses: tuple[str, ...], n: int, key: str) -> list[str]:
 def train_batch(split: str, batch: int, budget: Budget, out: str, data_dir: str | None = None,
                 progress: bool = True, torch_threads: int = 0, protocol: Protocol = Protocol()) -> dict:
     """Train (or resume, or reuse) the batch's Scan-RL DQN; where its policy is and what it cost."""
-    from scanrl.agents.runconfig import TrainConfig
-    from scanrl.agents.train import train
-
     sp = load_split(split, batch)
     t0 = time.perf_counter()
     env_eval = protocol.env_config(split, batch)
@@ -86,8 +86,6 @@ def run(split: str, batches: list[int], budget: Budget, out: str | Path = "resul
     """Every batch of ``split``. Local: batch after batch, training on all cores, evaluating
     in a process pool. Ray: every batch's training is one task on the cluster, then every
     batch's evaluation runs as episode-chunk tasks."""
-    from houses3k.core.executor import run_tasks
-
     check_dataset(data_dir, split)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

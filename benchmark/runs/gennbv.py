@@ -13,6 +13,8 @@ from benchmark.runs.batches import versions
 from benchmark.runs.report import gennbv_markdown
 from benchmark.splits import check_dataset, load_split
 from houses3k.core.atomic import write_text
+from scanrl.agents.runconfig import TrainConfig
+from scanrl.agents.train import train
 
 
 def run_gennbv(out: str | Path = "results/benchmark", policy: str | None = None, data_dir: str | None = None,
@@ -31,8 +33,6 @@ def run_gennbv(out: str | Path = "results/benchmark", policy: str | None = None,
     if policy is None and budget is not None:
         # Scan-RL trained on the protocol's own train houses (batches 1-5 and 11, set A), with
         # the multi-house env and terminal coverage
-        from scanrl.agents.runconfig import TrainConfig
-        from scanrl.agents.train import train
 
         env = protocol.env_config("random", 1)
         cfg = TrainConfig(name=f"gennbv_{budget.name}", houses=sp.train, episodes=budget.episodes,

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from benchmark.protocol import Protocol
-from benchmark.published import GENNBV
+from benchmark.published import GENNBV, TABLE3, TABLE3_COLUMNS
 from houses3k.core.atomic import write_csv, write_text
 from scanrl.plots import save_figure
 
@@ -23,8 +23,6 @@ def solved_cell(doc: dict | None, part: str, player: str) -> str:
 def table3(out: Path, budget: str) -> tuple[Path, Path, Path]:
     """Table 3 from the batch files under ``out``: Markdown with the paper's numbers in
     brackets, a CSV, and a PNG of solved ratios per batch."""
-    from benchmark.published import TABLE3, TABLE3_COLUMNS
-
     docs = {}
     for split in ("random", "geometry"):
         for b in range(1, 13):
@@ -62,6 +60,7 @@ def table3(out: Path, budget: str) -> tuple[Path, Path, Path]:
 
 
 def _plot(docs: dict, path: Path, budget: str) -> Path:
+    # matplotlib: loaded only to draw a figure
     import matplotlib
 
     matplotlib.use("Agg")

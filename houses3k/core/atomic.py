@@ -6,7 +6,9 @@ A crash or Ctrl-C mid-write leaves at worst a ``.tmp`` file, never a half-writte
 from __future__ import annotations
 
 import contextlib
+import csv
 import hashlib
+import io
 import os
 from pathlib import Path
 from typing import Iterator
@@ -44,9 +46,6 @@ def write_csv(
     target: str | os.PathLike[str], rows: list[dict], fields: tuple[str, ...] | list[str] | None = None
 ) -> None:
     """Write ``rows`` (dicts) as CSV with a header, atomically; ``fields`` default to the first row's keys."""
-    import csv
-    import io
-
     buf = io.StringIO()
     w = csv.DictWriter(buf, list(fields) if fields is not None else list(rows[0]))
     w.writeheader()

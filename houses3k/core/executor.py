@@ -85,6 +85,7 @@ def _run_local(fn, tasks: list[tuple], workers: int, retries: int) -> Iterator[t
 
 def _run_ray(fn, tasks: list[tuple], workers: int, address: str | None, retries: int) -> Iterator[tuple[tuple, Any]]:
     try:
+        # ray: an optional extra (pip install '.[ray]'), loaded only for --executor ray
         import ray
     except ImportError:
         raise ImportError("executor 'ray' needs Ray, an optional dependency: pip install 'houses3k[ray]' "

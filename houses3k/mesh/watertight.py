@@ -9,6 +9,8 @@ from pathlib import Path
 
 import numpy as np
 import trimesh
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 
 
 class NotWatertightError(RuntimeError):
@@ -86,9 +88,6 @@ def shell_labels(faces: np.ndarray) -> np.ndarray:
     check: it can join shells that touch only at a vertex, so it counted one body where the
     welded mesh had several (an inside cavity, a detached sliver).
     """
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
     n = len(faces)
     if n == 0:
         return np.zeros(0, dtype=np.int64)

@@ -8,6 +8,8 @@ from functools import cached_property
 from typing import Any
 
 import numpy as np
+import trimesh
+from PIL import Image
 
 from houses3k.model.design import HouseDesign
 from houses3k.model.ids import HouseId
@@ -73,9 +75,6 @@ class House:
 
     def to_trimesh(self):
         """A textured ``trimesh.Trimesh`` (vertices split along UV seams)."""
-        import trimesh
-        from PIL import Image
-
         g = self.geometry
         corners = g.faces.reshape(-1)
         verts = g.vertices[corners]

@@ -10,6 +10,7 @@ SETS = "ABCDE"
 N_HOUSES = 50
 
 _ID_RE = re.compile(r"^BAT(\d{1,2})_SET([A-Z])_HOUSE(\d{1,2})$")
+_SET_RE = re.compile(r"^BAT(\d{1,2})_SET([A-Z])$")
 
 
 @dataclass(frozen=True, order=True)
@@ -39,7 +40,12 @@ class HouseId:
     @property
     def geometry_key(self) -> str:
         """Names the geometry shared by the 5 texture sets, e.g. ``BAT6_HOUSE44``."""
-        return f"BAT{self.batch}_HOUSE{self.number}"
+        return geometry_key(self.batch, self.number)
+
+    @property
+    def set_key(self) -> str:
+        """Names this house's batch and texture set, e.g. ``BAT6_SETA``."""
+        return set_key(self.batch, self.set)
 
     def relative_dir(self) -> Path:
         """Folder of this house inside a dataset: ``BATCH_{b}/Set_{S}/{id}``."""
@@ -84,3 +90,24 @@ def parse_set_range(text: str) -> list[str]:
             raise ValueError(f"sets: {part!r} is outside A-E")
         out.update(SETS[SETS.index(a): SETS.index(b) + 1])
     return sorted(out)
+
+
+def geometry_key(batch: int, number: int) -> str:
+    """The name of the geometry shared by a batch's 5 sets of house ``number``: ``BAT6_HOUSE44``."""
+    return f"BAT{batch}_HOUSE{number}"
+
+
+def set_key(batch: int, set_: str) -> str:
+    """The name of one texture set of a batch: ``BAT9_SETB``."""
+    HouseId(batch, set_, 1)   # the same checks as a house id's
+    return f"BAT{batch}_SET{set_}"
+
+
+def parse_set_key(text: str) -> tuple[int, str]:
+    """Parse ``BAT9_SETB`` into (9, "B"); raises ``ValueError`` naming the expected form."""
+    m = _SET_RE.match(text.strip())
+    if not m:
+        raise ValueError(f"not a batch and texture set: {text!r} (expected BAT{{1-12}}_SET{{A-E}}, e.g. BAT9_SETB)")
+    batch, set_ = int(m.group(1)), m.group(2)
+    HouseId(batch, set_, 1)
+    return batch, set_

@@ -18,6 +18,8 @@ from typing import Any, Callable
 
 import tomllib
 
+from houses3k.model.ids import parse_set_key
+
 #: Default location of the module files: ``assets/modules`` at the repository root.
 DEFAULT_MODULES_DIR = Path(__file__).resolve().parents[2] / "assets" / "modules"
 
@@ -316,11 +318,12 @@ def _load_cached(root: Path) -> Vocabulary:
     if path.exists():   # optional: the texture QC's adopted fixes (see houses3k.qc)
         for key, val in _read_toml(path).items():
             where = f"{path}: [{key}]"
-            m = re.fullmatch(r"BAT(\d+)_SET([A-E])", key)
-            if not m or not 1 <= int(m.group(1)) <= 12:
-                raise ModuleFileError(f"{where}: keys name a batch and texture set, like BAT9_SETB")
+            try:
+                batch, set_ = parse_set_key(key)
+            except ValueError:
+                raise ModuleFileError(f"{where}: keys name a batch and texture set, like BAT9_SETB") from None
             entry = _validate_fields(where, val, _REDESIGN_SPEC)
-            redesigns[(entry["seed"], int(m.group(1)), m.group(2))] = entry
+            redesigns[(entry["seed"], batch, set_)] = entry
 
     return Vocabulary(root=root, structures=structures, paints=paints, batches=batches,
                       redesigns=redesigns, **tables)  # type: ignore[arg-type]

@@ -11,14 +11,17 @@ surface. Thresholds are config fields; see the README for the measurements behin
 """
 from __future__ import annotations
 
+import hashlib
 import json
 import shutil
 import tempfile
+import time
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from tqdm import tqdm
 
 from houses3k.core.atomic import write_text
 from houses3k.core.executor import run_tasks
@@ -27,7 +30,7 @@ from houses3k.dataset import GenerateConfig, generate
 from houses3k.export.house_files import dumps
 from houses3k.house import build_house
 from houses3k.mesh.groundtruth import ground_truth_points
-from houses3k.model.ids import SETS, HouseId
+from houses3k.model.ids import SETS, HouseId, parse_house_id
 from houses3k.model.vocabulary import load_vocabulary
 from houses3k.qc.config import QCConfig, QCResult, texture_tag
 from houses3k.qc.report import overlay_picture, redesigns_toml, report_markdown
@@ -40,8 +43,6 @@ from houses3k.texture.redesigns import texture_entry, texture_params
 def check_house(house, gt_points: np.ndarray, cfg: QCConfig, keep_dir: Path | None = None,
                 flat_grey: bool = False) -> tuple[QCResult, dict[str, Any]]:
     """Render, reconstruct and judge one house (in memory)."""
-    import time
-
     t0 = time.perf_counter()
     work = Path(tempfile.mkdtemp(prefix="houses3k-qc-"))
     try:
@@ -81,8 +82,6 @@ def representatives(batch: int, set_: str, seed: int = 0, k: int = 2) -> list[in
 
 def config_digest(cfg: QCConfig) -> str:
     """Short hash of the QC settings: cached results are only reused under the same ones."""
-    import hashlib
-
     return hashlib.sha256(json.dumps(asdict(cfg), sort_keys=True).encode()).hexdigest()[:10]
 
 
@@ -111,7 +110,7 @@ def _record(overrides: dict[str, dict[str, Any]], key: tuple[int, str], st: dict
     entry = {"detail": st["detail"], "variant": st["variant"], "contrast": st["contrast"],
              "tries": st["tries"], "history": st["history"]}
     for n in range(1, 51):
-        overrides[f"BAT{b}_SET{s}_HOUSE{n}"] = dict(entry)
+        overrides[str(HouseId(b, s, n))] = dict(entry)
 
 
 def _try_score(rs: list[dict[str, Any]]) -> tuple[int, float]:
@@ -131,7 +130,7 @@ def _best_try(key: tuple[int, str], st: dict[str, Any], last: list[dict[str, Any
         params = {"detail": h["detail"], "variant": h["variant"], "contrast": h.get("contrast", 0.0)}
         rs = []
         for n in representatives(b, s, seed):
-            path = _result_path(results_dir, f"BAT{b}_SET{s}_HOUSE{n}", params["detail"], params["variant"],
+            path = _result_path(results_dir, str(HouseId(b, s, n)), params["detail"], params["variant"],
                                 params["contrast"], cfg)
             if path.exists():
                 rs.append(json.loads(path.read_text()))
@@ -146,8 +145,6 @@ def run_qc(out: Path, cfg: QCConfig | None = None, seed: int = 0, batches: list[
     """QC every (batch, set) of the dataset in ``out``, redesign failing sets, write the report
     (``cfg`` default: :class:`QCConfig`'s defaults)."""
     cfg = cfg or QCConfig()
-    from tqdm import tqdm
-
 
     batches = batches or list(range(1, 13))
     sets = sets or list(SETS)
@@ -179,7 +176,7 @@ def run_qc(out: Path, cfg: QCConfig | None = None, seed: int = 0, batches: list[
         for (b, s) in sorted(pending):
             st = state[(b, s)]
             for n in representatives(b, s, seed):
-                hid = f"BAT{b}_SET{s}_HOUSE{n}"
+                hid = str(HouseId(b, s, n))
                 path = _result_path(results_dir, hid, st["detail"], st["variant"], st["contrast"], cfg)
                 if path.exists():
                     cached.append(json.loads(path.read_text()))
@@ -194,9 +191,8 @@ def run_qc(out: Path, cfg: QCConfig | None = None, seed: int = 0, batches: list[
         bar.update(len(cached))
         by_set: dict[tuple[int, str], list[dict]] = {}
         for r in got:
-            b = int(r["house"][3:r["house"].index("_")])
-            s = r["house"].split("_SET")[1][0]
-            by_set.setdefault((b, s), []).append(r)
+            h = parse_house_id(r["house"])
+            by_set.setdefault((h.batch, h.set), []).append(r)
         nxt = set()
         for key in sorted(pending):
             st = state[key]

@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 from PIL import Image
 
+from houses3k.model.ids import parse_house_id, set_key
 from houses3k.qc.config import texture_tag
 from houses3k.render.camera import Camera
 
@@ -46,7 +47,7 @@ def redesigns_toml(state: dict[tuple[int, str], dict[str, Any]], final: dict[str
     for (b, s), st in sorted(state.items()):
         if (st["detail"], st["variant"], st["contrast"]) == (1.0, 0, 0.0):
             continue
-        rs = [r for r in final.values() if r["house"].startswith(f"BAT{b}_SET{s}_")]
+        rs = [r for r in final.values() if parse_house_id(r["house"]).set_key == set_key(b, s)]
         outcome = ", ".join(f"{r['house']} {'passes' if r['passed'] else 'fails'} "
                             f"({r['registered']}/{r['views']} views, {r['sfm_coverage']:.0%} coverage)" for r in rs)
         failed = "; ".join(f"try {i + 1}: " + ", ".join(h["failures"]) for i, h in enumerate(st["history"])) \
@@ -57,7 +58,7 @@ def redesigns_toml(state: dict[tuple[int, str], dict[str, Any]], final: dict[str
         after = (f"After {st['tries']} tries, the best kept (detail {now[0]:g}, variant {now[1]}, "
                  f"contrast {now[2]:g})" if kept else f"After try {st['tries']}")
         reason = f"failed: {failed}. {after}: {outcome}".replace('"', "'")
-        lines += [f"[BAT{b}_SET{s}]", f"seed = {seed}", f"detail = {float(st['detail'])!r}",
+        lines += [f"[{set_key(b, s)}]", f"seed = {seed}", f"detail = {float(st['detail'])!r}",
                   f"variant = {int(st['variant'])}", f"contrast = {float(st['contrast'])!r}",
                   f"tries = {int(st['tries'])}", f'reason = "{reason}"', ""]
     return "\n".join(lines)
@@ -75,7 +76,7 @@ def report_markdown(report: dict[str, Any]) -> str:
     ]
     by_batch: dict[int, list] = {}
     for r in report["houses"]:
-        by_batch.setdefault(int(r["house"][3 : r["house"].index("_")]), []).append(r)
+        by_batch.setdefault(parse_house_id(r["house"]).batch, []).append(r)
     for b in sorted(by_batch):
         lines += [
             f"## Batch {b}",

@@ -6,6 +6,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from houses3k.qc.config import QCConfig
 from houses3k.qc.views import view_pairs
@@ -30,6 +31,7 @@ def umeyama(src: np.ndarray, dst: np.ndarray) -> tuple[float, np.ndarray, np.nda
 def run_sfm(image_dir: Path, names: list[str], cam: Camera, work: Path, cfg: QCConfig):
     """pycolmap: SIFT on the CPU, matching of the path's neighbouring views, incremental
     mapping. Returns the largest reconstruction or None."""
+    # pycolmap: heavy, and only the texture QC runs structure from motion
     import pycolmap
 
     pycolmap.logging.minloglevel = 2   # errors only: its progress lines would bury ours
@@ -83,8 +85,6 @@ def run_sfm(image_dir: Path, names: list[str], cam: Camera, work: Path, cfg: QCC
 def evaluate(rec, names: list[str], poses: np.ndarray, gt_points: np.ndarray, cfg: QCConfig) -> dict[str, Any]:
     """Registered views, reprojection error, camera error after a similarity alignment of the
     SfM cameras to the true ones, and the share of GT points near an aligned SfM point."""
-    from scipy.spatial import cKDTree
-
     out = {"registered": 0, "points": 0, "reprojection_error_px": float("nan"), "camera_error": float("inf"),
            "sfm_coverage": 0.0, "aligned_points": np.zeros((0, 3))}
     if rec is None:

@@ -11,6 +11,7 @@ at z = 0 and a plain sky. Many poses render in one call.
 from __future__ import annotations
 
 import numpy as np
+from PIL import Image
 
 from houses3k.render.camera import Camera
 from houses3k.render.kernels import (
@@ -38,7 +39,6 @@ SKY_RGB = np.array([0.72, 0.80, 0.90], dtype=np.float32)
 
 def _grass(rng: np.random.Generator, size: int = 512) -> np.ndarray:
     assert size & (size - 1) == 0, "the grass tile wraps by masking: its size is a power of two"
-    from PIL import Image
 
     base = np.array([0.29, 0.42, 0.18], dtype=np.float32)
     out = np.zeros((size, size), dtype=np.float32)
@@ -60,6 +60,8 @@ class Scene:
                  texture: np.ndarray | None = None, face_material: np.ndarray | None = None,
                  ground_size: float = 0.0, sun_dir=(0.45, -0.35, 0.82), ambient: float = 0.45,
                  seed: int = 0):
+        # open3d: heavy, loaded by the first Scene (each builds its Embree scene, which the
+        # rasteriser's views do not use; making that lazy would spare the env open3d)
         import open3d as o3d
 
         self.vertices = np.asarray(vertices, dtype=np.float32)
@@ -126,6 +128,7 @@ class Scene:
     def _cast_kept(self, rays: np.ndarray, keep: np.ndarray, nthreads: int) -> dict[str, np.ndarray]:
         """:meth:`cast` of (N, 6) ``rays`` of which only those at indices ``keep`` can hit the
         house; the rest are misses, or the ground."""
+        # open3d: heavy, loaded only where rays are cast
         import open3d as o3d
 
         n = len(rays)

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from scanrl.agents.policy_file import check_compatible
 from scanrl.baselines import EpisodeResult, run_episode
 
 
@@ -23,8 +24,6 @@ def policy_callable(policy, name: str = "scanrl"):
 def evaluate(policy, env, episodes: int = 1, max_steps: int | None = 50, houses: list[str] | None = None,
              seed: int = 0, name: str = "scanrl") -> list[EpisodeResult]:
     """Run ``episodes`` greedy episodes (seeds ``seed``..; house ``houses[i]`` if given)."""
-    from scanrl.agents.policy_file import check_compatible
-
     check_compatible(policy, env)
     fn = policy_callable(policy, name)
     out = []

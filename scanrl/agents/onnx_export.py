@@ -2,6 +2,7 @@
 against the torch policy by running onnxruntime on the same inputs."""
 from __future__ import annotations
 
+import logging
 import warnings
 from pathlib import Path
 
@@ -10,6 +11,7 @@ import torch
 from torch import nn
 
 from houses3k.core.atomic import atomic_path
+from scanrl.agents.policy_file import OnnxPolicy, PolicyFileError, SB3Policy
 
 
 class _DQNHead(nn.Module):
@@ -49,11 +51,8 @@ def export_onnx(policy_zip: str | Path, onnx_path: str | Path, check_batch: int 
     """Export a ``scanrl train`` policy to ``onnx_path``; returns the largest absolute difference
     between onnxruntime's and torch's outputs on ``check_batch`` random observations. Raises
     :class:`~scanrl.agents.policy_file.PolicyFileError` if the export does not match."""
-    import logging
-
+    # onnx: loaded only where a policy file is exported or checked
     import onnx
-
-    from scanrl.agents.policy_file import OnnxPolicy, PolicyFileError, SB3Policy
 
     # the exporter warns once per torchvision operator it could register; policies use none
     logging.getLogger("torch.onnx._internal.exporter._registration").setLevel(logging.ERROR)

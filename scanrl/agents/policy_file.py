@@ -12,11 +12,14 @@ Every failure (missing, truncated or corrupt file, wrong shapes or types) is a
 """
 from __future__ import annotations
 
+import json
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
+from scanrl.agents.train import algo_class
 
 
 class PolicyFileError(ValueError):
@@ -42,6 +45,7 @@ class OnnxPolicy:
     several in parallel)."""
 
     def __init__(self, path: str | Path, threads: int = 1):
+        # onnxruntime: loaded only where an ONNX policy is run
         import onnxruntime as ort
 
         self.path = Path(path)
@@ -96,8 +100,6 @@ class SB3Policy:
     """A stable-baselines3 model saved by ``scanrl train`` (trusted files only)."""
 
     def __init__(self, path: str | Path):
-        from scanrl.agents.train import algo_class
-
         self.path = Path(path)
         if not self.path.is_file():
             raise PolicyFileError(path, "no such file")
@@ -112,7 +114,6 @@ class SB3Policy:
             raise PolicyFileError(
                 path, "not a stable-baselines3 model (no data/policy.pth entries, or a corrupt entry)"
             )
-        import json
 
         data = json.loads(data_bytes)
         algo = "dqn" if "exploration_initial_eps" in data else "ddpg"  # DQN's own hyperparameter

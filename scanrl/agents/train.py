@@ -12,15 +12,25 @@ Rerunning the same command resumes from the checkpoint; a finished run is not re
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
+import tomllib
+from tqdm import tqdm
 
 from houses3k.core.atomic import atomic_path, write_csv, write_text
-from scanrl.agents.runconfig import TrainConfig, config_to_toml
+from houses3k.core.executor import default_workers
+from scanrl.agents.ddpg import AnnealedOUNoise, PaperDDPG
+from scanrl.agents.dqn import DoubleDQN
+from scanrl.agents.networks import extractor_class
+from scanrl.agents.runconfig import TrainConfig, _build, config_to_toml
+from scanrl.baselines import run_episode
+from scanrl.env import ScanEnv
+from scanrl.targets import BUNNY_PATH, mesh_target
 
 EPISODE_FIELDS = ("episode", "reward", "steps", "coverage", "distance", "solved", "timesteps", "wall_s")
 EVAL_FIELDS = ("episode", "greedy_return", "steps", "coverage", "best")
@@ -28,8 +38,6 @@ EVAL_FIELDS = ("episode", "greedy_return", "steps", "coverage", "best")
 
 def greedy_return(model, env, houses: list[str | None]) -> tuple[float, float, float]:
     """Mean (return, steps, final coverage) of the greedy policy over ``houses`` from the start pose."""
-    from scanrl.baselines import run_episode
-
     def act(_env, obs):
         action, _ = model.predict(obs, deterministic=True)
         return int(action) if np.ndim(action) == 0 else action
@@ -41,9 +49,6 @@ def greedy_return(model, env, houses: list[str | None]) -> tuple[float, float, f
 
 def make_env(cfg: TrainConfig):
     """The :class:`scanrl.env.ScanEnv` of a run (house, houses or mesh target)."""
-    from scanrl.env import ScanEnv
-    from scanrl.targets import BUNNY_PATH, mesh_target
-
     e = cfg.env
     if cfg.target_mesh:
         path = BUNNY_PATH if cfg.target_mesh == "bunny" else Path(cfg.target_mesh)
@@ -57,8 +62,6 @@ def make_env(cfg: TrainConfig):
 
 
 def build_model(cfg: TrainConfig, venv):
-    from scanrl.agents.networks import extractor_class
-
     policy_kwargs = {"features_extractor_class": extractor_class(cfg.extractor),
                      "features_extractor_kwargs": {"features_dim": cfg.features_dim}}
     common = dict(buffer_size=cfg.buffer_size, batch_size=cfg.batch_size, learning_starts=cfg.learning_starts,
@@ -67,14 +70,11 @@ def build_model(cfg: TrainConfig, venv):
                   # observations stored once (next = the following slot): 10,000 x 6x84x84 is 423 MB, not 847
                   optimize_memory_usage=True, replay_buffer_kwargs={"handle_timeout_termination": False})
     if cfg.algo == "dqn":
-        from scanrl.agents.dqn import DoubleDQN
-
         policy_kwargs["net_arch"] = []   # Dense 256 in the extractor, then the 6 Q-values
         return DoubleDQN("CnnPolicy", venv, learning_rate=cfg.learning_rate, double=cfg.double, loss=cfg.loss,
                          exploration_initial_eps=cfg.epsilon_start, exploration_final_eps=cfg.epsilon_min,
                          epsilon_decay=cfg.epsilon_decay, target_update_interval=1, max_grad_norm=10.0,
                          policy_kwargs=policy_kwargs, **common)
-    from scanrl.agents.ddpg import AnnealedOUNoise, PaperDDPG
 
     # actor: conv stack -> tanh (scaled to the range by SB3); critic: conv stack -> 256 -> [action] -> 128 -> 1
     policy_kwargs["net_arch"] = {"pi": [], "qf": [128]}
@@ -86,9 +86,7 @@ def build_model(cfg: TrainConfig, venv):
 
 def algo_class(algo: str):
     if algo == "dqn":
-        from scanrl.agents.dqn import DoubleDQN
         return DoubleDQN
-    from scanrl.agents.ddpg import PaperDDPG
     return PaperDDPG
 
 
@@ -117,11 +115,6 @@ class RunResult:
 def _same_run(config_file: Path, cfg: TrainConfig) -> bool:
     """Whether the run in ``config_file``'s directory is ``cfg`` but for its episodes (which a
     rerun may raise, to extend it). Fields added since that run was made take their defaults."""
-    import dataclasses
-
-    import tomllib
-
-    from scanrl.agents.runconfig import _build
 
     try:
         old = _build(TrainConfig, tomllib.loads(config_file.read_text()), str(config_file))
@@ -147,13 +140,11 @@ def read_episodes(path: Path, keep: int | None = None) -> list[dict]:
 
 def train(cfg: TrainConfig, out: str | Path = "results/runs", progress: bool = True) -> RunResult:
     """Train ``cfg`` into ``out/cfg.name``, resuming from its checkpoint if one exists."""
+    # torch: heavy, loaded only where a policy is trained or run
     import torch
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.logger import configure
     from stable_baselines3.common.vec_env import DummyVecEnv
-    from tqdm import tqdm
-
-    from houses3k.core.executor import default_workers
 
     cfg.validate()
     run_dir = Path(out) / cfg.name

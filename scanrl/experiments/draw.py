@@ -10,6 +10,7 @@ from scanrl.experiments.setups import EVAL_STEPS, LABELS, PAPER
 
 def _pyplot():
     """matplotlib on its file backend, loaded only to draw: the package's other users never need it."""
+    # matplotlib: loaded only to draw a figure
     import matplotlib
 
     matplotlib.use("Agg")

@@ -9,6 +9,7 @@ its action.
 """
 from __future__ import annotations
 
+from collections import OrderedDict
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
@@ -16,6 +17,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from houses3k.core.executor import default_workers
 from scanrl.env import ScanEnv
 
 
@@ -27,9 +29,6 @@ class ScanVecEnv(VectorEnv):
     def __init__(self, num_envs: int, threads: int | None = None, render_threads: int = 0, **env_kwargs: Any):
         """``threads`` for fusion and scoring (default: one per core), ``render_threads`` for
         the ray cast (0: all cores)."""
-        from collections import OrderedDict
-
-        from houses3k.core.executor import default_workers
 
         cache: OrderedDict = OrderedDict()
         self.envs = [ScanEnv(target_cache=cache, render_threads=render_threads, **env_kwargs) for _ in range(num_envs)]

@@ -22,10 +22,11 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from houses3k.core.executor import default_workers
+from scanrl.vector.inprocess import ScanVecEnv
+
 
 def _shard_worker(conn, num_envs: int, env_kwargs: dict[str, Any]) -> None:
-    from scanrl.vector.inprocess import ScanVecEnv
-
     try:
         venv = ScanVecEnv(num_envs, threads=1, render_threads=1, **env_kwargs)
     except BaseException as exc:   # report a bad env argument to the parent, not to a log nobody reads
@@ -63,9 +64,6 @@ class ShardedScanVecEnv(VectorEnv):
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP}
 
     def __init__(self, num_envs: int, processes: int | None = None, **env_kwargs: Any):
-        from houses3k.core.executor import default_workers
-        from scanrl.vector.inprocess import ScanVecEnv
-
         if num_envs < 1:
             raise ValueError(f"num_envs must be at least 1, got {num_envs}")
         if "target_cache" in env_kwargs:

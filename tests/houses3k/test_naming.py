@@ -36,3 +36,14 @@ def test_seeds_are_stable_and_distinct():
     seeds = {derive_seed(0, "geometry", b, n) for b in range(1, 13) for n in range(1, 51)}
     assert len(seeds) == 600
     assert HouseId(1, "A", 1) < HouseId(1, "B", 1)
+
+
+def test_set_keys_are_built_and_parsed_in_one_place():
+    from houses3k.model.ids import HouseId, geometry_key, parse_set_key, set_key
+
+    assert set_key(9, "B") == "BAT9_SETB" == HouseId(9, "B", 12).set_key
+    assert parse_set_key(" BAT9_SETB ") == (9, "B")
+    assert geometry_key(6, 44) == HouseId(6, "A", 44).geometry_key == "BAT6_HOUSE44"
+    for bad in ("BAT13_SETA", "BAT9_SETF", "BAT9_SETB_HOUSE1", "bat9_setb"):
+        with pytest.raises(ValueError):
+            parse_set_key(bad)
