@@ -7,6 +7,9 @@ import sys
 
 DEFAULT_DB = "results/leaderboard/leaderboard.sqlite"
 
+# Each subcommand imports what it runs when it runs: `--help` and the light commands start
+# without loading the generator, the QC, torch or the env.
+
 
 def _cmd_run(ns) -> int:
     from benchmark import runs

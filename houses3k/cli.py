@@ -8,6 +8,9 @@ from pathlib import Path
 
 from houses3k.core.cliargs import add_dataclass_args, dataclass_from_args
 
+# Each subcommand imports what it runs when it runs: `--help` and the light commands start
+# without loading the generator, the QC, torch or the env.
+
 
 def _cmd_generate(ns: argparse.Namespace) -> int:
     from houses3k.dataset import GenerateConfig, generate

@@ -6,6 +6,9 @@ import sys
 
 import numpy as np
 
+# Each subcommand imports what it runs when it runs: `--help` and the light commands start
+# without loading the generator, the QC, torch or the env.
+
 
 def _env_from_args(ns):
     from scanrl.config import EnvConfig, single_house_config
