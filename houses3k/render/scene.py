@@ -60,10 +60,6 @@ class Scene:
                  texture: np.ndarray | None = None, face_material: np.ndarray | None = None,
                  ground_size: float = 0.0, sun_dir=(0.45, -0.35, 0.82), ambient: float = 0.45,
                  seed: int = 0):
-        # open3d: heavy, loaded by the first Scene (each builds its Embree scene, which the
-        # rasteriser's views do not use; making that lazy would spare the env open3d)
-        import open3d as o3d
-
         self.vertices = np.asarray(vertices, dtype=np.float32)
         self.faces = np.asarray(faces, dtype=np.uint32)
         self.uv = None if uv is None else np.ascontiguousarray(uv, dtype=np.float32)
@@ -86,9 +82,11 @@ class Scene:
         self._box = np.stack([lo - pad, hi + pad])
 
         self._closed = closed_outward(self.vertices, self.faces)   # back faces can be culled
-        self._scene = o3d.t.geometry.RaycastingScene()
-        self._house_id = self._scene.add_triangles(o3d.core.Tensor(self.vertices),
-                                                   o3d.core.Tensor(self.faces))
+        # the Embree scene is built on the first ray cast (:meth:`_embree`): the rasteriser's views
+        # never need it, so an env that only rasterises never loads open3d. The house is the
+        # scene's first geometry, which open3d numbers 0.
+        self._scene = None
+        self._house_id = 0
         self.ground_size = float(ground_size)
         self._ground_id = None
         self._ground_lut: tuple[np.ndarray, np.ndarray] | None = None   # grass texel -> (RGB, luma), made on first use
@@ -125,6 +123,19 @@ class Scene:
         m = int(_box_hits(rays, self._box, np.array([[0, 1, 0, rays.shape[2]]], dtype=np.int64), 0, keep))
         return self._cast_kept(rays.reshape(-1, 6), keep[:m], nthreads)
 
+    def _embree(self):
+        """The house's Embree scene (open3d), built on first use."""
+        if self._scene is None:
+            # open3d: heavy, loaded only where rays are cast
+            import open3d as o3d
+
+            scene = o3d.t.geometry.RaycastingScene()
+            gid = scene.add_triangles(o3d.core.Tensor(self.vertices), o3d.core.Tensor(self.faces))
+            if gid != self._house_id:
+                raise RuntimeError(f"open3d numbered the house {gid}, expected {self._house_id}")
+            self._scene = scene
+        return self._scene
+
     def _cast_kept(self, rays: np.ndarray, keep: np.ndarray, nthreads: int) -> dict[str, np.ndarray]:
         """:meth:`cast` of (N, 6) ``rays`` of which only those at indices ``keep`` can hit the
         house; the rest are misses, or the ground."""
@@ -138,7 +149,7 @@ class Scene:
                "primitive_uvs": np.zeros((n, 2), dtype=np.float32)}
         if len(keep):
             sub = rays if len(keep) == n else rays[keep]
-            res = self._scene.cast_rays(o3d.core.Tensor(sub), nthreads=nthreads)
+            res = self._embree().cast_rays(o3d.core.Tensor(sub), nthreads=nthreads)
             _scatter_hits(keep, res["t_hit"].numpy(), res["geometry_ids"].numpy(),
                           res["primitive_ids"].numpy(), res["primitive_uvs"].numpy(), hit["t_hit"],
                           hit["geometry_ids"], hit["primitive_ids"], hit["primitive_uvs"])

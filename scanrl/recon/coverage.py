@@ -10,6 +10,7 @@ definition, kept for the tests.
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 from scipy.spatial import cKDTree
 
 from scanrl.recon.tsdf import TSDF, TSDFConfig
@@ -24,32 +25,26 @@ class CoverageProbe:
         n = cfg.dims
         # a voxel centre within the threshold is at most ceil(threshold / voxel) cells away
         r = int(np.ceil(threshold / cfg.voxel))
-        off = np.stack(np.meshgrid(*[np.arange(-r, r + 1)] * 3, indexing="ij"), axis=-1).reshape(-1, 3)
-        index, owner = [], []
-        for s0 in range(0, len(gt_points), 1024):
-            pts = np.asarray(gt_points[s0:s0 + 1024], dtype=np.float64)
-            base = np.floor((pts - cfg.lo) / cfg.voxel).astype(np.int64)
-            cand = base[:, None, :] + off[None, :, :]                               # (p, O, 3)
-            centres = cfg.lo + (cand + 0.5) * cfg.voxel
-            close = np.linalg.norm(centres - pts[:, None, :], axis=2) <= threshold
-            close &= ((cand >= 0) & (cand < n)).all(axis=2)
-            flat = (cand[..., 0] * n + cand[..., 1]) * n + cand[..., 2]
-            index.append(flat[close])
-            owner.append(np.nonzero(close)[0] + s0)
-        self.index = np.concatenate(index)
-        self.owner = np.concatenate(owner).astype(np.int64)
+        pts = np.ascontiguousarray(gt_points, dtype=np.float64).reshape(-1, 3)
+        self.index, self.owner = _probe_voxels(pts, float(cfg.lo), float(cfg.voxel), n, self.threshold, r)
         self.n_points = len(gt_points)
+        self._table: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        #: per-grid tracking tables (see :meth:`scanrl.recon.tsdf.TSDF.track`), made once per probe
+        self.track_cache: dict = {}
 
     def voxel_table(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The probe inverted, for incremental tracking: (sorted unique voxels (U,), row
         offsets (U+1,), owning GT point of each entry): voxel ``voxels[i]`` is within reach of
-        points ``owners[offsets[i]:offsets[i+1]]``."""
-        order = np.argsort(self.index, kind="stable")
-        vox = self.index[order]
-        owners = self.owner[order]
-        uniq, starts = np.unique(vox, return_index=True)
-        offsets = np.append(starts, len(vox)).astype(np.int64)
-        return uniq, offsets, owners
+        points ``owners[offsets[i]:offsets[i+1]]``. Computed once per probe: an env that
+        returns to a house it scanned before does not redo it."""
+        if self._table is None:
+            order = np.argsort(self.index, kind="stable")
+            vox = self.index[order]
+            owners = self.owner[order]
+            uniq, starts = np.unique(vox, return_index=True)
+            offsets = np.append(starts, len(vox)).astype(np.int64)
+            self._table = (uniq, offsets, owners)
+        return self._table
 
     def observed(self, surface: np.ndarray) -> np.ndarray:
         """(P,) bool: points with a surface voxel (``surface`` (n^3,) bool) within reach."""
@@ -69,3 +64,37 @@ def coverage_kdtree(surface_points: np.ndarray, gt_points: np.ndarray, threshold
         return 0.0
     dist, _ = cKDTree(surface_points).query(gt_points, k=1)
     return float((dist <= threshold).mean())
+
+
+@njit(cache=True, nogil=True)
+def _probe_voxels(pts, lo, voxel, n, threshold, r):
+    """(flat voxel index, owning point) of every voxel centre within ``threshold`` of each of
+    the (P, 3) ``pts``, point by point and, per point, over the offsets in x, y, z order: the
+    order, and the float arithmetic, of the vectorised numpy rule it replaced."""
+    side = 2 * r + 1
+    cap = len(pts) * side * side * side
+    index = np.empty(cap, dtype=np.int64)
+    owner = np.empty(cap, dtype=np.int64)
+    k = 0
+    for p in range(len(pts)):
+        px, py, pz = pts[p, 0], pts[p, 1], pts[p, 2]
+        bx = np.int64(np.floor((px - lo) / voxel))
+        by = np.int64(np.floor((py - lo) / voxel))
+        bz = np.int64(np.floor((pz - lo) / voxel))
+        for ox in range(-r, r + 1):
+            cx = bx + ox
+            dx = lo + (cx + 0.5) * voxel - px
+            for oy in range(-r, r + 1):
+                cy = by + oy
+                dy = lo + (cy + 0.5) * voxel - py
+                for oz in range(-r, r + 1):
+                    cz = bz + oz
+                    dz = lo + (cz + 0.5) * voxel - pz
+                    if np.sqrt(dx * dx + dy * dy + dz * dz) > threshold:
+                        continue
+                    if cx < 0 or cy < 0 or cz < 0 or cx >= n or cy >= n or cz >= n:
+                        continue
+                    index[k] = (cx * n + cy) * n + cz
+                    owner[k] = p
+                    k += 1
+    return index[:k].copy(), owner[:k].copy()

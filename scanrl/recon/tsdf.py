@@ -99,14 +99,21 @@ class TSDF:
         if self._nalloc[0]:
             raise RuntimeError("track() needs an empty grid: call reset() first")
         vox, offsets, owners = probe.voxel_table()
-        n, B = self.n, BRICK
-        ix, iy, iz = vox // (n * n), (vox // n) % n, vox % n
-        bricks = ((ix // B) * self._nb + iy // B) * self._nb + iz // B
-        uniq, row = np.unique(bricks, return_inverse=True)
+        key = (self.n, self._nb)
+        cached = probe.track_cache.get(key) if hasattr(probe, "track_cache") else None
+        if cached is None:   # the probe's bricks and voxel slots: read-only while fusing, so shared
+            n, B = self.n, BRICK
+            ix, iy, iz = vox // (n * n), (vox // n) % n, vox % n
+            bricks = ((ix // B) * self._nb + iy // B) * self._nb + iz // B
+            uniq, row = np.unique(bricks, return_inverse=True)
+            pool = np.full((len(uniq), _BRICK_VOXELS), -1, dtype=np.int32)
+            pool[row, ((ix % B) * B + iy % B) * B + iz % B] = np.arange(len(vox), dtype=np.int32)
+            cached = (uniq, pool)
+            if hasattr(probe, "track_cache"):
+                probe.track_cache[key] = cached
+        uniq, self._slot_pool = cached
         self._slot_table[:] = -1
         self._slot_table[uniq] = np.arange(len(uniq), dtype=np.int32)
-        self._slot_pool = np.full((len(uniq), _BRICK_VOXELS), -1, dtype=np.int32)
-        self._slot_pool[row, ((ix % B) * B + iy % B) * B + iz % B] = np.arange(len(vox), dtype=np.int32)
         self._offsets, self._owners = offsets, owners
         self._counts = np.zeros(probe.n_points, dtype=np.int32)
         self._covered = np.zeros(1, dtype=np.int64)

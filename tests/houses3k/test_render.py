@@ -87,7 +87,7 @@ def test_culling_rays_by_the_house_box_changes_no_hit():
         for pose in poses:
             rays = scene.rays(pose, cam, ss)
             flat = rays.reshape(-1, 6)
-            full = scene._scene.cast_rays(o3d.core.Tensor(np.ascontiguousarray(flat)), nthreads=1)
+            full = scene._embree().cast_rays(o3d.core.Tensor(np.ascontiguousarray(flat)), nthreads=1)
             keep = scene._candidates(pose[None], rays, cam, ss, 0)
             assert 0 < len(keep) < len(flat) or np.allclose(pose[:3, 3], inside)
             for got in (scene.cast(flat, nthreads=1), scene._cast_kept(flat, keep, 1)):

@@ -77,3 +77,34 @@ def test_reset_empties_the_grid_and_track_needs_an_empty_one():
     for g in (grid, again):
         g.integrate(depth, env.camera_pose(), c.fx, c.fy, c.cx, c.cy)
     assert np.array_equal(grid.tsdf, again.tsdf) and grid.tracked_coverage == again.tracked_coverage
+
+
+def _probe_by_numpy(gt_points, cfg, threshold):
+    """The vectorised rule the numba probe replaced, kept as its reference."""
+    n = cfg.dims
+    r = int(np.ceil(threshold / cfg.voxel))
+    off = np.stack(np.meshgrid(*[np.arange(-r, r + 1)] * 3, indexing="ij"), axis=-1).reshape(-1, 3)
+    pts = np.asarray(gt_points, dtype=np.float64)
+    base = np.floor((pts - cfg.lo) / cfg.voxel).astype(np.int64)
+    cand = base[:, None, :] + off[None, :, :]
+    centres = cfg.lo + (cand + 0.5) * cfg.voxel
+    close = np.linalg.norm(centres - pts[:, None, :], axis=2) <= threshold
+    close &= ((cand >= 0) & (cand < n)).all(axis=2)
+    return ((cand[..., 0] * n + cand[..., 1]) * n + cand[..., 2])[close], np.nonzero(close)[0]
+
+
+def test_the_coverage_probe_lists_exactly_the_voxels_of_the_numpy_rule():
+    from scanrl.recon.coverage import CoverageProbe
+    from scanrl.recon.tsdf import TSDFConfig
+    from scanrl.targets import house_target
+
+    cfg = TSDFConfig()
+    rng = np.random.default_rng(5)
+    house = house_target("BAT7_SETC_HOUSE9").gt_points
+    edge = rng.uniform(-101.0, 101.0, (2000, 3))          # near and beyond the grid's faces
+    on_grid = np.round(rng.uniform(-99, 99, (500, 3)))     # exactly on voxel corners: ties at the threshold
+    for pts, threshold in ((house, 2.8), (edge, 2.8), (on_grid, 2.0), (house[:300], 1.0)):
+        probe = CoverageProbe(pts, cfg, threshold)
+        index, owner = _probe_by_numpy(pts, cfg, threshold)
+        assert np.array_equal(probe.index, index) and np.array_equal(probe.owner, owner)
+        assert probe.voxel_table() is probe.voxel_table()   # computed once
