@@ -22,8 +22,10 @@ def _cmd_generate(ns: argparse.Namespace) -> int:
         raise ValueError(f"workers: must be 0 (all cores) or more, got {cfg.workers}")
     if cfg.executor not in ("local", "ray"):
         raise ValueError(f"executor: must be local or ray, got {cfg.executor!r}")
-    manifest = generate(cfg)
-    print(f"{manifest['houses']} houses in {cfg.out} (dataset hash {manifest['dataset_hash'][:16]}); "
+    counts: dict[str, int] = {}
+    manifest = generate(cfg, counts)
+    print(f"{manifest['houses']} houses in {cfg.out} (dataset hash {manifest['dataset_hash'][:16]}): "
+          f"{counts['built']} built, {counts['skipped']} skipped as complete; "
           f"manifest: {Path(cfg.out) / 'manifest.json'}")
     return 0
 
@@ -134,7 +136,7 @@ def main(argv: list[str] | None = None) -> int:
         return ns.func(ns)
     except KeyboardInterrupt:
         return 130
-    except (ValueError, FileNotFoundError) as exc:   # includes ModuleFileError
+    except (ValueError, FileNotFoundError, NotADirectoryError, FileExistsError) as exc:   # ModuleFileError too
         print(f"houses3k {ns.command}: error: {exc}", file=sys.stderr)
         return 2
 

@@ -118,8 +118,9 @@ def build_and_write(
     return metas
 
 
-def generate(cfg: GenerateConfig) -> dict[str, Any]:
-    """Run the generation described by ``cfg``; returns the manifest it wrote."""
+def generate(cfg: GenerateConfig, counts: dict[str, int] | None = None) -> dict[str, Any]:
+    """Run the generation described by ``cfg``; returns the manifest it wrote. ``counts``, if
+    given, gets ``skipped`` (houses already complete on disk) and ``built`` (houses written)."""
     vocab = load_vocabulary()  # a broken module file fails here, before any worker starts
     fmts = cfg.format_tuple()
     differ = version_differences(RELEASED_DATASET["libraries"], installed_versions())
@@ -134,6 +135,9 @@ def generate(cfg: GenerateConfig) -> dict[str, Any]:
         )
     ids = cfg.house_ids()
     out = Path(cfg.out)
+    blocker = next((p for p in (out, *out.parents) if p.exists() and not p.is_dir()), None)
+    if blocker is not None:
+        raise NotADirectoryError(f"--out {out}: {blocker} is a file, not a directory")
     out.mkdir(parents=True, exist_ok=True)
     expect = _expect(cfg, fmts)
     overrides = _overrides(out)
@@ -169,6 +173,8 @@ def generate(cfg: GenerateConfig) -> dict[str, Any]:
         )
         raise
     bar.close()
+    if counts is not None:
+        counts.update(skipped=done, built=len(ids) - done)
     return write_manifest(out, cfg.seed)
 
 

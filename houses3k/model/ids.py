@@ -71,7 +71,9 @@ def parse_int_range(text: str, lo: int, hi: int, what: str) -> list[int]:
             raise ValueError(f"{what}: cannot read {part!r} in {text!r} (use forms like 3, 1-12 or 1,4,7-9)")
         a = int(m.group(1))
         b = int(m.group(2) or a)
-        if a > b or a < lo or b > hi:
+        if a > b:
+            raise ValueError(f"{what}: {part!r} is reversed (write {b}-{a})")
+        if a < lo or b > hi:
             raise ValueError(f"{what}: {part!r} is outside {lo}-{hi}")
         out.update(range(a, b + 1))
     return sorted(out)

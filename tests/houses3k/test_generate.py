@@ -85,6 +85,7 @@ def test_a_killed_run_resumes_to_the_same_dataset(tmp_path, small_dataset):
     (["--batches", "0-3"], "batches: '0-3' is outside 1-12"),
     (["--sets", "A-G"], "sets: 'A-G' is outside A-E"),
     (["--houses", "51"], "houses: '51' is outside 1-50"),
+    (["--houses", "5-2"], "houses: '5-2' is reversed (write 2-5)"),
     (["--formats", "obj,fbx"], "formats: unknown fbx"),
     (["--workers", "-2"], "workers: must be 0"),
 ])
@@ -114,3 +115,21 @@ def test_show_writes_a_picture(tmp_path):
     assert img.size == (160, 120)
     colours = np.unique(np.asarray(img.convert("RGB")).reshape(-1, 3), axis=0)
     assert len(colours) > 200   # a textured house, not a blank
+
+
+def test_an_out_under_a_regular_file_is_one_line_of_error(tmp_path, capsys):
+    (tmp_path / "plain").write_text("not a folder")
+    rc = main(["generate", "--out", str(tmp_path / "plain" / "ds"), "--no-progress", "--houses", "1", "--sets", "A"])
+    err = capsys.readouterr().err
+    assert rc == 2 and f"{tmp_path / 'plain'} is a file, not a directory" in err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+
+
+def test_a_rerun_says_how_many_houses_it_skipped_as_complete(tmp_path, capsys):
+    args = ["generate", "--out", str(tmp_path / "ds"), "--no-progress", "--batches", "2", "--houses", "3",
+            "--sets", "A-B", "--formats", "obj", "--workers", "1"]
+    assert main(args) == 0
+    assert "2 built, 0 skipped as complete" in capsys.readouterr().out
+    assert main(args) == 0
+    assert "0 built, 2 skipped as complete" in capsys.readouterr().out
+
