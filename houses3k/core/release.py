@@ -22,7 +22,7 @@ DATASET_LIBRARIES = ("manifold3d", "numpy", "scipy", "pillow", "usd-core", "trim
 RELEASED_DATASET = {
     "generator_version": GENERATOR_VERSION,
     "seed": 0,
-    "dataset_hash": "a04aee8580e07e89f6c6dcf27659f89460dce1edebb139ef9a79d927c9e6482e",
+    "dataset_hash": "411498036474b9f8cf909be8e6ccb2f2c39f0d0f838ce0d5df0285df64e5c755",
     "libraries": {"manifold3d": "4.0.0", "numpy": "2.4.6", "scipy": "1.17.1", "pillow": "13.0.0",
                   "usd-core": "26.11", "trimesh": "5.2.5"},
 }

@@ -1,6 +1,7 @@
 """USD export (usd-core): one UsdGeom.Mesh with a face-varying ``st`` primvar, a
-UsdPreviewSurface material per part bound through GeomSubsets, the atlas referenced by
-relative path; ``metersPerUnit = 1``, ``upAxis = Z``."""
+UsdPreviewSurface material per part (under a ``Materials`` scope) bound through GeomSubsets
+that partition the faces, the atlas referenced by relative path; ``metersPerUnit = 1``,
+``upAxis = Z``. The files pass every validator usd-core registers (a test runs them)."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -42,7 +43,10 @@ def write_usd(house: House, directory: Path, stem: str) -> Path:
                                                       UsdGeom.Tokens.faceVarying)
         st.Set(Vt.Vec2fArray.FromNumpy(uv.astype(np.float32)))
         st.SetIndices(Vt.IntArray.FromNumpy(uv_idx.reshape(-1).astype(np.int32)))
-        UsdShade.MaterialBindingAPI.Apply(mesh.GetPrim())
+        binding = UsdShade.MaterialBindingAPI.Apply(mesh.GetPrim())
+        # every triangle has exactly one material: the subsets partition the mesh's faces
+        binding.SetMaterialBindSubsetsFamilyType(UsdGeom.Tokens.partition)
+        UsdGeom.Scope.Define(stage, "/House/Materials")
         tex_path = f"./{texture_name(stem)}"
         for mi in np.unique(g.face_material).tolist():
             name = MATERIALS[mi]
@@ -54,7 +58,7 @@ def write_usd(house: House, directory: Path, stem: str) -> Path:
             surf.CreateInput("metallic", Sdf.ValueTypeNames.Float).Set(0.0)
             reader = UsdShade.Shader.Define(stage, f"{path}/stReader")
             reader.CreateIdAttr("UsdPrimvarReader_float2")
-            reader.CreateInput("varname", Sdf.ValueTypeNames.Token).Set("st")
+            reader.CreateInput("varname", Sdf.ValueTypeNames.String).Set("st")
             reader.CreateOutput("result", Sdf.ValueTypeNames.Float2)
             tex = UsdShade.Shader.Define(stage, f"{path}/Albedo")
             tex.CreateIdAttr("UsdUVTexture")

@@ -37,15 +37,20 @@ MATERIAL_GROUP = {"wall": "wall", "wall_alt": "wall", "roof": "roof", "trim": "t
 
 def choose_paints(vocab: Vocabulary, hid: HouseId, seed: int, variant: int = 0) -> dict[str, str]:
     """Paint name per material for one house: the 5 sets of a geometry take distinct wall
-    paints (a per-geometry permutation of the batch's list), the rest from the house's stream."""
+    paints and, as far as the batch's roof paints go, distinct roof paints (per-geometry
+    permutations of the batch's lists; a redesign's ``variant`` shifts the roof along its
+    permutation), the rest from the house's stream."""
     style = vocab.batches[hid.batch]
     walls = list(style["wall_paints"])
     perm = rng_for(seed, "wall-paints", hid.batch, hid.number).permutation(len(walls))
+    roofs = list(style["roof_paints"])
+    roof_perm = rng_for(seed, "roof-paints", hid.batch, hid.number).permutation(len(roofs))
     rng = rng_for(seed, "paints", str(hid), variant)
     wall = walls[int(perm[hid.set_index])]
+    roof = roofs[int(roof_perm[(hid.set_index + variant) % len(roofs)])]
     alt_choices = [w for w in walls if w != wall]
     pick = lambda names: names[int(rng.integers(len(names)))]   # noqa: E731
-    paints = {"wall": wall, "wall_alt": pick(alt_choices), "roof": pick(style["roof_paints"]),
+    paints = {"wall": wall, "wall_alt": pick(alt_choices), "roof": roof,
               "trim": pick(style["trim_paints"]), "door": pick(style["door_paints"]),
               "plinth": pick(style["plinth_paints"]), "floor": pick(style["floor_paints"]),
               "glass": pick(style["glass_paints"])}

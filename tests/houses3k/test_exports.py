@@ -129,3 +129,24 @@ def test_corrupt_ply_gives_a_clear_error(tmp_path):
     p.write_bytes(b"ply\nformat binary_little_endian 1.0\nelement vertex 10\nend_header\n" + b"\0" * 7)
     with pytest.raises(ValueError, match="bad.ply: truncated"):
         read_ply(p)
+
+
+def test_usd_of_every_batch_passes_every_registered_validator(tmp_path, vocab):
+    from pxr import UsdValidation
+
+    from houses3k.export.house_files import write_house
+    from houses3k.house import build_house
+    from houses3k.model.ids import SETS, HouseId
+
+    validators = UsdValidation.ValidationRegistry().GetOrLoadAllValidators()
+    assert len(validators) >= 20   # usd-core's own schema, shader, subset and stage checks
+    context = UsdValidation.ValidationContext(validators)
+    for batch in range(1, 13):
+        hid = HouseId(batch, SETS[batch % 5], 1 + (11 * batch) % 50)
+        write_house(build_house(hid, vocab=vocab), tmp_path, ("usd",))   # the USD and the atlas it names
+        stage = Usd.Stage.Open(str(house_dir(tmp_path, str(hid)) / f"{hid}.usdc"))
+        errors = [e.GetMessage() for e in context.Validate(stage)]
+        assert not errors, f"{hid}: {errors[:3]}"
+        assert stage.GetPrimAtPath("/House/Materials").GetTypeName() == "Scope"
+        mesh = UsdGeom.Mesh(stage.GetPrimAtPath("/House/Mesh"))
+        assert UsdGeom.Subset.GetFamilyType(mesh, "materialBind") == UsdGeom.Tokens.partition

@@ -61,6 +61,18 @@ def test_sets_share_geometry_exactly_and_differ_in_textures(vocab):
     assert a.paints["wall"] != b.paints["wall"]
 
 
+def test_the_five_sets_use_every_roof_paint_of_their_batch_before_repeating_one(vocab):
+    from houses3k.model.ids import HouseId
+    from houses3k.texture.paint import choose_paints
+
+    for batch in range(1, 13):
+        roofs = vocab.batches[batch]["roof_paints"]
+        for number in (1, 7, 44):
+            got = [choose_paints(vocab, HouseId(batch, s, number), 0)["roof"] for s in "ABCDE"]
+            assert len(set(got)) == min(5, len(set(roofs))), (batch, number, got)
+            assert len(set(got[:len(roofs)])) == min(5, len(roofs))   # no repeat before each is used
+
+
 def test_the_five_sets_take_five_distinct_wall_paints(vocab):
     from houses3k.model.ids import HouseId
     from houses3k.texture.paint import choose_paints
