@@ -73,6 +73,8 @@ perf: setup
 	$(BIN)/python perf/generate.py
 	$(BIN)/python perf/render.py
 	$(BIN)/python perf/env_step.py
+	$(BIN)/python perf/reset.py
+	$(BIN)/python perf/csg_bodies.py
 	$(BIN)/python perf/agents.py
 	$(BIN)/python perf/executor.py
 
