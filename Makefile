@@ -71,6 +71,7 @@ lock:
 perf: setup
 	$(BIN)/pip install -q -c constraints.txt -e '.[perf]'
 	$(BIN)/python perf/generate.py
+	$(BIN)/python perf/texel_density.py
 	$(BIN)/python perf/render.py
 	$(BIN)/python perf/env_step.py
 	$(BIN)/python perf/reset.py
