@@ -45,9 +45,14 @@ def _cmd_show(ns: argparse.Namespace) -> int:
 
 
 def _cmd_gallery(ns: argparse.Namespace) -> int:
-    from houses3k.gallery import contact_sheet, save_png
+    from houses3k.gallery import contact_sheet, save_png, structure_sheet
     from houses3k.model.ids import parse_int_range, parse_set_range
 
+    if ns.by == "structure":
+        img = structure_sheet(seed=ns.seed)
+        save_png(img, ns.out)
+        print(f"structure types x 4 sides -> {ns.out}")
+        return 0
     batches = parse_int_range(ns.batches, 1, 12, "batches")
     sets = parse_set_range(ns.sets)
     img = contact_sheet(batches, sets, lambda b: 44 if ns.house is None else ns.house, seed=ns.seed)
@@ -106,6 +111,8 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--sets", default="A-E")
     c.add_argument("--house", type=int, default=None, help="geometry number shown (default 44)")
     c.add_argument("--seed", type=int, default=0)
+    c.add_argument("--by", choices=("batch", "structure"), default="batch",
+                   help="batch: batches x sets (default); structure: every structure type from four sides")
     c.set_defaults(func=_cmd_gallery)
 
     from houses3k.qc.config import QCConfig

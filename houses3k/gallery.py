@@ -1,5 +1,6 @@
-"""Pictures of the dataset: a preview of one house and a contact sheet of one house per batch
-and texture set, rendered with :mod:`houses3k.render`."""
+"""Pictures of the dataset: a preview of one house, a contact sheet of one house per batch and
+texture set, and one of every structure type seen from four sides, rendered with
+:mod:`houses3k.render`."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -9,6 +10,7 @@ from PIL import Image, ImageDraw
 from tqdm import tqdm
 
 from houses3k.core.atomic import atomic_path
+from houses3k.design.sampler import sample_design
 from houses3k.house import build_geometry, build_house
 from houses3k.model.ids import HouseId
 from houses3k.model.vocabulary import load_vocabulary
@@ -56,6 +58,53 @@ def contact_sheet(batches: list[int], sets: list[str], number_for_batch, seed: i
             house = build_house(HouseId(b, s, n), seed=seed, vocab=vocab, geometry=geo)
             img = render_house(house, tw, th, supersample=2)
             sheet.paste(Image.fromarray(img), (label_w + j * tw, head_h + i * th))
+            bar.update()
+    bar.close()
+    return np.asarray(sheet)
+
+
+#: The four sides of a structure sheet: azimuths (degrees) of front-right, back-right,
+#: back-left and front-left three-quarter views.
+SIDES = ((30.0, "front right"), (120.0, "back right"), (210.0, "back left"), (300.0, "front left"))
+
+
+def first_of_each_structure(seed: int = 0, vocab=None) -> dict[str, tuple[int, int] | None]:
+    """Each structure type of the vocabulary -> the first (batch, geometry number) whose design
+    has it, batch by batch and number by number, or None if no batch uses it."""
+    vocab = vocab or load_vocabulary()
+    found: dict[str, tuple[int, int] | None] = dict.fromkeys(vocab.structures)
+    for b in sorted(vocab.batches):
+        for n in range(1, 51):
+            name = sample_design(vocab, b, n, seed).style["structure"]
+            if found.get(name) is None:
+                found[name] = (b, n)
+        if all(found.values()):
+            break
+    return found
+
+
+def structure_sheet(seed: int = 0, tile: tuple[int, int] = (256, 192), progress: bool = True) -> np.ndarray:
+    """Rows = structure types, columns = :data:`SIDES`: the first house of each type (set A)."""
+    vocab = load_vocabulary()
+    found = first_of_each_structure(seed, vocab)
+    tw, th = tile
+    label_w, head_h = 170, 24
+    sheet = Image.new("RGB", (label_w + tw * len(SIDES), head_h + th * len(found)), (250, 250, 248))
+    draw = ImageDraw.Draw(sheet)
+    for j, (_, side) in enumerate(SIDES):
+        draw.text((label_w + j * tw + tw // 2 - 30, 6), side, fill=(20, 20, 20))
+    bar = tqdm(total=len(SIDES) * sum(v is not None for v in found.values()), desc="structures", unit="view",
+               disable=not progress)
+    for i, (name, where) in enumerate(found.items()):
+        y = head_h + i * th
+        if where is None:
+            draw.text((6, y + th // 2 - 8), f"{name}\nused by no batch", fill=(120, 20, 20))
+            continue
+        b, n = where
+        house = build_house(HouseId(b, "A", n), seed=seed, vocab=vocab)
+        draw.text((6, y + th // 2 - 14), f"{name}\n{house.id}\n{vocab.batches[b]['name']}", fill=(20, 20, 20))
+        for j, (az, _) in enumerate(SIDES):
+            sheet.paste(Image.fromarray(render_house(house, tw, th, azimuth_deg=az)), (label_w + j * tw, y))
             bar.update()
     bar.close()
     return np.asarray(sheet)

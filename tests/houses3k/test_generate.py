@@ -133,3 +133,24 @@ def test_a_rerun_says_how_many_houses_it_skipped_as_complete(tmp_path, capsys):
     assert main(args) == 0
     assert "0 built, 2 skipped as complete" in capsys.readouterr().out
 
+
+
+def test_the_structure_sheet_shows_every_structure_type_from_four_sides(vocab):
+    import numpy as np
+
+    from houses3k.design.sampler import sample_design
+    from houses3k.gallery import SIDES, first_of_each_structure, structure_sheet
+
+    found = first_of_each_structure(0, vocab)
+    assert set(found) == set(vocab.structures)
+    for name, where in found.items():
+        if where is not None:   # the geometry named is one of that type
+            assert sample_design(vocab, *where, 0).style["structure"] == name
+    sheet = structure_sheet(tile=(64, 48), progress=False)
+    assert sheet.shape == (24 + 48 * len(found), 170 + 64 * len(SIDES), 3)
+    for i, where in enumerate(found.values()):
+        row = sheet[24 + 48 * i: 24 + 48 * (i + 1), 170:]
+        tiles = [row[:, 64 * j: 64 * (j + 1)] for j in range(len(SIDES))]
+        if where is not None:   # four rendered views, each its own picture
+            assert all(len(np.unique(t.reshape(-1, 3), axis=0)) > 50 for t in tiles)
+            assert not any(np.array_equal(tiles[0], t) for t in tiles[1:])
