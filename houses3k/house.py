@@ -16,7 +16,6 @@ from houses3k.mesh.assembly import Assembly
 from houses3k.mesh.watertight import (
     NotWatertightError,
     closed_manifold_problem,
-    euler_genus,
     one_shell,
     rank_by_first_use,
 )
@@ -130,12 +129,8 @@ def build_geometry(batch: int, number: int, seed: int = 0, vocab: Vocabulary | N
     if problem is not None:
         raise NotWatertightError(f"{key}: merged by position, the mesh has {problem}")
     verts, faces, mats, parts = one_shell(verts, faces, mats, parts, key)
-    tri = verts[faces]
-    cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    volume = float(np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2])).sum() / 6.0)
     return Geometry(key=key, design=design, vertices=verts, faces=faces, face_material=mats,
-                    face_part=parts, genus=euler_genus(verts, faces), volume_m3=volume,
-                    area_m2=float(0.5 * np.linalg.norm(cross, axis=1).sum()), offset=offset)
+                    face_part=parts, offset=offset)
 
 
 def build_house(house_id: str | HouseId, seed: int = 0, detail: float | None = None, variant: int | None = None,

@@ -9,6 +9,7 @@ other versions is a valid dataset with another hash.
 """
 from __future__ import annotations
 
+from functools import lru_cache
 from importlib import metadata
 
 from houses3k.core.version import GENERATOR_VERSION
@@ -29,14 +30,22 @@ RELEASED_DATASET = {
 
 
 def installed_versions(names: tuple[str, ...] = DATASET_LIBRARIES) -> dict[str, str]:
-    """Installed version of each distribution in ``names`` ("not installed" where absent)."""
-    out = {}
+    """Installed version of each distribution in ``names`` ("not installed" where absent); a
+    new dict each call, for the caller to keep."""
+    return dict(_read_versions(tuple(names)))
+
+
+@lru_cache(maxsize=None)
+def _read_versions(names: tuple[str, ...]) -> tuple[tuple[str, str], ...]:
+    # metadata lookups scan site-packages, and every house written records its versions: read
+    # them once a process, as an installed package does not change under a running one
+    out = []
     for name in names:
         try:
-            out[name] = metadata.version(name)
+            out.append((name, metadata.version(name)))
         except metadata.PackageNotFoundError:
-            out[name] = "not installed"
-    return out
+            out.append((name, "not installed"))
+    return tuple(out)
 
 
 def version_differences(recorded: dict[str, str], installed: dict[str, str]) -> list[str]:

@@ -1,4 +1,4 @@
-"""Parametric solids on manifold3d and the tagged assembly that unions them into one house.
+"""Parametric solids on manifold3d (hulls, boxes, prisms) and wall frames to place parts on.
 
 Every part is a convex hull (a box, a prism, a roof), so it is a valid manifold by
 construction; the house is then made by boolean operations only, which keep it one closed,

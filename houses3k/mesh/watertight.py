@@ -1,8 +1,6 @@
-"""Building a house in memory: design -> tagged solid -> canonical watertight mesh -> textures.
-
-:func:`build_geometry` makes the geometry shared by a geometry's 5 texture sets;
-:func:`build_house` adds one set's textures. Neither touches the disk.
-"""
+"""Watertight and one-body checks of a house's mesh: every edge shared by two triangles in
+opposite directions, exactly one closed shell (sealed pockets filled, detached parts refused),
+its genus, and the reload of an exported OBJ by trimesh."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -101,12 +99,17 @@ def shell_labels(faces: np.ndarray) -> np.ndarray:
     return connected_components(graph, directed=False)[1].astype(np.int64)
 
 
+def signed_volumes6(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """(F,) six times the signed volume of the tetrahedron each triangle spans with the origin:
+    summed over a closed shell, six times the volume it encloses."""
+    tri = vertices[faces]
+    return np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2]))
+
+
 def shell_volumes(vertices: np.ndarray, faces: np.ndarray, labels: np.ndarray) -> np.ndarray:
     """Signed volume (m^3) of each shell of :func:`shell_labels`: negative for a cavity (a
     shell facing inwards)."""
-    tri = vertices[faces]
-    six_v = np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2]))
-    return np.bincount(labels, weights=six_v) / 6.0
+    return np.bincount(labels, weights=signed_volumes6(vertices, faces)) / 6.0
 
 
 def load_welded(obj_path: str | Path) -> trimesh.Trimesh:

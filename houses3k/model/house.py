@@ -11,6 +11,7 @@ import numpy as np
 import trimesh
 from PIL import Image
 
+from houses3k.mesh.watertight import euler_genus, signed_volumes6
 from houses3k.model.design import HouseDesign
 from houses3k.model.ids import HouseId
 
@@ -31,9 +32,6 @@ class Geometry:
     faces: np.ndarray
     face_material: np.ndarray
     face_part: np.ndarray
-    genus: int
-    volume_m3: float
-    area_m2: float
     offset: np.ndarray = field(default_factory=lambda: np.zeros(3))
     """(3,) m subtracted from design coordinates to recentre the footprint on the origin."""
 
@@ -48,6 +46,21 @@ class Geometry:
     def face_areas(self) -> np.ndarray:
         tri = self.vertices[self.faces]
         return 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+
+    @cached_property
+    def area_m2(self) -> float:
+        """Surface area (m^2)."""
+        return float(self.face_areas.sum())
+
+    @cached_property
+    def volume_m3(self) -> float:
+        """Enclosed volume (m^3)."""
+        return float(signed_volumes6(self.vertices, self.faces).sum() / 6.0)
+
+    @cached_property
+    def genus(self) -> int:
+        """Genus of the one closed shell (from its Euler characteristic)."""
+        return euler_genus(self.vertices, self.faces)
 
     @property
     def bounds(self) -> np.ndarray:

@@ -100,7 +100,7 @@ class TSDF:
             raise RuntimeError("track() needs an empty grid: call reset() first")
         vox, offsets, owners = probe.voxel_table()
         key = (self.n, self._nb)
-        cached = probe.track_cache.get(key) if hasattr(probe, "track_cache") else None
+        cached = probe.track_cache.get(key)
         if cached is None:   # the probe's bricks and voxel slots: read-only while fusing, so shared
             n, B = self.n, BRICK
             ix, iy, iz = vox // (n * n), (vox // n) % n, vox % n
@@ -108,9 +108,7 @@ class TSDF:
             uniq, row = np.unique(bricks, return_inverse=True)
             pool = np.full((len(uniq), _BRICK_VOXELS), -1, dtype=np.int32)
             pool[row, ((ix % B) * B + iy % B) * B + iz % B] = np.arange(len(vox), dtype=np.int32)
-            cached = (uniq, pool)
-            if hasattr(probe, "track_cache"):
-                probe.track_cache[key] = cached
+            cached = probe.track_cache[key] = (uniq, pool)
         uniq, self._slot_pool = cached
         self._slot_table[:] = -1
         self._slot_table[uniq] = np.arange(len(uniq), dtype=np.int32)
