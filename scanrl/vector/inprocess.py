@@ -3,9 +3,12 @@
 Envs that scan the same target in a step are rendered in one batched call (for ray casting,
 one Embree launch for all their poses); fusion and scoring then run per env in a thread pool
 (the numba kernels and open3d release the GIL). Rasterising envs (the default) gain nothing
-from a batch, so with a pool each renders its own view there too. Autoreset follows
-gymnasium's default (next step): the step after an episode ends resets that env and ignores
-its action.
+from a batch, so with a pool each renders its own view there too.
+
+Autoreset follows Gymnasium's default (next step: the step after an episode ends resets that env
+and ignores its action) or, with ``autoreset_mode=SAME_STEP`` (what stable-baselines3 expects),
+resets an env in the step that ends its episode and keeps the last observation and info in
+``info["final_obs"]`` and ``info["final_info"]``.
 """
 from __future__ import annotations
 
@@ -21,15 +24,32 @@ from houses3k.core.executor import default_workers
 from scanrl.env import ScanEnv
 
 
+def autoreset_mode_of(mode: AutoresetMode | str) -> AutoresetMode:
+    """``mode`` as an :class:`AutoresetMode` (its name or value as a string will do); the modes a
+    Scan-RL vector env implements are NEXT_STEP and SAME_STEP."""
+    if isinstance(mode, str):
+        by_name = {m.name.lower(): m for m in AutoresetMode} | {m.value.lower(): m for m in AutoresetMode}
+        if mode.lower() not in by_name:
+            raise ValueError(f"unknown autoreset mode {mode!r} (known: next_step, same_step)")
+        mode = by_name[mode.lower()]
+    if mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
+        raise ValueError(f"Scan-RL vector envs autoreset on the NEXT_STEP or the SAME_STEP, not {mode}")
+    return mode
+
+
 class ScanVecEnv(VectorEnv):
     """``num_envs`` copies of :class:`scanrl.env.ScanEnv` built with the same arguments."""
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP}
 
-    def __init__(self, num_envs: int, threads: int | None = None, render_threads: int = 0, **env_kwargs: Any):
+    def __init__(self, num_envs: int, threads: int | None = None, render_threads: int = 0,
+                 autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP, **env_kwargs: Any):
         """``threads`` for fusion and scoring (default: one per core), ``render_threads`` for
-        the ray cast (0: all cores)."""
+        the ray cast (0: all cores), ``autoreset_mode`` NEXT_STEP or SAME_STEP."""
 
+        if num_envs < 1:
+            raise ValueError(f"num_envs must be at least 1, got {num_envs}")
+        self.metadata = {"autoreset_mode": autoreset_mode_of(autoreset_mode)}
         cache: OrderedDict = OrderedDict()
         self.envs = [ScanEnv(target_cache=cache, render_threads=render_threads, **env_kwargs) for _ in range(num_envs)]
         self.num_envs = num_envs
@@ -75,12 +95,23 @@ class ScanVecEnv(VectorEnv):
         finish = lambda i: self.envs[i].score(*(self.envs[i].view() if own else frames[i]), moved[i])  # noqa: E731
         done = dict(zip(active, self._pool.map(finish, active) if self._pool else map(finish, active), strict=False))
         results = [done[i] if i in done else (resets[i][0], 0.0, False, False, resets[i][1]) for i in range(n)]
-        obs = np.stack([r[0] for r in results])
-        rewards = np.array([r[1] for r in results], dtype=np.float64)
         term = np.array([r[2] for r in results])
         trunc = np.array([r[3] for r in results])
-        self._needs_reset = term | trunc
-        return obs, rewards, term, trunc, self._infos([r[4] for r in results])
+        finals: dict[int, tuple[np.ndarray, dict]] = {}
+        if self.metadata["autoreset_mode"] == AutoresetMode.SAME_STEP:
+            for i in np.flatnonzero(term | trunc):
+                final_obs, reward, terminated, truncated, final_info = results[i]
+                finals[i] = final_obs, final_info
+                obs_i, info_i = self.envs[i].reset()
+                results[i] = (obs_i, reward, terminated, truncated, info_i)
+        else:
+            self._needs_reset = term | trunc
+        obs = np.stack([r[0] for r in results])
+        rewards = np.array([r[1] for r in results], dtype=np.float64)
+        infos = self._infos([r[4] for r in results])
+        for i, (final_obs, final_info) in finals.items():
+            infos = self._add_info(infos, {"final_obs": final_obs, "final_info": final_info}, i)
+        return obs, rewards, term, trunc, infos
 
     def _infos(self, infos: list[dict]) -> dict[str, Any]:
         """Gymnasium's vector convention, whole: every key of the envs' infos as an array over the

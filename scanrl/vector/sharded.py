@@ -9,8 +9,8 @@ for every shard the caller sat idle while they stepped; stepping a shard itself 
 same speed (measured on 2 cores) with one process, and one copy of the houses, fewer. Actions
 go out and results come back over pipes.
 
-Semantics are those of :class:`scanrl.vector.ScanVecEnv` (next-step autoreset; env ``i`` is
-seeded with ``seed + i``), so the same seed gives the same episodes whatever the shard count.
+Semantics are those of :class:`scanrl.vector.ScanVecEnv` (next-step or same-step autoreset;
+env ``i`` is seeded with ``seed + i``), so the same seed gives the same episodes whatever the shard count.
 """
 from __future__ import annotations
 
@@ -23,12 +23,12 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from houses3k.core.executor import default_workers
-from scanrl.vector.inprocess import ScanVecEnv
+from scanrl.vector.inprocess import ScanVecEnv, autoreset_mode_of
 
 
-def _shard_worker(conn, num_envs: int, env_kwargs: dict[str, Any]) -> None:
+def _shard_worker(conn, num_envs: int, autoreset_mode: AutoresetMode, env_kwargs: dict[str, Any]) -> None:
     try:
-        venv = ScanVecEnv(num_envs, threads=1, render_threads=1, **env_kwargs)
+        venv = ScanVecEnv(num_envs, threads=1, render_threads=1, autoreset_mode=autoreset_mode, **env_kwargs)
     except BaseException as exc:   # report a bad env argument to the parent, not to a log nobody reads
         conn.send(("error", exc, traceback.format_exc()))
         conn.close()
@@ -63,28 +63,32 @@ class ShardedScanVecEnv(VectorEnv):
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP}
 
-    def __init__(self, num_envs: int, processes: int | None = None, **env_kwargs: Any):
+    def __init__(self, num_envs: int, processes: int | None = None,
+                 autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP, **env_kwargs: Any):
         if num_envs < 1:
             raise ValueError(f"num_envs must be at least 1, got {num_envs}")
         if "target_cache" in env_kwargs:
             raise ValueError("target_cache cannot be shared across processes; each shard keeps its own")
+        mode = autoreset_mode_of(autoreset_mode)
+        self.metadata = {"autoreset_mode": mode}
         k = max(1, min(num_envs, processes or default_workers()))
         sizes = [num_envs // k + (1 if i < num_envs % k else 0) for i in range(k)]
         # the last shard, the smallest, is stepped here: this process also gathers the others'
         # results. Bad arguments fail here, in the caller's process, before any worker starts.
-        self._local = ScanVecEnv(sizes[-1], threads=1, render_threads=1, **env_kwargs)
+        self._local = ScanVecEnv(sizes[-1], threads=1, render_threads=1, autoreset_mode=mode, **env_kwargs)
         self.single_observation_space = self._local.single_observation_space
         self.single_action_space = self._local.single_action_space
         self.num_envs = num_envs
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
+        self._sizes = sizes
         self._bounds = np.cumsum([0] + sizes)
         ctx = mp.get_context("spawn")   # open3d and numba state do not survive a fork safely
         self._conns, self._procs = [], []
         self._closed = False
         for i, size in enumerate(sizes[:-1]):
             parent, child = ctx.Pipe()
-            p = ctx.Process(target=_shard_worker, args=(child, size, env_kwargs), daemon=True,
+            p = ctx.Process(target=_shard_worker, args=(child, size, mode, env_kwargs), daemon=True,
                             name=f"scanrl-shard-{i}")
             p.start()
             child.close()
@@ -127,7 +131,7 @@ class ShardedScanVecEnv(VectorEnv):
             conn.send(("reset", (list(self._shard(seeds, i)), options)))
         outs = self._gather(lambda: self._local.reset(seed=list(self._shard(seeds, len(self._conns))),
                                                       options=options))
-        return np.concatenate([o for o, _ in outs]), self._merge([inf for _, inf in outs])
+        return np.concatenate([o for o, _ in outs]), self._merge([inf for _, inf in outs], self._sizes)
 
     def step(self, actions):
         actions = np.asarray(actions)
@@ -137,14 +141,26 @@ class ShardedScanVecEnv(VectorEnv):
             conn.send(("step", self._shard(actions, i)))
         outs = self._gather(lambda: self._local.step(self._shard(actions, len(self._conns))))
         obs, rew, term, trunc = (np.concatenate([o[j] for o in outs]) for j in range(4))
-        return obs, rew, term, trunc, self._merge([o[4] for o in outs])
+        return obs, rew, term, trunc, self._merge([o[4] for o in outs], self._sizes)
 
     @staticmethod
-    def _merge(infos: list[dict[str, Any]]) -> dict[str, Any]:
+    def _merge(infos: list[dict[str, Any]], sizes: list[int]) -> dict[str, Any]:
         """The shards' vector infos as one: arrays and ``_key`` masks concatenated in shard order,
-        nested dicts alike."""
-        return {k: ShardedScanVecEnv._merge([inf[k] for inf in infos]) if isinstance(infos[0][k], dict)
-                else np.concatenate([inf[k] for inf in infos]) for k in infos[0]}
+        nested dicts alike. A key that only some shards set (``final_obs``: only shards where an
+        episode ended) is zeros, None or False in the others, as Gymnasium fills it."""
+        keys = list(dict.fromkeys(k for inf in infos for k in inf))
+        out: dict[str, Any] = {}
+        for k in keys:
+            parts = [inf.get(k) for inf in infos]
+            like = next(p for p in parts if p is not None)
+            if isinstance(like, dict):
+                out[k] = ShardedScanVecEnv._merge([p if p is not None else {} for p in parts], sizes)
+            else:
+                out[k] = np.concatenate([p if p is not None else
+                                         (np.full(n, None, dtype=object) if like.dtype == object
+                                          else np.zeros((n, *like.shape[1:]), dtype=like.dtype))
+                                         for p, n in zip(parts, sizes, strict=True)])
+        return out
 
     def close_extras(self, **kwargs) -> None:
         if getattr(self, "_closed", True):
