@@ -48,7 +48,8 @@ def _cmd_train(ns) -> int:
     from scanrl.agents.runconfig import load_config
     from scanrl.agents.train import train
 
-    cfg = load_config(ns.config, episodes=ns.episodes, seed=ns.seed, name=ns.name, extractor=ns.extractor)
+    cfg = load_config(ns.config, episodes=ns.episodes, seed=ns.seed, name=ns.name, extractor=ns.extractor,
+                      n_envs=ns.n_envs, processes=ns.processes)
     r = train(cfg, out=ns.out, progress=not ns.quiet)
     print(f"{cfg.name}: {r.episodes} episodes, {r.timesteps} env steps; this run {r.wall_s:.0f} s "
           f"({r.steps_per_s:.1f} env steps/s); policy -> {r.policy}")
@@ -134,16 +135,18 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--plot", default=None, help="PNG: coverage curves and camera paths")
     b.set_defaults(func=_cmd_baseline)
 
-    from scanrl.agents.networks import EXTRACTORS
-    from scanrl.agents.runconfig import bundled_configs
+    from scanrl.agents.runconfig import EXTRACTORS, bundled_configs
 
-    t = sub.add_parser("train", help="train a DQN/DDPG agent from a config (resumable)")
+    t = sub.add_parser("train", help="train a DQN, PPO or DDPG agent from a config (resumable)")
     t.add_argument("config", help=f"a TOML file or a bundled config: {', '.join(bundled_configs())}")
     t.add_argument("--out", default="results/runs", help="runs directory (the run goes to OUT/NAME)")
     t.add_argument("--name", default=None, help="run name (default: the config's)")
     t.add_argument("--episodes", type=int, default=None, help="override the config's episodes")
     t.add_argument("--seed", type=int, default=None, help="override the config's seed")
     t.add_argument("--extractor", choices=EXTRACTORS, default=None, help="override the feature extractor")
+    t.add_argument("--n-envs", type=int, default=None, help="override the envs collected from together")
+    t.add_argument("--processes", type=int, default=None,
+                   help="override the processes the envs are sharded over (0: one per core)")
     t.add_argument("--quiet", action="store_true", help="no progress bar")
     t.set_defaults(func=_cmd_train)
 

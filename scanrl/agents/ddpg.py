@@ -12,33 +12,42 @@ class AnnealedOUNoise(ActionNoise):
     """Ornstein-Uhlenbeck noise in SB3's scaled action space ([-1, 1] per axis).
 
     ``x += theta * (mu - x) * dt + sigma_t * sqrt(dt) * N(0, 1)``, with ``sigma_t`` going
-    linearly from ``sigma`` to ``sigma_min`` over ``anneal_steps`` calls (keras-rl's annealed
-    process, which the authors used).
+    linearly from ``sigma`` to ``sigma_min`` over ``anneal_steps`` env steps (keras-rl's annealed
+    process, which the authors used). With ``n_envs`` > 1, one process per env: a call returns
+    (n_envs, n_actions) and ``reset(indices)`` restarts the envs whose episodes ended.
     """
 
     def __init__(self, n_actions: int, sigma: float = 1.0, sigma_min: float = 0.1, theta: float = 0.15,
-                 dt: float = 1e-2, anneal_steps: int = 1000, seed: int = 0):
+                 dt: float = 1e-2, anneal_steps: int = 1000, seed: int = 0, n_envs: int = 1):
         super().__init__()
         self.n_actions, self.sigma, self.sigma_min = n_actions, sigma, sigma_min
         self.theta, self.dt, self.anneal_steps = theta, dt, anneal_steps
+        self.n_envs = n_envs
         self.rng = np.random.Generator(np.random.PCG64(seed))
         self.calls = 0
-        self.x = np.zeros(n_actions)
+        self.x = np.zeros(self._shape)
+
+    @property
+    def _shape(self) -> tuple[int, ...]:
+        return (self.n_actions,) if self.n_envs == 1 else (self.n_envs, self.n_actions)
 
     def current_sigma(self) -> float:
-        frac = min(1.0, self.calls / max(1, self.anneal_steps))
+        frac = min(1.0, self.calls * self.n_envs / max(1, self.anneal_steps))
         return self.sigma + (self.sigma_min - self.sigma) * frac
 
     def __call__(self) -> np.ndarray:
         s = self.current_sigma()
         self.x = (
-            self.x + self.theta * (0.0 - self.x) * self.dt + s * np.sqrt(self.dt) * self.rng.normal(size=self.n_actions)
+            self.x + self.theta * (0.0 - self.x) * self.dt + s * np.sqrt(self.dt) * self.rng.normal(size=self._shape)
         )
         self.calls += 1
         return self.x.astype(np.float32)
 
-    def reset(self) -> None:
-        self.x = np.zeros(self.n_actions)
+    def reset(self, indices=None) -> None:
+        if indices is None or self.n_envs == 1:
+            self.x = np.zeros(self._shape)
+        else:
+            self.x[list(indices)] = 0.0
 
 
 class PaperDDPG(DDPG):

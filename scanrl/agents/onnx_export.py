@@ -26,6 +26,19 @@ class _DQNHead(nn.Module):
         return q.argmax(dim=1), q
 
 
+class _PPOHead(nn.Module):
+    """uint8 (N, C, H, W) -> (action int64 (N,), logits float32 (N, A)): the policy's most likely action."""
+
+    def __init__(self, policy: nn.Module):
+        super().__init__()
+        self.policy = policy
+
+    def forward(self, obs: torch.Tensor):
+        features = self.policy.extract_features(obs.float(), self.policy.pi_features_extractor)
+        logits = self.policy.action_net(self.policy.mlp_extractor.forward_actor(features))
+        return logits.argmax(dim=1), logits
+
+
 class _ActorHead(nn.Module):
     """uint8 (N, C, H, W) -> action float32 (N, D) in the env's units."""
 
@@ -43,6 +56,8 @@ class _ActorHead(nn.Module):
 def torch_head(model) -> tuple[nn.Module, list[str]]:
     if hasattr(model, "q_net"):
         return _DQNHead(model.q_net).eval(), ["action", "q_values"]
+    if hasattr(model.policy, "action_net"):   # PPO's actor-critic
+        return _PPOHead(model.policy).eval(), ["action", "logits"]
     space = model.action_space
     return _ActorHead(model.actor, space.low, space.high).eval(), ["action"]
 

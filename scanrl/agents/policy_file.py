@@ -3,7 +3,7 @@
 
 - ``.onnx``: run by onnxruntime (what the leaderboard takes: no pickles, no code). Input: one
   uint8 tensor (N, C, H, W); output ``action``: int64 (N,) for the discrete space or float32
-  (N, 3) for the continuous one (and optionally ``q_values``).
+  (N, 3) for the continuous one (and optionally ``q_values`` or ``logits``, (N, A) float32).
 - ``.zip``: a stable-baselines3 model saved by ``scanrl train``. Loading one unpickles it, which
   can run code: load only your own.
 
@@ -89,7 +89,8 @@ def onnx_io_spec(session, path: str | Path) -> PolicySpec:
     out = outs["action"]
     obs_shape = tuple(int(d) for d in shape[1:])
     if out.type == "tensor(int64)" and len(out.shape) == 1:
-        n = outs["q_values"].shape[1] if "q_values" in outs and isinstance(outs["q_values"].shape[1], int) else 6
+        scores = outs.get("q_values") or outs.get("logits")
+        n = scores.shape[1] if scores is not None and isinstance(scores.shape[1], int) else 6
         return PolicySpec("discrete", obs_shape, n_actions=int(n))
     if out.type == "tensor(float)" and len(out.shape) == 2 and isinstance(out.shape[1], int):
         return PolicySpec("continuous", obs_shape, action_dim=int(out.shape[1]))
@@ -116,7 +117,8 @@ class SB3Policy:
             )
 
         data = json.loads(data_bytes)
-        algo = "dqn" if "exploration_initial_eps" in data else "ddpg"  # DQN's own hyperparameter
+        # each algorithm's own hyperparameter names it
+        algo = "dqn" if "exploration_initial_eps" in data else "ppo" if "n_epochs" in data else "ddpg"
         try:
             self.model = algo_class(algo).load(self.path, device="cpu")
         except Exception as exc:

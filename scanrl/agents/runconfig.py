@@ -12,7 +12,13 @@ from typing import Any
 
 import tomllib
 
-from scanrl.config import EnvConfig
+from scanrl.config import EnvConfig, default_store_dir
+
+#: The training algorithms: DQN and PPO for discrete actions, DDPG for continuous ones.
+ALGOS = ("dqn", "ppo", "ddpg")
+#: The feature extractors of :mod:`scanrl.agents.networks` (named here, so a config is checked
+#: without loading torch).
+EXTRACTORS = ("nature", "paper", "light")
 
 CONFIG_DIR = Path(__file__).parent / "configs"
 
@@ -22,7 +28,8 @@ class TrainConfig:
     """One training run. Steps are env steps; rates per gradient step."""
 
     name: str = field(default="run", metadata={"help": "run name: outputs go to OUT/NAME"})
-    algo: str = field(default="dqn", metadata={"help": "dqn (discrete actions) or ddpg (continuous)"})
+    algo: str = field(default="dqn",
+                      metadata={"help": "dqn (discrete actions), ppo (discrete) or ddpg (continuous)"})
     house: str = field(default="BAT6_SETA_HOUSE44", metadata={"help": "house to scan (single-house runs)"})
     houses: tuple[str, ...] = field(
         default=(),
@@ -33,11 +40,26 @@ class TrainConfig:
     data_dir: str = field(
         default="",
         metadata={"help": "a generated dataset to read houses from (default: build them in memory)"})
+    target_store: str = field(
+        default="auto",
+        metadata={"help": "directory of built houses (auto: $SCANRL_CACHE/targets or ~/.cache/scanrl/targets; "
+                          "none: build every house in memory)"})
     episodes: int = field(default=500, metadata={"help": "training episodes"})
     seed: int = field(default=0, metadata={"help": "seed of the agent, its exploration and the env"})
     extractor: str = field(
         default="nature",
-        metadata={"help": "feature extractor: nature (strided, the default) or paper (stride-1 + max-pooling)"})
+        metadata={"help": "feature extractor: nature (strided), paper (stride-1 + max-pooling) or light "
+                          "(nature's strides, half the channels)"})
+    n_envs: int = field(
+        default=1,
+        metadata={"help": "envs collected from together (1: the paper's single env)"})
+    processes: int = field(
+        default=1,
+        metadata={"help": "processes the n_envs are sharded over, this one included (0: one per core)"})
+    replay_ratio: float = field(
+        default=1.0,
+        metadata={"help": "DQN/DDPG: gradient steps per env step (the paper's: 1; below 1 trains every "
+                          "round(1 / (ratio * n_envs)) collection steps)"})
     features_dim: int = field(default=256, metadata={"help": "width of the dense layer after the convolutions"})
     learning_rate: float = field(default=2.5e-4, metadata={"help": "DQN: Adam learning rate"})
     gamma: float = field(default=0.95, metadata={"help": "discount (DQN 0.95; the ddpg configs set 0.99)"})
@@ -58,6 +80,13 @@ class TrainConfig:
     ou_sigma: float = field(default=1.0, metadata={"help": "DDPG: initial OU scale (in [-1, 1] action units)"})
     ou_sigma_min: float = field(default=0.1, metadata={"help": "DDPG: OU scale after annealing"})
     ou_anneal_steps: int = field(default=1000, metadata={"help": "DDPG: steps over which the OU scale anneals"})
+    ppo_n_steps: int = field(default=128, metadata={"help": "PPO: env steps per env between updates"})
+    ppo_epochs: int = field(default=4, metadata={"help": "PPO: passes over each rollout"})
+    ppo_minibatch: int = field(default=256, metadata={"help": "PPO: minibatch in transitions"})
+    ppo_learning_rate: float = field(default=2.5e-4, metadata={"help": "PPO: Adam learning rate"})
+    ppo_clip: float = field(default=0.1, metadata={"help": "PPO: clip range of the policy ratio"})
+    ppo_ent_coef: float = field(default=0.01, metadata={"help": "PPO: entropy bonus"})
+    ppo_gae_lambda: float = field(default=0.95, metadata={"help": "PPO: GAE lambda"})
     checkpoint_every: int = field(
         default=25,
         metadata={"help": "episodes between checkpoints (model, replay, progress)"})
@@ -71,14 +100,39 @@ class TrainConfig:
     env: EnvConfig = field(default_factory=EnvConfig, metadata={"help": "the environment ([env] table)"})
 
     def validate(self) -> None:
-        if self.algo not in ("dqn", "ddpg"):
-            raise ValueError(f"algo must be 'dqn' or 'ddpg', got {self.algo!r}")
-        want = "discrete" if self.algo == "dqn" else "continuous"
+        if self.algo not in ALGOS:
+            raise ValueError(f"unknown algorithm algo = {self.algo!r} (known: {', '.join(ALGOS)})")
+        if self.extractor not in EXTRACTORS:
+            raise ValueError(f"unknown network extractor = {self.extractor!r} (known: {', '.join(EXTRACTORS)})")
+        want = "continuous" if self.algo == "ddpg" else "discrete"
         if self.env.action_space != want:
             raise ValueError(f"{self.algo} needs env.action_space = {want!r}, got {self.env.action_space!r}")
-        if self.episodes < 1:
-            raise ValueError(f"episodes must be >= 1, got {self.episodes}")
+        for name in ("episodes", "n_envs", "ppo_n_steps", "ppo_epochs", "ppo_minibatch", "batch_size"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if self.processes < 0:
+            raise ValueError(f"processes must be >= 0 (0: one per core), got {self.processes}")
+        if not self.replay_ratio > 0:
+            raise ValueError(f"replay_ratio must be > 0 (gradient steps per env step), got {self.replay_ratio}")
+        if self.target_mesh and self.processes != 1:
+            raise ValueError("a target_mesh run steps its envs in one process: set processes = 1")
         self.env.validate()
+
+    def store_dir(self) -> str | None:
+        """The target store's directory, None for none."""
+        if self.target_store == "none":
+            return None
+        if self.target_store == "auto":
+            return str(default_store_dir())
+        return self.target_store
+
+    def train_schedule(self) -> tuple[int, int]:
+        """DQN/DDPG: (collection steps between updates, gradient steps per update) that give
+        ``replay_ratio`` gradient steps per env step with ``n_envs`` envs, rounded."""
+        per_collection = self.replay_ratio * self.n_envs
+        if per_collection >= 1:
+            return 1, max(1, round(per_collection))
+        return max(1, round(1 / per_collection)), 1
 
 
 def _build(cls: type, data: dict[str, Any], where: str) -> Any:

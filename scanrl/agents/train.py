@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 import tomllib
+from stable_baselines3 import PPO
 from tqdm import tqdm
 
 from houses3k.core.atomic import atomic_path, write_csv, write_text
@@ -28,12 +29,14 @@ from scanrl.agents.ddpg import AnnealedOUNoise, PaperDDPG
 from scanrl.agents.dqn import DoubleDQN
 from scanrl.agents.networks import extractor_class
 from scanrl.agents.runconfig import TrainConfig, _build, config_to_toml
+from scanrl.agents.vec_env import SB3VecEnv
 from scanrl.baselines import run_episode
 from scanrl.env import ScanEnv
 from scanrl.targets import BUNNY_PATH, mesh_target
 
 EPISODE_FIELDS = ("episode", "reward", "steps", "coverage", "distance", "solved", "timesteps", "wall_s")
 EVAL_FIELDS = ("episode", "greedy_return", "steps", "coverage", "best")
+SNAPSHOT_FIELDS = ("snapshot", "timesteps", "episodes", "wall_s", "path")
 
 
 def greedy_return(model, env, houses: list[str | None]) -> tuple[float, float, float]:
@@ -47,8 +50,8 @@ def greedy_return(model, env, houses: list[str | None]) -> tuple[float, float, f
             float(np.mean([r.final_coverage for r in out])))
 
 
-def make_env(cfg: TrainConfig):
-    """The :class:`scanrl.env.ScanEnv` of a run (house, houses or mesh target)."""
+def env_kwargs(cfg: TrainConfig) -> dict:
+    """:class:`scanrl.env.ScanEnv`'s arguments for a run (house, houses or mesh target)."""
     e = cfg.env
     if cfg.target_mesh:
         path = BUNNY_PATH if cfg.target_mesh == "bunny" else Path(cfg.target_mesh)
@@ -56,38 +59,60 @@ def make_env(cfg: TrainConfig):
             raise FileNotFoundError(f"target mesh {path} does not exist")
         target = mesh_target(path, radius=e.scene_radius, tsdf=e.tsdf, threshold=e.coverage_threshold,
                              ground=e.ground)
-        return ScanEnv(target=target, config=e)
-    return ScanEnv(house=None if cfg.houses else cfg.house, houses=list(cfg.houses) or None,
-                   data_dir=cfg.data_dir or None, config=e)
+        return {"target": target, "config": e}
+    return {"house": None if cfg.houses else cfg.house, "houses": list(cfg.houses) or None,
+            "data_dir": cfg.data_dir or None, "config": e, "target_store": cfg.store_dir()}
+
+
+def make_env(cfg: TrainConfig) -> ScanEnv:
+    """The single :class:`scanrl.env.ScanEnv` of a run (evaluation, the greedy check)."""
+    return ScanEnv(**env_kwargs(cfg))
+
+
+def make_vec_env(cfg: TrainConfig) -> SB3VecEnv:
+    """The ``n_envs`` envs a run collects from, over ``processes`` processes, as an SB3 VecEnv."""
+    return SB3VecEnv(cfg.n_envs, processes=cfg.processes, **env_kwargs(cfg))
 
 
 def build_model(cfg: TrainConfig, venv):
     policy_kwargs = {"features_extractor_class": extractor_class(cfg.extractor),
                      "features_extractor_kwargs": {"features_dim": cfg.features_dim}}
+    if cfg.algo == "ppo":
+        # shared conv stack, then the policy logits and the value straight from its Dense layer
+        policy_kwargs["net_arch"] = {"pi": [], "vf": []}
+        return PPO("CnnPolicy", venv, learning_rate=cfg.ppo_learning_rate, n_steps=cfg.ppo_n_steps,
+                   batch_size=cfg.ppo_minibatch, n_epochs=cfg.ppo_epochs, gamma=cfg.gamma,
+                   gae_lambda=cfg.ppo_gae_lambda, clip_range=cfg.ppo_clip, ent_coef=cfg.ppo_ent_coef,
+                   seed=cfg.seed, device="cpu", verbose=0, policy_kwargs=policy_kwargs)
+    every, grad_steps = cfg.train_schedule()
     common = dict(buffer_size=cfg.buffer_size, batch_size=cfg.batch_size, learning_starts=cfg.learning_starts,
-                  tau=cfg.tau, gamma=cfg.gamma, train_freq=1, gradient_steps=1, seed=cfg.seed, device="cpu",
-                  verbose=0, tensorboard_log=None,
+                  tau=cfg.tau, gamma=cfg.gamma, train_freq=(every, "step"), gradient_steps=grad_steps,
+                  seed=cfg.seed, device="cpu", verbose=0, tensorboard_log=None,
                   # observations stored once (next = the following slot): 10,000 x 6x84x84 is 423 MB, not 847
                   optimize_memory_usage=True, replay_buffer_kwargs={"handle_timeout_termination": False})
     if cfg.algo == "dqn":
         policy_kwargs["net_arch"] = []   # Dense 256 in the extractor, then the 6 Q-values
         return DoubleDQN("CnnPolicy", venv, learning_rate=cfg.learning_rate, double=cfg.double, loss=cfg.loss,
                          exploration_initial_eps=cfg.epsilon_start, exploration_final_eps=cfg.epsilon_min,
-                         epsilon_decay=cfg.epsilon_decay, target_update_interval=1, max_grad_norm=10.0,
+                         epsilon_decay=cfg.epsilon_decay, max_grad_norm=10.0,
+                         # a soft update every collection step (SB3 divides the interval by n_envs)
+                         target_update_interval=cfg.n_envs,
                          policy_kwargs=policy_kwargs, **common)
 
     # actor: conv stack -> tanh (scaled to the range by SB3); critic: conv stack -> 256 -> [action] -> 128 -> 1
     policy_kwargs["net_arch"] = {"pi": [], "qf": [128]}
     noise = AnnealedOUNoise(venv.action_space.shape[0], sigma=cfg.ou_sigma, sigma_min=cfg.ou_sigma_min,
-                            theta=cfg.ou_theta, anneal_steps=cfg.ou_anneal_steps, seed=cfg.seed)
+                            theta=cfg.ou_theta, anneal_steps=cfg.ou_anneal_steps, seed=cfg.seed, n_envs=cfg.n_envs)
     return PaperDDPG("CnnPolicy", venv, actor_lr=cfg.actor_lr, critic_lr=cfg.critic_lr, action_noise=noise,
                      policy_kwargs=policy_kwargs, **common)
 
 
 def algo_class(algo: str):
-    if algo == "dqn":
-        return DoubleDQN
-    return PaperDDPG
+    """The stable-baselines3 class that trains (and loads) ``algo``."""
+    classes = {"dqn": DoubleDQN, "ppo": PPO, "ddpg": PaperDDPG}
+    if algo not in classes:
+        raise ValueError(f"unknown algorithm {algo!r} (known: {', '.join(classes)})")
+    return classes[algo]
 
 
 @dataclass
@@ -138,13 +163,18 @@ def read_episodes(path: Path, keep: int | None = None) -> list[dict]:
         return list(csv.DictReader(fh))[:keep]
 
 
-def train(cfg: TrainConfig, out: str | Path = "results/runs", progress: bool = True) -> RunResult:
-    """Train ``cfg`` into ``out/cfg.name``, resuming from its checkpoint if one exists."""
+def train(cfg: TrainConfig, out: str | Path = "results/runs", progress: bool = True, max_wall_s: float | None = None,
+          snapshot_every_s: float | None = None) -> RunResult:
+    """Train ``cfg`` into ``out/cfg.name``, resuming from its checkpoint if one exists.
+
+    ``max_wall_s``: also stop once the run (all its invocations) has trained this many seconds.
+    ``snapshot_every_s``: every that many seconds of training, keep the model as
+    ``snapshots/NN.zip``, listed with its env steps, episodes and wall seconds in
+    ``snapshots.csv`` (a learning curve's points, evaluated afterwards)."""
     # torch: heavy, loaded only where a policy is trained or run
     import torch
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.logger import configure
-    from stable_baselines3.common.vec_env import DummyVecEnv
 
     cfg.validate()
     run_dir = Path(out) / cfg.name
@@ -157,19 +187,20 @@ def train(cfg: TrainConfig, out: str | Path = "results/runs", progress: bool = T
                          "(only episodes may change, to extend a run)")
     write_text(run_dir / "config.toml", cfg_text)
     done = read_episodes(run_dir / "episodes.csv")
-    if (run_dir / "policy.zip").exists() and len(done) >= cfg.episodes:
+    out_of_time = max_wall_s is not None and done and float(done[-1]["wall_s"]) >= max_wall_s
+    if (run_dir / "policy.zip").exists() and (len(done) >= cfg.episodes or out_of_time):
         steps = int(done[-1]["timesteps"]) if done else 0
         return RunResult(run_dir, len(done), steps, 0.0, 0.0)
 
     torch.set_num_threads(cfg.torch_threads or default_workers())
-    env = make_env(cfg)
-    venv = DummyVecEnv([lambda: env])
+    venv = make_vec_env(cfg)
     venv.seed(cfg.seed)
     state = _read_state(ckpt)
     cls = algo_class(cfg.algo)
     if state is not None:
         model = cls.load(ckpt / "model.zip", env=venv, device="cpu")
-        model.load_replay_buffer(ckpt / "replay.pkl")
+        if cfg.algo != "ppo":   # PPO keeps no replay: its rollout restarts
+            model.load_replay_buffer(ckpt / "replay.pkl")
         if cfg.algo == "ddpg" and state.get("noise_calls") is not None:
             model.action_noise.calls = int(state["noise_calls"])
         rows = read_episodes(run_dir / "episodes.csv", state["episodes"])
@@ -205,8 +236,9 @@ def train(cfg: TrainConfig, out: str | Path = "results/runs", progress: bool = T
             evaluate_and_keep_best(len(done_rows))
         with atomic_path(ckpt / "model.zip") as tmp:
             model.save(tmp)
-        with atomic_path(ckpt / "replay.pkl") as tmp:
-            model.save_replay_buffer(tmp)
+        if hasattr(model, "save_replay_buffer"):
+            with atomic_path(ckpt / "replay.pkl") as tmp:
+                model.save_replay_buffer(tmp)
         write_csv(run_dir / "episodes.csv", done_rows, EPISODE_FIELDS)
         noise = getattr(model, "action_noise", None)
         write_text(ckpt / "state.json", json.dumps({"episodes": len(done_rows), "timesteps": int(model.num_timesteps),
@@ -217,37 +249,64 @@ def train(cfg: TrainConfig, out: str | Path = "results/runs", progress: bool = T
     start_steps = int(model.num_timesteps)
     wall_before = float(rows[-1]["wall_s"]) if rows else 0.0
 
+    snapshots = read_episodes(run_dir / "snapshots.csv")
+
+    def snapshot(wall: float) -> None:
+        k = len(snapshots) + 1
+        with atomic_path(run_dir / "snapshots" / f"{k:02d}.zip") as tmp:
+            model.save(tmp)
+        snapshots.append({"snapshot": k, "timesteps": int(model.num_timesteps), "episodes": len(rows),
+                          "wall_s": round(wall, 2), "path": f"snapshots/{k:02d}.zip"})
+        write_csv(run_dir / "snapshots.csv", snapshots, SNAPSHOT_FIELDS)
+
     class Progress(BaseCallback):
+        """One episodes.csv row per finished episode of any env; stops at ``cfg.episodes``
+        (or at ``max_wall_s``), keeping snapshots on the way."""
+
         def __init__(self):
             super().__init__()
-            self.ep_reward = 0.0
-            self.ep_dist = 0.0
+            self.ep_reward = np.zeros(cfg.n_envs)
+            self.ep_dist = np.zeros(cfg.n_envs)
             self.bar = tqdm(total=cfg.episodes, initial=len(rows), desc=f"train {cfg.name}", unit="ep",
                             disable=not progress, dynamic_ncols=True)
 
         def _on_step(self) -> bool:
-            info = self.locals["infos"][0]
-            self.ep_reward += float(self.locals["rewards"][0])
-            self.ep_dist += float(info["distance_moved"])
-            if not self.locals["dones"][0]:
-                return True
-            rows.append({"episode": len(rows) + 1, "reward": round(self.ep_reward, 4), "steps": info["step"],
-                         "coverage": round(info["coverage"], 6), "distance": round(self.ep_dist, 3),
-                         "solved": int(info["coverage"] > cfg.env.terminal_coverage),
-                         "timesteps": int(self.num_timesteps),
-                         "wall_s": round(wall_before + time.perf_counter() - t0, 2)})
-            self.ep_reward = self.ep_dist = 0.0
-            self.bar.update(1)
+            infos, dones = self.locals["infos"], self.locals["dones"]
+            self.ep_reward += np.asarray(self.locals["rewards"], dtype=np.float64)
+            self.ep_dist += [float(info["distance_moved"]) for info in infos]
+            for i in np.flatnonzero(dones):
+                if len(rows) >= cfg.episodes:
+                    break
+                info = infos[i]
+                rows.append({"episode": len(rows) + 1, "reward": round(float(self.ep_reward[i]), 4),
+                             "steps": info["step"], "coverage": round(info["coverage"], 6),
+                             "distance": round(float(self.ep_dist[i]), 3),
+                             "solved": int(info["coverage"] > cfg.env.terminal_coverage),
+                             "timesteps": int(self.num_timesteps),
+                             "wall_s": round(wall_before + time.perf_counter() - t0, 2)})
+                self.ep_reward[i] = self.ep_dist[i] = 0.0
+                self.bar.update(1)
+                self._show(rows[-1])
+                if len(rows) % cfg.checkpoint_every == 0 or len(rows) >= cfg.episodes:
+                    checkpoint(rows)
+            wall = wall_before + time.perf_counter() - t0
+            if snapshot_every_s and wall >= snapshot_every_s * (len(snapshots) + 1):
+                snapshot(wall)
+            if max_wall_s is not None and wall >= max_wall_s:
+                return False
+            return len(rows) < cfg.episodes
+
+        def _show(self, last: dict) -> None:
             sps = (self.num_timesteps - start_steps) / max(1e-9, time.perf_counter() - t0)
-            last = rows[-1]
             noise = getattr(self.model, "action_noise", None)
-            explore = ({"eps": f"{self.model.exploration_rate:.2f}"} if noise is None
-                       else {"sigma": f"{noise.current_sigma():.2f}"})
+            if noise is not None:
+                explore = {"sigma": f"{noise.current_sigma():.2f}"}
+            elif hasattr(self.model, "exploration_rate"):
+                explore = {"eps": f"{self.model.exploration_rate:.2f}"}
+            else:
+                explore = {}
             self.bar.set_postfix(reward=f"{last['reward']:.0f}", cov=f"{100 * last['coverage']:.1f}%",
                                  steps=last["steps"], **explore, sps=f"{sps:.0f}")
-            if len(rows) % cfg.checkpoint_every == 0 or len(rows) >= cfg.episodes:
-                checkpoint(rows)
-            return len(rows) < cfg.episodes
 
     cb = Progress()
     (run_dir / "policy.zip").unlink(missing_ok=True)   # extending a finished run: the policy is republished at the end
@@ -258,6 +317,8 @@ def train(cfg: TrainConfig, out: str | Path = "results/runs", progress: bool = T
         checkpoint(rows, evaluate=False)   # what was trained is kept; the next run resumes here
         cb.bar.close()
         raise
+    finally:
+        venv.close()
     cb.bar.close()
     checkpoint(rows)
     with atomic_path(run_dir / "policy.zip") as tmp:
