@@ -22,7 +22,7 @@ from houses3k.core.executor import run_tasks
 from scanrl.agents.evaluate import policy_callable
 from scanrl.agents.policy_file import check_compatible, load_policy
 from scanrl.baselines import run_episode
-from scanrl.config import EnvConfig
+from scanrl.config import EnvConfig, default_store_dir
 from scanrl.env import ScanEnv
 from scanrl.recon.tsdf import TSDFConfig
 
@@ -47,7 +47,7 @@ def _eval_chunk(players: tuple[str, ...], houses: list[str], first_index: int, e
     torch.set_num_threads(1)   # one process a core: threads inside would oversubscribe
     tsdf = TSDFConfig(**env_cfg.pop("tsdf"))
     cfg = EnvConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in env_cfg.items()}, tsdf=tsdf)
-    env = ScanEnv(houses=houses, data_dir=data_dir, config=cfg)
+    env = ScanEnv(houses=houses, data_dir=data_dir, config=cfg, target_store=default_store_dir())
     policies = {}
     for player in players:
         if player in BASELINE_PLAYERS:

@@ -2,9 +2,18 @@
 a field, so a setup is a config, not code."""
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
+from pathlib import Path
 
 from scanrl.recon.tsdf import TSDFConfig
+
+
+def default_store_dir() -> Path:
+    """Where built targets are kept (:mod:`scanrl.target_store`): ``$SCANRL_CACHE/targets``, else
+    ``~/.cache/scanrl/targets``."""
+    root = os.environ.get("SCANRL_CACHE") or Path.home() / ".cache" / "scanrl"
+    return Path(root) / "targets"
 
 
 @dataclass

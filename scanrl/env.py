@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections import OrderedDict
 from dataclasses import replace
+from pathlib import Path
 from typing import Any, Sequence
 
 import gymnasium as gym
@@ -21,6 +22,7 @@ from houses3k.render.camera import Camera
 from scanrl.config import EnvConfig
 from scanrl.poses import Pose, continuous_step, discrete_step
 from scanrl.recon.tsdf import TSDF
+from scanrl.target_store import TargetStore
 from scanrl.targets import Target, house_target
 
 #: The parts of a step's reward, the keys of ``info["reward_terms"]``.
@@ -81,7 +83,10 @@ class ScanEnv(gym.Env):
     - ``config``: an :class:`scanrl.config.EnvConfig`; keyword ``overrides`` replace its fields;
     - ``render_mode``: ``"rgb_array"`` to keep the colour view for ``render()``;
     - ``target_cache``: a dict of built targets shared with other envs (a vector env's);
-    - ``render_threads``: threads of a ray-cast view, 0 for all cores (a process shard uses 1).
+    - ``render_threads``: threads of a ray-cast view, 0 for all cores (a process shard uses 1);
+    - ``target_store``: a directory of built houses (:class:`scanrl.target_store.TargetStore`):
+      a house not in memory is read from there, or built and stored, so a reset on a house seen
+      by any earlier process is a file read.
 
     Vector envs step an env through its public parts: :meth:`move`, then :meth:`view` (or a
     batched render and :meth:`frame_from`), then :meth:`score`.
@@ -92,7 +97,8 @@ class ScanEnv(gym.Env):
     def __init__(self, house: str | None = None, houses: Sequence[str] | None = None,
                  target: Target | None = None, data_dir: str | None = None,
                  config: EnvConfig | None = None, render_mode: str | None = None,
-                 target_cache: OrderedDict | None = None, render_threads: int = 0, **overrides: Any):
+                 target_cache: OrderedDict | None = None, render_threads: int = 0,
+                 target_store: str | Path | None = None, **overrides: Any):
         super().__init__()
         cfg = replace(config or EnvConfig(), **overrides)
         cfg.validate()
@@ -104,6 +110,7 @@ class ScanEnv(gym.Env):
         for h in self._house_ids:
             parse_house_id(h)   # an unknown house fails here, with the expected form
         self._data_dir = data_dir
+        self._store = TargetStore(target_store) if target_store else None
         # shared by the envs of a vector env, so envs scanning one house render it in one call
         self._targets: OrderedDict[str, Target] = OrderedDict() if target_cache is None else target_cache
         self.render_mode = render_mode
@@ -132,8 +139,12 @@ class ScanEnv(gym.Env):
     def _get_target(self, name: str) -> Target:
         t = self._targets.get(name)
         if t is None:
-            t = house_target(name, seed=self.cfg.seed, data_dir=self._data_dir, radius=self.cfg.scene_radius,
-                             tsdf=self.cfg.tsdf, threshold=self.cfg.coverage_threshold, ground=self.cfg.ground)
+            cfg = self.cfg
+            if self._store is not None:
+                t = self._store.get(name, cfg, self._data_dir)
+            else:
+                t = house_target(name, seed=cfg.seed, data_dir=self._data_dir, radius=cfg.scene_radius,
+                                 tsdf=cfg.tsdf, threshold=cfg.coverage_threshold, ground=cfg.ground)
             self._targets[name] = t
             while len(self._targets) > 8:   # bounded memory when a split has hundreds of houses
                 self._targets.popitem(last=False)

@@ -7,6 +7,16 @@ from houses3k.dataset import GenerateConfig, generate
 from houses3k.model.vocabulary import DEFAULT_MODULES_DIR, load_vocabulary
 
 
+@pytest.fixture(scope="session", autouse=True)
+def target_store(tmp_path_factory):
+    """Built targets go to a store of this session's, never to the user's ~/.cache."""
+    root = tmp_path_factory.mktemp("scanrl_cache")
+    mp = pytest.MonkeyPatch()
+    mp.setenv("SCANRL_CACHE", str(root))
+    yield root / "targets"
+    mp.undo()
+
+
 @pytest.fixture(scope="session")
 def vocab():
     return load_vocabulary()

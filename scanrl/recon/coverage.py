@@ -26,11 +26,54 @@ class CoverageProbe:
         # a voxel centre within the threshold is at most ceil(threshold / voxel) cells away
         r = int(np.ceil(threshold / cfg.voxel))
         pts = np.ascontiguousarray(gt_points, dtype=np.float64).reshape(-1, 3)
-        self.index, self.owner = _probe_voxels(pts, float(cfg.lo), float(cfg.voxel), n, self.threshold, r)
+        self._index, self._owner = _probe_voxels(pts, float(cfg.lo), float(cfg.voxel), n, self.threshold, r)
         self.n_points = len(gt_points)
         self._table: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         #: per-grid tracking tables (see :meth:`scanrl.recon.tsdf.TSDF.track`), made once per probe
         self.track_cache: dict = {}
+
+    @property
+    def index(self) -> np.ndarray:
+        """(K,) int64 flat voxel index of every (point, voxel) pair, point by point."""
+        if self._index is None:
+            self._from_table()
+        return self._index
+
+    @property
+    def owner(self) -> np.ndarray:
+        """(K,) int64 ground-truth point of each entry of :attr:`index`."""
+        if self._owner is None:
+            self._from_table()
+        return self._owner
+
+    def _from_table(self) -> None:
+        # per point, the voxels come in increasing flat index (offsets run x, y, z upwards):
+        # the point-major order is the table's entries sorted by (owner, voxel)
+        vox, offsets, owners = self._table
+        idx = np.repeat(vox, np.diff(offsets))
+        order = np.lexsort((idx, owners))
+        self._index, self._owner = idx[order], owners[order]
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The probe as compact named arrays (its voxel table: point-major order is derived from
+        it on demand), to store it and rebuild it with :meth:`from_arrays`."""
+        vox, offsets, owners = self.voxel_table()
+        small = np.uint16 if self.n_points <= np.iinfo(np.uint16).max else np.int32
+        wide = np.int32 if max(int(vox[-1]) if len(vox) else 0, len(owners)) < 2**31 else np.int64
+        return {"table_voxels": vox.astype(wide), "table_offsets": offsets.astype(wide),
+                "table_owners": owners.astype(small), "n_points": np.int64(self.n_points),
+                "threshold": np.float64(self.threshold)}
+
+    @classmethod
+    def from_arrays(cls, arrays: dict[str, np.ndarray]) -> CoverageProbe:
+        """The probe whose :meth:`arrays` these are, without recomputing it."""
+        probe = cls.__new__(cls)
+        probe.threshold = float(arrays["threshold"])
+        probe.n_points = int(arrays["n_points"])
+        probe._index = probe._owner = None
+        probe._table = tuple(arrays[k].astype(np.int64) for k in ("table_voxels", "table_offsets", "table_owners"))
+        probe.track_cache = {}
+        return probe
 
     def voxel_table(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The probe inverted, for incremental tracking: (sorted unique voxels (U,), row
