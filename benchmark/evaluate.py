@@ -19,7 +19,7 @@ from benchmark.metrics import score_episode
 from benchmark.protocol import Protocol
 from houses3k.core.atomic import sha256_file
 from houses3k.core.executor import run_tasks
-from scanrl.agents.evaluate import policy_callable
+from scanrl.agents.evaluate import evaluate_batched
 from scanrl.agents.policy_file import check_compatible, load_policy
 from scanrl.baselines import run_episode
 from scanrl.config import EnvConfig, default_store_dir
@@ -40,26 +40,35 @@ def policy_digest(path: str | Path) -> str:
 
 def _eval_chunk(players: tuple[str, ...], houses: list[str], first_index: int, env_cfg: dict, horizon: int,
                 seed: int, data_dir: str | None) -> dict[str, list[dict]]:
-    """Every player on every house of the chunk; each house is built once for all players."""
+    """Every player on every house of the chunk: the baselines house by house, a policy on all
+    the chunk's houses at once (:func:`scanrl.agents.evaluate.evaluate_batched`); a house is
+    built once, then read from the target store."""
     # torch: heavy, loaded only where a policy is trained or run
     import torch
 
     torch.set_num_threads(1)   # one process a core: threads inside would oversubscribe
     tsdf = TSDFConfig(**env_cfg.pop("tsdf"))
     cfg = EnvConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in env_cfg.items()}, tsdf=tsdf)
-    env = ScanEnv(houses=houses, data_dir=data_dir, config=cfg, target_store=default_store_dir())
-    policies = {}
+    store = default_store_dir()
+    env = ScanEnv(houses=houses, data_dir=data_dir, config=cfg, target_store=store)
+    rows: dict[str, list[dict]] = {p: [] for p in players}
     for player in players:
         if player in BASELINE_PLAYERS:
-            policies[player] = player
-        else:
-            loaded = load_policy(player)
-            check_compatible(loaded, env)
-            policies[player] = policy_callable(loaded, Path(player).name)
-    rows: dict[str, list[dict]] = {p: [] for p in players}
+            continue
+        # a policy scans the chunk's houses side by side, called once a round on their batch
+        loaded = load_policy(player)
+        check_compatible(loaded, env)
+        scored = evaluate_batched(
+            loaded, houses, n_envs=len(houses), max_steps=cfg.max_steps, seed=seed + first_index,
+            name=Path(player).name, threads=1, data_dir=data_dir, config=cfg, target_store=store,
+            finish=lambda e, r: score_episode(r, e.reconstruction_points(), e.target.gt_points, e.target.scale,
+                                              horizon))
+        rows[player] = [{"index": first_index + k, **s.as_row()} for k, (_, s) in enumerate(scored)]
     for k, house in enumerate(houses):
-        for player, policy in policies.items():
-            r = run_episode(env, policy, max_steps=cfg.max_steps, seed=seed + first_index + k, house=house)
+        for player in players:
+            if player not in BASELINE_PLAYERS:
+                continue
+            r = run_episode(env, player, max_steps=cfg.max_steps, seed=seed + first_index + k, house=house)
             s = score_episode(r, env.reconstruction_points(), env.target.gt_points, env.target.scale, horizon)
             rows[player].append({"index": first_index + k, **s.as_row()})
     return rows

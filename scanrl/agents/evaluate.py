@@ -1,10 +1,19 @@
-"""Greedy evaluation of a policy file on the Scan-RL env (``scanrl eval``)."""
+"""Greedy evaluation of a policy file on the Scan-RL env (``scanrl eval``): one episode after
+another (:func:`evaluate`), or many houses at once with the policy called on a batch
+(:func:`evaluate_batched`)."""
 from __future__ import annotations
+
+from collections import OrderedDict
+from concurrent.futures import ThreadPoolExecutor
+from contextlib import nullcontext
+from typing import Any, Callable
 
 import numpy as np
 
+from houses3k.core.executor import default_workers
 from scanrl.agents.policy_file import check_compatible
 from scanrl.baselines import EpisodeResult, run_episode
+from scanrl.env import ScanEnv
 
 
 def policy_callable(policy, name: str = "scanrl"):
@@ -31,3 +40,74 @@ def evaluate(policy, env, episodes: int = 1, max_steps: int | None = 50, houses:
         house = houses[i % len(houses)] if houses else None
         out.append(run_episode(env, fn, max_steps=max_steps, seed=seed + i, house=house))
     return out
+
+
+def evaluate_batched(policy, houses: list[str], n_envs: int = 8, max_steps: int | None = 50, seed: int = 0,
+                     name: str = "scanrl", finish: Callable[[ScanEnv, EpisodeResult], Any] | None = None,
+                     threads: int | None = None, **env_kwargs: Any) -> list[tuple[EpisodeResult, Any]]:
+    """One greedy episode of ``policy`` on each of ``houses``, ``n_envs`` at a time.
+
+    Episode ``i`` scans ``houses[i]`` from seed ``seed + i``, as :func:`evaluate` and
+    :func:`scanrl.baselines.run_episode` would, and gives the same episode: the envs are
+    independent, and the policy is called once a round on the (k, C, H, W) batch of the k envs
+    still scanning. The envs share their built targets (``env_kwargs`` are
+    :class:`scanrl.env.ScanEnv`'s); their steps run in a thread pool of ``threads`` (default one
+    per core). ``finish(env, result)``, if given, is called as each episode ends, before its
+    env moves on (to read the reconstruction, say); returns (result, what ``finish`` returned)
+    per house, in the order of ``houses``.
+    """
+    if n_envs < 1:
+        raise ValueError(f"n_envs must be at least 1, got {n_envs}")
+    cache: OrderedDict = OrderedDict()
+    envs = [ScanEnv(target_cache=cache, render_threads=1, **env_kwargs) for _ in range(min(n_envs, len(houses)))]
+    if envs:
+        check_compatible(policy, envs[0])
+    discrete = policy.spec.kind == "discrete"
+    out: list = [None] * len(houses)
+    queue = iter(range(len(houses)))
+    # per env: [house index, obs, distance, rewards, step limit], or None once the houses run out
+    state: list[list | None] = [None] * len(envs)
+
+    def result(env: ScanEnv, st: list, solved: bool) -> EpisodeResult:
+        return EpisodeResult(policy=name, house=env.target.name, steps=len(st[3]), distance=st[2],
+                             coverage=list(env.coverage_curve), solved=solved,
+                             path=[tuple(p.as_array().tolist()) for p in env.path], rewards=st[3])
+
+    def start(k: int) -> None:
+        """Env ``k`` on the next house (a zero-step limit: the episode is its first view)."""
+        while (i := next(queue, None)) is not None:
+            env = envs[k]
+            obs, _ = env.reset(seed=seed + i, options={"house": houses[i]})
+            state[k] = [i, obs, 0.0, [], env.cfg.max_steps if max_steps is None else max_steps]
+            if state[k][4] > 0:
+                return
+            res = result(env, state[k], False)
+            out[i] = (res, finish(env, res) if finish else None)
+        state[k] = None
+
+    def step(k: int, action) -> bool:
+        """One step of env ``k``; whether its episode ended."""
+        st = state[k]
+        obs, r, terminated, truncated, info = envs[k].step(action)
+        st[1] = obs
+        st[2] += info["distance_moved"]
+        st[3].append(r)
+        if terminated or truncated or len(st[3]) >= st[4]:
+            res = result(envs[k], st, bool(terminated))
+            out[st[0]] = (res, finish(envs[k], res) if finish else None)
+            return True
+        return False
+
+    for k in range(len(envs)):   # resets in this thread: a house not built yet is built once
+        start(k)
+    workers = threads or default_workers()
+    with ThreadPoolExecutor(workers) if workers > 1 else nullcontext() as pool:
+        while active := [k for k, st in enumerate(state) if st is not None]:
+            actions = policy.act(np.stack([state[k][1] for k in active]))
+            actions = [int(a) if discrete else np.asarray(a, dtype=np.float32) for a in actions]
+            ended = (map(step, active, actions) if pool is None or len(active) == 1
+                     else pool.map(step, active, actions))
+            for k, done in zip(active, list(ended), strict=True):
+                if done:
+                    start(k)
+    return out   # type: ignore[return-value]
