@@ -30,6 +30,33 @@ def _cmd_run(ns) -> int:
     return 0
 
 
+def _cmd_prepare(ns) -> int:
+    from benchmark.protocol import Protocol
+    from benchmark.splits import load_split
+    from houses3k.model.ids import parse_int_range
+    from scanrl.target_store import TargetStore, prepare
+
+    houses: list[str] = []
+    for b in parse_int_range(ns.batches, 1, 12, "--batches"):
+        sp = load_split(ns.split, b)
+        houses += [h for part in ("train", "test") if ns.part in (part, "all") for h in getattr(sp, part)]
+    houses = list(dict.fromkeys(houses))
+    # the training and evaluation envs share the target settings: one store entry serves both
+    built = prepare(houses, Protocol().env_config(ns.split, 1), data_dir=ns.data_dir, workers=ns.workers)
+    print(f"{len(houses)} houses ready ({built} built now) in {TargetStore().root}")
+    return 0
+
+
+def _cmd_study(ns) -> int:
+    from benchmark.runs.study import study
+
+    md = study(out=ns.out, minutes=ns.minutes, snapshots=ns.snapshots, train_houses=ns.train_houses,
+               test_houses=ns.test_houses, batch=ns.batch, candidates=ns.candidates, workers=ns.workers)
+    print(open(md).read())
+    print(f"-> {md}")
+    return 0
+
+
 def _cmd_splits(ns) -> int:
     from benchmark.splits import KINDS, load_split, split_info
 
@@ -102,6 +129,25 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--executor", choices=("local", "ray"), default="local", help="local processes or a Ray cluster")
     r.add_argument("--ray-address", default="", help="Ray cluster address (default: a local Ray instance)")
     r.set_defaults(func=_cmd_run)
+
+    pr = sub.add_parser("prepare", help="build and store every house of a split once, so resets are file reads")
+    pr.add_argument("--split", choices=("random", "geometry"), default="geometry")
+    pr.add_argument("--batches", default="1-12")
+    pr.add_argument("--part", choices=("train", "test", "all"), default="all")
+    pr.add_argument("--data-dir", default=None, help="a generated dataset (default: build houses in memory)")
+    pr.add_argument("--workers", type=int, default=0, help="processes (0 = all cores)")
+    pr.set_defaults(func=_cmd_prepare)
+
+    st = sub.add_parser("study", help="learning curves of the training candidates on a fixed multi-house set")
+    st.add_argument("--out", default="results/study")
+    st.add_argument("--minutes", type=float, default=8.0, help="training wall time per candidate")
+    st.add_argument("--snapshots", type=int, default=4, help="policy snapshots scored per candidate")
+    st.add_argument("--train-houses", type=int, default=20)
+    st.add_argument("--test-houses", type=int, default=10, help="held-out houses (unseen geometries)")
+    st.add_argument("--batch", type=int, default=1, help="geometry-split batch the houses come from")
+    st.add_argument("--candidates", nargs="+", default=None, help="default: all")
+    st.add_argument("--workers", type=int, default=0, help="evaluation processes (0 = all cores)")
+    st.set_defaults(func=_cmd_study)
 
     s = sub.add_parser("splits", help="show the shipped split files and their versions")
     s.set_defaults(func=_cmd_splits)

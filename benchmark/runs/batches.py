@@ -22,6 +22,7 @@ from houses3k.core.seeding import rng_for
 from houses3k.core.version import __version__
 from scanrl.agents.runconfig import TrainConfig
 from scanrl.agents.train import train
+from scanrl.target_store import prepare
 
 
 def versions(split: str) -> dict:
@@ -44,6 +45,8 @@ def train_batch(split: str, batch: int, budget: Budget, out: str, data_dir: str 
     sp = load_split(split, batch)
     t0 = time.perf_counter()
     env_eval = protocol.env_config(split, batch)
+    # built once into the target store (a progress bar, all cores): every reset after is a file read
+    prepare(list(sp.train) + list(sp.test), env_eval, data_dir=data_dir, progress=progress)
     cfg = TrainConfig(name=f"{split}_batch{batch:02d}_{budget.name}", houses=sp.train, episodes=budget.episodes,
                       batch_size=budget.batch_size, data_dir=data_dir or "", torch_threads=torch_threads,
                       env=replace(env_eval, max_steps=budget.train_max_steps))

@@ -267,8 +267,9 @@ def train(cfg: TrainConfig, out: str | Path = "results/runs", progress: bool = T
             super().__init__()
             self.ep_reward = np.zeros(cfg.n_envs)
             self.ep_dist = np.zeros(cfg.n_envs)
-            self.bar = tqdm(total=cfg.episodes, initial=len(rows), desc=f"train {cfg.name}", unit="ep",
-                            disable=not progress, dynamic_ncols=True)
+            # a run stopped by wall time has no episode total to show
+            self.bar = tqdm(total=cfg.episodes if max_wall_s is None else None, initial=len(rows),
+                            desc=f"train {cfg.name}", unit="ep", disable=not progress, dynamic_ncols=True)
 
         def _on_step(self) -> bool:
             infos, dones = self.locals["infos"], self.locals["dones"]

@@ -74,7 +74,8 @@ def test_same_step_autoreset_keeps_the_final_step_and_shards_agree():
 
 
 def test_replay_ratio_schedule():
-    assert TrainConfig().train_schedule() == (1, 1)                         # the paper's
+    assert TrainConfig(n_envs=1, replay_ratio=1.0).train_schedule() == (1, 1)   # the paper's
+    assert TrainConfig().train_schedule() == (1, 1)         # the default: 8 envs at 1/8
     assert TrainConfig(n_envs=8, replay_ratio=1.0).train_schedule() == (1, 8)
     assert TrainConfig(n_envs=8, replay_ratio=0.125).train_schedule() == (1, 1)
     assert TrainConfig(n_envs=8, replay_ratio=1 / 32).train_schedule() == (4, 1)
@@ -194,3 +195,11 @@ def test_batched_evaluation_gives_the_episodes_of_one_house_at_a_time():
     assert len({len(r) for r in recon}) > 1
     with pytest.raises(ValueError, match="n_envs must be at least 1"):
         evaluate_batched(policy, houses, n_envs=0, config=cfg.env)
+
+
+def test_prepare_builds_each_house_once(tmp_path):
+    from scanrl.target_store import prepare
+
+    assert prepare(HOUSES, SMALL, root=tmp_path, workers=1, progress=False) == 2
+    assert len(list(tmp_path.glob("*.npz"))) == 2
+    assert prepare(HOUSES, replace(SMALL, max_steps=50), root=tmp_path, workers=1, progress=False) == 0
