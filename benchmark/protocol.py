@@ -50,7 +50,10 @@ class Budget:
     episodes: int = field(metadata={"help": "training episodes per batch and split"})
     train_eval_houses: int = field(metadata={"help": "train houses evaluated (0 = all 225)"})
     test_eval_houses: int = field(default=0, metadata={"help": "test houses evaluated (0 = all 25)"})
-    batch_size: int = field(default=10, metadata={"help": "DQN minibatch (the paper's multi-house 10)"})
+    batch_size: int = field(
+        default=32,
+        metadata={"help": "DQN minibatch (benchmark study's winner, with scanrl train's collection defaults; "
+                          "the paper's multi-house minibatch was 10)"})
     train_max_steps: int = field(default=100, metadata={"help": "training episode step limit"})
     torch_threads: int = field(
         default=0,

@@ -8,6 +8,9 @@ from __future__ import annotations
 
 import argparse
 import platform
+import subprocess
+import sys
+import tempfile
 import time
 
 import numpy as np
@@ -72,6 +75,27 @@ def main() -> None:
         again.append(time.perf_counter() - t)
     print("reset on a house not seen yet (build, target, tracking): " + ", ".join(f"{x:.2f} s" for x in first))
     print("reset on a house seen before (its target kept)        : " + ", ".join(f"{1000 * x:.1f} ms" for x in again))
+
+    with tempfile.TemporaryDirectory() as store:
+        ScanEnv(houses=ids, target_store=store)   # an env per house: each reset below misses memory
+        for h in ids:
+            ScanEnv(house=h, target_store=store).reset(seed=0)
+        stored = []
+        for h in ids:
+            e = ScanEnv(house=h, target_store=store)
+            t = time.perf_counter()
+            e.reset(seed=0)
+            stored.append(time.perf_counter() - t)
+    print("reset on a stored house (a fresh env, the target read) : " + ", ".join(f"{1000 * x:.1f} ms" for x in stored)
+          + f"   ({min(first) / max(stored):.0f}x-{max(first) / min(stored):.0f}x a build)")
+
+    # a fresh process, numba's on-disk cache warm (the kernels above were compiled or loaded)
+    code = ("import time; t0 = time.perf_counter(); from scanrl.env import ScanEnv; "
+            "e = ScanEnv(house='BAT1_SETA_HOUSE1'); t1 = time.perf_counter(); e.reset(seed=0); e.step(0); "
+            "print(t1 - t0, time.perf_counter() - t1)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    print(f"fresh process: imports {float(out[0]):.2f} s, then first reset and step {float(out[1]):.2f} s "
+          "(house built in memory, kernels from numba's cache)")
 
 
 if __name__ == "__main__":

@@ -25,7 +25,11 @@ CONFIG_DIR = Path(__file__).parent / "configs"
 
 @dataclass
 class TrainConfig:
-    """One training run. Steps are env steps; rates per gradient step."""
+    """One training run. Steps are env steps; rates per gradient step.
+
+    The collection defaults (8 envs over all cores, a gradient step per 8 env steps, the light
+    network) won ``benchmark study`` against the paper's DQN (1 env, ratio 1, Nature strides) and
+    PPO at equal wall time (README); the bundled paper configs set the paper's."""
 
     name: str = field(default="run", metadata={"help": "run name: outputs go to OUT/NAME"})
     algo: str = field(default="dqn",
@@ -47,17 +51,17 @@ class TrainConfig:
     episodes: int = field(default=500, metadata={"help": "training episodes"})
     seed: int = field(default=0, metadata={"help": "seed of the agent, its exploration and the env"})
     extractor: str = field(
-        default="nature",
+        default="light",
         metadata={"help": "feature extractor: nature (strided), paper (stride-1 + max-pooling) or light "
-                          "(nature's strides, half the channels)"})
+                          "(nature's strides, half the channels; the default, chosen by benchmark study)"})
     n_envs: int = field(
-        default=1,
-        metadata={"help": "envs collected from together (1: the paper's single env)"})
+        default=8,
+        metadata={"help": "envs collected from together (the paper's: 1)"})
     processes: int = field(
-        default=1,
+        default=0,
         metadata={"help": "processes the n_envs are sharded over, this one included (0: one per core)"})
     replay_ratio: float = field(
-        default=1.0,
+        default=0.125,
         metadata={"help": "DQN/DDPG: gradient steps per env step (the paper's: 1; below 1 trains every "
                           "round(1 / (ratio * n_envs)) collection steps)"})
     features_dim: int = field(default=256, metadata={"help": "width of the dense layer after the convolutions"})

@@ -113,7 +113,7 @@ def good_onnx(tmp_path_factory):
     from scanrl.agents.train import build_model, make_env
 
     d = tmp_path_factory.mktemp("policy")
-    cfg = TrainConfig(house="BAT1_SETA_HOUSE3")
+    cfg = TrainConfig(house="BAT1_SETA_HOUSE3", n_envs=1)
     build_model(cfg, DummyVecEnv([lambda: make_env(cfg)])).save(d / "p.zip")
     export_onnx(d / "p.zip", d / "good.onnx")
     return d / "good.onnx"

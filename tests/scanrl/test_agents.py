@@ -106,6 +106,11 @@ def tiny_config(tmp_path: Path, **kw) -> TrainConfig:
         learning_starts=32,
         buffer_size=2000,
         checkpoint_every=2,
+        # the paper's collection (one env, a gradient step per env step): what these tests pin
+        n_envs=1,
+        processes=1,
+        replay_ratio=1.0,
+        extractor="nature",
         env=env,
     )
     base.update(kw)
