@@ -76,12 +76,60 @@ def _limits(ns):
 
 
 def _cmd_submit(ns) -> int:
+    if ns.server:
+        from benchmark.leaderboard import client
+
+        if not ns.token:
+            raise ValueError("--server needs --token (ask the operator for one)")
+        got = client.upload(ns.server, ns.token, ns.policy, ns.name, ns.track)
+        print(f"submission {got['id']}: {got['status']}")
+        if not ns.wait:
+            return 0
+        st = client.wait(ns.server, ns.token, got["id"])
+        if st["status"] != "scored":
+            print(f"{st['status']}: {st['reason']}")
+            return 1
+        row = next(r for r in client.leaderboard(ns.server, ns.track) if r["id"] == st["row"])
+        print(f"row {row['id']} on the {ns.track} track: solved {100 * row['solved_ratio']:.1f}%, "
+              f"AUC@30 {100 * row['auc_30']:.1f}%, coverage@30 {100 * row['final_coverage_30']:.1f}%, "
+              f"{row['episodes']} houses")
+        return 0
     from benchmark.leaderboard.db import table_text
     from benchmark.leaderboard.scoring import submit
 
     row = submit(ns.db, ns.policy, ns.name, ns.track, _limits(ns), ns.workers)
     print(f"accepted: row {row} on the {ns.track} track")
     print(table_text(ns.db, ns.track))
+    return 0
+
+
+def _cmd_serve(ns) -> int:
+    from benchmark.leaderboard.server import serve
+
+    runner_args = ["--time-limit", str(ns.time_limit), "--memory-limit-gb", str(ns.memory_limit_gb),
+                   "--max-houses", str(ns.max_houses), "--lease-s", str(ns.lease_s)]
+    print(f"leaderboard service on http://{ns.host}:{ns.port}/ ({ns.workers} runner(s), database {ns.db})",
+          flush=True)
+    serve(ns.db, host=ns.host, port=ns.port, runners=ns.workers, runner_args=runner_args, daily_limit=ns.daily_limit,
+          max_bytes=int(ns.max_upload_mb * 2**20))
+    return 0
+
+
+def _cmd_token(ns) -> int:
+    from benchmark.leaderboard import jobs
+
+    con = jobs.open_db(ns.db)
+    try:
+        if ns.action == "add":
+            print(jobs.add_token(con, ns.name))   # the token alone on stdout: only its digest is kept
+        elif ns.action == "revoke":
+            jobs.revoke_token(con, ns.name)
+            print(f"revoked {ns.name}", file=sys.stderr)
+        else:
+            for t in jobs.list_tokens(con):
+                print(t["name"])
+    finally:
+        con.close()
     return 0
 
 
@@ -160,11 +208,33 @@ def build_parser() -> argparse.ArgumentParser:
         q.add_argument("--max-houses", type=int, default=0, help="houses per group (0 = the whole track)")
         q.add_argument("--workers", type=int, default=0)
 
-    u = sub.add_parser("submit", help="validate, score and record an ONNX policy")
+    u = sub.add_parser("submit", help="validate, score and record an ONNX policy (here, or on --server)")
     u.add_argument("policy", help="an .onnx file (observation in, action out)")
     u.add_argument("--name", required=True)
+    u.add_argument("--server", default=None, help="a leaderboard service's URL (default: score it here)")
+    u.add_argument("--token", default=None, help="your token for --server")
+    u.add_argument("--wait", action="store_true", help="--server: follow the submission until it is scored")
     limits(u)
     u.set_defaults(func=_cmd_submit)
+
+    sv = sub.add_parser("serve", help="run the leaderboard as an HTTP service with a job queue")
+    sv.add_argument("--db", default=DEFAULT_DB)
+    sv.add_argument("--host", default="127.0.0.1")
+    sv.add_argument("--port", type=int, default=8000)
+    sv.add_argument("--workers", type=int, default=1, help="job runners, each scoring one submission at a time")
+    sv.add_argument("--time-limit", type=float, default=3600.0, help="seconds to check and score one submission")
+    sv.add_argument("--memory-limit-gb", type=float, default=16.0, help="address space of an evaluation (GiB)")
+    sv.add_argument("--max-houses", type=int, default=0, help="houses per group (0 = the whole track)")
+    sv.add_argument("--daily-limit", type=int, default=10, help="submissions per token in 24 hours")
+    sv.add_argument("--lease-s", type=float, default=30.0, help="a dead runner's job is claimed again after this")
+    sv.add_argument("--max-upload-mb", type=float, default=64.0, help="largest .onnx accepted (MiB)")
+    sv.set_defaults(func=_cmd_serve)
+
+    tk = sub.add_parser("token", help="API tokens of the leaderboard service")
+    tk.add_argument("action", choices=("add", "list", "revoke"))
+    tk.add_argument("name", nargs="?", default="")
+    tk.add_argument("--db", default=DEFAULT_DB)
+    tk.set_defaults(func=_cmd_token)
 
     b = sub.add_parser("baselines", help="score and record the non-learned baselines on a track")
     b.add_argument("--players", nargs="+", default=["circ27", "random", "infogain", "oracle"])
@@ -184,7 +254,7 @@ def main(argv=None) -> int:
     ns = build_parser().parse_args(argv)
     try:
         return ns.func(ns)
-    except (ValueError, FileNotFoundError) as exc:   # SubmissionError, LeaderboardError, SplitError included
+    except (ValueError, FileNotFoundError) as exc:   # SubmissionError, LeaderboardError, SplitError, ServiceError
         print(f"benchmark {ns.command}: {exc}", file=sys.stderr)
         return 2
 

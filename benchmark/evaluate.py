@@ -43,10 +43,11 @@ def _eval_chunk(players: tuple[str, ...], houses: list[str], first_index: int, e
     """Every player on every house of the chunk: the baselines house by house, a policy on all
     the chunk's houses at once (:func:`scanrl.agents.evaluate.evaluate_batched`); a house is
     built once, then read from the target store."""
-    # torch: heavy, loaded only where a policy is trained or run
-    import torch
+    if any(Path(p).suffix == ".zip" for p in players):
+        # torch: heavy, loaded only where an SB3 policy is run
+        import torch
 
-    torch.set_num_threads(1)   # one process a core: threads inside would oversubscribe
+        torch.set_num_threads(1)   # one process a core: threads inside would oversubscribe
     tsdf = TSDFConfig(**env_cfg.pop("tsdf"))
     cfg = EnvConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in env_cfg.items()}, tsdf=tsdf)
     store = default_store_dir()

@@ -22,6 +22,7 @@ from houses3k.model.ids import N_BATCHES, SETS, HouseId
 from scanrl.config import EnvConfig
 
 TRACKS = ("geometry", "random", "gennbv", "hidden")
+HIDDEN_PER_BATCH = 5
 OPERATOR_CONFIG = Path.home() / ".config" / "houses3k" / "leaderboard.toml"
 
 
@@ -49,6 +50,13 @@ def hidden_seed() -> int:
                      f"{OPERATOR_CONFIG} (it is never in the repository)")
 
 
+def track_size(track: str) -> int:
+    """Houses of the whole track (the hidden one's count needs no seed)."""
+    if track == "hidden":
+        return HIDDEN_PER_BATCH * N_BATCHES
+    return sum(len(g.houses) for g in track_episodes(track))
+
+
 def track_episodes(
     track: str, kind: str = "discrete", max_houses: int = 0, protocol: Protocol = Protocol()
 ) -> list[Episodes]:
@@ -71,7 +79,7 @@ def track_episodes(
         groups = []
         for b in range(1, N_BATCHES + 1):
             rng = rng_for("hidden-track", seed, b)
-            nums = sorted(int(n) + 1 for n in rng.choice(50, 5, replace=False))
+            nums = sorted(int(n) + 1 for n in rng.choice(50, HIDDEN_PER_BATCH, replace=False))
             houses = tuple(str(HouseId(b, SETS[int(rng.integers(5))], n)) for n in nums)
             env = protocol.env_config("random", b, kind)
             groups.append(Episodes(cut(houses), replace(env, seed=seed)))

@@ -46,6 +46,8 @@ def test_the_ranges_admit_the_lock_and_stop_below_an_untested_major():
     pins = _lock()
     for req in reqs:
         name = re.sub(r"[-_.]+", "-", req.name).lower()
+        if name == project["name"]:   # an extra that takes in another (test includes serve)
+            continue
         assert any(s.operator == "<" for s in req.specifier), f"{req}: no upper bound"
         if name in pins:
             assert req.specifier.contains(pins[name]), f"{req} excludes the locked {pins[name]}"

@@ -61,17 +61,22 @@ def existing(con: sqlite3.Connection, sha256: str, track: str) -> sqlite3.Row | 
                        (sha256, track)).fetchone()
 
 
-def insert_row(con, name: str, track: str, sha: str, kind: str, doc: dict, baseline: bool) -> int:
+def insert_values(name: str, track: str, sha: str, kind: str, doc: dict, baseline: bool) -> tuple[str, tuple]:
+    """(column list, values) of a result row for ``doc`` (a scoring result)."""
     s = doc["summary"]
     row = {"name": name, "track": track, "sha256": sha, "is_baseline": int(baseline), "kind": kind,
            "submitted_at": datetime.now(timezone.utc).isoformat(timespec="seconds"), "episodes": s["episodes"],
            **{m: s[m] for m in METRICS}, "curve": json.dumps(doc["curve"]), "eval_wall_s": doc["eval_wall_s"],
            "package_version": __version__, "protocol_version": PROTOCOL_VERSION, "split_version": SPLIT_VERSION,
            "dataset_hash": DATASET_VERSION["dataset_hash"]}
-    cols = ", ".join(row)
+    return ", ".join(row), tuple(row.values())
+
+
+def insert_row(con, name: str, track: str, sha: str, kind: str, doc: dict, baseline: bool) -> int:
+    cols, values = insert_values(name, track, sha, kind, doc, baseline)
     with con:   # one transaction: the row is there whole or not at all
         con.execute("BEGIN IMMEDIATE")
-        cur = con.execute(f"INSERT INTO results ({cols}) VALUES ({', '.join('?' * len(row))})", tuple(row.values()))
+        cur = con.execute(f"INSERT INTO results ({cols}) VALUES ({', '.join('?' * len(values))})", values)
     return int(cur.lastrowid)
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import subprocess
 import sys
 import tempfile
@@ -13,8 +14,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from benchmark.leaderboard.db import LeaderboardError, connect, existing, insert_row
-from benchmark.leaderboard.submission import validate
+from benchmark.leaderboard.submission import ALLOCATION_FAILURES, MAX_BYTES, SubmissionError
 from benchmark.tracks import TRACKS, hidden_seed
+from houses3k.core.atomic import sha256_file
 
 
 @dataclass(frozen=True)
@@ -35,75 +37,95 @@ def _limit_memory(nbytes: int):
     return apply
 
 
-def score_in_worker(player: str, track: str, kind: str, limits: Limits, workers: int = 0) -> dict:
-    """Run :mod:`benchmark.leaderboard.worker` in a child process under ``limits``; its summary dict."""
+class Refused(LeaderboardError):
+    """A submission that broke a rule or a limit (as opposed to one the service failed to score)."""
+
+
+def score_in_worker(player: str, track: str, kind: str, limits: Limits, workers: int = 0,
+                    validate_file: bool = False) -> dict:
+    """Run :mod:`benchmark.leaderboard.worker` in a child process (its own process group) under
+    ``limits``; its result dict. ``validate_file``: the child checks the submitted file first
+    (a :class:`~benchmark.leaderboard.submission.SubmissionError` if it breaks a rule). Past the
+    time limit the whole group is killed: :class:`Refused`, as for the memory limit."""
     with tempfile.TemporaryDirectory(prefix="lb-") as tmp:
         out = Path(tmp) / "result.json"
-        cmd = [
-            sys.executable,
-            "-m",
-            "benchmark.leaderboard.worker",
-            "--player",
-            player,
-            "--track",
-            track,
-            "--kind",
-            kind,
-            "--max-houses",
-            str(limits.max_houses),
-            "--workers",
-            str(workers),
-            "--out",
-            str(out),
-        ]
+        cmd = [sys.executable, "-m", "benchmark.leaderboard.worker", "--player", player, "--track", track,
+               "--kind", kind, "--max-houses", str(limits.max_houses), "--workers", str(workers), "--out", str(out)]
+        if validate_file:
+            cmd.append("--validate")
         t0 = time.perf_counter()
+        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                start_new_session=True, env={**os.environ, "PYTHONHASHSEED": "0"},
+                                preexec_fn=_limit_memory(limits.memory_bytes) if limits.memory_bytes else None)
         try:
-            proc = subprocess.run(
-                cmd,
-                capture_output=True,
-                text=True,
-                timeout=limits.wall_s,
-                preexec_fn=_limit_memory(limits.memory_bytes) if limits.memory_bytes else None,
-                env={**os.environ, "PYTHONHASHSEED": "0"},
-            )
+            stdout, stderr = proc.communicate(timeout=limits.wall_s)
         except subprocess.TimeoutExpired:
-            raise LeaderboardError(
-                f"evaluation of {player} on {track} passed the {limits.wall_s:.0f} s limit: no row written"
-            ) from None
-        if proc.returncode != 0 or not out.exists():
-            tail = (proc.stderr or proc.stdout).strip().splitlines()[-3:]
-            raise LeaderboardError(
-                f"evaluation of {player} on {track} failed (exit {proc.returncode}): "
-                + " | ".join(tail)
-                + "; no row written"
-            )
-        doc = json.loads(out.read_text())
+            _kill_group(proc)
+            raise Refused(f"evaluation of {player} on {track} passed the time limit of {limits.wall_s:g} s: "
+                          "no row written") from None
+        finally:
+            _kill_group(proc)   # evaluation processes it started, if any are left
+        doc = json.loads(out.read_text()) if out.exists() else None
+        if doc is not None and "refused" in doc:
+            if proc.returncode == 3:
+                raise SubmissionError(player, doc["refused"])
+            raise Refused(f"evaluation of {player} on {track}: {doc['refused']} "
+                          f"of {limits.memory_bytes / 2**30:g} GiB; no row written")
+        if proc.returncode != 0 or doc is None:
+            text = (stderr or stdout).strip()
+            if any(m in text for m in ALLOCATION_FAILURES):
+                raise Refused(f"evaluation of {player} on {track} hit the memory limit of "
+                              f"{limits.memory_bytes / 2**30:g} GiB: no row written")
+            tail = text.splitlines()[-3:]
+            raise LeaderboardError(f"evaluation of {player} on {track} failed (exit {proc.returncode}): "
+                                   + " | ".join(tail) + "; no row written")
         doc["eval_wall_s"] = time.perf_counter() - t0
         return doc
+
+
+def _kill_group(proc: subprocess.Popen) -> None:
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)
+    except (ProcessLookupError, PermissionError):
+        pass
+    proc.wait()
+
+
+def check_submission(path: str | Path, name: str, track: str, max_bytes: int = MAX_BYTES) -> str:
+    """The checks that need not run the file (track, name, size); its sha256."""
+    if track not in TRACKS:
+        raise LeaderboardError(f"unknown track {track!r} (known: {', '.join(TRACKS)})")
+    if not name or len(name) > 80 or not name.isprintable():
+        raise LeaderboardError("a submission needs a name of 1-80 printable characters")
+    p = Path(path)
+    if not p.is_file():
+        raise SubmissionError(p, "no such file")
+    size = p.stat().st_size
+    if size > max_bytes:
+        raise SubmissionError(p, f"file is {size / 2**20:.1f} MiB, over the {max_bytes / 2**20:.0f} MiB limit")
+    return sha256_file(p)
 
 
 def submit(
     db: str | Path, onnx_file: str | Path, name: str, track: str, limits: Limits = Limits(), workers: int = 0
 ) -> int:
-    """Validate, score and record a submission; returns its row id."""
-    if track not in TRACKS:
-        raise LeaderboardError(f"unknown track {track!r} (known: {', '.join(TRACKS)})")
-    if not name or len(name) > 80:
-        raise LeaderboardError("a submission needs a name of 1-80 characters")
-    sub = validate(onnx_file)
+    """Validate, score and record a submission; returns its row id. The checks that run the
+    model (its test forward pass included) and the scoring run in a child process under
+    ``limits``."""
+    sha = check_submission(onnx_file, name, track)
     con = connect(db)
     try:
-        dup = existing(con, sub.sha256, track)
+        dup = existing(con, sha, track)
         if dup is not None:
             raise LeaderboardError(
                 f"{onnx_file} is already on the {track} track as row {dup['id']} "
                 f"({dup['name']!r}, {dup['submitted_at']}): identical file (sha256 "
-                f"{sub.sha256[:12]})"
+                f"{sha[:12]})"
             )
         if track == "hidden":
             hidden_seed()  # fail before the evaluation, not inside it
-        doc = score_in_worker(str(Path(onnx_file).resolve()), track, sub.kind, limits, workers)
-        return insert_row(con, name, track, sub.sha256, sub.kind, doc, baseline=False)
+        doc = score_in_worker(str(Path(onnx_file).resolve()), track, "discrete", limits, workers, validate_file=True)
+        return insert_row(con, name, track, sha, doc["kind"], doc, baseline=False)
     finally:
         con.close()
 

@@ -19,6 +19,8 @@ from scanrl.agents.policy_file import OnnxPolicy, PolicyFileError
 MAX_BYTES = 64 * 1024 * 1024
 OBS_SHAPE = (6, 84, 84)
 STANDARD_DOMAINS = ("", "ai.onnx")
+#: what onnxruntime's errors say when an allocation is refused (an address-space limit, say)
+ALLOCATION_FAILURES = ("bad_alloc", "bfc_arena", "Failed to allocate", "MemoryError")
 
 
 class SubmissionError(ValueError):
@@ -86,6 +88,8 @@ def validate(path: str | Path, max_bytes: int = MAX_BYTES) -> Submission:
     try:   # one forward pass on a batch of two: shapes declared are shapes produced
         out = policy.act(np.zeros((2, *OBS_SHAPE), np.uint8))
     except Exception as exc:
+        if any(m in str(exc) for m in ALLOCATION_FAILURES):   # onnxruntime's own error for a refused allocation
+            raise MemoryError(f"{p}: the test forward pass could not allocate its memory") from None
         raise SubmissionError(p, f"fails on a test observation: {type(exc).__name__}: {str(exc)[:200]}") from None
     want = (2,) if policy.spec.kind == "discrete" else (2, 3)
     if tuple(out.shape) != want:

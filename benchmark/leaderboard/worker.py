@@ -1,6 +1,9 @@
 """The leaderboard's evaluation process: ``python -m benchmark.leaderboard.worker --player P --track T
---out FILE``. It runs under the limits its parent set and writes its result file last,
-atomically, so the parent sees a whole result or none."""
+--out FILE [--validate]``. It runs under the limits its parent set: with ``--validate`` it first
+checks the submitted file (:func:`benchmark.leaderboard.submission.validate`, whose test forward
+pass runs the model), so nothing but this process ever runs a submitted model. It writes its
+result file last, atomically, so the parent sees a whole result or none; a refused file is
+exit code 3 with the reason in the file, a memory limit hit exit code 4."""
 from __future__ import annotations
 
 import argparse
@@ -10,6 +13,7 @@ import sys
 import numpy as np
 
 from benchmark.evaluate import evaluate_player, summarise
+from benchmark.leaderboard.submission import SubmissionError, validate
 from benchmark.metrics import padded_curve
 from benchmark.tracks import track_episodes
 from houses3k.core.atomic import write_text
@@ -23,7 +27,24 @@ def main(argv=None) -> int:
     p.add_argument("--max-houses", type=int, default=0)
     p.add_argument("--workers", type=int, default=0)
     p.add_argument("--out", required=True)
+    p.add_argument("--validate", action="store_true", help="check the submitted file before scoring it")
     ns = p.parse_args(argv)
+    try:
+        return _score(ns)
+    except SubmissionError as exc:
+        write_text(ns.out, json.dumps({"refused": exc.problem}))
+        return REFUSED
+    except MemoryError:
+        write_text(ns.out, json.dumps({"refused": "the model ran out of the memory limit"}))
+        return OUT_OF_MEMORY
+
+
+REFUSED, OUT_OF_MEMORY = 3, 4
+
+
+def _score(ns) -> int:
+    if ns.validate:
+        ns.kind = validate(ns.player).kind
     rows = []
     for group in track_episodes(ns.track, ns.kind, ns.max_houses):
         rows += evaluate_player(ns.player, list(group.houses), group.env, workers=ns.workers, progress=False)
@@ -32,7 +53,7 @@ def main(argv=None) -> int:
     curves = [padded_curve(c, horizon) for c in coverages]
     first = float(np.mean([c[0] for c in coverages]))
     curve = [first] + [float(x) for x in np.mean(curves, axis=0)]
-    write_text(ns.out, json.dumps({"summary": summarise(rows), "curve": curve, "episodes": rows}))
+    write_text(ns.out, json.dumps({"summary": summarise(rows), "curve": curve, "episodes": rows, "kind": ns.kind}))
     return 0
 
 

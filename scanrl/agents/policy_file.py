@@ -19,8 +19,6 @@ from pathlib import Path
 
 import numpy as np
 
-from scanrl.agents.train import algo_class
-
 
 class PolicyFileError(ValueError):
     """A policy file that cannot be used: ``path`` and what is wrong with it."""
@@ -119,6 +117,9 @@ class SB3Policy:
         data = json.loads(data_bytes)
         # each algorithm's own hyperparameter names it
         algo = "dqn" if "exploration_initial_eps" in data else "ppo" if "n_epochs" in data else "ddpg"
+        # torch and SB3: loaded only where an SB3 model is (ONNX policies and the leaderboard need neither)
+        from scanrl.agents.train import algo_class
+
         try:
             self.model = algo_class(algo).load(self.path, device="cpu")
         except Exception as exc:

@@ -201,7 +201,7 @@ def test_submission_lands_once_and_rows_are_never_overwritten(tmp_path, good_onn
     # an evaluation that dies (here: its memory limit) or overruns its time leaves no row
     with pytest.raises(LeaderboardError, match="failed .* no row written"):
         submit(db, good_onnx, "dies", "geometry", Limits(memory_bytes=300 * 2**20, max_houses=1))
-    with pytest.raises(LeaderboardError, match="passed the 1 s limit"):
+    with pytest.raises(LeaderboardError, match="passed the time limit of 1 s"):
         submit(db, good_onnx, "slow", "random", Limits(wall_s=1, max_houses=1))
     assert len(rows(db)) == 1
 
@@ -255,10 +255,15 @@ def test_leaderboard_page_in_headless_chromium(tmp_path):
         insert_row(con, name, "gennbv", f"sha{i}", "discrete", doc, baseline=base)
     con.close()
     page = write_html(db, tmp_path / "board.html")
-    # click the "mean steps" header (column 3) after load, then dump the DOM
+    text = page.read_text()
+    # ranked by the gennbv track's own metric, AUC@30 (no early stop there), a part of the track marked
+    ranks = [text.index(f"data-v='{n}'") for n in ("my policy", "circ27", "random")]
+    assert ranks == sorted(ranks) and text.count("5 of 50 houses") == 3
+    assert "<th class='' data-key='solved_ratio'>" not in text and text.index("AUC 30") < text.index("Chamfer")
+    # click the "AUC 30" header (column 2: ascending) after load, then dump the DOM
     clicker = tmp_path / "click.html"
     clicker.write_text(
-        page.read_text().replace("</body>", "<script>document.querySelectorAll('th')[3].click();</script></body>")
+        text.replace("</body>", "<script>document.querySelectorAll('th')[2].click();</script></body>")
     )
     flags = [
         "--headless",
@@ -275,8 +280,8 @@ def test_leaderboard_page_in_headless_chromium(tmp_path):
         [browser, *flags, "--dump-dom", clicker.as_uri()], capture_output=True, text=True, timeout=120
     ).stdout
     assert dom.count('<tr class="baseline"') == 2 and dom.count('<tr class="submission"') == 1
-    order = [dom.index(f'data-v="{n}"') for n in ("random", "my policy", "circ27")]
-    assert order == sorted(order), "sorting by mean steps (ascending) did not reorder the rows"
+    order = [dom.index(f'data-v="{n}"') for n in ("random", "circ27", "my policy")]
+    assert order == sorted(order), "sorting by AUC (ascending) did not reorder the rows"
     shot = tmp_path / "board.png"
     subprocess.run(
         [browser, *flags, f"--screenshot={shot}", "--window-size=1200,1400", page.as_uri()],

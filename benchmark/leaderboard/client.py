@@ -1,0 +1,82 @@
+"""``benchmark submit FILE --server URL --token TOKEN``: upload a policy to a leaderboard service and,
+with ``wait``, follow it until it is scored or refused. Standard library only (urllib), so a
+participant needs nothing beyond the package."""
+from __future__ import annotations
+
+import itertools
+import json
+import sys
+import time
+import urllib.error
+import urllib.request
+import uuid
+from pathlib import Path
+
+FINAL = ("scored", "refused", "failed")
+
+
+class ServiceError(ValueError):
+    """The service answered with an error: its HTTP status and message."""
+
+    def __init__(self, status: int, message: str):
+        self.status = status
+        super().__init__(f"the leaderboard service answered {status}: {message}")
+
+
+def _request(req: urllib.request.Request, timeout: float = 120.0) -> dict:
+    try:
+        with urllib.request.urlopen(req, timeout=timeout) as resp:
+            return json.loads(resp.read() or b"{}")
+    except urllib.error.HTTPError as exc:
+        body = exc.read()
+        try:
+            message = json.loads(body).get("error", body.decode(errors="replace"))
+        except (json.JSONDecodeError, AttributeError):
+            message = body.decode(errors="replace")[:300]
+        raise ServiceError(exc.code, str(message)) from None
+    except urllib.error.URLError as exc:
+        raise ServiceError(0, f"cannot reach it ({exc.reason})") from None
+
+
+def upload(server: str, token: str, path: str | Path, name: str, track: str) -> dict:
+    """POST the file; the service's answer (``{"id", "status"}``)."""
+    p = Path(path)
+    if not p.is_file():
+        raise FileNotFoundError(f"{p}: no such file")
+    boundary = uuid.uuid4().hex
+    parts = []
+    for key, value in (("name", name), ("track", track)):
+        parts.append(f'--{boundary}\r\nContent-Disposition: form-data; name="{key}"\r\n\r\n{value}\r\n'.encode())
+    parts.append(f'--{boundary}\r\nContent-Disposition: form-data; name="file"; filename="{p.name}"\r\n'
+                 "Content-Type: application/octet-stream\r\n\r\n".encode() + p.read_bytes() + b"\r\n")
+    parts.append(f"--{boundary}--\r\n".encode())
+    req = urllib.request.Request(server.rstrip("/") + "/api/v1/submissions", data=b"".join(parts), method="POST",
+                                 headers={"Authorization": f"Bearer {token}",
+                                          "Content-Type": f"multipart/form-data; boundary={boundary}"})
+    return _request(req)
+
+
+def status(server: str, token: str, job_id: int) -> dict:
+    req = urllib.request.Request(f"{server.rstrip('/')}/api/v1/submissions/{job_id}",
+                                 headers={"Authorization": f"Bearer {token}"})
+    return _request(req, timeout=30.0)
+
+
+def wait(server: str, token: str, job_id: int, poll_s: float = 1.0, show: bool = True) -> dict:
+    """Poll until the submission is scored, refused or failed, with a spinner on a terminal."""
+    spin = itertools.cycle("|/-\\")
+    t0 = time.monotonic()
+    while True:
+        st = status(server, token, job_id)
+        if st["status"] in FINAL:
+            if show:
+                print(f"\rsubmission {job_id}: {st['status']}{' ' * 30}", file=sys.stderr)
+            return st
+        if show:
+            print(f"\rsubmission {job_id}: {st['status']} {next(spin)} {time.monotonic() - t0:.0f} s",
+                  end="", file=sys.stderr, flush=True)
+        time.sleep(poll_s)
+
+
+def leaderboard(server: str, track: str) -> list[dict]:
+    return _request(urllib.request.Request(f"{server.rstrip('/')}/api/v1/leaderboard?track={track}"))

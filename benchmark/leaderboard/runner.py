@@ -1,0 +1,87 @@
+"""A job runner of the leaderboard service: ``python -m benchmark.leaderboard.runner --db PATH``.
+
+It claims one queued submission at a time (:func:`benchmark.leaderboard.jobs.claim`), renews
+the lease from a heartbeat thread while an evaluation process
+(:func:`benchmark.leaderboard.scoring.score_in_worker`) checks and scores the file under the
+limits, and ends the job: ``scored`` with its row, ``refused`` with the rule or limit it broke,
+``failed`` if the service could not score it. A runner killed mid-job leaves the job's lease to
+run out; another runner (or this one, restarted) then claims it again.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import threading
+import time
+from pathlib import Path
+
+from benchmark.leaderboard import jobs
+from benchmark.leaderboard.db import LeaderboardError
+from benchmark.leaderboard.scoring import Limits, Refused, score_in_worker
+from benchmark.leaderboard.submission import SubmissionError
+from benchmark.tracks import hidden_seed
+
+
+def run_job(db: str | Path, job: dict, worker: str, limits: Limits, lease_s: float, eval_workers: int = 1) -> str:
+    """Score one claimed job; the status it ended with ("" if its lease was lost meanwhile)."""
+    stop = threading.Event()
+
+    def heartbeat() -> None:
+        con = jobs.open_db(db)
+        try:
+            while not stop.wait(lease_s / 3):
+                if not jobs.renew(con, job["id"], worker, lease_s):
+                    return
+        finally:
+            con.close()
+
+    beat = threading.Thread(target=heartbeat, daemon=True)
+    beat.start()
+    status, reason, result = "failed", None, None
+    try:
+        if job["track"] == "hidden":
+            hidden_seed()
+        doc = score_in_worker(job["path"], job["track"], "discrete", limits, eval_workers, validate_file=True)
+        status = "scored"
+        result = {"name": job["name"], "track": job["track"], "sha": job["sha256"], "kind": doc["kind"], "doc": doc,
+                  "baseline": False}
+    except (SubmissionError, Refused) as exc:
+        status, reason = "refused", str(exc.problem if isinstance(exc, SubmissionError) else exc)
+    except (LeaderboardError, ValueError, OSError) as exc:
+        status, reason = "failed", str(exc)
+    finally:
+        stop.set()
+        beat.join()
+    con = jobs.open_db(db)
+    try:
+        return status if jobs.finish(con, job["id"], worker, status, reason, result) else ""
+    finally:
+        con.close()
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="benchmark.leaderboard.runner")
+    p.add_argument("--db", required=True)
+    p.add_argument("--time-limit", type=float, default=3600.0)
+    p.add_argument("--memory-limit-gb", type=float, default=16.0)
+    p.add_argument("--max-houses", type=int, default=0)
+    p.add_argument("--lease-s", type=float, default=30.0, help="a job is claimed again this long after its "
+                                                                "runner's last heartbeat")
+    p.add_argument("--poll-s", type=float, default=0.5)
+    p.add_argument("--eval-workers", type=int, default=1, help="evaluation processes per job")
+    ns = p.parse_args(argv)
+    limits = Limits(wall_s=ns.time_limit, memory_bytes=int(ns.memory_limit_gb * 2**30), max_houses=ns.max_houses)
+    worker = f"{os.uname().nodename}:{os.getpid()}"
+    con = jobs.open_db(ns.db)
+    while True:
+        job = jobs.claim(con, worker, ns.lease_s)
+        if job is None:
+            time.sleep(ns.poll_s)
+            continue
+        status = run_job(ns.db, job, worker, limits, ns.lease_s, ns.eval_workers)
+        print(f"submission {job['id']} ({job['name']!r}, {job['track']}): {status or 'lease lost'}", flush=True)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

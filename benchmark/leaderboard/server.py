@@ -1,0 +1,278 @@
+"""``benchmark serve``: the leaderboard as an HTTP service (FastAPI on uvicorn, the ``[serve]`` extra).
+
+- ``POST /api/v1/submissions`` (multipart ``file``, ``name``, ``track``; ``Authorization: Bearer
+  TOKEN``) -> 202 ``{"id", "status": "queued"}``, the job committed first. 401 without a valid
+  token; 413 over the size limit, counted while the upload streams (the part already received is
+  deleted); 409 for a file already on that track; 422 for an unknown track or a bad name; 429
+  over the token's submissions a day.
+- ``GET /api/v1/submissions/{id}`` with the owner's token -> its status (404 for anyone else).
+- ``GET /api/v1/leaderboard?track=T`` -> the rows, curves as JSON arrays.
+- ``GET /`` the page, rendered from the database on each request; ``GET /healthz``.
+
+The server never opens a submitted model: it stores the bytes and their sha256. ``runners``
+job-runner processes (:mod:`benchmark.leaderboard.runner`) score the queue, each job in an
+evaluation process under the limits; one that dies is started again.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import threading
+from contextlib import asynccontextmanager
+from pathlib import Path
+
+from fastapi import FastAPI, HTTPException, Request
+from fastapi.concurrency import run_in_threadpool
+from fastapi.responses import HTMLResponse, JSONResponse
+from python_multipart.multipart import MultipartParser, parse_options_header
+
+from benchmark.leaderboard import jobs
+from benchmark.leaderboard.db import rows
+from benchmark.leaderboard.html import render_page
+from benchmark.leaderboard.submission import MAX_BYTES
+from benchmark.tracks import TRACKS
+
+FIELD_BYTES = 1024   # the name and track fields
+
+
+class UploadTooLarge(Exception):
+    pass
+
+
+class _Form:
+    """A streamed multipart body: small fields kept, the ``file`` part written to disk and hashed,
+    stopped at ``max_bytes``."""
+
+    def __init__(self, boundary: bytes, folder: Path, max_bytes: int):
+        self.fields: dict[str, str] = {}
+        self.max_bytes = max_bytes
+        self.file_path: Path | None = None
+        self.file_bytes = 0
+        self.sha = hashlib.sha256()
+        self._folder = folder
+        self._header_field = b""
+        self._headers: dict[bytes, bytes] = {}
+        self._name: str | None = None
+        self._buf = bytearray()
+        self._fh = None
+        self.parser = MultipartParser(boundary, {
+            "on_part_begin": self._begin, "on_header_field": self._hfield, "on_header_value": self._hvalue,
+            "on_headers_finished": self._headers_done, "on_part_data": self._data, "on_part_end": self._end})
+
+    def _begin(self) -> None:
+        self._headers, self._header_field, self._name = {}, b"", None
+        self._buf = bytearray()
+
+    def _hfield(self, data: bytes, start: int, end: int) -> None:
+        self._header_field = data[start:end].lower()
+
+    def _hvalue(self, data: bytes, start: int, end: int) -> None:
+        self._headers[self._header_field] = self._headers.get(self._header_field, b"") + data[start:end]
+
+    def _headers_done(self) -> None:
+        _, opts = parse_options_header(self._headers.get(b"content-disposition", b""))
+        self._name = opts.get(b"name", b"").decode(errors="replace")
+        if self._name == "file":
+            fd, tmp = tempfile.mkstemp(suffix=".part", dir=self._folder)
+            self._fh = os.fdopen(fd, "wb")
+            self.file_path = Path(tmp)
+
+    def _data(self, data: bytes, start: int, end: int) -> None:
+        chunk = data[start:end]
+        if self._name == "file":
+            self.file_bytes += len(chunk)
+            if self.file_bytes > self.max_bytes:
+                raise UploadTooLarge
+            self.sha.update(chunk)
+            self._fh.write(chunk)
+        else:
+            self._buf += chunk
+            if len(self._buf) > FIELD_BYTES:
+                raise UploadTooLarge
+
+    def _end(self) -> None:
+        if self._name == "file":
+            self._fh.close()
+            self._fh = None
+        elif self._name:
+            self.fields[self._name] = self._buf.decode(errors="replace")
+
+    def discard(self) -> None:
+        if self._fh is not None:
+            self._fh.close()
+        if self.file_path is not None:
+            self.file_path.unlink(missing_ok=True)
+
+
+class Runners:
+    """``n`` job-runner processes, started again when one dies, stopped with the server."""
+
+    def __init__(self, n: int, args: list[str]):
+        self.n, self.args = n, args
+        self.procs: list[subprocess.Popen] = []
+        self._stop = threading.Event()
+        self._watch: threading.Thread | None = None
+
+    def start(self) -> None:
+        self.procs = [self._spawn() for _ in range(self.n)]
+        self._watch = threading.Thread(target=self._supervise, daemon=True)
+        self._watch.start()
+
+    def _spawn(self) -> subprocess.Popen:
+        return subprocess.Popen([sys.executable, "-m", "benchmark.leaderboard.runner", *self.args])
+
+    def _supervise(self) -> None:
+        while not self._stop.wait(1.0):
+            for i, p in enumerate(self.procs):
+                if p.poll() is not None:
+                    self.procs[i] = self._spawn()
+
+    def stop(self) -> None:
+        self._stop.set()
+        for p in self.procs:
+            p.terminate()
+        for p in self.procs:
+            try:
+                p.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                p.kill()
+
+
+def create_app(db: str | Path, uploads: str | Path | None = None, max_bytes: int = MAX_BYTES,
+               daily_limit: int = 10, runners: int = 0, runner_args: list[str] | None = None) -> FastAPI:
+    """The service over the leaderboard database ``db``; uploaded files are kept in ``uploads``
+    (default: ``submissions/`` beside the database), ``runners`` job runners score them."""
+    db = Path(db)
+    folder = Path(uploads) if uploads else db.parent / "submissions"
+    folder.mkdir(parents=True, exist_ok=True)
+    jobs.open_db(db).close()
+    pool = Runners(runners, ["--db", str(db), *(runner_args or [])]) if runners else None
+
+    @asynccontextmanager
+    async def lifespan(app):
+        if pool:
+            pool.start()
+        yield
+        if pool:
+            pool.stop()
+
+    app = FastAPI(title="Houses3K next-best-view leaderboard", lifespan=lifespan)
+    local = threading.local()
+
+    def con():
+        # one connection per server thread: sqlite3 connections are not shared across threads
+        if getattr(local, "con", None) is None:
+            local.con = jobs.open_db(db)
+        return local.con
+
+    def owner(request: Request) -> str:
+        auth = request.headers.get("authorization", "")
+        token = auth[7:].strip() if auth.lower().startswith("bearer ") else ""
+        name = jobs.token_owner(con(), token) if token else None
+        if name is None:
+            raise HTTPException(401, "a valid token is needed: Authorization: Bearer TOKEN",
+                                headers={"WWW-Authenticate": "Bearer"})
+        return name
+
+    @app.post("/api/v1/submissions", status_code=202)
+    async def submit(request: Request):
+        who = await run_in_threadpool(owner, request)
+        ctype, opts = parse_options_header(request.headers.get("content-type", ""))
+        if ctype != b"multipart/form-data" or b"boundary" not in opts:
+            raise HTTPException(422, "send multipart/form-data with the fields file, name and track")
+        form = _Form(opts[b"boundary"], folder, max_bytes)
+        try:
+            async for chunk in request.stream():
+                form.parser.write(chunk)
+            form.parser.finalize()
+        except UploadTooLarge:
+            form.discard()   # nothing over the limit is kept; the rest is read and dropped, so that
+            seen = form.file_bytes   # the client, still sending, gets the answer and not a reset
+            async for chunk in request.stream():
+                seen += len(chunk)
+                if seen > 4 * max_bytes:
+                    break
+            raise HTTPException(413, f"the upload is over the {max_bytes / 2**20:g} MiB limit") from None
+        except Exception as exc:   # a malformed body: python-multipart raises its own errors
+            form.discard()
+            raise HTTPException(422, f"malformed multipart body ({type(exc).__name__})") from None
+        name, track = form.fields.get("name", ""), form.fields.get("track", "")
+        problem = None
+        if form.file_path is None or form.file_bytes == 0:
+            problem = "no file: send the .onnx as the field 'file'"
+        elif track not in TRACKS:
+            problem = f"unknown track {track!r} (known: {', '.join(TRACKS)})"
+        elif not name or len(name) > 80 or not name.isprintable():
+            problem = "name must be 1-80 printable characters"
+        if problem:
+            form.discard()
+            raise HTTPException(422, problem)
+        sha = form.sha.hexdigest()
+
+        def queue() -> int:
+            c = con()
+            if jobs.recent_submissions(c, who) >= daily_limit:
+                raise HTTPException(429, f"{who} has made {daily_limit} submissions in the last 24 hours, "
+                                         "the limit: try again later")
+            dup = jobs.duplicate(c, sha, track)
+            if dup:
+                raise HTTPException(409, dup)
+            final = folder / f"{sha}.onnx"
+            os.replace(form.file_path, final)
+            form.file_path = None
+            return jobs.enqueue(c, name, track, sha, who, str(final))
+
+        try:
+            job_id = await run_in_threadpool(queue)
+        finally:
+            form.discard()
+        return {"id": job_id, "status": "queued"}
+
+    @app.get("/api/v1/submissions/{job_id}")
+    def status(job_id: int, request: Request):
+        who = owner(request)
+        job = jobs.get(con(), job_id)
+        if job is None or job["token_name"] != who:
+            raise HTTPException(404, f"no submission {job_id} of yours")
+        return {k: job[k] for k in ("id", "name", "track", "status", "reason")} | {"row": job["row_id"]}
+
+    @app.get("/api/v1/leaderboard")
+    def leaderboard(track: str | None = None):
+        if track is not None and track not in TRACKS:
+            raise HTTPException(422, f"unknown track {track!r} (known: {', '.join(TRACKS)})")
+        out = rows(db, track)
+        for r in out:
+            r["curve"] = json.loads(r["curve"])
+            for k, v in r.items():   # JSON has no inf or NaN (a Chamfer distance of nothing reconstructed)
+                if isinstance(v, float) and not math.isfinite(v):
+                    r[k] = None
+        return out
+
+    @app.get("/healthz")
+    def healthz():
+        c = jobs.counts(con())
+        return {"ok": True, "queued": c["queued"], "running": c["running"]}
+
+    @app.get("/", response_class=HTMLResponse)
+    def page():
+        return HTMLResponse(render_page(db, jobs.counts(con())))
+
+    @app.exception_handler(HTTPException)
+    async def http_error(request: Request, exc: HTTPException):
+        return JSONResponse({"error": exc.detail}, status_code=exc.status_code, headers=exc.headers)
+
+    return app
+
+
+def serve(db: str | Path, host: str = "127.0.0.1", port: int = 8000, runners: int = 1,
+          runner_args: list[str] | None = None, daily_limit: int = 10, max_bytes: int = MAX_BYTES) -> None:
+    # uvicorn: the [serve] extra
+    import uvicorn
+
+    app = create_app(db, runners=runners, runner_args=runner_args, daily_limit=daily_limit, max_bytes=max_bytes)
+    uvicorn.run(app, host=host, port=port, log_level="warning")
