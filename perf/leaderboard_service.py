@@ -117,8 +117,8 @@ def main() -> None:
     p99 = lat[min(len(lat) - 1, int(0.99 * len(lat)))]
     print(f"gennbv track, {args.max_houses} house(s) a submission, {args.submissions} submissions: "
           f"1 runner {one:.1f}/min, 2 runners {two:.1f}/min -> {two / one:.2f}x")
-    print(f"/healthz during {args.submissions} concurrent uploads of 4 MiB: median {1000 * statistics.median(lat):.1f} ms, "
-          f"p99 {1000 * p99:.1f} ms ({len(lat)} requests)")
+    print(f"/healthz during {args.submissions} concurrent uploads of 4 MiB: median "
+          f"{1000 * statistics.median(lat):.1f} ms, p99 {1000 * p99:.1f} ms ({len(lat)} requests)")
 
 
 if __name__ == "__main__":
