@@ -78,6 +78,7 @@ perf: setup
 	$(BIN)/python perf/csg_bodies.py
 	$(BIN)/python perf/agents.py
 	$(BIN)/python perf/executor.py
+	$(BIN)/python perf/leaderboard_service.py
 
 clean:
 	rm -rf out .pytest_cache $(LATEST)
