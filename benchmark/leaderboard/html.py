@@ -10,6 +10,7 @@ import base64
 import html
 import io
 import json
+import math
 from pathlib import Path
 
 from benchmark.leaderboard.db import rows
@@ -65,7 +66,8 @@ STYLE = """
 body { font-family: system-ui, sans-serif; margin: 2em; color: #222; }
 table.lb { border-collapse: collapse; margin-bottom: 1em; }
 table.lb th, table.lb td { border: 1px solid #ccc; padding: 4px 8px; text-align: right; }
-table.lb td.name, table.lb th.name { text-align: left; }
+table.lb td { white-space: nowrap; }
+table.lb td.name, table.lb th.name { text-align: left; white-space: normal; }
 table.lb th { background: #f0f0f0; cursor: pointer; }
 tr.baseline { background: #f7f3e3; font-style: italic; }
 .tag { font-size: 0.8em; color: #8a6d00; margin-left: 0.4em; }
@@ -121,7 +123,10 @@ def render_page(db: str | Path, counts: dict | None = None) -> str:
             cells = []
             for k in cols:
                 v = r[k]
-                text = html.escape(COLUMN[k][1].format(v)) if v is not None else ""
+                if v is None or (isinstance(v, float) and not math.isfinite(v)):
+                    text = "n/a"   # e.g. the Chamfer distance of an empty reconstruction
+                else:
+                    text = html.escape(COLUMN[k][1].format(v))
                 if k == "name" and r["is_baseline"]:
                     text += "<span class='tag'>baseline</span>"
                 if k == "episodes" and v is not None and v < total:
