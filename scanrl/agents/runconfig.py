@@ -27,9 +27,10 @@ CONFIG_DIR = Path(__file__).parent / "configs"
 class TrainConfig:
     """One training run. Steps are env steps; rates per gradient step.
 
-    The collection defaults (8 envs over all cores, a gradient step per 8 env steps, the light
-    network) won ``benchmark study`` against the paper's DQN (1 env, ratio 1, Nature strides) and
-    PPO at equal wall time (README); the bundled paper configs set the paper's."""
+    The collection defaults (16 envs over all cores, a gradient step per 16 env steps, the light
+    network) won ``benchmark study`` against the paper's DQN (1 env, ratio 1, Nature strides), DQN
+    over 8 envs at 1/8 and PPO at equal wall time (README); the bundled paper configs set the
+    paper's."""
 
     name: str = field(default="run", metadata={"help": "run name: outputs go to OUT/NAME"})
     algo: str = field(default="dqn",
@@ -55,13 +56,13 @@ class TrainConfig:
         metadata={"help": "feature extractor: nature (strided), paper (stride-1 + max-pooling) or light "
                           "(nature's strides, half the channels; the default, chosen by benchmark study)"})
     n_envs: int = field(
-        default=8,
+        default=16,
         metadata={"help": "envs collected from together (the paper's: 1)"})
     processes: int = field(
         default=0,
         metadata={"help": "processes the n_envs are sharded over, this one included (0: one per core)"})
     replay_ratio: float = field(
-        default=0.125,
+        default=1 / 16,
         metadata={"help": "DQN/DDPG: gradient steps per env step (the paper's: 1; below 1 trains every "
                           "round(1 / (ratio * n_envs)) collection steps)"})
     features_dim: int = field(default=256, metadata={"help": "width of the dense layer after the convolutions"})
