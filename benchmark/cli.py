@@ -16,7 +16,7 @@ def _cmd_run(ns) -> int:
     from benchmark.protocol import budget
     from houses3k.model.ids import parse_int_range
 
-    b = budget(ns.budget, **({"episodes": ns.episodes} if ns.episodes else {}))
+    b = budget(ns.budget, algo=ns.algo, **({"episodes": ns.episodes} if ns.episodes else {}))
     if ns.protocol == "gennbv":
         md = runs.run_gennbv(out=ns.out, policy=ns.policy, data_dir=ns.data_dir, workers=ns.workers,
                              houses=ns.houses, executor=ns.executor, ray_address=ns.ray_address or None,
@@ -166,6 +166,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--batches", default="1-12")
     r.add_argument("--budget", choices=("paper", "small"), default="small")
     r.add_argument("--episodes", type=int, default=None, help="override the budget's training episodes")
+    r.add_argument("--algo", choices=("dqn", "ppo"), default="dqn",
+                   help="training algorithm (ppo: as GenNBV trained; use another --out than a dqn run's)")
     r.add_argument("--protocol", choices=("paper", "gennbv"), default="paper")
     r.add_argument("--policy", default=None, help="gennbv: score this policy (.onnx or .zip) as Scan-RL (default: "
                                                   "train one with --budget "

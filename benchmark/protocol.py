@@ -55,10 +55,18 @@ class Budget:
         metadata={"help": "DQN minibatch (benchmark study's winner, with scanrl train's collection defaults; "
                           "the paper's multi-house minibatch was 10)"})
     train_max_steps: int = field(default=100, metadata={"help": "training episode step limit"})
+    algo: str = field(default="dqn", metadata={"help": "training algorithm: dqn (benchmark study's winner) or ppo "
+                                                       "(GenNBV's)"})
+    prepare: bool = field(default=True, metadata={"help": "build the batch's houses into the target store first "
+                                                          "(off: each is built when first drawn)"})
     torch_threads: int = field(
         default=0,
         metadata={"help": "training threads (0: all cores locally, 1 in a Ray task); equal counts give bit-identical "
                           "policies"})
+
+    def run_name(self, prefix: str) -> str:
+        """A training run's name: ``prefix``, the budget and (if not DQN) the algorithm."""
+        return f"{prefix}_{self.name}" + ("" if self.algo == "dqn" else f"_{self.algo}")
 
 
 BUDGETS = {
@@ -71,4 +79,7 @@ BUDGETS = {
 def budget(name: str, **overrides) -> Budget:
     if name not in BUDGETS:
         raise ValueError(f"unknown budget {name!r} (known: {', '.join(BUDGETS)})")
-    return replace(BUDGETS[name], **overrides)
+    b = replace(BUDGETS[name], **overrides)
+    if b.algo not in ("dqn", "ppo"):
+        raise ValueError(f"unknown training algorithm {b.algo!r} for a benchmark run (known: dqn, ppo)")
+    return b

@@ -46,10 +46,11 @@ def train_batch(split: str, batch: int, budget: Budget, out: str, data_dir: str 
     t0 = time.perf_counter()
     env_eval = protocol.env_config(split, batch)
     # built once into the target store (a progress bar, all cores): every reset after is a file read
-    prepare(list(sp.train) + list(sp.test), env_eval, data_dir=data_dir, progress=progress)
-    cfg = TrainConfig(name=f"{split}_batch{batch:02d}_{budget.name}", houses=sp.train, episodes=budget.episodes,
-                      batch_size=budget.batch_size, data_dir=data_dir or "", torch_threads=torch_threads,
-                      env=replace(env_eval, max_steps=budget.train_max_steps))
+    if budget.prepare:
+        prepare(list(sp.train) + list(sp.test), env_eval, data_dir=data_dir, progress=progress)
+    cfg = TrainConfig(name=budget.run_name(f"{split}_batch{batch:02d}"), houses=sp.train, episodes=budget.episodes,
+                      batch_size=budget.batch_size, algo=budget.algo, data_dir=data_dir or "",
+                      torch_threads=torch_threads, env=replace(env_eval, max_steps=budget.train_max_steps))
     run = train(cfg, out=Path(out) / "runs", progress=progress)
     return {"policy": str(run.policy), "episodes": run.episodes, "timesteps": run.timesteps,
             "wall_s": round(time.perf_counter() - t0, 1)}

@@ -35,8 +35,8 @@ def run_gennbv(out: str | Path = "results/benchmark", policy: str | None = None,
         # the multi-house env and terminal coverage
 
         env = protocol.env_config("random", 1)
-        cfg = TrainConfig(name=f"gennbv_{budget.name}", houses=sp.train, episodes=budget.episodes,
-                          batch_size=budget.batch_size, data_dir=data_dir or "",
+        cfg = TrainConfig(name=budget.run_name("gennbv"), houses=sp.train, episodes=budget.episodes,
+                          batch_size=budget.batch_size, algo=budget.algo, data_dir=data_dir or "",
                           env=replace(env, max_steps=budget.train_max_steps))
         policy = str(train(cfg, out=out / "runs", progress=progress).policy)
     if policy:

@@ -299,7 +299,7 @@ def test_benchmark_run_of_one_tiny_batch_resumes(tmp_path):
     from benchmark import runs
     from benchmark.protocol import Budget
 
-    b = Budget("tiny", episodes=2, train_eval_houses=1, test_eval_houses=1, train_max_steps=8)
+    b = Budget("tiny", episodes=2, train_eval_houses=1, test_eval_houses=1, train_max_steps=8, prepare=False)
     doc = runs.run_batch("geometry", 1, b, tmp_path, workers=1, progress=False)
     assert doc["train_episodes"] == 2 and doc["dataset_version"]["dataset_hash"]
     for key in ("train/scanrl", "train/circ27", "test/scanrl", "test/circ27"):

@@ -1,6 +1,7 @@
 """``benchmark study``: every candidate trained for a wall time, its snapshots scored on held-out
 houses, one JSON per finished candidate (a rerun redoes nothing), the table and the curves."""
 import json
+from pathlib import Path
 
 import pytest
 
@@ -26,3 +27,16 @@ def test_a_tiny_study_writes_curves_and_resumes(tmp_path):
     assert (tmp_path / "ppo_8envs.json").stat().st_mtime_ns == before
     with pytest.raises(ValueError, match="unknown candidate"):
         study(out=tmp_path, candidates=["sac"])
+
+
+def test_a_benchmark_run_trains_with_the_algorithm_asked_for(tmp_path):
+    from benchmark.protocol import Budget, budget
+    from benchmark.runs.batches import train_batch
+    from scanrl.agents.policy_file import SB3Policy
+
+    with pytest.raises(ValueError, match="unknown training algorithm 'sac'"):
+        budget("small", algo="sac")
+    b = Budget("tiny", episodes=1, train_eval_houses=1, train_max_steps=3, algo="ppo", prepare=False)
+    run = train_batch("geometry", 1, b, str(tmp_path), progress=False)
+    assert Path(run["policy"]).parent.name == "geometry_batch01_tiny_ppo"
+    assert type(SB3Policy(run["policy"]).model).__name__ == "PPO"
