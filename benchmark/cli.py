@@ -92,7 +92,7 @@ def _cmd_submit(ns) -> int:
         row = next(r for r in client.leaderboard(ns.server, ns.track) if r["id"] == st["row"])
         print(f"row {row['id']} on the {ns.track} track: solved {100 * row['solved_ratio']:.1f}%, "
               f"AUC@30 {100 * row['auc_30']:.1f}%, coverage@30 {100 * row['final_coverage_30']:.1f}%, "
-              f"{row['episodes']} houses")
+              f"{row['episodes']} house{'s' if row['episodes'] != 1 else ''}")
         return 0
     from benchmark.leaderboard.db import table_text
     from benchmark.leaderboard.scoring import submit
