@@ -14,7 +14,13 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from benchmark.leaderboard.db import LeaderboardError, connect, existing, insert_row
-from benchmark.leaderboard.submission import ALLOCATION_FAILURES, MAX_BYTES, SubmissionError
+from benchmark.leaderboard.submission import (
+    ALLOCATION_FAILURES,
+    MAX_BYTES,
+    SubmissionError,
+    check_size,
+    name_problem,
+)
 from benchmark.tracks import TRACKS, hidden_seed
 from houses3k.core.atomic import sha256_file
 
@@ -95,14 +101,11 @@ def check_submission(path: str | Path, name: str, track: str, max_bytes: int = M
     """The checks that need not run the file (track, name, size); its sha256."""
     if track not in TRACKS:
         raise LeaderboardError(f"unknown track {track!r} (known: {', '.join(TRACKS)})")
-    if not name or len(name) > 80 or not name.isprintable():
-        raise LeaderboardError("a submission needs a name of 1-80 printable characters")
+    problem = name_problem(name)
+    if problem:
+        raise LeaderboardError(problem)
     p = Path(path)
-    if not p.is_file():
-        raise SubmissionError(p, "no such file")
-    size = p.stat().st_size
-    if size > max_bytes:
-        raise SubmissionError(p, f"file is {size / 2**20:.1f} MiB, over the {max_bytes / 2**20:.0f} MiB limit")
+    check_size(p, max_bytes)
     return sha256_file(p)
 
 

@@ -34,7 +34,7 @@ from python_multipart.multipart import MultipartParser, parse_options_header
 from benchmark.leaderboard import jobs
 from benchmark.leaderboard.db import rows
 from benchmark.leaderboard.html import render_page
-from benchmark.leaderboard.submission import MAX_BYTES
+from benchmark.leaderboard.submission import MAX_BYTES, name_problem
 from benchmark.tracks import TRACKS
 
 FIELD_BYTES = 1024   # the name and track fields
@@ -207,8 +207,8 @@ def create_app(db: str | Path, uploads: str | Path | None = None, max_bytes: int
             problem = "no file: send the .onnx as the field 'file'"
         elif track not in TRACKS:
             problem = f"unknown track {track!r} (known: {', '.join(TRACKS)})"
-        elif not name or len(name) > 80 or not name.isprintable():
-            problem = "name must be 1-80 printable characters"
+        elif name_problem(name):
+            problem = name_problem(name)
         if problem:
             form.discard()
             raise HTTPException(422, problem)

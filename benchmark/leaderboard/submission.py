@@ -39,17 +39,30 @@ class Submission:
     kind: str   # "discrete" or "continuous"
 
 
+def check_size(path: Path, max_bytes: int = MAX_BYTES) -> int:
+    """The file's size in bytes; a :class:`SubmissionError` if it is missing or over ``max_bytes``."""
+    if not path.is_file():
+        raise SubmissionError(path, "no such file")
+    size = path.stat().st_size
+    if size > max_bytes:
+        raise SubmissionError(path, f"file is {size / 2**20:.1f} MiB, over the {max_bytes / 2**20:.0f} MiB limit")
+    return size
+
+
+def name_problem(name: str) -> str | None:
+    """Why ``name`` cannot name a submission, or None."""
+    if not name or len(name) > 80 or not name.isprintable():
+        return "a submission needs a name of 1-80 printable characters"
+    return None
+
+
 def validate(path: str | Path, max_bytes: int = MAX_BYTES) -> Submission:
     # onnx: loaded only where a policy file is exported or checked
     import onnx
     from google.protobuf.message import DecodeError
 
     p = Path(path)
-    if not p.is_file():
-        raise SubmissionError(p, "no such file")
-    size = p.stat().st_size
-    if size > max_bytes:
-        raise SubmissionError(p, f"file is {size / 2**20:.1f} MiB, over the {max_bytes / 2**20:.0f} MiB limit")
+    size = check_size(p, max_bytes)
     if size == 0:
         raise SubmissionError(p, "file is empty")
     try:
