@@ -271,3 +271,20 @@ def test_short_training_beats_a_random_policy(tmp_path):
     mean_random = np.mean([sum(x.rewards) for x in rand])
     assert sum(learned.rewards) > mean_random, (sum(learned.rewards), mean_random)
     assert learned.steps <= np.mean([x.steps for x in rand])
+
+
+@pytest.mark.slow
+def test_short_ppo_training_beats_a_random_policy(tmp_path):
+    from scanrl.agents.evaluate import evaluate
+    from scanrl.agents.train import make_env, train
+    from scanrl.baselines import run_episode
+
+    cfg = tiny_config(tmp_path, name="tiny_ppo", algo="ppo", n_envs=8, extractor="light", episodes=150,
+                      ppo_n_steps=32, ppo_minibatch=64, ppo_epochs=4, ppo_learning_rate=1e-3, keep_best=False,
+                      checkpoint_every=1000)
+    r = train(cfg, out=tmp_path / "runs", progress=False)
+    env = make_env(cfg)
+    (learned,) = evaluate(load_policy(r.policy), env, episodes=1, max_steps=25)
+    rand = [run_episode(env, "random", max_steps=25, seed=s) for s in range(8)]
+    assert sum(learned.rewards) > np.mean([sum(x.rewards) for x in rand]) + 50
+    assert learned.solved and learned.steps < np.mean([x.steps for x in rand])
