@@ -29,8 +29,8 @@ from scanrl.target_store import prepare
 
 #: name -> TrainConfig fields. The paper's DQN (one env, a gradient step per env step, its
 #: multi-house minibatch of 10, the Nature strides), DQN over 8 envs at an eighth of the replay
-#: ratio with the light network, PPO over 8 envs with the light network, and DQN over 16 envs at
-#: a sixteenth.
+#: ratio with the light network, PPO over 8 envs with the light network (SB3's Atari settings, and
+#: short rollouts at a higher rate, which learn a tiny house), and DQN over 16 envs at a sixteenth.
 CANDIDATES = {
     "dqn_paper": {"algo": "dqn", "n_envs": 1, "processes": 1, "replay_ratio": 1.0, "batch_size": 10,
                   "extractor": "nature"},
@@ -39,6 +39,8 @@ CANDIDATES = {
     "ppo_8envs": {"algo": "ppo", "n_envs": 8, "processes": 0, "extractor": "light"},
     "dqn_16envs": {"algo": "dqn", "n_envs": 16, "processes": 0, "replay_ratio": 1 / 16, "batch_size": 32,
                    "extractor": "light"},
+    "ppo_8envs_short": {"algo": "ppo", "n_envs": 8, "processes": 0, "extractor": "light", "ppo_n_steps": 32,
+                        "ppo_minibatch": 64, "ppo_learning_rate": 1e-3},
 }
 
 
