@@ -54,9 +54,17 @@ class Service:
         raise RuntimeError("the service did not start")
 
     def runners(self) -> list[int]:
-        out = subprocess.run(["pgrep", "-f", f"benchmark.leaderboard.runner --db {self.db}"], capture_output=True,
-                             text=True).stdout
-        return [int(x) for x in out.split()]
+        """PIDs of this service's job runners (read from /proc: no pgrep needed)."""
+        want = ["-m", "benchmark.leaderboard.runner", "--db", str(self.db)]
+        pids = []
+        for proc in Path("/proc").iterdir():
+            try:
+                args = (proc / "cmdline").read_bytes().decode(errors="replace").split("\0")
+            except OSError:
+                continue
+            if proc.name.isdigit() and args[1:5] == want:
+                pids.append(int(proc.name))
+        return pids
 
     def stop(self, sig=signal.SIGTERM) -> None:
         if self.proc and self.proc.poll() is None:
