@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 from stable_baselines3 import DDPG
-from stable_baselines3.common.noise import ActionNoise
+from stable_baselines3.common.noise import ActionNoise, VectorizedActionNoise
 
 
 class AnnealedOUNoise(ActionNoise):
@@ -13,41 +13,62 @@ class AnnealedOUNoise(ActionNoise):
 
     ``x += theta * (mu - x) * dt + sigma_t * sqrt(dt) * N(0, 1)``, with ``sigma_t`` going
     linearly from ``sigma`` to ``sigma_min`` over ``anneal_steps`` env steps (keras-rl's annealed
-    process, which the authors used). With ``n_envs`` > 1, one process per env: a call returns
-    (n_envs, n_actions) and ``reset(indices)`` restarts the envs whose episodes ended.
+    process, which the authors used). ``steps_per_call``: env steps a call stands for (with n envs,
+    each env's process is called once per collection step of all n).
     """
 
     def __init__(self, n_actions: int, sigma: float = 1.0, sigma_min: float = 0.1, theta: float = 0.15,
-                 dt: float = 1e-2, anneal_steps: int = 1000, seed: int = 0, n_envs: int = 1):
+                 dt: float = 1e-2, anneal_steps: int = 1000, seed: int = 0, steps_per_call: int = 1):
         super().__init__()
         self.n_actions, self.sigma, self.sigma_min = n_actions, sigma, sigma_min
         self.theta, self.dt, self.anneal_steps = theta, dt, anneal_steps
-        self.n_envs = n_envs
+        self.steps_per_call = steps_per_call
         self.rng = np.random.Generator(np.random.PCG64(seed))
         self.calls = 0
-        self.x = np.zeros(self._shape)
-
-    @property
-    def _shape(self) -> tuple[int, ...]:
-        return (self.n_actions,) if self.n_envs == 1 else (self.n_envs, self.n_actions)
+        self.x = np.zeros(n_actions)
 
     def current_sigma(self) -> float:
-        frac = min(1.0, self.calls * self.n_envs / max(1, self.anneal_steps))
+        frac = min(1.0, self.calls * self.steps_per_call / max(1, self.anneal_steps))
         return self.sigma + (self.sigma_min - self.sigma) * frac
 
     def __call__(self) -> np.ndarray:
         s = self.current_sigma()
         self.x = (
-            self.x + self.theta * (0.0 - self.x) * self.dt + s * np.sqrt(self.dt) * self.rng.normal(size=self._shape)
+            self.x + self.theta * (0.0 - self.x) * self.dt + s * np.sqrt(self.dt) * self.rng.normal(size=self.n_actions)
         )
         self.calls += 1
         return self.x.astype(np.float32)
 
-    def reset(self, indices=None) -> None:
-        if indices is None or self.n_envs == 1:
-            self.x = np.zeros(self._shape)
-        else:
-            self.x[list(indices)] = 0.0
+    def reset(self) -> None:
+        self.x = np.zeros(self.n_actions)
+
+
+class VectorOUNoise(VectorizedActionNoise):
+    """One :class:`AnnealedOUNoise` per env, env ``i``'s from seed ``seed + i`` (SB3's own
+    vectorising deep-copies one process, which would give every env the same noise); a call
+    returns (n_envs, n_actions), ``reset(indices)`` restarts the envs whose episodes ended."""
+
+    def __init__(self, n_envs: int, n_actions: int, seed: int = 0, **kwargs):
+        noises = [AnnealedOUNoise(n_actions, seed=seed + i, steps_per_call=n_envs, **kwargs) for i in range(n_envs)]
+        super().__init__(noises[0], n_envs)
+        self.noises = noises
+
+    def current_sigma(self) -> float:
+        return self.noises[0].current_sigma()
+
+    @property
+    def calls(self) -> int:
+        return self.noises[0].calls
+
+    @calls.setter
+    def calls(self, value: int) -> None:
+        for n in self.noises:
+            n.calls = value
+
+
+def annealed_ou_noise(n_envs: int, n_actions: int, **kwargs) -> ActionNoise:
+    """The exploration noise of a DDPG run over ``n_envs`` envs."""
+    return AnnealedOUNoise(n_actions, **kwargs) if n_envs == 1 else VectorOUNoise(n_envs, n_actions, **kwargs)
 
 
 class PaperDDPG(DDPG):

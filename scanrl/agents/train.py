@@ -25,7 +25,7 @@ from tqdm import tqdm
 
 from houses3k.core.atomic import atomic_path, write_csv, write_text
 from houses3k.core.executor import default_workers
-from scanrl.agents.ddpg import AnnealedOUNoise, PaperDDPG
+from scanrl.agents.ddpg import PaperDDPG, annealed_ou_noise
 from scanrl.agents.dqn import DoubleDQN
 from scanrl.agents.networks import extractor_class
 from scanrl.agents.runconfig import TrainConfig, _build, config_to_toml
@@ -101,8 +101,9 @@ def build_model(cfg: TrainConfig, venv):
 
     # actor: conv stack -> tanh (scaled to the range by SB3); critic: conv stack -> 256 -> [action] -> 128 -> 1
     policy_kwargs["net_arch"] = {"pi": [], "qf": [128]}
-    noise = AnnealedOUNoise(venv.action_space.shape[0], sigma=cfg.ou_sigma, sigma_min=cfg.ou_sigma_min,
-                            theta=cfg.ou_theta, anneal_steps=cfg.ou_anneal_steps, seed=cfg.seed, n_envs=cfg.n_envs)
+    noise = annealed_ou_noise(venv.num_envs, venv.action_space.shape[0], sigma=cfg.ou_sigma,
+                              sigma_min=cfg.ou_sigma_min, theta=cfg.ou_theta, anneal_steps=cfg.ou_anneal_steps,
+                              seed=cfg.seed)
     return PaperDDPG("CnnPolicy", venv, actor_lr=cfg.actor_lr, critic_lr=cfg.critic_lr, action_noise=noise,
                      policy_kwargs=policy_kwargs, **common)
 

@@ -203,3 +203,21 @@ def test_prepare_builds_each_house_once(tmp_path):
     assert prepare(HOUSES, SMALL, root=tmp_path, workers=1, progress=False) == 2
     assert len(list(tmp_path.glob("*.npz"))) == 2
     assert prepare(HOUSES, replace(SMALL, max_steps=50), root=tmp_path, workers=1, progress=False) == 0
+
+
+def test_ddpg_over_n_envs_explores_each_env_with_its_own_noise(tmp_path):
+    from scanrl.agents.ddpg import VectorOUNoise, annealed_ou_noise
+    from scanrl.agents.train import read_episodes, train
+
+    noise = annealed_ou_noise(3, 3, seed=5, anneal_steps=30)
+    assert isinstance(noise, VectorOUNoise)
+    draws = np.stack([noise() for _ in range(4)])
+    assert draws.shape == (4, 3, 3) and not np.allclose(draws[:, 0], draws[:, 1])
+    assert noise.current_sigma() == pytest.approx(1.0 + (0.1 - 1.0) * 12 / 30)   # 4 calls x 3 env steps
+    cfg = TrainConfig(name="ddpg3", algo="ddpg", n_envs=3, processes=1, episodes=4, learning_starts=6,
+                      buffer_size=300, keep_best=True, checkpoint_every=2, extractor="light",
+                      env=replace(SMALL, action_space="continuous"))
+    r = train(cfg, out=tmp_path, progress=False)
+    assert len(read_episodes(r.run_dir / "episodes.csv")) == 4 and r.policy.exists()
+    again = train(replace(cfg, episodes=6), out=tmp_path, progress=False)    # resumed, noise state included
+    assert again.episodes == 6
