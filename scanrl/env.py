@@ -23,7 +23,7 @@ from scanrl.config import EnvConfig
 from scanrl.poses import Pose, continuous_step, discrete_step
 from scanrl.recon.tsdf import TSDF
 from scanrl.target_store import TargetStore
-from scanrl.targets import Target, house_target
+from scanrl.targets import Target, env_house_target
 
 #: The parts of a step's reward, the keys of ``info["reward_terms"]``.
 REWARD_TERMS = ("coverage", "movement", "step", "terminal")
@@ -139,12 +139,8 @@ class ScanEnv(gym.Env):
     def _get_target(self, name: str) -> Target:
         t = self._targets.get(name)
         if t is None:
-            cfg = self.cfg
-            if self._store is not None:
-                t = self._store.get(name, cfg, self._data_dir)
-            else:
-                t = house_target(name, seed=cfg.seed, data_dir=self._data_dir, radius=cfg.scene_radius,
-                                 tsdf=cfg.tsdf, threshold=cfg.coverage_threshold, ground=cfg.ground)
+            t = (self._store.get(name, self.cfg, self._data_dir) if self._store is not None
+                 else env_house_target(name, self.cfg, self._data_dir))
             self._targets[name] = t
             while len(self._targets) > 8:   # bounded memory when a split has hundreds of houses
                 self._targets.popitem(last=False)

@@ -26,8 +26,8 @@ from houses3k.model.ids import parse_house_id
 from houses3k.render.scene import Scene
 from scanrl.config import EnvConfig, default_store_dir
 from scanrl.recon.coverage import CoverageProbe
-from scanrl.recon.tsdf import TSDF, TSDFConfig
-from scanrl.targets import Target, house_target
+from scanrl.recon.tsdf import TSDF
+from scanrl.targets import Target, env_house_target
 
 STORE_VERSION = 1
 
@@ -42,9 +42,7 @@ def prepare(houses: list[str], cfg: EnvConfig, data_dir: str | Path | None = Non
     from houses3k.core.executor import run_tasks
 
     store = TargetStore(root)
-    keys = {h: store.key(h, cfg.seed, data_dir, cfg.scene_radius, cfg.ground, cfg.tsdf, cfg.coverage_threshold)
-            for h in houses}
-    todo = [h for h in houses if not store.path(keys[h], h).exists()]
+    todo = [h for h in houses if not store.path(store.key(h, cfg, data_dir), h).exists()]
     tasks = [(h, cfg, None if data_dir is None else str(data_dir), str(store.root)) for h in todo]
     with tqdm(total=len(houses), initial=len(houses) - len(todo), desc="targets", unit="house",
               disable=not progress, dynamic_ncols=True) as bar:
@@ -68,26 +66,26 @@ def source_of(house_id: str, data_dir: str | Path | None) -> dict:
 
 
 class TargetStore:
-    """Targets on disk under ``root``: :meth:`get` one, built by ``build`` and stored if missing."""
+    """Targets on disk under ``root``: :meth:`get` one, built and stored if missing."""
 
     def __init__(self, root: str | Path | None = None):
         self.root = Path(root) if root else default_store_dir()
 
-    def key(self, house_id: str, seed: int, data_dir: str | Path | None, radius: float, ground: bool,
-            tsdf: TSDFConfig, threshold: float) -> str:
-        doc = {"store": STORE_VERSION, "house": str(house_id), "seed": seed, "source": source_of(house_id, data_dir),
-               "radius": radius, "ground": ground, "tsdf": asdict(tsdf), "threshold": threshold}
+    def key(self, house_id: str, cfg: EnvConfig, data_dir: str | Path | None = None) -> str:
+        """The digest of what ``house_id``'s target depends on under env settings ``cfg``."""
+        doc = {"store": STORE_VERSION, "house": str(house_id), "seed": cfg.seed,
+               "source": source_of(house_id, data_dir), "radius": cfg.scene_radius, "ground": cfg.ground,
+               "tsdf": asdict(cfg.tsdf), "threshold": cfg.coverage_threshold}
         return hashlib.sha256(json.dumps(doc, sort_keys=True, default=str).encode()).hexdigest()[:32]
 
     def get(self, house_id: str, cfg: EnvConfig, data_dir: str | Path | None = None) -> Target:
         """The target of ``house_id`` under env settings ``cfg``: read from the store, or built
-        (:func:`scanrl.targets.house_target`), given the tracking tables of ``cfg``'s grid,
+        (:func:`scanrl.targets.env_house_target`), given the tracking tables of ``cfg``'s grid,
         and stored."""
-        key = self.key(house_id, cfg.seed, data_dir, cfg.scene_radius, cfg.ground, cfg.tsdf, cfg.coverage_threshold)
+        key = self.key(house_id, cfg, data_dir)
         t = self.load(key, house_id)
         if t is None:
-            t = house_target(house_id, seed=cfg.seed, data_dir=data_dir, radius=cfg.scene_radius, tsdf=cfg.tsdf,
-                             threshold=cfg.coverage_threshold, ground=cfg.ground)
+            t = env_house_target(house_id, cfg, data_dir)
             TSDF(cfg.tsdf).track(t.probe)   # fills the probe's tracking tables, the costly part of a reset
             self.save(key, t)
         return t

@@ -20,6 +20,7 @@ from houses3k.export.ply import read_ply
 from houses3k.mesh.groundtruth import ground_truth_points, sample_surface
 from houses3k.model.ids import parse_house_id
 from houses3k.render.scene import Scene
+from scanrl.config import EnvConfig
 from scanrl.recon.coverage import CoverageProbe
 from scanrl.recon.tsdf import TSDFConfig
 
@@ -87,6 +88,13 @@ def house_target(house_id: str, seed: int = 0, data_dir: str | Path | None = Non
     verts, faces, uv, texture, mats = read_obj(obj)
     pts, _ = read_ply(ply)
     return make_target(str(hid), verts, faces, pts, uv, texture, mats, **kw)
+
+
+def env_house_target(house_id: str, cfg: EnvConfig, data_dir: str | Path | None = None) -> Target:
+    """:func:`house_target` with an env's settings: its seed, scene radius, grid, coverage
+    threshold and ground."""
+    return house_target(house_id, seed=cfg.seed, data_dir=data_dir, radius=cfg.scene_radius, tsdf=cfg.tsdf,
+                        threshold=cfg.coverage_threshold, ground=cfg.ground)
 
 
 def mesh_target(path: str | Path, n_points: int = 10_000, seed: int = 0, **kw) -> Target:

@@ -127,8 +127,7 @@ def test_a_stored_target_equals_a_fresh_build(tmp_path):
         assert np.array_equal(s_a[0], s_f[0]) and s_a[1] == s_f[1] and s_a[4]["coverage"] == s_f[4]["coverage"]
     # another grid size or threshold is another entry; a damaged file is rebuilt, not trusted
     store = TargetStore(tmp_path)
-    assert store.key(house, 0, None, 75.0, True, SMALL.tsdf, 2.8) != store.key(house, 0, None, 75.0, True,
-                                                                              SMALL.tsdf, 3.0)
+    assert store.key(house, SMALL) != store.key(house, replace(SMALL, coverage_threshold=3.0))
     stored.write_bytes(b"not an npz")
     rebuilt = ScanEnv(house=house, config=SMALL, target_store=tmp_path)
     assert np.array_equal(rebuilt.reset(seed=0)[0], o_f)
