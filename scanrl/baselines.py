@@ -162,6 +162,13 @@ class EpisodeResult:
     def final_coverage(self) -> float:
         return self.coverage[-1]
 
+    @classmethod
+    def of(cls, env: ScanEnv, policy: str, distance: float, rewards: list[float], solved: bool) -> EpisodeResult:
+        """The episode ``env`` has just run: a step per reward, its coverage curve and path."""
+        return cls(policy=policy, house=env.target.name, steps=len(rewards), distance=distance,
+                   coverage=list(env.coverage_curve), solved=solved,
+                   path=[tuple(p.as_array().tolist()) for p in env.path], rewards=rewards)
+
 
 def run_episode(env: ScanEnv, policy: str | Callable[[ScanEnv, np.ndarray], object], max_steps: int | None = None,
                 seed: int | None = 0, house: str | None = None) -> EpisodeResult:
@@ -201,6 +208,4 @@ def run_episode(env: ScanEnv, policy: str | Callable[[ScanEnv, np.ndarray], obje
         distance += info["distance_moved"]
         rewards.append(r)
         steps += 1
-    return EpisodeResult(policy=name, house=info["house"], steps=steps, distance=distance,
-                         coverage=list(env.coverage_curve), solved=bool(terminated),
-                         path=[tuple(p.as_array().tolist()) for p in env.path], rewards=rewards)
+    return EpisodeResult.of(env, name, distance, rewards, bool(terminated))

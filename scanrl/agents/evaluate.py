@@ -68,11 +68,6 @@ def evaluate_batched(policy, houses: list[str], n_envs: int = 8, max_steps: int 
     # per env: [house index, obs, distance, rewards, step limit], or None once the houses run out
     state: list[list | None] = [None] * len(envs)
 
-    def result(env: ScanEnv, st: list, solved: bool) -> EpisodeResult:
-        return EpisodeResult(policy=name, house=env.target.name, steps=len(st[3]), distance=st[2],
-                             coverage=list(env.coverage_curve), solved=solved,
-                             path=[tuple(p.as_array().tolist()) for p in env.path], rewards=st[3])
-
     def start(k: int) -> None:
         """Env ``k`` on the next house (a zero-step limit: the episode is its first view)."""
         while (i := next(queue, None)) is not None:
@@ -81,7 +76,7 @@ def evaluate_batched(policy, houses: list[str], n_envs: int = 8, max_steps: int 
             state[k] = [i, obs, 0.0, [], env.cfg.max_steps if max_steps is None else max_steps]
             if state[k][4] > 0:
                 return
-            res = result(env, state[k], False)
+            res = EpisodeResult.of(env, name, 0.0, [], False)
             out[i] = (res, finish(env, res) if finish else None)
         state[k] = None
 
@@ -93,7 +88,7 @@ def evaluate_batched(policy, houses: list[str], n_envs: int = 8, max_steps: int 
         st[2] += info["distance_moved"]
         st[3].append(r)
         if terminated or truncated or len(st[3]) >= st[4]:
-            res = result(envs[k], st, bool(terminated))
+            res = EpisodeResult.of(envs[k], name, st[2], st[3], bool(terminated))
             out[st[0]] = (res, finish(envs[k], res) if finish else None)
             return True
         return False
