@@ -16,6 +16,7 @@ from pathlib import Path
 from benchmark.leaderboard.db import LeaderboardError, connect, existing, insert_row
 from benchmark.leaderboard.submission import (
     ALLOCATION_FAILURES,
+    EXIT_REFUSED,
     MAX_BYTES,
     SubmissionError,
     check_size,
@@ -66,14 +67,13 @@ def score_in_worker(player: str, track: str, kind: str, limits: Limits, workers:
         try:
             stdout, stderr = proc.communicate(timeout=limits.wall_s)
         except subprocess.TimeoutExpired:
-            _kill_group(proc)
             raise Refused(f"evaluation of {player} on {track} passed the time limit of {limits.wall_s:g} s: "
                           "no row written") from None
         finally:
-            _kill_group(proc)   # evaluation processes it started, if any are left
+            _kill_group(proc)   # past the limit, or evaluation processes it started that are left
         doc = json.loads(out.read_text()) if out.exists() else None
         if doc is not None and "refused" in doc:
-            if proc.returncode == 3:
+            if proc.returncode == EXIT_REFUSED:
                 raise SubmissionError(player, doc["refused"])
             raise Refused(f"evaluation of {player} on {track}: {doc['refused']} "
                           f"of {limits.memory_bytes / 2**30:g} GiB; no row written")

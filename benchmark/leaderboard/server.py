@@ -202,12 +202,11 @@ def create_app(db: str | Path, uploads: str | Path | None = None, max_bytes: int
             form.discard()
             raise HTTPException(422, f"malformed multipart body ({type(exc).__name__})") from None
         name, track = form.fields.get("name", ""), form.fields.get("track", "")
-        problem = None
         if form.file_path is None or form.file_bytes == 0:
             problem = "no file: send the .onnx as the field 'file'"
         elif track not in TRACKS:
             problem = f"unknown track {track!r} (known: {', '.join(TRACKS)})"
-        elif name_problem(name):
+        else:
             problem = name_problem(name)
         if problem:
             form.discard()

@@ -19,6 +19,9 @@ from scanrl.agents.policy_file import OnnxPolicy, PolicyFileError
 MAX_BYTES = 64 * 1024 * 1024
 OBS_SHAPE = (6, 84, 84)
 STANDARD_DOMAINS = ("", "ai.onnx")
+#: exit codes of the evaluation process (:mod:`benchmark.leaderboard.worker`) for a refused file
+#: and for one that ran out of its memory limit
+EXIT_REFUSED, EXIT_OUT_OF_MEMORY = 3, 4
 #: what onnxruntime's errors say when an allocation is refused (an address-space limit, say)
 ALLOCATION_FAILURES = ("bad_alloc", "bfc_arena", "Failed to allocate", "MemoryError")
 

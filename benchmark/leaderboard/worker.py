@@ -13,7 +13,7 @@ import sys
 import numpy as np
 
 from benchmark.evaluate import evaluate_player, summarise
-from benchmark.leaderboard.submission import SubmissionError, validate
+from benchmark.leaderboard.submission import EXIT_OUT_OF_MEMORY, EXIT_REFUSED, SubmissionError, validate
 from benchmark.metrics import padded_curve
 from benchmark.tracks import track_episodes
 from houses3k.core.atomic import write_text
@@ -33,13 +33,11 @@ def main(argv=None) -> int:
         return _score(ns)
     except SubmissionError as exc:
         write_text(ns.out, json.dumps({"refused": exc.problem}))
-        return REFUSED
+        return EXIT_REFUSED
     except MemoryError:
         write_text(ns.out, json.dumps({"refused": "the model ran out of the memory limit"}))
-        return OUT_OF_MEMORY
+        return EXIT_OUT_OF_MEMORY
 
-
-REFUSED, OUT_OF_MEMORY = 3, 4
 
 
 def _score(ns) -> int:
