@@ -22,6 +22,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from houses3k.core.machine import cpu_model
+
 
 def grad_step_ms(extractor: str, steps: int) -> float:
     from stable_baselines3.common.vec_env import DummyVecEnv
@@ -44,8 +46,6 @@ def main() -> None:
     ap.add_argument("--train-steps", type=int, default=2048, help="env steps of a training-throughput run")
     ap.add_argument("--houses", type=int, default=20, help="houses of the many-house run (geometry split, batch 1)")
     args = ap.parse_args()
-    from benchmark.runs.study import cpu_model
-
     print(f"machine: {cpu_model()}, {torch.get_num_threads()} torch threads")
     torch.set_num_threads(torch.get_num_threads())
     nature = grad_step_ms("nature", args.steps)
@@ -99,13 +99,13 @@ def main() -> None:
     houses = list(load_split("geometry", 1).train[:args.houses])
     prepare(houses, defaults.env, workers=0, progress=False)
     many = TrainConfig(houses=tuple(houses), env=replace(defaults.env, max_steps=50))
-    env_many = env_steps_per_s(make_env(many), args.train_steps, new_house_each_episode=True)
+    env_many = env_steps_per_s(make_env(many), args.train_steps)   # a house drawn each episode
     default_many = training_steps_per_s(many, args.train_steps)
     print(f"training, {len(houses)} houses (stored targets, resets included): default {default_many:.1f} env steps/s, "
           f"env alone {env_many:.1f} -> {default_many / env_many:.2f}x")
 
 
-def env_steps_per_s(env, steps: int, new_house_each_episode: bool = False) -> float:
+def env_steps_per_s(env, steps: int) -> float:
     rng = np.random.Generator(np.random.PCG64(1))
     env.reset(seed=0)
     for _ in range(20):

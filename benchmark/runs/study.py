@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import csv
 import json
-import platform
 from dataclasses import replace
 from pathlib import Path
 
@@ -23,6 +22,7 @@ from benchmark.protocol import Protocol
 from benchmark.runs.batches import versions
 from benchmark.splits import load_split
 from houses3k.core.atomic import atomic_path, write_text
+from houses3k.core.machine import cpu_model
 from scanrl.agents.runconfig import TrainConfig
 from scanrl.agents.train import train
 from scanrl.target_store import prepare
@@ -42,16 +42,6 @@ CANDIDATES = {
     "ppo_8envs_short": {"algo": "ppo", "n_envs": 8, "processes": 0, "extractor": "light", "ppo_n_steps": 32,
                         "ppo_minibatch": 64, "ppo_learning_rate": 1e-3},
 }
-
-
-def cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def study(out: str | Path = "results/study", minutes: float = 8.0, snapshots: int = 4, train_houses: int = 20,
