@@ -200,7 +200,7 @@ def train(cfg: TrainConfig, out: str | Path = "results/runs", progress: bool = T
     cls = algo_class(cfg.algo)
     if state is not None:
         model = cls.load(ckpt / "model.zip", env=venv, device="cpu")
-        if cfg.algo != "ppo":   # PPO keeps no replay: its rollout restarts
+        if hasattr(model, "load_replay_buffer"):   # off-policy only: PPO's rollout restarts
             model.load_replay_buffer(ckpt / "replay.pkl")
         if cfg.algo == "ddpg" and state.get("noise_calls") is not None:
             model.action_noise.calls = int(state["noise_calls"])
