@@ -122,7 +122,7 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--batches", default="1-12")
     q.add_argument("--sets", default="A-E")
     q.add_argument("--seed", type=int, default=0, help="dataset seed (default: 0)")
-    q.add_argument("--max-tries", type=int, default=3, help="checks per set, redesigns included (default: 3)")
+    q.add_argument("--max-tries", type=int, default=2, help="checks per set, redesigns included (default: 2)")
     q.add_argument("--workers", type=int, default=0, help="processes (0 = all cores)")
     q.add_argument("--executor", choices=("local", "ray"), default="local", help="local processes or a Ray cluster")
     q.add_argument("--ray-address", default="", help="Ray cluster address (default: a local Ray instance)")

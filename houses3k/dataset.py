@@ -30,6 +30,7 @@ from houses3k.house import build_geometry, build_house
 from houses3k.mesh.groundtruth import ground_truth_points
 from houses3k.model.ids import HouseId, geometry_key, parse_int_range, parse_set_range
 from houses3k.model.vocabulary import load_vocabulary
+from houses3k.texture.paint import DEFAULT_TEXELS_PER_M
 from houses3k.texture.redesigns import texture_params
 
 
@@ -48,7 +49,8 @@ class GenerateConfig:
     )
     ray_address: str = field(default="", metadata={"help": "Ray cluster address (default: a local Ray instance)"})
     seed: int = field(default=0, metadata={"help": "dataset seed; every house seed derives from it and the house id"})
-    texels_per_m: float = field(default=25.0, metadata={"help": "texture resolution in texels per metre"})
+    texels_per_m: float = field(default=DEFAULT_TEXELS_PER_M,
+                                metadata={"help": "texture resolution in texels per metre"})
     progress: bool = field(default=True, metadata={"help": "show a progress bar"})
 
     def format_tuple(self) -> tuple[str, ...]:

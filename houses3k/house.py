@@ -141,8 +141,8 @@ def build_house(house_id: str | HouseId, seed: int = 0, detail: float | None = N
 
     The texture settings are those the dataset on disk has (:func:`houses3k.texture.redesigns.texture_params`:
     a dataset's ``overrides``, else the adopted QC redesigns, else the defaults); ``detail``
-    (scales texture variation), ``variant`` (re-seeds the textures) and ``contrast`` (fixed-size
-    variation, dark tones lifted) replace them when given. ``geometry`` may be passed to reuse
+    (scales texture variation), ``variant`` (re-seeds the textures) and ``contrast`` (heavier
+    wear, dark tones lifted) replace them when given. ``geometry`` may be passed to reuse
     the geometry of another set.
     """
     hid = house_id if isinstance(house_id, HouseId) else parse_house_id(house_id)

@@ -5,12 +5,19 @@ the 5 texture sets), as a naive generator would. Measured: the generator's task,
 geometry once and textures and writes its 5 sets. Both write all formats and run the
 trimesh reload check, in one process.
 
-    python perf/generate.py [--houses 1-4] [--batches 1,6,10]
+``--against DIR`` also times an earlier generator on the same houses, in a subprocess with
+``DIR`` (a checkout of it, e.g. ``git worktree add /tmp/gen-1.2.0 dataset-1.2.0``) first on the
+path, and prints today's rate against it.
+
+    python perf/generate.py [--houses 1-4] [--batches 1,6,10] [--against DIR]
 """
 from __future__ import annotations
 
 import argparse
+import os
 import shutil
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -20,17 +27,42 @@ from houses3k.export.house_files import write_house
 from houses3k.house import build_house
 from houses3k.model.ids import SETS, HouseId, parse_int_range
 from houses3k.model.vocabulary import load_vocabulary
+from houses3k.texture.paint import DEFAULT_TEXELS_PER_M
+
+#: Run in the earlier generator's checkout: its own task on the same houses, its rate printed.
+_EARLIER = """
+import sys, tempfile, time
+from houses3k.dataset import build_and_write
+from houses3k.texture.paint import DEFAULT_TEXELS_PER_M
+batches, numbers = eval(sys.argv[1]), eval(sys.argv[2])
+build_and_write(1, 1, ("A",), tempfile.mkdtemp(), 0, ("obj", "usd"), DEFAULT_TEXELS_PER_M, {})
+out = tempfile.mkdtemp()
+t = time.perf_counter()
+for b in batches:
+    for k in numbers:
+        build_and_write(b, k, tuple("ABCDE"), out, 0, ("obj", "usd"), DEFAULT_TEXELS_PER_M, {})
+print(len(batches) * len(numbers) * 5 / (time.perf_counter() - t))
+"""
+
+
+def earlier_rate(checkout: Path, batches: list[int], numbers: list[int]) -> float:
+    """Houses/s of the generator in ``checkout`` on the same houses (its own default density)."""
+    env = {**os.environ, "PYTHONPATH": str(checkout)}
+    done = subprocess.run([sys.executable, "-c", _EARLIER, repr(batches), repr(numbers)], env=env,
+                          capture_output=True, text=True, check=True, cwd=checkout)
+    return float(done.stdout.strip().splitlines()[-1])
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--batches", default="1,6,10")
     ap.add_argument("--houses", default="1-2")
+    ap.add_argument("--against", type=Path, default=None, help="checkout of an earlier generator to time too")
     args = ap.parse_args()
     batches = parse_int_range(args.batches, 1, 12, "batches")
     numbers = parse_int_range(args.houses, 1, 50, "houses")
     vocab = load_vocabulary()
-    build_and_write(1, 1, ("A",), tempfile.mkdtemp(), 0, ("obj", "usd"), 25.0, {})   # warm imports
+    build_and_write(1, 1, ("A",), tempfile.mkdtemp(), 0, ("obj", "usd"), DEFAULT_TEXELS_PER_M, {})   # warm up
     work = Path(tempfile.mkdtemp())
     n = len(batches) * len(numbers) * len(SETS)
 
@@ -44,13 +76,16 @@ def main() -> None:
     t = time.perf_counter()
     for b in batches:
         for k in numbers:
-            build_and_write(b, k, tuple(SETS), str(work / "gen"), 0, ("obj", "usd"), 25.0, {})
+            build_and_write(b, k, tuple(SETS), str(work / "gen"), 0, ("obj", "usd"), DEFAULT_TEXELS_PER_M, {})
     gen = n / (time.perf_counter() - t)
     shutil.rmtree(work)
     print(f"houses: {n} (batches {args.batches}, geometries {args.houses}, sets A-E), one process")
     print(f"reference, each house built alone : {ref:6.2f} houses/s")
     print(f"generator, geometry shared by sets: {gen:6.2f} houses/s")
     print(f"ratio generator / reference       : {gen / ref:6.2f}x")
+    if args.against is not None:
+        old = earlier_rate(args.against, batches, numbers)
+        print(f"earlier generator in {args.against}: {old:6.2f} houses/s; today's / earlier: {gen / old:.2f}x")
 
 
 if __name__ == "__main__":

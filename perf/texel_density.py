@@ -1,5 +1,5 @@
 """Texture density against generation time: the generator's task (build a geometry, texture and
-write its 5 sets, OBJ + USD) at denser atlases, against today's default of 25 texels/m (the
+write its 5 sets, OBJ + USD) at several atlas densities, against the first one given (the
 reference, measured in the same run); with the atlas size and the bytes written. ``--pictures
 DIR`` also renders a 640x480 close view of one house at each density, to look at.
 

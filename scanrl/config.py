@@ -73,6 +73,10 @@ class EnvConfig:
                           "small views, whose rays outnumber the house's triangles) or embree (ray casting); the "
                           "same hits up to float rounding"})
     seed: int = field(default=0, metadata={"help": "dataset seed of the houses"})
+    texels_per_m: float = field(
+        default=12.5,
+        metadata={"help": "texture density of the houses in the observations: houses built in memory are "
+                          "painted at it, a dataset's textures reduced to it (a 160x120 view resolves no finer)"})
     keep_frames: bool = field(
         default=False,
         metadata={"help": "keep every (depth, pose) of the episode (for the re-fusion reference)"})

@@ -75,7 +75,7 @@ class TargetStore:
         """The digest of what ``house_id``'s target depends on under env settings ``cfg``."""
         doc = {"store": STORE_VERSION, "house": str(house_id), "seed": cfg.seed,
                "source": source_of(house_id, data_dir), "radius": cfg.scene_radius, "ground": cfg.ground,
-               "tsdf": asdict(cfg.tsdf), "threshold": cfg.coverage_threshold}
+               "tsdf": asdict(cfg.tsdf), "threshold": cfg.coverage_threshold, "texels_per_m": cfg.texels_per_m}
         return hashlib.sha256(json.dumps(doc, sort_keys=True, default=str).encode()).hexdigest()[:32]
 
     def get(self, house_id: str, cfg: EnvConfig, data_dir: str | Path | None = None) -> Target:

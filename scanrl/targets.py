@@ -7,11 +7,13 @@ sphere of ``radius`` units (default 75) around the origin with its base at z = 0
 """
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import trimesh
+from PIL import Image
 
 from houses3k import build_house
 from houses3k.core.seeding import rng_for
@@ -64,13 +66,15 @@ def make_target(name: str, vertices_m: np.ndarray, faces: np.ndarray, gt_m: np.n
                   probe=CoverageProbe(gts, tsdf, threshold))
 
 
-def house_target(house_id: str, seed: int = 0, data_dir: str | Path | None = None, **kw) -> Target:
+def house_target(house_id: str, seed: int = 0, data_dir: str | Path | None = None,
+                 texels_per_m: float | None = None, **kw) -> Target:
     """The target for a Houses3K house: from ``data_dir`` (a generated dataset) if given, else
-    built in memory by :func:`houses3k.build_house`. Raises ``ValueError`` naming a bad id and
-    ``FileNotFoundError`` naming a missing dataset path or file."""
+    built in memory by :func:`houses3k.build_house`; its texture at ``texels_per_m`` (default:
+    the dataset's), a dataset's reduced by the nearest whole factor. Raises ``ValueError``
+    naming a bad id and ``FileNotFoundError`` naming a missing dataset path or file."""
     hid = parse_house_id(house_id)
     if data_dir is None:
-        house = build_house(hid, seed=seed)
+        house = build_house(hid, seed=seed, texels_per_m=texels_per_m)
         g = house.geometry
         pts, _ = ground_truth_points(g, seed)
         return make_target(str(hid), g.vertices, g.faces, pts, house.uv, house.texture, g.face_material, **kw)
@@ -86,6 +90,14 @@ def house_target(house_id: str, seed: int = 0, data_dir: str | Path | None = Non
         if not p.exists():
             raise FileNotFoundError(f"{p}: missing from the dataset (is {hid} generated?)")
     verts, faces, uv, texture, mats = read_obj(obj)
+    if texture is not None and texels_per_m:
+        try:
+            have = float(json.loads((folder / "meta.json").read_text())["texture"]["texels_per_m"])
+        except (OSError, ValueError, KeyError, TypeError):
+            have = texels_per_m
+        factor = max(1, round(have / texels_per_m))
+        if factor > 1:
+            texture = np.asarray(Image.fromarray(texture).reduce(factor))
     pts, _ = read_ply(ply)
     return make_target(str(hid), verts, faces, pts, uv, texture, mats, **kw)
 
@@ -93,7 +105,8 @@ def house_target(house_id: str, seed: int = 0, data_dir: str | Path | None = Non
 def env_house_target(house_id: str, cfg: EnvConfig, data_dir: str | Path | None = None) -> Target:
     """:func:`house_target` with an env's settings: its seed, scene radius, grid, coverage
     threshold and ground."""
-    return house_target(house_id, seed=cfg.seed, data_dir=data_dir, radius=cfg.scene_radius, tsdf=cfg.tsdf,
+    return house_target(house_id, seed=cfg.seed, data_dir=data_dir, texels_per_m=cfg.texels_per_m,
+                        radius=cfg.scene_radius, tsdf=cfg.tsdf,
                         threshold=cfg.coverage_threshold, ground=cfg.ground)
 
 

@@ -16,7 +16,7 @@ from houses3k.core.atomic import (
     write_text,
 )
 from houses3k.core.release import installed_versions
-from houses3k.export.obj import encode_png, texture_name, write_obj
+from houses3k.export.obj import encode_texture, texture_name, write_obj
 from houses3k.export.ply import write_ply
 from houses3k.export.usd import write_usd
 from houses3k.mesh.groundtruth import ground_truth_points
@@ -38,13 +38,13 @@ def write_house(house: House, out_dir: Path, formats: tuple[str, ...], gt=None) 
     remove_stale_temps(folder)
     stem = str(house.id)
     written: list[Path] = []
-    png = encode_png(house.texture)
+    texture = encode_texture(house.texture)
     if "obj" in formats:
-        written += write_obj(house, folder, stem, png)
+        written += write_obj(house, folder, stem, texture)
         verify_obj(folder / f"{stem}.obj", expect_faces=len(house.geometry.faces))
     if "usd" in formats:
         if "obj" not in formats:
-            write_bytes(folder / texture_name(stem), png)
+            write_bytes(folder / texture_name(stem), texture)
             written.append(folder / texture_name(stem))
         written.append(write_usd(house, folder, stem))
     pts, nrm = gt if gt is not None else ground_truth_points(house.geometry, house.meta["seed"])

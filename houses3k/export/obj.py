@@ -1,4 +1,4 @@
-"""Wavefront OBJ + MTL + the texture atlas as PNG (loads in trimesh and Blender with textures)."""
+"""Wavefront OBJ + MTL + the texture atlas as JPEG (loads in trimesh and Blender with textures)."""
 from __future__ import annotations
 
 import io
@@ -11,16 +11,20 @@ from houses3k.core.atomic import write_bytes, write_text
 from houses3k.model.house import House
 from houses3k.model.materials import MATERIALS
 
-PNG_COMPRESS_LEVEL = 1   # zlib level: the atlas is noise, so higher levels buy little
+# The atlas is fine noise at 50 texels/m: PNG even at zlib level 1 cost more than painting it
+# and wrote three times the bytes. Quality 95 without chroma subsampling keeps one-texel
+# mortar joints their colour.
+JPEG_QUALITY = 95
 
 
 def texture_name(stem: str) -> str:
-    return f"{stem}_albedo.png"
+    return f"{stem}_albedo.jpg"
 
 
-def encode_png(image: np.ndarray) -> bytes:
+def encode_texture(image: np.ndarray) -> bytes:
+    """(H, W, 3) uint8 sRGB atlas -> the bytes of its texture file."""
     buf = io.BytesIO()
-    Image.fromarray(image).save(buf, format="PNG", compress_level=PNG_COMPRESS_LEVEL)
+    Image.fromarray(image).save(buf, format="JPEG", quality=JPEG_QUALITY, subsampling=0)
     return buf.getvalue()
 
 
@@ -64,11 +68,11 @@ def mtl_text(house: House, stem: str) -> str:
     return "".join(out)
 
 
-def write_obj(house: House, directory: Path, stem: str, png: bytes | None = None) -> list[Path]:
-    """Write ``stem.obj``, ``stem.mtl`` and the atlas PNG into ``directory``."""
+def write_obj(house: House, directory: Path, stem: str, texture: bytes | None = None) -> list[Path]:
+    """Write ``stem.obj``, ``stem.mtl`` and the atlas image into ``directory``."""
     directory.mkdir(parents=True, exist_ok=True)
     tex = directory / texture_name(stem)
-    write_bytes(tex, png if png is not None else encode_png(house.texture))
+    write_bytes(tex, texture if texture is not None else encode_texture(house.texture))
     write_text(directory / f"{stem}.mtl", mtl_text(house, stem))
     write_text(directory / f"{stem}.obj", obj_text(house, stem))
     return [directory / f"{stem}.obj", directory / f"{stem}.mtl", tex]

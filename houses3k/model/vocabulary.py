@@ -24,7 +24,7 @@ from houses3k.model.ids import parse_set_key
 DEFAULT_MODULES_DIR = Path(__file__).resolve().parents[2] / "assets" / "modules"
 
 WALL_PATTERNS = {"brick", "siding", "stucco", "stone", "board_batten", "shingle", "timber", "panel"}
-ROOF_PATTERNS = {"clay_tile", "roof_shingle", "slate", "metal_seam", "membrane"}
+ROOF_PATTERNS = {"clay_tile", "roof_shingle", "slate", "metal_seam", "membrane", "gravel"}
 OTHER_PATTERNS = {"painted_wood", "wood", "concrete", "planks", "glass"}
 ROOF_SHAPES = {"gable", "hip", "pyramid", "shed", "flat", "mansard", "gambrel"}
 PAINT_GROUPS = {"wall": WALL_PATTERNS, "roof": ROOF_PATTERNS,

@@ -140,7 +140,7 @@ def _best_try(key: tuple[int, str], st: dict[str, Any], last: list[dict[str, Any
 
 
 def run_qc(out: Path, cfg: QCConfig | None = None, seed: int = 0, batches: list[int] | None = None,
-           sets: list[str] | None = None, max_tries: int = 3, workers: int = 0, progress: bool = True,
+           sets: list[str] | None = None, max_tries: int = 2, workers: int = 0, progress: bool = True,
            reexport: bool = True, executor: str = "local", ray_address: str | None = None) -> dict[str, Any]:
     """QC every (batch, set) of the dataset in ``out``, redesign failing sets, write the report
     (``cfg`` default: :class:`QCConfig`'s defaults)."""
@@ -216,8 +216,8 @@ def run_qc(out: Path, cfg: QCConfig | None = None, seed: int = 0, batches: list[
                 continue
             st["history"].append({"detail": st["detail"], "variant": st["variant"], "contrast": st["contrast"],
                                   "failures": [f"{r['house']}: {r['failure']}" for r in rs if not r["passed"]]})
-            # more variation, re-seeded paints and noise, and variation of a fixed size: raising
-            # the detail alone leaves a dark membrane roof dark and flat
+            # more variation, re-seeded paints and noise, and heavier wear on tones lifted off
+            # black: raising the detail alone leaves a dark membrane roof dark and flat
             st["detail"] = round(st["detail"] * 1.6, 3)
             st["variant"] += 1
             st["contrast"] = round(st["contrast"] + 1.0, 3)

@@ -1,13 +1,12 @@
-"""Procedural, non-repeating textures painted into each house's UV atlas (numpy + Pillow).
+"""Procedural, non-repeating textures painted into each house's UV atlas (numba kernels).
 
 Each material of a house takes a paint (``assets/modules/paints.toml``); its pattern (bricks,
-siding, tiles, shingles, wood grain, ...) is drawn in the chart's own metric coordinates, with
-per-element colour from a hash of the element's index and the chart, so no two elements or
-charts are alike. On top, noise at four scales (about 8 cm, 30 cm, 1.3 m and 5 m), stains and,
-on walls, vertical weathering streaks: detail at several scales, which is what
-structure-from-motion needs. ``detail`` scales all variation (the texture QC raises it);
-``contrast`` adds variation of a fixed size and lifts the darkest tones (the QC's fix for dark,
-flat paints, where multiplied variation stays dark and flat);
+siding, render, tiles, standing seams, membrane sheets, ...) is drawn in the chart's own metric
+coordinates (:mod:`houses3k.texture.patterns`), with per-element colour from a hash of the
+element's index and the chart, so no two elements or charts are alike, and the wear real
+surfaces carry: grain, mottling, dirt spots and stains, weathering streaks on walls.
+``detail`` scales all variation; ``contrast`` (the texture QC's redesign) makes the wear heavier
+and lifts the darkest tones off black, so a dark membrane shows its own seams and patches;
 ``flat=True`` paints each material in one plain colour (the untextured control of the QC).
 """
 from __future__ import annotations
@@ -22,10 +21,10 @@ from houses3k.model.house import House
 from houses3k.model.ids import HouseId
 from houses3k.model.materials import MATERIALS
 from houses3k.model.vocabulary import Vocabulary
-from houses3k.texture.patterns import PATTERNS, _Ctx, _hash, _hex, _noise_field
+from houses3k.texture.patterns import CONTRAST, DETAIL, N_PARAMS, PATTERNS, SCALE, SEED, TEXEL_M, WALL
 from houses3k.texture.uvmap import Atlas, build_atlas
 
-DEFAULT_TEXELS_PER_M = 25.0   # 4 cm a texel
+DEFAULT_TEXELS_PER_M = 50.0   # 2 cm a texel
 
 
 #: Which paint group each material draws from.
@@ -62,22 +61,29 @@ def choose_paints(vocab: Vocabulary, hid: HouseId, seed: int, variant: int = 0) 
     return out
 
 
+def _hex(c: str) -> np.ndarray:
+    return np.array([int(c[i:i + 2], 16) for i in (1, 3, 5)], dtype=np.float32) / 255.0
+
+
+def _chart_seeds(n_charts: int, texture_seed: int) -> np.ndarray:
+    """(C,) int64 per-chart seeds in [0, 2**24): no two charts' elements or noise alike."""
+    with np.errstate(over="ignore"):
+        h = (np.arange(n_charts, dtype=np.uint64) * np.uint64(0x9E3779B97F4A7C15)
+             + np.uint64(texture_seed % (1 << 63)) * np.uint64(0xBF58476D1CE4E5B9))
+        h ^= h >> np.uint64(31)
+        h *= np.uint64(0x94D049BB133111EB)
+        h ^= h >> np.uint64(29)
+    return (h >> np.uint64(40)).astype(np.int64)
+
+
 def paint_atlas(atlas: Atlas, material_names: tuple[str, ...], paints: dict[str, str],
                 vocab: Vocabulary, texture_seed: int, detail: float = 1.0,
                 flat_colors: bool = False, contrast: float = 0.0) -> np.ndarray:
     """Paint ``atlas``: (height, width, 3) uint8 sRGB."""
-    rng = np.random.Generator(np.random.PCG64(texture_seed))
     H, W = atlas.height, atlas.width
     flat, chart, lu, lv, bounds = atlas.texels   # shared by the 5 sets of a geometry
-    n = len(flat)
-    fine = rng.random(n, dtype=np.float32) * 2 - 1
-    fields = {name: _noise_field(rng, H, W, cell, stretch).reshape(-1)[flat]
-              for name, cell, stretch in (("mid", 8, (1, 1)), ("coarse", 32, (1, 1)),
-                                          ("large", 128, (1, 1)), ("streak", 6, (12, 1)))}
-    fields["fine"] = fine
-    chart_seed = (_hash(np.arange(len(atlas.x0)), np.full(len(atlas.x0), texture_seed % (1 << 31)))
-                  * (1 << 24)).astype(np.int64)
-    out = np.empty((n, 3), dtype=np.float32)
+    cs = _chart_seeds(len(atlas.x0), texture_seed)[chart]
+    out = np.empty((len(flat), 3), dtype=np.float32)
     for mi, (s0, s1) in bounds.items():
         name = material_names[mi]
         group = MATERIAL_GROUP[name]
@@ -85,28 +91,15 @@ def paint_atlas(atlas: Atlas, material_names: tuple[str, ...], paints: dict[str,
         if flat_colors:
             out[s0:s1] = _hex(paint["colors"][0])
             continue
-        noise = {k: f[s0:s1] for k, f in fields.items()}
-        ctx = _Ctx(lu[s0:s1], lv[s0:s1], chart_seed[chart[s0:s1]], noise, paint, detail,
-                   1.0 / atlas.texels_per_m)
-        col = PATTERNS[paint["pattern"]](ctx)
-        vary = 1.0 + detail * (0.07 * noise["fine"] + 0.06 * noise["mid"] + 0.08 * noise["coarse"])
-        stain = np.clip(noise["large"] * 1.6 - 0.45, 0, 1) * 0.25 * detail
-        col *= (vary - stain)[:, None]
-        if group == "wall":
-            col *= (1.0 - 0.12 * detail * np.clip(noise["streak"], 0, 1))[:, None]
-        if contrast > 0:
-            # multiplied variation of a near-black membrane is a few grey levels, and speckle at
-            # the texel scale aliases from view to view. SIFT's difference-of-Gaussians finds
-            # blobs: light and dark patches of 0.3-1.3 m with crisp edges, of a size that does
-            # not depend on the paint, on tones lifted off black
-            floor = min(0.3, 0.15 * contrast)
-            col = floor + col * (1.0 - floor)
-            blobs = (np.clip((noise["mid"] - 0.35) * 5, 0, 1) - np.clip((-noise["mid"] - 0.35) * 5, 0, 1)
-                     + 0.6 * (np.clip((noise["coarse"] - 0.4) * 5, 0, 1) - np.clip((-noise["coarse"] - 0.4) * 5, 0, 1)))
-            col += (contrast * 0.12 * blobs)[:, None]
-        out[s0:s1] = col
+        pal = np.stack([_hex(c) for c in paint["colors"]])
+        prm = np.zeros(N_PARAMS, dtype=np.float64)
+        prm[SCALE], prm[DETAIL], prm[CONTRAST] = paint["scale_m"], detail, contrast
+        prm[TEXEL_M], prm[WALL] = 1.0 / atlas.texels_per_m, float(group == "wall")
+        prm[SEED] = (texture_seed ^ (mi * 0x9E3779B1)) % (1 << 31)
+        PATTERNS[paint["pattern"]](lu[s0:s1], lv[s0:s1], cs[s0:s1], flat[s0:s1], pal,
+                                   _hex(paint["accent"]), prm, out[s0:s1])
     image = np.full((H * W, 3), 128, dtype=np.uint8)
-    image[flat] = (np.clip(out, 0, 1) * 255 + 0.5).astype(np.uint8)
+    image[flat] = (out * 255 + 0.5).astype(np.uint8)
     return image.reshape(H, W, 3)
 
 

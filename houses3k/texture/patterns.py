@@ -1,242 +1,637 @@
-"""Material patterns drawn in chart-local metres: brick, siding, stucco, stone, board-and-batten,
-shingle, timber, panels, clay tile, roof shingle, slate, metal seams, membrane, painted wood,
-wood, concrete, planks and glass.
+"""Material patterns drawn in chart-local metres, one numba kernel per pattern: brick, siding,
+render, stone, board-and-batten, shingle, timber, panels, clay tile, roof shingle, slate, standing-
+seam metal, membrane, gravel, painted wood, wood, concrete, planks and glass.
+
+Every kernel has the signature ``kernel(lu, lv, cs, tix, pal, acc, prm, out)`` and paints
+``out`` (N, 3) float32 in [0, 1].
+Each draws the elements its material is made of (courses, boards, seams, sheets, fixings) at
+their real size, with the wear real ones carry (joints, grain, knots, screw heads, laps,
+patches, grime), so that the dark and flat materials too give structure-from-motion corners
+to hold on to. :data:`PATTERNS` maps a paint's ``pattern`` name to its kernel.
+
+The building blocks come first (integer hashes, value noise in metres, box-filtered lines, and
+the finish every material gets), in this module with the kernels: numba's on-disk cache is
+invalidated only by an edit to the file a kernel is defined in, and the kernels inline them.
+A kernel gets, per texel, ``lu``, ``lv`` (m, float32) its coordinates in its chart's plane
+(``lv`` up the face, so on a wall the height above the chart's plane origin), ``cs`` a per-chart
+seed (int64) and ``tix`` its flat index in the atlas (int64); per material, ``pal`` (K, 3) float32
+palette, ``acc`` (3,) accent colour, and ``prm`` (float64, indexed by :data:`SCALE` ...
+:data:`SEED`).
 """
 from __future__ import annotations
 
+import math
 from typing import Callable
 
-import numpy as np
-from PIL import Image
+from numba import njit
 
-Field = np.ndarray
+SCALE, DETAIL, CONTRAST, TEXEL_M, WALL, SEED = range(6)
+N_PARAMS = 6
 
-
-def _hash(*ints: np.ndarray) -> np.ndarray:
-    """Deterministic hash of integer arrays to float32 in [0, 1)."""
-    h = np.full(np.shape(ints[0]), 0x9E3779B9, dtype=np.uint32)
-    with np.errstate(over="ignore"):
-        for a in ints:
-            h = (h ^ np.asarray(a).astype(np.int64).astype(np.uint32)) * np.uint32(0x85EBCA6B)
-            h ^= h >> np.uint32(13)
-            h = h * np.uint32(0xC2B2AE35)
-            h ^= h >> np.uint32(16)
-    return (h >> np.uint32(8)).astype(np.float32) / np.float32(1 << 24)
+_M32 = 0xFFFFFFFF
 
 
-def _hex(c: str) -> np.ndarray:
-    return np.array([int(c[i:i + 2], 16) for i in (1, 3, 5)], dtype=np.float32) / 255.0
+@njit(cache=True, inline="always", error_model="numpy")
+def _mix(h):
+    h = h & _M32
+    h ^= h >> 16
+    h = (h * 0x7FEB352D) & _M32
+    h ^= h >> 15
+    h = (h * 0x846CA68B) & _M32
+    h ^= h >> 16
+    return h
 
 
-def _noise_field(rng: np.random.Generator, height: int, width: int, cell: int,
-                 stretch: tuple[int, int] = (1, 1)) -> Field:
-    """(height, width) smooth value noise in [-1, 1] with features of about ``cell`` texels."""
-    gh = max(2, height // (cell * stretch[0]) + 2)
-    gw = max(2, width // (cell * stretch[1]) + 2)
-    grid = rng.random((gh, gw), dtype=np.float32) * 2 - 1
-    img = Image.fromarray(grid, mode="F").resize((width, height), Image.BICUBIC)
-    return np.asarray(img, dtype=np.float32)
+@njit(cache=True, inline="always", error_model="numpy")
+def h01(a, b, c):
+    """Hash of three integers to a float in [0, 1): one avalanche round over a weighted sum
+    (the kernels call it tens of times a texel)."""
+    h = _mix(a * 0x9E3779B1 + b * 0x85EBCA77 + c * 0xC2B2AE3D + 0x27D4EB2F)
+    return (h >> 8) * (1.0 / 16777216.0)
 
 
-def _cover(x: np.ndarray, period, width: float, ts: float) -> np.ndarray:
-    """Share of each texel (size ``ts`` m, centre ``x``) covered by lines of ``width`` that
-    start every ``period`` m: box-filtered joints, so thin mortar does not alias."""
-    f = np.mod(x - width / 2, period)
-    d = np.minimum(f, period - f)   # distance to the nearest line centre
-    return np.clip((ts + width) / 2 - d, 0.0, min(ts, width)) * (1.0 / ts)
+@njit(cache=True, inline="always", error_model="numpy")
+def ifloor(x):
+    return int(math.floor(x))
 
 
-class _Ctx:
-    """What a pattern gets: texel coordinates (m), chart seeds, noise fields, its paint."""
-
-    def __init__(self, lu, lv, cs, noise, paint, detail, texel_m):
-        self.lu, self.lv, self.cs, self.noise, self.detail = lu, lv, cs, noise, detail
-        self.ts = texel_m
-        self.pal = np.stack([_hex(c) for c in paint["colors"]])
-        self.accent = _hex(paint["accent"])
-        self.scale = paint["scale_m"]
-
-    def pick(self, *keys: np.ndarray, salt: int = 0) -> np.ndarray:
-        """A palette colour per element, brightness-jittered by the element's hash."""
-        h = _hash(*keys, self.cs, np.full_like(keys[0], salt))
-        idx = np.minimum((h * len(self.pal)).astype(np.int64), len(self.pal) - 1)
-        j = _hash(*keys, self.cs, np.full_like(keys[0], salt + 7))
-        return self.pal[idx] * (1.0 + self.detail * 0.22 * (j[:, None] - 0.5))
-
-    def mix(self, base: np.ndarray, other: np.ndarray, t: np.ndarray) -> np.ndarray:
-        t = np.clip(t, 0, 1)[:, None]
-        return base * (1 - t) + other * t
-
-    def joint(self, base: np.ndarray, cover: np.ndarray, shade: float = 1.0) -> np.ndarray:
-        """``base`` with the accent colour laid over by ``cover``."""
-        return self.mix(base, (self.accent * shade)[None, :], cover)
+@njit(cache=True, inline="always", error_model="numpy")
+def vnoise(x, y, s):
+    """Smooth value noise in [-1, 1] with features of about 1 unit of ``x`` and ``y``."""
+    fx0 = math.floor(x)
+    fy0 = math.floor(y)
+    i = int(fx0)
+    j = int(fy0)
+    fx = x - fx0
+    fy = y - fy0
+    ux = fx * fx * (3.0 - 2.0 * fx)
+    uy = fy * fy * (3.0 - 2.0 * fy)
+    a = h01(i, j, s)
+    b = h01(i + 1, j, s)
+    c = h01(i, j + 1, s)
+    d = h01(i + 1, j + 1, s)
+    lo = a + (b - a) * ux
+    hi = c + (d - c) * ux
+    return 2.0 * (lo + (hi - lo) * uy) - 1.0
 
 
-def _brick(c: _Ctx) -> np.ndarray:
-    bl, bh, mortar = c.scale, c.scale * 0.325, 0.011
-    row = np.floor(c.lv / bh).astype(np.int64)
-    uu = c.lu + (row % 2) * 0.5 * bl
-    col = np.floor(uu / bl).astype(np.int64)
-    cover = np.maximum(_cover(uu, bl, mortar, c.ts), _cover(c.lv, bh, mortar, c.ts))
-    return c.joint(c.pick(col, row), cover, 0.9 + 0.2 * float(c.detail > 0))
+@njit(cache=True, inline="always", error_model="numpy")
+def cover(x, period, width, ts):
+    """Share of a texel of size ``ts`` (m) centred at ``x`` covered by lines ``width`` wide that
+    start every ``period``: box-filtered joints, so thin mortar does not alias."""
+    z = x - width * 0.5
+    f = z - period * math.floor(z / period)
+    d = min(f, period - f)
+    return min(max((ts + width) * 0.5 - d, 0.0), min(ts, width)) / ts
 
 
-def _siding(c: _Ctx) -> np.ndarray:
-    bh = c.scale
-    row = np.floor(c.lv / bh).astype(np.int64)
-    fv = (c.lv - row * bh) / bh
-    seg_len = 2.4 + 2.0 * _hash(row, c.cs)
-    uu = c.lu + 3.0 * _hash(row, c.cs, row)
-    seg = np.floor(uu / seg_len).astype(np.int64)
-    shade = 1.0 - 0.45 * np.clip(1.0 - fv / 0.14, 0, 1) + 0.06 * np.clip((fv - 0.8) / 0.2, 0, 1)
-    return c.joint(c.pick(seg, row) * shade[:, None], _cover(uu, seg_len, 0.012, c.ts))
+@njit(cache=True, inline="always", error_model="numpy")
+def clip01(x):
+    return min(max(x, 0.0), 1.0)
 
 
-def _stucco(c: _Ctx) -> np.ndarray:
-    base = c.mix(c.pal[0][None, :].repeat(len(c.lu), 0), c.pal[1 % len(c.pal)][None, :],
-                 0.5 + 0.8 * c.noise["coarse"])
-    base = c.mix(base, c.pal[2 % len(c.pal)][None, :], 0.5 + 0.8 * c.noise["mid"])
-    trowel = 0.08 * c.detail * np.sin(c.lu * 9.0 + 6.0 * c.noise["mid"]) * c.noise["coarse"]
-    return base * (1.0 + trowel[:, None] + 0.1 * c.detail * c.noise["fine"][:, None])
+@njit(cache=True, inline="always", error_model="numpy")
+def pick(pal, h1, h2, amp):
+    """A palette colour chosen by ``h1``, its brightness jittered by ``amp`` * (``h2`` - 0.5)."""
+    n = pal.shape[0]
+    k = min(int(h1 * n), n - 1)
+    j = 1.0 + amp * (h2 - 0.5)
+    return pal[k, 0] * j, pal[k, 1] * j, pal[k, 2] * j
 
 
-def _stone(c: _Ctx) -> np.ndarray:
-    rh = c.scale * 0.7
-    row = np.floor(c.lv / rh).astype(np.int64)
-    length = c.scale * (0.8 + 0.9 * _hash(row, c.cs, row * 3))
-    uu = c.lu + c.scale * 2.0 * _hash(row, c.cs)
-    col = np.floor(uu / length).astype(np.int64)
-    fu, fv = uu - col * length, c.lv - row * rh
-    d_edge = np.minimum.reduce([fu, length - fu, fv, rh - fv])
-    wobble = 0.012 * (1 + c.noise["fine"])
-    col_ = c.pick(col, row) * (1.0 - 0.25 * np.clip(0.05 - d_edge, 0, 0.05)[:, None] / 0.05)
-    return np.where((d_edge < 0.018 + wobble)[:, None], c.accent, col_)
+@njit(cache=True, inline="always", error_model="numpy")
+def lerp(r, g, b, r2, g2, b2, t):
+    t = clip01(t)
+    return r + (r2 - r) * t, g + (g2 - g) * t, b + (b2 - b) * t
 
 
-def _board_batten(c: _Ctx) -> np.ndarray:
-    bw = c.scale
-    col = np.floor(c.lu / bw).astype(np.int64)
-    grain = 1.0 + 0.07 * c.detail * np.sin(c.lu * 140.0 + 10.0 * c.noise["mid"] + 3.0 * c.noise["fine"])
-    out = c.pick(col) * grain[:, None]
-    out = out * (1.0 + 0.12 * _cover(c.lu, bw, 0.055, c.ts))[:, None]
-    return c.joint(out, _cover(c.lu - 0.055, bw, 0.025, c.ts))
+@njit(cache=True, inline="always", error_model="numpy")
+def amp_of(prm):
+    """Element-to-element brightness jitter: ``detail`` scales it, each step of ``contrast``
+    (the QC's redesign) widens it, as weathered material of one kind varies more."""
+    return prm[DETAIL] * 0.22 * (1.0 + 0.8 * prm[CONTRAST])
 
 
-def _shingle(c: _Ctx) -> np.ndarray:
-    rh = c.scale * 0.6
-    row = np.floor(c.lv / rh).astype(np.int64)
-    fv = (c.lv - row * rh) / rh
-    width = c.scale * (0.6 + 0.9 * _hash(row, c.cs, row + 11))
-    uu = c.lu + width * _hash(row, c.cs)
-    col = np.floor(uu / width).astype(np.int64)
-    out = c.pick(col, row) * (1.0 - 0.35 * np.clip(1 - fv / 0.18, 0, 1))[:, None]
-    return c.joint(out, _cover(uu, width, 0.012, c.ts))
+@njit(cache=True, inline="always", error_model="numpy")
+def finish(out, i, r, g, b, x, y, cs, tix, prm):
+    """Variation shared by every material, then clipped into ``out[i]``: texel grain, mottling
+    at 0.3 m and 1.3 m, stains of about 5 m; the dirt real surfaces collect (spots of a few
+    centimetres, stains of a few decimetres, lighter than a dark material and darker than a light
+    one); on walls, streaks running down the face. With ``contrast`` the dirt is heavier and the
+    darkest tones are lifted off black, so the material's own detail shows."""
+    detail = prm[DETAIL]
+    contrast = prm[CONTRAST]
+    seed = int(prm[SEED])
+    fine = 2.0 * h01(tix, seed, 11) - 1.0
+    mid = vnoise(x * 3.1, y * 3.1, cs * 8 + 1)
+    coarse = vnoise(x * 0.77, y * 0.77, cs * 8 + 2)
+    large = vnoise(x * 0.2, y * 0.2, cs * 8 + 3)
+    grain = vnoise(x * 25.0, y * 25.0, cs * 8 + 7) + 0.7 * vnoise(x * 10.0, y * 10.0, cs * 8 + 8)
+    k = 1.0 + detail * (0.05 * fine + 0.06 * grain + 0.06 * mid + 0.08 * coarse)
+    k -= clip01(large * 1.6 - 0.45) * 0.25 * detail
+    if prm[WALL] > 0.0:
+        streak = vnoise(x * 4.2, y * 0.35, cs * 8 + 4)
+        k *= 1.0 - 0.12 * detail * (1.0 + 0.5 * contrast) * max(streak, 0.0)
+    r *= k
+    g *= k
+    b *= k
+    lum = 0.3 * r + 0.59 * g + 0.11 * b
+    dirt = 1.0 if lum < 0.3 else -1.0   # dust shows on dark surfaces, grime on light ones
+    heavy = detail * (1.0 + 0.6 * contrast)
+    stain = vnoise(x * 2.8, y * 2.8, cs * 8 + 5) + 0.4 * vnoise(x * 8.0, y * 8.0, cs * 8 + 6)
+    t = 0.1 * heavy * clip01((stain - 0.45) * 6.0)
+    # spots: one in half of the 0.3 m cells, 3-9 cm across
+    ci, cj = ifloor(x / 0.3), ifloor(y / 0.3)
+    if h01(ci, cj, cs + 51) < 0.5:
+        rad = 0.03 + 0.06 * h01(ci, cj, cs + 52)
+        dx = x - (ci + 0.2 + 0.6 * h01(ci, cj, cs + 53)) * 0.3
+        dy = y - (cj + 0.2 + 0.6 * h01(ci, cj, cs + 54)) * 0.3
+        t += 0.22 * heavy * clip01((rad - math.sqrt(dx * dx + dy * dy)) / 0.01)
+    if dirt > 0.0:
+        r, g, b = lerp(r, g, b, 0.62, 0.6, 0.56, t)
+    else:
+        r, g, b = lerp(r, g, b, 0.22, 0.2, 0.17, t)
+    if contrast > 0.0:
+        lift = min(0.3, 0.12 * contrast)
+        r = lift + r * (1.0 - lift)
+        g = lift + g * (1.0 - lift)
+        b = lift + b * (1.0 - lift)
+    out[i, 0] = clip01(r)
+    out[i, 1] = clip01(g)
+    out[i, 2] = clip01(b)
 
 
-def _timber(c: _Ctx) -> np.ndarray:
-    bh = c.scale
-    row = np.floor(c.lv / bh).astype(np.int64)
-    seg = np.floor((c.lu + 2.0 * _hash(row, c.cs)) / (1.8 + 1.5 * _hash(row, c.cs, row))).astype(np.int64)
-    grain = 1.0 + 0.09 * c.detail * np.sin(c.lv * 180.0 + 14.0 * c.noise["mid"] + 2.0 * c.noise["fine"])
-    return c.joint(c.pick(seg, row) * grain[:, None], _cover(c.lv, bh, 0.01, c.ts))
+
+@njit(cache=True, error_model="numpy")
+def brick(lu, lv, cs, tix, pal, acc, prm, out):
+    bl = prm[SCALE]
+    bh = bl * 0.325
+    ts = prm[TEXEL_M]
+    amp = amp_of(prm)
+    dark = 0.9 + 0.2 * (prm[DETAIL] > 0.0)
+    for i in range(lu.shape[0]):
+        x, y, c = lu[i], lv[i], cs[i]
+        row = ifloor(y / bh)
+        uu = x + (row % 2) * 0.5 * bl
+        col = ifloor(uu / bl)
+        r, g, b = pick(pal, h01(col, row, c), h01(col, row, c + 7), amp)
+        if h01(col, row, c + 13) > 0.93:   # an over-fired brick
+            r, g, b = r * 0.72, g * 0.72, b * 0.72
+        fv = (y - row * bh) / bh
+        k = 1.0 - 0.12 * prm[DETAIL] * clip01((fv - 0.78) / 0.22)   # shadow under the bed joint above
+        r, g, b = r * k, g * k, b * k
+        joint = max(cover(uu, bl, 0.011, ts), cover(y, bh, 0.011, ts))
+        r, g, b = lerp(r, g, b, acc[0] * dark, acc[1] * dark, acc[2] * dark, joint)
+        finish(out, i, r, g, b, x, y, c, tix[i], prm)
 
 
-def _panel(c: _Ctx) -> np.ndarray:
-    pw, ph = c.scale, c.scale * 2.5
-    col = np.floor(c.lu / pw).astype(np.int64)
-    row = np.floor(c.lv / ph).astype(np.int64)
-    fu, fv = c.lu - col * pw, c.lv - row * ph
-    dots = ((np.minimum(fu, pw - fu) - 0.08) ** 2 + (np.minimum(fv, ph - fv) - 0.08) ** 2) < 0.02 ** 2
-    cover = np.maximum(_cover(c.lu, pw, 0.015, c.ts), _cover(c.lv, ph, 0.015, c.ts))
-    return c.joint(c.pick(col, row), np.maximum(cover, dots * 0.8))
+@njit(cache=True, error_model="numpy")
+def siding(lu, lv, cs, tix, pal, acc, prm, out):
+    bh = prm[SCALE]
+    ts = prm[TEXEL_M]
+    amp = amp_of(prm)
+    for i in range(lu.shape[0]):
+        x, y, c = lu[i], lv[i], cs[i]
+        row = ifloor(y / bh)
+        fv = (y - row * bh) / bh
+        seg_len = 2.4 + 2.0 * h01(row, c, 1)
+        uu = x + 3.0 * h01(row, c, 2)
+        seg = ifloor(uu / seg_len)
+        r, g, b = pick(pal, h01(seg, row, c), h01(seg, row, c + 7), amp)
+        k = 1.0 - 0.45 * clip01(1.0 - fv / 0.14) + 0.06 * clip01((fv - 0.8) / 0.2)
+        r, g, b = lerp(r * k, g * k, b * k, acc[0], acc[1], acc[2], cover(uu, seg_len, 0.012, ts))
+        finish(out, i, r, g, b, x, y, c, tix[i], prm)
 
 
-def _clay_tile(c: _Ctx) -> np.ndarray:
-    tw, th = c.scale, c.scale * 0.8
-    row = np.floor(c.lv / th).astype(np.int64)
-    uu = c.lu + (row % 2) * 0.5 * tw
-    col = np.floor(uu / tw).astype(np.int64)
-    fu, fv = (uu - col * tw) / tw, (c.lv - row * th) / th
-    shade = (0.72 + 0.28 * np.sin(np.pi * fu)) * (1.0 - 0.4 * np.clip(1 - fv / 0.15, 0, 1))
-    return c.pick(col, row) * shade[:, None]
+@njit(cache=True, error_model="numpy")
+def _patch(x, y, c, cell, share, lo, hi):
+    """Where (x, y) lies in one of the rectangular patches laid in ``share`` of the ``cell``-metre
+    cells (each ``lo``-``hi`` m a side): the patch's hash in [0, 1) and its distance to its own
+    edge (m); else (-1, 0)."""
+    pu, pv = ifloor(x / cell), ifloor(y / cell)
+    if h01(pu, pv, c + 21) >= share:
+        return -1.0, 0.0
+    w = lo + (hi - lo) * h01(pu, pv, c + 22)
+    h = lo + (hi - lo) * h01(pu, pv, c + 23)
+    dx = x - (pu * cell + (cell - w) * h01(pu, pv, c + 24))
+    dy = y - (pv * cell + (cell - h) * h01(pu, pv, c + 25))
+    if dx <= 0.0 or dy <= 0.0 or dx >= w or dy >= h:
+        return -1.0, 0.0
+    return h01(pu, pv, c + 26), min(min(dx, w - dx), min(dy, h - dy))
 
 
-def _roof_shingle(c: _Ctx) -> np.ndarray:
-    tw, th = c.scale, c.scale * 0.43
-    row = np.floor(c.lv / th).astype(np.int64)
-    uu = c.lu + tw * (0.5 * (row % 2) + 0.25 * _hash(row, c.cs))
-    col = np.floor(uu / tw).astype(np.int64)
-    fv = (c.lv - row * th) / th
-    out = c.pick(col, row) * (1.0 + 0.25 * c.detail * c.noise["fine"])[:, None]
-    out = out * (1.0 - 0.45 * np.clip(1 - fv / 0.12, 0, 1))[:, None]
-    return c.joint(out, _cover(uu, tw, 0.012, c.ts) * (fv < 0.55))
+@njit(cache=True, error_model="numpy")
+def stucco(lu, lv, cs, tix, pal, acc, prm, out):
+    """Render: trowelled mottling, damp blotches, patched repairs, aggregate, control joints every
+    few metres and splash-zone grime above the ground."""
+    ts = prm[TEXEL_M]
+    detail = prm[DETAIL]
+    wear = detail * (1.0 + prm[CONTRAST])
+    n = pal.shape[0]
+    for i in range(lu.shape[0]):
+        x, y, c = lu[i], lv[i], cs[i]
+        mid = vnoise(x * 3.1, y * 3.1, c * 8 + 1)
+        coarse = vnoise(x * 0.77, y * 0.77, c * 8 + 2)
+        r, g, b = lerp(pal[0, 0], pal[0, 1], pal[0, 2], pal[1 % n, 0], pal[1 % n, 1], pal[1 % n, 2],
+                       0.5 + 0.6 * coarse)
+        r, g, b = lerp(r, g, b, pal[2 % n, 0], pal[2 % n, 1], pal[2 % n, 2], 0.5 + 0.5 * mid)
+        arc = math.sin(7.0 * math.hypot(x - 0.5 * ifloor(x / 0.5) * 0.5, y) + 5.0 * mid)
+        k = 1.0 + 0.02 * wear * arc   # trowel arcs, faint
+        k += 0.08 * detail * (h01(ifloor(x / 0.025), ifloor(y / 0.025), c + 5) - 0.5)   # aggregate
+        # damp blotches: where the render stays wet, with the sharp tide marks they dry to
+        damp = vnoise(x * 3.5, y * 2.5, c + 6) + 0.5 * vnoise(x * 9.0, y * 7.0, c + 7)
+        k -= (0.09 + 0.05 * prm[CONTRAST]) * detail * clip01((damp - 0.35) * 8.0)
+        ph, pd = _patch(x, y, c, 1.8, 0.3, 0.3, 1.0)
+        if ph >= 0.0:   # a patched repair, a shade off its surroundings
+            k *= (0.93 if ph < 0.5 else 1.06) if pd > 0.01 else 0.9
+        k -= 0.16 * wear * clip01(1.0 - y / 0.45)   # splash zone
+        r, g, b = r * k, g * k, b * k
+        period = 3.0 + 1.5 * h01(c, 0, 3)
+        r, g, b = lerp(r, g, b, acc[0], acc[1], acc[2], 0.7 * cover(x, period, 0.012, ts))
+        finish(out, i, r, g, b, x, y, c, tix[i], prm)
 
 
-def _slate(c: _Ctx) -> np.ndarray:
-    th = c.scale * 0.5
-    row = np.floor(c.lv / th).astype(np.int64)
-    tw = c.scale * 0.6 * (0.8 + 0.4 * _hash(row, c.cs, row + 5))
-    uu = c.lu + tw * _hash(row, c.cs)
-    col = np.floor(uu / tw).astype(np.int64)
-    fv = (c.lv - row * th) / th
-    out = c.pick(col, row) * (1.0 - 0.35 * np.clip(1 - fv / 0.1, 0, 1))[:, None]
-    return c.joint(out, _cover(uu, tw, 0.01, c.ts))
+@njit(cache=True, error_model="numpy")
+def stone(lu, lv, cs, tix, pal, acc, prm, out):
+    s = prm[SCALE]
+    rh = s * 0.7
+    amp = amp_of(prm)
+    for i in range(lu.shape[0]):
+        x, y, c = lu[i], lv[i], cs[i]
+        row = ifloor(y / rh)
+        length = s * (0.8 + 0.9 * h01(row, c, row * 3))
+        uu = x + s * 2.0 * h01(row, c, 0)
+        col = ifloor(uu / length)
+        fu = uu - col * length
+        fv = y - row * rh
+        d = min(min(fu, length - fu), min(fv, rh - fv))
+        wobble = 0.012 * (1.0 + vnoise(x * 20.0, y * 20.0, c + 9))
+        if d < 0.018 + wobble:
+            r, g, b = acc[0], acc[1], acc[2]
+        else:
+            r, g, b = pick(pal, h01(col, row, c), h01(col, row, c + 7), amp)
+            k = 1.0 - 5.0 * max(0.05 - d, 0.0)
+            r, g, b = r * k, g * k, b * k
+        finish(out, i, r, g, b, x, y, c, tix[i], prm)
 
 
-def _metal_seam(c: _Ctx) -> np.ndarray:
-    pw = c.scale
-    col = np.floor(c.lu / pw).astype(np.int64)
-    out = c.pick(col) * (1.0 + 0.12 * c.detail * c.noise["streak"])[:, None]
-    lit = _cover(c.lu, pw, 0.02, c.ts)
-    out = out * (1.0 + 0.35 * lit)[:, None]
-    return c.joint(out, _cover(c.lu - 0.02, pw, 0.02, c.ts))
+@njit(cache=True, error_model="numpy")
+def board_batten(lu, lv, cs, tix, pal, acc, prm, out):
+    bw = prm[SCALE]
+    ts = prm[TEXEL_M]
+    amp = amp_of(prm)
+    detail = prm[DETAIL]
+    for i in range(lu.shape[0]):
+        x, y, c = lu[i], lv[i], cs[i]
+        col = ifloor(x / bw)
+        grain = 1.0 + 0.07 * detail * math.sin(x * 140.0 + 10.0 * vnoise(x * 3.1, y * 3.1, c + 1)
+                                                + 3.0 * vnoise(x * 20.0, y * 2.0, c + 2))
+        r, g, b = pick(pal, h01(col, 0, c), h01(col, 0, c + 7), amp)
+        k = grain * (1.0 + 0.12 * cover(x, bw, 0.055, ts))
+        r, g, b = lerp(r * k, g * k, b * k, acc[0], acc[1], acc[2], cover(x - 0.055, bw, 0.025, ts))
+        finish(out, i, r, g, b, x, y, c, tix[i], prm)
 
 
-def _membrane(c: _Ctx) -> np.ndarray:
-    g = c.scale
-    iu = np.floor(c.lu / g).astype(np.int64)
-    iv = np.floor(c.lv / g).astype(np.int64)
-    out = c.pick(iu, iv) * (1.0 + 0.25 * c.noise["coarse"])[:, None]
-    seam = (np.abs(c.lu - np.round(c.lu)) < 0.015)
-    return np.where(seam[:, None], c.accent, out)
+@njit(cache=True, error_model="numpy")
+def shingle(lu, lv, cs, tix, pal, acc, prm, out):
+    s = prm[SCALE]
+    rh = s * 0.6
+    ts = prm[TEXEL_M]
+    amp = amp_of(prm)
+    for i in range(lu.shape[0]):
+        x, y, c = lu[i], lv[i], cs[i]
+        row = ifloor(y / rh)
+        fv = (y - row * rh) / rh
+        width = s * (0.6 + 0.9 * h01(row, c, row + 11))
+        uu = x + width * h01(row, c, 0)
+        col = ifloor(uu / width)
+        r, g, b = pick(pal, h01(col, row, c), h01(col, row, c + 7), amp)
+        k = 1.0 - 0.35 * clip01(1.0 - fv / 0.18)
+        r, g, b = lerp(r * k, g * k, b * k, acc[0], acc[1], acc[2], cover(uu, width, 0.012, ts))
+        finish(out, i, r, g, b, x, y, c, tix[i], prm)
 
 
-def _painted_wood(c: _Ctx) -> np.ndarray:
-    grain = 1.0 + 0.05 * c.detail * np.sin((c.lu + c.lv) * 90.0 + 8.0 * c.noise["mid"])
-    return c.pal[0][None, :] * (grain + 0.08 * c.detail * c.noise["fine"])[:, None]
+@njit(cache=True, error_model="numpy")
+def timber(lu, lv, cs, tix, pal, acc, prm, out):
+    """Horizontal boards: grain, staggered butt joints, knots and nail pairs at the studs."""
+    bh = prm[SCALE]
+    ts = prm[TEXEL_M]
+    amp = amp_of(prm)
+    detail = prm[DETAIL]
+    for i in range(lu.shape[0]):
+        x, y, c = lu[i], lv[i], cs[i]
+        row = ifloor(y / bh)
+        fv = y - row * bh
+        seg_len = 1.8 + 1.5 * h01(row, c, row)
+        uu = x + 2.0 * h01(row, c, 0)
+        seg = ifloor(uu / seg_len)
+        fu = uu - seg * seg_len
+        grain = 1.0 + 0.09 * detail * math.sin(y * 180.0 + 14.0 * vnoise(x * 3.1, y * 3.1, c + 1)
+                                                + 2.0 * vnoise(x * 2.0, y * 20.0, c + 2))
+        r, g, b = pick(pal, h01(seg, row, c), h01(seg, row, c + 7), amp)
+        r, g, b = r * grain, g * grain, b * grain
+        kx = seg_len * (0.15 + 0.7 * h01(seg, row, c + 17))   # one knot on most boards
+        ky = bh * (0.3 + 0.4 * h01(seg, row, c + 19))
+        kr = 0.012 + 0.018 * h01(seg, row, c + 23)
+        dk = ((fu - kx) * 0.5) ** 2 + (fv - ky) ** 2
+        if h01(seg, row, c + 29) < 0.6 and dk < kr * kr:
+            r, g, b = lerp(r, g, b, acc[0], acc[1], acc[2], 0.55 * detail)
+        nail_x = x + 0.6 * h01(c, 1, 31)
+        nx = nail_x - 0.6 * math.floor(nail_x / 0.6)
+        if min(nx, 0.6 - nx) < 0.009 and abs(fv - 0.75 * bh) < 0.009:
+            r, g, b = lerp(r, g, b, acc[0], acc[1], acc[2], 0.8)
+        joint = max(cover(y, bh, 0.01, ts), cover(uu, seg_len, 0.008, ts))
+        r, g, b = lerp(r, g, b, acc[0], acc[1], acc[2], joint)
+        finish(out, i, r, g, b, x, y, c, tix[i], prm)
 
 
-def _wood(c: _Ctx) -> np.ndarray:
-    ring = 0.5 + 0.5 * np.sin(c.lu * 60.0 + 9.0 * c.noise["mid"] + 3.0 * c.noise["coarse"])
-    base = c.mix(c.pal[0][None, :].repeat(len(c.lu), 0), c.pal[1 % len(c.pal)][None, :], ring)
-    return c.mix(base, c.accent[None, :], 0.35 * np.clip(c.noise["fine"], 0, 1))
+@njit(cache=True, error_model="numpy")
+def panel(lu, lv, cs, tix, pal, acc, prm, out):
+    """Cladding panels: open joints, a sheen across each panel, exposed screw heads along the
+    edges, and stains running down from some of the top screws."""
+    pw = prm[SCALE]
+    ph = pw * 2.5
+    ts = prm[TEXEL_M]
+    amp = amp_of(prm)
+    wear = prm[DETAIL] * (1.0 + prm[CONTRAST])
+    screw = 0.015   # a screw head with its washer
+    inset = 0.06
+    for i in range(lu.shape[0]):
+        x, y, c = lu[i], lv[i], cs[i]
+        col = ifloor(x / pw)
+        row = ifloor(y / ph)
+        fu = x - col * pw
+        fv = y - row * ph
+        r, g, b = pick(pal, h01(col, row, c), h01(col, row, c + 7), amp)
+        k = 1.0 + 0.06 * prm[DETAIL] * (fu / pw - 0.5) * (2.0 * h01(col, row, c + 3) - 1.0)
+        # screws: down both vertical edges every ph/6, along top and bottom every pw/4
+        sx = min(fu, pw - fu) - inset
+        step_v = ph / 6.0
+        sv = fv - inset
+        qv = sv - step_v * math.floor(sv / step_v + 0.5)
+        step_u = pw / 4.0
+        su = fu - inset
+        qu = su - step_u * math.floor(su / step_u + 0.5)
+        sy = min(fv, ph - fv) - inset
+        on_screw = (sx * sx + qv * qv < screw * screw and fv > inset * 0.5 and fv < ph - inset * 0.5) or \
+                   (sy * sy + qu * qu < screw * screw and fu > inset * 0.5 and fu < pw - inset * 0.5)
+        # a stain below a top screw
+        top = ph - inset - fv
+        if top > 0.0 and top < 0.8 and abs(qu) < 0.012 and h01(col, row * 16 + ifloor(su / step_u + 0.5), c + 5) < 0.4:
+            k -= 0.14 * wear * (1.0 - top / 0.8)
+        r, g, b = r * k, g * k, b * k
+        if on_screw:
+            r, g, b = lerp(r, g, b, 0.72, 0.72, 0.70, 0.6)
+        joint = max(cover(x, pw, 0.015, ts), cover(y, ph, 0.015, ts))
+        r, g, b = lerp(r, g, b, acc[0], acc[1], acc[2], joint)
+        finish(out, i, r, g, b, x, y, c, tix[i], prm)
 
 
-def _concrete(c: _Ctx) -> np.ndarray:
-    base = c.mix(c.pal[0][None, :].repeat(len(c.lu), 0), c.pal[1 % len(c.pal)][None, :],
-                 0.5 + c.noise["coarse"])
-    pores = (c.noise["fine"] > 0.93).astype(np.float32) * 0.7
-    return c.joint(base, np.maximum(pores, _cover(c.lv, c.scale, 0.008, c.ts)))
+@njit(cache=True, error_model="numpy")
+def clay_tile(lu, lv, cs, tix, pal, acc, prm, out):
+    tw = prm[SCALE]
+    th = tw * 0.8
+    amp = amp_of(prm)
+    for i in range(lu.shape[0]):
+        x, y, c = lu[i], lv[i], cs[i]
+        row = ifloor(y / th)
+        uu = x + (row % 2) * 0.5 * tw
+        col = ifloor(uu / tw)
+        fu = (uu - col * tw) / tw
+        fv = (y - row * th) / th
+        r, g, b = pick(pal, h01(col, row, c), h01(col, row, c + 7), amp)
+        k = (0.72 + 0.28 * math.sin(math.pi * fu)) * (1.0 - 0.4 * clip01(1.0 - fv / 0.15))
+        r, g, b = r * k, g * k, b * k
+        if h01(col, row, c + 13) > 0.9:   # lichen on the odd tile
+            r, g, b = lerp(r, g, b, 0.55, 0.58, 0.42, 0.35 * prm[DETAIL])
+        finish(out, i, r, g, b, x, y, c, tix[i], prm)
 
 
-def _planks(c: _Ctx) -> np.ndarray:
-    bw = c.scale
-    row = np.floor(c.lv / bw).astype(np.int64)
-    seg = np.floor((c.lu + 2.0 * _hash(row, c.cs)) / 2.4).astype(np.int64)
-    grain = 1.0 + 0.08 * c.detail * np.sin(c.lv * 200.0 + 12.0 * c.noise["mid"])
-    return c.joint(c.pick(seg, row) * grain[:, None], _cover(c.lv, bw, 0.01, c.ts))
+@njit(cache=True, error_model="numpy")
+def roof_shingle(lu, lv, cs, tix, pal, acc, prm, out):
+    tw = prm[SCALE]
+    th = tw * 0.43
+    ts = prm[TEXEL_M]
+    amp = amp_of(prm)
+    seed = int(prm[SEED])
+    for i in range(lu.shape[0]):
+        x, y, c = lu[i], lv[i], cs[i]
+        row = ifloor(y / th)
+        uu = x + tw * (0.5 * (row % 2) + 0.25 * h01(row, c, 0))
+        col = ifloor(uu / tw)
+        fv = (y - row * th) / th
+        r, g, b = pick(pal, h01(col, row, c), h01(col, row, c + 7), amp)
+        k = (1.0 + 0.25 * prm[DETAIL] * (2.0 * h01(tix[i], seed, 5) - 1.0)) * (1.0 - 0.45 * clip01(1.0 - fv / 0.12))
+        r, g, b = r * k, g * k, b * k
+        slot = cover(uu, tw, 0.012, ts) * (fv < 0.55)
+        r, g, b = lerp(r, g, b, acc[0], acc[1], acc[2], slot)
+        finish(out, i, r, g, b, x, y, c, tix[i], prm)
 
 
-def _glass(c: _Ctx) -> np.ndarray:
-    t = 0.35 + 0.45 * c.noise["coarse"] + 0.25 * np.sin((c.lu + 0.6 * c.lv) * 3.0 + 6.0 * _hash(c.cs))
-    base = c.mix(c.pal[0][None, :].repeat(len(c.lu), 0), c.pal[1 % len(c.pal)][None, :], 0.5 + c.noise["mid"])
-    return c.mix(base, c.accent[None, :], 0.45 * t)
+@njit(cache=True, error_model="numpy")
+def slate(lu, lv, cs, tix, pal, acc, prm, out):
+    s = prm[SCALE]
+    th = s * 0.5
+    ts = prm[TEXEL_M]
+    amp = amp_of(prm)
+    for i in range(lu.shape[0]):
+        x, y, c = lu[i], lv[i], cs[i]
+        row = ifloor(y / th)
+        tw = s * 0.6 * (0.8 + 0.4 * h01(row, c, row + 5))
+        uu = x + tw * h01(row, c, 0)
+        col = ifloor(uu / tw)
+        fv = (y - row * th) / th
+        r, g, b = pick(pal, h01(col, row, c), h01(col, row, c + 7), amp)
+        k = 1.0 - 0.35 * clip01(1.0 - fv / 0.1)
+        if h01(col, row, c + 13) > 0.94:   # a replaced slate, not yet weathered
+            k *= 1.18
+        r, g, b = lerp(r * k, g * k, b * k, acc[0], acc[1], acc[2], cover(uu, tw, 0.01, ts))
+        finish(out, i, r, g, b, x, y, c, tix[i], prm)
 
 
-PATTERNS: dict[str, Callable[[_Ctx], np.ndarray]] = {
-    "brick": _brick, "siding": _siding, "stucco": _stucco, "stone": _stone,
-    "board_batten": _board_batten, "shingle": _shingle, "timber": _timber, "panel": _panel,
-    "clay_tile": _clay_tile, "roof_shingle": _roof_shingle, "slate": _slate,
-    "metal_seam": _metal_seam, "membrane": _membrane, "painted_wood": _painted_wood,
-    "wood": _wood, "concrete": _concrete, "planks": _planks, "glass": _glass,
+@njit(cache=True, error_model="numpy")
+def metal_seam(lu, lv, cs, tix, pal, acc, prm, out):
+    """Standing-seam metal: each seam lit on one side and shadowed on the other, oil-canning in
+    the pans, staggered end laps, and chalky run-off streaks down the slope."""
+    pw = prm[SCALE]
+    ts = prm[TEXEL_M]
+    amp = amp_of(prm)
+    detail = prm[DETAIL]
+    wear = detail * (1.0 + prm[CONTRAST])
+    for i in range(lu.shape[0]):
+        x, y, c = lu[i], lv[i], cs[i]
+        col = ifloor(x / pw)
+        fu = x - col * pw
+        r, g, b = pick(pal, h01(col, 0, c), h01(col, 0, c + 7), amp)
+        k = 1.0 + 0.04 * detail * vnoise(x * 6.0, y * 0.5, c + 9)
+        k += 0.05 * detail * math.sin(math.pi * fu / pw) * vnoise(x * 3.0, y * 1.2, c + 10)   # oil-canning
+        k += 0.05 * wear * max(vnoise(x * 9.0, y * 0.25, c + 11), 0.0)   # run-off
+        lap_len = 3.0 + 3.0 * h01(col, 1, c)
+        lap = cover(y + lap_len * h01(col, 2, c), lap_len, 0.015, ts)
+        r, g, b = r * k, g * k, b * k
+        lit = cover(x, pw, 0.012, ts)
+        r, g, b = r * (1.0 + 0.4 * lit), g * (1.0 + 0.4 * lit), b * (1.0 + 0.4 * lit)
+        shadow = max(cover(x - 0.02, pw, 0.016, ts), lap)
+        r, g, b = lerp(r, g, b, acc[0], acc[1], acc[2], shadow)
+        finish(out, i, r, g, b, x, y, c, tix[i], prm)
+
+
+@njit(cache=True, error_model="numpy")
+def _walkway(x, y, c):
+    """Where a chart has a walkway of pads (a strip every 7 m, on most charts): the pad's
+    brightness jitter in [0, 1), or -1 off the pads (gaps between them and missing pads
+    included). Pads are 0.55-0.75 m, laid by hand: no two alike."""
+    if h01(c, 5, 0) > 0.7:
+        return -1.0
+    y0 = 1.2 + 4.0 * h01(c, 6, 0)
+    strip = ifloor((y - y0) / 7.0)
+    sy = y - y0 - 7.0 * strip
+    pu = ifloor(x / 0.8)
+    size = 0.55 + 0.2 * h01(pu, strip, c + 42)
+    off = 0.05 * h01(pu, strip, c + 43)
+    fu = x - pu * 0.8 - off
+    if fu < 0.0 or fu > size or sy < off or sy > off + size or h01(pu, strip, c + 44) < 0.12:
+        return -1.0
+    return h01(pu, strip, c + 41)
+
+
+@njit(cache=True, error_model="numpy")
+def membrane(lu, lv, cs, tix, pal, acc, prm, out):
+    """A membrane roof laid in 1 m rolls: welded lap seams and staggered end laps, roll-to-roll
+    tone, repair patches with their beads, a walkway of pads, and silt where water ponds."""
+    amp = amp_of(prm) * 1.4   # sheets from different lots, weathered apart
+    detail = prm[DETAIL]
+    wear = detail * (1.0 + prm[CONTRAST])
+    for i in range(lu.shape[0]):
+        x, y, c = lu[i], lv[i], cs[i]
+        iv = ifloor(y)
+        fv = y - iv
+        length = 6.0 + 4.0 * h01(iv, 1, c)
+        uu = x + length * h01(iv, 2, c)
+        iu = ifloor(uu / length)
+        fu = uu - iu * length
+        r, g, b = pick(pal, h01(iu, iv, c), h01(iu, iv, c + 7), amp)
+        k = 1.0 + 0.15 * detail * vnoise(x * 0.77, y * 0.77, c + 2) + 0.1 * detail * vnoise(x * 8.0, y * 8.0, c + 3)
+        r, g, b = r * k, g * k, b * k
+        ph, pd = _patch(x, y, c, 2.0, 0.6, 0.3, 1.0)   # repairs, welded round their edge
+        if ph >= 0.0:
+            t = 0.75 if ph < 0.5 else 1.3
+            r, g, b = r * t, g * t, b * t
+            if pd < 0.015:
+                r, g, b = lerp(r, g, b, 0.5, 0.5, 0.48, 0.5 * detail)
+        if fv < 0.012 or fu < 0.012:   # the weld bead of a lap
+            r, g, b = lerp(r, g, b, 0.5, 0.5, 0.48, 0.45 * detail)
+        elif fv < 0.04 or fu < 0.04:
+            r, g, b = r * 0.82, g * 0.82, b * 0.82
+        pad = _walkway(x, y, c)
+        if pad >= 0.0:
+            t = 0.5 * (1.0 + 0.3 * (pad - 0.5)) * (1.0 + 0.06 * vnoise(x * 15.0, y * 15.0, c + 4))
+            r, g, b = t, t, t * 0.97
+        pond = vnoise(x * 0.6, y * 0.6, c + 31) + 0.3 * vnoise(x * 4.0, y * 4.0, c + 32)
+        if pond > 0.5:   # silt left where water ponds
+            r, g, b = lerp(r, g, b, 0.55, 0.53, 0.5, 0.18 * wear * clip01((pond - 0.5) * 8.0))
+        finish(out, i, r, g, b, x, y, c, tix[i], prm)
+
+
+@njit(cache=True, error_model="numpy")
+def gravel(lu, lv, cs, tix, pal, acc, prm, out):
+    """Ballast gravel: stones with dark gaps between them, the odd large pebble, drifts where
+    it lies thicker, and a walkway of concrete pavers."""
+    s = prm[SCALE]
+    amp = amp_of(prm) * 1.6
+    detail = prm[DETAIL]
+    for i in range(lu.shape[0]):
+        x, y, c = lu[i], lv[i], cs[i]
+        gx = x + 0.5 * s * vnoise(x / s, y / s, c + 1)
+        gy = y + 0.5 * s * vnoise(x / s, y / s, c + 2)
+        ci, cj = ifloor(gx / s), ifloor(gy / s)
+        r, g, b = pick(pal, h01(ci, cj, c), h01(ci, cj, c + 7), amp)
+        fu, fv = gx / s - ci, gy / s - cj
+        if min(min(fu, 1.0 - fu), min(fv, 1.0 - fv)) < 0.16:
+            r, g, b = lerp(r, g, b, acc[0], acc[1], acc[2], 0.7)
+        bi, bj = ifloor(gx / (3.0 * s)), ifloor(gy / (3.0 * s))
+        big = h01(bi, bj, c + 4)
+        if big > 0.9:
+            t = 0.7 if big > 0.95 else 1.3
+            r, g, b = pick(pal, h01(bi, bj, c + 5), 0.5, 0.0)
+            r, g, b = r * t, g * t, b * t
+        k = 1.0 + 0.15 * detail * vnoise(x * 0.77, y * 0.77, c + 3)
+        r, g, b = r * k, g * k, b * k
+        pad = _walkway(x, y, c)
+        if pad >= 0.0:
+            t = 0.62 * (1.0 + 0.3 * (pad - 0.5)) * (1.0 + 0.08 * vnoise(x * 15.0, y * 15.0, c + 4))
+            r, g, b = t, t * 0.99, t * 0.95
+        finish(out, i, r, g, b, x, y, c, tix[i], prm)
+
+
+@njit(cache=True, error_model="numpy")
+def painted_wood(lu, lv, cs, tix, pal, acc, prm, out):
+    detail = prm[DETAIL]
+    for i in range(lu.shape[0]):
+        x, y, c = lu[i], lv[i], cs[i]
+        k = 1.0 + 0.05 * detail * math.sin((x + y) * 90.0 + 8.0 * vnoise(x * 3.1, y * 3.1, c + 1))
+        finish(out, i, pal[0, 0] * k, pal[0, 1] * k, pal[0, 2] * k, x, y, c, tix[i], prm)
+
+
+@njit(cache=True, error_model="numpy")
+def wood(lu, lv, cs, tix, pal, acc, prm, out):
+    n = pal.shape[0]
+    for i in range(lu.shape[0]):
+        x, y, c = lu[i], lv[i], cs[i]
+        ring = 0.5 + 0.5 * math.sin(x * 60.0 + 9.0 * vnoise(x * 3.1, y * 3.1, c + 1)
+                                    + 3.0 * vnoise(x * 0.77, y * 0.77, c + 2))
+        r, g, b = lerp(pal[0, 0], pal[0, 1], pal[0, 2], pal[1 % n, 0], pal[1 % n, 1], pal[1 % n, 2], ring)
+        r, g, b = lerp(r, g, b, acc[0], acc[1], acc[2], 0.35 * clip01(vnoise(x * 25.0, y * 25.0, c + 3)))
+        finish(out, i, r, g, b, x, y, c, tix[i], prm)
+
+
+@njit(cache=True, error_model="numpy")
+def concrete(lu, lv, cs, tix, pal, acc, prm, out):
+    ts = prm[TEXEL_M]
+    n = pal.shape[0]
+    seed = int(prm[SEED])
+    for i in range(lu.shape[0]):
+        x, y, c = lu[i], lv[i], cs[i]
+        r, g, b = lerp(pal[0, 0], pal[0, 1], pal[0, 2], pal[1 % n, 0], pal[1 % n, 1], pal[1 % n, 2],
+                       0.5 + vnoise(x * 0.77, y * 0.77, c + 2))
+        pores = 0.7 if h01(tix[i], seed, 3) > 0.965 else 0.0
+        r, g, b = lerp(r, g, b, acc[0], acc[1], acc[2], max(pores, cover(y, prm[SCALE], 0.008, ts)))
+        finish(out, i, r, g, b, x, y, c, tix[i], prm)
+
+
+@njit(cache=True, error_model="numpy")
+def planks(lu, lv, cs, tix, pal, acc, prm, out):
+    bw = prm[SCALE]
+    ts = prm[TEXEL_M]
+    amp = amp_of(prm)
+    detail = prm[DETAIL]
+    for i in range(lu.shape[0]):
+        x, y, c = lu[i], lv[i], cs[i]
+        row = ifloor(y / bw)
+        seg = ifloor((x + 2.0 * h01(row, c, 0)) / 2.4)
+        grain = 1.0 + 0.08 * detail * math.sin(y * 200.0 + 12.0 * vnoise(x * 3.1, y * 3.1, c + 1))
+        r, g, b = pick(pal, h01(seg, row, c), h01(seg, row, c + 7), amp)
+        r, g, b = lerp(r * grain, g * grain, b * grain, acc[0], acc[1], acc[2], cover(y, bw, 0.01, ts))
+        finish(out, i, r, g, b, x, y, c, tix[i], prm)
+
+
+@njit(cache=True, error_model="numpy")
+def glass(lu, lv, cs, tix, pal, acc, prm, out):
+    n = pal.shape[0]
+    for i in range(lu.shape[0]):
+        x, y, c = lu[i], lv[i], cs[i]
+        t = 0.35 + 0.45 * vnoise(x * 0.77, y * 0.77, c + 2) + 0.25 * math.sin((x + 0.6 * y) * 3.0
+                                                                              + 6.0 * h01(c, 0, 0))
+        r, g, b = lerp(pal[0, 0], pal[0, 1], pal[0, 2], pal[1 % n, 0], pal[1 % n, 1], pal[1 % n, 2],
+                       0.5 + vnoise(x * 3.1, y * 3.1, c + 1))
+        r, g, b = lerp(r, g, b, acc[0], acc[1], acc[2], 0.45 * t)
+        finish(out, i, r, g, b, x, y, c, tix[i], prm)
+
+
+PATTERNS: dict[str, Callable] = {
+    "brick": brick, "siding": siding, "stucco": stucco, "stone": stone,
+    "board_batten": board_batten, "shingle": shingle, "timber": timber, "panel": panel,
+    "clay_tile": clay_tile, "roof_shingle": roof_shingle, "slate": slate,
+    "metal_seam": metal_seam, "membrane": membrane, "gravel": gravel, "painted_wood": painted_wood,
+    "wood": wood, "concrete": concrete, "planks": planks, "glass": glass,
 }

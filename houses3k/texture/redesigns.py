@@ -1,8 +1,8 @@
 """Which texture a house gets: the texture QC's redesigns, resolved in one place.
 
 A house's texture is set by three numbers: ``detail`` (scales the pattern's variation),
-``variant`` (re-seeds its paints and noise) and ``contrast`` (variation of a fixed size and a
-lift of the darkest tones). The defaults are 1, 0 and 0. The texture QC (``houses3k qc``)
+``variant`` (re-seeds its paints and noise) and ``contrast`` (heavier wear: dirt, patches,
+element-to-element tone, and a lift of the darkest tones). The defaults are 1, 0 and 0. The texture QC (``houses3k qc``)
 raises them for a (batch, set) that structure-from-motion cannot reconstruct, and records what
 it chose in two places:
 

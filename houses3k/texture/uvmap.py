@@ -15,6 +15,12 @@ import numpy as np
 
 PAD_TEXELS = 1   # bleed around each chart so bilinear filtering never reads a neighbour
 
+# Texel density of a chart against the atlas's: faces that look down are seen only from below
+# the eaves and in shade (soffits, slab and balcony undersides) and get half; the faces the
+# house stands on are never seen and get an eighth, enough to carry their colour.
+UNDERSIDE_DENSITY = 0.5
+BASE_DENSITY = 0.125
+
 
 @dataclass(eq=False)
 class Atlas:
@@ -24,7 +30,8 @@ class Atlas:
     size in texels, ``umin``, ``vmin`` the chart's origin in its plane (m), ``material`` and
     ``part``; ``basis`` (C, 2, 3) the in-plane unit axes (u horizontal, v up the face).
     ``rotated`` (C,) bool: the chart lies in the atlas turned a quarter (its u runs down the
-    atlas rows), so tall charts pack as wide ones; ``face_chart`` (F,) the chart of each triangle;
+    atlas rows), so tall charts pack as wide ones; ``density`` (C,) the chart's texels per metre;
+    ``face_chart`` (F,) the chart of each triangle;
     ``uv`` (F, 3, 2) texture coordinates in [0, 1] (v up, as OBJ and USD expect); ``width`` x ``height``
     texels; ``texels_per_m``.
     """
@@ -42,6 +49,7 @@ class Atlas:
     part: np.ndarray
     basis: np.ndarray
     rotated: np.ndarray
+    density: np.ndarray
     face_chart: np.ndarray
     uv: np.ndarray
 
@@ -61,8 +69,9 @@ class Atlas:
         w = self.w[chart]
         r, c = k // w, k % w
         flat = (self.y0[chart] + r) * self.width + self.x0[chart] + c
-        along_x = ((c + 0.5 - PAD_TEXELS) / self.texels_per_m).astype(np.float32)
-        along_y = ((r + 0.5 - PAD_TEXELS) / self.texels_per_m).astype(np.float32)
+        tpm = self.density[chart]
+        along_x = ((c + 0.5 - PAD_TEXELS) / tpm).astype(np.float32)
+        along_y = ((r + 0.5 - PAD_TEXELS) / tpm).astype(np.float32)
         rot = self.rotated[chart]
         lu = self.umin[chart].astype(np.float32) + np.where(rot, along_y, along_x)
         lv = self.vmin[chart].astype(np.float32) + np.where(rot, along_x, along_y)
@@ -123,8 +132,14 @@ def build_atlas(
     np.minimum.at(vmin, face_chart, pv.min(1))
     np.maximum.at(umax, face_chart, pu.max(1))
     np.maximum.at(vmax, face_chart, pv.max(1))
-    cu = np.ceil((umax - umin) * texels_per_m).astype(np.int64) + 2 * PAD_TEXELS
-    cv = np.ceil((vmax - vmin) * texels_per_m).astype(np.int64) + 2 * PAD_TEXELS
+    unit_n = cn / np.maximum(np.linalg.norm(cn, axis=1, keepdims=True), 1e-300)
+    chart_top = np.full(n_charts, -np.inf)
+    np.maximum.at(chart_top, face_chart, tri[:, :, 2].max(1))
+    down = unit_n[:, 2] < -0.9
+    base = down & (chart_top <= vertices[:, 2].min() + 1e-3)
+    density = texels_per_m * np.where(base, BASE_DENSITY, np.where(down, UNDERSIDE_DENSITY, 1.0))
+    cu = np.ceil((umax - umin) * density).astype(np.int64) + 2 * PAD_TEXELS
+    cv = np.ceil((vmax - vmin) * density).astype(np.int64) + 2 * PAD_TEXELS
     rotated = cv > cu
     w = np.where(rotated, cv, cu)
     h = np.where(rotated, cu, cv)
@@ -146,8 +161,8 @@ def build_atlas(
     height = int(math.ceil((cy + row_h) / 16) * 16)
 
     fc = face_chart
-    du = (pu - umin[fc, None]) * texels_per_m
-    dv = (pv - vmin[fc, None]) * texels_per_m
+    du = (pu - umin[fc, None]) * density[fc, None]
+    dv = (pv - vmin[fc, None]) * density[fc, None]
     rot = rotated[fc, None]
     tu = (x0[fc, None] + PAD_TEXELS + np.where(rot, dv, du)) / width
     tv = 1.0 - (y0[fc, None] + PAD_TEXELS + np.where(rot, du, dv)) / height
@@ -166,6 +181,7 @@ def build_atlas(
         part=face_part[first],
         basis=basis,
         rotated=rotated,
+        density=density,
         face_chart=face_chart,
         uv=uv,
     )

@@ -46,7 +46,7 @@ def test_layout_and_naming(small_dataset):
     d = house_dir(root, HID)
     assert d.as_posix().endswith("BATCH_6/Set_A/BAT6_SETA_HOUSE44")
     names = sorted(p.name for p in d.iterdir())
-    assert names == sorted([f"{HID}.obj", f"{HID}.mtl", f"{HID}_albedo.png", f"{HID}.usdc",
+    assert names == sorted([f"{HID}.obj", f"{HID}.mtl", f"{HID}_albedo.jpg", f"{HID}.usdc",
                             f"{HID}_gt.ply", "meta.json"])
     assert manifest["houses"] == 4
 

@@ -1,9 +1,11 @@
 import numpy as np
+import pytest
 
 from houses3k.house import build_geometry, build_house
 from houses3k.model.ids import parse_house_id
 from houses3k.model.materials import MATERIALS
 from houses3k.texture.paint import texture_house
+from houses3k.texture.patterns import DETAIL, N_PARAMS, PATTERNS, SCALE, TEXEL_M
 
 
 def test_no_two_charts_of_a_material_share_texture(vocab):
@@ -14,9 +16,10 @@ def test_no_two_charts_of_a_material_share_texture(vocab):
     # the two largest wall charts (two facades)
     areas = np.bincount(atlas_charts, weights=g.face_areas * (g.face_material == wall))
     c1, c2 = np.argsort(areas)[-2:]
+    from houses3k.texture.paint import DEFAULT_TEXELS_PER_M
     from houses3k.texture.uvmap import build_atlas
 
-    atlas = build_atlas(g.vertices, g.faces, g.face_normals, g.face_material, g.face_part, 25.0)
+    atlas = build_atlas(g.vertices, g.faces, g.face_normals, g.face_material, g.face_part, DEFAULT_TEXELS_PER_M)
     def patch(c):
         x, y = atlas.x0[c] + 2, atlas.y0[c] + 2
         return house.texture[y:y + 16, x:x + 16].astype(np.float64).ravel()
@@ -65,8 +68,9 @@ def test_contrast_lifts_dark_paints_and_zero_contrast_changes_nothing(vocab):
     def lum(t):
         return t[rows, cols].astype(np.float64).mean(axis=1)
     assert lum(lifted.texture).mean() > lum(base.texture).mean() + 10   # off black
-    # fixed-size blobs: the spread of roof tones grows whatever the paint's own brightness
-    assert lum(lifted.texture).std() > 1.5 * lum(base.texture).std()
+    # the lift compresses tones towards grey; the heavier wear (dust, patches, sheet-to-sheet
+    # tone) keeps the spread from shrinking with them
+    assert lum(lifted.texture).std() > 0.85 * lum(base.texture).std()
 
 
 def test_texture_settings_come_from_the_dataset_then_the_adopted_redesigns(modules_copy):
@@ -100,3 +104,42 @@ def test_a_bad_redesign_entry_names_the_file_and_key(modules_copy):
     path.write_text("[BAT2_SETB]\ndetail = -1\n")
     with pytest.raises(ModuleFileError, match=r"\[BAT2_SETB\]\.detail: expected a number"):
         load_vocabulary(modules_copy)
+
+
+def test_charts_seen_from_below_get_fewer_texels_and_the_base_fewest(vocab):
+    from houses3k.texture.uvmap import BASE_DENSITY, UNDERSIDE_DENSITY, build_atlas
+
+    g = build_geometry(6, 44, 0, vocab)   # deep eaves: soffits
+    atlas = build_atlas(g.vertices, g.faces, g.face_normals, g.face_material, g.face_part, 50.0)
+    fc = atlas.face_chart
+    down = np.zeros(len(atlas.x0), dtype=bool)
+    np.logical_or.at(down, fc, g.face_normals[:, 2] < -0.9)
+    assert set(np.unique(atlas.density[~down])) == {50.0}
+    assert set(np.unique(atlas.density[down])) == {50.0 * UNDERSIDE_DENSITY, 50.0 * BASE_DENSITY}
+    # the texel's metric coordinates step by the chart's own texel size
+    flat, chart, lu, lv, bounds = atlas.texels
+    base = np.flatnonzero(atlas.density == 50.0 * BASE_DENSITY)[0]
+    sel = chart == base
+    steps = np.unique(np.round(np.diff(np.unique(lu[sel])), 4))
+    assert np.isclose(steps.min(), 1 / (50.0 * BASE_DENSITY), atol=1e-3)
+
+
+@pytest.mark.parametrize("pattern", sorted(PATTERNS))
+def test_every_pattern_paints_its_elements_in_colour_range(pattern):
+    rng = np.random.default_rng(0)
+    n = 20_000
+    lu = rng.uniform(0, 6, n).astype(np.float32)
+    lv = rng.uniform(0, 4, n).astype(np.float32)
+    cs = np.full(n, 12345, dtype=np.int64)
+    tix = np.arange(n, dtype=np.int64)
+    pal = np.array([[0.5, 0.4, 0.3], [0.45, 0.35, 0.3]], dtype=np.float32)
+    acc = np.array([0.2, 0.2, 0.2], dtype=np.float32)
+    out = np.zeros((n, 3), dtype=np.float32)
+    prm = np.zeros(N_PARAMS)
+    prm[SCALE], prm[DETAIL], prm[TEXEL_M] = 0.3 if pattern != "gravel" else 0.045, 1.0, 0.02
+    PATTERNS[pattern](lu, lv, cs, tix, pal, acc, prm, out)
+    assert np.isfinite(out).all() and out.min() >= 0.0 and out.max() <= 1.0
+    assert out.std(axis=0).max() > 0.01   # not one flat colour
+    again = np.zeros_like(out)
+    PATTERNS[pattern](lu, lv, cs, tix, pal, acc, prm, again)
+    assert np.array_equal(out, again)

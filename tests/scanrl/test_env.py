@@ -177,3 +177,20 @@ def test_the_rasteriser_and_the_ray_caster_give_the_same_episode():
     assert (frames["raster"] != frames["embree"]).mean() < 1e-3
     with pytest.raises(ValueError, match="renderer"):
         ScanEnv(house=HOUSE, renderer="opengl")
+
+
+def test_the_env_sees_houses_at_its_own_texture_density_from_memory_and_from_a_dataset(small_dataset):
+    from scanrl.targets import house_target
+
+    root, _ = small_dataset
+    full = house_target("BAT6_SETA_HOUSE44", texels_per_m=50.0)
+    env_mem = house_target("BAT6_SETA_HOUSE44", texels_per_m=12.5)
+    env_disk = house_target("BAT6_SETA_HOUSE44", data_dir=root, texels_per_m=12.5)
+    h_full, w_full = full.scene.texture.shape[:2]
+    for t in (env_mem, env_disk):   # about a quarter a side: the dataset's is reduced 4x
+        h, w = t.scene.texture.shape[:2]
+        assert 0.2 < h / h_full < 0.3 and 0.2 < w / w_full < 0.3
+    # the dataset's texture file, reduced, looks like the in-memory house painted at that density
+    a = env_disk.scene.texture.astype(np.float64).mean(axis=(0, 1))
+    b = env_mem.scene.texture.astype(np.float64).mean(axis=(0, 1))
+    assert np.abs(a - b).max() < 12
