@@ -68,23 +68,37 @@ def contact_sheet(batches: list[int], sets: list[str], number_for_batch, seed: i
 SIDES = ((30.0, "front right"), (120.0, "back right"), (210.0, "back left"), (300.0, "front left"))
 
 
+#: The parts that make a house hard to scan, each with the test a design passes to have it.
+PARTS = {
+    "veranda": lambda d: d.porch is not None and d.style.get("porch") == "veranda" and bool(d.porch.wrap_side),
+    "loggia": lambda d: bool(d.loggias),
+    "carport": lambda d: bool(d.carports),
+    "jetty": lambda d: bool(d.jetties),
+    "balcony": lambda d: bool(d.balconies),
+}
+
+
 def first_of_each_structure(seed: int = 0, vocab=None) -> dict[str, tuple[int, int] | None]:
-    """Each structure type of the vocabulary -> the first (batch, geometry number) whose design
-    has it, batch by batch and number by number, or None if no batch uses it."""
+    """Each structure type of the vocabulary, then each of :data:`PARTS` -> the first (batch,
+    geometry number) whose design has it, batch by batch and number by number, or None if no
+    batch uses it."""
     vocab = vocab or load_vocabulary()
-    found: dict[str, tuple[int, int] | None] = dict.fromkeys(vocab.structures)
+    found: dict[str, tuple[int, int] | None] = dict.fromkeys([*vocab.structures, *PARTS])
     for b in sorted(vocab.batches):
         for n in range(1, 51):
-            name = sample_design(vocab, b, n, seed).style["structure"]
-            if found.get(name) is None:
-                found[name] = (b, n)
+            design = sample_design(vocab, b, n, seed)
+            names = [design.style["structure"]] + [k for k, has in PARTS.items() if has(design)]
+            for name in names:
+                if found.get(name) is None:
+                    found[name] = (b, n)
         if all(found.values()):
             break
     return found
 
 
 def structure_sheet(seed: int = 0, tile: tuple[int, int] = (256, 192), progress: bool = True) -> np.ndarray:
-    """Rows = structure types, columns = :data:`SIDES`: the first house of each type (set A)."""
+    """Rows = structure types and :data:`PARTS`, columns = :data:`SIDES`: the first house of each
+    (set A)."""
     vocab = load_vocabulary()
     found = first_of_each_structure(seed, vocab)
     tw, th = tile

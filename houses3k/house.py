@@ -25,9 +25,12 @@ from houses3k.model.ids import HouseId, geometry_key, parse_house_id
 from houses3k.model.materials import MATERIALS
 from houses3k.model.vocabulary import Vocabulary, load_vocabulary
 from houses3k.parts.balconies import add_balcony
+from houses3k.parts.carports import add_carport
 from houses3k.parts.chimneys import add_chimney
 from houses3k.parts.doors import add_door
 from houses3k.parts.dormers import add_dormer
+from houses3k.parts.jetties import add_jetty
+from houses3k.parts.loggias import add_loggia
 from houses3k.parts.porches import add_porch
 from houses3k.parts.roofs import add_roof
 from houses3k.parts.walls import add_walls
@@ -59,6 +62,12 @@ def assemble(design: HouseDesign) -> tuple[m3d.Manifold, dict[int, str]]:
         add_balcony(asm, b)
     for d in design.dormers:
         add_dormer(asm, d)
+    for j in design.jetties:
+        add_jetty(asm, j)
+    for lg in design.loggias:
+        add_loggia(asm, lg)
+    for c in design.carports:
+        add_carport(asm, c)
     return asm.solid(), asm.materials
 
 

@@ -19,6 +19,8 @@ import numpy as np
 
 from houses3k.core.seeding import derive_seed, rng_for
 from houses3k.design.roofline import (
+    INNER_GROW_M,
+    SEAT_M,
     eave_z,
     ridge_z,
     surface_z,
@@ -26,9 +28,12 @@ from houses3k.design.roofline import (
 from houses3k.mesh.solids import Face, axis_face
 from houses3k.model.design import (
     Balcony,
+    Carport,
     Chimney,
     Dormer,
     HouseDesign,
+    Jetty,
+    Loggia,
     Opening,
     Porch,
     RoofSpec,
@@ -382,12 +387,17 @@ def _porch(d: _Draft) -> None:
                                                      "width": _u(rng, vocab.columns[column_style]["width_m"])},
                   door_u=door_x)
     if p["layout"] == "wraparound":
-        right = main.faces()["right"]
-        blocks = _face_blocks(right, main, volumes, main.floor_z + 1.0)
-        if not blocks:
-            porch.wrap_side, porch.wrap_x = "right", main.x1
-            porch.wrap_y0, porch.wrap_y1 = main.y0 + 0.8, main.y1
-            porch.x1 = main.x1 + depth
+        faces = main.faces()
+        # the right side, or (a porch that may wrap either way) the left where the right is taken
+        for side in ("right", "left") if p["wrap"] == "either" else ("right",):
+            if not _face_blocks(faces[side], main, volumes, main.floor_z + 1.0):
+                porch.wrap_side = side
+                porch.wrap_y0, porch.wrap_y1 = main.y0 + 0.8, main.y1
+                if side == "right":
+                    porch.wrap_x, porch.x1 = main.x1, main.x1 + depth
+                else:
+                    porch.wrap_x, porch.x0 = main.x0, main.x0 - depth
+                break
         else:
             porch.layout = "front"
     d.design.porch = porch
@@ -454,7 +464,7 @@ def _balcony(d: _Draft) -> None:
         return
     b = d.vocab.balconies[balcony_style]
     ups = [o for o in design.openings if o.kind == "window" and o.host == "main"
-           and o.face is d.main_front and o.z0 > main.floor_z + storey_h]
+           and o.face == d.main_front and o.z0 > main.floor_z + storey_h]   # by value (see _jetty)
     if not ups:
         return
     target = ups[len(ups) // 2]
@@ -470,11 +480,135 @@ def _balcony(d: _Draft) -> None:
                                     b["railing_height_m"], b["balusters"]))
 
 
+#: The jetty's top reaches this far (m) above the roof shell's underside, into the shell.
+JETTY_SEAT_M = 0.03
+#: Least run (m) of free front wall a jetty or loggia is built on.
+MIN_RUN_M = 2.5
+
+
+def _free_runs(face: Face, own: Volume, volumes: list[Volume], z: float,
+               extra: list[tuple[float, float]] = ()) -> list[tuple[float, float]]:
+    """u-intervals of ``face`` at height ``z`` that no other volume stands in front of."""
+    return _intervals_minus(0.0, face.length, _face_blocks(face, own, volumes, z) + list(extra))
+
+
+# Faces are compared by value below: each ``Volume.faces()`` call makes new Face objects, so the
+# windows' faces are never the very object the sampler holds as the main front.
+def _jetty(d: _Draft, rng: np.random.Generator, style: str) -> None:
+    """Stage 9: the main volume's upper storeys stood out over the longest free run of its front
+    (clear of wings and a balcony), where the front is an eave side deep enough to cover it; the
+    upper windows of that run move out onto the jetty's face."""
+    main, design = d.main, d.design
+    roof = main.roof
+    if style == "none" or main.storeys < 2 or roof.shape not in ("gable", "hip") or roof.ridge_axis != "x":
+        return
+    j = d.vocab.jetties[style]
+    p = min(_u(rng, j["projection_m"]), roof.overhang_m - 0.15)   # under the eave
+    if p < 0.3:
+        return
+    zj = main.floor_z + main.storey_h
+    front = d.main_front
+    clear = [(bl.u - bl.width / 2 - 0.3, bl.u + bl.width / 2 + 0.3) for bl in design.balconies if bl.face == front]
+    runs = [r for r in _free_runs(front, main, design.volumes, zj + 0.5, clear) if r[1] - r[0] >= MIN_RUN_M]
+    if not runs:
+        return
+    a, b = max(runs, key=lambda r: r[1] - r[0])
+    xa, xb = sorted((front.point(a, 0.0)[0], front.point(b, 0.0)[0]))
+    slope = math.tan(math.radians(roof.pitch_deg))
+    underside_wall = main.top_z - SEAT_M - math.sqrt(2.0) * INNER_GROW_M * slope
+    material = "wall_alt" if d.wall["upper_alt"] else "wall"
+    design.jetties.append(Jetty(xa, xb, main.y1, p, zj, underside_wall + JETTY_SEAT_M,
+                                underside_wall - p * slope + JETTY_SEAT_M, j["beam_m"], material))
+    moved = Face((front.origin[0], front.origin[1] + p), front.normal, front.length, front.z0, front.z1)
+    for o in design.openings:
+        if o.face == front and o.z0 >= zj and a <= o.u - o.width / 2 and o.u + o.width / 2 <= b:
+            o.face = moved
+
+
+def _loggia(d: _Draft, rng: np.random.Generator, style: str) -> None:
+    """Stage 10: a loggia cut into the main front's top storey over a free run (clear of wings and
+    balconies), replacing the windows there, with a glazed door in its back wall."""
+    main, design, vocab = d.main, d.design, d.vocab
+    if style == "none" or main.storeys < 2 or design.jetties:
+        return
+    lg = vocab.loggias[style]
+    front = d.main_front
+    k = main.storeys - 1
+    fz = main.floor_z + k * main.storey_h
+    # a porch roof below stays: the cut leaves its stub as a kerb across the loggia's mouth
+    extra = [(bl.u - bl.width / 2 - 0.4, bl.u + bl.width / 2 + 0.4) for bl in design.balconies if bl.face == front]
+    runs = [r for r in _free_runs(front, main, design.volumes, fz + 1.0, extra)
+            if r[1] - r[0] >= MIN_RUN_M + 2 * EDGE_MARGIN_M]
+    if not runs:
+        return
+    a, b = max(runs, key=lambda r: r[1] - r[0])
+    w = min(_u(rng, lg["width_m"]), b - a - 2 * EDGE_MARGIN_M)
+    uc = (a + b) / 2 + (b - a - w - 2 * EDGE_MARGIN_M) * (rng.random() - 0.5)
+    depth = min(_u(rng, lg["depth_m"]), (main.y1 - main.y0) / 2 - 0.5)
+    ceiling = min(fz + main.storey_h - 0.25, main.top_z - 0.3)
+    x1, x0 = main.x1 - (uc - w / 2), main.x1 - (uc + w / 2)
+    design.loggias.append(Loggia(style, x0, x1, main.y1, depth, fz, ceiling, lg["balusters"],
+                                 lg["railing_height_m"]))
+    design.openings = [o for o in design.openings
+                       if not (o.face == front and o.z0 >= fz and o.u + o.width / 2 > uc - w / 2 - 0.3
+                               and o.u - o.width / 2 < uc + w / 2 + 0.3)]
+    back = Face((x1, main.y1 - depth), (0.0, 1.0), w, 0.0, main.top_z)
+    door_w = min(w - 0.8, 1.8)
+    params = {**d.wstyle, "mullions": 1, "transoms": 0, "sill": False, "shutters": False, "bay": False}
+    design.openings.append(Opening("window", "loggia_door", "main", back, w / 2, fz + 0.05, door_w,
+                                   min(2.2, ceiling - fz - 0.3), params))
+
+
+def _carport(d: _Draft, rng: np.random.Generator, style: str) -> None:
+    """Stage 11: a carport against a side wall of the main volume that no wing or wraparound
+    porch takes, under the eave; ground-floor windows it would meet are left out."""
+    main, design, vocab = d.main, d.design, d.vocab
+    if style == "none":
+        return
+    c = vocab.carports[style]
+    faces = main.faces()
+    porch = design.porch
+    sides = [("right", 1), ("left", -1)] if rng.random() < 0.5 else [("left", -1), ("right", 1)]
+    for name, sign in sides:
+        face = faces[name]
+        if _face_blocks(face, main, design.volumes, 1.0) or (porch is not None and porch.wrap_side == name):
+            continue
+        length = min(_u(rng, c["length_m"]), main.y1 - main.y0 - 0.6)
+        width = _u(rng, c["width_m"])
+        height = min(_u(rng, c["height_m"]), eave_z(main) - c["roof_m"] - 0.15)
+        if length < 3.0 or height < 2.1:
+            return
+        y1 = main.y1 - 0.3
+        y0 = y1 - length
+        x = main.x1 if sign > 0 else main.x0
+        design.carports.append(Carport(style, sign, x, y0, y1, width, height, c["roof_m"], c["post_m"],
+                                       c["back_wall"]))
+        lo, hi = sorted((face.origin[1] - y0, face.origin[1] - y1) if sign < 0 else (y0 - face.origin[1],
+                                                                                      y1 - face.origin[1]))
+        design.openings = [o for o in design.openings
+                           if not (o.face == face and o.z0 + o.height > height - 0.1 and o.z0 < height + c["roof_m"]
+                                   and o.u + o.width / 2 > lo - 0.2 and o.u - o.width / 2 < hi + 0.2)]
+        return
+
+
+def _complex_parts(d: _Draft, seed: int, batch: int, number: int) -> None:
+    """Stages 9-11, the complex batches' parts (jetty, loggia, carport), on a stream of their own so
+    that every earlier draw, and every batch without them, stays as it was."""
+    rng = rng_for(seed, "complex", batch, number)
+    picks = {what: _deck_choice(seed, batch, what, number, d.style[what])
+             for what in ("jetties", "loggias", "carports")}
+    d.choice.update({"jetty": picks["jetties"], "loggia": picks["loggias"], "carport": picks["carports"]})
+    _jetty(d, rng, picks["jetties"])
+    _loggia(d, rng, picks["loggias"])
+    _carport(d, rng, picks["carports"])
+
+
 def sample_design(vocab: Vocabulary, batch: int, number: int, seed: int = 0) -> HouseDesign:
     """The design of geometry ``number`` (1-50) of ``batch`` (1-12) for dataset ``seed``.
 
     The stages run in a fixed order on one random stream, so each draws what it drew when they
-    were one function: choices, sizes, volumes, openings, porch, dormers, chimney, balcony.
+    were one function: choices, sizes, volumes, openings, porch, dormers, chimney, balcony; then
+    the complex parts on their own stream.
     """
     style = vocab.batches[batch]
     gseed = derive_seed(seed, "geometry", batch, number)
@@ -487,5 +621,6 @@ def sample_design(vocab: Vocabulary, batch: int, number: int, seed: int = 0) -> 
     _dormers(d)
     _chimney(d)
     _balcony(d)
+    _complex_parts(d, seed, batch, number)
     d.design.style = {**d.choice, "storeys": d.storeys}
     return d.design

@@ -126,6 +126,57 @@ class Balcony:
 
 
 @dataclass
+class Jetty:
+    """The upper storeys of a volume stood out past the wall below over [x0, x1] of its front:
+    from ``z`` (the first upper floor) up under the eave, ``projection`` out from ``y`` (the
+    wall line), on a beam ``beam_m`` deep. ``top_wall`` and ``top_front``: heights of the jetty's
+    top at the wall line and at its face, just inside the roof shell."""
+
+    x0: float
+    x1: float
+    y: float
+    projection: float
+    z: float
+    top_wall: float
+    top_front: float
+    beam_m: float
+    material: str
+
+
+@dataclass
+class Loggia:
+    """A recess [x0, x1] x [y - depth, y] cut into the front wall at y between ``floor_z`` and
+    ``ceiling_z``, with a railing (``balusters``) or a solid parapet across its mouth."""
+
+    style: str
+    x0: float
+    x1: float
+    y: float
+    depth: float
+    floor_z: float
+    ceiling_z: float
+    balusters: bool
+    railing_height_m: float
+
+
+@dataclass
+class Carport:
+    """A roof on posts against the side wall at ``x`` (``side`` +1: the right wall, -1: the
+    left), ``width`` out from it and over [y0, y1] along it, its underside at ``height``."""
+
+    style: str
+    side: int
+    x: float
+    y0: float
+    y1: float
+    width: float
+    height: float
+    roof_m: float
+    post_m: float
+    back_wall: bool
+
+
+@dataclass
 class Dormer:
     style: str
     roof: str
@@ -153,6 +204,9 @@ class HouseDesign:
     chimneys: list[Chimney] = field(default_factory=list)
     balconies: list[Balcony] = field(default_factory=list)
     dormers: list[Dormer] = field(default_factory=list)
+    jetties: list[Jetty] = field(default_factory=list)
+    loggias: list[Loggia] = field(default_factory=list)
+    carports: list[Carport] = field(default_factory=list)
     walls: dict[str, Any] = field(default_factory=dict)
     trims: dict[str, Any] = field(default_factory=dict)
     plinth_h: float = 0.4
@@ -169,4 +223,5 @@ class HouseDesign:
             "dormers": len(self.dormers), "chimneys": len(self.chimneys),
             "balconies": len(self.balconies),
             "porch": self.porch.layout if self.porch else "none",
+            "jetties": len(self.jetties), "loggias": len(self.loggias), "carports": len(self.carports),
         }

@@ -138,7 +138,16 @@ _SPECS: dict[str, dict[str, tuple[Check, Any]]] = {
         "layout": (_one_of({"front", "wraparound", "portico"}), ...),
         "roof": (_one_of({"shed", "flat", "gable"}), ...), "depth_m": (_range(0.8, 5.0), ...),
         "width": (_range(0.0, 1.0), ...), "deck_m": (_range(0.0, 1.2), ...),
-        "railing": (_bool, ...)},
+        "railing": (_bool, ...), "wrap": (_one_of({"right", "either"}), "right")},
+    "carports": {
+        "width_m": (_range(2.0, 8.0), ...), "length_m": (_range(2.0, 10.0), ...),
+        "height_m": (_range(2.0, 4.0), ...), "roof_m": (_num(0.08, 0.5), ...),
+        "post_m": (_num(0.08, 0.5), ...), "back_wall": (_bool, ...)},
+    "loggias": {
+        "width_m": (_range(1.0, 8.0), ...), "depth_m": (_range(0.6, 4.0), ...),
+        "balusters": (_bool, ...), "railing_height_m": (_num(0.5, 1.5), ...)},
+    "jetties": {
+        "projection_m": (_range(0.1, 1.5), ...), "beam_m": (_num(0.05, 0.5), ...)},
 }
 
 _WING_SPEC: dict[str, tuple[Check, Any]] = {
@@ -153,7 +162,9 @@ _WING_SPEC: dict[str, tuple[Check, Any]] = {
 _BATCH_REFS = {"structures": "structures", "walls": "walls", "roofs": "roofs",
                "windows": "windows", "doors": "doors", "porches": "porches",
                "dormers": "dormers", "chimneys": "chimneys", "balconies": "balconies",
-               "columns": "columns"}
+               "columns": "columns", "carports": "carports", "loggias": "loggias", "jetties": "jetties"}
+#: The complex parts a batch may leave out (it then has none of them).
+_OPTIONAL_REFS = {"carports", "loggias", "jetties"}
 _BATCH_PAINTS = {"wall_paints": "wall", "roof_paints": "roof", "trim_paints": "trim",
                  "door_paints": "door", "plinth_paints": "plinth", "floor_paints": "floor",
                  "glass_paints": "glass"}
@@ -216,6 +227,9 @@ class Vocabulary:
     balconies: dict[str, dict[str, Any]]
     columns: dict[str, dict[str, Any]]
     porches: dict[str, dict[str, Any]]
+    carports: dict[str, dict[str, Any]]
+    loggias: dict[str, dict[str, Any]]
+    jetties: dict[str, dict[str, Any]]
     paints: dict[str, dict[str, dict[str, Any]]]
     batches: dict[int, dict[str, Any]]
     #: (seed, batch, set) -> the texture QC's adopted redesign: detail, variant, contrast, tries, reason
@@ -294,12 +308,13 @@ def _load_cached(root: Path) -> Vocabulary:
             "storeys": (_range(1, 4, integer=True), ...), "width_m": (_range(4.0, 40.0), ...),
             "depth_m": (_range(4.0, 30.0), ...), "overhang_m": (_range(0.0, 2.5), ...),
             "window_spacing_m": (_range(1.2, 8.0), ...)}
-        spec.update({k: (lambda v: v, ...) for k in list(_BATCH_REFS) + list(_BATCH_PAINTS)})
+        spec.update({k: (lambda v: v, {"none": 1} if k in _OPTIONAL_REFS else ...)
+                     for k in list(_BATCH_REFS) + list(_BATCH_PAINTS)})
         entry = _validate_fields(where, val, spec)
         for attr, ref in _BATCH_REFS.items():
             known = structures if ref == "structures" else tables[ref]
             entry[attr] = _weights(f"{where}.{attr}", entry[attr], known,
-                                    allow_none=attr in {"porches", "dormers", "chimneys", "balconies"})
+                                    allow_none=attr in {"porches", "dormers", "chimneys", "balconies"} | _OPTIONAL_REFS)
         for attr, group in _BATCH_PAINTS.items():
             v = entry[attr]
             if not isinstance(v, list) or not v or not all(isinstance(x, str) for x in v):

@@ -88,8 +88,10 @@ def add_porch(asm: Assembly, porch: Porch) -> None:
 
     x_lo, x_hi = p.x0 - 0.3, p.x1 + 0.3
     y_out = yf + 0.3
-    if p.wrap_side:
-        x_hi = p.wrap_x + p.depth + 0.3 if p.wrap_side == "right" else x_hi
+    if p.wrap_side == "right":
+        x_hi = p.wrap_x + p.depth + 0.3
+    elif p.wrap_side == "left":
+        x_lo = p.wrap_x - p.depth - 0.3
     if p.roof == "shed":
         z_low = z_high - (y_out - p.y0 + 0.2) * slope
         asm.add(hull([(x, y, z) for x in (x_lo, x_hi) for (y, z) in
@@ -106,10 +108,13 @@ def add_porch(asm: Assembly, porch: Porch) -> None:
         pts += [(xm, y, p.roof_z + 0.15 + rise) for y in (p.y0 - 0.3, y_out)]
         asm.add(hull(pts), "roof")
 
-    if p.wrap_side == "right":
+    if p.wrap_side:
+        # the side run: x measured out from the wrapped wall (s = +1 right, -1 left)
+        s = 1.0 if p.wrap_side == "right" else -1.0
         xw = p.wrap_x
-        asm.add(box(xw - 0.2, xw + p.depth, p.wrap_y0, yf, 0.0, deck), "floor")
-        xc = xw + p.depth - inset
+        xa, xb = sorted((xw - s * 0.2, xw + s * p.depth))
+        asm.add(box(xa, xb, p.wrap_y0, yf, 0.0, deck), "floor")
+        xc = xw + s * (p.depth - inset)
         ys_span = (yf - inset) - (p.wrap_y0 + inset)
         m = max(2, math.ceil(ys_span / 2.8) + 1)
         ys = [p.wrap_y0 + inset + ys_span * i / (m - 1) for i in range(m)]
@@ -118,8 +123,8 @@ def add_porch(asm: Assembly, porch: Porch) -> None:
         if p.railing:
             for a, b in zip(ys[:-1], ys[1:], strict=False):
                 _railing(asm, [(xc, a + cw / 2), (xc, b - cw / 2)], deck, None)
-        x_out = xw + p.depth + 0.3
-        z_low = z_high - (x_out - xw + 0.2) * slope
+        x_in, x_out = xw - s * 0.2, xw + s * (p.depth + 0.3)
+        z_low = z_high - (p.depth + 0.5) * slope
         asm.add(hull([(x, y, z) for y in (p.wrap_y0 - 0.3, y_out) for (x, z) in
-                      ((xw - 0.2, z_high - 0.18), (xw - 0.2, z_high), (x_out, z_low - 0.18), (x_out, z_low))]),
+                      ((x_in, z_high - 0.18), (x_in, z_high), (x_out, z_low - 0.18), (x_out, z_low))]),
                 "roof")

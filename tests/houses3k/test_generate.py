@@ -135,17 +135,20 @@ def test_a_rerun_says_how_many_houses_it_skipped_as_complete(tmp_path, capsys):
 
 
 
-def test_the_structure_sheet_shows_every_structure_type_from_four_sides(vocab):
+def test_the_structure_sheet_shows_every_structure_type_and_complex_part_from_four_sides(vocab):
     import numpy as np
 
     from houses3k.design.sampler import sample_design
-    from houses3k.gallery import SIDES, first_of_each_structure, structure_sheet
+    from houses3k.gallery import PARTS, SIDES, first_of_each_structure, structure_sheet
 
     found = first_of_each_structure(0, vocab)
-    assert set(found) == set(vocab.structures)
+    assert set(found) == set(vocab.structures) | set(PARTS)
+    assert all(found[p] is not None for p in PARTS)   # every complex part is used by some batch
     for name, where in found.items():
-        if where is not None:   # the geometry named is one of that type
-            assert sample_design(vocab, *where, 0).style["structure"] == name
+        if where is None:
+            continue
+        design = sample_design(vocab, *where, 0)   # the geometry named is one of that type
+        assert PARTS[name](design) if name in PARTS else design.style["structure"] == name
     sheet = structure_sheet(tile=(64, 48), progress=False)
     assert sheet.shape == (24 + 48 * len(found), 170 + 64 * len(SIDES), 3)
     for i, where in enumerate(found.values()):

@@ -53,3 +53,25 @@ def test_bad_paint_colour(modules_copy):
     _edit(modules_copy / "paints.toml", 'accent = "#c9bfae"', 'accent = "beige"')
     with pytest.raises(ModuleFileError, match=r"paints\.toml: \[wall\.red_brick\]\.accent: expected a colour"):
         load_vocabulary(modules_copy)
+
+
+def test_complex_parts_are_validated_and_optional_in_a_batch(modules_copy):
+    from houses3k.model.vocabulary import _load_cached
+
+    def load():
+        _load_cached.cache_clear()   # the same directory, edited in between
+        return load_vocabulary(modules_copy)
+
+    _edit(modules_copy / "batches.toml", "carports = { none = 1, carport = 1, double_carport = 1 }",
+          "carports = { none = 1, lean_to = 1 }")
+    with pytest.raises(ModuleFileError, match=r"batches\.toml: \[7\]\.carports: unknown module 'lean_to'"):
+        load()
+    _edit(modules_copy / "batches.toml", "carports = { none = 1, lean_to = 1 }", "")
+    assert load().batches[7]["carports"] == {"none": 1.0}   # left out: none
+    _edit(modules_copy / "jetties.toml", "projection_m = [0.4, 0.6]", "projection_m = [0.6, 0.4]")
+    with pytest.raises(ModuleFileError, match=r"jetties\.toml: \[jetty\]\.projection_m"):
+        load()
+    _edit(modules_copy / "jetties.toml", "projection_m = [0.6, 0.4]", "projection_m = [0.4, 0.6]")
+    _edit(modules_copy / "porches.toml", '\nwrap = "either"', '\nwrap = "both"')
+    with pytest.raises(ModuleFileError, match=r"porches\.toml: \[veranda\]\.wrap: expected one of either, right"):
+        load()
