@@ -103,4 +103,14 @@ def report_markdown(report: dict[str, Any]) -> str:
                 f"{d['final']['detail']}, variant {d['final']['variant']}, contrast {d['final']['contrast']}; "
                 "failures: " + "; ".join(f for h in d["history"] for f in h["failures"])
             )
+        lines += ["", "Each redesigned set's houses as first generated (above) and as kept (below):", ""]
+        for d in report["redesigned"]:
+            first = d["history"][0] if d["history"] else d["final"]
+            before = texture_tag(first["detail"], first["variant"], first.get("contrast", 0.0))
+            after = texture_tag(d["final"]["detail"], d["final"]["variant"], d["final"]["contrast"])
+            for r in report["houses"]:
+                h = parse_house_id(r["house"])
+                if (h.batch, h.set) == (d["batch"], d["set"]):
+                    lines += [f"![{r['house']} before](pictures/{r['house']}_{before}.png)",
+                              f"![{r['house']} after](pictures/{r['house']}_{after}.png)", ""]
     return "\n".join(lines) + "\n"

@@ -123,3 +123,20 @@ def test_a_set_out_of_tries_keeps_its_best_try_not_its_last(tmp_path):
     assert params == tries[1][0] and all(r["registered"] == 88 for r in rs)
     better_last = [result(n, 100, 0.8) for n in reps]
     assert _best_try((5, "C"), st, better_last, tmp_path, cfg, 0) is None
+
+
+def test_the_report_shows_each_redesigned_house_before_and_after():
+    from houses3k.qc.report import report_markdown
+
+    house = {"house": "BAT9_SETB_HOUSE12", "registered": 102, "views": 108, "points": 900,
+             "reprojection_error_px": 0.3, "camera_error": 0.001, "sfm_coverage": 0.71, "tries": 2,
+             "passed": True, "failure": "", "detail": 1.6, "variant": 1, "contrast": 1.0}
+    report = {"passed": 1, "total": 1, "houses": [house],
+              "config": {"min_registered": 0.9, "azimuths": 36, "elevations_deg": [12, 30, 50],
+                         "max_camera_error": 0.02, "min_coverage": 0.3, "coverage_threshold_m": 0.25},
+              "redesigned": [{"batch": 9, "set": "B",
+                              "history": [{"detail": 1.0, "variant": 0, "contrast": 0.0, "failures": ["x"]}],
+                              "final": {"detail": 1.6, "variant": 1, "contrast": 1.0}}]}
+    md = report_markdown(report)
+    assert "![BAT9_SETB_HOUSE12 before](pictures/BAT9_SETB_HOUSE12_d1_v0.png)" in md
+    assert "![BAT9_SETB_HOUSE12 after](pictures/BAT9_SETB_HOUSE12_d1.6_v1_c1.png)" in md
