@@ -57,6 +57,16 @@ def _cmd_study(ns) -> int:
     return 0
 
 
+def _cmd_difficulty(ns) -> int:
+    from benchmark.runs.difficulty import difficulty
+    from houses3k.model.ids import parse_int_range
+
+    difficulty(ns.out, parse_int_range(ns.batches, 1, 12, "batches"), houses=ns.houses, seed=ns.seed,
+               workers=ns.workers)
+    print(open(f"{ns.out}/difficulty.md").read())
+    return 0
+
+
 def _cmd_splits(ns) -> int:
     from benchmark.splits import KINDS, load_split, split_info
 
@@ -198,6 +208,14 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--candidates", nargs="+", default=None, help="default: all")
     st.add_argument("--workers", type=int, default=0, help="evaluation processes (0 = all cores)")
     st.set_defaults(func=_cmd_study)
+
+    df = sub.add_parser("difficulty", help="steps Circ-27, the oracle and information gain need, per batch")
+    df.add_argument("--out", default="results/difficulty")
+    df.add_argument("--batches", default="7-10")
+    df.add_argument("--houses", type=int, default=4, help="houses a batch, spread over its 50 geometries")
+    df.add_argument("--seed", type=int, default=7, help="dataset seed the houses are drawn from")
+    df.add_argument("--workers", type=int, default=0, help="processes (0 = all cores)")
+    df.set_defaults(func=_cmd_difficulty)
 
     s = sub.add_parser("splits", help="show the shipped split files and their versions")
     s.set_defaults(func=_cmd_splits)
