@@ -109,12 +109,14 @@ def build_and_write(
         geometry = build_geometry(batch, number, seed, vocab)
         gt = ground_truth_points(geometry, seed)
         metas = []
-        for s in sets:
+        for i, s in enumerate(sets):
             hid = HouseId(batch, s, number)
             house = build_house(
                 hid, seed=seed, vocab=vocab, geometry=geometry, texels_per_m=texels_per_m, overrides=overrides
             )
-            metas.append(write_house(house, Path(out), fmts, gt=gt))
+            # the sets of a geometry write the same OBJ but for the lines that name the house (one
+            # mesh, one atlas layout): reloading the first checks them all
+            metas.append(write_house(house, Path(out), fmts, gt=gt, reload_check=i == 0))
     except Exception as exc:  # the worker's traceback loses which house it was building
         raise RuntimeError(f"{hid}: {type(exc).__name__}: {exc}") from exc
     return metas

@@ -31,8 +31,10 @@ def dumps(data: Any) -> str:
     return json.dumps(data, sort_keys=True, indent=1, separators=(",", ": ")) + "\n"
 
 
-def write_house(house: House, out_dir: Path, formats: tuple[str, ...], gt=None) -> dict[str, Any]:
-    """Write ``house`` under ``out_dir`` in its dataset folder; returns the written meta."""
+def write_house(house: House, out_dir: Path, formats: tuple[str, ...], gt=None,
+                reload_check: bool = True) -> dict[str, Any]:
+    """Write ``house`` under ``out_dir`` in its dataset folder; returns the written meta. With
+    ``reload_check`` the written OBJ is loaded back and must be watertight and a volume."""
     folder = out_dir / house.id.relative_dir()
     folder.mkdir(parents=True, exist_ok=True)
     remove_stale_temps(folder)
@@ -41,7 +43,8 @@ def write_house(house: House, out_dir: Path, formats: tuple[str, ...], gt=None) 
     texture = encode_texture(house.texture)
     if "obj" in formats:
         written += write_obj(house, folder, stem, texture)
-        verify_obj(folder / f"{stem}.obj", expect_faces=len(house.geometry.faces))
+        if reload_check:
+            verify_obj(folder / f"{stem}.obj", expect_faces=len(house.geometry.faces))
     if "usd" in formats:
         if "obj" not in formats:
             write_bytes(folder / texture_name(stem), texture)

@@ -150,3 +150,11 @@ def test_usd_of_every_batch_passes_every_registered_validator(tmp_path, vocab):
         assert stage.GetPrimAtPath("/House/Materials").GetTypeName() == "Scope"
         mesh = UsdGeom.Mesh(stage.GetPrimAtPath("/House/Mesh"))
         assert UsdGeom.Subset.GetFamilyType(mesh, "materialBind") == UsdGeom.Tokens.partition
+
+
+def test_the_sets_of_a_geometry_write_one_obj_but_for_the_lines_naming_the_house(small_dataset):
+    root, _ = small_dataset
+    a = (house_dir(root, "BAT6_SETA_HOUSE44") / "BAT6_SETA_HOUSE44.obj").read_text().splitlines()
+    b = (house_dir(root, "BAT6_SETB_HOUSE44") / "BAT6_SETB_HOUSE44.obj").read_text().splitlines()
+    assert len(a) == len(b) and sum(x != y for x, y in zip(a, b, strict=True)) == 3   # header, mtllib, name
+    assert a[3:] == b[3:]
