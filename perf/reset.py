@@ -7,7 +7,7 @@ has.
 from __future__ import annotations
 
 import argparse
-import platform
+import os
 import subprocess
 import sys
 import tempfile
@@ -15,6 +15,7 @@ import time
 
 import numpy as np
 
+from houses3k.core.machine import cpu_model
 from scanrl.env import ScanEnv
 from scanrl.recon.coverage import CoverageProbe
 from scanrl.recon.tsdf import TSDFConfig
@@ -60,7 +61,7 @@ def main() -> None:
     gt = house_target(ids[0]).gt_points
     ref = best_of(lambda: probe_by_numpy(gt, cfg, 2.8), 3)
     ours = best_of(lambda: CoverageProbe(gt, cfg, 2.8), 3)
-    print(f"machine: {platform.processor() or platform.machine()}; {len(gt)} ground-truth points of {ids[0]}")
+    print(f"machine: {cpu_model()} ({os.cpu_count()} cores); {len(gt)} ground-truth points of {ids[0]}")
     print(f"coverage probe, numpy rule (reference): {1000 * ref:7.1f} ms")
     print(f"coverage probe, numba pass            : {1000 * ours:7.1f} ms   ({ref / ours:.1f}x the reference)")
     env = ScanEnv(houses=ids)

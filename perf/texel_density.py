@@ -8,12 +8,13 @@ DIR`` also renders a 640x480 close view of one house at each density, to look at
 from __future__ import annotations
 
 import argparse
-import platform
+import os
 import shutil
 import tempfile
 import time
 from pathlib import Path
 
+from houses3k.core.machine import cpu_model
 from houses3k.dataset import build_and_write
 from houses3k.gallery import render_house, save_png
 from houses3k.house import build_house
@@ -32,7 +33,7 @@ def main() -> None:
     numbers = parse_int_range(args.houses, 1, 50, "houses")
     build_and_write(1, 1, ("A",), tempfile.mkdtemp(), 0, ("obj", "usd"), densities[0], {})   # warm imports
     n = len(batches) * len(numbers) * 5
-    print(f"machine: {platform.processor() or platform.machine()}; {n} houses (batches {args.batches}, "
+    print(f"machine: {cpu_model()} ({os.cpu_count()} cores); {n} houses (batches {args.batches}, "
           f"geometries {args.houses}, sets A-E), one process")
     ref = None
     for tpm in densities:
