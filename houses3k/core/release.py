@@ -24,7 +24,7 @@ DATASET_LIBRARIES = ("manifold3d", "numpy", "scipy", "numba", "llvmlite", "pillo
 RELEASED_DATASET = {
     "generator_version": GENERATOR_VERSION,
     "seed": 0,
-    "dataset_hash": "411498036474b9f8cf909be8e6ccb2f2c39f0d0f838ce0d5df0285df64e5c755",
+    "dataset_hash": "dc335cb61f5144d0dfe1ac722fbc21d6d555594dfc6e7e364d80c29b3959463c",
     "libraries": {"manifold3d": "4.0.0", "numpy": "2.4.6", "scipy": "1.17.1", "numba": "0.68.1",
                   "llvmlite": "0.50.0", "pillow": "13.0.0", "usd-core": "26.11", "trimesh": "5.2.5"},
 }
