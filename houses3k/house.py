@@ -56,18 +56,11 @@ def assemble(design: HouseDesign) -> tuple[m3d.Manifold, dict[int, str]]:
             add_window(asm, o)
     if design.porch is not None:
         add_porch(asm, design.porch)
-    for c in design.chimneys:
-        add_chimney(asm, c)
-    for b in design.balconies:
-        add_balcony(asm, b)
-    for d in design.dormers:
-        add_dormer(asm, d)
-    for j in design.jetties:
-        add_jetty(asm, j)
-    for lg in design.loggias:
-        add_loggia(asm, lg)
-    for c in design.carports:
-        add_carport(asm, c)
+    for parts, add in ((design.chimneys, add_chimney), (design.balconies, add_balcony),
+                       (design.dormers, add_dormer), (design.jetties, add_jetty),
+                       (design.loggias, add_loggia), (design.carports, add_carport)):
+        for part in parts:
+            add(asm, part)
     return asm.solid(), asm.materials
 
 

@@ -50,10 +50,18 @@ def eave_z(vol: Volume) -> float:
     if r.shape == "flat":
         return vol.top_z
     slope = _t(_eave_pitch(vol))
-    # growing the inner hull sideways raises its sloped faces by up to sqrt(2) * grow * slope
-    # (a tower's facets grow along both axes); the seat is measured below that
-    grow_rise = math.sqrt(2.0) * INNER_GROW_M * slope
-    return vol.top_z + shell_drop(vol) - r.fascia_m - r.overhang_m * slope - SEAT_M - grow_rise
+    return vol.top_z + shell_drop(vol) - r.fascia_m - r.overhang_m * slope - SEAT_M - _grow_rise(vol)
+
+
+def _grow_rise(vol: Volume) -> float:
+    """How far growing the inner hull sideways raises its sloped faces: up to sqrt(2) * grow *
+    slope (a tower's facets grow along both axes); the seat is measured below that."""
+    return math.sqrt(2.0) * INNER_GROW_M * _t(_eave_pitch(vol))
+
+
+def wall_underside_z(vol: Volume) -> float:
+    """Height of the roof shell's underside on the wall line (m), a pitched roof's."""
+    return vol.top_z - SEAT_M - _grow_rise(vol)
 
 
 def slope_break(vol: Volume) -> tuple[float, float]:

@@ -19,11 +19,10 @@ import numpy as np
 
 from houses3k.core.seeding import derive_seed, rng_for
 from houses3k.design.roofline import (
-    INNER_GROW_M,
-    SEAT_M,
     eave_z,
     ridge_z,
     surface_z,
+    wall_underside_z,
 )
 from houses3k.mesh.solids import Face, axis_face
 from houses3k.model.design import (
@@ -515,7 +514,7 @@ def _jetty(d: _Draft, rng: np.random.Generator, style: str) -> None:
     a, b = max(runs, key=lambda r: r[1] - r[0])
     xa, xb = sorted((front.point(a, 0.0)[0], front.point(b, 0.0)[0]))
     slope = math.tan(math.radians(roof.pitch_deg))
-    underside_wall = main.top_z - SEAT_M - math.sqrt(2.0) * INNER_GROW_M * slope
+    underside_wall = wall_underside_z(main)
     material = "wall_alt" if d.wall["upper_alt"] else "wall"
     design.jetties.append(Jetty(xa, xb, main.y1, p, zj, underside_wall + JETTY_SEAT_M,
                                 underside_wall - p * slope + JETTY_SEAT_M, j["beam_m"], material))
@@ -583,8 +582,7 @@ def _carport(d: _Draft, rng: np.random.Generator, style: str) -> None:
         x = main.x1 if sign > 0 else main.x0
         design.carports.append(Carport(style, sign, x, y0, y1, width, height, c["roof_m"], c["post_m"],
                                        c["back_wall"]))
-        lo, hi = sorted((face.origin[1] - y0, face.origin[1] - y1) if sign < 0 else (y0 - face.origin[1],
-                                                                                      y1 - face.origin[1]))
+        lo, hi = sorted((y - face.origin[1]) * face.tangent[1] for y in (y0, y1))   # as _face_blocks does
         design.openings = [o for o in design.openings
                            if not (o.face == face and o.z0 + o.height > height - 0.1 and o.z0 < height + c["roof_m"]
                                    and o.u + o.width / 2 > lo - 0.2 and o.u - o.width / 2 < hi + 0.2)]
