@@ -57,6 +57,18 @@ def _cmd_study(ns) -> int:
     return 0
 
 
+def _cmd_generalist(ns) -> int:
+    from benchmark.runs.generalist import generalist
+    from houses3k.model.ids import parse_int_range
+
+    md = generalist(ns.split, minutes=ns.minutes, out=ns.out, dest=ns.ship_to, results=ns.results,
+                    batches=parse_int_range(ns.batches, 1, 12, "batches"), data_dir=ns.data_dir, workers=ns.workers,
+                    train_eval_houses=ns.train_houses, seed=ns.seed)
+    print(open(md).read())
+    print(f"-> {md}")
+    return 0
+
+
 def _cmd_difficulty(ns) -> int:
     from benchmark.runs.difficulty import difficulty
     from houses3k.model.ids import parse_int_range
@@ -208,6 +220,22 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--candidates", nargs="+", default=None, help="default: all")
     st.add_argument("--workers", type=int, default=0, help="evaluation processes (0 = all cores)")
     st.set_defaults(func=_cmd_study)
+
+    from benchmark.runs.generalist import DEFAULT_MINUTES, TRAIN_EVAL_HOUSES
+
+    g = sub.add_parser("generalist", help="train one Scan-RL policy on every batch's train houses, ship it as ONNX "
+                                          "and score it per batch (Table 3's trained column); resumable")
+    g.add_argument("--split", choices=("random", "geometry"), default="geometry")
+    g.add_argument("--minutes", type=float, default=DEFAULT_MINUTES, help="training wall time, all runs together")
+    g.add_argument("--seed", type=int, default=0, help="training seed")
+    g.add_argument("--out", default="results/generalist", help="training runs directory")
+    g.add_argument("--ship-to", default="assets/policies", help="where scanrl_SPLIT.onnx and its card go")
+    g.add_argument("--results", default="docs/results/generalist", help="per-batch scores and the table")
+    g.add_argument("--batches", default="1-12", help="batches scored")
+    g.add_argument("--train-houses", type=int, default=TRAIN_EVAL_HOUSES, help="train houses scored a batch")
+    g.add_argument("--data-dir", default=None, help="a generated dataset (default: build houses in memory)")
+    g.add_argument("--workers", type=int, default=0, help="evaluation processes (0 = all cores)")
+    g.set_defaults(func=_cmd_generalist)
 
     df = sub.add_parser("difficulty", help="steps Circ-27, the oracle and information gain need, per batch")
     df.add_argument("--out", default="results/difficulty")

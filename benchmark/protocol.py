@@ -41,6 +41,14 @@ class Protocol:
         return EnvConfig(action_space=action_space, terminal_coverage=self.terminal(split, batch),
                          max_steps=self.eval_steps)
 
+    def generalist_env_config(self, split: str, action_space: str = "discrete") -> EnvConfig:
+        """:meth:`env_config` for houses of every batch at once: each house ends at its own
+        batch's terminal coverage."""
+        low = self.low_batches_geometry if split == "geometry" else self.low_batches_random
+        return EnvConfig(action_space=action_space, terminal_coverage=self.terminal_default,
+                         terminal_coverage_by_batch=tuple((b, self.terminal_low) for b in low),
+                         max_steps=self.eval_steps)
+
 
 @dataclass(frozen=True)
 class Budget:

@@ -6,6 +6,7 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from houses3k.model.ids import parse_house_id
 from scanrl.recon.tsdf import TSDFConfig
 
 
@@ -58,6 +59,10 @@ class EnvConfig:
     terminal_coverage: float = field(
         default=0.96,
         metadata={"help": "episode ends with the bonus above this coverage (fraction)"})
+    terminal_coverage_by_batch: tuple[tuple[int, float], ...] = field(
+        default=(),
+        metadata={"help": "(batch, fraction) pairs: the terminal coverage of houses of those batches, where it is "
+                          "not terminal_coverage (a policy trained over batches whose terminals differ)"})
     k_c: float = field(default=1.0, metadata={"help": "reward per percentage point of new coverage"})
     k_x: float = field(default=0.02, metadata={"help": "reward cost per unit of camera movement"})
     step_penalty: float = field(default=2.0, metadata={"help": "reward cost per step"})
@@ -94,6 +99,24 @@ class EnvConfig:
             raise ValueError(f"renderer must be 'raster' or 'embree', got {self.renderer!r}")
         if not 0 < self.terminal_coverage <= 1:
             raise ValueError(f"terminal_coverage is a fraction in (0, 1], got {self.terminal_coverage}")
+        for pair in self.terminal_coverage_by_batch:
+            if (len(pair) != 2 or not isinstance(pair[0], int) or isinstance(pair[0], bool)
+                    or not 0 < float(pair[1]) <= 1):
+                raise ValueError("terminal_coverage_by_batch takes (batch, fraction in (0, 1]) pairs, "
+                                 f"got {pair!r}")
+
+    def terminal_for(self, house: str | None) -> float:
+        """The terminal coverage (fraction) of ``house`` (a house id; anything else, such as a
+        mesh target's name, takes ``terminal_coverage``)."""
+        if self.terminal_coverage_by_batch and house:
+            try:
+                batch = parse_house_id(house).batch
+            except ValueError:
+                return self.terminal_coverage
+            for b, fraction in self.terminal_coverage_by_batch:
+                if b == batch:
+                    return float(fraction)
+        return self.terminal_coverage
 
     def start_pose_distance(self) -> float:
         if self.start_distance is not None:

@@ -67,7 +67,9 @@ class ScanEnv(gym.Env):
     drawn from the env's RNG (``reset(seed=)``), or ``options={"house": ID}`` for one reset.
 
     ## Episode end
-    Terminated when coverage exceeds ``terminal_coverage`` (0.96); truncated after ``max_steps`` (100).
+    Terminated when coverage exceeds ``terminal_coverage`` (0.96), or the house's batch's entry of
+    ``terminal_coverage_by_batch`` (the attribute ``terminal_coverage`` holds the current house's);
+    truncated after ``max_steps`` (100).
 
     ## Info
     The same keys after ``reset`` as after ``step``: ``coverage`` (fraction), ``coverage_pct``,
@@ -125,6 +127,7 @@ class ScanEnv(gym.Env):
         self.depth_camera = Camera().resized(cfg.depth_width, cfg.depth_height)
         self.grid = TSDF(cfg.tsdf)
         self.target: Target | None = None
+        self.terminal_coverage = cfg.terminal_coverage   # the current house's (EnvConfig.terminal_for)
         self._tracking: Target | None = None
         self._frames = np.zeros((cfg.frame_stack, s, s), dtype=np.uint8)
         self._last_rgb: np.ndarray | None = None
@@ -187,6 +190,7 @@ class ScanEnv(gym.Env):
                 name = self._house_ids[int(self.np_random.integers(len(self._house_ids)))]
             self.target = self._get_target(name)
         cfg = self.cfg
+        self.terminal_coverage = cfg.terminal_for(self.target.name)
         self.pose = Pose(cfg.start_azimuth_deg, cfg.start_elevation_deg, cfg.start_pose_distance())
         self.grid.reset()
         if self._tracking is not self.target:
@@ -235,7 +239,7 @@ class ScanEnv(gym.Env):
         self.steps += 1
         self.path.append(self.pose)
         self.coverage_curve.append(self.coverage)
-        terminated = self.coverage > cfg.terminal_coverage
+        terminated = self.coverage > self.terminal_coverage
         d_cov_pct = 100.0 * (self.coverage - before)
         terms = {"coverage": cfg.k_c * d_cov_pct, "movement": -cfg.k_x * moved, "step": -cfg.step_penalty,
                  "terminal": 0.0}

@@ -156,7 +156,7 @@ def _build(cls: type, data: dict[str, Any], where: str) -> Any:
         elif typing.get_origin(typ) is tuple:
             if not isinstance(value, list):
                 raise ValueError(f"{where}: {key} must be a list, got {value!r}")
-            kw[key] = tuple(value)
+            kw[key] = tuple(tuple(v) if isinstance(v, list) else v for v in value)   # pairs come back as lists
         elif typ is float and isinstance(value, int) and not isinstance(value, bool):
             kw[key] = float(value)
         else:

@@ -283,7 +283,7 @@ def train(cfg: TrainConfig, out: str | Path = "results/runs", progress: bool = T
                 rows.append({"episode": len(rows) + 1, "reward": round(float(self.ep_reward[i]), 4),
                              "steps": info["step"], "coverage": round(info["coverage"], 6),
                              "distance": round(float(self.ep_dist[i]), 3),
-                             "solved": int(info["coverage"] > cfg.env.terminal_coverage),
+                             "solved": int(info["coverage"] > cfg.env.terminal_for(info["house"])),
                              "timesteps": int(self.num_timesteps),
                              "wall_s": round(wall_before + time.perf_counter() - t0, 2)})
                 self.ep_reward[i] = self.ep_dist[i] = 0.0

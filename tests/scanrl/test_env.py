@@ -194,3 +194,22 @@ def test_the_env_sees_houses_at_its_own_texture_density_from_memory_and_from_a_d
     a = env_disk.scene.texture.astype(np.float64).mean(axis=(0, 1))
     b = env_mem.scene.texture.astype(np.float64).mean(axis=(0, 1))
     assert np.abs(a - b).max() < 12
+
+
+def test_each_house_ends_at_its_own_batchs_terminal_coverage():
+    cfg = EnvConfig(terminal_coverage=0.96, terminal_coverage_by_batch=((7, 0.5), (10, 0.87)))
+    assert cfg.terminal_for("BAT7_SETC_HOUSE2") == 0.5 and cfg.terminal_for("BAT10_SETA_HOUSE1") == 0.87
+    assert cfg.terminal_for("BAT1_SETA_HOUSE1") == 0.96 and cfg.terminal_for("bunny") == 0.96
+    with pytest.raises(ValueError, match="terminal_coverage_by_batch takes"):
+        EnvConfig(terminal_coverage_by_batch=((7, 1.5),)).validate()
+    env = ScanEnv(houses=["BAT1_SETA_HOUSE3", "BAT7_SETC_HOUSE2"], config=cfg)
+    _, info = env.reset(seed=0, options={"house": "BAT7_SETC_HOUSE2"})
+    assert env.terminal_coverage == 0.5 and info["coverage"] < 0.5
+    # in to the nearest distance, then around: past 50% well before 96%
+    actions, terminated = iter([5, 5] + [0] * 8), False
+    while not terminated:
+        _, reward, terminated, truncated, info = env.step(next(actions))
+        assert not truncated
+    assert 0.5 < info["coverage"] < 0.96 and reward == env.cfg.terminal_bonus
+    env.reset(options={"house": "BAT1_SETA_HOUSE3"})
+    assert env.terminal_coverage == 0.96

@@ -1,0 +1,241 @@
+"""``benchmark generalist``: one Scan-RL policy for every batch.
+
+The paper trains one policy per batch (``benchmark run --budget paper``). The generalist is one
+policy trained on the train houses of all 12 batches of a split, for a wall-time budget, with
+each house's own terminal coverage (:meth:`benchmark.protocol.Protocol.generalist_env_config`).
+It is shipped as ONNX with a JSON card (``assets/policies/scanrl_SPLIT.onnx`` and ``.json``) and
+scored batch by batch, greedily, on the batch's test houses and on a fixed sample of its train
+houses, beside the 27-step circular path on the same houses: Table 3's trained column.
+
+Every stage resumes: the targets are prepared once (the target store), the training run resumes
+from its checkpoint until its wall time is spent, and each scored batch is one JSON file under
+``RESULTS/SPLIT/``, written atomically, so a rerun goes on with the next batch.
+"""
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import asdict, replace
+from pathlib import Path
+
+from benchmark.evaluate import policy_digest
+from benchmark.protocol import Budget, Protocol
+from benchmark.published import TABLE3, TABLE3_COLUMNS
+from benchmark.runs.batches import eval_houses, run_batch, versions
+from benchmark.splits import check_dataset, load_split
+from houses3k.core.atomic import atomic_path, write_csv, write_text
+from houses3k.core.machine import cpu_model
+from houses3k.model.ids import N_BATCHES
+from scanrl.agents.runconfig import TrainConfig
+from scanrl.agents.train import RunResult, read_episodes, train
+from scanrl.target_store import prepare
+
+#: training wall time (minutes) of ``benchmark generalist``
+DEFAULT_MINUTES = 90.0
+#: train houses a batch scored (of 225); every test house (25) is scored
+TRAIN_EVAL_HOUSES = 25
+#: episodes between checkpoints: each one writes the replay buffer, which costs seconds
+CHECKPOINT_EVERY = 2000
+
+
+def train_houses(split: str) -> tuple[str, ...]:
+    """The train houses of every batch, dealt batch by batch (the first house of each batch,
+    then the second, ...), so any prefix of the list, such as the run's greedy check, spans
+    every batch."""
+    per_batch = [load_split(split, b).train for b in range(1, N_BATCHES + 1)]
+    return tuple(h for row in zip(*per_batch, strict=True) for h in row)
+
+
+def generalist_config(split: str, protocol: Protocol = Protocol(), data_dir: str | None = None, seed: int = 0,
+                      **overrides) -> TrainConfig:
+    """The generalist's training run: ``scanrl train``'s defaults (the benchmark study's winner)
+    over the split's train houses of every batch, 100-step training episodes, a greedy check on
+    one house a batch at each checkpoint (the best kept), and episodes unbounded: the run stops
+    at its wall time."""
+    env = replace(protocol.generalist_env_config(split), max_steps=100)
+    fields = {"name": f"generalist_{split}", "houses": train_houses(split), "episodes": 10**9, "seed": seed,
+              "data_dir": data_dir or "", "checkpoint_every": CHECKPOINT_EVERY, "eval_houses": N_BATCHES, "env": env}
+    return TrainConfig(**{**fields, **overrides})
+
+
+def _card(cfg: TrainConfig, run: RunResult, split: str, onnx: Path, minutes: float) -> dict:
+    done = read_episodes(run.run_dir / "episodes.csv")
+    info = versions(split)
+    policy = "best.zip" if (run.run_dir / "best.zip").exists() else "policy.zip"
+    conf = asdict(cfg)
+    conf["houses"] = f"{len(cfg.houses)} train houses of the {split} split, batches 1-{N_BATCHES}"
+    return {
+        "name": onnx.stem, "file": onnx.name, "sha256": policy_digest(onnx),
+        "algorithm": cfg.algo, "network": cfg.extractor, "action_space": cfg.env.action_space,
+        "observation": f"(N, {cfg.env.frame_stack}, {cfg.env.image_size}, {cfg.env.image_size}) uint8",
+        "trained_on": {"split": split, "part": "train", "batches": list(range(1, N_BATCHES + 1)),
+                       "houses": len(cfg.houses)},
+        "dataset_hash": info["dataset_version"]["dataset_hash"],
+        "generator_version": info["dataset_version"]["generator_version"], "versions": info,
+        "env_steps": int(done[-1]["timesteps"]) if done else run.timesteps, "episodes": len(done),
+        "wall_s": float(done[-1]["wall_s"]) if done else run.wall_s, "budget_minutes": minutes,
+        "kept": f"{policy}: the best greedy return on the run's check houses over its checkpoints",
+        "machine": {"cpu": cpu_model(), "cores": os.cpu_count()},
+        "config": conf, "scores": {},
+    }
+
+
+def ship(cfg: TrainConfig, run: RunResult, split: str, dest: Path, minutes: float) -> tuple[Path, Path]:
+    """Export the run's kept policy to ``dest/scanrl_SPLIT.onnx`` (checked against torch) and
+    write its card beside it; an existing card's scores are kept."""
+    from scanrl.agents.onnx_export import export_onnx
+
+    dest.mkdir(parents=True, exist_ok=True)
+    onnx, card_path = dest / f"scanrl_{split}.onnx", dest / f"scanrl_{split}.json"
+    source = policy_digest(run.best_policy)
+    if card_path.exists() and onnx.exists():
+        old = json.loads(card_path.read_text())
+        if old.get("source_sha256") == source and old.get("sha256") == policy_digest(onnx):
+            return onnx, card_path   # shipped already: its scores stay
+    with atomic_path(onnx) as tmp:
+        export_onnx(run.best_policy, tmp)
+    card = {**_card(cfg, run, split, onnx, minutes), "source_sha256": source}
+    write_text(card_path, json.dumps(card, indent=1) + "\n")
+    return onnx, card_path
+
+
+def score(onnx: Path, card_path: Path, split: str, results: Path, batches: list[int], protocol: Protocol,
+          data_dir: str | None, workers: int, progress: bool, train_eval_houses: int = TRAIN_EVAL_HOUSES,
+          test_eval_houses: int = 0) -> list[dict]:
+    """Score the shipped policy batch by batch (one JSON each under ``results/SPLIT/``; a batch
+    already scored with this very file is kept), then record the summaries on its card."""
+    card = json.loads(card_path.read_text())
+    budget = Budget("generalist", episodes=card["episodes"], train_eval_houses=train_eval_houses,
+                    test_eval_houses=test_eval_houses)
+    trained = {"policy": str(onnx), "episodes": card["episodes"], "timesteps": card["env_steps"],
+               "wall_s": card["wall_s"]}
+    docs = []
+    for b in batches:
+        path = results / split / f"batch_{b:02d}.json"
+        if path.exists() and json.loads(path.read_text()).get("policy_sha256") != card["sha256"]:
+            path.unlink()   # scored with an earlier policy file
+        doc = run_batch(split, b, budget, results, protocol=protocol, data_dir=data_dir, workers=workers,
+                        progress=progress, trained=trained)
+        docs.append(doc)
+        card["scores"][f"batch_{b:02d}"] = {k: v["summary"] for k, v in doc["results"].items()}
+        write_text(card_path, json.dumps(card, indent=1) + "\n")
+        print(f"{split} batch {b}: test {_cell(doc, 'test', 'scanrl')} (Circ-27 {_cell(doc, 'test', 'circ27')}), "
+              f"train {_cell(doc, 'train', 'scanrl')}", flush=True)
+    return docs
+
+
+def _cell(doc: dict, part: str, player: str) -> str:
+    s = doc["results"][f"{part}/{player}"]["summary"]
+    steps = s["mean_steps_solved"]
+    solved = round(s["solved_ratio"] * s["episodes"])
+    return f"{solved}/{s['episodes']}" + (f", {steps:.1f} steps" if steps is not None else "")
+
+
+def table(results: Path, split: str, card: dict) -> Path:
+    """Table 3's trained column for ``split`` as Markdown and CSV under ``results``: per batch,
+    the generalist and Circ-27 on test and train houses (solved, mean steps on solved houses),
+    the paper's per-batch Scan-RL in brackets; and a PNG of the solved ratios."""
+    docs = {}
+    for b in range(1, N_BATCHES + 1):
+        p = results / split / f"batch_{b:02d}.json"
+        if p.exists():
+            docs[b] = json.loads(p.read_text())
+    lines = [
+        f"# Table 3, trained column: the generalist Scan-RL, {split} split", "",
+        f"One policy (`{card['file']}`, {card['algorithm'].upper()}, {card['network']} network) trained "
+        f"{card['wall_s'] / 60:.0f} min ({card['env_steps']:,} env steps, {card['episodes']:,} episodes) on "
+        f"{card['machine']['cpu']} ({card['machine']['cores']} cores) over the {card['trained_on']['houses']} train "
+        f"houses of all 12 batches; dataset `{card['dataset_hash'][:16]}...`. Greedy, 50 steps; solved = the batch's "
+        "terminal coverage (87% for batches "
+        + ", ".join(str(b) for b in (Protocol().low_batches_geometry if split == "geometry"
+                                     else Protocol().low_batches_random))
+        + ", else 96%). Cells: solved / houses, mean steps on solved houses. The paper's Scan-RL (one policy per "
+        f"batch) in brackets. Train: a fixed sample of {TRAIN_EVAL_HOUSES} of the batch's 225 train houses.", "",
+        "| batch | test: generalist [paper] | test: Circ-27 | train: generalist [paper] | train: Circ-27 |",
+        "|---|---|---|---|---|",
+    ]
+    rows = []
+    for b, d in docs.items():
+        paper_test = TABLE3[b][TABLE3_COLUMNS[split, "test", "scanrl"]]
+        paper_train = TABLE3[b][TABLE3_COLUMNS[split, "train", "scanrl"]]
+        lines.append(f"| {b} | {_cell(d, 'test', 'scanrl')} [{paper_test}] | {_cell(d, 'test', 'circ27')} | "
+                     f"{_cell(d, 'train', 'scanrl')} [{paper_train}] | {_cell(d, 'train', 'circ27')} |")
+        row = {"batch": b}
+        for part in ("test", "train"):
+            for pl in ("scanrl", "circ27"):
+                s = d["results"][f"{part}/{pl}"]["summary"]
+                row[f"{part}_{pl}_solved"] = round(s["solved_ratio"] * s["episodes"])
+                row[f"{part}_{pl}_episodes"] = s["episodes"]
+                row[f"{part}_{pl}_steps_solved"] = s["mean_steps_solved"]
+                row[f"{part}_{pl}_auc_30"] = s["auc_30"]
+            row[f"paper_{part}_scanrl"] = TABLE3[b][TABLE3_COLUMNS[split, part, "scanrl"]]
+        rows.append(row)
+    md = results / f"table3_generalist_{split}.md"
+    write_text(md, "\n".join(lines) + "\n")
+    write_csv(results / f"table3_generalist_{split}.csv", rows)
+    if docs:
+        _plot(docs, split, results / f"table3_generalist_{split}.png")
+    return md
+
+
+def _plot(docs: dict[int, dict], split: str, path: Path) -> None:
+    # matplotlib: loaded only to draw a figure
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from scanrl.plots import save_figure
+
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4), sharey=True)
+    bs = sorted(docs)
+    x = np.arange(len(bs))
+    for ax, part in zip(axes, ("test", "train"), strict=True):
+        for k, (pl, label) in enumerate((("scanrl", "generalist Scan-RL"), ("circ27", "Circ-27"))):
+            vals = [docs[b]["results"][f"{part}/{pl}"]["summary"]["solved_ratio"] for b in bs]
+            ax.bar(x + (k - 1) * 0.27, vals, 0.27, label=label, color=f"C{k}")
+        paper = [TABLE3[b][TABLE3_COLUMNS[split, part, "scanrl"]] for b in bs]
+        n = [docs[b]["results"][f"{part}/scanrl"]["summary"]["episodes"] for b in bs]
+        ratio = [_paper_ratio(p) for p in paper]
+        ax.bar(x + 0.27, ratio, 0.27, label="paper's Scan-RL (per batch)", color="C7")
+        ax.set_title(f"{split} split, {part} houses ({n[0]} a batch)")
+        ax.set_xticks(x, [str(b) for b in bs])
+        ax.set_xlabel("batch")
+        ax.grid(axis="y", alpha=0.3)
+    axes[0].set_ylabel("solved ratio (50 steps)")
+    axes[0].set_ylim(0, 1.05)
+    axes[1].legend(fontsize=8, loc="lower left")
+    fig.suptitle("Houses solved: one generalist policy against Circ-27 and the paper's per-batch policies")
+    fig.tight_layout()
+    save_figure(fig, path, dpi=100)
+
+
+def _paper_ratio(cell: str) -> float:
+    """A published ``solved/houses`` cell as a ratio."""
+    solved, houses = cell.split("/")
+    return int(solved) / int(houses)
+
+
+def generalist(split: str = "geometry", minutes: float = DEFAULT_MINUTES, out: str | Path = "results/generalist",
+               dest: str | Path = "assets/policies", results: str | Path = "docs/results/generalist",
+               batches: list[int] | None = None, data_dir: str | None = None, workers: int = 0, progress: bool = True,
+               train_eval_houses: int = TRAIN_EVAL_HOUSES, test_eval_houses: int = 0, **overrides) -> Path:
+    """Prepare the houses, train the generalist for ``minutes`` (resuming), ship it to ``dest``
+    and score it on ``batches`` into ``results``; returns the table's path. ``overrides`` replace
+    :class:`~scanrl.agents.runconfig.TrainConfig` fields of :func:`generalist_config`;
+    ``test_eval_houses`` > 0 scores a fixed sample of each batch's test houses (0: all 25)."""
+    if minutes <= 0:
+        raise ValueError(f"minutes must be > 0, got {minutes}")
+    check_dataset(data_dir, split)
+    protocol = Protocol()
+    cfg = generalist_config(split, protocol, data_dir, **overrides)
+    batches = batches or list(range(1, N_BATCHES + 1))
+    tests = [h for b in batches for h in eval_houses(load_split(split, b).test, test_eval_houses, f"{split}-{b}-test")]
+    prepare(list(cfg.houses) + tests, cfg.env, data_dir=data_dir, progress=progress)
+    run = train(cfg, out=out, progress=progress, max_wall_s=60 * minutes)
+    onnx, card_path = ship(cfg, run, split, Path(dest), minutes)
+    print(f"{onnx}: shipped ({card_path.name} beside it)", flush=True)
+    score(onnx, card_path, split, Path(results), batches, protocol, data_dir, workers, progress, train_eval_houses,
+          test_eval_houses)
+    return table(Path(results), split, json.loads(card_path.read_text()))

@@ -1,0 +1,74 @@
+"""``benchmark generalist``: one policy over every batch's train houses, shipped as ONNX with a
+card that names the split's dataset, scored per batch, resumable stage by stage; and the shipped
+policies themselves."""
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from benchmark.evaluate import policy_digest
+from benchmark.protocol import Protocol
+from benchmark.runs.generalist import generalist, generalist_config, train_houses
+from benchmark.splits import load_split, split_info
+from houses3k.model.ids import parse_house_id
+
+POLICIES = Path(__file__).resolve().parents[2] / "assets" / "policies"
+
+
+def test_the_generalist_trains_on_every_batch_with_each_batchs_terminal():
+    houses = train_houses("geometry")
+    assert len(houses) == 12 * 225 and len(set(houses)) == len(houses)
+    assert set(houses) == {h for b in range(1, 13) for h in load_split("geometry", b).train}
+    assert [parse_house_id(h).batch for h in houses[:12]] == list(range(1, 13))   # any prefix spans the batches
+    cfg = generalist_config("geometry")
+    cfg.validate()
+    p = Protocol()
+    for b in range(1, 13):
+        assert cfg.env.terminal_for(f"BAT{b}_SETA_HOUSE1") == p.terminal("geometry", b)
+    assert generalist_config("random").env.terminal_for("BAT7_SETA_HOUSE1") == p.terminal("random", 7) == 0.96
+
+
+@pytest.mark.slow
+def test_a_tiny_generalist_is_shipped_scored_and_resumed(tmp_path):
+    import onnxruntime as ort
+
+    houses = ("BAT1_SETA_HOUSE3", "BAT7_SETB_HOUSE5")
+    kw = dict(split="geometry", minutes=0.2, out=tmp_path / "runs", dest=tmp_path / "policies",
+              results=tmp_path / "results", batches=[1], workers=1, progress=False, train_eval_houses=1,
+              test_eval_houses=1, houses=houses, n_envs=2, processes=1)
+    md = generalist(**kw)
+    onnx, card_path = tmp_path / "policies" / "scanrl_geometry.onnx", tmp_path / "policies" / "scanrl_geometry.json"
+    card = json.loads(card_path.read_text())
+    assert card["dataset_hash"] == split_info("geometry")["dataset_version"]["dataset_hash"]
+    assert card["env_steps"] > 0 and 0 < card["wall_s"] <= 0.2 * 60 and card["machine"]["cpu"]
+    assert card["trained_on"]["houses"] == 2 and set(card["scores"]) == {"batch_01"}
+    assert card["scores"]["batch_01"]["test/scanrl"]["episodes"] == 1
+    sess = ort.InferenceSession(str(onnx), providers=["CPUExecutionProvider"])
+    out = sess.run(None, {sess.get_inputs()[0].name: np.zeros((3, 6, 84, 84), np.uint8)})[0]
+    assert out.shape[0] == 3
+    doc = json.loads((tmp_path / "results" / "geometry" / "batch_01.json").read_text())
+    assert doc["policy_sha256"] == card["sha256"] and doc["budget"] == "generalist"
+    assert "| 1 |" in md.read_text() and (tmp_path / "results" / "table3_generalist_geometry.png").stat().st_size
+    # a rerun: the run's time is spent, the policy already shipped, the batch already scored
+    stamps = {p: p.stat().st_mtime_ns for p in (onnx, tmp_path / "results" / "geometry" / "batch_01.json")}
+    generalist(**kw)
+    assert {p: p.stat().st_mtime_ns for p in stamps} == stamps
+
+
+@pytest.mark.parametrize("split", ["geometry"])
+def test_the_shipped_policy_loads_and_its_card_names_the_split_dataset(split):
+    from benchmark.tracks import track_episodes
+    from scanrl.agents.policy_file import check_compatible, load_policy
+    from scanrl.env import ScanEnv
+
+    onnx, card = POLICIES / f"scanrl_{split}.onnx", json.loads((POLICIES / f"scanrl_{split}.json").read_text())
+    assert card["dataset_hash"] == split_info(split)["dataset_version"]["dataset_hash"]
+    assert card["file"] == onnx.name and card["sha256"] == policy_digest(onnx) and card["algorithm"] in ("dqn", "ppo")
+    policy = load_policy(onnx)
+    env = ScanEnv(house="BAT1_SETA_HOUSE3", config=track_episodes(split)[0].env)
+    check_compatible(policy, env)
+    obs = np.random.default_rng(0).integers(0, 256, (5, 6, 84, 84), dtype=np.uint8)
+    actions = policy.act(obs)
+    assert actions.shape == (5,) and set(np.asarray(actions).tolist()) <= set(range(6))
+    assert len(card["scores"]) == 12 and all(s["test/scanrl"]["episodes"] == 25 for s in card["scores"].values())
