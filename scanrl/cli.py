@@ -57,19 +57,26 @@ def _cmd_train(ns) -> int:
 
 
 def _eval_env(ns, policy):
+    import json
     from pathlib import Path
 
-    from scanrl.agents.runconfig import load_config
+    from scanrl.agents.runconfig import env_config_from, load_config
     from scanrl.agents.train import make_env
 
-    config = ns.config
+    config, card = ns.config, Path(ns.policy).with_suffix(".json")
+    env_of_card = None
     if config is None:
         beside = Path(ns.policy).parent / "config.toml"
         if beside.exists():
             config = beside
+        elif card.exists() and "env" in (doc := json.loads(card.read_text())):
+            # a shipped policy's card: the env it was trained in
+            config, env_of_card = "single_3lv_45", env_config_from(doc["env"], str(card))
         else:
             config = "single_3lv_45" if policy.spec.kind == "discrete" else "single_continuous_150"
     cfg = load_config(config)
+    if env_of_card is not None:
+        cfg.env = env_of_card
     if ns.house:
         cfg.house, cfg.houses, cfg.target_mesh = ns.house, (), ""
     if ns.data_dir:
@@ -153,7 +160,8 @@ def build_parser() -> argparse.ArgumentParser:
     e = sub.add_parser("eval", help="evaluate a policy (.onnx or a scanrl .zip) greedily")
     e.add_argument("policy")
     e.add_argument("--house", default=None, help="house id (default: the config's)")
-    e.add_argument("--config", default=None, help="env config (default: the run's config.toml beside the policy)")
+    e.add_argument("--config", default=None, help="env config (default: the run's config.toml beside the policy, "
+                                                  "or the env on the card NAME.json beside NAME.onnx)")
     e.add_argument("--data-dir", default=None)
     e.add_argument("--episodes", type=int, default=1)
     e.add_argument("--max-steps", type=int, default=50, help="evaluation step limit (paper: 50)")

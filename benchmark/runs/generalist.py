@@ -76,7 +76,9 @@ def _card(cfg: TrainConfig, run: RunResult, split: str, onnx: Path, minutes: flo
         "wall_s": float(done[-1]["wall_s"]) if done else run.wall_s, "budget_minutes": minutes,
         "kept": f"{policy}: the best greedy return on the run's check houses over its checkpoints",
         "machine": {"cpu": cpu_model(), "cores": os.cpu_count()},
-        "config": conf, "scores": {},
+        # the env as scanrl eval reads it back (a field left at None is its default, as in TOML)
+        "env": {k: v for k, v in asdict(cfg.env).items() if v is not None}, "config": conf, "scores": {},
+        "train_houses": list(cfg.houses),
     }
 
 
@@ -150,15 +152,19 @@ def table(results: Path, split: str, card: dict) -> Path:
         + ", ".join(str(b) for b in (Protocol().low_batches_geometry if split == "geometry"
                                      else Protocol().low_batches_random))
         + ", else 96%). Cells: solved / houses, mean steps on solved houses. The paper's Scan-RL (one policy per "
-        f"batch) in brackets. Train: a fixed sample of {TRAIN_EVAL_HOUSES} of the batch's 225 train houses.", "",
-        "| batch | test: generalist [paper] | test: Circ-27 | train: generalist [paper] | train: Circ-27 |",
-        "|---|---|---|---|---|",
+        "batch) in brackets. Train: a fixed sample of the batch's 225 train houses.", "",
+        "| batch | test: generalist [paper] | test: Circ-27 | test AUC@30: generalist / Circ-27 | "
+        "train: generalist [paper] | train: Circ-27 |",
+        "|---|---|---|---|---|---|",
     ]
-    rows = []
+    rows, at_least_paper = [], 0
     for b, d in docs.items():
         paper_test = TABLE3[b][TABLE3_COLUMNS[split, "test", "scanrl"]]
         paper_train = TABLE3[b][TABLE3_COLUMNS[split, "train", "scanrl"]]
+        ours, circ = d["results"]["test/scanrl"]["summary"], d["results"]["test/circ27"]["summary"]
+        at_least_paper += ours["solved_ratio"] >= _paper_ratio(paper_test)
         lines.append(f"| {b} | {_cell(d, 'test', 'scanrl')} [{paper_test}] | {_cell(d, 'test', 'circ27')} | "
+                     f"{100 * ours['auc_30']:.1f} / {100 * circ['auc_30']:.1f} | "
                      f"{_cell(d, 'train', 'scanrl')} [{paper_train}] | {_cell(d, 'train', 'circ27')} |")
         row = {"batch": b}
         for part in ("test", "train"):
@@ -170,6 +176,11 @@ def table(results: Path, split: str, card: dict) -> Path:
                 row[f"{part}_{pl}_auc_30"] = s["auc_30"]
             row[f"paper_{part}_scanrl"] = TABLE3[b][TABLE3_COLUMNS[split, part, "scanrl"]]
         rows.append(row)
+    if docs:
+        solved = [r for d in docs.values() for r in d["results"]["test/scanrl"]["episodes"] if r["solved"]]
+        mean = f"{sum(r['steps'] for r in solved) / len(solved):.1f}" if solved else "-"
+        lines += ["", f"Test houses solved at least as often as by the paper's per-batch policy: {at_least_paper} of "
+                      f"{len(docs)} batches; mean steps on every solved test house: {mean}."]
     md = results / f"table3_generalist_{split}.md"
     write_text(md, "\n".join(lines) + "\n")
     write_csv(results / f"table3_generalist_{split}.csv", rows)

@@ -55,5 +55,31 @@ def run_gennbv(out: str | Path = "results/benchmark", policy: str | None = None,
     for player, label in players:
         results[label] = json.loads(key[player].read_text())
     md = out / "gennbv.md"
-    write_text(md, gennbv_markdown(results, len(test), protocol))
+    text = gennbv_markdown(results, len(test), protocol)
+    if policy:
+        text += _seen_in_training(policy, results["scan-rl"], results["information gain"])
+    write_text(md, text)
     return md
+
+
+def _seen_in_training(policy: str, doc: dict, infogain: dict) -> str:
+    """For a policy whose card (``NAME.json`` beside ``NAME.onnx``) names the split it was
+    trained on: how many of the protocol's houses it trained on, and its scores and information
+    gain's on the others alone."""
+    card = Path(policy).with_suffix(".json")
+    if not card.exists() or "train_houses" not in (meta := json.loads(card.read_text())):
+        return ""
+    split, seen = meta["trained_on"]["split"], set(meta["train_houses"])
+    unseen = [r for r in doc["episodes"] if r["house"] not in seen]
+    n = len(doc["episodes"])
+    lines = ["", f"The Scan-RL policy (`{Path(policy).name}`) was trained on the {split} split's train houses: "
+             f"{n - len(unseen)} of these {n} houses are among them."]
+    if unseen:
+        houses = {r["house"] for r in unseen}
+        ours = summarise(unseen)
+        theirs = summarise([r for r in infogain["episodes"] if r["house"] in houses])
+        lines.append(f"On the other {len(unseen)} alone ({', '.join(sorted(houses))}): Scan-RL AUC "
+                     f"{100 * ours['auc_30']:.1f}%, coverage@30 {100 * ours['final_coverage_30']:.1f}%, Chamfer "
+                     f"{ours['chamfer']:.2f} units; information gain {100 * theirs['auc_30']:.1f}%, "
+                     f"{100 * theirs['final_coverage_30']:.1f}%, {theirs['chamfer']:.2f}.")
+    return "\n".join(lines) + "\n"

@@ -171,6 +171,12 @@ def _build(cls: type, data: dict[str, Any], where: str) -> Any:
     return cls(**kw)
 
 
+def env_config_from(data: dict[str, Any], where: str) -> EnvConfig:
+    """An :class:`~scanrl.config.EnvConfig` from its fields as a dict (a TOML ``[env]`` table or a
+    policy card's ``env``); errors name ``where`` and the key."""
+    return _build(EnvConfig, data, where)
+
+
 def bundled_configs() -> list[str]:
     return sorted(p.stem for p in CONFIG_DIR.glob("*.toml"))
 

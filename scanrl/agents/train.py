@@ -11,9 +11,12 @@ Rerunning the same command resumes from the checkpoint; a finished run is not re
 """
 from __future__ import annotations
 
+import contextlib
 import csv
 import dataclasses
 import json
+import signal
+import threading
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -162,6 +165,25 @@ def read_episodes(path: Path, keep: int | None = None) -> list[dict]:
         return []
     with open(path, newline="") as fh:
         return list(csv.DictReader(fh))[:keep]
+
+
+@contextlib.contextmanager
+def _sigterm_as_interrupt():
+    """SIGTERM raises KeyboardInterrupt while training, so a stop sent by a job scheduler or by
+    ``kill`` checkpoints like Ctrl-C does (a job started in the background by a shell ignores
+    Ctrl-C's SIGINT). Only the main thread can take signals; elsewhere nothing changes."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def stop(signum, frame):
+        raise KeyboardInterrupt(f"signal {signum}")
+
+    old = signal.signal(signal.SIGTERM, stop)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, old)
 
 
 def train(cfg: TrainConfig, out: str | Path = "results/runs", progress: bool = True, max_wall_s: float | None = None,
@@ -313,8 +335,9 @@ def train(cfg: TrainConfig, out: str | Path = "results/runs", progress: bool = T
     cb = Progress()
     (run_dir / "policy.zip").unlink(missing_ok=True)   # extending a finished run: the policy is republished at the end
     try:
-        if len(rows) < cfg.episodes:
-            model.learn(total_timesteps=10**9, callback=cb, reset_num_timesteps=state is None, log_interval=10**9)
+        with _sigterm_as_interrupt():
+            if len(rows) < cfg.episodes:
+                model.learn(total_timesteps=10**9, callback=cb, reset_num_timesteps=state is None, log_interval=10**9)
     except KeyboardInterrupt:
         checkpoint(rows, evaluate=False)   # what was trained is kept; the next run resumes here
         cb.bar.close()

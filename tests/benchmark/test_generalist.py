@@ -47,8 +47,19 @@ def test_a_tiny_generalist_is_shipped_scored_and_resumed(tmp_path):
     sess = ort.InferenceSession(str(onnx), providers=["CPUExecutionProvider"])
     out = sess.run(None, {sess.get_inputs()[0].name: np.zeros((3, 6, 84, 84), np.uint8)})[0]
     assert out.shape[0] == 3
+    # scanrl eval takes the shipped file as it is: the env comes from its card
+    from scanrl.agents.policy_file import load_policy
+    from scanrl.cli import _eval_env, build_parser
+
+    env = _eval_env(build_parser().parse_args(["eval", str(onnx), "--house", "BAT7_SETB_HOUSE5"]), load_policy(onnx))
+    assert env.cfg.elevation_levels_deg == (10.0, 45.0, 80.0) and env.cfg.terminal_for("BAT7_SETB_HOUSE5") == 0.87
     doc = json.loads((tmp_path / "results" / "geometry" / "batch_01.json").read_text())
     assert doc["policy_sha256"] == card["sha256"] and doc["budget"] == "generalist"
+    # the GenNBV protocol says which of its houses the policy trained on
+    from benchmark.runs.gennbv import run_gennbv
+
+    gennbv = run_gennbv(out=tmp_path / "gennbv", policy=str(onnx), houses=1, workers=1, progress=False).read_text()
+    assert "0 of these 1 houses are among them" in gennbv and "On the other 1 alone (BAT12_SETA_HOUSE1)" in gennbv
     assert "| 1 |" in md.read_text() and (tmp_path / "results" / "table3_generalist_geometry.png").stat().st_size
     # a rerun: the run's time is spent, the policy already shipped, the batch already scored
     stamps = {p: p.stat().st_mtime_ns for p in (onnx, tmp_path / "results" / "geometry" / "batch_01.json")}

@@ -1,6 +1,7 @@
 """Scan-RL agents: double-DQN targets, epsilon, training that learns, checkpoints that resume,
 ONNX export that matches torch, and clear errors for bad policy and config files."""
 import copy
+import json
 import os
 import signal
 import subprocess
@@ -255,6 +256,35 @@ def test_training_checkpoints_and_resumes_after_a_kill(tmp_path):
     # a finished run is not redone
     again = train(load_config(cfg_file), out=out, progress=False)
     assert again.episodes == 6 and again.wall_s == 0.0
+
+
+def test_a_run_stopped_with_sigterm_checkpoints_like_ctrl_c(tmp_path):
+    """``kill`` (SIGTERM), a scheduler's stop or the way to stop a background job whose shell
+    made it ignore Ctrl-C, saves the run where it is, as Ctrl-C does, and the run resumes."""
+    from scanrl.agents.runconfig import config_to_toml
+
+    cfg = tiny_config(tmp_path, episodes=10**6, checkpoint_every=10**6)   # no checkpoint but the stop's
+    cfg_file = tmp_path / "tiny.toml"
+    cfg_file.write_text(config_to_toml(cfg))
+    out = tmp_path / "runs"
+    cmd = [sys.executable, "-m", "scanrl.cli", "train", str(cfg_file), "--out", str(out), "--quiet"]
+    proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True)
+    progress = out / "tiny" / "sb3" / "progress.csv"
+    deadline = time.time() + 240
+    while not progress.exists() and time.time() < deadline and proc.poll() is None:
+        time.sleep(0.2)
+    time.sleep(3.0)   # some episodes in
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    # not killed by the signal (-15): an uncaught KeyboardInterrupt ends Python as SIGINT would (-2)
+    assert proc.returncode == -signal.SIGINT and "KeyboardInterrupt: signal 15" in err
+    state = json.loads((out / "tiny" / "checkpoint" / "state.json").read_text())
+    rows = (out / "tiny" / "episodes.csv").read_text().splitlines()[1:]
+    assert state["episodes"] == len(rows) and not (out / "tiny" / "policy.zip").exists()
+    from scanrl.agents.train import train
+
+    r = train(replace(load_config(cfg_file), episodes=len(rows) + 1), out=out, progress=False)
+    assert r.episodes == len(rows) + 1 and r.policy.exists()
 
 
 @pytest.mark.slow
