@@ -24,7 +24,7 @@ def _cmd_run(ns) -> int:
     else:
         md = runs.run(ns.split, parse_int_range(ns.batches, 1, 12, "--batches"), b, out=ns.out,
                       data_dir=ns.data_dir, workers=ns.workers, executor=ns.executor,
-                      ray_address=ns.ray_address or None)
+                      ray_address=ns.ray_address or None, runs=ns.runs)
     print(open(md).read())
     print(f"-> {md}")
     return 0
@@ -197,6 +197,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--houses", type=int, default=0, help="gennbv: score the first N test houses only (0 = all 50)")
     r.add_argument("--data-dir", default=None, help="a generated dataset (default: build houses in memory)")
     r.add_argument("--out", default="results/benchmark")
+    r.add_argument("--runs", default=None, help="training runs directory (default: OUT/runs); apart from --out, "
+                                               "OUT holds only the per-batch result files")
     r.add_argument("--workers", type=int, default=0, help="evaluation processes (0 = all cores)")
     r.add_argument("--executor", choices=("local", "ray"), default="local", help="local processes or a Ray cluster")
     r.add_argument("--ray-address", default="", help="Ray cluster address (default: a local Ray instance)")

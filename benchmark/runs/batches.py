@@ -39,9 +39,10 @@ def eval_houses(houses: tuple[str, ...], n: int, key: str) -> list[str]:
     return [houses[i] for i in sorted(pick)]
 
 
-def train_batch(split: str, batch: int, budget: Budget, out: str, data_dir: str | None = None,
+def train_batch(split: str, batch: int, budget: Budget, runs: str, data_dir: str | None = None,
                 progress: bool = True, torch_threads: int = 0, protocol: Protocol = Protocol()) -> dict:
-    """Train (or resume, or reuse) the batch's Scan-RL DQN; where its policy is and what it cost."""
+    """Train (or resume, or reuse) the batch's Scan-RL DQN under the runs directory ``runs``;
+    where its policy is and what it cost."""
     sp = load_split(split, batch)
     t0 = time.perf_counter()
     env_eval = protocol.env_config(split, batch)
@@ -51,22 +52,24 @@ def train_batch(split: str, batch: int, budget: Budget, out: str, data_dir: str 
     cfg = TrainConfig(name=budget.run_name(f"{split}_batch{batch:02d}"), houses=sp.train, episodes=budget.episodes,
                       batch_size=budget.batch_size, algo=budget.algo, data_dir=data_dir or "",
                       torch_threads=torch_threads, env=replace(env_eval, max_steps=budget.train_max_steps))
-    run = train(cfg, out=Path(out) / "runs", progress=progress)
+    run = train(cfg, out=runs, progress=progress)
     return {"policy": str(run.policy), "episodes": run.episodes, "timesteps": run.timesteps,
             "wall_s": round(time.perf_counter() - t0, 1)}
 
 
 def run_batch(split: str, batch: int, budget: Budget, out: Path, protocol: Protocol = Protocol(),
               data_dir: str | None = None, workers: int = 0, progress: bool = True, trained: dict | None = None,
-              executor: str = "local", ray_address: str | None = None) -> dict:
-    """Train and score one batch of one split; returns (and writes) its result document."""
+              executor: str = "local", ray_address: str | None = None, runs: str | Path | None = None) -> dict:
+    """Train (under ``runs``, default ``out/runs``) and score one batch of one split; returns (and
+    writes, as ``out/SPLIT/batch_BB.json``) its result document."""
     path = out / split / f"batch_{batch:02d}.json"
     if path.exists():
         return json.loads(path.read_text())
     sp = load_split(split, batch)
     t0 = time.perf_counter()
     env_eval = protocol.env_config(split, batch)
-    run = trained or train_batch(split, batch, budget, str(out), data_dir, progress, budget.torch_threads, protocol)
+    run = trained or train_batch(split, batch, budget, str(runs or out / "runs"), data_dir, progress,
+                                 budget.torch_threads, protocol)
     parts = {"train": eval_houses(sp.train, budget.train_eval_houses, f"{split}-{batch}-train"),
              "test": eval_houses(sp.test, budget.test_eval_houses, f"{split}-{batch}-test")}
     doc = {"split": split, "batch": batch, "budget": budget.name, "terminal_coverage": env_eval.terminal_coverage,
@@ -86,23 +89,26 @@ def run_batch(split: str, batch: int, budget: Budget, out: Path, protocol: Proto
 
 def run(split: str, batches: list[int], budget: Budget, out: str | Path = "results/benchmark",
         data_dir: str | None = None, workers: int = 0, progress: bool = True, executor: str = "local",
-        ray_address: str | None = None) -> Path:
-    """Every batch of ``split``. Local: batch after batch, training on all cores, evaluating
-    in a process pool. Ray: every batch's training is one task on the cluster, then every
-    batch's evaluation runs as episode-chunk tasks."""
+        ray_address: str | None = None, runs: str | Path | None = None) -> Path:
+    """Every batch of ``split``: its result file under ``out``, its training run under ``runs``
+    (default ``out/runs``; apart, ``out`` holds only the small result files, which can be
+    committed batch by batch while the runs stay local). Local: batch after batch, training on
+    all cores, evaluating in a process pool. Ray: every batch's training is one task on the
+    cluster, then every batch's evaluation runs as episode-chunk tasks."""
     check_dataset(data_dir, split)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    runs = str(runs or out / "runs")
     todo = [b for b in batches if not (out / split / f"batch_{b:02d}.json").exists()]
     trained: dict[int, dict] = {}
     if executor == "ray" and todo:
-        tasks = [(split, b, budget, str(out), data_dir, False, budget.torch_threads or 1) for b in todo]
+        tasks = [(split, b, budget, runs, data_dir, False, budget.torch_threads or 1) for b in todo]
         for task, res in run_tasks(train_batch, tasks, workers, "ray", ray_address):
             trained[task[1]] = res
             print(f"{split} batch {task[1]}: trained ({res['wall_s'] / 60:.1f} min)", flush=True)
     for b in batches:
         doc = run_batch(split, b, budget, out, data_dir=data_dir, workers=workers, progress=progress,
-                        trained=trained.get(b), executor=executor, ray_address=ray_address)
+                        trained=trained.get(b), executor=executor, ray_address=ray_address, runs=runs)
         print(f"{split} batch {b}: test Scan-RL {solved_cell(doc, 'test', 'scanrl')}, Circ "
               f"{solved_cell(doc, 'test', 'circ27')}; "
               f"train Scan-RL {solved_cell(doc, 'train', 'scanrl')}, Circ {solved_cell(doc, 'train', 'circ27')} "

@@ -300,8 +300,10 @@ def test_benchmark_run_of_one_tiny_batch_resumes(tmp_path):
     from benchmark.protocol import Budget
 
     b = Budget("tiny", episodes=2, train_eval_houses=1, test_eval_houses=1, train_max_steps=8, prepare=False)
-    doc = runs.run_batch("geometry", 1, b, tmp_path, workers=1, progress=False)
+    doc = runs.run_batch("geometry", 1, b, tmp_path, workers=1, progress=False, runs=tmp_path / "apart")
     assert doc["train_episodes"] == 2 and doc["dataset_version"]["dataset_hash"]
+    # the training run went to its own directory: the result directory holds only result files
+    assert (tmp_path / "apart" / "geometry_batch01_tiny" / "policy.zip").exists() and not (tmp_path / "runs").exists()
     for key in ("train/scanrl", "train/circ27", "test/scanrl", "test/circ27"):
         s = doc["results"][key]["summary"]
         assert s["episodes"] == 1 and 0 <= s["solved_ratio"] <= 1
