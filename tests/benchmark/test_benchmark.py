@@ -199,7 +199,8 @@ def test_submission_lands_once_and_rows_are_never_overwritten(tmp_path, good_onn
     assert con.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
     con.close()
     # an evaluation that dies (here: its memory limit) or overruns its time leaves no row
-    with pytest.raises(LeaderboardError, match="failed .* no row written"):
+    # (named a memory-limit hit where the allocation failure shows in its output, else a failure)
+    with pytest.raises(LeaderboardError, match="(failed|hit the memory limit) .* no row written"):
         submit(db, good_onnx, "dies", "geometry", Limits(memory_bytes=300 * 2**20, max_houses=1))
     with pytest.raises(LeaderboardError, match="passed the time limit of 1 s"):
         submit(db, good_onnx, "slow", "random", Limits(wall_s=1, max_houses=1))

@@ -1,5 +1,6 @@
 """The env's episodes stay bit for bit what they were when the record was made: observations
-(sha256 of each step's bytes), rewards and coverage of two fixed episodes on BAT6_SETA_HOUSE44.
+(sha256 of each step's bytes), coverage and ends of two fixed episodes on BAT6_SETA_HOUSE44, and
+their rewards to 1e-12.
 
 The record (tests/scanrl/data/episode_record.json) was written before the package's modules moved into
 subpackages, to show that the move changed no behaviour. Rewrite it only for a change meant to
@@ -42,7 +43,12 @@ def test_the_fixed_episodes_are_unchanged_bit_for_bit():
     for name in want:
         assert len(got[name]) == len(want[name]), name
         for k, (g, w) in enumerate(zip(got[name], want[name], strict=False)):
-            assert g == w, f"{name} episode, step {k}: {g} != {w}"
+            # rewards to 1e-12: their movement term is a distance between poses made with sin
+            # and cos, whose last bit numpy rounds by the CPU's SIMD path (an AMD host differed
+            # from the Intel one that made the record by 4e-16); everything else bit for bit
+            assert {**g, "reward": None} == {**w, "reward": None}, f"{name} episode, step {k}: {g} != {w}"
+            if "reward" in w:
+                assert abs(g["reward"] - w["reward"]) <= 1e-12, f"{name} episode, step {k}: {g} != {w}"
 
 
 if __name__ == "__main__":
