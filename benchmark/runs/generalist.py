@@ -18,7 +18,7 @@ import os
 from dataclasses import asdict, replace
 from pathlib import Path
 
-from benchmark.evaluate import policy_digest
+from benchmark.evaluate import evaluate_players, policy_digest, summarise
 from benchmark.protocol import Budget, Protocol
 from benchmark.published import TABLE3, TABLE3_COLUMNS
 from benchmark.runs.batches import eval_houses, run_batch, versions
@@ -36,6 +36,8 @@ DEFAULT_MINUTES = 90.0
 TRAIN_EVAL_HOUSES = 25
 #: episodes between checkpoints: each one writes the replay buffer, which costs seconds
 CHECKPOINT_EVERY = 2000
+#: train houses a batch on which the kept policies are compared before one is shipped
+PICK_HOUSES = 5
 
 
 def train_houses(split: str) -> tuple[str, ...]:
@@ -58,10 +60,53 @@ def generalist_config(split: str, protocol: Protocol = Protocol(), data_dir: str
     return TrainConfig(**{**fields, **overrides})
 
 
+def pick(cfg: TrainConfig, run: RunResult, split: str, protocol: Protocol, data_dir: str | None, workers: int,
+         progress: bool) -> tuple[Path, str]:
+    """The policy to ship: of ``best.zip`` (the best greedy return on the run's check houses, one a
+    batch, at a checkpoint) and ``policy.zip`` (the last), the one that solves more of a fixed draw
+    of ``PICK_HOUSES`` train houses a batch (then the higher AUC@30): chosen on train houses only,
+    so the test houses stay unseen. Returns it and a line saying why."""
+    cands = [p for p in (run.run_dir / "best.zip", run.policy) if p.exists()]
+    if len(cands) == 1 or policy_digest(cands[0]) == policy_digest(cands[-1]):
+        return cands[-1], f"{cands[-1].name}: the only policy the run kept"
+    houses = [h for b in range(1, N_BATCHES + 1)
+              for h in eval_houses(load_split(split, b).train, PICK_HOUSES, f"{split}-{b}-pick")]
+    houses = [h for h in houses if h in set(cfg.houses)] or list(cfg.houses[:N_BATCHES])
+    env = replace(protocol.generalist_env_config(split), max_steps=protocol.eval_steps)
+    got = evaluate_players([str(p) for p in cands], houses, env, protocol, data_dir=data_dir, workers=workers,
+                           progress=progress, desc="pick")
+    score_of = {p: summarise(got[str(p)]) for p in cands}
+    chosen = max(cands, key=lambda p: (score_of[p]["solved_ratio"], score_of[p]["auc_30"]))
+    said = ", ".join(f"{p.name} solved {round(score_of[p]['solved_ratio'] * len(houses))}, AUC@30 "
+                     f"{100 * score_of[p]['auc_30']:.1f}%" for p in cands)
+    return chosen, (f"{chosen.name}: of best.zip (the best greedy return at a checkpoint) and policy.zip (the "
+                    f"last), the one that solved more of {len(houses)} train houses ({PICK_HOUSES} a batch): {said}")
+
+
+def _shipped_pick(run: RunResult, card_path: Path) -> tuple[Path, str] | None:
+    """The run's policy that the card at ``card_path`` says was shipped, with the card's reason
+    (a rerun does not pick again); None if the card is of another policy or missing."""
+    if not card_path.exists():
+        return None
+    card = json.loads(card_path.read_text())
+    for p in (run.run_dir / "best.zip", run.policy):
+        if p.exists() and policy_digest(p) == card.get("source_sha256"):
+            return p, card["kept"]
+    return None
+
+
+def _trained_s(run: RunResult, done: list[dict]) -> float:
+    """Training wall seconds, all the run's invocations: the checkpoint's count (a run stopped
+    by its wall time trained past its last finished episode), else the last episode's."""
+    state = run.run_dir / "checkpoint" / "state.json"
+    if state.exists() and "wall_s" in (doc := json.loads(state.read_text())):
+        return float(doc["wall_s"])
+    return float(done[-1]["wall_s"]) if done else run.wall_s
+
+
 def _card(cfg: TrainConfig, run: RunResult, split: str, onnx: Path, minutes: float) -> dict:
     done = read_episodes(run.run_dir / "episodes.csv")
     info = versions(split)
-    policy = "best.zip" if (run.run_dir / "best.zip").exists() else "policy.zip"
     conf = asdict(cfg)
     conf["houses"] = f"{len(cfg.houses)} train houses of the {split} split, batches 1-{N_BATCHES}"
     return {
@@ -73,8 +118,7 @@ def _card(cfg: TrainConfig, run: RunResult, split: str, onnx: Path, minutes: flo
         "dataset_hash": info["dataset_version"]["dataset_hash"],
         "generator_version": info["dataset_version"]["generator_version"], "versions": info,
         "env_steps": int(done[-1]["timesteps"]) if done else run.timesteps, "episodes": len(done),
-        "wall_s": float(done[-1]["wall_s"]) if done else run.wall_s, "budget_minutes": minutes,
-        "kept": f"{policy}: the best greedy return on the run's check houses over its checkpoints",
+        "wall_s": _trained_s(run, done), "budget_minutes": minutes,
         "machine": {"cpu": cpu_model(), "cores": os.cpu_count()},
         # the env as scanrl eval reads it back (a field left at None is its default, as in TOML)
         "env": {k: v for k, v in asdict(cfg.env).items() if v is not None}, "config": conf, "scores": {},
@@ -82,21 +126,23 @@ def _card(cfg: TrainConfig, run: RunResult, split: str, onnx: Path, minutes: flo
     }
 
 
-def ship(cfg: TrainConfig, run: RunResult, split: str, dest: Path, minutes: float) -> tuple[Path, Path]:
-    """Export the run's kept policy to ``dest/scanrl_SPLIT.onnx`` (checked against torch) and
-    write its card beside it; an existing card's scores are kept."""
+def ship(cfg: TrainConfig, run: RunResult, split: str, dest: Path, minutes: float, chosen: Path,
+         why: str) -> tuple[Path, Path]:
+    """Export ``chosen`` (a policy of the run) to ``dest/scanrl_SPLIT.onnx`` (checked against
+    torch) and write its card beside it; if that very policy is shipped already, nothing is
+    redone and the card's scores stay."""
     from scanrl.agents.onnx_export import export_onnx
 
     dest.mkdir(parents=True, exist_ok=True)
     onnx, card_path = dest / f"scanrl_{split}.onnx", dest / f"scanrl_{split}.json"
-    source = policy_digest(run.best_policy)
+    source = policy_digest(chosen)
     if card_path.exists() and onnx.exists():
         old = json.loads(card_path.read_text())
         if old.get("source_sha256") == source and old.get("sha256") == policy_digest(onnx):
-            return onnx, card_path   # shipped already: its scores stay
+            return onnx, card_path
     with atomic_path(onnx) as tmp:
-        export_onnx(run.best_policy, tmp)
-    card = {**_card(cfg, run, split, onnx, minutes), "source_sha256": source}
+        export_onnx(chosen, tmp)
+    card = {**_card(cfg, run, split, onnx, minutes), "source_sha256": source, "kept": why}
     write_text(card_path, json.dumps(card, indent=1) + "\n")
     return onnx, card_path
 
@@ -245,7 +291,9 @@ def generalist(split: str = "geometry", minutes: float = DEFAULT_MINUTES, out: s
     tests = [h for b in batches for h in eval_houses(load_split(split, b).test, test_eval_houses, f"{split}-{b}-test")]
     prepare(list(cfg.houses) + tests, cfg.env, data_dir=data_dir, progress=progress)
     run = train(cfg, out=out, progress=progress, max_wall_s=60 * minutes)
-    onnx, card_path = ship(cfg, run, split, Path(dest), minutes)
+    chosen, why = _shipped_pick(run, Path(dest) / f"scanrl_{split}.json") or pick(
+        cfg, run, split, protocol, data_dir, workers, progress)
+    onnx, card_path = ship(cfg, run, split, Path(dest), minutes, chosen, why)
     print(f"{onnx}: shipped ({card_path.name} beside it)", flush=True)
     score(onnx, card_path, split, Path(results), batches, protocol, data_dir, workers, progress, train_eval_houses,
           test_eval_houses)

@@ -210,7 +210,9 @@ def train(cfg: TrainConfig, out: str | Path = "results/runs", progress: bool = T
                          "(only episodes may change, to extend a run)")
     write_text(run_dir / "config.toml", cfg_text)
     done = read_episodes(run_dir / "episodes.csv")
-    out_of_time = max_wall_s is not None and done and float(done[-1]["wall_s"]) >= max_wall_s
+    # a run stopped by its wall time trained past its last finished episode: the state says how long
+    trained_s = (_read_state(ckpt) or {}).get("wall_s", float(done[-1]["wall_s"]) if done else 0.0)
+    out_of_time = max_wall_s is not None and trained_s >= max_wall_s
     if (run_dir / "policy.zip").exists() and (len(done) >= cfg.episodes or out_of_time):
         steps = int(done[-1]["timesteps"]) if done else 0
         return RunResult(run_dir, len(done), steps, 0.0, 0.0)
@@ -266,11 +268,12 @@ def train(cfg: TrainConfig, out: str | Path = "results/runs", progress: bool = T
         noise = getattr(model, "action_noise", None)
         write_text(ckpt / "state.json", json.dumps({"episodes": len(done_rows), "timesteps": int(model.num_timesteps),
                                                     "noise_calls": getattr(noise, "calls", None),
-                                                    "best_return": best_return[0]}))
+                                                    "best_return": best_return[0],
+                                                    "wall_s": round(wall_before + time.perf_counter() - t0, 2)}))
 
     t0 = time.perf_counter()
     start_steps = int(model.num_timesteps)
-    wall_before = float(rows[-1]["wall_s"]) if rows else 0.0
+    wall_before = float(state.get("wall_s", rows[-1]["wall_s"] if rows else 0.0)) if state else 0.0
 
     snapshots = read_episodes(run_dir / "snapshots.csv")
 

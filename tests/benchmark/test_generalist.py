@@ -41,8 +41,9 @@ def test_a_tiny_generalist_is_shipped_scored_and_resumed(tmp_path):
     onnx, card_path = tmp_path / "policies" / "scanrl_geometry.onnx", tmp_path / "policies" / "scanrl_geometry.json"
     card = json.loads(card_path.read_text())
     assert card["dataset_hash"] == split_info("geometry")["dataset_version"]["dataset_hash"]
-    assert card["env_steps"] > 0 and 0 < card["wall_s"] <= 0.2 * 60 and card["machine"]["cpu"]
+    assert card["env_steps"] > 0 and 0.2 * 60 <= card["wall_s"] < 0.2 * 60 + 30 and card["machine"]["cpu"]
     assert card["trained_on"]["houses"] == 2 and set(card["scores"]) == {"batch_01"}
+    assert card["kept"].split(":")[0] in ("best.zip", "policy.zip")
     assert card["scores"]["batch_01"]["test/scanrl"]["episodes"] == 1
     sess = ort.InferenceSession(str(onnx), providers=["CPUExecutionProvider"])
     out = sess.run(None, {sess.get_inputs()[0].name: np.zeros((3, 6, 84, 84), np.uint8)})[0]
