@@ -245,25 +245,30 @@ def _plot(docs: dict[int, dict], split: str, path: Path) -> None:
 
     from scanrl.plots import save_figure
 
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4), sharey=True)
+    fig, axes = plt.subplots(2, 2, figsize=(12, 7), sharex=True)
     bs = sorted(docs)
     x = np.arange(len(bs))
-    for ax, part in zip(axes, ("test", "train"), strict=True):
-        for k, (pl, label) in enumerate((("scanrl", "generalist Scan-RL"), ("circ27", "Circ-27"))):
-            vals = [docs[b]["results"][f"{part}/{pl}"]["summary"]["solved_ratio"] for b in bs]
-            ax.bar(x + (k - 1) * 0.27, vals, 0.27, label=label, color=f"C{k}")
-        paper = [TABLE3[b][TABLE3_COLUMNS[split, part, "scanrl"]] for b in bs]
-        n = [docs[b]["results"][f"{part}/scanrl"]["summary"]["episodes"] for b in bs]
-        ratio = [_paper_ratio(p) for p in paper]
-        ax.bar(x + 0.27, ratio, 0.27, label="paper's Scan-RL (per batch)", color="C7")
-        ax.set_title(f"{split} split, {part} houses ({n[0]} a batch)")
-        ax.set_xticks(x, [str(b) for b in bs])
-        ax.set_xlabel("batch")
-        ax.grid(axis="y", alpha=0.3)
-    axes[0].set_ylabel("solved ratio (50 steps)")
-    axes[0].set_ylim(0, 1.05)
-    axes[1].legend(fontsize=8, loc="lower left")
-    fig.suptitle("Houses solved: one generalist policy against Circ-27 and the paper's per-batch policies")
+    players = (("scanrl", "generalist Scan-RL", "C0"), ("circ27", "Circ-27", "C1"))
+    for col, part in enumerate(("test", "train")):
+        top, bottom = axes[0, col], axes[1, col]
+        for k, (pl, label, color) in enumerate(players):
+            summ = [docs[b]["results"][f"{part}/{pl}"]["summary"] for b in bs]
+            top.bar(x + (k - 1) * 0.27, [s["solved_ratio"] for s in summ], 0.27, label=label, color=color)
+            steps = [s["mean_steps_solved"] if s["mean_steps_solved"] is not None else np.nan for s in summ]
+            bottom.bar(x + (k - 0.5) * 0.4, steps, 0.4, label=label, color=color)
+        paper = [_paper_ratio(TABLE3[b][TABLE3_COLUMNS[split, part, "scanrl"]]) for b in bs]
+        top.bar(x + 0.27, paper, 0.27, label="paper's Scan-RL (one policy a batch)", color="C7")
+        n = docs[bs[0]]["results"][f"{part}/scanrl"]["summary"]["episodes"]
+        top.set_title(f"{split} split, {part} houses ({n} a batch)")
+        top.set_ylim(0, 1.05)
+        bottom.set_xticks(x, [str(b) for b in bs])
+        bottom.set_xlabel("batch")
+        for ax in (top, bottom):
+            ax.grid(axis="y", alpha=0.3)
+    axes[0, 0].set_ylabel("solved ratio (50 steps)")
+    axes[1, 0].set_ylabel("mean steps, solved houses")
+    axes[0, 1].legend(fontsize=8, loc="lower right", framealpha=0.95)
+    fig.suptitle("One generalist policy against Circ-27 and the paper's per-batch policies")
     fig.tight_layout()
     save_figure(fig, path, dpi=100)
 
