@@ -71,7 +71,8 @@ def pick(cfg: TrainConfig, run: RunResult, split: str, protocol: Protocol, data_
         return cands[-1], f"{cands[-1].name}: the only policy the run kept"
     houses = [h for b in range(1, N_BATCHES + 1)
               for h in eval_houses(load_split(split, b).train, PICK_HOUSES, f"{split}-{b}-pick")]
-    houses = [h for h in houses if h in set(cfg.houses)] or list(cfg.houses[:N_BATCHES])
+    trained = set(cfg.houses)
+    houses = [h for h in houses if h in trained] or list(cfg.houses[:N_BATCHES])
     env = replace(protocol.generalist_env_config(split), max_steps=protocol.eval_steps)
     got = evaluate_players([str(p) for p in cands], houses, env, protocol, data_dir=data_dir, workers=workers,
                            progress=progress, desc="pick")
