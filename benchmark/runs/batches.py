@@ -66,10 +66,10 @@ def run_batch(split: str, batch: int, budget: Budget, out: Path, protocol: Proto
     if path.exists():
         return json.loads(path.read_text())
     sp = load_split(split, batch)
-    t0 = time.perf_counter()
     env_eval = protocol.env_config(split, batch)
     run = trained or train_batch(split, batch, budget, str(runs or out / "runs"), data_dir, progress,
                                  budget.torch_threads, protocol)
+    t_eval = time.perf_counter()   # training's wall is run["wall_s"]: the total adds only what follows
     parts = {"train": eval_houses(sp.train, budget.train_eval_houses, f"{split}-{batch}-train"),
              "test": eval_houses(sp.test, budget.test_eval_houses, f"{split}-{batch}-test")}
     doc = {"split": split, "batch": batch, "budget": budget.name, "terminal_coverage": env_eval.terminal_coverage,
@@ -82,7 +82,7 @@ def run_batch(split: str, batch: int, budget: Budget, out: Path, protocol: Proto
         for player, name in ((run["policy"], "scanrl"), ("circ27", "circ27")):
             doc["results"][f"{part}/{name}"] = {"summary": summarise(got[player]), "episodes": got[player]}
     doc["policy_sha256"] = policy_digest(run["policy"])
-    doc["wall_s"] = round(run["wall_s"] + time.perf_counter() - t0, 1)
+    doc["wall_s"] = round(run["wall_s"] + time.perf_counter() - t_eval, 1)
     write_text(path, json.dumps(doc, indent=1) + "\n")
     return doc
 

@@ -6,6 +6,7 @@ import re
 import shutil
 import sqlite3
 import subprocess
+import time
 from pathlib import Path
 
 import numpy as np
@@ -301,8 +302,11 @@ def test_benchmark_run_of_one_tiny_batch_resumes(tmp_path):
     from benchmark.protocol import Budget
 
     b = Budget("tiny", episodes=2, train_eval_houses=1, test_eval_houses=1, train_max_steps=8, prepare=False)
+    t0 = time.perf_counter()
     doc = runs.run_batch("geometry", 1, b, tmp_path, workers=1, progress=False, runs=tmp_path / "apart")
+    elapsed = time.perf_counter() - t0
     assert doc["train_episodes"] == 2 and doc["dataset_version"]["dataset_hash"]
+    assert 0 < doc["train_wall_s"] <= doc["wall_s"] <= elapsed + 0.5   # training counted once
     # the training run went to its own directory: the result directory holds only result files
     assert (tmp_path / "apart" / "geometry_batch01_tiny" / "policy.zip").exists() and not (tmp_path / "runs").exists()
     for key in ("train/scanrl", "train/circ27", "test/scanrl", "test/circ27"):
