@@ -29,9 +29,12 @@ class Protocol:
     gennbv_steps: int = field(default=30, metadata={"help": "GenNBV protocol: steps per episode, no early stop"})
     eval_seed: int = field(default=0, metadata={"help": "first evaluation seed (episode i uses eval_seed + i)"})
 
+    def low_batches(self, split: str) -> tuple[int, ...]:
+        """The batches of ``split`` whose terminal coverage is ``terminal_low``."""
+        return self.low_batches_geometry if split == "geometry" else self.low_batches_random
+
     def terminal(self, split: str, batch: int) -> float:
-        low = self.low_batches_geometry if split == "geometry" else self.low_batches_random
-        return self.terminal_low if batch in low else self.terminal_default
+        return self.terminal_low if batch in self.low_batches(split) else self.terminal_default
 
     def env_config(self, split: str, batch: int, action_space: str = "discrete") -> EnvConfig:
         """The multi-house environment: elevations 10/45/80, distances 100/125/150, 45 deg."""
@@ -44,9 +47,8 @@ class Protocol:
     def generalist_env_config(self, split: str, action_space: str = "discrete") -> EnvConfig:
         """:meth:`env_config` for houses of every batch at once: each house ends at its own
         batch's terminal coverage."""
-        low = self.low_batches_geometry if split == "geometry" else self.low_batches_random
         return EnvConfig(action_space=action_space, terminal_coverage=self.terminal_default,
-                         terminal_coverage_by_batch=tuple((b, self.terminal_low) for b in low),
+                         terminal_coverage_by_batch=tuple((b, self.terminal_low) for b in self.low_batches(split)),
                          max_steps=self.eval_steps)
 
 

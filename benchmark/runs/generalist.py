@@ -22,12 +22,13 @@ from benchmark.evaluate import evaluate_players, policy_digest, summarise
 from benchmark.protocol import Budget, Protocol
 from benchmark.published import TABLE3, TABLE3_COLUMNS
 from benchmark.runs.batches import eval_houses, run_batch, versions
+from benchmark.runs.report import solved_cell
 from benchmark.splits import check_dataset, load_split
 from houses3k.core.atomic import atomic_path, write_csv, write_text
 from houses3k.core.machine import cpu_model
 from houses3k.model.ids import N_BATCHES
 from scanrl.agents.runconfig import TrainConfig
-from scanrl.agents.train import RunResult, read_episodes, train
+from scanrl.agents.train import RunResult, read_episodes, train, trained_seconds
 from scanrl.target_store import prepare
 
 #: training wall time (minutes) of ``benchmark generalist``
@@ -60,13 +61,18 @@ def generalist_config(split: str, protocol: Protocol = Protocol(), data_dir: str
     return TrainConfig(**{**fields, **overrides})
 
 
+def _kept(run: RunResult) -> list[Path]:
+    """The policies the run kept: ``best.zip`` (if a checkpoint kept one) and ``policy.zip``."""
+    return [p for p in (run.run_dir / "best.zip", run.policy) if p.exists()]
+
+
 def pick(cfg: TrainConfig, run: RunResult, split: str, protocol: Protocol, data_dir: str | None, workers: int,
          progress: bool) -> tuple[Path, str]:
     """The policy to ship: of ``best.zip`` (the best greedy return on the run's check houses, one a
     batch, at a checkpoint) and ``policy.zip`` (the last), the one that solves more of a fixed draw
     of ``PICK_HOUSES`` train houses a batch (then the higher AUC@30): chosen on train houses only,
     so the test houses stay unseen. Returns it and a line saying why."""
-    cands = [p for p in (run.run_dir / "best.zip", run.policy) if p.exists()]
+    cands = _kept(run)
     if len(cands) == 1 or policy_digest(cands[0]) == policy_digest(cands[-1]):
         return cands[-1], f"{cands[-1].name}: the only policy the run kept"
     houses = [h for b in range(1, N_BATCHES + 1)
@@ -90,19 +96,10 @@ def _shipped_pick(run: RunResult, card_path: Path) -> tuple[Path, str] | None:
     if not card_path.exists():
         return None
     card = json.loads(card_path.read_text())
-    for p in (run.run_dir / "best.zip", run.policy):
-        if p.exists() and policy_digest(p) == card.get("source_sha256"):
+    for p in _kept(run):
+        if policy_digest(p) == card.get("source_sha256"):
             return p, card["kept"]
     return None
-
-
-def _trained_s(run: RunResult, done: list[dict]) -> float:
-    """Training wall seconds, all the run's invocations: the checkpoint's count (a run stopped
-    by its wall time trained past its last finished episode), else the last episode's."""
-    state = run.run_dir / "checkpoint" / "state.json"
-    if state.exists() and "wall_s" in (doc := json.loads(state.read_text())):
-        return float(doc["wall_s"])
-    return float(done[-1]["wall_s"]) if done else run.wall_s
 
 
 def _card(cfg: TrainConfig, run: RunResult, split: str, onnx: Path, minutes: float) -> dict:
@@ -119,7 +116,7 @@ def _card(cfg: TrainConfig, run: RunResult, split: str, onnx: Path, minutes: flo
         "dataset_hash": info["dataset_version"]["dataset_hash"],
         "generator_version": info["dataset_version"]["generator_version"], "versions": info,
         "env_steps": int(done[-1]["timesteps"]) if done else run.timesteps, "episodes": len(done),
-        "wall_s": _trained_s(run, done), "budget_minutes": minutes,
+        "wall_s": trained_seconds(run.run_dir) or run.wall_s, "budget_minutes": minutes,
         "machine": {"cpu": cpu_model(), "cores": os.cpu_count()},
         # the env as scanrl eval reads it back (a field left at None is its default, as in TOML)
         "env": {k: v for k, v in asdict(cfg.env).items() if v is not None}, "config": conf, "scores": {},
@@ -174,10 +171,9 @@ def score(onnx: Path, card_path: Path, split: str, results: Path, batches: list[
 
 
 def _cell(doc: dict, part: str, player: str) -> str:
-    s = doc["results"][f"{part}/{player}"]["summary"]
-    steps = s["mean_steps_solved"]
-    solved = round(s["solved_ratio"] * s["episodes"])
-    return f"{solved}/{s['episodes']}" + (f", {steps:.1f} steps" if steps is not None else "")
+    """:func:`~benchmark.runs.report.solved_cell` with the mean steps on solved houses."""
+    steps = doc["results"][f"{part}/{player}"]["summary"]["mean_steps_solved"]
+    return solved_cell(doc, part, player) + (f", {steps:.1f} steps" if steps is not None else "")
 
 
 def table(results: Path, split: str, card: dict) -> Path:
@@ -196,8 +192,7 @@ def table(results: Path, split: str, card: dict) -> Path:
         f"{card['machine']['cpu']} ({card['machine']['cores']} cores) over the {card['trained_on']['houses']} train "
         f"houses of all 12 batches; dataset `{card['dataset_hash'][:16]}...`. Greedy, 50 steps; solved = the batch's "
         "terminal coverage (87% for batches "
-        + ", ".join(str(b) for b in (Protocol().low_batches_geometry if split == "geometry"
-                                     else Protocol().low_batches_random))
+        + ", ".join(str(b) for b in Protocol().low_batches(split))
         + ", else 96%). Cells: solved / houses, mean steps on solved houses. The paper's Scan-RL (one policy per "
         "batch) in brackets. Train: a fixed sample of the batch's 225 train houses.", "",
         "| batch | test: generalist [paper] | test: Circ-27 | test AUC@30: generalist / Circ-27 | "

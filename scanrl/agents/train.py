@@ -159,6 +159,17 @@ def _read_state(ckpt: Path) -> dict | None:
         return None
 
 
+def trained_seconds(run_dir: Path) -> float:
+    """Training wall seconds of the run in ``run_dir``, all its invocations together: the
+    checkpoint's count (a run stopped by its wall time trained past its last finished episode),
+    else, for a checkpoint made before that count was kept, its last episode's; 0 for none."""
+    state = _read_state(Path(run_dir) / "checkpoint") or {}
+    if "wall_s" in state:
+        return float(state["wall_s"])
+    done = read_episodes(Path(run_dir) / "episodes.csv", state.get("episodes"))
+    return float(done[-1]["wall_s"]) if done else 0.0
+
+
 def read_episodes(path: Path, keep: int | None = None) -> list[dict]:
     """The rows of a run's ``episodes.csv`` (the first ``keep`` of them), [] if there is none."""
     if not path.exists():
@@ -210,8 +221,8 @@ def train(cfg: TrainConfig, out: str | Path = "results/runs", progress: bool = T
                          "(only episodes may change, to extend a run)")
     write_text(run_dir / "config.toml", cfg_text)
     done = read_episodes(run_dir / "episodes.csv")
-    # a run stopped by its wall time trained past its last finished episode: the state says how long
-    trained_s = (_read_state(ckpt) or {}).get("wall_s", float(done[-1]["wall_s"]) if done else 0.0)
+    state = _read_state(ckpt)
+    trained_s = trained_seconds(run_dir)
     out_of_time = max_wall_s is not None and trained_s >= max_wall_s
     if (run_dir / "policy.zip").exists() and (len(done) >= cfg.episodes or out_of_time):
         steps = int(done[-1]["timesteps"]) if done else 0
@@ -220,7 +231,6 @@ def train(cfg: TrainConfig, out: str | Path = "results/runs", progress: bool = T
     torch.set_num_threads(cfg.torch_threads or default_workers())
     venv = make_vec_env(cfg)
     venv.seed(cfg.seed)
-    state = _read_state(ckpt)
     cls = algo_class(cfg.algo)
     if state is not None:
         model = cls.load(ckpt / "model.zip", env=venv, device="cpu")
@@ -273,7 +283,7 @@ def train(cfg: TrainConfig, out: str | Path = "results/runs", progress: bool = T
 
     t0 = time.perf_counter()
     start_steps = int(model.num_timesteps)
-    wall_before = float(state.get("wall_s", rows[-1]["wall_s"] if rows else 0.0)) if state else 0.0
+    wall_before = trained_s if state else 0.0
 
     snapshots = read_episodes(run_dir / "snapshots.csv")
 
