@@ -5,7 +5,10 @@ the lease from a heartbeat thread while an evaluation process
 (:func:`benchmark.leaderboard.scoring.score_in_worker`) checks and scores the file under the
 limits, and ends the job: ``scored`` with its row, ``refused`` with the rule or limit it broke,
 ``failed`` if the service could not score it. A runner killed mid-job leaves the job's lease to
-run out; another runner (or this one, restarted) then claims it again.
+run out; another runner (or this one, restarted) then claims it again. A runner the server started
+is told the server's pid and exits, between jobs, once it is no longer that process's child: a
+server killed outright would otherwise leave its runners working the queue beside the ones a
+restarted server starts.
 """
 from __future__ import annotations
 
@@ -70,11 +73,17 @@ def main(argv=None) -> int:
                                                                 "runner's last heartbeat")
     p.add_argument("--poll-s", type=float, default=0.5)
     p.add_argument("--eval-workers", type=int, default=1, help="evaluation processes per job")
+    p.add_argument("--parent-pid", type=int, default=0,
+                   help="exit, between jobs, once this process is no longer the runner's parent (0: never)")
     ns = p.parse_args(argv)
     limits = Limits(wall_s=ns.time_limit, memory_bytes=int(ns.memory_limit_gb * 2**30), max_houses=ns.max_houses)
     worker = f"{os.uname().nodename}:{os.getpid()}"
     con = jobs.open_db(ns.db)
     while True:
+        if ns.parent_pid and os.getppid() != ns.parent_pid:
+            print(f"runner {worker}: its server (pid {ns.parent_pid}) is gone; stopping", flush=True)
+            con.close()
+            return 0
         job = jobs.claim(con, worker, ns.lease_s)
         if job is None:
             time.sleep(ns.poll_s)

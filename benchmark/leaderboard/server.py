@@ -124,7 +124,8 @@ class Runners:
         self._watch.start()
 
     def _spawn(self) -> subprocess.Popen:
-        return subprocess.Popen([sys.executable, "-m", "benchmark.leaderboard.runner", *self.args])
+        return subprocess.Popen([sys.executable, "-m", "benchmark.leaderboard.runner", *self.args,
+                                 "--parent-pid", str(os.getpid())])
 
     def _supervise(self) -> None:
         while not self._stop.wait(1.0):

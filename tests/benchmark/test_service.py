@@ -207,10 +207,19 @@ def test_the_service_end_to_end(tmp_path, monkeypatch):
     try:
         queued = [client.upload(svc.url, bob, constant_policy(tmp_path / f"r{i}.onnx", 2, f"r{i}"), f"r{i}",
                                 "gennbv")["id"] for i in range(2)]
+        # killed outright, the server cannot stop its runners: they see it gone and stop themselves
+        orphans = svc.runners()
+        assert orphans
+        svc.proc.send_signal(signal.SIGKILL)
+        svc.proc.wait()
+        deadline = time.monotonic() + 60   # a runner mid-job finishes that job first
+        while time.monotonic() < deadline and any(_alive(pid) for pid in orphans):
+            time.sleep(0.2)
+        assert not [pid for pid in orphans if _alive(pid)]
     finally:
         svc.stop(signal.SIGKILL)
     con = jobs.open_db(db)
-    assert {jobs.get(con, i)["status"] for i in queued} <= {"queued", "running"}
+    assert {jobs.get(con, i)["status"] for i in queued} <= {"queued", "running", "scored"}
     con.close()
     svc = Service(db, workers=1, daily_limit=100).start()
     try:
@@ -220,6 +229,15 @@ def test_the_service_end_to_end(tmp_path, monkeypatch):
         _page_shows_row(tmp_path, svc.url, "r1")
     finally:
         svc.stop()
+
+
+def _alive(pid: int) -> bool:
+    """Whether a process runs: a zombie (exited, not yet reaped by whoever adopted it) does not."""
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (OSError, IndexError):
+        return False
+    return state != "Z"
 
 
 def _page_shows_row(tmp_path: Path, url: str, name: str) -> None:
