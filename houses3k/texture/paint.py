@@ -14,6 +14,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from numba import njit
 
 from houses3k.core.seeding import derive_seed, rng_for
 from houses3k.core.version import GENERATOR_VERSION
@@ -76,6 +77,19 @@ def _chart_seeds(n_charts: int, texture_seed: int) -> np.ndarray:
     return (h >> np.uint64(40)).astype(np.int64)
 
 
+@njit(cache=True)
+def _put_texels(out, flat, image):
+    """``image[flat] = (out * 255 + 0.5).astype(np.uint8)`` in one pass, in float32 as numpy
+    computes it (the same bytes), without the (N, 3) temporaries and the row gather-scatter.
+    ``out`` (N, 3) float32 in [0, 1], ``flat`` (N,) rows of ``image`` (H * W, 3) uint8."""
+    k255 = np.float32(255.0)
+    half = np.float32(0.5)
+    for i in range(flat.shape[0]):
+        row = flat[i]
+        for c in range(3):
+            image[row, c] = np.uint8(out[i, c] * k255 + half)
+
+
 def paint_atlas(atlas: Atlas, material_names: tuple[str, ...], paints: dict[str, str],
                 vocab: Vocabulary, texture_seed: int, detail: float = 1.0,
                 flat_colors: bool = False, contrast: float = 0.0) -> np.ndarray:
@@ -99,7 +113,7 @@ def paint_atlas(atlas: Atlas, material_names: tuple[str, ...], paints: dict[str,
         PATTERNS[paint["pattern"]](lu[s0:s1], lv[s0:s1], cs[s0:s1], flat[s0:s1], pal,
                                    _hex(paint["accent"]), prm, out[s0:s1])
     image = np.full((H * W, 3), 128, dtype=np.uint8)
-    image[flat] = (out * 255 + 0.5).astype(np.uint8)
+    _put_texels(out, flat, image)
     return image.reshape(H, W, 3)
 
 

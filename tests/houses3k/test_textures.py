@@ -143,3 +143,23 @@ def test_every_pattern_paints_its_elements_in_colour_range(pattern):
     again = np.zeros_like(out)
     PATTERNS[pattern](lu, lv, cs, tix, pal, acc, prm, again)
     assert np.array_equal(out, again)
+
+
+def test_texels_are_quantised_and_placed_as_numpy_does():
+    # the atlas's bytes are the dataset's: the one-pass kernel must round exactly as
+    # (out * 255 + 0.5).astype(uint8) in float32, at the half-way points too
+    from houses3k.texture.paint import _put_texels
+
+    k = np.arange(256, dtype=np.float32)
+    edges = np.concatenate([(k - 0.5) / 255, (k + 0.5) / 255, k / 255,
+                            np.nextafter((k + 0.5) / np.float32(255), np.float32(2)),
+                            np.nextafter((k - 0.5) / np.float32(255), np.float32(-1))])
+    rng = np.random.default_rng(3)
+    values = np.concatenate([np.clip(edges, 0, 1), rng.random(3000, dtype=np.float32)]).astype(np.float32)
+    out = values[: len(values) // 3 * 3].reshape(-1, 3)
+    flat = rng.permutation(2 * len(out))[: len(out)]
+    want = np.full((2 * len(out), 3), 128, np.uint8)
+    want[flat] = (out * 255 + 0.5).astype(np.uint8)
+    got = np.full_like(want, 128)
+    _put_texels(out, flat, got)
+    assert np.array_equal(got, want)
