@@ -51,7 +51,7 @@ def _cmd_gallery(ns: argparse.Namespace) -> int:
     if ns.by == "structure":
         img = structure_sheet(seed=ns.seed)
         save_png(img, ns.out)
-        print(f"structure types x 4 sides -> {ns.out}")
+        print(f"structure types and hard parts x 4 sides, close views of the parts -> {ns.out}")
         return 0
     batches = parse_int_range(ns.batches, 1, 12, "batches")
     sets = parse_set_range(ns.sets)

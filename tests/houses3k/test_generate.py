@@ -139,7 +139,7 @@ def test_the_structure_sheet_shows_every_structure_type_and_complex_part_from_fo
     import numpy as np
 
     from houses3k.design.sampler import sample_design
-    from houses3k.gallery import PARTS, SIDES, first_of_each_structure, structure_sheet
+    from houses3k.gallery import CLOSE_UPS, PARTS, SIDES, first_of_each_structure, structure_sheet
 
     found = first_of_each_structure(0, vocab)
     assert set(found) == set(vocab.structures) | set(PARTS)
@@ -150,10 +150,13 @@ def test_the_structure_sheet_shows_every_structure_type_and_complex_part_from_fo
         design = sample_design(vocab, *where, 0)   # the geometry named is one of that type
         assert PARTS[name](design) if name in PARTS else design.style["structure"] == name
     sheet = structure_sheet(tile=(64, 48), progress=False)
-    assert sheet.shape == (24 + 48 * len(found), 170 + 64 * len(SIDES), 3)
-    for i, where in enumerate(found.values()):
+    assert sheet.shape == (24 + 48 * len(found), 170 + 64 * (len(SIDES) + 1), 3)
+    assert set(CLOSE_UPS) <= set(PARTS)
+    for i, (name, where) in enumerate(found.items()):
         row = sheet[24 + 48 * i: 24 + 48 * (i + 1), 170:]
-        tiles = [row[:, 64 * j: 64 * (j + 1)] for j in range(len(SIDES))]
-        if where is not None:   # four rendered views, each its own picture
-            assert all(len(np.unique(t.reshape(-1, 3), axis=0)) > 50 for t in tiles)
-            assert not any(np.array_equal(tiles[0], t) for t in tiles[1:])
+        n = len(SIDES) + (name in CLOSE_UPS)
+        tiles = [row[:, 64 * j: 64 * (j + 1)] for j in range(len(SIDES) + 1)]
+        if where is not None:   # four rendered views and a part's close view, each its own picture
+            assert all(len(np.unique(t.reshape(-1, 3), axis=0)) > 50 for t in tiles[:n])
+            assert not any(np.array_equal(a, b) for k, a in enumerate(tiles[:n]) for b in tiles[k + 1:n])
+            assert (tiles[-1] == tiles[-1][0, 0]).all() == (name not in CLOSE_UPS)   # no close view: blank
