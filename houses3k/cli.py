@@ -3,9 +3,12 @@ module files."""
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import json
 import sys
 from pathlib import Path
 
+from houses3k.core.atomic import write_text
 from houses3k.core.cliargs import add_dataclass_args, dataclass_from_args
 
 # Each subcommand imports what it runs when it runs: `--help` and the light commands start
@@ -77,6 +80,22 @@ def _cmd_qc(ns: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_qc_house(ns: argparse.Namespace) -> int:
+    from houses3k.qc.campaign import check_houses
+    from houses3k.qc.config import QCConfig
+
+    cfg = dataclass_from_args(QCConfig, ns)
+    rows = check_houses(ns.houses, cfg, seed=ns.seed, flat_grey=ns.flat_grey, workers=ns.workers)
+    for r in rows:
+        print(f"{r['house']}: {'pass' if r['passed'] else 'FAIL'}  registered {r['registered']}/{r['views']}, "
+              f"SfM coverage {r['sfm_coverage']:.1%}, camera error {r['camera_error']:.4f}, {r['seconds']:.0f} s"
+              + (f"  ({r['failure']})" if r['failure'] else ""))
+    if ns.json is not None:
+        write_text(ns.json, json.dumps({"config": dataclasses.asdict(cfg), "seed": ns.seed,
+                                        "flat_grey": ns.flat_grey, "houses": rows}, indent=1) + "\n")
+    return 0 if all(r["passed"] for r in rows) else 1
+
+
 def _cmd_modules(ns: argparse.Namespace) -> int:
     from houses3k.model.vocabulary import load_vocabulary
 
@@ -112,7 +131,8 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--house", type=int, default=None, help="geometry number shown (default 44)")
     c.add_argument("--seed", type=int, default=0)
     c.add_argument("--by", choices=("batch", "structure"), default="batch",
-                   help="batch: batches x sets (default); structure: every structure type from four sides")
+                   help="batch: batches x sets (default); structure: every structure type and complex part "
+                        "from four sides, the parts also close up")
     c.set_defaults(func=_cmd_gallery)
 
     from houses3k.qc.config import QCConfig
@@ -129,6 +149,16 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--progress", action=argparse.BooleanOptionalAction, default=True)
     add_dataclass_args(q, QCConfig)
     q.set_defaults(func=_cmd_qc)
+
+    h = sub.add_parser("qc-house", help="the texture QC of named houses (built in memory), no redesign: "
+                                        "probe QC settings on the houses that decide them")
+    h.add_argument("houses", nargs="+", help="house ids, e.g. BAT5_SETC_HOUSE4")
+    h.add_argument("--seed", type=int, default=0, help="dataset seed (default: 0)")
+    h.add_argument("--flat-grey", action="store_true", help="the untextured control: every material plain grey")
+    h.add_argument("--workers", type=int, default=0, help="processes (0 = all cores)")
+    h.add_argument("--json", type=Path, default=None, help="also write the settings and results here")
+    add_dataclass_args(h, QCConfig)
+    h.set_defaults(func=_cmd_qc_house)
 
     m = sub.add_parser("modules", help="validate the module files and summarise them")
     m.add_argument("--dir", type=Path, default=None, help="module directory (default: assets/modules)")

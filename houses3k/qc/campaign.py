@@ -75,6 +75,30 @@ def check_house(house, gt_points: np.ndarray, cfg: QCConfig, keep_dir: Path | No
     return res, ev
 
 
+def _check_task(hid: str, seed: int, cfg: QCConfig, flat_grey: bool) -> dict[str, Any]:
+    house = build_house(hid, seed=seed)
+    gt, _ = ground_truth_points(house.geometry, seed)
+    res, _ = check_house(house, gt, cfg, flat_grey=flat_grey)
+    return asdict(res)
+
+
+def check_houses(house_ids: list[str], cfg: QCConfig | None = None, seed: int = 0, flat_grey: bool = False,
+                 workers: int = 0) -> list[dict[str, Any]]:
+    """The QC of the named houses, built in memory with the textures a generated dataset of
+    ``seed`` holds (adopted redesigns included), without redesigning any: one
+    :class:`~houses3k.qc.config.QCResult` dict a house, in the order given. ``flat_grey``: the
+    untextured control. For probing QC settings on the houses that decide them."""
+    cfg = cfg or QCConfig()
+    ids = []
+    for h in house_ids:   # a bad id fails before any work
+        try:
+            ids.append(str(parse_house_id(h)))
+        except ValueError as exc:
+            raise ValueError(f"house {h!r}: {exc}") from None
+    got = {task[0]: res for task, res in run_tasks(_check_task, [(h, seed, cfg, flat_grey) for h in ids], workers)}
+    return [got[h] for h in ids]
+
+
 def representatives(batch: int, set_: str, seed: int = 0, k: int = 2) -> list[int]:
     """The ``k`` geometry numbers checked for a (batch, set): a deterministic draw."""
     return sorted((rng_for(seed, "qc", batch, set_).choice(50, size=k, replace=False) + 1).tolist())

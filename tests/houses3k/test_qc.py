@@ -140,3 +140,25 @@ def test_the_report_shows_each_redesigned_house_before_and_after():
     md = report_markdown(report)
     assert "![BAT9_SETB_HOUSE12 before](pictures/BAT9_SETB_HOUSE12_d1_v0.png)" in md
     assert "![BAT9_SETB_HOUSE12 after](pictures/BAT9_SETB_HOUSE12_d1.6_v1_c1.png)" in md
+
+
+def test_qc_house_reports_named_houses_and_fails_on_a_bad_id(tmp_path, capsys):
+    import json
+
+    from houses3k.cli import main
+
+    out = tmp_path / "probe.json"
+    # tiny views: too few for the coverage criterion, so the house fails and the exit code says so
+    rc = main(["qc-house", "BAT1_SETA_HOUSE3", "--azimuths", "12", "--elevations-deg", "20", "40", "--width", "240",
+               "--height", "180", "--workers", "1", "--json", str(out)])
+    doc = json.loads(out.read_text())
+    (row,) = doc["houses"]
+    assert doc["config"]["azimuths"] == 12 and doc["config"]["elevations_deg"] == [20.0, 40.0]
+    assert row["house"] == "BAT1_SETA_HOUSE3" and row["views"] == 24 and 0 < row["registered"] <= 24
+    assert rc == (0 if row["passed"] else 1)
+    printed = capsys.readouterr().out
+    assert printed.startswith("BAT1_SETA_HOUSE3: " + ("pass" if row["passed"] else "FAIL"))
+    assert f"registered {row['registered']}/24" in printed
+
+    assert main(["qc-house", "BAT1_SETA_HOUSE3", "BAT13_SETA_HOUSE3", "--json", str(tmp_path / "no.json")]) == 2
+    assert "BAT13_SETA_HOUSE3" in capsys.readouterr().err and not (tmp_path / "no.json").exists()
