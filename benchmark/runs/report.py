@@ -83,17 +83,28 @@ def _plot(docs: dict, path: Path, budget: str) -> Path:
                 color=style,
                 label=f"{'Scan-RL' if pl == 'scanrl' else 'Circ (27 steps)'}, {part}",
             )
+            paper = [_ratio(TABLE3[b][TABLE3_COLUMNS[split, part, pl]]) for b in x]
+            ax.scatter(x + (k - 1.5) * 0.2, paper, marker="_", s=60, color="black", linewidths=1.5, zorder=3,
+                       label="the paper's count" if k == 0 else None)
         ax.set_title(f"{split} split")
         ax.set_xlabel("batch")
         ax.set_xticks(x)
         ax.grid(axis="y", alpha=0.3)
     axes[0].set_ylabel("solved ratio")
     axes[0].set_ylim(0, 1.05)
-    axes[1].legend(fontsize=8, loc="lower right")
-    fig.suptitle(f"Houses solved within 50 steps (budget {budget})")
-    fig.tight_layout()
+    handles, labels = axes[1].get_legend_handles_labels()
+    # below the plots: inside, it covered the last batches' bars
+    fig.legend(handles, labels, fontsize=8, loc="lower center", ncol=len(labels), frameon=False)
+    fig.suptitle(f"Houses solved within 50 steps (budget {budget}); black ticks: Peralta et al.'s Table 3")
+    fig.tight_layout(rect=(0, 0.07, 1, 1))
     save_figure(fig, path, dpi=100)
     return path
+
+
+def _ratio(cell: str) -> float:
+    """``"17/20"`` -> 0.85."""
+    solved, total = cell.split("/")
+    return int(solved) / int(total)
 
 
 def gennbv_markdown(results: dict[str, dict], n_houses: int, protocol: Protocol) -> str:
