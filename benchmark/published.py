@@ -22,6 +22,13 @@ TABLE3_COLUMNS = {("random", "train", "scanrl"): 0, ("random", "train", "circ27"
                   ("geometry", "train", "scanrl"): 4, ("geometry", "train", "circ27"): 5,
                   ("geometry", "test", "scanrl"): 6, ("geometry", "test", "circ27"): 7}
 
+
+def cell_ratio(cell: str) -> float:
+    """A published ``solved/houses`` cell as a ratio: ``"17/20"`` -> 0.85."""
+    solved, houses = cell.split("/")
+    return int(solved) / int(houses)
+
+
 #: GenNBV's Houses3K table: method -> (AUC %, final coverage %, accuracy (Chamfer, cm))
 GENNBV = {
     "random": (48.5, 58.2, 1.38),

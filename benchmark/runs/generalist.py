@@ -20,7 +20,7 @@ from pathlib import Path
 
 from benchmark.evaluate import evaluate_players, policy_digest, summarise
 from benchmark.protocol import Budget, Protocol
-from benchmark.published import TABLE3, TABLE3_COLUMNS
+from benchmark.published import TABLE3, TABLE3_COLUMNS, cell_ratio
 from benchmark.runs.batches import eval_houses, run_batch, versions
 from benchmark.runs.report import solved_cell
 from benchmark.splits import check_dataset, load_split
@@ -204,7 +204,7 @@ def table(results: Path, split: str, card: dict) -> Path:
         paper_test = TABLE3[b][TABLE3_COLUMNS[split, "test", "scanrl"]]
         paper_train = TABLE3[b][TABLE3_COLUMNS[split, "train", "scanrl"]]
         ours, circ = d["results"]["test/scanrl"]["summary"], d["results"]["test/circ27"]["summary"]
-        at_least_paper += ours["solved_ratio"] >= _paper_ratio(paper_test)
+        at_least_paper += ours["solved_ratio"] >= cell_ratio(paper_test)
         lines.append(f"| {b} | {_cell(d, 'test', 'scanrl')} [{paper_test}] | {_cell(d, 'test', 'circ27')} | "
                      f"{100 * ours['auc_30']:.1f} / {100 * circ['auc_30']:.1f} | "
                      f"{_cell(d, 'train', 'scanrl')} [{paper_train}] | {_cell(d, 'train', 'circ27')} |")
@@ -252,7 +252,7 @@ def _plot(docs: dict[int, dict], split: str, path: Path) -> None:
             top.bar(x + (k - 1) * 0.27, [s["solved_ratio"] for s in summ], 0.27, label=label, color=color)
             steps = [s["mean_steps_solved"] if s["mean_steps_solved"] is not None else np.nan for s in summ]
             bottom.bar(x + (k - 0.5) * 0.4, steps, 0.4, label=label, color=color)
-        paper = [_paper_ratio(TABLE3[b][TABLE3_COLUMNS[split, part, "scanrl"]]) for b in bs]
+        paper = [cell_ratio(TABLE3[b][TABLE3_COLUMNS[split, part, "scanrl"]]) for b in bs]
         top.bar(x + 0.27, paper, 0.27, label="paper's Scan-RL (one policy a batch)", color="C7")
         n = docs[bs[0]]["results"][f"{part}/scanrl"]["summary"]["episodes"]
         top.set_title(f"{split} split, {part} houses ({n} a batch)")
@@ -267,12 +267,6 @@ def _plot(docs: dict[int, dict], split: str, path: Path) -> None:
     fig.suptitle("One generalist policy against Circ-27 and the paper's per-batch policies")
     fig.tight_layout()
     save_figure(fig, path, dpi=100)
-
-
-def _paper_ratio(cell: str) -> float:
-    """A published ``solved/houses`` cell as a ratio."""
-    solved, houses = cell.split("/")
-    return int(solved) / int(houses)
 
 
 def generalist(split: str = "geometry", minutes: float = DEFAULT_MINUTES, out: str | Path = "results/generalist",

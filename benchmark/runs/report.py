@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from benchmark.protocol import Protocol
-from benchmark.published import GENNBV, TABLE3, TABLE3_COLUMNS
+from benchmark.published import GENNBV, TABLE3, TABLE3_COLUMNS, cell_ratio
 from houses3k.core.atomic import write_csv, write_text
 from scanrl.plots import save_figure
 
@@ -83,7 +83,7 @@ def _plot(docs: dict, path: Path, budget: str) -> Path:
                 color=style,
                 label=f"{'Scan-RL' if pl == 'scanrl' else 'Circ (27 steps)'}, {part}",
             )
-            paper = [_ratio(TABLE3[b][TABLE3_COLUMNS[split, part, pl]]) for b in x]
+            paper = [cell_ratio(TABLE3[b][TABLE3_COLUMNS[split, part, pl]]) for b in x]
             ax.scatter(x + (k - 1.5) * 0.2, paper, marker="_", s=60, color="black", linewidths=1.5, zorder=3,
                        label="the paper's count" if k == 0 else None)
         ax.set_title(f"{split} split")
@@ -99,12 +99,6 @@ def _plot(docs: dict, path: Path, budget: str) -> Path:
     fig.tight_layout(rect=(0, 0.07, 1, 1))
     save_figure(fig, path, dpi=100)
     return path
-
-
-def _ratio(cell: str) -> float:
-    """``"17/20"`` -> 0.85."""
-    solved, total = cell.split("/")
-    return int(solved) / int(total)
 
 
 def gennbv_markdown(results: dict[str, dict], n_houses: int, protocol: Protocol) -> str:
