@@ -160,13 +160,20 @@ def _read_state(ckpt: Path) -> dict | None:
 
 
 def trained_seconds(run_dir: Path) -> float:
-    """Training wall seconds of the run in ``run_dir``, all its invocations together: the
-    checkpoint's count (a run stopped by its wall time trained past its last finished episode),
-    else, for a checkpoint made before that count was kept, its last episode's; 0 for none."""
-    state = _read_state(Path(run_dir) / "checkpoint") or {}
+    """Training wall seconds of the run in ``run_dir``, all its invocations together (see
+    :func:`_trained_seconds`)."""
+    run_dir = Path(run_dir)
+    return _trained_seconds(_read_state(run_dir / "checkpoint"), read_episodes(run_dir / "episodes.csv"))
+
+
+def _trained_seconds(state: dict | None, done: list[dict]) -> float:
+    """The checkpoint's count (a run stopped by its wall time trained past its last finished
+    episode), else, for a checkpoint made before that count was kept, the wall seconds of its
+    last episode among the ``done`` rows of ``episodes.csv``; 0 for none."""
+    state = state or {}
     if "wall_s" in state:
         return float(state["wall_s"])
-    done = read_episodes(Path(run_dir) / "episodes.csv", state.get("episodes"))
+    done = done[:state.get("episodes")]
     return float(done[-1]["wall_s"]) if done else 0.0
 
 
@@ -222,7 +229,7 @@ def train(cfg: TrainConfig, out: str | Path = "results/runs", progress: bool = T
     write_text(run_dir / "config.toml", cfg_text)
     done = read_episodes(run_dir / "episodes.csv")
     state = _read_state(ckpt)
-    trained_s = trained_seconds(run_dir)
+    trained_s = _trained_seconds(state, done)
     out_of_time = max_wall_s is not None and trained_s >= max_wall_s
     if (run_dir / "policy.zip").exists() and (len(done) >= cfg.episodes or out_of_time):
         steps = int(done[-1]["timesteps"]) if done else 0
