@@ -116,7 +116,7 @@ def _card(cfg: TrainConfig, run: RunResult, split: str, onnx: Path, minutes: flo
         "dataset_hash": info["dataset_version"]["dataset_hash"],
         "generator_version": info["dataset_version"]["generator_version"], "versions": info,
         "env_steps": int(done[-1]["timesteps"]) if done else run.timesteps, "episodes": len(done),
-        "wall_s": trained_seconds(run.run_dir) or run.wall_s, "budget_minutes": minutes,
+        "wall_s": trained_seconds(run.run_dir, done) or run.wall_s, "budget_minutes": minutes,
         "machine": {"cpu": cpu_model(), "cores": os.cpu_count()},
         # the env as scanrl eval reads it back (a field left at None is its default, as in TOML)
         "env": {k: v for k, v in asdict(cfg.env).items() if v is not None}, "config": conf, "scores": {},

@@ -75,9 +75,16 @@ def check_house(house, gt_points: np.ndarray, cfg: QCConfig, keep_dir: Path | No
     return res, ev
 
 
-def _check_task(hid: str, seed: int, cfg: QCConfig, flat_grey: bool) -> dict[str, Any]:
-    house = build_house(hid, seed=seed)
+def _house_and_truth(hid: str, seed: int, **texture: float):
+    """A house built in memory (``texture``: detail, variant, contrast; none = the textures the
+    dataset holds) and its ground-truth points, (N, 3) m."""
+    house = build_house(hid, seed=seed, **texture)
     gt, _ = ground_truth_points(house.geometry, seed)
+    return house, gt
+
+
+def _check_task(hid: str, seed: int, cfg: QCConfig, flat_grey: bool) -> dict[str, Any]:
+    house, gt = _house_and_truth(hid, seed)
     res, _ = check_house(house, gt, cfg, flat_grey=flat_grey)
     return asdict(res)
 
@@ -111,8 +118,7 @@ def config_digest(cfg: QCConfig) -> str:
 
 def _qc_task(hid: str, seed: int, detail: float, variant: int, contrast: float, cfg: QCConfig,
              pictures: str) -> dict[str, Any]:
-    house = build_house(hid, seed=seed, detail=detail, variant=variant, contrast=contrast)
-    gt, _ = ground_truth_points(house.geometry, seed)
+    house, gt = _house_and_truth(hid, seed, detail=detail, variant=variant, contrast=contrast)
     tag = f"{hid}_{texture_tag(detail, variant, contrast)}"
     keep = Path(pictures) / tag
     res, ev = check_house(house, gt, cfg, keep_dir=keep)

@@ -159,11 +159,14 @@ def _read_state(ckpt: Path) -> dict | None:
         return None
 
 
-def trained_seconds(run_dir: Path) -> float:
+def trained_seconds(run_dir: Path, episodes: list[dict] | None = None) -> float:
     """Training wall seconds of the run in ``run_dir``, all its invocations together (see
-    :func:`_trained_seconds`)."""
+    :func:`_trained_seconds`); ``episodes``: the rows of its ``episodes.csv``, where the caller
+    has read them already."""
     run_dir = Path(run_dir)
-    return _trained_seconds(_read_state(run_dir / "checkpoint"), read_episodes(run_dir / "episodes.csv"))
+    if episodes is None:
+        episodes = read_episodes(run_dir / "episodes.csv")
+    return _trained_seconds(_read_state(run_dir / "checkpoint"), episodes)
 
 
 def _trained_seconds(state: dict | None, done: list[dict]) -> float:
