@@ -96,6 +96,14 @@ def _cmd_qc_house(ns: argparse.Namespace) -> int:
     return 0 if all(r["passed"] for r in rows) else 1
 
 
+def _cmd_qc_publish(ns: argparse.Namespace) -> int:
+    from houses3k.qc.report import publish_report
+
+    written = publish_report(Path(ns.out) / "qc", Path(ns.to), pictures_per_batch=ns.pictures_per_batch)
+    print(f"QC report of {ns.out} -> {ns.to} ({len(written)} pictures)")
+    return 0
+
+
 def _cmd_modules(ns: argparse.Namespace) -> int:
     from houses3k.model.vocabulary import load_vocabulary
 
@@ -159,6 +167,13 @@ def build_parser() -> argparse.ArgumentParser:
     h.add_argument("--json", type=Path, default=None, help="also write the settings and results here")
     add_dataclass_args(h, QCConfig)
     h.set_defaults(func=_cmd_qc_house)
+
+    pub = sub.add_parser("qc-publish", help="copy a QC run's report for a repository: a picture a batch and "
+                                             "every redesigned house before and after, as JPEG")
+    pub.add_argument("--out", type=Path, required=True, help="the dataset directory the QC ran on")
+    pub.add_argument("--to", type=Path, required=True, help="where the report goes (e.g. docs/results/qc)")
+    pub.add_argument("--pictures-per-batch", type=int, default=1, help="sample pictures a batch (default: 1)")
+    pub.set_defaults(func=_cmd_qc_publish)
 
     m = sub.add_parser("modules", help="validate the module files and summarise them")
     m.add_argument("--dir", type=Path, default=None, help="module directory (default: assets/modules)")

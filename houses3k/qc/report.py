@@ -2,12 +2,15 @@
 """
 from __future__ import annotations
 
+import json
+import re
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from PIL import Image
 
+from houses3k.core.atomic import atomic_path, write_text
 from houses3k.model.ids import parse_house_id, set_key
 from houses3k.qc.config import texture_tag
 from houses3k.render.camera import Camera
@@ -64,16 +67,29 @@ def redesigns_toml(state: dict[tuple[int, str], dict[str, Any]], final: dict[str
     return "\n".join(lines)
 
 
-def report_markdown(report: dict[str, Any]) -> str:
+def report_markdown(report: dict[str, Any], picture_ext: str = "png", pictures_per_batch: int | None = None) -> str:
+    """The report as Markdown: a table per batch with sample pictures (every other house's, or
+    the first ``pictures_per_batch``), then each redesigned set before and after. Pictures are
+    linked as ``pictures/HOUSE_TAG.{picture_ext}``."""
+    cfg = report["config"]
     lines = [
         f"# Texture QC: {report['passed']} / {report['total']} houses pass",
         "",
-        f"Criteria: registered >= {report['config']['min_registered']:.0%} of "
-        f"{report['config']['azimuths'] * len(report['config']['elevations_deg'])} views, camera error <= "
-        f"{report['config']['max_camera_error']} of the camera distance, SfM coverage >= "
-        f"{report['config']['min_coverage']:.0%} of GT points within {report['config']['coverage_threshold_m']} m.",
+        f"Criteria: registered >= {cfg['min_registered']:.0%} of "
+        f"{cfg['azimuths'] * len(cfg['elevations_deg'])} views, camera error <= "
+        f"{cfg['max_camera_error']} of the camera distance, SfM coverage >= "
+        f"{cfg['min_coverage']:.0%} of GT points within {cfg['coverage_threshold_m']} m.",
         "",
     ]
+    if "width" in cfg:
+        lines += [f"Views: {cfg['azimuths']} azimuths at {', '.join(f'{e:g}' for e in cfg['elevations_deg'])} "
+                  f"degrees, {cfg['width']}x{cfg['height']}, {cfg['distance_factor']:g} of the framing distance.", ""]
+    redesigned = {(d["batch"], d["set"]) for d in report["redesigned"]}
+    adopted = sorted({r["house"].rsplit("_", 1)[0] for r in report["houses"] if r["tries"] > 1
+                      and (parse_house_id(r["house"]).batch, parse_house_id(r["house"]).set) not in redesigned})
+    if adopted:
+        lines += [f"Sets checked with a redesign adopted from an earlier run "
+                  f"(`assets/modules/texture_redesigns.toml`; tries counts it): {', '.join(adopted)}.", ""]
     by_batch: dict[int, list] = {}
     for r in report["houses"]:
         by_batch.setdefault(parse_house_id(r["house"]).batch, []).append(r)
@@ -91,9 +107,10 @@ def report_markdown(report: dict[str, Any]) -> str:
                 f"{r['tries']} | {'pass' if r['passed'] else 'FAIL: ' + r['failure']} |"
             )
         lines.append("")
-        for r in by_batch[b][::2]:
+        shown = by_batch[b][::2] if pictures_per_batch is None else by_batch[b][:pictures_per_batch]
+        for r in shown:
             tag = texture_tag(r["detail"], r["variant"], r.get("contrast", 0.0))
-            lines.append(f"![{r['house']}](pictures/{r['house']}_{tag}.png)")
+            lines.append(f"![{r['house']}](pictures/{r['house']}_{tag}.{picture_ext})")
         lines.append("")
     if report["redesigned"]:
         lines += ["## Redesigned sets", ""]
@@ -111,6 +128,43 @@ def report_markdown(report: dict[str, Any]) -> str:
             for r in report["houses"]:
                 h = parse_house_id(r["house"])
                 if (h.batch, h.set) == (d["batch"], d["set"]):
-                    lines += [f"![{r['house']} before](pictures/{r['house']}_{before}.png)",
-                              f"![{r['house']} after](pictures/{r['house']}_{after}.png)", ""]
+                    lines += [f"![{r['house']} before](pictures/{r['house']}_{before}.{picture_ext})",
+                              f"![{r['house']} after](pictures/{r['house']}_{after}.{picture_ext})", ""]
     return "\n".join(lines) + "\n"
+
+
+_LINK = re.compile(r"\]\(pictures/([^)]+)\.jpg\)")
+
+
+def publish_report(qc_dir: Path, dest: Path, pictures_per_batch: int = 1, quality: int = 90) -> list[str]:
+    """Copy a QC run's report (``qc_dir``: a dataset's ``qc/``) to ``dest`` for a repository:
+    ``report.json``, ``texture_redesigns.toml`` and a ``report.md`` that shows ``pictures_per_batch``
+    pictures a batch and every redesigned house before and after, those pictures as JPEG under
+    ``dest/pictures/`` (JPEGs no longer linked are removed; other files stay). Returns the
+    pictures written. Every linked picture must exist before anything is written."""
+    qc_dir, dest = Path(qc_dir), Path(dest)
+    report_path = qc_dir / "report.json"
+    if not report_path.exists():
+        raise FileNotFoundError(f"{report_path}: no QC report (run `houses3k qc` first)")
+    report = json.loads(report_path.read_text())
+    md = report_markdown(report, picture_ext="jpg", pictures_per_batch=pictures_per_batch)
+    md = md.replace("\n\n", "\n\n_Pictures: the first sample of each batch and every redesigned house "
+                    "before and after; the others stay in the run's `DIR/qc/pictures/`._\n\n", 1)
+    names = list(dict.fromkeys(_LINK.findall(md)))
+    missing = [n for n in names if not (qc_dir / "pictures" / f"{n}.png").exists()]
+    if missing:
+        raise FileNotFoundError(f"{qc_dir / 'pictures'}: the report links pictures that are not there: "
+                                + ", ".join(f"{n}.png" for n in missing))
+    pictures = dest / "pictures"
+    pictures.mkdir(parents=True, exist_ok=True)
+    for n in names:
+        with atomic_path(pictures / f"{n}.jpg") as tmp:
+            Image.open(qc_dir / "pictures" / f"{n}.png").convert("RGB").save(tmp, format="JPEG", quality=quality)
+    for old in pictures.glob("*.jpg"):
+        if old.stem not in names:
+            old.unlink()
+    write_text(dest / "report.json", report_path.read_text())
+    write_text(dest / "report.md", md)
+    if (qc_dir / "texture_redesigns.toml").exists():
+        write_text(dest / "texture_redesigns.toml", (qc_dir / "texture_redesigns.toml").read_text())
+    return [f"{n}.jpg" for n in names]

@@ -162,3 +162,54 @@ def test_qc_house_reports_named_houses_and_fails_on_a_bad_id(tmp_path, capsys):
 
     assert main(["qc-house", "BAT1_SETA_HOUSE3", "BAT13_SETA_HOUSE3", "--json", str(tmp_path / "no.json")]) == 2
     assert "BAT13_SETA_HOUSE3" in capsys.readouterr().err and not (tmp_path / "no.json").exists()
+
+
+def test_publishing_a_report_keeps_one_picture_a_batch_and_the_redesigns_as_jpeg(tmp_path):
+    import json
+
+    from PIL import Image
+
+    from houses3k.qc.report import publish_report
+
+    def house(hid, tries=1, **tex):
+        return {"house": hid, "registered": 108, "views": 108, "points": 900, "reprojection_error_px": 0.3,
+                "camera_error": 0.001, "sfm_coverage": 0.7, "tries": tries, "passed": True, "failure": "",
+                "detail": 1.0, "variant": 0, "contrast": 0.0, **tex}
+    houses = [house("BAT1_SETA_HOUSE3"), house("BAT1_SETB_HOUSE7"),
+              house("BAT5_SETA_HOUSE2", tries=2, detail=1.6, variant=1, contrast=1.0),   # adopted earlier
+              house("BAT9_SETB_HOUSE12", tries=2, detail=1.6, variant=1, contrast=1.0)]  # redesigned here
+    report = {"passed": 4, "total": 4, "houses": houses,
+              "config": {"min_registered": 0.9, "azimuths": 36, "elevations_deg": [12.0, 30.0, 50.0],
+                         "max_camera_error": 0.02, "min_coverage": 0.3, "coverage_threshold_m": 0.25,
+                         "width": 640, "height": 480, "distance_factor": 0.75},
+              "redesigned": [{"batch": 9, "set": "B",
+                              "history": [{"detail": 1.0, "variant": 0, "contrast": 0.0, "failures": ["x"]}],
+                              "final": {"detail": 1.6, "variant": 1, "contrast": 1.0}}]}
+    qc = tmp_path / "data" / "qc"
+    (qc / "pictures").mkdir(parents=True)
+    (qc / "report.json").write_text(json.dumps(report))
+    for name in ("BAT1_SETA_HOUSE3_d1_v0", "BAT1_SETB_HOUSE7_d1_v0", "BAT5_SETA_HOUSE2_d1.6_v1_c1",
+                 "BAT9_SETB_HOUSE12_d1.6_v1_c1"):
+        Image.new("RGB", (8, 6), (200, 10, 10)).save(qc / "pictures" / f"{name}.png")
+    dest = tmp_path / "docs"
+    (dest / "pictures").mkdir(parents=True)
+    (dest / "pictures" / "BAT2_SETA_HOUSE1_d1_v0.jpg").write_bytes(b"stale")
+    (dest / "probe.md").write_text("kept")
+
+    # the before picture of the redesign is missing: an error naming it, nothing written
+    with pytest.raises(FileNotFoundError, match="BAT9_SETB_HOUSE12_d1_v0.png"):
+        publish_report(qc, dest)
+    assert not (dest / "report.md").exists() and (dest / "pictures" / "BAT2_SETA_HOUSE1_d1_v0.jpg").exists()
+
+    Image.new("RGB", (8, 6), (10, 10, 200)).save(qc / "pictures" / "BAT9_SETB_HOUSE12_d1_v0.png")
+    written = publish_report(qc, dest)
+    assert sorted(p.name for p in (dest / "pictures").iterdir()) == sorted(written) == sorted(
+        ["BAT1_SETA_HOUSE3_d1_v0.jpg", "BAT5_SETA_HOUSE2_d1.6_v1_c1.jpg", "BAT9_SETB_HOUSE12_d1.6_v1_c1.jpg",
+         "BAT9_SETB_HOUSE12_d1_v0.jpg"])            # one a batch, the redesign before and after
+    assert Image.open(dest / "pictures" / "BAT1_SETA_HOUSE3_d1_v0.jpg").format == "JPEG"
+    md = (dest / "report.md").read_text()
+    assert "(pictures/BAT1_SETA_HOUSE3_d1_v0.jpg)" in md and ".png)" not in md
+    assert "640x480, 0.75 of the framing distance" in md
+    assert "adopted from an earlier run" in md and "BAT5_SETA" in md.split("adopted")[1].split("\n")[0]
+    assert "BAT9_SETB" not in md.split("adopted")[1].split("\n")[0]
+    assert (dest / "probe.md").read_text() == "kept" and json.loads((dest / "report.json").read_text()) == report
