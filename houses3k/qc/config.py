@@ -9,12 +9,14 @@ from dataclasses import dataclass, field
 class QCConfig:
     """Texture QC settings."""
 
-    width: int = field(default=480, metadata={"help": "rendered view width (px)"})
-    height: int = field(default=360, metadata={"help": "rendered view height (px)"})
+    width: int = field(default=640, metadata={"help": "rendered view width (px)"})
+    height: int = field(default=480, metadata={"help": "rendered view height (px)"})
     azimuths: int = field(default=36, metadata={"help": "views per ring"})
     elevations_deg: tuple[float, ...] = field(default=(12.0, 30.0, 50.0), metadata={"help": "ring elevations"})
+    # farther views keep two walls of a plain box in shared sight around its corners, where closer
+    # ones stalled the mapping; the larger image gives back the pixels per metre they lose
     distance_factor: float = field(
-        default=0.55,
+        default=0.75,
         metadata={"help": "camera distance as a multiple of the framing distance"})
     max_features: int = field(default=4096, metadata={"help": "SIFT features per image"})
     first_octave: int = field(
