@@ -8,9 +8,10 @@ from houses3k.qc.config import QCConfig
 from houses3k.qc.sfm import umeyama
 
 # small images and fewer views; the check itself (pycolmap SIFT, matching, mapping, alignment,
-# SfM coverage) is the real one
+# SfM coverage) is the real one. The cameras stand closer than the default's: a 320x240 view from
+# that far gives a metre of wall too few pixels (the default's 640x480 views make up for the distance)
 SMALL = QCConfig(width=320, height=240, azimuths=18, elevations_deg=(15.0, 35.0), max_features=2048,
-                 neighbours=2, min_registered=0.85)
+                 neighbours=2, min_registered=0.85, distance_factor=0.55)
 
 
 @pytest.mark.slow
