@@ -81,12 +81,15 @@ def report_markdown(report: dict[str, Any], picture_ext: str = "png", pictures_p
         f"{cfg['min_coverage']:.0%} of GT points within {cfg['coverage_threshold_m']} m.",
         "",
     ]
+    if pictures_per_batch is not None:
+        lines[2:2] = ["_Pictures: the first sample of each batch and every redesigned house before and after; "
+                      "the others stay in the run's `DIR/qc/pictures/`._", ""]
     if "width" in cfg:
         lines += [f"Views: {cfg['azimuths']} azimuths at {', '.join(f'{e:g}' for e in cfg['elevations_deg'])} "
                   f"degrees, {cfg['width']}x{cfg['height']}, {cfg['distance_factor']:g} of the framing distance.", ""]
-    redesigned = {(d["batch"], d["set"]) for d in report["redesigned"]}
-    adopted = sorted({r["house"].rsplit("_", 1)[0] for r in report["houses"] if r["tries"] > 1
-                      and (parse_house_id(r["house"]).batch, parse_house_id(r["house"]).set) not in redesigned})
+    redesigned = {set_key(d["batch"], d["set"]) for d in report["redesigned"]}
+    adopted = sorted({k for r in report["houses"] if r["tries"] > 1
+                      for k in [parse_house_id(r["house"]).set_key] if k not in redesigned})
     if adopted:
         lines += [f"Sets checked with a redesign adopted from an earlier run "
                   f"(`assets/modules/texture_redesigns.toml`; tries counts it): {', '.join(adopted)}.", ""]
@@ -148,8 +151,6 @@ def publish_report(qc_dir: Path, dest: Path, pictures_per_batch: int = 1, qualit
         raise FileNotFoundError(f"{report_path}: no QC report (run `houses3k qc` first)")
     report = json.loads(report_path.read_text())
     md = report_markdown(report, picture_ext="jpg", pictures_per_batch=pictures_per_batch)
-    md = md.replace("\n\n", "\n\n_Pictures: the first sample of each batch and every redesigned house "
-                    "before and after; the others stay in the run's `DIR/qc/pictures/`._\n\n", 1)
     names = list(dict.fromkeys(_LINK.findall(md)))
     missing = [n for n in names if not (qc_dir / "pictures" / f"{n}.png").exists()]
     if missing:
