@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import re
 from pathlib import Path
 from typing import Any
 
@@ -71,6 +70,18 @@ def report_markdown(report: dict[str, Any], picture_ext: str = "png", pictures_p
     """The report as Markdown: a table per batch with sample pictures (every other house's, or
     the first ``pictures_per_batch``), then each redesigned set before and after. Pictures are
     linked as ``pictures/HOUSE_TAG.{picture_ext}``."""
+    return _markdown(report, picture_ext, pictures_per_batch)[0]
+
+
+def _markdown(report: dict[str, Any], picture_ext: str, pictures_per_batch: int | None) -> tuple[str, list[str]]:
+    """:func:`report_markdown`'s text and the names (``HOUSE_TAG``, no extension) of the
+    pictures it links, each once, in the order first linked."""
+    linked: dict[str, None] = {}
+
+    def picture(alt: str, name: str) -> str:
+        linked[name] = None
+        return f"![{alt}](pictures/{name}.{picture_ext})"
+
     cfg = report["config"]
     lines = [
         f"# Texture QC: {report['passed']} / {report['total']} houses pass",
@@ -82,7 +93,8 @@ def report_markdown(report: dict[str, Any], picture_ext: str = "png", pictures_p
         "",
     ]
     if pictures_per_batch is not None:
-        lines[2:2] = ["_Pictures: the first sample of each batch and every redesigned house before and after; "
+        first = "the first sample" if pictures_per_batch == 1 else f"the first {pictures_per_batch} samples"
+        lines[2:2] = [f"_Pictures: {first} of each batch and every redesigned house before and after; "
                       "the others stay in the run's `DIR/qc/pictures/`._", ""]
     if "width" in cfg:
         lines += [f"Views: {cfg['azimuths']} azimuths at {', '.join(f'{e:g}' for e in cfg['elevations_deg'])} "
@@ -113,7 +125,7 @@ def report_markdown(report: dict[str, Any], picture_ext: str = "png", pictures_p
         shown = by_batch[b][::2] if pictures_per_batch is None else by_batch[b][:pictures_per_batch]
         for r in shown:
             tag = texture_tag(r["detail"], r["variant"], r.get("contrast", 0.0))
-            lines.append(f"![{r['house']}](pictures/{r['house']}_{tag}.{picture_ext})")
+            lines.append(picture(r["house"], f"{r['house']}_{tag}"))
         lines.append("")
     if report["redesigned"]:
         lines += ["## Redesigned sets", ""]
@@ -131,12 +143,9 @@ def report_markdown(report: dict[str, Any], picture_ext: str = "png", pictures_p
             for r in report["houses"]:
                 h = parse_house_id(r["house"])
                 if (h.batch, h.set) == (d["batch"], d["set"]):
-                    lines += [f"![{r['house']} before](pictures/{r['house']}_{before}.{picture_ext})",
-                              f"![{r['house']} after](pictures/{r['house']}_{after}.{picture_ext})", ""]
-    return "\n".join(lines) + "\n"
-
-
-_LINK = re.compile(r"\]\(pictures/([^)]+)\.jpg\)")
+                    lines += [picture(f"{r['house']} before", f"{r['house']}_{before}"),
+                              picture(f"{r['house']} after", f"{r['house']}_{after}"), ""]
+    return "\n".join(lines) + "\n", list(linked)
 
 
 def publish_report(qc_dir: Path, dest: Path, pictures_per_batch: int = 1, quality: int = 90) -> list[str]:
@@ -150,8 +159,7 @@ def publish_report(qc_dir: Path, dest: Path, pictures_per_batch: int = 1, qualit
     if not report_path.exists():
         raise FileNotFoundError(f"{report_path}: no QC report (run `houses3k qc` first)")
     report = json.loads(report_path.read_text())
-    md = report_markdown(report, picture_ext="jpg", pictures_per_batch=pictures_per_batch)
-    names = list(dict.fromkeys(_LINK.findall(md)))
+    md, names = _markdown(report, "jpg", pictures_per_batch)
     missing = [n for n in names if not (qc_dir / "pictures" / f"{n}.png").exists()]
     if missing:
         raise FileNotFoundError(f"{qc_dir / 'pictures'}: the report links pictures that are not there: "

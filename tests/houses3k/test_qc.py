@@ -214,3 +214,7 @@ def test_publishing_a_report_keeps_one_picture_a_batch_and_the_redesigns_as_jpeg
     assert "adopted from an earlier run" in md and "BAT5_SETA" in md.split("adopted")[1].split("\n")[0]
     assert "BAT9_SETB" not in md.split("adopted")[1].split("\n")[0]
     assert (dest / "probe.md").read_text() == "kept" and json.loads((dest / "report.json").read_text()) == report
+
+    written = publish_report(qc, dest, pictures_per_batch=2)   # two a batch: batch 1 shows both
+    assert "BAT1_SETB_HOUSE7_d1_v0.jpg" in written and (dest / "pictures" / "BAT1_SETB_HOUSE7_d1_v0.jpg").exists()
+    assert "_Pictures: the first 2 samples of each batch" in (dest / "report.md").read_text()
