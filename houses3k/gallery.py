@@ -106,8 +106,10 @@ def _carport_view(d):
 
 def _jetty_view(d):
     j = d.jetties[0]
-    # low and from the side, so the storey standing out over the wall below shows in profile
-    return (((j.x0 + j.x1) / 2, j.y + j.projection / 2, j.z), 55.0, 4.0, 0.6 * max(j.x1 - j.x0, 2 * j.z))
+    # from just below the first floor and off to the +x side, so the storey standing out over the
+    # wall below shows along the run, with its beam, in the eave's shadow
+    azimuth = 30.0 if j.side > 0 else 150.0
+    return ((j.x1 - 3.0, (j.y + j.face_y) / 2, j.z), azimuth, -3.0, 1.6 * j.z)
 
 
 #: A close view of the first of each hard-to-scan part that the whole-house views show too small

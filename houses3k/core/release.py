@@ -24,9 +24,18 @@ DATASET_LIBRARIES = ("manifold3d", "numpy", "scipy", "numba", "llvmlite", "pillo
 RELEASED_DATASET = {
     "generator_version": GENERATOR_VERSION,
     "seed": 0,
-    "dataset_hash": "dc335cb61f5144d0dfe1ac722fbc21d6d555594dfc6e7e364d80c29b3959463c",
+    "dataset_hash": "bfcdb41283e4cfc154114d2aafeb58103703b42ae1d4748aab340d07c7471203",
     "libraries": {"manifold3d": "4.0.0", "numpy": "2.4.6", "scipy": "1.17.1", "numba": "0.68.1",
                   "llvmlite": "0.50.0", "pillow": "13.0.0", "usd-core": "26.11", "trimesh": "5.2.5"},
+}
+
+
+#: The datasets released before, by generator version -> dataset hash (each a git tag
+#: ``dataset-VERSION`` whose commit holds its generator and its lock; see the README).
+EARLIER_DATASETS = {
+    "1.3.0": "dc335cb61f5144d0dfe1ac722fbc21d6d555594dfc6e7e364d80c29b3959463c",
+    "1.2.0": "411498036474b9f8cf909be8e6ccb2f2c39f0d0f838ce0d5df0285df64e5c755",
+    "1.1.0": "a04aee8580e07e89f6c6dcf27659f89460dce1edebb139ef9a79d927c9e6482e",
 }
 
 

@@ -481,6 +481,14 @@ def _balcony(d: _Draft) -> None:
 
 #: The jetty's top reaches this far (m) above the roof shell's underside, into the shell.
 JETTY_SEAT_M = 0.03
+#: The eave reaches this far (m) past a jetty's face.
+JETTY_EAVE_M = 0.15
+#: A jetty stands out at least this far (m), or is not built.
+JETTY_MIN_PROJECTION_M = 0.3
+#: Wall (m) kept between a window's head on a jetty's face and the jetty's top.
+JETTY_WINDOW_HEAD_M = 0.12
+#: The least height (m) a window on a jetty's face keeps.
+JETTY_MIN_WINDOW_M = 1.0
 #: Least run (m) of free front wall a jetty or loggia is built on.
 MIN_RUN_M = 2.5
 
@@ -494,34 +502,53 @@ def _free_runs(face: Face, own: Volume, volumes: list[Volume], z: float,
 # Faces are compared by value below: each ``Volume.faces()`` call makes new Face objects, so the
 # windows' faces are never the very object the sampler holds as the main front.
 def _jetty(d: _Draft, rng: np.random.Generator, style: str) -> None:
-    """Stage 9: the main volume's upper storeys stood out over the longest free run of its front
-    (clear of wings and a balcony), where the front is an eave side deep enough to cover it; the
-    upper windows of that run move out onto the jetty's face."""
+    """Stage 9: the main volume's upper storeys stood out over the longest free run of one eave
+    side (front or back: clear of wings, a balcony and the porch, whose roof would hide the
+    overhang's underside); the upper windows of that run move out onto the jetty's face, kept
+    under its top, and the eave over the run reaches past the face (the rest of the roof keeps
+    its overhang: grown all round, an eave would run into towers and wings)."""
     main, design = d.main, d.design
     roof = main.roof
     if style == "none" or main.storeys < 2 or roof.shape not in ("gable", "hip") or roof.ridge_axis != "x":
         return
     j = d.vocab.jetties[style]
-    p = min(_u(rng, j["projection_m"]), roof.overhang_m - 0.15)   # under the eave
-    if p < 0.3:
-        return
+    p = _u(rng, j["projection_m"])
     zj = main.floor_z + main.storey_h
-    front = d.main_front
-    clear = [(bl.u - bl.width / 2 - 0.3, bl.u + bl.width / 2 + 0.3) for bl in design.balconies if bl.face == front]
-    runs = [r for r in _free_runs(front, main, design.volumes, zj + 0.5, clear) if r[1] - r[0] >= MIN_RUN_M]
-    if not runs:
+    faces = main.faces()
+    best = None
+    for side in ("front", "back"):
+        face = faces[side]
+        clear = [(bl.u - bl.width / 2 - 0.3, bl.u + bl.width / 2 + 0.3) for bl in design.balconies if bl.face == face]
+        if side == "front" and design.porch is not None:
+            # the porch's span in u (the front's u runs from x1 towards x0)
+            clear.append((main.x1 - design.porch.x1 - 0.3, main.x1 - design.porch.x0 + 0.3))
+        for r in _free_runs(face, main, design.volumes, zj + 0.5, clear):
+            if r[1] - r[0] >= MIN_RUN_M and (best is None or r[1] - r[0] > best[2][1] - best[2][0]):
+                best = (side, face, r)
+    if best is None:
         return
-    a, b = max(runs, key=lambda r: r[1] - r[0])
-    xa, xb = sorted((front.point(a, 0.0)[0], front.point(b, 0.0)[0]))
+    side, face, (a, b) = best
     slope = math.tan(math.radians(roof.pitch_deg))
-    underside_wall = wall_underside_z(main)
+    top_wall = wall_underside_z(main) + JETTY_SEAT_M
+    upper = [o for o in design.openings if o.face == face and o.z0 >= zj and a <= o.u - o.width / 2
+             and o.u + o.width / 2 <= b]
+    # the face's top drops with the roof's underside: stand out no farther than leaves every
+    # window there JETTY_MIN_WINDOW_M tall under it
+    for o in upper:
+        p = min(p, (top_wall - JETTY_WINDOW_HEAD_M - o.z0 - JETTY_MIN_WINDOW_M) / slope)
+    if p < JETTY_MIN_PROJECTION_M:
+        return
+    top_front = top_wall - p * slope
+    xa, xb = sorted((face.point(a, 0.0)[0], face.point(b, 0.0)[0]))
+    y = main.y1 if side == "front" else main.y0
+    sign = 1.0 if side == "front" else -1.0
     material = "wall_alt" if d.wall["upper_alt"] else "wall"
-    design.jetties.append(Jetty(xa, xb, main.y1, p, zj, underside_wall + JETTY_SEAT_M,
-                                underside_wall - p * slope + JETTY_SEAT_M, j["beam_m"], material))
-    moved = Face((front.origin[0], front.origin[1] + p), front.normal, front.length, front.z0, front.z1)
-    for o in design.openings:
-        if o.face == front and o.z0 >= zj and a <= o.u - o.width / 2 and o.u + o.width / 2 <= b:
-            o.face = moved
+    design.jetties.append(Jetty(xa, xb, y, p, zj, top_wall, top_front, j["beam_m"], material, sign,
+                                eave_m=max(roof.overhang_m, p + JETTY_EAVE_M), volume=main))
+    moved = Face((face.origin[0], face.origin[1] + sign * p), face.normal, face.length, face.z0, face.z1)
+    for o in upper:
+        o.face = moved
+        o.height = min(o.height, top_front - JETTY_WINDOW_HEAD_M - o.z0)
 
 
 def _loggia(d: _Draft, rng: np.random.Generator, style: str) -> None:

@@ -127,10 +127,11 @@ class Balcony:
 
 @dataclass
 class Jetty:
-    """The upper storeys of a volume stood out past the wall below over [x0, x1] of its front:
-    from ``z`` (the first upper floor) up under the eave, ``projection`` out from ``y`` (the
-    wall line), on a beam ``beam_m`` deep. ``top_wall`` and ``top_front``: heights of the jetty's
-    top at the wall line and at its face, just inside the roof shell."""
+    """The upper storeys of a volume stood out past the wall below over [x0, x1] of its front
+    (``side`` +1, the wall line ``y`` its y1) or back (-1, its y0): from ``z`` (the first upper
+    floor) up under the eave, ``projection`` out from ``y`` along ``side`` * y, on a beam
+    ``beam_m`` deep. ``top_wall`` and ``top_front``: heights of the jetty's top at the wall line
+    and at its face, just inside the roof shell. Metres."""
 
     x0: float
     x1: float
@@ -141,6 +142,16 @@ class Jetty:
     top_front: float
     beam_m: float
     material: str
+    side: float = 1.0
+    #: how far (m) the eave reaches out from the wall line over the jetty's run, where that is
+    #: beyond the roof's own overhang; and the volume whose roof it extends
+    eave_m: float = 0.0
+    volume: Volume | None = None
+
+    @property
+    def face_y(self) -> float:
+        """y of the jetty's face (m)."""
+        return self.y + self.side * self.projection
 
 
 @dataclass

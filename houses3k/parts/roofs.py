@@ -118,6 +118,14 @@ def add_roof(asm: Assembly, vol: Volume) -> None:
     asm.add(inner.translate([0.0, 0.0, FILL_OVERLAP_M]) ^ footprint, "wall")
 
 
+def pitched_shell(vol: Volume) -> Manifold:
+    """The shell of a pitched roof of ``vol`` (no gable fill): its outer hull minus that hull
+    moved down by the shell's thickness."""
+    pts = _outer_points(vol)
+    outer = hull(pts)
+    return outer - _inner(pts, shell_drop(vol))
+
+
 def _add_tower_roof(asm: Assembly, vol: Volume) -> None:
     r = vol.roof
     cx, cy = vol.centre

@@ -91,12 +91,26 @@ def test_a_jetty_stands_out_over_the_ground_floor_and_carries_the_upper_windows(
     g = build_geometry(10, n, 0, vocab)
     _one_body(g)
     (j,) = g.design.jetties
-    xm, yo = (j.x0 + j.x1) / 2, j.y + j.projection / 2
-    got = _occupied(g, [(xm, yo, j.z + 1.0), (xm, yo, j.z - 0.8), (xm, j.y - 0.5, j.z - 0.8)])
+    xm, yo = (j.x0 + j.x1) / 2, (j.y + j.face_y) / 2
+    got = _occupied(g, [(xm, yo, j.z + 1.0), (xm, yo, j.z - 0.8), (xm, j.y - j.side * 0.5, j.z - 0.8)])
     assert got.tolist() == [True, False, True]   # the jettied storey, air below it, the ground floor
-    upper = [o for o in g.design.openings if o.host == "main" and o.z0 >= j.z and o.face.normal == (0.0, 1.0)
+    upper = [o for o in g.design.openings if o.host == "main" and o.z0 >= j.z and o.face.normal == (0.0, j.side)
              and j.x0 <= o.face.point(o.u, 0)[0] <= j.x1]
-    assert upper and all(abs(o.face.origin[1] - (j.y + j.projection)) < 1e-9 for o in upper)
+    assert upper and all(abs(o.face.origin[1] - j.face_y) < 1e-9 for o in upper)
+
+
+def test_jetties_stand_clear_of_the_porch_under_the_eave_with_room_for_their_windows(designs):
+    jetties = [(d, j) for (b, _), d in designs.items() if b in COMPLEX for j in d.jetties]
+    assert len(jetties) >= 20
+    assert {j.side for _, j in jetties} <= {1.0, -1.0}
+    for d, j in jetties:
+        p, main = d.porch, d.volumes[0]
+        if p is not None and j.side > 0:   # a porch roof below would hide the overhang's underside
+            assert j.x1 <= p.x0 or j.x0 >= p.x1, (d.batch, d.number)
+        assert j.eave_m >= max(main.roof.overhang_m, j.projection + 0.15) - 1e-9, (d.batch, d.number)
+        on_face = [o for o in d.openings if o.face.normal == (0.0, j.side) and abs(o.face.origin[1] - j.face_y) < 1e-9]
+        for o in on_face:   # each window on the jetty's face stays under its sloping top
+            assert o.height >= 1.0 - 1e-9 and o.z0 + o.height <= j.top_front - 0.1, (d.batch, d.number)
 
 
 def test_a_veranda_wraps_the_free_side(vocab, designs):

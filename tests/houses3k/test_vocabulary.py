@@ -68,10 +68,10 @@ def test_complex_parts_are_validated_and_optional_in_a_batch(modules_copy):
         load()
     _edit(modules_copy / "batches.toml", "carports = { none = 1, lean_to = 1 }", "")
     assert load().batches[7]["carports"] == {"none": 1.0}   # left out: none
-    _edit(modules_copy / "jetties.toml", "projection_m = [0.4, 0.6]", "projection_m = [0.6, 0.4]")
+    _edit(modules_copy / "jetties.toml", "projection_m = [0.6, 0.9]", "projection_m = [0.9, 0.6]")
     with pytest.raises(ModuleFileError, match=r"jetties\.toml: \[jetty\]\.projection_m"):
         load()
-    _edit(modules_copy / "jetties.toml", "projection_m = [0.6, 0.4]", "projection_m = [0.4, 0.6]")
+    _edit(modules_copy / "jetties.toml", "projection_m = [0.9, 0.6]", "projection_m = [0.6, 0.9]")
     _edit(modules_copy / "porches.toml", '\nwrap = "either"', '\nwrap = "both"')
     with pytest.raises(ModuleFileError, match=r"porches\.toml: \[veranda\]\.wrap: expected one of either, right"):
         load()
