@@ -26,6 +26,7 @@ from tqdm import tqdm
 from houses3k.core.atomic import write_text
 from houses3k.core.executor import run_tasks
 from houses3k.core.seeding import rng_for
+from houses3k.core.version import GENERATOR_VERSION
 from houses3k.dataset import GenerateConfig, generate
 from houses3k.export.house_files import dumps
 from houses3k.house import build_house
@@ -130,8 +131,10 @@ def _qc_task(hid: str, seed: int, detail: float, variant: int, contrast: float, 
 
 def _result_path(results_dir: Path, hid: str, detail: float, variant: int, contrast: float,
                  cfg: QCConfig) -> Path:
-    """Where one house's result under one texture setting and QC config is cached."""
-    return results_dir / f"{hid}_{texture_tag(detail, variant, contrast)}_{config_digest(cfg)}.json"
+    """Where one house's result under one texture setting, QC config and generator version is
+    cached (another generator may build the same id otherwise)."""
+    tag = texture_tag(detail, variant, contrast)
+    return results_dir / f"{hid}_{tag}_{config_digest(cfg)}_g{GENERATOR_VERSION}.json"
 
 
 def _record(overrides: dict[str, dict[str, Any]], key: tuple[int, str], st: dict[str, Any]) -> None:

@@ -105,7 +105,7 @@ def test_the_overlay_leaves_out_points_behind_the_visible_surface(tmp_path):
 def test_a_set_out_of_tries_keeps_its_best_try_not_its_last(tmp_path):
     import json
 
-    from houses3k.qc.campaign import _best_try, config_digest, texture_tag
+    from houses3k.qc.campaign import _best_try, _result_path
 
     cfg = QCConfig()
     reps = representatives(5, "C", 0)
@@ -116,8 +116,7 @@ def test_a_set_out_of_tries_keeps_its_best_try_not_its_last(tmp_path):
              ({"detail": 1.6, "variant": 1, "contrast": 1.0}, 88)]   # the best
     for params, reg in tries:
         for n in reps:
-            (tmp_path / f"BAT5_SETC_HOUSE{n}_{texture_tag(**params)}_{config_digest(cfg)}.json").write_text(
-                json.dumps(result(n, reg, 0.7)))
+            _result_path(tmp_path, f"BAT5_SETC_HOUSE{n}", cfg=cfg, **params).write_text(json.dumps(result(n, reg, 0.7)))
     st = {"detail": 2.56, "variant": 2, "contrast": 2.0, "history": [{**p, "failures": []} for p, _ in tries]}
     last = [result(n, 20, 0.2) for n in reps]                         # the third try did worst
     params, rs = _best_try((5, "C"), st, last, tmp_path, cfg, 0)
@@ -218,3 +217,16 @@ def test_publishing_a_report_keeps_one_picture_a_batch_and_the_redesigns_as_jpeg
     written = publish_report(qc, dest, pictures_per_batch=2)   # two a batch: batch 1 shows both
     assert "BAT1_SETB_HOUSE7_d1_v0.jpg" in written and (dest / "pictures" / "BAT1_SETB_HOUSE7_d1_v0.jpg").exists()
     assert "_Pictures: the first 2 samples of each batch" in (dest / "report.md").read_text()
+
+
+def test_qc_results_cached_under_another_generator_are_not_reused(tmp_path, monkeypatch):
+    import json
+
+    from houses3k.qc import campaign
+
+    cfg = QCConfig()
+    n = representatives(7, "A", 0)[0]
+    old = campaign._result_path(tmp_path, f"BAT7_SETA_HOUSE{n}", 1.0, 0, 0.0, cfg)
+    old.write_text(json.dumps({"house": f"BAT7_SETA_HOUSE{n}", "passed": True}))
+    monkeypatch.setattr(campaign, "GENERATOR_VERSION", "99.0.0")   # the same id, built by another generator
+    assert not campaign._result_path(tmp_path, f"BAT7_SETA_HOUSE{n}", 1.0, 0, 0.0, cfg).exists()
