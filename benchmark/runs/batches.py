@@ -57,14 +57,26 @@ def train_batch(split: str, batch: int, budget: Budget, runs: str, data_dir: str
             "wall_s": round(time.perf_counter() - t0, 1)}
 
 
+def _scored(path: Path, split: str) -> bool:
+    """Whether ``path`` holds a batch scored under today's dataset, split and protocol versions."""
+    if not path.exists():
+        return False
+    done = json.loads(path.read_text())
+    return all(done.get(k) == v for k, v in versions(split).items())
+
+
 def run_batch(split: str, batch: int, budget: Budget, out: Path, protocol: Protocol = Protocol(),
               data_dir: str | None = None, workers: int = 0, progress: bool = True, trained: dict | None = None,
               executor: str = "local", ray_address: str | None = None, runs: str | Path | None = None) -> dict:
     """Train (under ``runs``, default ``out/runs``) and score one batch of one split; returns (and
     writes, as ``out/SPLIT/batch_BB.json``) its result document."""
     path = out / split / f"batch_{batch:02d}.json"
-    if path.exists():
+    if _scored(path, split):
         return json.loads(path.read_text())
+    if path.exists():
+        # scored on another dataset, split or protocol version: its numbers are not this one's
+        was = json.loads(path.read_text()).get("dataset_version", {}).get("dataset_hash", "?")
+        print(f"{path}: made for other versions (dataset {was[:16]}...), scored again", flush=True)
     sp = load_split(split, batch)
     env_eval = protocol.env_config(split, batch)
     run = trained or train_batch(split, batch, budget, str(runs or out / "runs"), data_dir, progress,
@@ -99,7 +111,7 @@ def run(split: str, batches: list[int], budget: Budget, out: str | Path = "resul
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     runs = str(runs or out / "runs")
-    todo = [b for b in batches if not (out / split / f"batch_{b:02d}.json").exists()]
+    todo = [b for b in batches if not _scored(out / split / f"batch_{b:02d}.json", split)]
     trained: dict[int, dict] = {}
     if executor == "ray" and todo:
         tasks = [(split, b, budget, runs, data_dir, False, budget.torch_threads or 1) for b in todo]

@@ -28,6 +28,7 @@ from tqdm import tqdm
 
 from houses3k.core.atomic import atomic_path, write_csv, write_text
 from houses3k.core.executor import default_workers
+from houses3k.core.version import GENERATOR_VERSION
 from scanrl.agents.ddpg import PaperDDPG, annealed_ou_noise
 from scanrl.agents.dqn import DoubleDQN
 from scanrl.agents.networks import extractor_class
@@ -229,7 +230,13 @@ def train(cfg: TrainConfig, out: str | Path = "results/runs", progress: bool = T
     if old.exists() and not _same_run(old, cfg):
         raise ValueError(f"{run_dir} holds a run of a different config: remove it or pick another name "
                          "(only episodes may change, to extend a run)")
+    generator = run_dir / "generator_version"
+    if generator.exists() and generator.read_text().strip() != GENERATOR_VERSION:
+        # the same config names the same houses, but another generator built them otherwise
+        raise ValueError(f"{run_dir} holds a run on houses of generator {generator.read_text().strip()}, not "
+                         f"{GENERATOR_VERSION}: remove it or pick another name")
     write_text(run_dir / "config.toml", cfg_text)
+    write_text(generator, GENERATOR_VERSION + "\n")
     done = read_episodes(run_dir / "episodes.csv")
     state = _read_state(ckpt)
     trained_s = _trained_seconds(state, done)

@@ -319,6 +319,12 @@ def test_benchmark_run_of_one_tiny_batch_resumes(tmp_path):
     before = path.read_bytes()
     again = runs.run_batch("geometry", 1, b, tmp_path, workers=1, progress=False)  # resumed: nothing redone
     assert again == doc and path.read_bytes() == before
+    # a batch scored on another dataset version is scored again, not passed off as this one's
+    stale = json.loads(before)
+    stale["dataset_version"] = {**stale["dataset_version"], "dataset_hash": "0" * 64}
+    path.write_text(json.dumps(stale))
+    rescored = runs.run_batch("geometry", 1, b, tmp_path, workers=1, progress=False, runs=tmp_path / "apart")
+    assert rescored["dataset_version"] == doc["dataset_version"] == json.loads(path.read_text())["dataset_version"]
     md, csv_path, png = runs.table3(tmp_path, "tiny")
     assert "| 1 |" in md.read_text() and png.stat().st_size > 0 and csv_path.exists()
 

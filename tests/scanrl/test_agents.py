@@ -256,6 +256,10 @@ def test_training_checkpoints_and_resumes_after_a_kill(tmp_path):
     # a finished run is not redone
     again = train(load_config(cfg_file), out=out, progress=False)
     assert again.episodes == 6 and again.wall_s == 0.0
+    # nor resumed on houses another generator built: the same names are other houses
+    (out / "tiny" / "generator_version").write_text("0.9.0\n")
+    with pytest.raises(ValueError, match="houses of generator 0.9.0"):
+        train(load_config(cfg_file), out=out, progress=False)
 
 
 def test_a_run_stopped_with_sigterm_checkpoints_like_ctrl_c(tmp_path):
