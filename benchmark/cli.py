@@ -58,12 +58,17 @@ def _cmd_study(ns) -> int:
 
 
 def _cmd_generalist(ns) -> int:
-    from benchmark.runs.generalist import generalist
+    from benchmark.runs.generalist import generalist, rescore
     from houses3k.model.ids import parse_int_range
 
-    md = generalist(ns.split, minutes=ns.minutes, out=ns.out, dest=ns.ship_to, results=ns.results,
-                    batches=parse_int_range(ns.batches, 1, 12, "batches"), data_dir=ns.data_dir, workers=ns.workers,
-                    train_eval_houses=ns.train_houses, seed=ns.seed)
+    batches = parse_int_range(ns.batches, 1, 12, "batches")
+    if ns.rescore:
+        md = rescore(ns.split, dest=ns.ship_to, results=ns.results, batches=batches, data_dir=ns.data_dir,
+                     workers=ns.workers, train_eval_houses=ns.train_houses)
+    else:
+        md = generalist(ns.split, minutes=ns.minutes, out=ns.out, dest=ns.ship_to, results=ns.results,
+                        batches=batches, data_dir=ns.data_dir, workers=ns.workers,
+                        train_eval_houses=ns.train_houses, seed=ns.seed)
     print(open(md).read())
     print(f"-> {md}")
     return 0
@@ -237,6 +242,8 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--train-houses", type=int, default=TRAIN_EVAL_HOUSES, help="train houses scored a batch")
     g.add_argument("--data-dir", default=None, help="a generated dataset (default: build houses in memory)")
     g.add_argument("--workers", type=int, default=0, help="evaluation processes (0 = all cores)")
+    g.add_argument("--rescore", action="store_true",
+                   help="no training: score the policy shipped in --ship-to on today's dataset")
     g.set_defaults(func=_cmd_generalist)
 
     df = sub.add_parser("difficulty", help="steps Circ-27, the oracle and information gain need, per batch")

@@ -164,6 +164,7 @@ def score(onnx: Path, card_path: Path, split: str, results: Path, batches: list[
                         progress=progress, trained=trained)
         docs.append(doc)
         card["scores"][f"batch_{b:02d}"] = {k: v["summary"] for k, v in doc["results"].items()}
+        card["scores_dataset_hash"] = doc["dataset_version"]["dataset_hash"]
         write_text(card_path, json.dumps(card, indent=1) + "\n")
         print(f"{split} batch {b}: test {_cell(doc, 'test', 'scanrl')} (Circ-27 {_cell(doc, 'test', 'circ27')}), "
               f"train {_cell(doc, 'train', 'scanrl')}", flush=True)
@@ -190,7 +191,8 @@ def table(results: Path, split: str, card: dict) -> Path:
         f"One policy (`{card['file']}`, {card['algorithm'].upper()}, {card['network']} network) trained "
         f"{card['wall_s'] / 60:.0f} min ({card['env_steps']:,} env steps, {card['episodes']:,} episodes) on "
         f"{card['machine']['cpu']} ({card['machine']['cores']} cores) over the {card['trained_on']['houses']} train "
-        f"houses of all 12 batches; dataset `{card['dataset_hash'][:16]}...`. Greedy, 50 steps; solved = the batch's "
+        f"houses of all 12 batches; dataset `{card['dataset_hash'][:16]}...`{_scored_on(card, docs)}. Greedy, 50 "
+        "steps; solved = the batch's "
         "terminal coverage (87% for batches "
         + ", ".join(str(b) for b in Protocol().low_batches(split))
         + ", else 96%). Cells: solved / houses, mean steps on solved houses. The paper's Scan-RL (one policy per "
@@ -229,6 +231,13 @@ def table(results: Path, split: str, card: dict) -> Path:
     if docs:
         _plot(docs, split, results / f"table3_generalist_{split}.png")
     return md
+
+
+def _scored_on(card: dict, docs: dict[int, dict]) -> str:
+    """", scored on dataset `...`" where the batches were scored on another dataset than the one
+    the policy trained on (``benchmark generalist --rescore`` after a new dataset version)."""
+    scored = sorted({d["dataset_version"]["dataset_hash"] for d in docs.values()} - {card["dataset_hash"]})
+    return "".join(f", scored on dataset `{h[:16]}...`" for h in scored)
 
 
 def _plot(docs: dict[int, dict], split: str, path: Path) -> None:
@@ -293,3 +302,29 @@ def generalist(split: str = "geometry", minutes: float = DEFAULT_MINUTES, out: s
     score(onnx, card_path, split, Path(results), batches, protocol, data_dir, workers, progress, train_eval_houses,
           test_eval_houses)
     return table(Path(results), split, json.loads(card_path.read_text()))
+
+
+def rescore(split: str = "geometry", dest: str | Path = "assets/policies",
+            results: str | Path = "docs/results/generalist", batches: list[int] | None = None,
+            data_dir: str | None = None, workers: int = 0, progress: bool = True,
+            train_eval_houses: int = TRAIN_EVAL_HOUSES, test_eval_houses: int = 0) -> Path:
+    """Score the policy shipped in ``dest`` (``scanrl_SPLIT.onnx`` and its card) on today's
+    dataset without training it again: after a new dataset version, a batch scored on the
+    earlier one is scored again, and the card, which keeps the dataset the policy trained on,
+    records the one its scores are from (``scores_dataset_hash``). Returns the table's path."""
+    onnx, card_path = Path(dest) / f"scanrl_{split}.onnx", Path(dest) / f"scanrl_{split}.json"
+    for p in (onnx, card_path):
+        if not p.exists():
+            raise FileNotFoundError(f"{p}: no shipped {split} policy (train one with `benchmark generalist`)")
+    check_dataset(data_dir, split)
+    protocol = Protocol()
+    batches = batches or list(range(1, N_BATCHES + 1))
+    env = protocol.generalist_env_config(split)
+    houses = [h for b in batches for sp in [load_split(split, b)]
+              for h in eval_houses(sp.test, test_eval_houses, f"{split}-{b}-test")
+              + eval_houses(sp.train, train_eval_houses, f"{split}-{b}-train")]
+    prepare(houses, env, data_dir=data_dir, progress=progress)
+    score(onnx, card_path, split, Path(results), batches, protocol, data_dir, workers, progress, train_eval_houses,
+          test_eval_houses)
+    return table(Path(results), split, json.loads(card_path.read_text()))
+

@@ -9,8 +9,9 @@ import pytest
 
 from benchmark.evaluate import policy_digest
 from benchmark.protocol import Protocol
-from benchmark.runs.generalist import generalist, generalist_config, train_houses
+from benchmark.runs.generalist import generalist, generalist_config, rescore, train_houses
 from benchmark.splits import load_split, split_info
+from houses3k.core.release import EARLIER_DATASETS
 from houses3k.model.ids import parse_house_id
 
 POLICIES = Path(__file__).resolve().parents[2] / "assets" / "policies"
@@ -66,6 +67,13 @@ def test_a_tiny_generalist_is_shipped_scored_and_resumed(tmp_path):
     stamps = {p: p.stat().st_mtime_ns for p in (onnx, tmp_path / "results" / "geometry" / "batch_01.json")}
     generalist(**kw)
     assert {p: p.stat().st_mtime_ns for p in stamps} == stamps
+    # scored again without training: a batch scored on today's dataset stays, the card says which
+    rescore("geometry", dest=kw["dest"], results=kw["results"], batches=[1], workers=1, progress=False,
+            train_eval_houses=1, test_eval_houses=1)
+    assert {p: p.stat().st_mtime_ns for p in stamps} == stamps
+    assert json.loads(card_path.read_text())["scores_dataset_hash"] == card["dataset_hash"]
+    with pytest.raises(FileNotFoundError, match="no shipped geometry policy"):
+        rescore("geometry", dest=tmp_path / "nothing", results=kw["results"], progress=False)
 
 
 @pytest.mark.parametrize("split", ["geometry"])
@@ -75,7 +83,11 @@ def test_the_shipped_policy_loads_and_its_card_names_the_split_dataset(split):
     from scanrl.env import ScanEnv
 
     onnx, card = POLICIES / f"scanrl_{split}.onnx", json.loads((POLICIES / f"scanrl_{split}.json").read_text())
-    assert card["dataset_hash"] == split_info(split)["dataset_version"]["dataset_hash"]
+    today = split_info(split)["dataset_version"]["dataset_hash"]
+    # its scores are the split's dataset's; it trained on that one, or on a released one before it
+    # until it is trained again (`benchmark generalist --rescore` scores it on a new version)
+    assert card.get("scores_dataset_hash", card["dataset_hash"]) == today
+    assert card["dataset_hash"] in {today, *EARLIER_DATASETS.values()}
     assert card["file"] == onnx.name and card["sha256"] == policy_digest(onnx) and card["algorithm"] in ("dqn", "ppo")
     policy = load_policy(onnx)
     env = ScanEnv(house="BAT1_SETA_HOUSE3", config=track_episodes(split)[0].env)
