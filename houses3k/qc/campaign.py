@@ -267,7 +267,7 @@ def run_qc(out: Path, cfg: QCConfig | None = None, seed: int = 0, batches: list[
             generate(GenerateConfig(out=out, batches=str(b), sets=s, seed=seed, progress=progress, workers=workers,
                                     executor=executor, ray_address=ray_address or ""))
     report = {"config": {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(cfg).items()},
-              "seed": seed, "houses": [final[k] for k in sorted(final)],
+              "seed": seed, "generator_version": GENERATOR_VERSION, "houses": [final[k] for k in sorted(final)],
               "redesigned": [{"batch": b, "set": s, "history": state[(b, s)]["history"],
                               "final": {k: state[(b, s)][k] for k in ("detail", "variant", "contrast")}}
                              for b, s in changed],

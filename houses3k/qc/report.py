@@ -96,6 +96,8 @@ def _markdown(report: dict[str, Any], picture_ext: str, pictures_per_batch: int 
         first = "the first sample" if pictures_per_batch == 1 else f"the first {pictures_per_batch} samples"
         lines[2:2] = [f"_Pictures: {first} of each batch and every redesigned house before and after; "
                       "the others stay in the run's `DIR/qc/pictures/`._", ""]
+    if "generator_version" in report:
+        lines += [f"Houses of generator {report['generator_version']}, dataset seed {report['seed']}.", ""]
     if "width" in cfg:
         lines += [f"Views: {cfg['azimuths']} azimuths at {', '.join(f'{e:g}' for e in cfg['elevations_deg'])} "
                   f"degrees, {cfg['width']}x{cfg['height']}, {cfg['distance_factor']:g} of the framing distance.", ""]

@@ -178,7 +178,7 @@ def test_publishing_a_report_keeps_one_picture_a_batch_and_the_redesigns_as_jpeg
     houses = [house("BAT1_SETA_HOUSE3"), house("BAT1_SETB_HOUSE7"),
               house("BAT5_SETA_HOUSE2", tries=2, detail=1.6, variant=1, contrast=1.0),   # adopted earlier
               house("BAT9_SETB_HOUSE12", tries=2, detail=1.6, variant=1, contrast=1.0)]  # redesigned here
-    report = {"passed": 4, "total": 4, "houses": houses,
+    report = {"passed": 4, "total": 4, "houses": houses, "seed": 0, "generator_version": "9.9.9",
               "config": {"min_registered": 0.9, "azimuths": 36, "elevations_deg": [12.0, 30.0, 50.0],
                          "max_camera_error": 0.02, "min_coverage": 0.3, "coverage_threshold_m": 0.25,
                          "width": 640, "height": 480, "distance_factor": 0.75},
@@ -209,7 +209,7 @@ def test_publishing_a_report_keeps_one_picture_a_batch_and_the_redesigns_as_jpeg
     assert Image.open(dest / "pictures" / "BAT1_SETA_HOUSE3_d1_v0.jpg").format == "JPEG"
     md = (dest / "report.md").read_text()
     assert "(pictures/BAT1_SETA_HOUSE3_d1_v0.jpg)" in md and ".png)" not in md
-    assert "640x480, 0.75 of the framing distance" in md
+    assert "640x480, 0.75 of the framing distance" in md and "Houses of generator 9.9.9, dataset seed 0." in md
     assert "adopted from an earlier run" in md and "BAT5_SETA" in md.split("adopted")[1].split("\n")[0]
     assert "BAT9_SETB" not in md.split("adopted")[1].split("\n")[0]
     assert (dest / "probe.md").read_text() == "kept" and json.loads((dest / "report.json").read_text()) == report
