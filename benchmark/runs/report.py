@@ -111,6 +111,12 @@ def gennbv_markdown(results: dict[str, dict], n_houses: int, protocol: Protocol)
         "after steps 1-30; accuracy = symmetric Chamfer distance between the TSDF surface voxels and the GT "
         "points, in scene units (the paper's cm) and in metres. GenNBV's published numbers in brackets.",
         "",
+    ]
+    datasets = sorted({(d["dataset_version"]["generator_version"], d["dataset_version"]["dataset_hash"])
+                       for d in results.values() if "dataset_version" in d})
+    if datasets:
+        lines += ["Dataset " + ", ".join(f"{v} (`{h[:16]}...`)" for v, h in datasets) + ".", ""]
+    lines += [
         "| method | AUC (%) | final coverage (%) | Chamfer (units) | Chamfer (m) |",
         "|---|---|---|---|---|",
     ]

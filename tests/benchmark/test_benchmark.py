@@ -350,6 +350,7 @@ def test_gennbv_protocol_table_has_every_method(tmp_path):
         "gennbv (published only)",
     ):
         assert label in text, label
+    assert f"Dataset {DATASET_VERSION['generator_version']} (`{DATASET_VERSION['dataset_hash'][:16]}...`)." in text
     doc = json.loads((tmp_path / "gennbv" / "circ27.json").read_text())
     (ep,) = doc["episodes"]
     assert ep["house"] == "BAT12_SETA_HOUSE1" and len(ep["coverage"].split()) == 28  # circ27: 27 steps, no early stop
