@@ -527,7 +527,7 @@ def _jetty(d: _Draft, rng: np.random.Generator, style: str) -> None:
                 best = (side, face, r)
     if best is None:
         return
-    side, face, (a, b) = best
+    _, face, (a, b) = best
     slope = math.tan(math.radians(roof.pitch_deg))
     top_wall = wall_underside_z(main) + JETTY_SEAT_M
     upper = [o for o in design.openings if o.face == face and o.z0 >= zj and a <= o.u - o.width / 2
@@ -540,12 +540,11 @@ def _jetty(d: _Draft, rng: np.random.Generator, style: str) -> None:
         return
     top_front = top_wall - p * slope
     xa, xb = sorted((face.point(a, 0.0)[0], face.point(b, 0.0)[0]))
-    y = main.y1 if side == "front" else main.y0
-    sign = 1.0 if side == "front" else -1.0
     material = "wall_alt" if d.wall["upper_alt"] else "wall"
-    design.jetties.append(Jetty(xa, xb, y, p, zj, top_wall, top_front, j["beam_m"], material, sign,
-                                eave_m=max(roof.overhang_m, p + JETTY_EAVE_M), volume=main))
-    moved = Face((face.origin[0], face.origin[1] + sign * p), face.normal, face.length, face.z0, face.z1)
+    # an eave side's face lies on y = its origin's y and faces +y (front) or -y (back)
+    design.jetties.append(Jetty(xa, xb, face.origin[1], p, zj, top_wall, top_front, j["beam_m"], material,
+                                face.normal[1], eave_m=max(roof.overhang_m, p + JETTY_EAVE_M), volume=main))
+    moved = Face(face.point(0.0, p), face.normal, face.length, face.z0, face.z1)
     for o in upper:
         o.face = moved
         o.height = min(o.height, top_front - JETTY_WINDOW_HEAD_M - o.z0)

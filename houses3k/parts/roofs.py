@@ -110,20 +110,24 @@ def add_roof(asm: Assembly, vol: Volume) -> None:
                     - box(vol.x0 + 0.21, vol.x1 - 0.21, vol.y0 + 0.21, vol.y1 - 0.21, z0, z0 + r.parapet_m + 1),
                     "trim")
         return
-    pts = _outer_points(vol)
-    outer = hull(pts)
-    inner = _inner(pts, shell_drop(vol))
-    asm.add(outer - inner, "roof")
+    shell, inner = _shell_and_inner(vol)
+    asm.add(shell, "roof")
     footprint = box(vol.x0, vol.x1, vol.y0, vol.y1, vol.top_z - 0.05, ridge_z(vol) + 1.0)
     asm.add(inner.translate([0.0, 0.0, FILL_OVERLAP_M]) ^ footprint, "wall")
 
 
-def pitched_shell(vol: Volume) -> Manifold:
-    """The shell of a pitched roof of ``vol`` (no gable fill): its outer hull minus that hull
-    moved down by the shell's thickness."""
+def _shell_and_inner(vol: Volume) -> tuple[Manifold, Manifold]:
+    """A pitched roof's shell (its outer hull minus that hull moved down by the shell's
+    thickness) and the moved-down hull, whose part inside the footprint fills the gables."""
     pts = _outer_points(vol)
     outer = hull(pts)
-    return outer - _inner(pts, shell_drop(vol))
+    inner = _inner(pts, shell_drop(vol))
+    return outer - inner, inner
+
+
+def pitched_shell(vol: Volume) -> Manifold:
+    """The shell of a pitched roof of ``vol``, without the gable fill."""
+    return _shell_and_inner(vol)[0]
 
 
 def _add_tower_roof(asm: Assembly, vol: Volume) -> None:
