@@ -57,12 +57,17 @@ def train_batch(split: str, batch: int, budget: Budget, runs: str, data_dir: str
             "wall_s": round(time.perf_counter() - t0, 1)}
 
 
-def _scored(path: Path, split: str) -> bool:
-    """Whether ``path`` holds a batch scored under today's dataset, split and protocol versions."""
+def _current(path: Path, split: str, policy: str | None = None) -> dict | None:
+    """The batch document at ``path`` if it was scored under today's dataset, split and protocol
+    versions (and, given ``policy``, with that very policy file); else None."""
     if not path.exists():
-        return False
-    done = json.loads(path.read_text())
-    return all(done.get(k) == v for k, v in versions(split).items())
+        return None
+    doc = json.loads(path.read_text())
+    if any(doc.get(k) != v for k, v in versions(split).items()):
+        return None
+    if policy is not None and doc.get("policy_sha256") != policy_digest(policy):
+        return None
+    return doc
 
 
 def run_batch(split: str, batch: int, budget: Budget, out: Path, protocol: Protocol = Protocol(),
@@ -71,12 +76,11 @@ def run_batch(split: str, batch: int, budget: Budget, out: Path, protocol: Proto
     """Train (under ``runs``, default ``out/runs``) and score one batch of one split; returns (and
     writes, as ``out/SPLIT/batch_BB.json``) its result document."""
     path = out / split / f"batch_{batch:02d}.json"
-    if _scored(path, split):
-        return json.loads(path.read_text())
-    if path.exists():
-        # scored on another dataset, split or protocol version: its numbers are not this one's
-        was = json.loads(path.read_text()).get("dataset_version", {}).get("dataset_hash", "?")
-        print(f"{path}: made for other versions (dataset {was[:16]}...), scored again", flush=True)
+    done = _current(path, split, trained["policy"] if trained else None)
+    if done is not None:
+        return done
+    if path.exists():   # its numbers are another dataset's, split's, protocol's or policy's
+        print(f"{path}: scored under other versions or with another policy file, scored again", flush=True)
     sp = load_split(split, batch)
     env_eval = protocol.env_config(split, batch)
     run = trained or train_batch(split, batch, budget, str(runs or out / "runs"), data_dir, progress,
@@ -111,7 +115,7 @@ def run(split: str, batches: list[int], budget: Budget, out: str | Path = "resul
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     runs = str(runs or out / "runs")
-    todo = [b for b in batches if not _scored(out / split / f"batch_{b:02d}.json", split)]
+    todo = [b for b in batches if _current(out / split / f"batch_{b:02d}.json", split) is None]
     trained: dict[int, dict] = {}
     if executor == "ray" and todo:
         tasks = [(split, b, budget, runs, data_dir, False, budget.torch_threads or 1) for b in todo]

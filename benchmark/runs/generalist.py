@@ -157,9 +157,6 @@ def score(onnx: Path, card_path: Path, split: str, results: Path, batches: list[
                "wall_s": card["wall_s"]}
     docs = []
     for b in batches:
-        path = results / split / f"batch_{b:02d}.json"
-        if path.exists() and json.loads(path.read_text()).get("policy_sha256") != card["sha256"]:
-            path.unlink()   # scored with an earlier policy file
         doc = run_batch(split, b, budget, results, protocol=protocol, data_dir=data_dir, workers=workers,
                         progress=progress, trained=trained)
         docs.append(doc)

@@ -231,10 +231,11 @@ def train(cfg: TrainConfig, out: str | Path = "results/runs", progress: bool = T
         raise ValueError(f"{run_dir} holds a run of a different config: remove it or pick another name "
                          "(only episodes may change, to extend a run)")
     generator = run_dir / "generator_version"
-    if generator.exists() and generator.read_text().strip() != GENERATOR_VERSION:
+    made_by = generator.read_text().strip() if generator.exists() else GENERATOR_VERSION
+    if made_by != GENERATOR_VERSION:
         # the same config names the same houses, but another generator built them otherwise
-        raise ValueError(f"{run_dir} holds a run on houses of generator {generator.read_text().strip()}, not "
-                         f"{GENERATOR_VERSION}: remove it or pick another name")
+        raise ValueError(f"{run_dir} holds a run on houses of generator {made_by}, not {GENERATOR_VERSION}: "
+                         "remove it or pick another name")
     write_text(run_dir / "config.toml", cfg_text)
     write_text(generator, GENERATOR_VERSION + "\n")
     done = read_episodes(run_dir / "episodes.csv")
