@@ -30,15 +30,6 @@ RELEASED_DATASET = {
 }
 
 
-#: The datasets released before, by generator version -> dataset hash (each a git tag
-#: ``dataset-VERSION`` whose commit holds its generator and its lock; see the README).
-EARLIER_DATASETS = {
-    "1.3.0": "dc335cb61f5144d0dfe1ac722fbc21d6d555594dfc6e7e364d80c29b3959463c",
-    "1.2.0": "411498036474b9f8cf909be8e6ccb2f2c39f0d0f838ce0d5df0285df64e5c755",
-    "1.1.0": "a04aee8580e07e89f6c6dcf27659f89460dce1edebb139ef9a79d927c9e6482e",
-}
-
-
 def installed_versions(names: tuple[str, ...] = DATASET_LIBRARIES) -> dict[str, str]:
     """Installed version of each distribution in ``names`` ("not installed" where absent); a
     new dict each call, for the caller to keep."""

@@ -11,7 +11,6 @@ from benchmark.evaluate import policy_digest
 from benchmark.protocol import Protocol
 from benchmark.runs.generalist import generalist, generalist_config, rescore, train_houses
 from benchmark.splits import load_split, split_info
-from houses3k.core.release import EARLIER_DATASETS
 from houses3k.model.ids import parse_house_id
 
 POLICIES = Path(__file__).resolve().parents[2] / "assets" / "policies"
@@ -84,10 +83,7 @@ def test_the_shipped_policy_loads_and_its_card_names_the_split_dataset(split):
 
     onnx, card = POLICIES / f"scanrl_{split}.onnx", json.loads((POLICIES / f"scanrl_{split}.json").read_text())
     today = split_info(split)["dataset_version"]["dataset_hash"]
-    # its scores are the split's dataset's; it trained on that one, or on a released one before it
-    # until it is trained again (`benchmark generalist --rescore` scores it on a new version)
-    assert card.get("scores_dataset_hash", card["dataset_hash"]) == today
-    assert card["dataset_hash"] in {today, *EARLIER_DATASETS.values()}
+    assert card["dataset_hash"] == today and card.get("scores_dataset_hash", today) == today
     assert card["file"] == onnx.name and card["sha256"] == policy_digest(onnx) and card["algorithm"] in ("dqn", "ppo")
     policy = load_policy(onnx)
     env = ScanEnv(house="BAT1_SETA_HOUSE3", config=track_episodes(split)[0].env)
