@@ -57,7 +57,7 @@ def train_batch(split: str, batch: int, budget: Budget, runs: str, data_dir: str
             "wall_s": round(time.perf_counter() - t0, 1)}
 
 
-def _current(path: Path, split: str, policy: str | None = None) -> dict | None:
+def current_doc(path: Path, split: str, policy: str | None = None) -> dict | None:
     """The batch document at ``path`` if it was scored under today's dataset, split and protocol
     versions (and, given ``policy``, with that very policy file); else None."""
     if not path.exists():
@@ -76,7 +76,7 @@ def run_batch(split: str, batch: int, budget: Budget, out: Path, protocol: Proto
     """Train (under ``runs``, default ``out/runs``) and score one batch of one split; returns (and
     writes, as ``out/SPLIT/batch_BB.json``) its result document."""
     path = out / split / f"batch_{batch:02d}.json"
-    done = _current(path, split, trained["policy"] if trained else None)
+    done = current_doc(path, split, trained["policy"] if trained else None)
     if done is not None:
         return done
     if path.exists():   # its numbers are another dataset's, split's, protocol's or policy's
@@ -115,7 +115,7 @@ def run(split: str, batches: list[int], budget: Budget, out: str | Path = "resul
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     runs = str(runs or out / "runs")
-    todo = [b for b in batches if _current(out / split / f"batch_{b:02d}.json", split) is None]
+    todo = [b for b in batches if current_doc(out / split / f"batch_{b:02d}.json", split) is None]
     trained: dict[int, dict] = {}
     if executor == "ray" and todo:
         tasks = [(split, b, budget, runs, data_dir, False, budget.torch_threads or 1) for b in todo]

@@ -7,9 +7,9 @@ import json
 from dataclasses import replace
 from pathlib import Path
 
-from benchmark.evaluate import evaluate_players, summarise
+from benchmark.evaluate import evaluate_players, policy_digest, summarise
 from benchmark.protocol import Budget, Protocol
-from benchmark.runs.batches import versions
+from benchmark.runs.batches import current_doc, versions
 from benchmark.runs.report import gennbv_markdown
 from benchmark.splits import check_dataset, load_split
 from houses3k.core.atomic import write_text
@@ -43,7 +43,8 @@ def run_gennbv(out: str | Path = "results/benchmark", policy: str | None = None,
         players.append((policy, "scan-rl"))
     results = {}
     key = {player: out / "gennbv" / f"{Path(player).stem}.json" for player, _ in players}
-    todo = [p for p, _ in players if not key[p].exists()]
+    # a policy file's cached result stands only for that very file
+    todo = [p for p, _ in players if current_doc(key[p], "gennbv", p if Path(p).is_file() else None) is None]
     if todo:   # all players in one pass: each house is built once for all of them
         got = evaluate_players(todo, test, env_cfg, protocol, data_dir=data_dir, workers=workers, progress=progress,
                                desc="gennbv", executor=executor, ray_address=ray_address)
@@ -51,6 +52,8 @@ def run_gennbv(out: str | Path = "results/benchmark", policy: str | None = None,
             if player in got:
                 doc = {"player": label, **versions("gennbv"), "summary": summarise(got[player]),
                        "episodes": got[player]}
+                if Path(player).is_file():
+                    doc["policy_sha256"] = policy_digest(player)
                 write_text(key[player], json.dumps(doc, indent=1) + "\n")
     for player, label in players:
         results[label] = json.loads(key[player].read_text())
