@@ -22,7 +22,7 @@ from houses3k.model.house import House
 from houses3k.model.ids import HouseId
 from houses3k.model.materials import MATERIALS
 from houses3k.model.vocabulary import Vocabulary
-from houses3k.texture.patterns import CONTRAST, DETAIL, N_PARAMS, PATTERNS, SCALE, SEED, TEXEL_M, WALL
+from houses3k.texture.patterns import CONTRAST, DETAIL, N_PARAMS, SCALE, SEED, TEXEL_M, WALL, paint_material
 from houses3k.texture.uvmap import Atlas, build_atlas
 
 DEFAULT_TEXELS_PER_M = 50.0   # 2 cm a texel
@@ -79,15 +79,15 @@ def _chart_seeds(n_charts: int, texture_seed: int) -> np.ndarray:
 
 @njit(cache=True)
 def _put_texels(out, flat, image):
-    """``image[flat] = (out * 255 + 0.5).astype(np.uint8)`` in one pass, in float32 as numpy
-    computes it (the same bytes), without the (N, 3) temporaries and the row gather-scatter.
-    ``out`` (N, 3) float32 in [0, 1], ``flat`` (N,) rows of ``image`` (H * W, 3) uint8."""
+    """``image[flat] = (out.T * 255 + 0.5).astype(np.uint8)`` in one pass, in float32 as numpy
+    computes it (the same bytes), without the temporaries and the row gather-scatter.
+    ``out`` (3, N) float32 in [0, 1], ``flat`` (N,) rows of ``image`` (H * W, 3) uint8."""
     k255 = np.float32(255.0)
     half = np.float32(0.5)
     for i in range(flat.shape[0]):
         row = flat[i]
         for c in range(3):
-            image[row, c] = np.uint8(out[i, c] * k255 + half)
+            image[row, c] = np.uint8(out[c, i] * k255 + half)
 
 
 def paint_atlas(atlas: Atlas, material_names: tuple[str, ...], paints: dict[str, str],
@@ -97,23 +97,22 @@ def paint_atlas(atlas: Atlas, material_names: tuple[str, ...], paints: dict[str,
     H, W = atlas.height, atlas.width
     flat, chart, lu, lv, bounds = atlas.texels   # shared by the 5 sets of a geometry
     cs = _chart_seeds(len(atlas.x0), texture_seed)[chart]
-    out = np.empty((len(flat), 3), dtype=np.float32)
+    image = np.full((H * W, 3), 128, dtype=np.uint8)
     for mi, (s0, s1) in bounds.items():
         name = material_names[mi]
         group = MATERIAL_GROUP[name]
         paint = vocab.paints[group][paints[name]]
         if flat_colors:
-            out[s0:s1] = _hex(paint["colors"][0])
-            continue
-        pal = np.stack([_hex(c) for c in paint["colors"]])
-        prm = np.zeros(N_PARAMS, dtype=np.float64)
-        prm[SCALE], prm[DETAIL], prm[CONTRAST] = paint["scale_m"], detail, contrast
-        prm[TEXEL_M], prm[WALL] = 1.0 / atlas.texels_per_m, float(group == "wall")
-        prm[SEED] = (texture_seed ^ (mi * 0x9E3779B1)) % (1 << 31)
-        PATTERNS[paint["pattern"]](lu[s0:s1], lv[s0:s1], cs[s0:s1], flat[s0:s1], pal,
-                                   _hex(paint["accent"]), prm, out[s0:s1])
-    image = np.full((H * W, 3), 128, dtype=np.uint8)
-    _put_texels(out, flat, image)
+            out = np.repeat(_hex(paint["colors"][0])[:, None], s1 - s0, axis=1)
+        else:
+            pal = np.stack([_hex(c) for c in paint["colors"]])
+            prm = np.zeros(N_PARAMS, dtype=np.float64)
+            prm[SCALE], prm[DETAIL], prm[CONTRAST] = paint["scale_m"], detail, contrast
+            prm[TEXEL_M], prm[WALL] = 1.0 / atlas.texels_per_m, float(group == "wall")
+            prm[SEED] = (texture_seed ^ (mi * 0x9E3779B1)) % (1 << 31)
+            out = paint_material(paint["pattern"], lu[s0:s1], lv[s0:s1], cs[s0:s1], flat[s0:s1], pal,
+                                 _hex(paint["accent"]), prm)
+        _put_texels(out, flat[s0:s1], image)
     return image.reshape(H, W, 3)
 
 

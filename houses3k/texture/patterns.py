@@ -2,8 +2,9 @@
 render, stone, board-and-batten, shingle, timber, panels, clay tile, roof shingle, slate, standing-
 seam metal, membrane, gravel, painted wood, wood, concrete, planks and glass.
 
-Every kernel has the signature ``kernel(lu, lv, cs, tix, pal, acc, prm, out)`` and paints
-``out`` (N, 3) float32 in [0, 1].
+Every kernel has the signature ``kernel(lu, lv, cs, tix, pal, acc, prm, out)`` and paints its
+material's own colour into ``out`` (3, N) float64; :func:`finish` then adds the wear every
+material shares and clips it into (3, N) float32 in [0, 1]. :func:`paint_material` runs both.
 Each draws the elements its material is made of (courses, boards, seams, sheets, fixings) at
 their real size, with the wear real ones carry (joints, grain, knots, screw heads, laps,
 patches, grime), so that the dark and flat materials too give structure-from-motion corners
@@ -12,6 +13,8 @@ to hold on to. :data:`PATTERNS` maps a paint's ``pattern`` name to its kernel.
 The building blocks come first (integer hashes, value noise in metres, box-filtered lines, and
 the finish every material gets), in this module with the kernels: numba's on-disk cache is
 invalidated only by an edit to the file a kernel is defined in, and the kernels inline them.
+The finish is a pass of its own over a material's texels, written without branches: LLVM then
+runs it four texels at a time, where the kernels' branching loops run one.
 A kernel gets, per texel, ``lu``, ``lv`` (m, float32) its coordinates in its chart's plane
 (``lv`` up the face, so on a wall the height above the chart's plane origin), ``cs`` a per-chart
 seed (int64) and ``tix`` its flat index in the atlas (int64); per material, ``pal`` (K, 3) float32
@@ -23,36 +26,67 @@ from __future__ import annotations
 import math
 from typing import Callable
 
-from numba import njit
+import numpy as np
+from llvmlite import ir
+from numba import njit, types
+from numba.extending import intrinsic
 
 SCALE, DETAIL, CONTRAST, TEXEL_M, WALL, SEED = range(6)
 N_PARAMS = 6
 
-_M32 = 0xFFFFFFFF
+
+@intrinsic
+def _hash01(typingctx, a, b, c):
+    """:func:`h01` (int64 arguments, float64 result). Every step of the hash is modulo 2**32
+    and its result fits 24 bits, so it is emitted on 32-bit integers: numba would widen them to
+    64 bits, whose multiplies and conversions to float vector units lack."""
+    sig = types.float64(types.int64, types.int64, types.int64)
+
+    def codegen(context, builder, signature, args):
+        i32 = ir.IntType(32)
+
+        def k(v):
+            return ir.Constant(i32, v)
+
+        a32, b32, c32 = (builder.trunc(x, i32) for x in args)
+        h = builder.add(builder.mul(a32, k(0x9E3779B1)), builder.mul(b32, k(0x85EBCA77)))
+        h = builder.add(builder.add(h, builder.mul(c32, k(0xC2B2AE3D))), k(0x27D4EB2F))
+        h = builder.xor(h, builder.lshr(h, k(16)))
+        h = builder.mul(h, k(0x7FEB352D))
+        h = builder.xor(h, builder.lshr(h, k(15)))
+        h = builder.mul(h, k(0x846CA68B))
+        h = builder.xor(h, builder.lshr(h, k(16)))
+        top = builder.sitofp(builder.lshr(h, k(8)), ir.DoubleType())
+        return builder.fmul(top, ir.Constant(ir.DoubleType(), 1.0 / 16777216.0))
+
+    return sig, codegen
 
 
-@njit(cache=True, inline="always", error_model="numpy")
-def _mix(h):
-    h = h & _M32
-    h ^= h >> 16
-    h = (h * 0x7FEB352D) & _M32
-    h ^= h >> 15
-    h = (h * 0x846CA68B) & _M32
-    h ^= h >> 16
-    return h
+@intrinsic
+def _floor_int(typingctx, x):
+    """``int(math.floor(x))`` of a float64 of magnitude under 2**31, converted through 32 bits,
+    which vector units can (they have no 64-bit conversion): int64."""
+    sig = types.int64(types.float64)
+
+    def codegen(context, builder, signature, args):
+        floor = builder.module.declare_intrinsic("llvm.floor", [ir.DoubleType()])
+        whole = builder.call(floor, [args[0]])
+        return builder.sext(builder.fptosi(whole, ir.IntType(32)), ir.IntType(64))
+
+    return sig, codegen
 
 
 @njit(cache=True, inline="always", error_model="numpy")
 def h01(a, b, c):
     """Hash of three integers to a float in [0, 1): one avalanche round over a weighted sum
     (the kernels call it tens of times a texel)."""
-    h = _mix(a * 0x9E3779B1 + b * 0x85EBCA77 + c * 0xC2B2AE3D + 0x27D4EB2F)
-    return (h >> 8) * (1.0 / 16777216.0)
+    return _hash01(a, b, c)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
 def ifloor(x):
-    return int(math.floor(x))
+    """``int(math.floor(x))`` for ``x`` of magnitude under 2**31 (the lattice cells of a house)."""
+    return _floor_int(float(x))
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -60,8 +94,8 @@ def vnoise(x, y, s):
     """Smooth value noise in [-1, 1] with features of about 1 unit of ``x`` and ``y``."""
     fx0 = math.floor(x)
     fy0 = math.floor(y)
-    i = int(fx0)
-    j = int(fy0)
+    i = _floor_int(float(x))
+    j = _floor_int(float(y))
     fx = x - fx0
     fy = y - fy0
     ux = fx * fx * (3.0 - 2.0 * fx)
@@ -100,6 +134,15 @@ def pick(pal, h1, h2, amp):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
+def two_colours(pal):
+    """The first two palette colours (the first twice for a one-colour palette), as six floats.
+    Kernels read their palette and accent before the texel loop: a read of ``pal`` inside it
+    could alias ``out`` for all LLVM knows, and keeps the loop from vectorising."""
+    n = pal.shape[0]
+    return pal[0, 0], pal[0, 1], pal[0, 2], pal[1 % n, 0], pal[1 % n, 1], pal[1 % n, 2]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
 def lerp(r, g, b, r2, g2, b2, t):
     t = clip01(t)
     return r + (r2 - r) * t, g + (g2 - g) * t, b + (b2 - b) * t
@@ -113,53 +156,68 @@ def amp_of(prm):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def finish(out, i, r, g, b, x, y, cs, tix, prm):
-    """Variation shared by every material, then clipped into ``out[i]``: texel grain, mottling
-    at 0.3 m and 1.3 m, stains of about 5 m; the dirt real surfaces collect (spots of a few
-    centimetres, stains of a few decimetres, lighter than a dark material and darker than a light
-    one); on walls, streaks running down the face. With ``contrast`` the dirt is heavier and the
-    darkest tones are lifted off black, so the material's own detail shows."""
+def put(out, i, r, g, b):
+    """A kernel's colour of texel ``i`` into ``out`` (3, N) float64, for :func:`finish`."""
+    out[0, i] = r
+    out[1, i] = g
+    out[2, i] = b
+
+
+@njit(cache=True, error_model="numpy")
+def finish(lu, lv, cs, tix, prm, base, out):
+    """Variation shared by every material, over the colours ``base`` (3, N) float64 a kernel
+    painted, clipped into ``out`` (3, N) float32: texel grain, mottling at 0.3 m and 1.3 m,
+    stains of about 5 m; the dirt real surfaces collect (spots of a few centimetres, stains of a
+    few decimetres, lighter than a dark material and darker than a light one); on walls, streaks
+    running down the face. With ``contrast`` the dirt is heavier and the darkest tones are lifted
+    off black, so the material's own detail shows.
+
+    Every choice is a select, not a branch (the streak and a cell's spot are worked out for every
+    texel and kept where they apply), so that the loop vectorises; each value is the one the
+    branching form gives, bit for bit."""
     detail = prm[DETAIL]
     contrast = prm[CONTRAST]
     seed = int(prm[SEED])
-    fine = 2.0 * h01(tix, seed, 11) - 1.0
-    mid = vnoise(x * 3.1, y * 3.1, cs * 8 + 1)
-    coarse = vnoise(x * 0.77, y * 0.77, cs * 8 + 2)
-    large = vnoise(x * 0.2, y * 0.2, cs * 8 + 3)
-    grain = vnoise(x * 25.0, y * 25.0, cs * 8 + 7) + 0.7 * vnoise(x * 10.0, y * 10.0, cs * 8 + 8)
-    k = 1.0 + detail * (0.05 * fine + 0.06 * grain + 0.06 * mid + 0.08 * coarse)
-    k -= clip01(large * 1.6 - 0.45) * 0.25 * detail
-    if prm[WALL] > 0.0:
-        streak = vnoise(x * 4.2, y * 0.35, cs * 8 + 4)
-        k *= 1.0 - 0.12 * detail * (1.0 + 0.5 * contrast) * max(streak, 0.0)
-    r *= k
-    g *= k
-    b *= k
-    lum = 0.3 * r + 0.59 * g + 0.11 * b
-    dirt = 1.0 if lum < 0.3 else -1.0   # dust shows on dark surfaces, grime on light ones
+    wall = prm[WALL] > 0.0
+    streaky = 0.12 * detail * (1.0 + 0.5 * contrast)
     heavy = detail * (1.0 + 0.6 * contrast)
-    stain = vnoise(x * 2.8, y * 2.8, cs * 8 + 5) + 0.4 * vnoise(x * 8.0, y * 8.0, cs * 8 + 6)
-    t = 0.1 * heavy * clip01((stain - 0.45) * 6.0)
-    # spots: one in half of the 0.3 m cells, 3-9 cm across
-    ci, cj = ifloor(x / 0.3), ifloor(y / 0.3)
-    if h01(ci, cj, cs + 51) < 0.5:
-        rad = 0.03 + 0.06 * h01(ci, cj, cs + 52)
-        dx = x - (ci + 0.2 + 0.6 * h01(ci, cj, cs + 53)) * 0.3
-        dy = y - (cj + 0.2 + 0.6 * h01(ci, cj, cs + 54)) * 0.3
-        t += 0.22 * heavy * clip01((rad - math.sqrt(dx * dx + dy * dy)) / 0.01)
-    if dirt > 0.0:
-        r, g, b = lerp(r, g, b, 0.62, 0.6, 0.56, t)
-    else:
-        r, g, b = lerp(r, g, b, 0.22, 0.2, 0.17, t)
-    if contrast > 0.0:
-        lift = min(0.3, 0.12 * contrast)
-        r = lift + r * (1.0 - lift)
-        g = lift + g * (1.0 - lift)
-        b = lift + b * (1.0 - lift)
-    out[i, 0] = clip01(r)
-    out[i, 1] = clip01(g)
-    out[i, 2] = clip01(b)
-
+    lifted = contrast > 0.0
+    lift = min(0.3, 0.12 * contrast)
+    r_in, g_in, b_in = base[0], base[1], base[2]
+    r_out, g_out, b_out = out[0], out[1], out[2]
+    for i in range(lu.shape[0]):
+        x, y, c = lu[i], lv[i], cs[i]
+        fine = 2.0 * h01(tix[i], seed, 11) - 1.0
+        mid = vnoise(x * 3.1, y * 3.1, c * 8 + 1)
+        coarse = vnoise(x * 0.77, y * 0.77, c * 8 + 2)
+        large = vnoise(x * 0.2, y * 0.2, c * 8 + 3)
+        grain = vnoise(x * 25.0, y * 25.0, c * 8 + 7) + 0.7 * vnoise(x * 10.0, y * 10.0, c * 8 + 8)
+        k = 1.0 + detail * (0.05 * fine + 0.06 * grain + 0.06 * mid + 0.08 * coarse)
+        k -= clip01(large * 1.6 - 0.45) * 0.25 * detail
+        streak = vnoise(x * 4.2, y * 0.35, c * 8 + 4)
+        streaked = k * (1.0 - streaky * max(streak, 0.0))
+        k = streaked if wall else k
+        r = r_in[i] * k
+        g = g_in[i] * k
+        b = b_in[i] * k
+        lum = 0.3 * r + 0.59 * g + 0.11 * b
+        dusty = lum < 0.3   # dust shows on dark surfaces, grime on light ones
+        stain = vnoise(x * 2.8, y * 2.8, c * 8 + 5) + 0.4 * vnoise(x * 8.0, y * 8.0, c * 8 + 6)
+        t = 0.1 * heavy * clip01((stain - 0.45) * 6.0)
+        # spots: one in half of the 0.3 m cells, 3-9 cm across
+        ci, cj = ifloor(x / 0.3), ifloor(y / 0.3)
+        rad = 0.03 + 0.06 * h01(ci, cj, c + 52)
+        dx = x - (ci + 0.2 + 0.6 * h01(ci, cj, c + 53)) * 0.3
+        dy = y - (cj + 0.2 + 0.6 * h01(ci, cj, c + 54)) * 0.3
+        spotted = t + 0.22 * heavy * clip01((rad - math.sqrt(dx * dx + dy * dy)) / 0.01)
+        t = spotted if h01(ci, cj, c + 51) < 0.5 else t
+        r, g, b = lerp(r, g, b, 0.62 if dusty else 0.22, 0.6 if dusty else 0.2, 0.56 if dusty else 0.17, t)
+        r = lift + r * (1.0 - lift) if lifted else r
+        g = lift + g * (1.0 - lift) if lifted else g
+        b = lift + b * (1.0 - lift) if lifted else b
+        r_out[i] = clip01(r)
+        g_out[i] = clip01(g)
+        b_out[i] = clip01(b)
 
 
 @njit(cache=True, error_model="numpy")
@@ -182,7 +240,7 @@ def brick(lu, lv, cs, tix, pal, acc, prm, out):
         r, g, b = r * k, g * k, b * k
         joint = max(cover(uu, bl, 0.011, ts), cover(y, bh, 0.011, ts))
         r, g, b = lerp(r, g, b, acc[0] * dark, acc[1] * dark, acc[2] * dark, joint)
-        finish(out, i, r, g, b, x, y, c, tix[i], prm)
+        put(out, i, r, g, b)
 
 
 @njit(cache=True, error_model="numpy")
@@ -200,24 +258,22 @@ def siding(lu, lv, cs, tix, pal, acc, prm, out):
         r, g, b = pick(pal, h01(seg, row, c), h01(seg, row, c + 7), amp)
         k = 1.0 - 0.45 * clip01(1.0 - fv / 0.14) + 0.06 * clip01((fv - 0.8) / 0.2)
         r, g, b = lerp(r * k, g * k, b * k, acc[0], acc[1], acc[2], cover(uu, seg_len, 0.012, ts))
-        finish(out, i, r, g, b, x, y, c, tix[i], prm)
+        put(out, i, r, g, b)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _patch(x, y, c, cell, share, lo, hi):
     """Where (x, y) lies in one of the rectangular patches laid in ``share`` of the ``cell``-metre
     cells (each ``lo``-``hi`` m a side): the patch's hash in [0, 1) and its distance to its own
-    edge (m); else (-1, 0)."""
+    edge (m); else (-1, 0). Selects, not branches, so a kernel's loop may vectorise."""
     pu, pv = ifloor(x / cell), ifloor(y / cell)
-    if h01(pu, pv, c + 21) >= share:
-        return -1.0, 0.0
     w = lo + (hi - lo) * h01(pu, pv, c + 22)
     h = lo + (hi - lo) * h01(pu, pv, c + 23)
     dx = x - (pu * cell + (cell - w) * h01(pu, pv, c + 24))
     dy = y - (pv * cell + (cell - h) * h01(pu, pv, c + 25))
-    if dx <= 0.0 or dy <= 0.0 or dx >= w or dy >= h:
-        return -1.0, 0.0
-    return h01(pu, pv, c + 26), min(min(dx, w - dx), min(dy, h - dy))
+    inside = (h01(pu, pv, c + 21) < share) & (dx > 0.0) & (dy > 0.0) & (dx < w) & (dy < h)
+    edge = min(min(dx, w - dx), min(dy, h - dy))
+    return (h01(pu, pv, c + 26) if inside else -1.0), (edge if inside else 0.0)
 
 
 @njit(cache=True, error_model="numpy")
@@ -227,28 +283,38 @@ def stucco(lu, lv, cs, tix, pal, acc, prm, out):
     ts = prm[TEXEL_M]
     detail = prm[DETAIL]
     wear = detail * (1.0 + prm[CONTRAST])
+    damp_k = (0.09 + 0.05 * prm[CONTRAST]) * detail
     n = pal.shape[0]
+    r0, g0, b0 = pal[0, 0], pal[0, 1], pal[0, 2]
+    r1, g1, b1 = pal[1 % n, 0], pal[1 % n, 1], pal[1 % n, 2]
+    r2, g2, b2 = pal[2 % n, 0], pal[2 % n, 1], pal[2 % n, 2]
+    ar, ag, ab = acc[0], acc[1], acc[2]
+    # the trowel arcs' radii in a loop of their own: math.hypot would keep the main loop from
+    # vectorising
+    radius = np.empty(lu.shape[0])
+    for i in range(lu.shape[0]):
+        x = lu[i]
+        radius[i] = math.hypot(x - 0.5 * ifloor(x / 0.5) * 0.5, lv[i])
     for i in range(lu.shape[0]):
         x, y, c = lu[i], lv[i], cs[i]
         mid = vnoise(x * 3.1, y * 3.1, c * 8 + 1)
         coarse = vnoise(x * 0.77, y * 0.77, c * 8 + 2)
-        r, g, b = lerp(pal[0, 0], pal[0, 1], pal[0, 2], pal[1 % n, 0], pal[1 % n, 1], pal[1 % n, 2],
-                       0.5 + 0.6 * coarse)
-        r, g, b = lerp(r, g, b, pal[2 % n, 0], pal[2 % n, 1], pal[2 % n, 2], 0.5 + 0.5 * mid)
-        arc = math.sin(7.0 * math.hypot(x - 0.5 * ifloor(x / 0.5) * 0.5, y) + 5.0 * mid)
+        r, g, b = lerp(r0, g0, b0, r1, g1, b1, 0.5 + 0.6 * coarse)
+        r, g, b = lerp(r, g, b, r2, g2, b2, 0.5 + 0.5 * mid)
+        arc = math.sin(7.0 * radius[i] + 5.0 * mid)
         k = 1.0 + 0.02 * wear * arc   # trowel arcs, faint
         k += 0.08 * detail * (h01(ifloor(x / 0.025), ifloor(y / 0.025), c + 5) - 0.5)   # aggregate
         # damp blotches: where the render stays wet, with the sharp tide marks they dry to
         damp = vnoise(x * 3.5, y * 2.5, c + 6) + 0.5 * vnoise(x * 9.0, y * 7.0, c + 7)
-        k -= (0.09 + 0.05 * prm[CONTRAST]) * detail * clip01((damp - 0.35) * 8.0)
+        k -= damp_k * clip01((damp - 0.35) * 8.0)
         ph, pd = _patch(x, y, c, 1.8, 0.3, 0.3, 1.0)
-        if ph >= 0.0:   # a patched repair, a shade off its surroundings
-            k *= (0.93 if ph < 0.5 else 1.06) if pd > 0.01 else 0.9
+        patched = k * ((0.93 if ph < 0.5 else 1.06) if pd > 0.01 else 0.9)   # a repair, a shade off
+        k = patched if ph >= 0.0 else k
         k -= 0.16 * wear * clip01(1.0 - y / 0.45)   # splash zone
         r, g, b = r * k, g * k, b * k
         period = 3.0 + 1.5 * h01(c, 0, 3)
-        r, g, b = lerp(r, g, b, acc[0], acc[1], acc[2], 0.7 * cover(x, period, 0.012, ts))
-        finish(out, i, r, g, b, x, y, c, tix[i], prm)
+        r, g, b = lerp(r, g, b, ar, ag, ab, 0.7 * cover(x, period, 0.012, ts))
+        put(out, i, r, g, b)
 
 
 @njit(cache=True, error_model="numpy")
@@ -272,7 +338,7 @@ def stone(lu, lv, cs, tix, pal, acc, prm, out):
             r, g, b = pick(pal, h01(col, row, c), h01(col, row, c + 7), amp)
             k = 1.0 - 5.0 * max(0.05 - d, 0.0)
             r, g, b = r * k, g * k, b * k
-        finish(out, i, r, g, b, x, y, c, tix[i], prm)
+        put(out, i, r, g, b)
 
 
 @njit(cache=True, error_model="numpy")
@@ -289,7 +355,7 @@ def board_batten(lu, lv, cs, tix, pal, acc, prm, out):
         r, g, b = pick(pal, h01(col, 0, c), h01(col, 0, c + 7), amp)
         k = grain * (1.0 + 0.12 * cover(x, bw, 0.055, ts))
         r, g, b = lerp(r * k, g * k, b * k, acc[0], acc[1], acc[2], cover(x - 0.055, bw, 0.025, ts))
-        finish(out, i, r, g, b, x, y, c, tix[i], prm)
+        put(out, i, r, g, b)
 
 
 @njit(cache=True, error_model="numpy")
@@ -308,7 +374,7 @@ def shingle(lu, lv, cs, tix, pal, acc, prm, out):
         r, g, b = pick(pal, h01(col, row, c), h01(col, row, c + 7), amp)
         k = 1.0 - 0.35 * clip01(1.0 - fv / 0.18)
         r, g, b = lerp(r * k, g * k, b * k, acc[0], acc[1], acc[2], cover(uu, width, 0.012, ts))
-        finish(out, i, r, g, b, x, y, c, tix[i], prm)
+        put(out, i, r, g, b)
 
 
 @njit(cache=True, error_model="numpy")
@@ -342,7 +408,7 @@ def timber(lu, lv, cs, tix, pal, acc, prm, out):
             r, g, b = lerp(r, g, b, acc[0], acc[1], acc[2], 0.8)
         joint = max(cover(y, bh, 0.01, ts), cover(uu, seg_len, 0.008, ts))
         r, g, b = lerp(r, g, b, acc[0], acc[1], acc[2], joint)
-        finish(out, i, r, g, b, x, y, c, tix[i], prm)
+        put(out, i, r, g, b)
 
 
 @njit(cache=True, error_model="numpy")
@@ -384,7 +450,7 @@ def panel(lu, lv, cs, tix, pal, acc, prm, out):
             r, g, b = lerp(r, g, b, 0.72, 0.72, 0.70, 0.6)
         joint = max(cover(x, pw, 0.015, ts), cover(y, ph, 0.015, ts))
         r, g, b = lerp(r, g, b, acc[0], acc[1], acc[2], joint)
-        finish(out, i, r, g, b, x, y, c, tix[i], prm)
+        put(out, i, r, g, b)
 
 
 @njit(cache=True, error_model="numpy")
@@ -404,7 +470,7 @@ def clay_tile(lu, lv, cs, tix, pal, acc, prm, out):
         r, g, b = r * k, g * k, b * k
         if h01(col, row, c + 13) > 0.9:   # lichen on the odd tile
             r, g, b = lerp(r, g, b, 0.55, 0.58, 0.42, 0.35 * prm[DETAIL])
-        finish(out, i, r, g, b, x, y, c, tix[i], prm)
+        put(out, i, r, g, b)
 
 
 @njit(cache=True, error_model="numpy")
@@ -425,7 +491,7 @@ def roof_shingle(lu, lv, cs, tix, pal, acc, prm, out):
         r, g, b = r * k, g * k, b * k
         slot = cover(uu, tw, 0.012, ts) * (fv < 0.55)
         r, g, b = lerp(r, g, b, acc[0], acc[1], acc[2], slot)
-        finish(out, i, r, g, b, x, y, c, tix[i], prm)
+        put(out, i, r, g, b)
 
 
 @njit(cache=True, error_model="numpy")
@@ -446,7 +512,7 @@ def slate(lu, lv, cs, tix, pal, acc, prm, out):
         if h01(col, row, c + 13) > 0.94:   # a replaced slate, not yet weathered
             k *= 1.18
         r, g, b = lerp(r * k, g * k, b * k, acc[0], acc[1], acc[2], cover(uu, tw, 0.01, ts))
-        finish(out, i, r, g, b, x, y, c, tix[i], prm)
+        put(out, i, r, g, b)
 
 
 @njit(cache=True, error_model="numpy")
@@ -473,7 +539,7 @@ def metal_seam(lu, lv, cs, tix, pal, acc, prm, out):
         r, g, b = r * (1.0 + 0.4 * lit), g * (1.0 + 0.4 * lit), b * (1.0 + 0.4 * lit)
         shadow = max(cover(x - 0.02, pw, 0.016, ts), lap)
         r, g, b = lerp(r, g, b, acc[0], acc[1], acc[2], shadow)
-        finish(out, i, r, g, b, x, y, c, tix[i], prm)
+        put(out, i, r, g, b)
 
 
 @njit(cache=True, error_model="numpy")
@@ -530,7 +596,7 @@ def membrane(lu, lv, cs, tix, pal, acc, prm, out):
         pond = vnoise(x * 0.6, y * 0.6, c + 31) + 0.3 * vnoise(x * 4.0, y * 4.0, c + 32)
         if pond > 0.5:   # silt left where water ponds
             r, g, b = lerp(r, g, b, 0.55, 0.53, 0.5, 0.18 * wear * clip01((pond - 0.5) * 8.0))
-        finish(out, i, r, g, b, x, y, c, tix[i], prm)
+        put(out, i, r, g, b)
 
 
 @njit(cache=True, error_model="numpy")
@@ -561,7 +627,7 @@ def gravel(lu, lv, cs, tix, pal, acc, prm, out):
         if pad >= 0.0:
             t = 0.62 * (1.0 + 0.3 * (pad - 0.5)) * (1.0 + 0.08 * vnoise(x * 15.0, y * 15.0, c + 4))
             r, g, b = t, t * 0.99, t * 0.95
-        finish(out, i, r, g, b, x, y, c, tix[i], prm)
+        put(out, i, r, g, b)
 
 
 @njit(cache=True, error_model="numpy")
@@ -570,7 +636,7 @@ def painted_wood(lu, lv, cs, tix, pal, acc, prm, out):
     for i in range(lu.shape[0]):
         x, y, c = lu[i], lv[i], cs[i]
         k = 1.0 + 0.05 * detail * math.sin((x + y) * 90.0 + 8.0 * vnoise(x * 3.1, y * 3.1, c + 1))
-        finish(out, i, pal[0, 0] * k, pal[0, 1] * k, pal[0, 2] * k, x, y, c, tix[i], prm)
+        put(out, i, pal[0, 0] * k, pal[0, 1] * k, pal[0, 2] * k)
 
 
 @njit(cache=True, error_model="numpy")
@@ -582,21 +648,22 @@ def wood(lu, lv, cs, tix, pal, acc, prm, out):
                                     + 3.0 * vnoise(x * 0.77, y * 0.77, c + 2))
         r, g, b = lerp(pal[0, 0], pal[0, 1], pal[0, 2], pal[1 % n, 0], pal[1 % n, 1], pal[1 % n, 2], ring)
         r, g, b = lerp(r, g, b, acc[0], acc[1], acc[2], 0.35 * clip01(vnoise(x * 25.0, y * 25.0, c + 3)))
-        finish(out, i, r, g, b, x, y, c, tix[i], prm)
+        put(out, i, r, g, b)
 
 
 @njit(cache=True, error_model="numpy")
 def concrete(lu, lv, cs, tix, pal, acc, prm, out):
     ts = prm[TEXEL_M]
-    n = pal.shape[0]
+    lift_m = prm[SCALE]   # one pour's height: a line where each meets the next
     seed = int(prm[SEED])
+    r0, g0, b0, r1, g1, b1 = two_colours(pal)
+    ar, ag, ab = acc[0], acc[1], acc[2]
     for i in range(lu.shape[0]):
         x, y, c = lu[i], lv[i], cs[i]
-        r, g, b = lerp(pal[0, 0], pal[0, 1], pal[0, 2], pal[1 % n, 0], pal[1 % n, 1], pal[1 % n, 2],
-                       0.5 + vnoise(x * 0.77, y * 0.77, c + 2))
+        r, g, b = lerp(r0, g0, b0, r1, g1, b1, 0.5 + vnoise(x * 0.77, y * 0.77, c + 2))
         pores = 0.7 if h01(tix[i], seed, 3) > 0.965 else 0.0
-        r, g, b = lerp(r, g, b, acc[0], acc[1], acc[2], max(pores, cover(y, prm[SCALE], 0.008, ts)))
-        finish(out, i, r, g, b, x, y, c, tix[i], prm)
+        r, g, b = lerp(r, g, b, ar, ag, ab, max(pores, cover(y, lift_m, 0.008, ts)))
+        put(out, i, r, g, b)
 
 
 @njit(cache=True, error_model="numpy")
@@ -612,20 +679,20 @@ def planks(lu, lv, cs, tix, pal, acc, prm, out):
         grain = 1.0 + 0.08 * detail * math.sin(y * 200.0 + 12.0 * vnoise(x * 3.1, y * 3.1, c + 1))
         r, g, b = pick(pal, h01(seg, row, c), h01(seg, row, c + 7), amp)
         r, g, b = lerp(r * grain, g * grain, b * grain, acc[0], acc[1], acc[2], cover(y, bw, 0.01, ts))
-        finish(out, i, r, g, b, x, y, c, tix[i], prm)
+        put(out, i, r, g, b)
 
 
 @njit(cache=True, error_model="numpy")
 def glass(lu, lv, cs, tix, pal, acc, prm, out):
-    n = pal.shape[0]
+    r0, g0, b0, r1, g1, b1 = two_colours(pal)
+    ar, ag, ab = acc[0], acc[1], acc[2]
     for i in range(lu.shape[0]):
         x, y, c = lu[i], lv[i], cs[i]
         t = 0.35 + 0.45 * vnoise(x * 0.77, y * 0.77, c + 2) + 0.25 * math.sin((x + 0.6 * y) * 3.0
                                                                               + 6.0 * h01(c, 0, 0))
-        r, g, b = lerp(pal[0, 0], pal[0, 1], pal[0, 2], pal[1 % n, 0], pal[1 % n, 1], pal[1 % n, 2],
-                       0.5 + vnoise(x * 3.1, y * 3.1, c + 1))
-        r, g, b = lerp(r, g, b, acc[0], acc[1], acc[2], 0.45 * t)
-        finish(out, i, r, g, b, x, y, c, tix[i], prm)
+        r, g, b = lerp(r0, g0, b0, r1, g1, b1, 0.5 + vnoise(x * 3.1, y * 3.1, c + 1))
+        r, g, b = lerp(r, g, b, ar, ag, ab, 0.45 * t)
+        put(out, i, r, g, b)
 
 
 PATTERNS: dict[str, Callable] = {
@@ -635,3 +702,13 @@ PATTERNS: dict[str, Callable] = {
     "metal_seam": metal_seam, "membrane": membrane, "gravel": gravel, "painted_wood": painted_wood,
     "wood": wood, "concrete": concrete, "planks": planks, "glass": glass,
 }
+
+
+def paint_material(pattern: str, lu, lv, cs, tix, pal, acc, prm) -> np.ndarray:
+    """Texels of one material in the pattern named ``pattern`` (a key of :data:`PATTERNS`),
+    finished: (3, N) float32 in [0, 1]. Arguments as the module docstring gives them."""
+    base = np.empty((3, len(lu)), dtype=np.float64)
+    PATTERNS[pattern](lu, lv, cs, tix, pal, acc, prm, base)
+    out = np.empty((3, len(lu)), dtype=np.float32)
+    finish(lu, lv, cs, tix, prm, base, out)
+    return out

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
+from numba import njit
 
 PAD_TEXELS = 1   # bleed around each chart so bilinear filtering never reads a neighbour
 
@@ -63,18 +64,9 @@ class Atlas:
         """
         order = np.lexsort((np.arange(len(self.x0)), self.material))
         sizes = (self.w * self.h)[order]
-        chart = np.repeat(order, sizes)
-        starts = np.repeat(np.cumsum(sizes) - sizes, sizes)
-        k = np.arange(len(chart), dtype=np.int64) - starts
-        w = self.w[chart]
-        r, c = k // w, k % w
-        flat = (self.y0[chart] + r) * self.width + self.x0[chart] + c
-        tpm = self.density[chart]
-        along_x = ((c + 0.5 - PAD_TEXELS) / tpm).astype(np.float32)
-        along_y = ((r + 0.5 - PAD_TEXELS) / tpm).astype(np.float32)
-        rot = self.rotated[chart]
-        lu = self.umin[chart].astype(np.float32) + np.where(rot, along_y, along_x)
-        lv = self.vmin[chart].astype(np.float32) + np.where(rot, along_x, along_y)
+        flat, chart, lu, lv = _chart_texels(order, np.cumsum(sizes) - sizes, int(sizes.sum()), self.x0, self.y0,
+                                            self.w, self.h, self.width, self.umin, self.vmin, self.density,
+                                            self.rotated)
         mats = self.material[order]
         ends = np.cumsum(sizes)
         bounds = {}
@@ -82,6 +74,36 @@ class Atlas:
             idx = np.nonzero(mats == m)[0]
             bounds[m] = (int(ends[idx[0]] - sizes[idx[0]]), int(ends[idx[-1]]))
         return flat, chart, lu, lv, bounds
+
+
+@njit(cache=True)
+def _chart_texels(order, starts, n, x0, y0, w, h, width, umin, vmin, density, rotated):
+    """The texels of charts ``order``, each chart's row by row from ``starts[k]``: ``flat`` (n,)
+    int64 atlas index, ``chart`` (n,) int64, ``lu``, ``lv`` (n,) float32 texel centres in the
+    chart's plane (m), rounded as numpy rounds ``umin.astype(float32) + float32(offset)``."""
+    flat = np.empty(n, dtype=np.int64)
+    chart = np.empty(n, dtype=np.int64)
+    lu = np.empty(n, dtype=np.float32)
+    lv = np.empty(n, dtype=np.float32)
+    for k in range(order.shape[0]):
+        ch = order[k]
+        cw, tpm = w[ch], density[ch]
+        u0, v0 = np.float32(umin[ch]), np.float32(vmin[ch])
+        i = starts[k]
+        for r in range(h[ch]):
+            along_y = np.float32((r + 0.5 - PAD_TEXELS) / tpm)
+            for c in range(cw):
+                along_x = np.float32((c + 0.5 - PAD_TEXELS) / tpm)
+                flat[i] = (y0[ch] + r) * width + x0[ch] + c
+                chart[i] = ch
+                if rotated[ch]:
+                    lu[i] = u0 + along_y
+                    lv[i] = v0 + along_x
+                else:
+                    lu[i] = u0 + along_x
+                    lv[i] = v0 + along_y
+                i += 1
+    return flat, chart, lu, lv
 
 
 def _plane_basis(normals: np.ndarray) -> np.ndarray:

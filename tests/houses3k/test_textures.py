@@ -5,7 +5,7 @@ from houses3k.house import build_geometry, build_house
 from houses3k.model.ids import parse_house_id
 from houses3k.model.materials import MATERIALS
 from houses3k.texture.paint import texture_house
-from houses3k.texture.patterns import DETAIL, N_PARAMS, PATTERNS, SCALE, TEXEL_M
+from houses3k.texture.patterns import DETAIL, N_PARAMS, PATTERNS, SCALE, TEXEL_M, paint_material
 
 
 def test_no_two_charts_of_a_material_share_texture(vocab):
@@ -134,15 +134,13 @@ def test_every_pattern_paints_its_elements_in_colour_range(pattern):
     tix = np.arange(n, dtype=np.int64)
     pal = np.array([[0.5, 0.4, 0.3], [0.45, 0.35, 0.3]], dtype=np.float32)
     acc = np.array([0.2, 0.2, 0.2], dtype=np.float32)
-    out = np.zeros((n, 3), dtype=np.float32)
     prm = np.zeros(N_PARAMS)
     prm[SCALE], prm[DETAIL], prm[TEXEL_M] = 0.3 if pattern != "gravel" else 0.045, 1.0, 0.02
-    PATTERNS[pattern](lu, lv, cs, tix, pal, acc, prm, out)
+    out = paint_material(pattern, lu, lv, cs, tix, pal, acc, prm)
+    assert out.shape == (3, n) and out.dtype == np.float32
     assert np.isfinite(out).all() and out.min() >= 0.0 and out.max() <= 1.0
-    assert out.std(axis=0).max() > 0.01   # not one flat colour
-    again = np.zeros_like(out)
-    PATTERNS[pattern](lu, lv, cs, tix, pal, acc, prm, again)
-    assert np.array_equal(out, again)
+    assert out.std(axis=1).max() > 0.01   # not one flat colour
+    assert np.array_equal(out, paint_material(pattern, lu, lv, cs, tix, pal, acc, prm))
 
 
 def test_texels_are_quantised_and_placed_as_numpy_does():
@@ -161,5 +159,30 @@ def test_texels_are_quantised_and_placed_as_numpy_does():
     want = np.full((2 * len(out), 3), 128, np.uint8)
     want[flat] = (out * 255 + 0.5).astype(np.uint8)
     got = np.full_like(want, 128)
-    _put_texels(out, flat, got)
+    _put_texels(np.ascontiguousarray(out.T), flat, got)
     assert np.array_equal(got, want)
+
+
+def test_the_32_bit_hash_is_the_64_bit_formula_modulo_2_32():
+    # h01 is emitted on 32-bit integers so that it vectorises; the atlas bytes are those of the
+    # formula worked in Python integers, negative and large arguments included
+    from numba import njit
+
+    from houses3k.texture.patterns import h01, ifloor
+
+    def reference(a, b, c):
+        m = 0xFFFFFFFF
+        h = (a * 0x9E3779B1 + b * 0x85EBCA77 + c * 0xC2B2AE3D + 0x27D4EB2F) & m
+        h ^= h >> 16
+        h = (h * 0x7FEB352D) & m
+        h ^= h >> 15
+        h = (h * 0x846CA68B) & m
+        h ^= h >> 16
+        return (h >> 8) / 16777216.0
+
+    rng = np.random.default_rng(5)
+    args = np.concatenate([rng.integers(-2**40, 2**40, size=(300, 3)), rng.integers(-9, 9, size=(100, 3))])
+    got = njit(lambda a: [h01(a[k, 0], a[k, 1], a[k, 2]) for k in range(a.shape[0])])(args)
+    assert got == [reference(*map(int, row)) for row in args]
+    xs = np.array([-2.5, -1.0, -1e-9, 0.0, 0.999, 3.0, 1234.5, -98765.25])
+    assert njit(lambda v: [ifloor(v[k]) for k in range(v.shape[0])])(xs) == [int(np.floor(x)) for x in xs]
