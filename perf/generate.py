@@ -7,15 +7,19 @@ trimesh reload check, in one process.
 
 ``--against DIR`` also times an earlier generator on the same houses, in a subprocess with
 ``DIR`` (a checkout of it, e.g. ``git worktree add /tmp/gen-1.2.0 dataset-1.2.0``) first on the
-path, and prints today's rate against it.
+path, and prints today's rate against it. The two take turns, ``--rounds`` times: a shared host's
+speed drifts by more within minutes than the change being measured, and turns expose both to
+the same drift. The first round compiles each checkout's kernels into its numba cache, so it is
+shown and left out of the median ratio.
 
-    python perf/generate.py [--houses 1-4] [--batches 1,6,10] [--against DIR]
+    python perf/generate.py [--houses 1-4] [--batches 1,6,10] [--against DIR] [--rounds 3]
 """
 from __future__ import annotations
 
 import argparse
 import os
 import shutil
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -53,12 +57,27 @@ def earlier_rate(checkout: Path, batches: list[int], numbers: list[int]) -> floa
     return float(done.stdout.strip().splitlines()[-1])
 
 
+def todays_rate(batches: list[int], numbers: list[int]) -> float:
+    """Houses/s of today's generator task on the given geometries, all 5 sets each."""
+    out = tempfile.mkdtemp()
+    t = time.perf_counter()
+    for b in batches:
+        for k in numbers:
+            build_and_write(b, k, tuple(SETS), out, 0, ("obj", "usd"), DEFAULT_TEXELS_PER_M, {})
+    rate = len(batches) * len(numbers) * len(SETS) / (time.perf_counter() - t)
+    shutil.rmtree(out)
+    return rate
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--batches", default="1,6,10")
     ap.add_argument("--houses", default="1-2")
     ap.add_argument("--against", type=Path, default=None, help="checkout of an earlier generator to time too")
+    ap.add_argument("--rounds", type=int, default=3, help="turns of today's and the earlier generator (--against)")
     args = ap.parse_args()
+    if args.rounds < 2:
+        ap.error("--rounds: at least 2 (the first is a warm-up)")
     batches = parse_int_range(args.batches, 1, 12, "batches")
     numbers = parse_int_range(args.houses, 1, 50, "houses")
     vocab = load_vocabulary()
@@ -72,20 +91,24 @@ def main() -> None:
             for s in SETS:
                 write_house(build_house(HouseId(b, s, k), vocab=vocab), work / "ref", ("obj", "usd"))
     ref = n / (time.perf_counter() - t)
-
-    t = time.perf_counter()
-    for b in batches:
-        for k in numbers:
-            build_and_write(b, k, tuple(SETS), str(work / "gen"), 0, ("obj", "usd"), DEFAULT_TEXELS_PER_M, {})
-    gen = n / (time.perf_counter() - t)
     shutil.rmtree(work)
+    gen = todays_rate(batches, numbers)
     print(f"houses: {n} (batches {args.batches}, geometries {args.houses}, sets A-E), one process")
     print(f"reference, each house built alone : {ref:6.2f} houses/s")
     print(f"generator, geometry shared by sets: {gen:6.2f} houses/s")
     print(f"ratio generator / reference       : {gen / ref:6.2f}x")
-    if args.against is not None:
+    if args.against is None:
+        return
+    ratios = []
+    for r in range(args.rounds):
         old = earlier_rate(args.against, batches, numbers)
-        print(f"earlier generator in {args.against}: {old:6.2f} houses/s; today's / earlier: {gen / old:.2f}x")
+        today = todays_rate(batches, numbers)
+        note = "  (warm-up: left out)" if r == 0 else ""
+        print(f"round {r + 1}: today's {today:6.2f}, earlier ({args.against}) {old:6.2f} houses/s: "
+              f"{today / old:.2f}x{note}")
+        if r:
+            ratios.append(today / old)
+    print(f"today's / earlier, median of rounds 2-{args.rounds}: {statistics.median(ratios):.2f}x")
 
 
 if __name__ == "__main__":
