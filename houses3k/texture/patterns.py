@@ -94,8 +94,8 @@ def vnoise(x, y, s):
     """Smooth value noise in [-1, 1] with features of about 1 unit of ``x`` and ``y``."""
     fx0 = math.floor(x)
     fy0 = math.floor(y)
-    i = _floor_int(float(x))
-    j = _floor_int(float(y))
+    i = ifloor(x)
+    j = ifloor(y)
     fx = x - fx0
     fy = y - fy0
     ux = fx * fx * (3.0 - 2.0 * fx)
