@@ -523,11 +523,11 @@ def _jetty(d: _Draft, rng: np.random.Generator, style: str) -> None:
             # the porch's span in u (the front's u runs from x1 towards x0)
             clear.append((main.x1 - design.porch.x1 - 0.3, main.x1 - design.porch.x0 + 0.3))
         for r in _free_runs(face, main, design.volumes, zj + 0.5, clear):
-            if r[1] - r[0] >= MIN_RUN_M and (best is None or r[1] - r[0] > best[2][1] - best[2][0]):
-                best = (side, face, r)
+            if r[1] - r[0] >= MIN_RUN_M and (best is None or r[1] - r[0] > best[1][1] - best[1][0]):
+                best = (face, r)
     if best is None:
         return
-    _, face, (a, b) = best
+    face, (a, b) = best
     slope = math.tan(math.radians(roof.pitch_deg))
     top_wall = wall_underside_z(main) + JETTY_SEAT_M
     upper = [o for o in design.openings if o.face == face and o.z0 >= zj and a <= o.u - o.width / 2

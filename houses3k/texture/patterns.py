@@ -285,8 +285,7 @@ def stucco(lu, lv, cs, tix, pal, acc, prm, out):
     wear = detail * (1.0 + prm[CONTRAST])
     damp_k = (0.09 + 0.05 * prm[CONTRAST]) * detail
     n = pal.shape[0]
-    r0, g0, b0 = pal[0, 0], pal[0, 1], pal[0, 2]
-    r1, g1, b1 = pal[1 % n, 0], pal[1 % n, 1], pal[1 % n, 2]
+    r0, g0, b0, r1, g1, b1 = two_colours(pal)
     r2, g2, b2 = pal[2 % n, 0], pal[2 % n, 1], pal[2 % n, 2]
     ar, ag, ab = acc[0], acc[1], acc[2]
     # the trowel arcs' radii in a loop of their own: math.hypot would keep the main loop from

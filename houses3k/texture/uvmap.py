@@ -64,9 +64,8 @@ class Atlas:
         """
         order = np.lexsort((np.arange(len(self.x0)), self.material))
         sizes = (self.w * self.h)[order]
-        flat, chart, lu, lv = _chart_texels(order, np.cumsum(sizes) - sizes, int(sizes.sum()), self.x0, self.y0,
-                                            self.w, self.h, self.width, self.umin, self.vmin, self.density,
-                                            self.rotated)
+        flat, chart, lu, lv = _chart_texels(order, int(sizes.sum()), self.x0, self.y0, self.w, self.h, self.width,
+                                            self.umin, self.vmin, self.density, self.rotated)
         mats = self.material[order]
         ends = np.cumsum(sizes)
         bounds = {}
@@ -77,19 +76,18 @@ class Atlas:
 
 
 @njit(cache=True)
-def _chart_texels(order, starts, n, x0, y0, w, h, width, umin, vmin, density, rotated):
-    """The texels of charts ``order``, each chart's row by row from ``starts[k]``: ``flat`` (n,)
+def _chart_texels(order, n, x0, y0, w, h, width, umin, vmin, density, rotated):
+    """The ``n`` texels of charts ``order``, one chart after another, row by row: ``flat`` (n,)
     int64 atlas index, ``chart`` (n,) int64, ``lu``, ``lv`` (n,) float32 texel centres in the
     chart's plane (m), rounded as numpy rounds ``umin.astype(float32) + float32(offset)``."""
     flat = np.empty(n, dtype=np.int64)
     chart = np.empty(n, dtype=np.int64)
     lu = np.empty(n, dtype=np.float32)
     lv = np.empty(n, dtype=np.float32)
-    for k in range(order.shape[0]):
-        ch = order[k]
+    i = 0
+    for ch in order:
         cw, tpm = w[ch], density[ch]
         u0, v0 = np.float32(umin[ch]), np.float32(vmin[ch])
-        i = starts[k]
         for r in range(h[ch]):
             along_y = np.float32((r + 0.5 - PAD_TEXELS) / tpm)
             for c in range(cw):
