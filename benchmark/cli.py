@@ -185,6 +185,7 @@ def _cmd_leaderboard(ns) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     from benchmark.tracks import TRACKS
+    from scanrl.agents import registry
 
     p = argparse.ArgumentParser(prog="benchmark", description="Houses3K next-best-view benchmark.")
     sub = p.add_subparsers(dest="command", required=True)
@@ -193,7 +194,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--batches", default="1-12")
     r.add_argument("--budget", choices=("paper", "small"), default="small")
     r.add_argument("--episodes", type=int, default=None, help="override the budget's training episodes")
-    r.add_argument("--algo", choices=("dqn", "ppo"), default="dqn",
+    r.add_argument("--algo", choices=registry.names("discrete"), default="dqn",
                    help="training algorithm (ppo: as GenNBV trained; use another --out than a dqn run's)")
     r.add_argument("--protocol", choices=("paper", "gennbv"), default="paper")
     r.add_argument("--policy", default=None, help="gennbv: score this policy (.onnx or .zip) as Scan-RL (default: "

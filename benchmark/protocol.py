@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 
+from scanrl.agents import registry
 from scanrl.config import EnvConfig
 
 PROTOCOL_VERSION = "1"
@@ -90,6 +91,7 @@ def budget(name: str, **overrides) -> Budget:
     if name not in BUDGETS:
         raise ValueError(f"unknown budget {name!r} (known: {', '.join(BUDGETS)})")
     b = replace(BUDGETS[name], **overrides)
-    if b.algo not in ("dqn", "ppo"):
-        raise ValueError(f"unknown training algorithm {b.algo!r} for a benchmark run (known: dqn, ppo)")
+    known = registry.names("discrete")   # the benchmark's env takes discrete actions
+    if b.algo not in known:
+        raise ValueError(f"unknown training algorithm {b.algo!r} for a benchmark run (known: {', '.join(known)})")
     return b

@@ -126,7 +126,7 @@ def training_steps_per_s(cfg, steps: int) -> float:
     venv = make_vec_env(cfg)
     venv.seed(0)
     model = build_model(cfg, venv)
-    warm = cfg.n_envs * cfg.ppo_n_steps if cfg.algo == "ppo" else max(100, 4 * cfg.n_envs)
+    warm = cfg.n_envs * cfg.ppo.n_steps if cfg.algo == "ppo" else max(100, 4 * cfg.n_envs)
     model.learn(warm)
     t = time.perf_counter()
     n0 = model.num_timesteps

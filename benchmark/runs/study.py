@@ -23,6 +23,7 @@ from benchmark.runs.batches import versions
 from benchmark.splits import load_split
 from houses3k.core.atomic import atomic_path, write_text
 from houses3k.core.machine import cpu_model
+from scanrl.agents.ppo import PPOConfig
 from scanrl.agents.runconfig import TrainConfig
 from scanrl.agents.train import train
 from scanrl.target_store import prepare
@@ -39,8 +40,8 @@ CANDIDATES = {
     "ppo_8envs": {"algo": "ppo", "n_envs": 8, "processes": 0, "extractor": "light"},
     "dqn_16envs": {"algo": "dqn", "n_envs": 16, "processes": 0, "replay_ratio": 1 / 16, "batch_size": 32,
                    "extractor": "light"},
-    "ppo_8envs_short": {"algo": "ppo", "n_envs": 8, "processes": 0, "extractor": "light", "ppo_n_steps": 32,
-                        "ppo_minibatch": 64, "ppo_learning_rate": 1e-3},
+    "ppo_8envs_short": {"algo": "ppo", "n_envs": 8, "processes": 0, "extractor": "light",
+                        "ppo": PPOConfig(n_steps=32, minibatch=64, learning_rate=1e-3)},
 }
 
 

@@ -8,6 +8,11 @@ from pathlib import Path
 N_BATCHES = 12
 SETS = "ABCDE"
 N_HOUSES = 50
+#: The house of the paper's single-house experiments (Tables 1 and 2): what a command or an env
+#: scans when no house is named.
+DEFAULT_HOUSE = "BAT6_SETA_HOUSE44"
+#: Batch numbers, 1..N_BATCHES.
+BATCHES = tuple(range(1, N_BATCHES + 1))
 
 _ID_RE = re.compile(r"^BAT(\d{1,2})_SET([A-Z])_HOUSE(\d{1,2})$")
 _SET_RE = re.compile(r"^BAT(\d{1,2})_SET([A-Z])$")

@@ -11,55 +11,15 @@ import torch
 from torch import nn
 
 from houses3k.core.atomic import atomic_path
+from scanrl.agents import registry
 from scanrl.agents.policy_file import OnnxPolicy, PolicyFileError, SB3Policy
 
 
-class _DQNHead(nn.Module):
-    """uint8 (N, C, H, W) -> (action int64 (N,), q_values float32 (N, A))."""
-
-    def __init__(self, q_net: nn.Module):
-        super().__init__()
-        self.q_net = q_net
-
-    def forward(self, obs: torch.Tensor):
-        q = self.q_net(obs.float())   # SB3 divides image observations by 255 inside
-        return q.argmax(dim=1), q
-
-
-class _PPOHead(nn.Module):
-    """uint8 (N, C, H, W) -> (action int64 (N,), logits float32 (N, A)): the policy's most likely action."""
-
-    def __init__(self, policy: nn.Module):
-        super().__init__()
-        self.policy = policy
-
-    def forward(self, obs: torch.Tensor):
-        features = self.policy.extract_features(obs.float(), self.policy.pi_features_extractor)
-        logits = self.policy.action_net(self.policy.mlp_extractor.forward_actor(features))
-        return logits.argmax(dim=1), logits
-
-
-class _ActorHead(nn.Module):
-    """uint8 (N, C, H, W) -> action float32 (N, D) in the env's units."""
-
-    def __init__(self, actor: nn.Module, low: np.ndarray, high: np.ndarray):
-        super().__init__()
-        self.actor = actor
-        self.register_buffer("low", torch.as_tensor(low, dtype=torch.float32))
-        self.register_buffer("high", torch.as_tensor(high, dtype=torch.float32))
-
-    def forward(self, obs: torch.Tensor):
-        a = self.actor(obs.float())   # tanh, in [-1, 1]
-        return self.low + 0.5 * (a + 1.0) * (self.high - self.low)
-
-
-def torch_head(model) -> tuple[nn.Module, list[str]]:
-    if hasattr(model, "q_net"):
-        return _DQNHead(model.q_net).eval(), ["action", "q_values"]
-    if hasattr(model.policy, "action_net"):   # PPO's actor-critic
-        return _PPOHead(model.policy).eval(), ["action", "logits"]
-    space = model.action_space
-    return _ActorHead(model.actor, space.low, space.high).eval(), ["action"]
+def torch_head(model, algo: str | None = None) -> tuple[nn.Module, list[str]]:
+    """The greedy policy of ``model`` as a torch module, and its output names: the head its
+    algorithm registers (``algo``, or the algorithm of the model's class)."""
+    found = registry.get(algo) if algo else registry.of_model(model)
+    return found.module().onnx_head(model)
 
 
 def export_onnx(policy_zip: str | Path, onnx_path: str | Path, check_batch: int = 8, seed: int = 0) -> float:
@@ -73,7 +33,7 @@ def export_onnx(policy_zip: str | Path, onnx_path: str | Path, check_batch: int 
     logging.getLogger("torch.onnx._internal.exporter._registration").setLevel(logging.ERROR)
 
     src = SB3Policy(policy_zip)
-    head, outputs = torch_head(src.model)
+    head, outputs = torch_head(src.model, src.algo)
     c, h, w = src.spec.obs_shape
     example = torch.zeros(2, c, h, w, dtype=torch.uint8)
     onnx_path = Path(onnx_path)

@@ -19,6 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
+from scanrl.agents import registry
+
 
 class PolicyFileError(ValueError):
     """A policy file that cannot be used: ``path`` and what is wrong with it."""
@@ -116,12 +118,14 @@ class SB3Policy:
 
         data = json.loads(data_bytes)
         # each algorithm's own hyperparameter names it
-        algo = "dqn" if "exploration_initial_eps" in data else "ppo" if "n_epochs" in data else "ddpg"
-        # torch and SB3: loaded only where an SB3 model is (ONNX policies and the leaderboard need neither)
-        from scanrl.agents.train import algo_class
-
+        algo = registry.of_saved_model(data)
+        if algo is None:
+            raise PolicyFileError(path, f"a stable-baselines3 model of no known algorithm (known: "
+                                        f"{', '.join(registry.names())})")
+        self.algo = algo.name
         try:
-            self.model = algo_class(algo).load(self.path, device="cpu")
+            # torch and SB3: loaded only where an SB3 model is (ONNX policies and the leaderboard need neither)
+            self.model = algo.module().MODEL_CLASS.load(self.path, device="cpu")
         except Exception as exc:
             raise PolicyFileError(path, f"could not load the model ({type(exc).__name__}: {exc})") from None
         osp = self.model.observation_space

@@ -6,16 +6,21 @@ from __future__ import annotations
 
 import dataclasses
 import typing
-from dataclasses import dataclass, field
+import warnings
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import tomllib
 
+from houses3k.core.options import option
+from houses3k.model.ids import DEFAULT_HOUSE
+from scanrl.agents import registry
+from scanrl.agents.ddpg import DDPGConfig
+from scanrl.agents.dqn import DQNConfig
+from scanrl.agents.ppo import PPOConfig
 from scanrl.config import EnvConfig, default_store_dir
 
-#: The training algorithms: DQN and PPO for discrete actions, DDPG for continuous ones.
-ALGOS = ("dqn", "ppo", "ddpg")
 #: The feature extractors of :mod:`scanrl.agents.networks` (named here, so a config is checked
 #: without loading torch).
 EXTRACTORS = ("nature", "paper", "light")
@@ -23,96 +28,115 @@ EXTRACTORS = ("nature", "paper", "light")
 CONFIG_DIR = Path(__file__).parent / "configs"
 
 
-@dataclass
+def __getattr__(name: str):
+    # ALGOS, read from the registry (an algorithm registered later is listed too)
+    if name == "ALGOS":
+        return registry.names()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def _flat_keys() -> dict[str, tuple[str, str]]:
+    """A flat config key of before -> (its algorithm's section, the key there)."""
+    return {flat: (a.name, key) for a in registry.algorithms().values() for flat, key in a.flat_keys().items()}
+
+
+@dataclass(init=False)
 class TrainConfig:
-    """One training run. Steps are env steps; rates per gradient step.
+    """One training run: the part every algorithm shares, then one section per algorithm
+    (``dqn``, ``ppo``, ``ddpg``: the ``[dqn]``, ``[ppo]``, ``[ddpg]`` tables of a TOML config),
+    of which ``algo`` names the one in use, and the env (``[env]``). Steps are env steps; rates
+    per gradient step.
 
     The collection defaults (16 envs over all cores, a gradient step per 16 env steps, the light
     network) won ``benchmark study`` against the paper's DQN (1 env, ratio 1, Nature strides), DQN
     over 8 envs at 1/8 and PPO at equal wall time (README); the bundled paper configs set the
-    paper's."""
+    paper's.
 
-    name: str = field(default="run", metadata={"help": "run name: outputs go to OUT/NAME"})
-    algo: str = field(default="dqn",
-                      metadata={"help": "dqn (discrete actions), ppo (discrete) or ddpg (continuous)"})
-    house: str = field(default="BAT6_SETA_HOUSE44", metadata={"help": "house to scan (single-house runs)"})
-    houses: tuple[str, ...] = field(
-        default=(),
-        metadata={"help": "houses drawn one per episode (multi-house runs); overrides house"})
-    target_mesh: str = field(
-        default="",
-        metadata={"help": "a mesh to scan instead of a house ('bunny' = the bundled Stanford Bunny)"})
-    data_dir: str = field(
-        default="",
-        metadata={"help": "a generated dataset to read houses from (default: build them in memory)"})
-    target_store: str = field(
-        default="auto",
-        metadata={"help": "directory of built houses (auto: $SCANRL_CACHE/targets or ~/.cache/scanrl/targets; "
-                          "none: build every house in memory)"})
-    episodes: int = field(default=500, metadata={"help": "training episodes"})
-    seed: int = field(default=0, metadata={"help": "seed of the agent, its exploration and the env"})
-    extractor: str = field(
-        default="light",
-        metadata={"help": "feature extractor: nature (strided), paper (stride-1 + max-pooling) or light "
-                          "(nature's strides, half the channels; the default, chosen by benchmark study)"})
-    n_envs: int = field(
-        default=16,
-        metadata={"help": "envs collected from together (the paper's: 1)"})
-    processes: int = field(
-        default=0,
-        metadata={"help": "processes the n_envs are sharded over, this one included (0: one per core)"})
-    replay_ratio: float = field(
-        default=1 / 16,
-        metadata={"help": "DQN/DDPG: gradient steps per env step (the paper's: 1; below 1 trains every "
-                          "round(1 / (ratio * n_envs)) collection steps)"})
-    features_dim: int = field(default=256, metadata={"help": "width of the dense layer after the convolutions"})
-    learning_rate: float = field(default=2.5e-4, metadata={"help": "DQN: Adam learning rate"})
-    gamma: float = field(default=0.95, metadata={"help": "discount (DQN 0.95; the ddpg configs set 0.99)"})
-    buffer_size: int = field(
-        default=10_000,
-        metadata={"help": "replay capacity in transitions (DQN 10,000; DDPG 20,000)"})
-    batch_size: int = field(default=32, metadata={"help": "minibatch (32 single-house, 10 multi-house)"})
-    learning_starts: int = field(default=100, metadata={"help": "env steps before the first gradient step"})
-    tau: float = field(default=0.01, metadata={"help": "soft target update rate, every step (DQN 0.01; DDPG 0.001)"})
-    double: bool = field(default=True, metadata={"help": "DQN: double-DQN targets"})
-    loss: str = field(default="mse", metadata={"help": "DQN loss: mse (the paper's) or huber"})
-    epsilon_start: float = field(default=1.0, metadata={"help": "DQN: initial exploration rate"})
-    epsilon_decay: float = field(default=0.999, metadata={"help": "DQN: epsilon multiplied by this every step"})
-    epsilon_min: float = field(default=0.05, metadata={"help": "DQN: exploration floor"})
-    actor_lr: float = field(default=5e-6, metadata={"help": "DDPG: actor learning rate"})
-    critic_lr: float = field(default=5e-5, metadata={"help": "DDPG: critic learning rate"})
-    ou_theta: float = field(default=0.15, metadata={"help": "DDPG: OU mean reversion"})
-    ou_sigma: float = field(default=1.0, metadata={"help": "DDPG: initial OU scale (in [-1, 1] action units)"})
-    ou_sigma_min: float = field(default=0.1, metadata={"help": "DDPG: OU scale after annealing"})
-    ou_anneal_steps: int = field(default=1000, metadata={"help": "DDPG: steps over which the OU scale anneals"})
-    ppo_n_steps: int = field(default=128, metadata={"help": "PPO: env steps per env between updates"})
-    ppo_epochs: int = field(default=4, metadata={"help": "PPO: passes over each rollout"})
-    ppo_minibatch: int = field(default=256, metadata={"help": "PPO: minibatch in transitions"})
-    ppo_learning_rate: float = field(default=2.5e-4, metadata={"help": "PPO: Adam learning rate"})
-    ppo_clip: float = field(default=0.1, metadata={"help": "PPO: clip range of the policy ratio"})
-    ppo_ent_coef: float = field(default=0.01, metadata={"help": "PPO: entropy bonus"})
-    ppo_gae_lambda: float = field(default=0.95, metadata={"help": "PPO: GAE lambda"})
-    checkpoint_every: int = field(
-        default=25,
-        metadata={"help": "episodes between checkpoints (model, replay, progress)"})
-    keep_best: bool = field(
-        default=True,
-        metadata={"help": "at each checkpoint, run the greedy policy (50 steps) and keep the best one as best.zip"})
-    eval_houses: int = field(
-        default=1,
-        metadata={"help": "houses of that greedy check (the first of houses; single-house runs: the house)"})
-    torch_threads: int = field(default=0, metadata={"help": "torch CPU threads (0 = all cores)"})
-    env: EnvConfig = field(default_factory=EnvConfig, metadata={"help": "the environment ([env] table)"})
+    A section's keys given flat, as configs and callers wrote them before the sections
+    (``TrainConfig(learning_rate=...)``, ``ppo_n_steps = 32`` in a TOML file), still set the
+    section's field (``dqn.learning_rate``, ``ppo.n_steps``), with a deprecation note; reading
+    ``cfg.ppo_n_steps`` reads ``cfg.ppo.n_steps``."""
+
+    name: str = option("run", "run name: outputs go to OUT/NAME")
+    algo: str = option("dqn", "the algorithm: dqn (discrete actions), ppo (discrete) or ddpg (continuous)")
+    house: str = option(DEFAULT_HOUSE, "house to scan (single-house runs)")
+    houses: tuple[str, ...] = option((), "houses drawn one per episode (multi-house runs); overrides house")
+    target_mesh: str = option("", "a mesh to scan instead of a house ('bunny' = the bundled Stanford Bunny)")
+    data_dir: str = option("", "a generated dataset to read houses from (default: build them in memory)")
+    target_store: str = option(
+        "auto", "directory of built houses (auto: $SCANRL_CACHE/targets or ~/.cache/scanrl/targets; "
+                "none: build every house in memory)")
+    episodes: int = option(500, "training episodes")
+    seed: int = option(0, "seed of the agent, its exploration and the env")
+    extractor: str = option(
+        "light", "feature extractor: nature (strided), paper (stride-1 + max-pooling) or light "
+                 "(nature's strides, half the channels; the default, chosen by benchmark study)")
+    n_envs: int = option(16, "envs collected from together (the paper's: 1)")
+    processes: int = option(0, "processes the n_envs are sharded over, this one included (0: one per core)")
+    features_dim: int = option(256, "width of the dense layer after the convolutions")
+    gamma: float = option(0.95, "discount (DQN 0.95; the ddpg configs set 0.99)")
+    replay_ratio: float = option(
+        1 / 16, "DQN/DDPG: gradient steps per env step (the paper's: 1; below 1 trains every "
+                "round(1 / (ratio * n_envs)) collection steps)")
+    buffer_size: int = option(10_000, "DQN/DDPG: replay capacity in transitions (DQN 10,000; DDPG 20,000)")
+    batch_size: int = option(32, "DQN/DDPG: minibatch (32 single-house, 10 multi-house)")
+    learning_starts: int = option(100, "DQN/DDPG: env steps before the first gradient step")
+    tau: float = option(0.01, "DQN/DDPG: soft target update rate, every step (DQN 0.01; DDPG 0.001)")
+    checkpoint_every: int = option(25, "episodes between checkpoints (model, replay, progress)")
+    keep_best: bool = option(
+        True, "at each checkpoint, run the greedy policy (50 steps) and keep the best one as best.zip")
+    eval_houses: int = option(1, "houses of that greedy check (the first of houses; single-house runs: the house)")
+    torch_threads: int = option(0, "torch CPU threads (0 = all cores)")
+    dqn: DQNConfig = option(factory=DQNConfig, help="DQN's settings ([dqn] table)")
+    ppo: PPOConfig = option(factory=PPOConfig, help="PPO's settings ([ppo] table)")
+    ddpg: DDPGConfig = option(factory=DDPGConfig, help="DDPG's settings ([ddpg] table)")
+    env: EnvConfig = option(factory=EnvConfig, help="the environment ([env] table)")
+
+    def __init__(self, **kwargs: Any) -> None:
+        flat_map = _flat_keys()
+        flat = {k: kwargs.pop(k) for k in list(kwargs) if k in flat_map}
+        fields = dataclasses.fields(self)
+        unknown = sorted(set(kwargs) - {f.name for f in fields})
+        if unknown:
+            raise TypeError(f"TrainConfig: unknown field(s) {', '.join(unknown)}")
+        for f in fields:
+            if f.name in kwargs:
+                value = kwargs[f.name]
+            else:
+                value = f.default if f.default is not dataclasses.MISSING else f.default_factory()
+            object.__setattr__(self, f.name, value)
+        if flat:
+            note_flat_keys(flat, "TrainConfig()")
+        for key, value in flat.items():
+            section, name = flat_map[key]
+            setattr(self, section, dataclasses.replace(getattr(self, section), **{name: value}))
+
+    def __getattr__(self, name: str) -> Any:
+        # only reached for names that are not fields: a flat key of before reads its section
+        flat = _flat_keys().get(name) if not name.startswith("__") else None
+        if flat is None:
+            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+        return getattr(getattr(self, flat[0]), flat[1])
+
+    @property
+    def algorithm(self) -> registry.Algorithm:
+        """The registered :class:`~scanrl.agents.registry.Algorithm` that ``algo`` names."""
+        return registry.get(self.algo)
+
+    def section(self) -> Any:
+        """The config section of the algorithm in use (``cfg.dqn`` for DQN, ...)."""
+        return getattr(self, self.algo)
 
     def validate(self) -> None:
-        if self.algo not in ALGOS:
-            raise ValueError(f"unknown algorithm algo = {self.algo!r} (known: {', '.join(ALGOS)})")
+        known = registry.names()
+        if self.algo not in known:
+            raise ValueError(f"unknown algorithm algo = {self.algo!r} (known: {', '.join(known)})")
         if self.extractor not in EXTRACTORS:
             raise ValueError(f"unknown network extractor = {self.extractor!r} (known: {', '.join(EXTRACTORS)})")
-        want = "continuous" if self.algo == "ddpg" else "discrete"
+        want = self.algorithm.action_space
         if self.env.action_space != want:
             raise ValueError(f"{self.algo} needs env.action_space = {want!r}, got {self.env.action_space!r}")
-        for name in ("episodes", "n_envs", "ppo_n_steps", "ppo_epochs", "ppo_minibatch", "batch_size"):
+        for name in ("episodes", "n_envs", "batch_size"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
         if self.processes < 0:
@@ -121,6 +145,8 @@ class TrainConfig:
             raise ValueError(f"replay_ratio must be > 0 (gradient steps per env step), got {self.replay_ratio}")
         if self.target_mesh and self.processes != 1:
             raise ValueError("a target_mesh run steps its envs in one process: set processes = 1")
+        for name in registry.names():
+            getattr(self, name).validate()
         self.env.validate()
 
     def store_dir(self) -> str | None:
@@ -140,7 +166,34 @@ class TrainConfig:
         return max(1, round(1 / per_collection)), 1
 
 
+def note_flat_keys(flat: dict[str, Any], where: str) -> None:
+    """The one-line deprecation note for section keys given flat."""
+    flat_map = _flat_keys()
+    moved = ", ".join(f"{k} -> [{flat_map[k][0]}] {flat_map[k][1]}" for k in flat)
+    warnings.warn(f"{where}: flat algorithm keys are deprecated, write them in their section: {moved}",
+                  FutureWarning, stacklevel=3)
+
+
+def _sections_of_flat_keys(data: dict[str, Any], where: str) -> dict[str, Any]:
+    """A training config's table with the algorithm keys given flat moved into their sections
+    (a key given both ways: the section's wins), with the deprecation note naming ``where``."""
+    flat_map = _flat_keys()
+    flat = {k: v for k, v in data.items() if k in flat_map}
+    if not flat:
+        return data
+    note_flat_keys(flat, where)
+    out = {k: v for k, v in data.items() if k not in flat}
+    for key, value in flat.items():
+        section, name = flat_map[key]
+        table = out.setdefault(section, {})
+        if isinstance(table, dict):
+            out[section] = {name: value, **table}
+    return out
+
+
 def _build(cls: type, data: dict[str, Any], where: str) -> Any:
+    if cls is TrainConfig:
+        data = _sections_of_flat_keys(data, where)
     hints = typing.get_type_hints(cls)
     names = {f.name for f in dataclasses.fields(cls)}
     unknown = sorted(set(data) - names)

@@ -18,19 +18,21 @@ import json
 import signal
 import threading
 import time
+import warnings
 from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 import tomllib
-from stable_baselines3 import PPO
+import torch
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.logger import configure
 from tqdm import tqdm
 
 from houses3k.core.atomic import atomic_path, write_csv, write_text
 from houses3k.core.executor import default_workers
 from houses3k.core.version import GENERATOR_VERSION
-from scanrl.agents.ddpg import PaperDDPG, annealed_ou_noise
-from scanrl.agents.dqn import DoubleDQN
+from scanrl.agents import registry
 from scanrl.agents.networks import extractor_class
 from scanrl.agents.runconfig import TrainConfig, _build, config_to_toml
 from scanrl.agents.vec_env import SB3VecEnv
@@ -79,45 +81,22 @@ def make_vec_env(cfg: TrainConfig) -> SB3VecEnv:
 
 
 def build_model(cfg: TrainConfig, venv):
+    """A new model of ``cfg``'s algorithm over ``venv``, built by the algorithm's registered
+    implementation (:mod:`scanrl.agents.registry`)."""
     policy_kwargs = {"features_extractor_class": extractor_class(cfg.extractor),
                      "features_extractor_kwargs": {"features_dim": cfg.features_dim}}
-    if cfg.algo == "ppo":
-        # shared conv stack, then the policy logits and the value straight from its Dense layer
-        policy_kwargs["net_arch"] = {"pi": [], "vf": []}
-        return PPO("CnnPolicy", venv, learning_rate=cfg.ppo_learning_rate, n_steps=cfg.ppo_n_steps,
-                   batch_size=cfg.ppo_minibatch, n_epochs=cfg.ppo_epochs, gamma=cfg.gamma,
-                   gae_lambda=cfg.ppo_gae_lambda, clip_range=cfg.ppo_clip, ent_coef=cfg.ppo_ent_coef,
-                   seed=cfg.seed, device="cpu", verbose=0, policy_kwargs=policy_kwargs)
     every, grad_steps = cfg.train_schedule()
-    common = dict(buffer_size=cfg.buffer_size, batch_size=cfg.batch_size, learning_starts=cfg.learning_starts,
-                  tau=cfg.tau, gamma=cfg.gamma, train_freq=(every, "step"), gradient_steps=grad_steps,
-                  seed=cfg.seed, device="cpu", verbose=0, tensorboard_log=None,
-                  # observations stored once (next = the following slot): 10,000 x 6x84x84 is 423 MB, not 847
-                  optimize_memory_usage=True, replay_buffer_kwargs={"handle_timeout_termination": False})
-    if cfg.algo == "dqn":
-        policy_kwargs["net_arch"] = []   # Dense 256 in the extractor, then the 6 Q-values
-        return DoubleDQN("CnnPolicy", venv, learning_rate=cfg.learning_rate, double=cfg.double, loss=cfg.loss,
-                         exploration_initial_eps=cfg.epsilon_start, exploration_final_eps=cfg.epsilon_min,
-                         epsilon_decay=cfg.epsilon_decay, max_grad_norm=10.0,
-                         # a soft update every collection step (SB3 divides the interval by n_envs)
-                         target_update_interval=cfg.n_envs,
-                         policy_kwargs=policy_kwargs, **common)
-
-    # actor: conv stack -> tanh (scaled to the range by SB3); critic: conv stack -> 256 -> [action] -> 128 -> 1
-    policy_kwargs["net_arch"] = {"pi": [], "qf": [128]}
-    noise = annealed_ou_noise(venv.num_envs, venv.action_space.shape[0], sigma=cfg.ou_sigma,
-                              sigma_min=cfg.ou_sigma_min, theta=cfg.ou_theta, anneal_steps=cfg.ou_anneal_steps,
-                              seed=cfg.seed)
-    return PaperDDPG("CnnPolicy", venv, actor_lr=cfg.actor_lr, critic_lr=cfg.critic_lr, action_noise=noise,
-                     policy_kwargs=policy_kwargs, **common)
+    off_policy = dict(buffer_size=cfg.buffer_size, batch_size=cfg.batch_size, learning_starts=cfg.learning_starts,
+                      tau=cfg.tau, gamma=cfg.gamma, train_freq=(every, "step"), gradient_steps=grad_steps,
+                      seed=cfg.seed, device="cpu", verbose=0, tensorboard_log=None,
+                      # observations stored once (next = the following slot): half the replay's memory
+                      optimize_memory_usage=True, replay_buffer_kwargs={"handle_timeout_termination": False})
+    return cfg.algorithm.module().build(cfg, venv, policy_kwargs, off_policy)
 
 
 def algo_class(algo: str):
     """The stable-baselines3 class that trains (and loads) ``algo``."""
-    classes = {"dqn": DoubleDQN, "ppo": PPO, "ddpg": PaperDDPG}
-    if algo not in classes:
-        raise ValueError(f"unknown algorithm {algo!r} (known: {', '.join(classes)})")
-    return classes[algo]
+    return registry.get(algo).module().MODEL_CLASS
 
 
 @dataclass
@@ -147,7 +126,9 @@ def _same_run(config_file: Path, cfg: TrainConfig) -> bool:
     rerun may raise, to extend it). Fields added since that run was made take their defaults."""
 
     try:
-        old = _build(TrainConfig, tomllib.loads(config_file.read_text()), str(config_file))
+        with warnings.catch_warnings():   # a run of before wrote its config flat: nothing for the user to mend
+            warnings.simplefilter("ignore", FutureWarning)
+            old = _build(TrainConfig, tomllib.loads(config_file.read_text()), str(config_file))
     except (ValueError, tomllib.TOMLDecodeError):
         return False
     return dataclasses.replace(old, episodes=cfg.episodes) == cfg
@@ -208,177 +189,225 @@ def _sigterm_as_interrupt():
         signal.signal(signal.SIGTERM, old)
 
 
-def train(cfg: TrainConfig, out: str | Path = "results/runs", progress: bool = True, max_wall_s: float | None = None,
-          snapshot_every_s: float | None = None) -> RunResult:
-    """Train ``cfg`` into ``out/cfg.name``, resuming from its checkpoint if one exists.
+class _Progress(BaseCallback):
+    """SB3's view of a :class:`TrainingRun`: one ``episodes.csv`` row per finished episode of
+    any env, a checkpoint every ``checkpoint_every`` episodes, snapshots on the way; stops at
+    the run's episodes or at its wall-time limit."""
+
+    def __init__(self, run: TrainingRun, progress: bool):
+        super().__init__()
+        self.run = run
+        cfg = run.cfg
+        self.ep_reward = np.zeros(cfg.n_envs)
+        self.ep_dist = np.zeros(cfg.n_envs)
+        # a run stopped by wall time has no episode total to show
+        self.bar = tqdm(total=cfg.episodes if run.max_wall_s is None else None, initial=len(run.rows),
+                        desc=f"train {cfg.name}", unit="ep", disable=not progress, dynamic_ncols=True)
+
+    def _on_step(self) -> bool:
+        run, cfg = self.run, self.run.cfg
+        infos, dones = self.locals["infos"], self.locals["dones"]
+        self.ep_reward += np.asarray(self.locals["rewards"], dtype=np.float64)
+        self.ep_dist += [float(info["distance_moved"]) for info in infos]
+        for i in np.flatnonzero(dones):
+            if len(run.rows) >= cfg.episodes:
+                break
+            info = infos[i]
+            run.rows.append({"episode": len(run.rows) + 1, "reward": round(float(self.ep_reward[i]), 4),
+                             "steps": info["step"], "coverage": round(info["coverage"], 6),
+                             "distance": round(float(self.ep_dist[i]), 3),
+                             "solved": int(info["coverage"] > cfg.env.terminal_for(info["house"])),
+                             "timesteps": int(self.num_timesteps), "wall_s": round(run.wall(), 2)})
+            self.ep_reward[i] = self.ep_dist[i] = 0.0
+            self.bar.update(1)
+            self._show(run.rows[-1])
+            if len(run.rows) % cfg.checkpoint_every == 0 or len(run.rows) >= cfg.episodes:
+                run.checkpoint()
+        wall = run.wall()
+        if run.snapshot_every_s and wall >= run.snapshot_every_s * (len(run.snapshots) + 1):
+            run.snapshot(wall)
+        if run.max_wall_s is not None and wall >= run.max_wall_s:
+            return False
+        return len(run.rows) < cfg.episodes
+
+    def _show(self, last: dict) -> None:
+        sps = (self.num_timesteps - self.run.start_steps) / max(1e-9, time.perf_counter() - self.run.t0)
+        noise = getattr(self.model, "action_noise", None)
+        if noise is not None:
+            explore = {"sigma": f"{noise.current_sigma():.2f}"}
+        elif hasattr(self.model, "exploration_rate"):
+            explore = {"eps": f"{self.model.exploration_rate:.2f}"}
+        else:
+            explore = {}
+        self.bar.set_postfix(reward=f"{last['reward']:.0f}", cov=f"{100 * last['coverage']:.1f}%",
+                             steps=last["steps"], **explore, sps=f"{sps:.0f}")
+
+
+class TrainingRun:
+    """One run of ``cfg`` in ``out/cfg.name``, step by step: :meth:`set_up` (the run directory,
+    checked against the config and the generator), :meth:`resume` (the model from the
+    checkpoint, or a new one), :meth:`learn`, :meth:`checkpoint` (with :meth:`keep_best`),
+    :meth:`snapshot` and :meth:`finish`. :func:`train` runs them in that order.
 
     ``max_wall_s``: also stop once the run (all its invocations) has trained this many seconds.
     ``snapshot_every_s``: every that many seconds of training, keep the model as
     ``snapshots/NN.zip``, listed with its env steps, episodes and wall seconds in
     ``snapshots.csv`` (a learning curve's points, evaluated afterwards)."""
-    # torch: heavy, loaded only where a policy is trained or run
-    import torch
-    from stable_baselines3.common.callbacks import BaseCallback
-    from stable_baselines3.common.logger import configure
 
-    cfg.validate()
-    run_dir = Path(out) / cfg.name
-    ckpt = run_dir / "checkpoint"
-    run_dir.mkdir(parents=True, exist_ok=True)
-    cfg_text = config_to_toml(cfg)
-    old = run_dir / "config.toml"
-    if old.exists() and not _same_run(old, cfg):
-        raise ValueError(f"{run_dir} holds a run of a different config: remove it or pick another name "
-                         "(only episodes may change, to extend a run)")
-    generator = run_dir / "generator_version"
-    made_by = generator.read_text().strip() if generator.exists() else GENERATOR_VERSION
-    if made_by != GENERATOR_VERSION:
-        # the same config names the same houses, but another generator built them otherwise
-        raise ValueError(f"{run_dir} holds a run on houses of generator {made_by}, not {GENERATOR_VERSION}: "
-                         "remove it or pick another name")
-    write_text(run_dir / "config.toml", cfg_text)
-    write_text(generator, GENERATOR_VERSION + "\n")
-    done = read_episodes(run_dir / "episodes.csv")
-    state = _read_state(ckpt)
-    trained_s = _trained_seconds(state, done)
-    out_of_time = max_wall_s is not None and trained_s >= max_wall_s
-    if (run_dir / "policy.zip").exists() and (len(done) >= cfg.episodes or out_of_time):
-        steps = int(done[-1]["timesteps"]) if done else 0
-        return RunResult(run_dir, len(done), steps, 0.0, 0.0)
+    def __init__(self, cfg: TrainConfig, out: str | Path = "results/runs", max_wall_s: float | None = None,
+                 snapshot_every_s: float | None = None):
+        cfg.validate()
+        self.cfg, self.max_wall_s, self.snapshot_every_s = cfg, max_wall_s, snapshot_every_s
+        self.run_dir = Path(out) / cfg.name
+        self.ckpt = self.run_dir / "checkpoint"
+        self.model = self.venv = self.eval_env = None
+        self.rows: list[dict] = []
+        self.snapshots: list[dict] = []
+        self.state: dict | None = None
+        self.best_return = float("-inf")
+        self.saved_at = -1   # episodes at the last checkpoint (a second one at the same count is skipped)
+        self.t0 = time.perf_counter()
+        self.wall_before = 0.0
+        self.start_steps = 0
 
-    torch.set_num_threads(cfg.torch_threads or default_workers())
-    venv = make_vec_env(cfg)
-    venv.seed(cfg.seed)
-    cls = algo_class(cfg.algo)
-    if state is not None:
-        model = cls.load(ckpt / "model.zip", env=venv, device="cpu")
-        if hasattr(model, "load_replay_buffer"):   # off-policy only: PPO's rollout restarts
-            model.load_replay_buffer(ckpt / "replay.pkl")
-        if cfg.algo == "ddpg" and state.get("noise_calls") is not None:
-            model.action_noise.calls = int(state["noise_calls"])
-        rows = read_episodes(run_dir / "episodes.csv", state["episodes"])
-    else:
-        model = build_model(cfg, venv)
-        rows = []
-    model.set_logger(configure(str(run_dir / "sb3"), ["csv", "tensorboard"]))
-    best_return = [float("-inf") if state is None else float(state.get("best_return", float("-inf")))]
-    eval_env = None
-    if cfg.keep_best:
-        eval_env = make_env(replace(cfg, env=replace(cfg.env, max_steps=50)))
-        eval_houses = list(cfg.houses[:cfg.eval_houses]) or [None]
+    def wall(self) -> float:
+        """Training wall seconds, all the run's invocations together."""
+        return self.wall_before + time.perf_counter() - self.t0
 
-    def evaluate_and_keep_best(episodes: int) -> None:
-        ret, steps, cov = greedy_return(model, eval_env, eval_houses)
-        better = ret > best_return[0]
+    def set_up(self) -> RunResult | None:
+        """Check and claim the run directory; a RunResult if the run is finished already."""
+        cfg, run_dir = self.cfg, self.run_dir
+        run_dir.mkdir(parents=True, exist_ok=True)
+        old = run_dir / "config.toml"
+        if old.exists() and not _same_run(old, cfg):
+            raise ValueError(f"{run_dir} holds a run of a different config: remove it or pick another name "
+                             "(only episodes may change, to extend a run)")
+        generator = run_dir / "generator_version"
+        made_by = generator.read_text().strip() if generator.exists() else GENERATOR_VERSION
+        if made_by != GENERATOR_VERSION:
+            # the same config names the same houses, but another generator built them otherwise
+            raise ValueError(f"{run_dir} holds a run on houses of generator {made_by}, not {GENERATOR_VERSION}: "
+                             "remove it or pick another name")
+        write_text(old, config_to_toml(cfg))
+        write_text(generator, GENERATOR_VERSION + "\n")
+        done = read_episodes(run_dir / "episodes.csv")
+        self.state = _read_state(self.ckpt)
+        trained_s = _trained_seconds(self.state, done)
+        out_of_time = self.max_wall_s is not None and trained_s >= self.max_wall_s
+        if (run_dir / "policy.zip").exists() and (len(done) >= cfg.episodes or out_of_time):
+            steps = int(done[-1]["timesteps"]) if done else 0
+            return RunResult(run_dir, len(done), steps, 0.0, 0.0)
+        self.wall_before = trained_s if self.state else 0.0
+        return None
+
+    def resume(self) -> None:
+        """The envs, and the model: from the checkpoint (replay and algorithm state included)
+        where there is one, else new."""
+        cfg, state = self.cfg, self.state
+        torch.set_num_threads(cfg.torch_threads or default_workers())
+        self.venv = make_vec_env(cfg)
+        self.venv.seed(cfg.seed)
+        impl = cfg.algorithm.module()
+        if state is not None:
+            self.model = impl.MODEL_CLASS.load(self.ckpt / "model.zip", env=self.venv, device="cpu")
+            if hasattr(self.model, "load_replay_buffer"):   # off-policy only: PPO's rollout restarts
+                self.model.load_replay_buffer(self.ckpt / "replay.pkl")
+            if hasattr(impl, "restore_state"):
+                impl.restore_state(self.model, state)
+            self.rows = read_episodes(self.run_dir / "episodes.csv", state["episodes"])
+            self.best_return = float(state.get("best_return", float("-inf")))
+        else:
+            self.model = build_model(cfg, self.venv)
+        self.model.set_logger(configure(str(self.run_dir / "sb3"), ["csv", "tensorboard"]))
+        if cfg.keep_best:
+            self.eval_env = make_env(replace(cfg, env=replace(cfg.env, max_steps=50)))
+        self.snapshots = read_episodes(self.run_dir / "snapshots.csv")
+        self.t0 = time.perf_counter()
+        self.start_steps = int(self.model.num_timesteps)
+
+    def keep_best(self) -> None:
+        """Run the greedy policy; keep it as ``best.zip`` if its return is the best so far, and
+        log it in ``evals.csv``."""
+        cfg, episodes = self.cfg, len(self.rows)
+        houses = list(cfg.houses[:cfg.eval_houses]) or [None]
+        ret, steps, cov = greedy_return(self.model, self.eval_env, houses)
+        better = ret > self.best_return
         if better:
-            best_return[0] = ret
-            with atomic_path(run_dir / "best.zip") as tmp:
-                model.save(tmp)
-        old = (run_dir / "evals.csv").read_text() if (run_dir / "evals.csv").exists() else ",".join(EVAL_FIELDS) + "\n"
+            self.best_return = ret
+            with atomic_path(self.run_dir / "best.zip") as tmp:
+                self.model.save(tmp)
+        log = self.run_dir / "evals.csv"
+        old = log.read_text() if log.exists() else ",".join(EVAL_FIELDS) + "\n"
         kept = [line for line in old.splitlines()[1:] if int(line.split(",")[0]) < episodes]
         row = f"{episodes},{ret:.4f},{steps:.2f},{cov:.6f},{int(better)}"
-        write_text(run_dir / "evals.csv", "\n".join([",".join(EVAL_FIELDS), *kept, row]) + "\n")
+        write_text(log, "\n".join([",".join(EVAL_FIELDS), *kept, row]) + "\n")
 
-    saved_at = [-1]
-
-    def checkpoint(done_rows: list[dict], evaluate: bool = True) -> None:
-        if saved_at[0] == len(done_rows):
+    def checkpoint(self, evaluate: bool = True) -> None:
+        """Save the model, its replay, the episodes and the state, each atomically (first the
+        greedy check, with ``evaluate`` and ``keep_best``)."""
+        if self.saved_at == len(self.rows):
             return
-        saved_at[0] = len(done_rows)
-        if evaluate and eval_env is not None and done_rows:
-            evaluate_and_keep_best(len(done_rows))
-        with atomic_path(ckpt / "model.zip") as tmp:
+        self.saved_at = len(self.rows)
+        if evaluate and self.eval_env is not None and self.rows:
+            self.keep_best()
+        model = self.model
+        with atomic_path(self.ckpt / "model.zip") as tmp:
             model.save(tmp)
         if hasattr(model, "save_replay_buffer"):
-            with atomic_path(ckpt / "replay.pkl") as tmp:
+            with atomic_path(self.ckpt / "replay.pkl") as tmp:
                 model.save_replay_buffer(tmp)
-        write_csv(run_dir / "episodes.csv", done_rows, EPISODE_FIELDS)
-        noise = getattr(model, "action_noise", None)
-        write_text(ckpt / "state.json", json.dumps({"episodes": len(done_rows), "timesteps": int(model.num_timesteps),
-                                                    "noise_calls": getattr(noise, "calls", None),
-                                                    "best_return": best_return[0],
-                                                    "wall_s": round(wall_before + time.perf_counter() - t0, 2)}))
+        write_csv(self.run_dir / "episodes.csv", self.rows, EPISODE_FIELDS)
+        impl = self.cfg.algorithm.module()
+        extra = impl.checkpoint_state(model) if hasattr(impl, "checkpoint_state") else {}
+        state = {"episodes": len(self.rows), "timesteps": int(model.num_timesteps),
+                 "noise_calls": None, **extra, "best_return": self.best_return, "wall_s": round(self.wall(), 2)}
+        write_text(self.ckpt / "state.json", json.dumps(state))
 
-    t0 = time.perf_counter()
-    start_steps = int(model.num_timesteps)
-    wall_before = trained_s if state else 0.0
+    def snapshot(self, wall: float) -> None:
+        """Keep the model as the next ``snapshots/NN.zip``, listed in ``snapshots.csv``."""
+        k = len(self.snapshots) + 1
+        with atomic_path(self.run_dir / "snapshots" / f"{k:02d}.zip") as tmp:
+            self.model.save(tmp)
+        self.snapshots.append({"snapshot": k, "timesteps": int(self.model.num_timesteps), "episodes": len(self.rows),
+                               "wall_s": round(wall, 2), "path": f"snapshots/{k:02d}.zip"})
+        write_csv(self.run_dir / "snapshots.csv", self.snapshots, SNAPSHOT_FIELDS)
 
-    snapshots = read_episodes(run_dir / "snapshots.csv")
+    def learn(self, progress: bool = True) -> None:
+        """Train until the episodes or the wall-time limit; on Ctrl-C or SIGTERM, checkpoint
+        what was trained (the next run resumes there) and re-raise."""
+        cb = _Progress(self, progress)
+        # extending a finished run: the policy is republished at the end
+        (self.run_dir / "policy.zip").unlink(missing_ok=True)
+        try:
+            with _sigterm_as_interrupt():
+                if len(self.rows) < self.cfg.episodes:
+                    self.model.learn(total_timesteps=10**9, callback=cb, reset_num_timesteps=self.state is None,
+                                     log_interval=10**9)
+        except KeyboardInterrupt:
+            self.checkpoint(evaluate=False)
+            raise
+        finally:
+            cb.bar.close()
+            self.venv.close()
 
-    def snapshot(wall: float) -> None:
-        k = len(snapshots) + 1
-        with atomic_path(run_dir / "snapshots" / f"{k:02d}.zip") as tmp:
-            model.save(tmp)
-        snapshots.append({"snapshot": k, "timesteps": int(model.num_timesteps), "episodes": len(rows),
-                          "wall_s": round(wall, 2), "path": f"snapshots/{k:02d}.zip"})
-        write_csv(run_dir / "snapshots.csv", snapshots, SNAPSHOT_FIELDS)
+    def finish(self) -> RunResult:
+        """The last checkpoint and ``policy.zip``."""
+        self.checkpoint()
+        with atomic_path(self.run_dir / "policy.zip") as tmp:
+            self.model.save(tmp)
+        wall = time.perf_counter() - self.t0
+        steps = int(self.model.num_timesteps)
+        return RunResult(self.run_dir, len(self.rows), steps, wall, (steps - self.start_steps) / max(wall, 1e-9))
 
-    class Progress(BaseCallback):
-        """One episodes.csv row per finished episode of any env; stops at ``cfg.episodes``
-        (or at ``max_wall_s``), keeping snapshots on the way."""
 
-        def __init__(self):
-            super().__init__()
-            self.ep_reward = np.zeros(cfg.n_envs)
-            self.ep_dist = np.zeros(cfg.n_envs)
-            # a run stopped by wall time has no episode total to show
-            self.bar = tqdm(total=cfg.episodes if max_wall_s is None else None, initial=len(rows),
-                            desc=f"train {cfg.name}", unit="ep", disable=not progress, dynamic_ncols=True)
-
-        def _on_step(self) -> bool:
-            infos, dones = self.locals["infos"], self.locals["dones"]
-            self.ep_reward += np.asarray(self.locals["rewards"], dtype=np.float64)
-            self.ep_dist += [float(info["distance_moved"]) for info in infos]
-            for i in np.flatnonzero(dones):
-                if len(rows) >= cfg.episodes:
-                    break
-                info = infos[i]
-                rows.append({"episode": len(rows) + 1, "reward": round(float(self.ep_reward[i]), 4),
-                             "steps": info["step"], "coverage": round(info["coverage"], 6),
-                             "distance": round(float(self.ep_dist[i]), 3),
-                             "solved": int(info["coverage"] > cfg.env.terminal_for(info["house"])),
-                             "timesteps": int(self.num_timesteps),
-                             "wall_s": round(wall_before + time.perf_counter() - t0, 2)})
-                self.ep_reward[i] = self.ep_dist[i] = 0.0
-                self.bar.update(1)
-                self._show(rows[-1])
-                if len(rows) % cfg.checkpoint_every == 0 or len(rows) >= cfg.episodes:
-                    checkpoint(rows)
-            wall = wall_before + time.perf_counter() - t0
-            if snapshot_every_s and wall >= snapshot_every_s * (len(snapshots) + 1):
-                snapshot(wall)
-            if max_wall_s is not None and wall >= max_wall_s:
-                return False
-            return len(rows) < cfg.episodes
-
-        def _show(self, last: dict) -> None:
-            sps = (self.num_timesteps - start_steps) / max(1e-9, time.perf_counter() - t0)
-            noise = getattr(self.model, "action_noise", None)
-            if noise is not None:
-                explore = {"sigma": f"{noise.current_sigma():.2f}"}
-            elif hasattr(self.model, "exploration_rate"):
-                explore = {"eps": f"{self.model.exploration_rate:.2f}"}
-            else:
-                explore = {}
-            self.bar.set_postfix(reward=f"{last['reward']:.0f}", cov=f"{100 * last['coverage']:.1f}%",
-                                 steps=last["steps"], **explore, sps=f"{sps:.0f}")
-
-    cb = Progress()
-    (run_dir / "policy.zip").unlink(missing_ok=True)   # extending a finished run: the policy is republished at the end
-    try:
-        with _sigterm_as_interrupt():
-            if len(rows) < cfg.episodes:
-                model.learn(total_timesteps=10**9, callback=cb, reset_num_timesteps=state is None, log_interval=10**9)
-    except KeyboardInterrupt:
-        checkpoint(rows, evaluate=False)   # what was trained is kept; the next run resumes here
-        cb.bar.close()
-        raise
-    finally:
-        venv.close()
-    cb.bar.close()
-    checkpoint(rows)
-    with atomic_path(run_dir / "policy.zip") as tmp:
-        model.save(tmp)
-    wall = time.perf_counter() - t0
-    steps = int(model.num_timesteps)
-    return RunResult(run_dir, len(rows), steps, wall, (steps - start_steps) / max(wall, 1e-9))
+def train(cfg: TrainConfig, out: str | Path = "results/runs", progress: bool = True, max_wall_s: float | None = None,
+          snapshot_every_s: float | None = None) -> RunResult:
+    """Train ``cfg`` into ``out/cfg.name``, resuming from its checkpoint if one exists (a
+    :class:`TrainingRun`'s steps in order; its doc has the arguments)."""
+    run = TrainingRun(cfg, out, max_wall_s=max_wall_s, snapshot_every_s=snapshot_every_s)
+    finished = run.set_up()
+    if finished is not None:
+        return finished
+    run.resume()
+    run.learn(progress)
+    return run.finish()

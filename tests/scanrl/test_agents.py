@@ -15,9 +15,10 @@ import numpy as np
 import pytest
 import torch
 
-from scanrl.agents import dqn as dqn_mod
 from scanrl.agents.dqn import DoubleDQN, double_dqn_targets, exponential_epsilon
+from scanrl.agents.dqn import model as dqn_mod
 from scanrl.agents.policy_file import PolicyFileError, check_compatible, load_policy
+from scanrl.agents.ppo import PPOConfig
 from scanrl.agents.runconfig import TrainConfig, load_config
 from scanrl.config import EnvConfig
 
@@ -316,7 +317,7 @@ def test_short_ppo_training_beats_a_random_policy(tmp_path):
     # 150 episodes of PPO is seed-sensitive: on generator 1.3.0's textures the greedy policy of
     # seed 0 gets stuck after its first view, seeds 1 and 2 solve in 6 steps (they all did on 1.2.0's)
     cfg = tiny_config(tmp_path, name="tiny_ppo", algo="ppo", n_envs=8, extractor="light", episodes=150,
-                      ppo_n_steps=32, ppo_minibatch=64, ppo_epochs=4, ppo_learning_rate=1e-3, keep_best=False,
+                      ppo=PPOConfig(n_steps=32, minibatch=64, epochs=4, learning_rate=1e-3), keep_best=False,
                       checkpoint_every=1000, seed=1)
     r = train(cfg, out=tmp_path / "runs", progress=False)
     env = make_env(cfg)

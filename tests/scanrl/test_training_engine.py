@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from scanrl.agents.policy_file import PolicySpec
+from scanrl.agents.ppo import PPOConfig
 from scanrl.agents.runconfig import TrainConfig, load_config
 from scanrl.config import EnvConfig
 from scanrl.env import ScanEnv
@@ -147,8 +148,8 @@ def test_multi_env_training_logs_every_episode_and_ppo_exports(tmp_path):
     assert all(int(x["steps"]) == 5 for x in rows)
     assert r.timesteps >= 7 * 5 and r.timesteps % 3 == 0     # three envs step together
 
-    ppo = TrainConfig(name="ppo2", algo="ppo", houses=tuple(HOUSES), n_envs=2, episodes=4, ppo_n_steps=8,
-                      ppo_minibatch=8, ppo_epochs=1, keep_best=False, extractor="light", env=env)
+    ppo = TrainConfig(name="ppo2", algo="ppo", houses=tuple(HOUSES), n_envs=2, episodes=4,
+                      ppo=PPOConfig(n_steps=8, minibatch=8, epochs=1), keep_best=False, extractor="light", env=env)
     rp = train(ppo, out=tmp_path, progress=False)
     assert rp.episodes == 4 and rp.policy.exists()
     onnx_path = tmp_path / "ppo.onnx"

@@ -4,6 +4,7 @@ is annealed linearly over a number of steps, drawn from its own seeded generator
 from __future__ import annotations
 
 import numpy as np
+import torch as th
 from stable_baselines3 import DDPG
 from stable_baselines3.common.noise import ActionNoise, VectorizedActionNoise
 
@@ -86,3 +87,49 @@ class PaperDDPG(DDPG):
                 group["lr"] = lr
         self.logger.record("train/actor_lr", self.actor_lr)
         self.logger.record("train/critic_lr", self.critic_lr)
+
+
+MODEL_CLASS = PaperDDPG
+
+
+def build(cfg, venv, policy_kwargs: dict, off_policy_kwargs: dict) -> PaperDDPG:
+    """A new :class:`PaperDDPG` for the :class:`~scanrl.agents.runconfig.TrainConfig` ``cfg``."""
+    d = cfg.ddpg
+    # actor: conv stack -> tanh (scaled to the range by SB3); critic: conv stack -> 256 -> [action] -> 128 -> 1
+    policy_kwargs["net_arch"] = {"pi": [], "qf": [128]}
+    noise = annealed_ou_noise(venv.num_envs, venv.action_space.shape[0], sigma=d.ou_sigma,
+                              sigma_min=d.ou_sigma_min, theta=d.ou_theta, anneal_steps=d.ou_anneal_steps,
+                              seed=cfg.seed)
+    return PaperDDPG("CnnPolicy", venv, actor_lr=d.actor_lr, critic_lr=d.critic_lr, action_noise=noise,
+                     policy_kwargs=policy_kwargs, **off_policy_kwargs)
+
+
+def checkpoint_state(model: PaperDDPG) -> dict:
+    """What a checkpoint keeps beside the model: how far the noise has annealed."""
+    return {"noise_calls": getattr(model.action_noise, "calls", None)}
+
+
+def restore_state(model: PaperDDPG, state: dict) -> None:
+    """Take the noise's anneal back to where the checkpoint left it."""
+    if state.get("noise_calls") is not None:
+        model.action_noise.calls = int(state["noise_calls"])
+
+
+class ActorHead(th.nn.Module):
+    """uint8 (N, C, H, W) -> action float32 (N, D) in the env's units."""
+
+    def __init__(self, actor: th.nn.Module, low: np.ndarray, high: np.ndarray):
+        super().__init__()
+        self.actor = actor
+        self.register_buffer("low", th.as_tensor(low, dtype=th.float32))
+        self.register_buffer("high", th.as_tensor(high, dtype=th.float32))
+
+    def forward(self, obs: th.Tensor):
+        a = self.actor(obs.float())   # tanh, in [-1, 1]
+        return self.low + 0.5 * (a + 1.0) * (self.high - self.low)
+
+
+def onnx_head(model: PaperDDPG) -> tuple[th.nn.Module, list[str]]:
+    """The greedy policy as ONNX exports it: the actor's action in the env's units."""
+    space = model.action_space
+    return ActorHead(model.actor, space.low, space.high).eval(), ["action"]

@@ -69,3 +69,35 @@ class DoubleDQN(DQN):
         self._n_updates += gradient_steps
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
         self.logger.record("train/loss", float(np.mean(losses)))
+
+
+MODEL_CLASS = DoubleDQN
+
+
+def build(cfg, venv, policy_kwargs: dict, off_policy_kwargs: dict) -> DoubleDQN:
+    """A new :class:`DoubleDQN` for the :class:`~scanrl.agents.runconfig.TrainConfig` ``cfg``."""
+    d = cfg.dqn
+    policy_kwargs["net_arch"] = []   # Dense features_dim in the extractor, then the Q-values
+    return DoubleDQN("CnnPolicy", venv, learning_rate=d.learning_rate, double=d.double, loss=d.loss,
+                     exploration_initial_eps=d.epsilon_start, exploration_final_eps=d.epsilon_min,
+                     epsilon_decay=d.epsilon_decay, max_grad_norm=10.0,
+                     # a soft update every collection step (SB3 divides the interval by n_envs)
+                     target_update_interval=cfg.n_envs,
+                     policy_kwargs=policy_kwargs, **off_policy_kwargs)
+
+
+class QHead(th.nn.Module):
+    """uint8 (N, C, H, W) -> (action int64 (N,), q_values float32 (N, A))."""
+
+    def __init__(self, q_net: th.nn.Module):
+        super().__init__()
+        self.q_net = q_net
+
+    def forward(self, obs: th.Tensor):
+        q = self.q_net(obs.float())   # SB3 divides image observations by 255 inside
+        return q.argmax(dim=1), q
+
+
+def onnx_head(model: DoubleDQN) -> tuple[th.nn.Module, list[str]]:
+    """The greedy policy as ONNX exports it: the argmax action and the Q-values."""
+    return QHead(model.q_net).eval(), ["action", "q_values"]

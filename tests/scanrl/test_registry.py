@@ -1,0 +1,76 @@
+"""The algorithm registry: every list of algorithms reads it, each algorithm's settings live in
+its own config section, and the flat configs of before still load to the same run."""
+import dataclasses
+import subprocess
+import sys
+
+import pytest
+
+from scanrl.agents import registry
+from scanrl.agents.runconfig import TrainConfig, config_to_toml, load_config
+
+
+def test_every_registered_algorithm_has_its_section_and_implementation():
+    algos = registry.algorithms()
+    assert set(algos) == {"dqn", "ppo", "ddpg"}
+    for name, algo in algos.items():
+        section = getattr(TrainConfig(), name)
+        assert isinstance(section, algo.section)
+        impl = algo.module()
+        for attr in ("MODEL_CLASS", "build", "onnx_head"):
+            assert hasattr(impl, attr), (name, attr)
+    assert registry.names("continuous") == ("ddpg",)
+    with pytest.raises(ValueError, match="unknown algorithm 'sac'.*known: dqn, ppo, ddpg"):
+        registry.get("sac")
+
+
+def test_the_command_lines_and_the_protocol_take_their_algorithms_from_the_registry(monkeypatch):
+    from benchmark.cli import build_parser
+    from benchmark.protocol import budget
+
+    @dataclasses.dataclass
+    class ToyConfig:
+        rate: float = 0.1
+
+    toy = registry.Algorithm(name="toy", action_space="discrete", section=ToyConfig, implementation="x",
+                             saved_key="toy_key", off_policy=False, summary="a toy")
+    monkeypatch.setitem(registry._REGISTRY, "toy", toy)
+    assert budget("small", algo="toy").algo == "toy"
+    assert build_parser().parse_args(["run", "--algo", "toy"]).algo == "toy"
+    with pytest.raises(ValueError, match=r"known: dqn, ppo, toy\)"):
+        budget("small", algo="sac")
+    with pytest.raises(ValueError, match="continuous"):
+        registry.register(dataclasses.replace(toy, name="bad", action_space="both"))
+
+
+def test_a_config_is_checked_without_loading_torch():
+    code = ("import sys; from scanrl.agents.runconfig import load_config; load_config('single_continuous_150')"
+            ".validate(); print('torch' in sys.modules, 'stable_baselines3' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.split() == ["False", "False"]
+
+
+def test_flat_keys_of_before_set_their_sections_with_a_note(tmp_path):
+    flat = tmp_path / "flat.toml"
+    flat.write_text('algo = "ppo"\nppo_n_steps = 32\nppo_learning_rate = 0.001\nlearning_rate = 0.002\n'
+                    'actor_lr = 1e-4\ngamma = 0.9\n[env]\naction_space = "discrete"\n')
+    with pytest.warns(FutureWarning, match=r"ppo_n_steps -> \[ppo\] n_steps") as caught:
+        old = load_config(flat)
+    assert len(caught) == 1 and str(flat) in str(caught[0].message)
+    nested = tmp_path / "nested.toml"
+    nested.write_text('algo = "ppo"\ngamma = 0.9\n[ppo]\nn_steps = 32\nlearning_rate = 0.001\n[dqn]\n'
+                      'learning_rate = 0.002\n[ddpg]\nactor_lr = 1e-4\n[env]\naction_space = "discrete"\n')
+    new = load_config(nested)
+    assert dataclasses.replace(old, name="x") == dataclasses.replace(new, name="x")
+    assert (new.ppo.n_steps, new.ppo.learning_rate, new.dqn.learning_rate, new.ddpg.actor_lr) == (32, 1e-3, 2e-3, 1e-4)
+    assert new.ppo_n_steps == 32 and new.section() is new.ppo
+    # what a run keeps reads back as the same config
+    again = tmp_path / "again.toml"
+    again.write_text(config_to_toml(new))
+    assert load_config(again) == new
+    with pytest.warns(FutureWarning):
+        assert TrainConfig(ppo_epochs=2).ppo.epochs == 2
+    with pytest.raises(TypeError, match="unknown field"):
+        TrainConfig(ppo_epoch=2)
+    with pytest.raises(AttributeError):
+        _ = TrainConfig().ppo_epoch
