@@ -25,7 +25,8 @@ from houses3k.core.release import (
     version_differences,
 )
 from houses3k.core.version import GENERATOR_VERSION
-from houses3k.export.house_files import FORMATS, dumps, read_complete_meta, write_house
+from houses3k.export.house_files import dumps, read_complete_meta, write_house
+from houses3k.export.registry import check_formats
 from houses3k.house import build_geometry, build_house
 from houses3k.mesh.groundtruth import ground_truth_points
 from houses3k.model.ids import HouseId, geometry_key, parse_int_range, parse_set_range
@@ -55,10 +56,7 @@ class GenerateConfig:
 
     def format_tuple(self) -> tuple[str, ...]:
         fmts = tuple(sorted({f.strip().lower() for f in self.formats.split(",") if f.strip()}))
-        bad = [f for f in fmts if f not in FORMATS]
-        if bad or not fmts:
-            raise ValueError(f"formats: unknown {', '.join(bad) or '(none given)'}; choose from {', '.join(FORMATS)}")
-        return fmts
+        return check_formats(fmts)
 
     def house_ids(self) -> list[HouseId]:
         batches = parse_int_range(self.batches, 1, 12, "batches")

@@ -1,4 +1,5 @@
-"""Writing one house's folder: OBJ+MTL+PNG, USD, ground-truth PLY, then ``meta.json`` last.
+"""Writing one house's folder: the exporters of :mod:`houses3k.export.registry` (OBJ+MTL+atlas,
+USD, ground-truth PLY), then ``meta.json`` last.
 
 ``meta.json`` records the sha256 and size of every other file, so a house is complete exactly
 when its ``meta.json`` exists and the files match it; anything else is redone.
@@ -9,21 +10,15 @@ import json
 from pathlib import Path
 from typing import Any
 
-from houses3k.core.atomic import (
-    remove_stale_temps,
-    sha256_file,
-    write_bytes,
-    write_text,
-)
+from houses3k.core.atomic import remove_stale_temps, sha256_file, write_text
 from houses3k.core.release import installed_versions
-from houses3k.export.obj import encode_texture, texture_name, write_obj
-from houses3k.export.ply import write_ply
-from houses3k.export.usd import write_usd
+from houses3k.export.obj import encode_texture
+from houses3k.export.registry import ExportJob, formats, run_exporters
 from houses3k.mesh.groundtruth import ground_truth_points
-from houses3k.mesh.watertight import verify_obj
 from houses3k.model.house import House
 
-FORMATS = ("obj", "usd")
+#: The mesh formats ``--formats`` chooses among (the optional exporters of the registry).
+FORMATS = formats()
 
 
 def dumps(data: Any) -> str:
@@ -39,20 +34,9 @@ def write_house(house: House, out_dir: Path, formats: tuple[str, ...], gt=None,
     folder.mkdir(parents=True, exist_ok=True)
     remove_stale_temps(folder)
     stem = str(house.id)
-    written: list[Path] = []
-    texture = encode_texture(house.texture)
-    if "obj" in formats:
-        written += write_obj(house, folder, stem, texture)
-        if reload_check:
-            verify_obj(folder / f"{stem}.obj", expect_faces=len(house.geometry.faces))
-    if "usd" in formats:
-        if "obj" not in formats:
-            write_bytes(folder / texture_name(stem), texture)
-            written.append(folder / texture_name(stem))
-        written.append(write_usd(house, folder, stem))
-    pts, nrm = gt if gt is not None else ground_truth_points(house.geometry, house.meta["seed"])
-    written.append(write_ply(folder / f"{stem}_gt.ply", pts, nrm,
-                             f"Houses3K {stem} ground truth, {len(pts)} points, metres"))
+    pts_nrm = gt if gt is not None else ground_truth_points(house.geometry, house.meta["seed"])
+    job = ExportJob(house, folder, stem, encode_texture(house.texture), pts_nrm, reload_check=reload_check)
+    written = run_exporters(job, tuple(formats))
     meta = dict(house.meta)
     meta["formats"] = sorted(formats)
     meta["libraries"] = installed_versions()

@@ -1,6 +1,7 @@
 import json
 
 import numpy as np
+import pytest
 import trimesh
 from pxr import Usd, UsdGeom, UsdShade
 
@@ -123,7 +124,6 @@ def test_meta_and_manifest_hashes_match_the_files(small_dataset):
 
 
 def test_corrupt_ply_gives_a_clear_error(tmp_path):
-    import pytest
 
     p = tmp_path / "bad.ply"
     p.write_bytes(b"ply\nformat binary_little_endian 1.0\nelement vertex 10\nend_header\n" + b"\0" * 7)
@@ -158,3 +158,25 @@ def test_the_sets_of_a_geometry_write_one_obj_but_for_the_lines_naming_the_house
     b = (house_dir(root, "BAT6_SETB_HOUSE44") / "BAT6_SETB_HOUSE44.obj").read_text().splitlines()
     assert len(a) == len(b) and sum(x != y for x, y in zip(a, b, strict=True)) == 3   # header, mtllib, name
     assert a[3:] == b[3:]
+
+
+def test_exporters_come_from_the_registry_for_write_house_and_formats(tmp_path, vocab, monkeypatch):
+    from houses3k.dataset import GenerateConfig
+    from houses3k.export import registry
+    from houses3k.export.house_files import write_house
+    from houses3k.house import build_house
+
+    assert registry.formats() == ("obj", "usd")
+    assert not registry.EXPORTERS["ply"].optional   # the ground truth goes with every house
+
+    def write_toy(job):
+        path = job.folder / f"{job.stem}.txt"
+        path.write_text(f"{len(job.house.geometry.faces)} faces\n")
+        return [path]
+
+    monkeypatch.setitem(registry.EXPORTERS, "toy", registry.Exporter("toy", write_toy, True, "a toy"))
+    assert GenerateConfig(formats="toy,usd").format_tuple() == ("toy", "usd")
+    meta = write_house(build_house(parse_house_id(HID), vocab=vocab), tmp_path, ("toy",))
+    assert sorted(meta["files"]) == [f"{HID}.txt", f"{HID}_gt.ply"]
+    with pytest.raises(ValueError, match="unknown stl; choose from obj, usd, toy"):
+        GenerateConfig(formats="stl").format_tuple()
