@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 
+from houses3k.core.options import option
 from scanrl.agents import registry
 from scanrl.config import EnvConfig
 
@@ -15,20 +16,14 @@ PROTOCOL_VERSION = "1"
 class Protocol:
     """Evaluation settings of the multi-house benchmark (the paper's) and of GenNBV's."""
 
-    terminal_default: float = field(default=0.96, metadata={"help": "terminal coverage (fraction)"})
-    terminal_low: float = field(default=0.87, metadata={"help": "terminal coverage of the hardest batches"})
-    low_batches_random: tuple[int, ...] = field(
-        default=(8, 10),
-        metadata={"help": "batches at terminal_low on the random split"})
-    low_batches_geometry: tuple[int, ...] = field(
-        default=(7, 8, 10),
-        metadata={"help": "batches at terminal_low on the geometry split"})
-    eval_steps: int = field(
-        default=50,
-        metadata={"help": "step limit of an evaluation episode (solved = terminal within it)"})
-    horizon: int = field(default=30, metadata={"help": "steps of the AUC and final-coverage scores"})
-    gennbv_steps: int = field(default=30, metadata={"help": "GenNBV protocol: steps per episode, no early stop"})
-    eval_seed: int = field(default=0, metadata={"help": "first evaluation seed (episode i uses eval_seed + i)"})
+    terminal_default: float = option(0.96, "terminal coverage (fraction)")
+    terminal_low: float = option(0.87, "terminal coverage of the hardest batches")
+    low_batches_random: tuple[int, ...] = option((8, 10), "batches at terminal_low on the random split")
+    low_batches_geometry: tuple[int, ...] = option((7, 8, 10), "batches at terminal_low on the geometry split")
+    eval_steps: int = option(50, "step limit of an evaluation episode (solved = terminal within it)")
+    horizon: int = option(30, "steps of the AUC and final-coverage scores")
+    gennbv_steps: int = option(30, "GenNBV protocol: steps per episode, no early stop")
+    eval_seed: int = option(0, "first evaluation seed (episode i uses eval_seed + i)")
 
     def low_batches(self, split: str) -> tuple[int, ...]:
         """The batches of ``split`` whose terminal coverage is ``terminal_low``."""
@@ -60,20 +55,15 @@ class Budget:
     name: str
     episodes: int = field(metadata={"help": "training episodes per batch and split"})
     train_eval_houses: int = field(metadata={"help": "train houses evaluated (0 = all 225)"})
-    test_eval_houses: int = field(default=0, metadata={"help": "test houses evaluated (0 = all 25)"})
-    batch_size: int = field(
-        default=32,
-        metadata={"help": "DQN minibatch (benchmark study's winner, with scanrl train's collection defaults; "
-                          "the paper's multi-house minibatch was 10)"})
-    train_max_steps: int = field(default=100, metadata={"help": "training episode step limit"})
-    algo: str = field(default="dqn", metadata={"help": "training algorithm: dqn (benchmark study's winner) or ppo "
-                                                       "(GenNBV's)"})
-    prepare: bool = field(default=True, metadata={"help": "build the batch's houses into the target store first "
-                                                          "(off: each is built when first drawn)"})
-    torch_threads: int = field(
-        default=0,
-        metadata={"help": "training threads (0: all cores locally, 1 in a Ray task); equal counts give bit-identical "
-                          "policies"})
+    test_eval_houses: int = option(0, "test houses evaluated (0 = all 25)")
+    batch_size: int = option(32, "DQN minibatch (benchmark study's winner, with scanrl train's collection defaults; "
+                             "the paper's multi-house minibatch was 10)")
+    train_max_steps: int = option(100, "training episode step limit")
+    algo: str = option("dqn", "training algorithm: dqn (benchmark study's winner) or ppo (GenNBV's)")
+    prepare: bool = option(True, "build the batch's houses into the target store first (off: each is built when "
+                           "first drawn)")
+    torch_threads: int = option(0, "training threads (0: all cores locally, 1 in a Ray task); equal counts give "
+                                "bit-identical policies")
 
     def run_name(self, prefix: str) -> str:
         """A training run's name: ``prefix``, the budget and (if not DQN) the algorithm."""

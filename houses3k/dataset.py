@@ -11,7 +11,7 @@ from __future__ import annotations
 import hashlib
 import json
 import sys
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -19,6 +19,7 @@ from tqdm import tqdm
 
 from houses3k.core.atomic import sha256_file, write_text
 from houses3k.core.executor import run_tasks
+from houses3k.core.options import option
 from houses3k.core.release import (
     RELEASED_DATASET,
     installed_versions,
@@ -39,20 +40,17 @@ from houses3k.texture.redesigns import texture_params
 class GenerateConfig:
     """Settings of a dataset generation run."""
 
-    out: Path = field(default=Path("out/houses3k"), metadata={"help": "output directory (the dataset root)"})
-    batches: str = field(default="1-12", metadata={"help": "batches to build, e.g. 1-12 or 1,6"})
-    sets: str = field(default="A-E", metadata={"help": "texture sets, e.g. A-E or A"})
-    houses: str = field(default="1-50", metadata={"help": "geometry numbers, e.g. 1-50 or 44"})
-    formats: str = field(default="obj,usd", metadata={"help": "mesh formats: obj, usd or obj,usd"})
-    workers: int = field(default=0, metadata={"help": "worker processes (0 = all cores)"})
-    executor: str = field(
-        default="local", metadata={"help": "local (processes on this machine) or ray (a Ray cluster)"}
-    )
-    ray_address: str = field(default="", metadata={"help": "Ray cluster address (default: a local Ray instance)"})
-    seed: int = field(default=0, metadata={"help": "dataset seed; every house seed derives from it and the house id"})
-    texels_per_m: float = field(default=DEFAULT_TEXELS_PER_M,
-                                metadata={"help": "texture resolution in texels per metre"})
-    progress: bool = field(default=True, metadata={"help": "show a progress bar"})
+    out: Path = option(Path("out/houses3k"), "output directory (the dataset root)")
+    batches: str = option("1-12", "batches to build, e.g. 1-12 or 1,6")
+    sets: str = option("A-E", "texture sets, e.g. A-E or A")
+    houses: str = option("1-50", "geometry numbers, e.g. 1-50 or 44")
+    formats: str = option("obj,usd", "mesh formats: obj, usd or obj,usd")
+    workers: int = option(0, "worker processes (0 = all cores)")
+    executor: str = option("local", "local (processes on this machine) or ray (a Ray cluster)")
+    ray_address: str = option("", "Ray cluster address (default: a local Ray instance)")
+    seed: int = option(0, "dataset seed; every house seed derives from it and the house id")
+    texels_per_m: float = option(DEFAULT_TEXELS_PER_M, "texture resolution in texels per metre")
+    progress: bool = option(True, "show a progress bar")
 
     def format_tuple(self) -> tuple[str, ...]:
         fmts = tuple(sorted({f.strip().lower() for f in self.formats.split(",") if f.strip()}))

@@ -3,9 +3,10 @@ a field, so a setup is a config, not code."""
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
+from houses3k.core.options import option
 from houses3k.model.ids import parse_house_id
 from scanrl.recon.tsdf import TSDFConfig
 
@@ -21,70 +22,46 @@ def default_store_dir() -> Path:
 class EnvConfig:
     """Scan-RL environment settings. Angles in degrees, distances in scene units (1 unit = 1 cm)."""
 
-    action_space: str = field(
-        default="discrete",
-        metadata={"help": "discrete (6 actions) or continuous (d_az, d_el, d_dist)"})
-    azimuth_step_deg: float = field(default=45.0, metadata={"help": "discrete azimuth step (45 or 22.5)"})
-    elevation_levels_deg: tuple[float, ...] = field(
-        default=(10.0, 45.0, 80.0),
-        metadata={"help": "discrete elevation levels (multi-house: 10/45/80; single-house: 20/45/70)"})
-    distance_levels: tuple[float, ...] = field(
-        default=(100.0, 125.0, 150.0),
-        metadata={"help": "discrete distance levels (3 levels: 100/125/150, 2 levels: 100/125)"})
-    start_azimuth_deg: float = field(default=0.0, metadata={"help": "start azimuth"})
-    start_elevation_deg: float = field(default=45.0, metadata={"help": "start elevation"})
-    start_distance: float | None = field(
-        default=None,
-        metadata={"help": "start distance (default: the farthest level / max distance)"})
-    continuous_range: tuple[float, float, float] = field(
-        default=(45.0, 35.0, 25.0),
-        metadata={"help": "continuous action bounds +-(d_az deg, d_el deg, d_dist units)"})
-    elevation_range_deg: tuple[float, float] = field(
-        default=(10.0, 80.0),
-        metadata={"help": "continuous elevation clamp"})
-    min_distance: float = field(default=100.0, metadata={"help": "continuous: closest camera distance"})
-    max_distance: float = field(default=150.0, metadata={"help": "continuous: farthest camera distance (125 or 150)"})
-    image_size: int = field(default=84, metadata={"help": "observation side in pixels"})
-    frame_stack: int = field(
-        default=6,
-        metadata={"help": "frames in an observation: the current one and the previous 5"})
-    depth_width: int = field(
-        default=160,
-        metadata={"help": "rendered image width (pixels): depth for fusion, RGB resized to the observation"})
-    depth_height: int = field(default=120, metadata={"help": "rendered image height (pixels)"})
-    tsdf: TSDFConfig = field(default_factory=TSDFConfig, metadata={"help": "reconstruction settings"})
-    coverage_threshold: float = field(
-        default=2.8,
-        metadata={"help": "GT point observed if surface within this distance (units)"})
-    terminal_coverage: float = field(
-        default=0.96,
-        metadata={"help": "episode ends with the bonus above this coverage (fraction)"})
-    terminal_coverage_by_batch: tuple[tuple[int, float], ...] = field(
-        default=(),
-        metadata={"help": "(batch, fraction) pairs: the terminal coverage of houses of those batches, where it is "
-                          "not terminal_coverage (a policy trained over batches whose terminals differ)"})
-    k_c: float = field(default=1.0, metadata={"help": "reward per percentage point of new coverage"})
-    k_x: float = field(default=0.02, metadata={"help": "reward cost per unit of camera movement"})
-    step_penalty: float = field(default=2.0, metadata={"help": "reward cost per step"})
-    terminal_bonus: float = field(default=100.0, metadata={"help": "reward on reaching the terminal coverage"})
-    max_steps: int = field(default=100, metadata={"help": "truncation limit (100 training, 50 evaluation)"})
-    scene_radius: float = field(
-        default=75.0,
-        metadata={"help": "targets are scaled to fit a sphere of this radius (units)"})
-    ground: bool = field(default=True, metadata={"help": "render a grass ground in the observations (never fused)"})
-    renderer: str = field(
-        default="raster",
-        metadata={"help": "how views find the house: raster (a z-buffer; cheaper than ray casting for the env's "
-                          "small views, whose rays outnumber the house's triangles) or embree (ray casting); the "
-                          "same hits up to float rounding"})
-    seed: int = field(default=0, metadata={"help": "dataset seed of the houses"})
-    texels_per_m: float = field(
-        default=12.5,
-        metadata={"help": "texture density of the houses in the observations: houses built in memory are "
-                          "painted at it, a dataset's textures reduced to it (a 160x120 view resolves no finer)"})
-    keep_frames: bool = field(
-        default=False,
-        metadata={"help": "keep every (depth, pose) of the episode (for the re-fusion reference)"})
+    action_space: str = option("discrete", "discrete (6 actions) or continuous (d_az, d_el, d_dist)")
+    azimuth_step_deg: float = option(45.0, "discrete azimuth step (45 or 22.5)")
+    elevation_levels_deg: tuple[float, ...] = option((10.0, 45.0, 80.0), "discrete elevation levels (multi-house: "
+                                                     "10/45/80; single-house: 20/45/70)")
+    distance_levels: tuple[float, ...] = option((100.0, 125.0, 150.0), "discrete distance levels (3 levels: "
+                                                "100/125/150, 2 levels: 100/125)")
+    start_azimuth_deg: float = option(0.0, "start azimuth")
+    start_elevation_deg: float = option(45.0, "start elevation")
+    start_distance: float | None = option(None, "start distance (default: the farthest level / max distance)")
+    continuous_range: tuple[float, float, float] = option((45.0, 35.0, 25.0), "continuous action bounds +-(d_az deg, "
+                                                          "d_el deg, d_dist units)")
+    elevation_range_deg: tuple[float, float] = option((10.0, 80.0), "continuous elevation clamp")
+    min_distance: float = option(100.0, "continuous: closest camera distance")
+    max_distance: float = option(150.0, "continuous: farthest camera distance (125 or 150)")
+    image_size: int = option(84, "observation side in pixels")
+    frame_stack: int = option(6, "frames in an observation: the current one and the previous 5")
+    depth_width: int = option(160, "rendered image width (pixels): depth for fusion, RGB resized to the observation")
+    depth_height: int = option(120, "rendered image height (pixels)")
+    tsdf: TSDFConfig = option(factory=TSDFConfig, help="reconstruction settings")
+    coverage_threshold: float = option(2.8, "GT point observed if surface within this distance (units)")
+    terminal_coverage: float = option(0.96, "episode ends with the bonus above this coverage (fraction)")
+    terminal_coverage_by_batch: tuple[tuple[int, float], ...] = option((), "(batch, fraction) pairs: the terminal "
+                                                                       "coverage of houses of those batches, where "
+                                                                       "it is not terminal_coverage (a policy "
+                                                                       "trained over batches whose terminals differ)")
+    k_c: float = option(1.0, "reward per percentage point of new coverage")
+    k_x: float = option(0.02, "reward cost per unit of camera movement")
+    step_penalty: float = option(2.0, "reward cost per step")
+    terminal_bonus: float = option(100.0, "reward on reaching the terminal coverage")
+    max_steps: int = option(100, "truncation limit (100 training, 50 evaluation)")
+    scene_radius: float = option(75.0, "targets are scaled to fit a sphere of this radius (units)")
+    ground: bool = option(True, "render a grass ground in the observations (never fused)")
+    renderer: str = option("raster", "how views find the house: raster (a z-buffer; cheaper than ray casting for the "
+                           "env's small views, whose rays outnumber the house's triangles) or embree (ray casting); "
+                           "the same hits up to float rounding")
+    seed: int = option(0, "dataset seed of the houses")
+    texels_per_m: float = option(12.5, "texture density of the houses in the observations: houses built in memory "
+                                 "are painted at it, a dataset's textures reduced to it (a 160x120 view resolves no "
+                                 "finer)")
+    keep_frames: bool = option(False, "keep every (depth, pose) of the episode (for the re-fusion reference)")
 
     def validate(self) -> None:
         if self.action_space not in ("discrete", "continuous"):

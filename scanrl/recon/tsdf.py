@@ -13,23 +13,24 @@ Units are scene units (the paper's: 1 unit = 1 cm); the grid spans ``[lo, hi]^3`
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
+
+from houses3k.core.options import option
 
 
 @dataclass
 class TSDFConfig:
     """Reconstruction settings (defaults: the paper's)."""
 
-    voxel: float = field(default=1.0, metadata={"help": "voxel size (scene units)"})
-    lo: float = field(default=-100.0, metadata={"help": "grid lower bound on every axis (units)"})
-    hi: float = field(default=100.0, metadata={"help": "grid upper bound on every axis (units)"})
-    truncation_voxels: float = field(default=5.0, metadata={"help": "truncation distance in voxels"})
-    max_depth: float = field(default=100.0, metadata={"help": "depth readings farther than this are discarded (units)"})
-    surface_band: float = field(default=0.2, metadata={"help": "|tsdf| below this (normalised) with weight > 0 is "
-                                                               "surface"})
+    voxel: float = option(1.0, "voxel size (scene units)")
+    lo: float = option(-100.0, "grid lower bound on every axis (units)")
+    hi: float = option(100.0, "grid upper bound on every axis (units)")
+    truncation_voxels: float = option(5.0, "truncation distance in voxels")
+    max_depth: float = option(100.0, "depth readings farther than this are discarded (units)")
+    surface_band: float = option(0.2, "|tsdf| below this (normalised) with weight > 0 is surface")
 
     @property
     def dims(self) -> int:
