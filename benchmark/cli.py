@@ -5,6 +5,9 @@ import argparse
 import json
 import sys
 
+from houses3k.core.cliargs import add_execution_args
+from houses3k.core.command import run_command
+
 DEFAULT_DB = "results/leaderboard/leaderboard.sqlite"
 
 # Each subcommand imports what it runs when it runs: `--help` and the light commands start
@@ -183,12 +186,9 @@ def _cmd_leaderboard(ns) -> int:
     return 0
 
 
-def build_parser() -> argparse.ArgumentParser:
-    from benchmark.tracks import TRACKS
+def _add_run(sub) -> None:
     from scanrl.agents import registry
 
-    p = argparse.ArgumentParser(prog="benchmark", description="Houses3K next-best-view benchmark.")
-    sub = p.add_subparsers(dest="command", required=True)
     r = sub.add_parser("run", help="train and score Scan-RL per batch (Table 3), or the GenNBV protocol")
     r.add_argument("--split", choices=("random", "geometry"), default="geometry")
     r.add_argument("--batches", default="1-12")
@@ -201,23 +201,23 @@ def build_parser() -> argparse.ArgumentParser:
                                                   "train one with --budget "
                         "on the protocol's train houses)")
     r.add_argument("--houses", type=int, default=0, help="gennbv: score the first N test houses only (0 = all 50)")
-    r.add_argument("--data-dir", default=None, help="a generated dataset (default: build houses in memory)")
     r.add_argument("--out", default="results/benchmark")
     r.add_argument("--runs", default=None, help="training runs directory (default: OUT/runs); apart from --out, "
                                                "OUT holds only the per-batch result files")
-    r.add_argument("--workers", type=int, default=0, help="evaluation processes (0 = all cores)")
-    r.add_argument("--executor", choices=("local", "ray"), default="local", help="local processes or a Ray cluster")
-    r.add_argument("--ray-address", default="", help="Ray cluster address (default: a local Ray instance)")
+    add_execution_args(r, workers_help="evaluation processes", executor=True, data_dir=True)
     r.set_defaults(func=_cmd_run)
 
+
+def _add_prepare(sub) -> None:
     pr = sub.add_parser("prepare", help="build and store every house of a split once, so resets are file reads")
     pr.add_argument("--split", choices=("random", "geometry"), default="geometry")
     pr.add_argument("--batches", default="1-12")
     pr.add_argument("--part", choices=("train", "test", "all"), default="all")
-    pr.add_argument("--data-dir", default=None, help="a generated dataset (default: build houses in memory)")
-    pr.add_argument("--workers", type=int, default=0, help="processes (0 = all cores)")
+    add_execution_args(pr, data_dir=True)
     pr.set_defaults(func=_cmd_prepare)
 
+
+def _add_study(sub) -> None:
     st = sub.add_parser("study", help="learning curves of the training candidates on a fixed multi-house set")
     st.add_argument("--out", default="results/study")
     st.add_argument("--minutes", type=float, default=8.0, help="training wall time per candidate")
@@ -226,9 +226,11 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--test-houses", type=int, default=10, help="held-out houses (unseen geometries)")
     st.add_argument("--batch", type=int, default=1, help="geometry-split batch the houses come from")
     st.add_argument("--candidates", nargs="+", default=None, help="default: all")
-    st.add_argument("--workers", type=int, default=0, help="evaluation processes (0 = all cores)")
+    add_execution_args(st, workers_help="evaluation processes")
     st.set_defaults(func=_cmd_study)
 
+
+def _add_generalist(sub) -> None:
     from benchmark.runs.generalist import DEFAULT_MINUTES, TRAIN_EVAL_HOUSES
 
     g = sub.add_parser("generalist", help="train one Scan-RL policy on every batch's train houses, ship it as ONNX "
@@ -241,40 +243,51 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--results", default="docs/results/generalist", help="per-batch scores and the table")
     g.add_argument("--batches", default="1-12", help="batches scored")
     g.add_argument("--train-houses", type=int, default=TRAIN_EVAL_HOUSES, help="train houses scored a batch")
-    g.add_argument("--data-dir", default=None, help="a generated dataset (default: build houses in memory)")
-    g.add_argument("--workers", type=int, default=0, help="evaluation processes (0 = all cores)")
+    add_execution_args(g, workers_help="evaluation processes", data_dir=True)
     g.add_argument("--rescore", action="store_true",
                    help="no training: score the policy shipped in --ship-to on today's dataset")
     g.set_defaults(func=_cmd_generalist)
 
+
+def _add_difficulty(sub) -> None:
     df = sub.add_parser("difficulty", help="steps Circ-27, the oracle and information gain need, per batch")
     df.add_argument("--out", default="results/difficulty")
     df.add_argument("--batches", default="7-10")
     df.add_argument("--houses", type=int, default=4, help="houses a batch, spread over its 50 geometries")
     df.add_argument("--seed", type=int, default=7, help="dataset seed the houses are drawn from")
-    df.add_argument("--workers", type=int, default=0, help="processes (0 = all cores)")
+    add_execution_args(df)
     df.set_defaults(func=_cmd_difficulty)
 
+
+def _add_splits(sub) -> None:
     s = sub.add_parser("splits", help="show the shipped split files and their versions")
     s.set_defaults(func=_cmd_splits)
 
-    def limits(q):
-        q.add_argument("--db", default=DEFAULT_DB)
-        q.add_argument("--track", choices=TRACKS, required=True)
-        q.add_argument("--time-limit", type=float, default=3600.0, help="evaluation wall seconds")
-        q.add_argument("--memory-limit-gb", type=float, default=16.0, help="evaluation address space (GiB)")
-        q.add_argument("--max-houses", type=int, default=0, help="houses per group (0 = the whole track)")
-        q.add_argument("--workers", type=int, default=0)
 
+def _add_limits(q) -> None:
+    """A scored submission's database, track and limits (submit, baselines)."""
+    from benchmark.tracks import TRACKS
+
+    q.add_argument("--db", default=DEFAULT_DB)
+    q.add_argument("--track", choices=TRACKS, required=True)
+    q.add_argument("--time-limit", type=float, default=3600.0, help="evaluation wall seconds")
+    q.add_argument("--memory-limit-gb", type=float, default=16.0, help="evaluation address space (GiB)")
+    q.add_argument("--max-houses", type=int, default=0, help="houses per group (0 = the whole track)")
+    add_execution_args(q, workers_help="evaluation processes")
+
+
+def _add_submit(sub) -> None:
     u = sub.add_parser("submit", help="validate, score and record an ONNX policy (here, or on --server)")
     u.add_argument("policy", help="an .onnx file (observation in, action out)")
     u.add_argument("--name", required=True)
     u.add_argument("--server", default=None, help="a leaderboard service's URL (default: score it here)")
     u.add_argument("--token", default=None, help="your token for --server")
     u.add_argument("--wait", action="store_true", help="--server: follow the submission until it is scored")
-    limits(u)
+    _add_limits(u)
     u.set_defaults(func=_cmd_submit)
 
+
+def _add_serve(sub) -> None:
     sv = sub.add_parser("serve", help="run the leaderboard as an HTTP service with a job queue")
     sv.add_argument("--db", default=DEFAULT_DB)
     sv.add_argument("--host", default="127.0.0.1")
@@ -288,16 +301,24 @@ def build_parser() -> argparse.ArgumentParser:
     sv.add_argument("--max-upload-mb", type=float, default=64.0, help="largest .onnx accepted (MiB)")
     sv.set_defaults(func=_cmd_serve)
 
+
+def _add_token(sub) -> None:
     tk = sub.add_parser("token", help="API tokens of the leaderboard service")
     tk.add_argument("action", choices=("add", "list", "revoke"))
     tk.add_argument("name", nargs="?", default="")
     tk.add_argument("--db", default=DEFAULT_DB)
     tk.set_defaults(func=_cmd_token)
 
+
+def _add_baselines(sub) -> None:
     b = sub.add_parser("baselines", help="score and record the non-learned baselines on a track")
     b.add_argument("--players", nargs="+", default=["circ27", "random", "infogain", "oracle"])
-    limits(b)
+    _add_limits(b)
     b.set_defaults(func=_cmd_baselines)
+
+
+def _add_leaderboard(sub) -> None:
+    from benchmark.tracks import TRACKS
 
     lb = sub.add_parser("leaderboard", help="print the leaderboard (or write --html / --json)")
     lb.add_argument("--db", default=DEFAULT_DB)
@@ -305,16 +326,28 @@ def build_parser() -> argparse.ArgumentParser:
     lb.add_argument("--html", default=None, help="write a static, sortable page here")
     lb.add_argument("--json", action="store_true")
     lb.set_defaults(func=_cmd_leaderboard)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="benchmark", description="Houses3K next-best-view benchmark.")
+    sub = p.add_subparsers(dest="command", required=True)
+    _add_run(sub)
+    _add_prepare(sub)
+    _add_study(sub)
+    _add_generalist(sub)
+    _add_difficulty(sub)
+    _add_splits(sub)
+    _add_submit(sub)
+    _add_serve(sub)
+    _add_token(sub)
+    _add_baselines(sub)
+    _add_leaderboard(sub)
     return p
 
 
 def main(argv=None) -> int:
-    ns = build_parser().parse_args(argv)
-    try:
-        return ns.func(ns)
-    except (ValueError, FileNotFoundError) as exc:   # SubmissionError, LeaderboardError, SplitError, ServiceError
-        print(f"benchmark {ns.command}: {exc}", file=sys.stderr)
-        return 2
+    # SubmissionError, LeaderboardError, SplitError and ServiceError are ValueErrors
+    return run_command("benchmark", build_parser(), argv)
 
 
 if __name__ == "__main__":

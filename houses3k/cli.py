@@ -9,7 +9,8 @@ import sys
 from pathlib import Path
 
 from houses3k.core.atomic import write_text
-from houses3k.core.cliargs import add_dataclass_args, dataclass_from_args
+from houses3k.core.cliargs import add_dataclass_args, add_execution_args, dataclass_from_args
+from houses3k.core.command import run_command
 
 # Each subcommand imports what it runs when it runs: `--help` and the light commands start
 # without loading the generator, the QC, torch or the env.
@@ -151,9 +152,7 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--sets", default="A-E")
     q.add_argument("--seed", type=int, default=0, help="dataset seed (default: 0)")
     q.add_argument("--max-tries", type=int, default=2, help="checks per set, redesigns included (default: 2)")
-    q.add_argument("--workers", type=int, default=0, help="processes (0 = all cores)")
-    q.add_argument("--executor", choices=("local", "ray"), default="local", help="local processes or a Ray cluster")
-    q.add_argument("--ray-address", default="", help="Ray cluster address (default: a local Ray instance)")
+    add_execution_args(q, executor=True)
     q.add_argument("--progress", action=argparse.BooleanOptionalAction, default=True)
     add_dataclass_args(q, QCConfig)
     q.set_defaults(func=_cmd_qc)
@@ -163,7 +162,7 @@ def build_parser() -> argparse.ArgumentParser:
     h.add_argument("houses", nargs="+", help="house ids, e.g. BAT5_SETC_HOUSE4")
     h.add_argument("--seed", type=int, default=0, help="dataset seed (default: 0)")
     h.add_argument("--flat-grey", action="store_true", help="the untextured control: every material plain grey")
-    h.add_argument("--workers", type=int, default=0, help="processes (0 = all cores)")
+    add_execution_args(h)
     h.add_argument("--json", type=Path, default=None, help="also write the settings and results here")
     add_dataclass_args(h, QCConfig)
     h.set_defaults(func=_cmd_qc_house)
@@ -182,15 +181,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    ns = parser.parse_args(argv)
-    try:
-        return ns.func(ns)
-    except KeyboardInterrupt:
-        return 130
-    except (ValueError, FileNotFoundError, NotADirectoryError, FileExistsError) as exc:   # ModuleFileError too
-        print(f"houses3k {ns.command}: error: {exc}", file=sys.stderr)
-        return 2
+    # ModuleFileError is a ValueError; a missing or unwritable path an OSError
+    return run_command("houses3k", build_parser(), argv)
 
 
 if __name__ == "__main__":

@@ -6,6 +6,9 @@ import sys
 
 import numpy as np
 
+from houses3k.core.command import run_command
+from houses3k.model.ids import DEFAULT_HOUSE
+
 # Each subcommand imports what it runs when it runs: `--help` and the light commands start
 # without loading the generator, the QC, torch or the env.
 
@@ -124,7 +127,7 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument(
         "names", nargs="+", choices=BASELINES, metavar="NAME", help=f"one or more of: {', '.join(BASELINES)}"
     )
-    b.add_argument("--house", default="BAT6_SETA_HOUSE44")
+    b.add_argument("--house", default=DEFAULT_HOUSE, help=f"house id (default: {DEFAULT_HOUSE})")
     b.add_argument("--data-dir", default=None, help="a generated dataset (default: build the house in memory)")
     b.add_argument(
         "--setup",
@@ -186,12 +189,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    ns = build_parser().parse_args(argv)
-    try:
-        return ns.func(ns)
-    except (ValueError, FileNotFoundError) as exc:  # PolicyFileError and config errors included
-        print(f"scanrl {ns.command}: error: {exc}", file=sys.stderr)
-        return 2
+    # PolicyFileError and config errors are ValueErrors
+    return run_command("scanrl", build_parser(), argv)
 
 
 if __name__ == "__main__":

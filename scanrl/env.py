@@ -17,7 +17,7 @@ import numpy as np
 from gymnasium import spaces
 from PIL import Image
 
-from houses3k.model.ids import parse_house_id
+from houses3k.model.ids import DEFAULT_HOUSE, parse_house_id
 from houses3k.render.camera import Camera
 from scanrl.config import EnvConfig
 from scanrl.poses import Pose, continuous_step, discrete_step
@@ -106,7 +106,7 @@ class ScanEnv(gym.Env):
         cfg.validate()
         self.cfg = cfg
         if target is None and house is None and not houses:
-            house = "BAT6_SETA_HOUSE44"
+            house = DEFAULT_HOUSE
         self._fixed_target = target
         self._house_ids = list(houses) if houses else ([house] if house else [])
         for h in self._house_ids:

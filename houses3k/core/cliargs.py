@@ -40,3 +40,19 @@ def dataclass_from_args(cls: type[T], ns: argparse.Namespace, **extra: Any) -> T
           for f in dataclasses.fields(cls) if hasattr(ns, f.name) for v in [getattr(ns, f.name)]}
     kw.update(extra)
     return cls(**kw)
+
+
+def add_execution_args(parser: argparse.ArgumentParser, *, workers_help: str = "processes",
+                       workers_default: int = 0, executor: bool = False, data_dir: bool = False) -> None:
+    """The flags every long job shares: ``--workers`` (0 = all cores), and where asked
+    ``--executor local|ray`` with ``--ray-address``, and ``--data-dir``."""
+    parser.add_argument("--workers", type=int, default=workers_default,
+                        help=f"{workers_help} (0 = all cores; default: {workers_default})")
+    if executor:
+        parser.add_argument("--executor", choices=("local", "ray"), default="local",
+                            help="local processes or a Ray cluster (default: local)")
+        parser.add_argument("--ray-address", default="",
+                            help="Ray cluster address (default: a local Ray instance)")
+    if data_dir:
+        parser.add_argument("--data-dir", default=None,
+                            help="a generated dataset (default: build houses in memory)")

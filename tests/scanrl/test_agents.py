@@ -281,8 +281,8 @@ def test_a_run_stopped_with_sigterm_checkpoints_like_ctrl_c(tmp_path):
     time.sleep(3.0)   # some episodes in
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=120)
-    # not killed by the signal (-15): an uncaught KeyboardInterrupt ends Python as SIGINT would (-2)
-    assert proc.returncode == -signal.SIGINT and "KeyboardInterrupt: signal 15" in err
+    # not killed by the signal (-15): stopped as Ctrl-C stops a command (130), with one line
+    assert proc.returncode == 130 and "scanrl train: interrupted (signal 15)" in err
     state = json.loads((out / "tiny" / "checkpoint" / "state.json").read_text())
     rows = (out / "tiny" / "episodes.csv").read_text().splitlines()[1:]
     assert state["episodes"] == len(rows) and not (out / "tiny" / "policy.zip").exists()

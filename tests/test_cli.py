@@ -1,0 +1,28 @@
+"""What the three commands share: one line and exit status 2 for an error, 130 for Ctrl-C."""
+import argparse
+
+import pytest
+
+
+@pytest.mark.parametrize("prog", ["houses3k", "scanrl", "benchmark"])
+def test_the_three_commands_report_errors_and_ctrl_c_alike(prog, tmp_path, capsys, monkeypatch):
+    import importlib
+
+    cli = importlib.import_module(f"{prog}.cli")
+    parser = cli.build_parser()
+    command = next(a for a in parser._subparsers._group_actions[0].choices)   # any subcommand will do
+
+    def run(exc):
+        def fail(ns):
+            raise exc
+
+        monkeypatch.setattr(parser, "parse_args", lambda argv: argparse.Namespace(command=command, func=fail))
+        monkeypatch.setattr(cli, "build_parser", lambda: parser)
+        return cli.main([command])
+
+    assert run(ValueError("bad.toml: key x")) == 2
+    assert capsys.readouterr().err == f"{prog} {command}: error: bad.toml: key x\n"
+    assert run(FileNotFoundError(2, "No such file or directory", "gone.json")) == 2
+    assert "error: [Errno 2] No such file or directory: 'gone.json'" in capsys.readouterr().err
+    assert run(KeyboardInterrupt()) == 130
+    assert capsys.readouterr().err == f"{prog} {command}: interrupted; what was finished is kept\n"
