@@ -88,7 +88,9 @@ class ScanEnv(gym.Env):
     - ``render_threads``: threads of a ray-cast view, 0 for all cores (a process shard uses 1);
     - ``target_store``: a directory of built houses (:class:`scanrl.target_store.TargetStore`):
       a house not in memory is read from there, or built and stored, so a reset on a house seen
-      by any earlier process is a file read.
+      by any earlier process is a file read. The default, ``"auto"``, is the store training uses
+      (``$SCANRL_CACHE/targets``, else ``~/.cache/scanrl/targets``); ``None`` builds every house
+      in memory and writes nothing.
 
     Vector envs step an env through its public parts: :meth:`move`, then :meth:`view` (or a
     batched render and :meth:`frame_from`), then :meth:`score`.
@@ -100,7 +102,7 @@ class ScanEnv(gym.Env):
                  target: Target | None = None, data_dir: str | None = None,
                  config: EnvConfig | None = None, render_mode: str | None = None,
                  target_cache: OrderedDict | None = None, render_threads: int = 0,
-                 target_store: str | Path | None = None, **overrides: Any):
+                 target_store: str | Path | None = "auto", **overrides: Any):
         super().__init__()
         cfg = replace(config or EnvConfig(), **overrides)
         cfg.validate()
@@ -112,7 +114,7 @@ class ScanEnv(gym.Env):
         for h in self._house_ids:
             parse_house_id(h)   # an unknown house fails here, with the expected form
         self._data_dir = data_dir
-        self._store = TargetStore(target_store) if target_store else None
+        self._store = None if not target_store else TargetStore(None if target_store == "auto" else target_store)
         # shared by the envs of a vector env, so envs scanning one house render it in one call
         self._targets: OrderedDict[str, Target] = OrderedDict() if target_cache is None else target_cache
         self.render_mode = render_mode

@@ -22,12 +22,11 @@ import numpy as np
 from houses3k.core.atomic import atomic_path, sha256_file
 from houses3k.core.release import installed_versions
 from houses3k.core.version import GENERATOR_VERSION
-from houses3k.model.ids import parse_house_id
 from houses3k.render.scene import Scene
 from scanrl.config import EnvConfig, default_store_dir
 from scanrl.recon.coverage import CoverageProbe
 from scanrl.recon.tsdf import TSDF
-from scanrl.targets import Target, env_house_target
+from scanrl.targets import Target, dataset_house_files, env_house_target
 
 STORE_VERSION = 1
 
@@ -60,9 +59,7 @@ def source_of(house_id: str, data_dir: str | Path | None) -> dict:
     digests of its dataset files."""
     if data_dir is None:
         return {"generator": GENERATOR_VERSION, "libraries": installed_versions()}
-    hid = parse_house_id(house_id)
-    folder = Path(data_dir) / hid.relative_dir()
-    return {"files": {name: sha256_file(folder / name) for name in (f"{hid}.obj", f"{hid}_gt.ply")}}
+    return {"files": {p.name: sha256_file(p) for p in dataset_house_files(house_id, data_dir)}}
 
 
 class TargetStore:

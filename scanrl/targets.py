@@ -20,7 +20,7 @@ from houses3k.core.seeding import rng_for
 from houses3k.export.obj import read_obj
 from houses3k.export.ply import read_ply
 from houses3k.mesh.groundtruth import ground_truth_points, sample_surface
-from houses3k.model.ids import parse_house_id
+from houses3k.model.ids import HouseId, parse_house_id
 from houses3k.render.scene import Scene
 from scanrl.config import EnvConfig
 from scanrl.recon.coverage import CoverageProbe
@@ -66,6 +66,22 @@ def make_target(name: str, vertices_m: np.ndarray, faces: np.ndarray, gt_m: np.n
                   probe=CoverageProbe(gts, tsdf, threshold))
 
 
+def dataset_house_files(house_id: str | HouseId, data_dir: str | Path) -> tuple[Path, Path]:
+    """(OBJ, ground-truth PLY) of ``house_id`` in the generated dataset ``data_dir``; a
+    FileNotFoundError says which is missing (the dataset, or the house in it)."""
+    hid = house_id if isinstance(house_id, HouseId) else parse_house_id(house_id)
+    root = Path(data_dir)
+    if not root.is_dir():
+        raise FileNotFoundError(f"dataset path {root} does not exist (generate one with `houses3k generate --out "
+                                f"{root}`)")
+    folder = root / hid.relative_dir()
+    obj, ply = folder / f"{hid}.obj", folder / f"{hid}_gt.ply"
+    for p in (obj, ply):
+        if not p.exists():
+            raise FileNotFoundError(f"{p}: missing from the dataset (is {hid} generated?)")
+    return obj, ply
+
+
 def house_target(house_id: str, seed: int = 0, data_dir: str | Path | None = None,
                  texels_per_m: float | None = None, **kw) -> Target:
     """The target for a Houses3K house: from ``data_dir`` (a generated dataset) if given, else
@@ -79,16 +95,8 @@ def house_target(house_id: str, seed: int = 0, data_dir: str | Path | None = Non
         pts, _ = ground_truth_points(g, seed)
         return make_target(str(hid), g.vertices, g.faces, pts, house.uv, house.texture, g.face_material, **kw)
 
-    root = Path(data_dir)
-    if not root.is_dir():
-        raise FileNotFoundError(f"dataset path {root} does not exist (generate one with `houses3k generate --out "
-                                f"{root}`)")
-    folder = root / hid.relative_dir()
-    obj = folder / f"{hid}.obj"
-    ply = folder / f"{hid}_gt.ply"
-    for p in (obj, ply):
-        if not p.exists():
-            raise FileNotFoundError(f"{p}: missing from the dataset (is {hid} generated?)")
+    obj, ply = dataset_house_files(hid, data_dir)
+    folder = obj.parent
     verts, faces, uv, texture, mats = read_obj(obj)
     if texture is not None and texels_per_m:
         try:
