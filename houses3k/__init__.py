@@ -1,12 +1,21 @@
 """Houses3K: procedural, watertight, textured 3D house models.
 
 The public entry point is :func:`build_house`, which builds one house in memory;
-:mod:`houses3k.dataset` writes the dataset to disk.
+:mod:`houses3k.dataset` writes the dataset to disk. The builders are imported on first use, so
+that a light module of the package (the ids, the command runner) loads without the generator.
 """
 from houses3k.core.version import GENERATOR_VERSION, __version__
-from houses3k.house import build_geometry, build_house
-from houses3k.model.house import House
 from houses3k.model.ids import HouseId, parse_house_id
 
 __all__ = ["GENERATOR_VERSION", "__version__", "HouseId", "parse_house_id", "House",
            "build_house", "build_geometry"]
+
+_LAZY = {"build_house": "houses3k.house", "build_geometry": "houses3k.house", "House": "houses3k.model.house"}
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
