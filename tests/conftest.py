@@ -1,5 +1,4 @@
 import shutil
-from pathlib import Path
 
 import pytest
 
@@ -37,13 +36,3 @@ def modules_copy(tmp_path):
     dst = tmp_path / "modules"
     shutil.copytree(DEFAULT_MODULES_DIR, dst)
     return dst
-
-
-def pytest_configure(config):
-    config.addinivalue_line("markers", "slow: end-to-end tests that take more than a few seconds")
-
-
-def house_dir(root: Path, hid: str) -> Path:
-    from houses3k.model.ids import parse_house_id
-
-    return root / parse_house_id(hid).relative_dir()

@@ -13,7 +13,7 @@ from houses3k.core.release import (
     installed_versions,
 )
 from houses3k.dataset import GenerateConfig, generate
-from tests.conftest import house_dir
+from houses3k.model.ids import house_dir
 
 ROOT = Path(__file__).resolve().parents[1]
 

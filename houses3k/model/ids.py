@@ -11,8 +11,9 @@ N_HOUSES = 50
 #: The house of the paper's single-house experiments (Tables 1 and 2): what a command or an env
 #: scans when no house is named.
 DEFAULT_HOUSE = "BAT6_SETA_HOUSE44"
-#: Batch numbers, 1..N_BATCHES.
+#: Batch numbers, 1..N_BATCHES, and the range argument that names them all.
 BATCHES = tuple(range(1, N_BATCHES + 1))
+ALL_BATCHES = f"1-{N_BATCHES}"
 
 _ID_RE = re.compile(r"^BAT(\d{1,2})_SET([A-Z])_HOUSE(\d{1,2})$")
 _SET_RE = re.compile(r"^BAT(\d{1,2})_SET([A-Z])$")
@@ -64,6 +65,12 @@ def parse_house_id(text: str) -> HouseId:
         raise ValueError(f"not a house id: {text!r} (expected BAT{{1-12}}_SET{{A-E}}_HOUSE{{1-50}}, "
                          f"e.g. BAT6_SETA_HOUSE44)")
     return HouseId(int(m.group(1)), m.group(2), int(m.group(3)))
+
+
+def house_dir(root: str | Path, house_id: str | HouseId) -> Path:
+    """The folder of house ``house_id`` in the dataset at ``root``."""
+    hid = house_id if isinstance(house_id, HouseId) else parse_house_id(house_id)
+    return Path(root) / hid.relative_dir()
 
 
 def parse_int_range(text: str, lo: int, hi: int, what: str) -> list[int]:

@@ -7,8 +7,7 @@ from pxr import Usd, UsdGeom, UsdShade
 
 from houses3k.export.ply import read_ply
 from houses3k.house import build_geometry
-from houses3k.model.ids import parse_house_id
-from tests.conftest import house_dir
+from houses3k.model.ids import house_dir, parse_house_id
 
 HID = "BAT6_SETA_HOUSE44"
 

@@ -8,7 +8,7 @@ import pytest
 
 from houses3k.cli import main
 from houses3k.dataset import GenerateConfig, generate
-from tests.conftest import house_dir
+from houses3k.model.ids import house_dir
 
 
 def _tree_hashes(root):
