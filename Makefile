@@ -7,7 +7,7 @@ BIN := $(VENV)/bin
 # the newest versions pyproject.toml's ranges allow, apart from the lock (make test-latest)
 LATEST ?= .venv-latest
 
-.PHONY: setup sysdeps browser demo test test-latest lock perf clean
+.PHONY: setup sysdeps browser demo test test-latest lock perf perf-smoke clean
 
 # open3d needs the system library libusb-1.0 to import: install it where it is missing.
 sysdeps:
@@ -46,6 +46,7 @@ browser:
 
 test: setup browser
 	$(BIN)/ruff check .
+	@$(MAKE) --no-print-directory perf-smoke
 	$(BIN)/python -m pytest -q -ra
 
 # The suite against the newest releases the ranges allow, in a venv of its own, to see a break
@@ -79,6 +80,22 @@ perf: setup
 	$(BIN)/python perf/agents.py
 	$(BIN)/python perf/executor.py
 	$(BIN)/python perf/leaderboard_service.py
+
+# Every perf/ script on its smallest input, so a script that no longer runs is seen in CI; the
+# figures are printed, not asserted (on a shared CI machine they say little). `make perf` runs
+# them at their real sizes.
+perf-smoke: setup
+	$(BIN)/pip install -q -c constraints.txt -e '.[perf]'
+	$(BIN)/python perf/generate.py --batches 1 --houses 1
+	$(BIN)/python perf/texel_density.py --densities 25,50 --batches 1 --houses 1
+	$(BIN)/python perf/render.py
+	$(BIN)/python perf/env_step.py --steps 20 --envs 2 --ref-steps 2
+	$(BIN)/python perf/reset.py --houses BAT1_SETA_HOUSE1
+	$(BIN)/python perf/csg_bodies.py --batches 1 --houses 1-2 --workers 1
+	$(BIN)/python perf/agents.py --steps 2 --train-steps 64 --houses 2
+	$(BIN)/python perf/executor.py --batches 1 --sets A --houses 1-2 --workers 2
+	$(BIN)/python perf/leaderboard_service.py --submissions 2 --max-houses 1
+	@echo "perf-smoke: every perf/ script ran"
 
 clean:
 	rm -rf out .pytest_cache $(LATEST)

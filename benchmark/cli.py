@@ -7,6 +7,7 @@ import sys
 
 from houses3k.core.cliargs import add_execution_args
 from houses3k.core.command import run_command
+from houses3k.model.ids import ALL_BATCHES, BATCHES
 
 DEFAULT_DB = "results/leaderboard/leaderboard.sqlite"
 
@@ -92,7 +93,7 @@ def _cmd_splits(ns) -> int:
 
     for kind in KINDS:
         info = split_info(kind)
-        batches = [0] if kind == "gennbv" else range(1, 13)
+        batches = [0] if kind == "gennbv" else BATCHES
         sizes = [(len(s.train), len(s.test)) for b in batches for s in [load_split(kind, b)]]
         print(f"{kind:9s} {info['split_version']}: train/test {sizes[0][0]}/{sizes[0][1]} a batch; dataset "
               f"{info['dataset_version']['dataset_hash'][:16]}")
@@ -191,7 +192,7 @@ def _add_run(sub) -> None:
 
     r = sub.add_parser("run", help="train and score Scan-RL per batch (Table 3), or the GenNBV protocol")
     r.add_argument("--split", choices=("random", "geometry"), default="geometry")
-    r.add_argument("--batches", default="1-12")
+    r.add_argument("--batches", default=ALL_BATCHES)
     r.add_argument("--budget", choices=("paper", "small"), default="small")
     r.add_argument("--episodes", type=int, default=None, help="override the budget's training episodes")
     r.add_argument("--algo", choices=registry.names("discrete"), default="dqn",
@@ -211,7 +212,7 @@ def _add_run(sub) -> None:
 def _add_prepare(sub) -> None:
     pr = sub.add_parser("prepare", help="build and store every house of a split once, so resets are file reads")
     pr.add_argument("--split", choices=("random", "geometry"), default="geometry")
-    pr.add_argument("--batches", default="1-12")
+    pr.add_argument("--batches", default=ALL_BATCHES)
     pr.add_argument("--part", choices=("train", "test", "all"), default="all")
     add_execution_args(pr, data_dir=True)
     pr.set_defaults(func=_cmd_prepare)
@@ -241,7 +242,7 @@ def _add_generalist(sub) -> None:
     g.add_argument("--out", default="results/generalist", help="training runs directory")
     g.add_argument("--ship-to", default="assets/policies", help="where scanrl_SPLIT.onnx and its card go")
     g.add_argument("--results", default="docs/results/generalist", help="per-batch scores and the table")
-    g.add_argument("--batches", default="1-12", help="batches scored")
+    g.add_argument("--batches", default=ALL_BATCHES, help="batches scored")
     g.add_argument("--train-houses", type=int, default=TRAIN_EVAL_HOUSES, help="train houses scored a batch")
     add_execution_args(g, workers_help="evaluation processes", data_dir=True)
     g.add_argument("--rescore", action="store_true",

@@ -21,7 +21,7 @@ from pathlib import Path
 from houses3k.core.atomic import write_text
 from houses3k.core.release import RELEASED_DATASET, version_differences
 from houses3k.core.seeding import rng_for
-from houses3k.model.ids import N_BATCHES, N_HOUSES, SETS, HouseId, parse_house_id
+from houses3k.model.ids import BATCHES, N_BATCHES, N_HOUSES, SETS, HouseId, parse_house_id
 
 SPLIT_DIR = Path(__file__).parent / "splits"
 SPLIT_VERSION = "v1"
@@ -90,10 +90,12 @@ def split_path(kind: str) -> Path:
 
 
 def write_split_files(out_dir: Path = SPLIT_DIR, dataset_version: dict | None = None) -> list[Path]:
-    """(Re)write the shipped split files; used once per split version."""
+    """(Re)write the shipped split files: once per split version, and for a new dataset version
+    (the files name the dataset their houses are of); the suite checks the shipped files are
+    exactly what this writes."""
     paths = []
     for kind in KINDS:
-        batches = [0] if kind == "gennbv" else list(range(1, N_BATCHES + 1))
+        batches = [0] if kind == "gennbv" else list(BATCHES)
         doc = {
             "split": kind,
             "split_version": SPLIT_VERSION,

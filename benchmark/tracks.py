@@ -18,7 +18,7 @@ import tomllib
 from benchmark.protocol import Protocol
 from benchmark.splits import load_split
 from houses3k.core.seeding import rng_for
-from houses3k.model.ids import N_BATCHES, SETS, HouseId
+from houses3k.model.ids import BATCHES, N_BATCHES, SETS, HouseId
 from scanrl.config import EnvConfig
 
 TRACKS = ("geometry", "random", "gennbv", "hidden")
@@ -68,7 +68,7 @@ def track_episodes(
 
     if track in ("geometry", "random"):
         groups = []
-        for b in range(1, N_BATCHES + 1):
+        for b in BATCHES:
             env = protocol.env_config(track, b, kind)
             groups.append(Episodes(cut(load_split(track, b).test), env))
         return groups
@@ -77,7 +77,7 @@ def track_episodes(
     if track == "hidden":
         seed = hidden_seed()
         groups = []
-        for b in range(1, N_BATCHES + 1):
+        for b in BATCHES:
             rng = rng_for("hidden-track", seed, b)
             nums = sorted(int(n) + 1 for n in rng.choice(50, HIDDEN_PER_BATCH, replace=False))
             houses = tuple(str(HouseId(b, SETS[int(rng.integers(5))], n)) for n in nums)

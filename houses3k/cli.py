@@ -11,6 +11,7 @@ from pathlib import Path
 from houses3k.core.atomic import write_text
 from houses3k.core.cliargs import add_dataclass_args, add_execution_args, dataclass_from_args
 from houses3k.core.command import run_command
+from houses3k.model.ids import ALL_BATCHES
 
 # Each subcommand imports what it runs when it runs: `--help` and the light commands start
 # without loading the generator, the QC, torch or the env.
@@ -135,7 +136,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     c = sub.add_parser("gallery", help="contact sheet: one house per batch (rows) and set (columns)")
     c.add_argument("--out", type=Path, required=True, help="PNG file to write")
-    c.add_argument("--batches", default="1-12")
+    c.add_argument("--batches", default=ALL_BATCHES)
     c.add_argument("--sets", default="A-E")
     c.add_argument("--house", type=int, default=None, help="geometry number shown (default 44)")
     c.add_argument("--seed", type=int, default=0)
@@ -148,7 +149,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     q = sub.add_parser("qc", help="texture QC: 108 circular views of 2 houses a set through pycolmap SfM")
     q.add_argument("--out", type=Path, required=True, help="the dataset directory (written by generate)")
-    q.add_argument("--batches", default="1-12")
+    q.add_argument("--batches", default=ALL_BATCHES)
     q.add_argument("--sets", default="A-E")
     q.add_argument("--seed", type=int, default=0, help="dataset seed (default: 0)")
     q.add_argument("--max-tries", type=int, default=2, help="checks per set, redesigns included (default: 2)")

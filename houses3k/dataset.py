@@ -30,7 +30,7 @@ from houses3k.export.house_files import dumps, read_complete_meta, write_house
 from houses3k.export.registry import check_formats
 from houses3k.house import build_geometry, build_house
 from houses3k.mesh.groundtruth import ground_truth_points
-from houses3k.model.ids import HouseId, geometry_key, parse_int_range, parse_set_range
+from houses3k.model.ids import ALL_BATCHES, HouseId, geometry_key, parse_int_range, parse_set_range
 from houses3k.model.vocabulary import load_vocabulary
 from houses3k.texture.paint import DEFAULT_TEXELS_PER_M
 from houses3k.texture.redesigns import texture_params
@@ -41,7 +41,7 @@ class GenerateConfig:
     """Settings of a dataset generation run."""
 
     out: Path = option(Path("out/houses3k"), "output directory (the dataset root)")
-    batches: str = option("1-12", "batches to build, e.g. 1-12 or 1,6")
+    batches: str = option(ALL_BATCHES, f"batches to build, e.g. {ALL_BATCHES} or 1,6")
     sets: str = option("A-E", "texture sets, e.g. A-E or A")
     houses: str = option("1-50", "geometry numbers, e.g. 1-50 or 44")
     formats: str = option("obj,usd", "mesh formats: obj, usd or obj,usd")

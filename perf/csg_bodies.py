@@ -29,7 +29,7 @@ import numpy as np
 from tqdm import tqdm
 
 from houses3k.core.executor import run_tasks
-from houses3k.model.ids import parse_int_range
+from houses3k.model.ids import ALL_BATCHES, parse_int_range
 
 
 def count_bodies(batch: int, number: int) -> dict:
@@ -67,7 +67,7 @@ def count_bodies(batch: int, number: int) -> dict:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--batches", default="1-12")
+    ap.add_argument("--batches", default=ALL_BATCHES)
     ap.add_argument("--houses", default="1-50")
     ap.add_argument("--workers", type=int, default=0, help="processes (0 = all cores)")
     ap.add_argument("--json", type=Path, help="write every geometry's counts here")

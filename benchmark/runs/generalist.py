@@ -26,7 +26,7 @@ from benchmark.runs.report import solved_cell
 from benchmark.splits import check_dataset, load_split
 from houses3k.core.atomic import atomic_path, write_csv, write_text
 from houses3k.core.machine import cpu_model
-from houses3k.model.ids import N_BATCHES
+from houses3k.model.ids import BATCHES, N_BATCHES
 from scanrl.agents.runconfig import TrainConfig
 from scanrl.agents.train import RunResult, read_episodes, train, trained_seconds
 from scanrl.target_store import prepare
@@ -45,7 +45,7 @@ def train_houses(split: str) -> tuple[str, ...]:
     """The train houses of every batch, dealt batch by batch (the first house of each batch,
     then the second, ...), so any prefix of the list, such as the run's greedy check, spans
     every batch."""
-    per_batch = [load_split(split, b).train for b in range(1, N_BATCHES + 1)]
+    per_batch = [load_split(split, b).train for b in BATCHES]
     return tuple(h for row in zip(*per_batch, strict=True) for h in row)
 
 
@@ -75,7 +75,7 @@ def pick(cfg: TrainConfig, run: RunResult, split: str, protocol: Protocol, data_
     cands = _kept(run)
     if len(cands) == 1 or policy_digest(cands[0]) == policy_digest(cands[-1]):
         return cands[-1], f"{cands[-1].name}: the only policy the run kept"
-    houses = [h for b in range(1, N_BATCHES + 1)
+    houses = [h for b in BATCHES
               for h in eval_houses(load_split(split, b).train, PICK_HOUSES, f"{split}-{b}-pick")]
     trained = set(cfg.houses)
     houses = [h for h in houses if h in trained] or list(cfg.houses[:N_BATCHES])
@@ -111,7 +111,7 @@ def _card(cfg: TrainConfig, run: RunResult, split: str, onnx: Path, minutes: flo
         "name": onnx.stem, "file": onnx.name, "sha256": policy_digest(onnx),
         "algorithm": cfg.algo, "network": cfg.extractor, "action_space": cfg.env.action_space,
         "observation": f"(N, {cfg.env.frame_stack}, {cfg.env.image_size}, {cfg.env.image_size}) uint8",
-        "trained_on": {"split": split, "part": "train", "batches": list(range(1, N_BATCHES + 1)),
+        "trained_on": {"split": split, "part": "train", "batches": list(BATCHES),
                        "houses": len(cfg.houses)},
         "dataset_hash": info["dataset_version"]["dataset_hash"],
         "generator_version": info["dataset_version"]["generator_version"], "versions": info,
@@ -179,7 +179,7 @@ def table(results: Path, split: str, card: dict) -> Path:
     the generalist and Circ-27 on test and train houses (solved, mean steps on solved houses),
     the paper's per-batch Scan-RL in brackets; and a PNG of the solved ratios."""
     docs = {}
-    for b in range(1, N_BATCHES + 1):
+    for b in BATCHES:
         p = results / split / f"batch_{b:02d}.json"
         if p.exists():
             docs[b] = json.loads(p.read_text())
@@ -288,7 +288,7 @@ def generalist(split: str = "geometry", minutes: float = DEFAULT_MINUTES, out: s
     check_dataset(data_dir, split)
     protocol = Protocol()
     cfg = generalist_config(split, protocol, data_dir, **overrides)
-    batches = batches or list(range(1, N_BATCHES + 1))
+    batches = batches or list(BATCHES)
     tests = [h for b in batches for h in eval_houses(load_split(split, b).test, test_eval_houses, f"{split}-{b}-test")]
     prepare(list(cfg.houses) + tests, cfg.env, data_dir=data_dir, progress=progress)
     run = train(cfg, out=out, progress=progress, max_wall_s=60 * minutes)
@@ -315,7 +315,7 @@ def rescore(split: str = "geometry", dest: str | Path = "assets/policies",
             raise FileNotFoundError(f"{p}: no shipped {split} policy (train one with `benchmark generalist`)")
     check_dataset(data_dir, split)
     protocol = Protocol()
-    batches = batches or list(range(1, N_BATCHES + 1))
+    batches = batches or list(BATCHES)
     env = protocol.generalist_env_config(split)
     houses = [h for b in batches for sp in [load_split(split, b)]
               for h in eval_houses(sp.test, test_eval_houses, f"{split}-{b}-test")

@@ -10,6 +10,7 @@ import numpy as np
 from benchmark.protocol import Protocol
 from benchmark.published import GENNBV, TABLE3, TABLE3_COLUMNS, cell_ratio
 from houses3k.core.atomic import write_csv, write_text
+from houses3k.model.ids import BATCHES
 from scanrl.plots import save_figure
 
 
@@ -25,7 +26,7 @@ def table3(out: Path, budget: str) -> tuple[Path, Path, Path]:
     brackets, a CSV, and a PNG of solved ratios per batch."""
     docs = {}
     for split in ("random", "geometry"):
-        for b in range(1, 13):
+        for b in BATCHES:
             p = out / split / f"batch_{b:02d}.json"
             if p.exists():
                 d = json.loads(p.read_text())
@@ -39,7 +40,7 @@ def table3(out: Path, budget: str) -> tuple[Path, Path, Path]:
              "| batch | " + " | ".join(f"{s} {part} {'Scan-RL' if pl == 'scanrl' else 'Circ'}" for s, part, pl in cols)
              + " | train min |", "|" + "---|" * (len(cols) + 2)]
     rows = []
-    for b in range(1, 13):
+    for b in BATCHES:
         cells, row = [], {"batch": b}
         for s, part, pl in cols:
             c = solved_cell(docs.get((s, b)), part, pl)
@@ -67,7 +68,7 @@ def _plot(docs: dict, path: Path, budget: str) -> Path:
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 2, figsize=(13, 4.2), sharey=True)
-    x = np.arange(1, 13)
+    x = np.asarray(BATCHES)
     for ax, split in zip(axes, ("random", "geometry"), strict=False):
         for k, (part, pl, style) in enumerate(
             (("train", "scanrl", "C0"), ("train", "circ27", "C1"), ("test", "scanrl", "C2"), ("test", "circ27", "C3"))

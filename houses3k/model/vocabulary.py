@@ -18,7 +18,7 @@ from typing import Any, Callable
 
 import tomllib
 
-from houses3k.model.ids import parse_set_key
+from houses3k.model.ids import BATCHES, parse_set_key
 
 #: Default location of the module files: ``assets/modules`` at the repository root.
 DEFAULT_MODULES_DIR = Path(__file__).resolve().parents[2] / "assets" / "modules"
@@ -296,7 +296,7 @@ def _load_cached(root: Path) -> Vocabulary:
     path = root / "batches.toml"
     batches: dict[int, dict[str, Any]] = {}
     raw = _read_toml(path)
-    for b in range(1, 13):
+    for b in BATCHES:
         if str(b) not in raw:
             raise ModuleFileError(f"{path}: [{b}]: batch {b} is missing (batches 1-12 are required)")
     for key, val in raw.items():

@@ -31,7 +31,7 @@ from houses3k.dataset import GenerateConfig, generate
 from houses3k.export.house_files import dumps
 from houses3k.house import build_house
 from houses3k.mesh.groundtruth import ground_truth_points
-from houses3k.model.ids import SETS, HouseId, parse_house_id
+from houses3k.model.ids import BATCHES, SETS, HouseId, parse_house_id
 from houses3k.model.vocabulary import load_vocabulary
 from houses3k.qc.config import QCConfig, QCResult, texture_tag
 from houses3k.qc.report import overlay_picture, redesigns_toml, report_markdown
@@ -179,7 +179,7 @@ def run_qc(out: Path, cfg: QCConfig | None = None, seed: int = 0, batches: list[
     (``cfg`` default: :class:`QCConfig`'s defaults)."""
     cfg = cfg or QCConfig()
 
-    batches = batches or list(range(1, 13))
+    batches = batches or list(BATCHES)
     sets = sets or list(SETS)
     qc_dir = out / "qc"
     pictures = qc_dir / "pictures"

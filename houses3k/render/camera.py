@@ -26,10 +26,6 @@ class Camera:
         return replace(self, width=width, height=height, fx=self.fx * sx, fy=self.fy * sy,
                        cx=self.cx * sx, cy=self.cy * sy)
 
-    @property
-    def hfov_deg(self) -> float:
-        return math.degrees(2 * math.atan(self.width / (2 * self.fx)))
-
 
 def look_at(eye, target=(0.0, 0.0, 0.0), up=(0.0, 0.0, 1.0)) -> np.ndarray:
     """(4, 4) camera-to-world matrix of a camera at ``eye`` looking at ``target``."""

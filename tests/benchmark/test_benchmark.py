@@ -39,6 +39,15 @@ def test_splits_are_90_10_and_the_shipped_files_are_reproducible(kind):
         assert sorted(per_set) == list("ABCDE") and all(len(v) == 5 for v in per_set.values())
 
 
+def test_the_shipped_split_files_are_what_write_split_files_writes(tmp_path):
+    from benchmark.splits import SPLIT_DIR, write_split_files
+
+    written = write_split_files(tmp_path)
+    assert sorted(p.name for p in written) == sorted(p.name for p in SPLIT_DIR.glob("*.json"))
+    for p in written:
+        assert p.read_bytes() == (SPLIT_DIR / p.name).read_bytes(), p.name
+
+
 def test_geometry_split_has_no_geometry_leak_and_random_split_does():
     leaks = 0
     for b in range(1, 13):
