@@ -131,13 +131,16 @@ class ScanEnv(gym.Env):
         self.target: Target | None = None
         self.terminal_coverage = cfg.terminal_coverage   # the current house's (EnvConfig.terminal_for)
         self._tracking: Target | None = None
-        self._frames = np.zeros((cfg.frame_stack, s, s), dtype=np.uint8)
+        # the observation: the last frame_stack grayscale views, newest first
+        self._obs_stack = np.zeros((cfg.frame_stack, s, s), dtype=np.uint8)
         self._last_rgb: np.ndarray | None = None
         self.pose = Pose(cfg.start_azimuth_deg, cfg.start_elevation_deg, cfg.start_pose_distance())
         self.coverage = 0.0
         self.steps = 0
         self.path: list[Pose] = []
         self.coverage_curve: list[float] = []
+        # with keep_frames: every fused view's (depth (H, W) units, camera-to-world (4, 4)), for
+        # an offline reconstruction; not the observation
         self.frames: list[tuple[np.ndarray, np.ndarray]] = []
 
     # ------------------------------------------------------------------------------------
@@ -201,11 +204,11 @@ class ScanEnv(gym.Env):
         self.frames: list[tuple[np.ndarray, np.ndarray]] = []
         gray, depth = self.view()
         self.coverage = self._fuse(depth)
-        self._frames[:] = gray
+        self._obs_stack[:] = gray
         self.steps = 0
         self.path = [self.pose]
         self.coverage_curve = [self.coverage]
-        return self._frames.copy(), self._info(dict.fromkeys(REWARD_TERMS, 0.0), moved=0.0)
+        return self._obs_stack.copy(), self._info(dict.fromkeys(REWARD_TERMS, 0.0), moved=0.0)
 
     def step(self, action):
         moved = self.move(action)
@@ -236,8 +239,8 @@ class ScanEnv(gym.Env):
         cfg = self.cfg
         before = self.coverage
         self.coverage = self._fuse(depth)
-        self._frames[1:] = self._frames[:-1].copy()
-        self._frames[0] = gray
+        self._obs_stack[1:] = self._obs_stack[:-1].copy()
+        self._obs_stack[0] = gray
         self.steps += 1
         self.path.append(self.pose)
         self.coverage_curve.append(self.coverage)
@@ -249,7 +252,7 @@ class ScanEnv(gym.Env):
             terms = {"coverage": 0.0, "movement": 0.0, "step": 0.0, "terminal": cfg.terminal_bonus}
         reward = float(sum(terms.values()))
         truncated = (not terminated) and self.steps >= cfg.max_steps
-        return self._frames.copy(), reward, terminated, truncated, self._info(terms, moved, d_cov_pct)
+        return self._obs_stack.copy(), reward, terminated, truncated, self._info(terms, moved, d_cov_pct)
 
     @property
     def render_outputs(self) -> tuple[str, ...]:

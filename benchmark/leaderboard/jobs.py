@@ -1,11 +1,14 @@
 """The leaderboard service's state in its SQLite database, beside the result rows: API tokens
 (only their sha256 is kept) and submissions as a job queue.
 
-A submission is committed as ``queued`` before the upload is answered. Workers claim jobs one
-at a time under a lease (``lease_until``), which they renew while scoring; a job whose lease ran
-out (its worker died) is claimed again, at most ``MAX_TRIES`` times in all, then ``failed``.
-A job's result row and its ``scored`` status are written in one transaction, by the worker that
-holds the lease: a row lands once, whatever crashes.
+A submission is committed as ``queued`` before the upload is answered. Job runners
+(:mod:`benchmark.leaderboard.runner`) claim jobs one at a time under a lease (``lease_until``),
+which they renew while their evaluation process (:mod:`benchmark.leaderboard.worker`) scores the
+file; a job whose lease ran out (its runner died) is claimed again, at most ``MAX_TRIES`` times in
+all, then ``failed``. A job's result row and its ``scored`` status are written in one
+transaction, by the runner that holds the lease: a row lands once, whatever crashes. The
+``worker`` argument of :func:`claim`, :func:`renew` and :func:`finish` (and the table's column of
+that name) is the claiming runner's name.
 
 Statuses: ``queued``, ``running``, ``scored``, ``refused`` (the file broke a rule or a limit),
 ``failed`` (the service could not score it).

@@ -289,7 +289,9 @@ def stucco(lu, lv, cs, tix, pal, acc, prm, out):
     r2, g2, b2 = pal[2 % n, 0], pal[2 % n, 1], pal[2 % n, 2]
     ar, ag, ab = acc[0], acc[1], acc[2]
     # the trowel arcs' radii in a loop of their own: math.hypot would keep the main loop from
-    # vectorising
+    # vectorising. The arc's centre is x - floor(2x) / 4, a quarter-metre step per half-metre
+    # cell (not x mod 0.5, which would subtract floor(2x) / 2): the released textures are drawn
+    # with it, so it stays as written
     radius = np.empty(lu.shape[0])
     for i in range(lu.shape[0]):
         x = lu[i]
