@@ -118,30 +118,50 @@ def _plane_basis(normals: np.ndarray) -> np.ndarray:
     return np.stack([u, v], axis=1)
 
 
-def build_atlas(
-    vertices: np.ndarray,
-    faces: np.ndarray,
-    face_normals: np.ndarray,
-    face_material: np.ndarray,
-    face_part: np.ndarray,
-    texels_per_m: float,
-) -> Atlas:
-    """Lay out the charts of a mesh (vertices (V, 3) m, faces (F, 3)) at ``texels_per_m``."""
-    tri = vertices[faces]
+def shelf_pack(w: np.ndarray, h: np.ndarray) -> tuple[int, int, np.ndarray, np.ndarray]:
+    """Pack rectangles of ``w`` x ``h`` texels (K,) on shelves, tallest first (ties by index,
+    so the layout is deterministic), in an atlas at least 256 texels wide and a multiple of 64
+    wide (of 16 high); returns (width, height, x0 (K,), y0 (K,)), the rectangles' top-left
+    corners."""
+    n = len(w)
+    area = int((w * h).sum())
+    width = int(max(256, math.ceil(max(math.sqrt(area * 1.08), float(w.max())) / 64) * 64))
+    order = np.lexsort((np.arange(n), -h))
+    x0 = np.zeros(n, dtype=np.int64)
+    y0 = np.zeros(n, dtype=np.int64)
+    cx = cy = row_h = 0
+    for c in order.tolist():
+        if cx + w[c] > width:
+            cy += row_h
+            cx = row_h = 0
+        x0[c], y0[c] = cx, cy
+        cx += int(w[c])
+        row_h = max(row_h, int(h[c]))
+    height = int(math.ceil((cy + row_h) / 16) * 16)
+    return width, height, x0, y0
+
+
+def _charts(tri: np.ndarray, face_normals: np.ndarray, face_part: np.ndarray):
+    """The planar charts of a mesh (triangles (F, 3, 3) m): faces of one part on one plane
+    share a chart. Returns (first face of each chart (C,), face -> chart (F,), chart normal
+    (C, 3), area-weighted)."""
     offset = np.einsum("ij,ij->i", face_normals, tri[:, 0])
     key = np.column_stack(
         [face_part, np.round(face_normals * 1000).astype(np.int64), np.round(offset * 1000).astype(np.int64)]
     )
     _, first, face_chart = np.unique(key, axis=0, return_index=True, return_inverse=True)
     face_chart = face_chart.reshape(-1)
-    n_charts = len(first)
-    # Chart normal from the area-weighted mean of its triangles.
     cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    cn = np.zeros((n_charts, 3))
+    cn = np.zeros((len(first), 3))
     np.add.at(cn, face_chart, cross)
     weak = np.linalg.norm(cn, axis=1) < 1e-12  # only slivers: fall back to the quantised key normal
     cn[weak] = key[first[weak], 1:4].astype(np.float64)
-    basis = _plane_basis(cn)
+    return first, face_chart, cn
+
+
+def _chart_extents(tri, face_chart, basis, n_charts):
+    """Each face's corners in its chart's plane (pu, pv: (F, 3) m) and each chart's bounds
+    (umin, vmin, umax, vmax: (C,) m)."""
     pu = np.einsum("fkj,fj->fk", tri, basis[face_chart, 0])
     pv = np.einsum("fkj,fj->fk", tri, basis[face_chart, 1])
     umin = np.full(n_charts, np.inf)
@@ -152,6 +172,24 @@ def build_atlas(
     np.minimum.at(vmin, face_chart, pv.min(1))
     np.maximum.at(umax, face_chart, pu.max(1))
     np.maximum.at(vmax, face_chart, pv.max(1))
+    return pu, pv, umin, vmin, umax, vmax
+
+
+def build_atlas(
+    vertices: np.ndarray,
+    faces: np.ndarray,
+    face_normals: np.ndarray,
+    face_material: np.ndarray,
+    face_part: np.ndarray,
+    texels_per_m: float,
+) -> Atlas:
+    """Lay out the charts of a mesh (vertices (V, 3) m, faces (F, 3)) at ``texels_per_m``:
+    the charts, their texel sizes (undersides and the base coarser), the shelf packing, the UVs."""
+    tri = vertices[faces]
+    first, face_chart, cn = _charts(tri, face_normals, face_part)
+    n_charts = len(first)
+    basis = _plane_basis(cn)
+    pu, pv, umin, vmin, umax, vmax = _chart_extents(tri, face_chart, basis, n_charts)
     unit_n = cn / np.maximum(np.linalg.norm(cn, axis=1, keepdims=True), 1e-300)
     chart_top = np.full(n_charts, -np.inf)
     np.maximum.at(chart_top, face_chart, tri[:, :, 2].max(1))
@@ -163,22 +201,7 @@ def build_atlas(
     rotated = cv > cu
     w = np.where(rotated, cv, cu)
     h = np.where(rotated, cu, cv)
-
-    # Shelf packing, tallest first; ties by chart index so the layout is deterministic.
-    area = int((w * h).sum())
-    width = int(max(256, math.ceil(max(math.sqrt(area * 1.08), float(w.max())) / 64) * 64))
-    order = np.lexsort((np.arange(n_charts), -h))
-    x0 = np.zeros(n_charts, dtype=np.int64)
-    y0 = np.zeros(n_charts, dtype=np.int64)
-    cx = cy = row_h = 0
-    for c in order.tolist():
-        if cx + w[c] > width:
-            cy += row_h
-            cx = row_h = 0
-        x0[c], y0[c] = cx, cy
-        cx += int(w[c])
-        row_h = max(row_h, int(h[c]))
-    height = int(math.ceil((cy + row_h) / 16) * 16)
+    width, height, x0, y0 = shelf_pack(w, h)
 
     fc = face_chart
     du = (pu - umin[fc, None]) * density[fc, None]

@@ -186,3 +186,21 @@ def test_the_32_bit_hash_is_the_64_bit_formula_modulo_2_32():
     assert got == [reference(*map(int, row)) for row in args]
     xs = np.array([-2.5, -1.0, -1e-9, 0.0, 0.999, 3.0, 1234.5, -98765.25])
     assert njit(lambda v: [ifloor(v[k]) for k in range(v.shape[0])])(xs) == [int(np.floor(x)) for x in xs]
+
+
+def test_shelf_packing_places_every_chart_once_inside_the_atlas_without_overlap():
+    from houses3k.texture.uvmap import shelf_pack
+
+    rng = np.random.default_rng(3)
+    w, h = rng.integers(4, 90, 60), rng.integers(4, 90, 60)
+    width, height, x0, y0 = shelf_pack(w, h)
+    assert width >= 256 and width % 64 == 0 and height % 16 == 0
+    assert (x0 + w <= width).all() and (y0 + h <= height).all() and (x0 >= 0).all() and (y0 >= 0).all()
+    grid = np.zeros((height, width), dtype=np.int32)
+    for k in range(len(w)):
+        grid[y0[k]:y0[k] + h[k], x0[k]:x0[k] + w[k]] += 1
+    assert grid.max() == 1 and grid.sum() == int((w * h).sum())
+    # tallest first: the first shelf starts with the tallest chart, at the corner
+    tallest = int(np.lexsort((np.arange(len(h)), -h))[0])
+    assert (x0[tallest], y0[tallest]) == (0, 0)
+    assert shelf_pack(w, h)[2].tolist() == x0.tolist()   # the same layout every time
