@@ -16,7 +16,7 @@ import json
 import shutil
 import tempfile
 import time
-from dataclasses import asdict
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -31,7 +31,7 @@ from houses3k.dataset import GenerateConfig, generate
 from houses3k.export.house_files import dumps
 from houses3k.house import build_house
 from houses3k.mesh.groundtruth import ground_truth_points
-from houses3k.model.ids import BATCHES, SETS, HouseId, parse_house_id
+from houses3k.model.ids import BATCHES, N_HOUSES, SETS, HouseId, parse_house_id
 from houses3k.model.vocabulary import load_vocabulary
 from houses3k.qc.config import QCConfig, QCResult, texture_tag
 from houses3k.qc.report import overlay_picture, redesigns_toml, report_markdown
@@ -137,13 +137,44 @@ def _result_path(results_dir: Path, hid: str, detail: float, variant: int, contr
     return results_dir / f"{hid}_{tag}_{config_digest(cfg)}_g{GENERATOR_VERSION}.json"
 
 
-def _record(overrides: dict[str, dict[str, Any]], key: tuple[int, str], st: dict[str, Any]) -> None:
+@dataclass
+class SetTextures:
+    """The textures of one (batch, set) through the QC loop: the settings now, the tries so far
+    and the history of the tries that failed (their settings and failures)."""
+
+    batch: int
+    set: str
+    detail: float = 1.0
+    variant: int = 0
+    contrast: float = 0.0
+    tries: int = 1
+    history: list[dict[str, Any]] = field(default_factory=list)
+
+    @property
+    def key(self) -> tuple[int, str]:
+        return self.batch, self.set
+
+    def settings(self) -> dict[str, Any]:
+        """detail, variant and contrast, as the overrides and the report write them."""
+        return {"detail": self.detail, "variant": self.variant, "contrast": self.contrast}
+
+    def redesign(self, results: list[dict[str, Any]]) -> None:
+        """Record this try's failures and move to the next try's settings."""
+        self.history.append({**self.settings(),
+                             "failures": [f"{r['house']}: {r['failure']}" for r in results if not r["passed"]]})
+        # more variation, re-seeded paints and noise, and heavier wear on tones lifted off
+        # black: raising the detail alone leaves a dark membrane roof dark and flat
+        self.detail = round(self.detail * 1.6, 3)
+        self.variant += 1
+        self.contrast = round(self.contrast + 1.0, 3)
+        self.tries += 1
+
+
+def _record(overrides: dict[str, dict[str, Any]], st: SetTextures) -> None:
     """Put a set's texture settings, tries and history in the dataset's overrides (all 50 houses)."""
-    b, s = key
-    entry = {"detail": st["detail"], "variant": st["variant"], "contrast": st["contrast"],
-             "tries": st["tries"], "history": st["history"]}
-    for n in range(1, 51):
-        overrides[str(HouseId(b, s, n))] = dict(entry)
+    entry = {**st.settings(), "tries": st.tries, "history": st.history}
+    for n in range(1, N_HOUSES + 1):
+        overrides[str(HouseId(st.batch, st.set, n))] = dict(entry)
 
 
 def _try_score(rs: list[dict[str, Any]]) -> tuple[int, float]:
@@ -152,18 +183,17 @@ def _try_score(rs: list[dict[str, Any]]) -> tuple[int, float]:
             sum(min(1.0, r["registered"] / max(1, r["views"])) + r["sfm_coverage"] for r in rs))
 
 
-def _best_try(key: tuple[int, str], st: dict[str, Any], last: list[dict[str, Any]], results_dir: Path,
-              cfg: QCConfig, seed: int) -> tuple[dict[str, Any], list[dict[str, Any]]] | None:
+def _best_try(st: SetTextures, last: list[dict[str, Any]], results_dir: Path, cfg: QCConfig,
+              seed: int) -> tuple[dict[str, Any], list[dict[str, Any]]] | None:
     """The texture settings of a set's best try and their results, or None if it is the last
     try's (earlier tries' results are read back from the per-house cache)."""
-    b, s = key
-    best_params = {k: st[k] for k in ("detail", "variant", "contrast")}
+    best_params = st.settings()
     best, best_score = None, _try_score(last)
-    for h in st["history"]:
+    for h in st.history:
         params = {"detail": h["detail"], "variant": h["variant"], "contrast": h.get("contrast", 0.0)}
         rs = []
-        for n in representatives(b, s, seed):
-            path = _result_path(results_dir, str(HouseId(b, s, n)), params["detail"], params["variant"],
+        for n in representatives(st.batch, st.set, seed):
+            path = _result_path(results_dir, str(HouseId(st.batch, st.set, n)), params["detail"], params["variant"],
                                 params["contrast"], cfg)
             if path.exists():
                 rs.append(json.loads(path.read_text()))
@@ -172,106 +202,112 @@ def _best_try(key: tuple[int, str], st: dict[str, Any], last: list[dict[str, Any
     return None if best is None else (best_params, best)
 
 
-def run_qc(out: Path, cfg: QCConfig | None = None, seed: int = 0, batches: list[int] | None = None,
-           sets: list[str] | None = None, max_tries: int = 2, workers: int = 0, progress: bool = True,
-           reexport: bool = True, executor: str = "local", ray_address: str | None = None) -> dict[str, Any]:
-    """QC every (batch, set) of the dataset in ``out``, redesign failing sets, write the report
-    (``cfg`` default: :class:`QCConfig`'s defaults)."""
-    cfg = cfg or QCConfig()
-
-    batches = batches or list(BATCHES)
-    sets = sets or list(SETS)
-    qc_dir = out / "qc"
-    pictures = qc_dir / "pictures"
-    results_dir = qc_dir / "results"
-    pictures.mkdir(parents=True, exist_ok=True)
-    results_dir.mkdir(parents=True, exist_ok=True)
-    ov_path = out / "texture_overrides.json"
-    overrides: dict[str, dict[str, Any]] = json.loads(ov_path.read_text()) if ov_path.exists() else {}
+def _dataset_textures(batches: list[int], sets: list[str], seed: int,
+                      overrides: dict[str, dict[str, Any]]) -> dict[tuple[int, str], SetTextures]:
+    """Each (batch, set)'s textures as the dataset holds them: a redesign an earlier run
+    recorded, else an adopted one (assets/modules/texture_redesigns.toml), else the defaults."""
     vocab = load_vocabulary()
     state = {}
     for b in batches:
         for s in sets:
-            # the textures the dataset holds: a redesign an earlier run recorded, else an adopted
-            # one (assets/modules/texture_redesigns.toml), else the defaults
             hid = HouseId(b, s, 1)
             p = texture_params(hid, seed, vocab, overrides)
             entry = texture_entry(hid, seed, vocab, overrides)
             # a redesign recorded in the dataset keeps its history, so an interrupted run still
             # re-exports the sets it changed
             history = list(overrides.get(str(hid), {}).get("history", []))
-            state[(b, s)] = {"tries": int(entry.get("tries", 1)), "history": history, **p.as_dict()}
+            state[(b, s)] = SetTextures(b, s, p.detail, p.variant, p.contrast, int(entry.get("tries", 1)), history)
+    return state
+
+
+def _check_sets(pending: set[tuple[int, str]], state: dict[tuple[int, str], SetTextures], seed: int,
+                cfg: QCConfig, qc_dir: Path, workers: int, executor: str, ray_address: str | None,
+                bar) -> dict[tuple[int, str], list[dict[str, Any]]]:
+    """QC the representatives of every pending set under its current textures (a cached result
+    is read back, a new one cached); their results by set."""
+    results_dir, pictures = qc_dir / "results", qc_dir / "pictures"
+    tasks, got = [], []
+    for key in sorted(pending):
+        st = state[key]
+        for n in representatives(st.batch, st.set, seed):
+            hid = str(HouseId(st.batch, st.set, n))
+            path = _result_path(results_dir, hid, st.detail, st.variant, st.contrast, cfg)
+            if path.exists():
+                got.append(json.loads(path.read_text()))
+            else:
+                tasks.append((hid, seed, st.detail, st.variant, st.contrast, cfg, str(pictures)))
+    cached = len(got)
+    for task, res in run_tasks(_qc_task, tasks, workers, executor, ray_address):
+        write_text(_result_path(results_dir, task[0], *task[2:5], cfg), dumps(res))
+        got.append(res)
+        bar.update()
+    bar.update(cached)
+    by_set: dict[tuple[int, str], list[dict]] = {}
+    for r in got:
+        h = parse_house_id(r["house"])
+        by_set.setdefault((h.batch, h.set), []).append(r)
+    return by_set
+
+
+def _qc_report(cfg: QCConfig, seed: int, final: dict[str, dict[str, Any]],
+               state: dict[tuple[int, str], SetTextures], changed: list[tuple[int, str]]) -> dict[str, Any]:
+    return {"config": {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(cfg).items()},
+            "seed": seed, "generator_version": GENERATOR_VERSION, "houses": [final[k] for k in sorted(final)],
+            "redesigned": [{"batch": b, "set": s, "history": state[(b, s)].history,
+                            "final": state[(b, s)].settings()} for b, s in changed],
+            "passed": sum(r["passed"] for r in final.values()), "total": len(final)}
+
+
+def run_qc(out: Path, cfg: QCConfig | None = None, seed: int = 0, batches: list[int] | None = None,
+           sets: list[str] | None = None, max_tries: int = 2, workers: int = 0, progress: bool = True,
+           reexport: bool = True, executor: str = "local", ray_address: str | None = None) -> dict[str, Any]:
+    """QC every (batch, set) of the dataset in ``out``, redesign failing sets, write the report
+    (``cfg`` default: :class:`QCConfig`'s defaults)."""
+    cfg = cfg or QCConfig()
+    qc_dir = out / "qc"
+    (qc_dir / "pictures").mkdir(parents=True, exist_ok=True)
+    (qc_dir / "results").mkdir(parents=True, exist_ok=True)
+    ov_path = out / "texture_overrides.json"
+    overrides: dict[str, dict[str, Any]] = json.loads(ov_path.read_text()) if ov_path.exists() else {}
+    state = _dataset_textures(batches or list(BATCHES), sets or list(SETS), seed, overrides)
     final: dict[str, dict[str, Any]] = {}
     pending = set(state)
     bar = tqdm(total=len(state) * 2, desc="houses3k qc", unit="house", disable=not progress)
     while pending:
-        tasks, cached = [], []
-        for (b, s) in sorted(pending):
-            st = state[(b, s)]
-            for n in representatives(b, s, seed):
-                hid = str(HouseId(b, s, n))
-                path = _result_path(results_dir, hid, st["detail"], st["variant"], st["contrast"], cfg)
-                if path.exists():
-                    cached.append(json.loads(path.read_text()))
-                else:
-                    tasks.append((hid, seed, st["detail"], st["variant"], st["contrast"], cfg, str(pictures)))
-        got = list(cached)
-        for task, res in run_tasks(_qc_task, tasks, workers, executor, ray_address):
-            hid = task[0]
-            write_text(_result_path(results_dir, hid, *task[2:5], cfg), dumps(res))
-            got.append(res)
-            bar.update()
-        bar.update(len(cached))
-        by_set: dict[tuple[int, str], list[dict]] = {}
-        for r in got:
-            h = parse_house_id(r["house"])
-            by_set.setdefault((h.batch, h.set), []).append(r)
+        by_set = _check_sets(pending, state, seed, cfg, qc_dir, workers, executor, ray_address, bar)
         nxt = set()
         for key in sorted(pending):
-            st = state[key]
-            rs = by_set.get(key, [])
+            st, rs = state[key], by_set.get(key, [])
             for r in rs:
-                r["tries"] = st["tries"]
+                r["tries"] = st.tries
                 final[r["house"]] = r
             if all(r["passed"] for r in rs):
                 continue
-            if st["tries"] >= max_tries:
+            if st.tries >= max_tries:
                 # out of tries: keep the texture that did best, which is not always the last
                 # (a stronger redesign can register fewer views)
-                best = _best_try(key, st, rs, results_dir, cfg, seed)
+                best = _best_try(st, rs, qc_dir / "results", cfg, seed)
                 if best is not None:
                     params, best_rs = best
-                    st.update(params)
+                    st.detail, st.variant, st.contrast = params["detail"], params["variant"], params["contrast"]
                     for r in best_rs:
-                        final[r["house"]] = {**r, "tries": st["tries"]}
-                    _record(overrides, key, st)
+                        final[r["house"]] = {**r, "tries": st.tries}
+                    _record(overrides, st)
                     write_text(ov_path, dumps(overrides))
                 continue
-            st["history"].append({"detail": st["detail"], "variant": st["variant"], "contrast": st["contrast"],
-                                  "failures": [f"{r['house']}: {r['failure']}" for r in rs if not r["passed"]]})
-            # more variation, re-seeded paints and noise, and heavier wear on tones lifted off
-            # black: raising the detail alone leaves a dark membrane roof dark and flat
-            st["detail"] = round(st["detail"] * 1.6, 3)
-            st["variant"] += 1
-            st["contrast"] = round(st["contrast"] + 1.0, 3)
-            st["tries"] += 1
-            _record(overrides, key, st)
+            st.redesign(rs)
+            _record(overrides, st)
             write_text(ov_path, dumps(overrides))
             bar.total += 2
             nxt.add(key)
         pending = nxt
     bar.close()
-    changed = sorted(k for k, st in state.items() if st["history"])
+    changed = sorted(k for k, st in state.items() if st.history)
     if reexport and changed:
         for b, s in changed:   # the dataset on disk must hold the textures that passed
             generate(GenerateConfig(out=out, batches=str(b), sets=s, seed=seed, progress=progress, workers=workers,
                                     executor=executor, ray_address=ray_address or ""))
-    report = {"config": {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(cfg).items()},
-              "seed": seed, "generator_version": GENERATOR_VERSION, "houses": [final[k] for k in sorted(final)],
-              "redesigned": [{"batch": b, "set": s, "history": state[(b, s)]["history"],
-                              "final": {k: state[(b, s)][k] for k in ("detail", "variant", "contrast")}}
-                             for b, s in changed],
-              "passed": sum(r["passed"] for r in final.values()), "total": len(final)}
+    report = _qc_report(cfg, seed, final, state, changed)
     write_text(qc_dir / "report.json", dumps(report))
     write_text(qc_dir / "report.md", report_markdown(report))
     write_text(qc_dir / "texture_redesigns.toml", redesigns_toml(state, final, seed))

@@ -41,28 +41,29 @@ def overlay_picture(sample: Path, points: np.ndarray, pose: np.ndarray, cam: Cam
     side.save(out)
 
 
-def redesigns_toml(state: dict[tuple[int, str], dict[str, Any]], final: dict[str, dict[str, Any]], seed: int) -> str:
+def redesigns_toml(state: dict[tuple[int, str], Any], final: dict[str, dict[str, Any]], seed: int) -> str:
     """Every set whose textures are not the defaults, in the format of
     ``assets/modules/texture_redesigns.toml``: copying the file there adopts the redesigns, so
-    a fresh generation (and a house built in memory) carries the textures that passed."""
+    a fresh generation (and a house built in memory) carries the textures that passed. ``state``:
+    each (batch, set)'s :class:`~houses3k.qc.campaign.SetTextures`."""
     lines = ["# Texture redesigns adopted from `houses3k qc` (see houses3k/texture/redesigns.py).", ""]
     for (b, s), st in sorted(state.items()):
-        if (st["detail"], st["variant"], st["contrast"]) == (1.0, 0, 0.0):
+        if (st.detail, st.variant, st.contrast) == (1.0, 0, 0.0):
             continue
         rs = [r for r in final.values() if parse_house_id(r["house"]).set_key == set_key(b, s)]
         outcome = ", ".join(f"{r['house']} {'passes' if r['passed'] else 'fails'} "
                             f"({r['registered']}/{r['views']} views, {r['sfm_coverage']:.0%} coverage)" for r in rs)
-        failed = "; ".join(f"try {i + 1}: " + ", ".join(h["failures"]) for i, h in enumerate(st["history"])) \
+        failed = "; ".join(f"try {i + 1}: " + ", ".join(h["failures"]) for i, h in enumerate(st.history)) \
             or "an earlier QC run"
-        now = (st["detail"], st["variant"], st["contrast"])
+        now = (st.detail, st.variant, st.contrast)
         # an earlier try's settings, kept because the later ones did worse (also after a resume)
-        kept = any((h["detail"], h["variant"], h.get("contrast", 0.0)) == now for h in st["history"])
-        after = (f"After {st['tries']} tries, the best kept (detail {now[0]:g}, variant {now[1]}, "
-                 f"contrast {now[2]:g})" if kept else f"After try {st['tries']}")
+        kept = any((h["detail"], h["variant"], h.get("contrast", 0.0)) == now for h in st.history)
+        after = (f"After {st.tries} tries, the best kept (detail {now[0]:g}, variant {now[1]}, "
+                 f"contrast {now[2]:g})" if kept else f"After try {st.tries}")
         reason = f"failed: {failed}. {after}: {outcome}".replace('"', "'")
-        lines += [f"[{set_key(b, s)}]", f"seed = {seed}", f"detail = {float(st['detail'])!r}",
-                  f"variant = {int(st['variant'])}", f"contrast = {float(st['contrast'])!r}",
-                  f"tries = {int(st['tries'])}", f'reason = "{reason}"', ""]
+        lines += [f"[{set_key(b, s)}]", f"seed = {seed}", f"detail = {float(st.detail)!r}",
+                  f"variant = {int(st.variant)}", f"contrast = {float(st.contrast)!r}",
+                  f"tries = {int(st.tries)}", f'reason = "{reason}"', ""]
     return "\n".join(lines)
 
 

@@ -66,12 +66,13 @@ def test_matching_pairs_close_the_circle():
 
 def test_the_qc_writes_its_redesigns_in_the_adoptable_format(modules_copy):
     from houses3k.model.vocabulary import load_vocabulary
+    from houses3k.qc.campaign import SetTextures
     from houses3k.qc.report import redesigns_toml
 
-    state = {(9, "B"): {"detail": 1.6, "variant": 1, "contrast": 1.0, "tries": 2,
-                        "history": [{"detail": 1.0, "variant": 0, "contrast": 0.0,
-                                     "failures": ['BAT9_SETB_HOUSE12: registered 7/108 (6%) < 90%']}]},
-             (9, "C"): {"detail": 1.0, "variant": 0, "contrast": 0.0, "tries": 1, "history": []}}
+    state = {(9, "B"): SetTextures(9, "B", detail=1.6, variant=1, contrast=1.0, tries=2,
+                                   history=[{"detail": 1.0, "variant": 0, "contrast": 0.0,
+                                             "failures": ['BAT9_SETB_HOUSE12: registered 7/108 (6%) < 90%']}]),
+             (9, "C"): SetTextures(9, "C")}
     final = {"BAT9_SETB_HOUSE12": {"house": "BAT9_SETB_HOUSE12", "passed": True, "registered": 102,
                                    "views": 108, "sfm_coverage": 0.71}}
     (modules_copy / "texture_redesigns.toml").write_text(redesigns_toml(state, final, seed=0))
@@ -105,7 +106,7 @@ def test_the_overlay_leaves_out_points_behind_the_visible_surface(tmp_path):
 def test_a_set_out_of_tries_keeps_its_best_try_not_its_last(tmp_path):
     import json
 
-    from houses3k.qc.campaign import _best_try, _result_path
+    from houses3k.qc.campaign import SetTextures, _best_try, _result_path
 
     cfg = QCConfig()
     reps = representatives(5, "C", 0)
@@ -117,12 +118,12 @@ def test_a_set_out_of_tries_keeps_its_best_try_not_its_last(tmp_path):
     for params, reg in tries:
         for n in reps:
             _result_path(tmp_path, f"BAT5_SETC_HOUSE{n}", cfg=cfg, **params).write_text(json.dumps(result(n, reg, 0.7)))
-    st = {"detail": 2.56, "variant": 2, "contrast": 2.0, "history": [{**p, "failures": []} for p, _ in tries]}
+    st = SetTextures(5, "C", detail=2.56, variant=2, contrast=2.0, history=[{**p, "failures": []} for p, _ in tries])
     last = [result(n, 20, 0.2) for n in reps]                         # the third try did worst
-    params, rs = _best_try((5, "C"), st, last, tmp_path, cfg, 0)
+    params, rs = _best_try(st, last, tmp_path, cfg, 0)
     assert params == tries[1][0] and all(r["registered"] == 88 for r in rs)
     better_last = [result(n, 100, 0.8) for n in reps]
-    assert _best_try((5, "C"), st, better_last, tmp_path, cfg, 0) is None
+    assert _best_try(st, better_last, tmp_path, cfg, 0) is None
 
 
 def test_the_report_shows_each_redesigned_house_before_and_after():
