@@ -18,7 +18,7 @@ from typing import Any, Callable
 
 import tomllib
 
-from houses3k.model.ids import BATCHES, parse_set_key
+from houses3k.model.ids import ALL_BATCHES, BATCHES, N_BATCHES, parse_set_key
 
 #: Default location of the module files: ``assets/modules`` at the repository root.
 DEFAULT_MODULES_DIR = Path(__file__).resolve().parents[2] / "assets" / "modules"
@@ -253,10 +253,8 @@ def load_vocabulary(root: str | os.PathLike[str] | None = None) -> Vocabulary:
     return _load_cached(root.resolve())
 
 
-@lru_cache(maxsize=4)
-def _load_cached(root: Path) -> Vocabulary:
-    if not root.is_dir():
-        raise ModuleFileError(f"{root}: module directory does not exist")
+def _load_modules(root: Path) -> dict[str, dict[str, dict[str, Any]]]:
+    """The module tables of ``_SPECS`` (roofs, walls, windows, ...), each field checked."""
     tables: dict[str, dict[str, dict[str, Any]]] = {}
     for name, spec in _SPECS.items():
         path = root / f"{name}.toml"
@@ -264,7 +262,11 @@ def _load_cached(root: Path) -> Vocabulary:
         if not data:
             raise ModuleFileError(f"{path}: defines no modules")
         tables[name] = {key: _validate_fields(f"{path}: [{key}]", val, spec) for key, val in data.items()}
+    return tables
 
+
+def _load_structures(root: Path) -> dict[str, dict[str, Any]]:
+    """structures.toml: the house plans, each with its wings."""
     path = root / "structures.toml"
     structures: dict[str, dict[str, Any]] = {}
     for key, val in _read_toml(path).items():
@@ -279,7 +281,11 @@ def _load_cached(root: Path) -> Vocabulary:
         entry["wing"] = [_validate_fields(f"{where}.wing[{i}]", w, _WING_SPEC)
                          for i, w in enumerate(entry["wing"])]
         structures[key] = entry
+    return structures
 
+
+def _load_paints(root: Path) -> dict[str, dict[str, dict[str, Any]]]:
+    """paints.toml: the paints of every group, none empty."""
     path = root / "paints.toml"
     paints: dict[str, dict[str, dict[str, Any]]] = {g: {} for g in PAINT_GROUPS}
     for group, entries in _read_toml(path).items():
@@ -292,17 +298,38 @@ def _load_cached(root: Path) -> Vocabulary:
     for group, entries in paints.items():
         if not entries:
             raise ModuleFileError(f"{path}: no paints in group [{group}]")
+    return paints
 
+
+def _check_batch_paints(where: str, entry: dict[str, Any], paints: dict[str, dict[str, dict[str, Any]]]) -> None:
+    """A batch's paint lists name known paints of their groups, with enough wall paints."""
+    for attr, group in _BATCH_PAINTS.items():
+        v = entry[attr]
+        if not isinstance(v, list) or not v or not all(isinstance(x, str) for x in v):
+            raise ModuleFileError(f"{where}.{attr}: expected a list of paint names, got {v!r}")
+        for name in v:
+            if name not in paints[group]:
+                raise ModuleFileError(f"{where}.{attr}: unknown {group} paint {name!r} "
+                                      f"(known: {', '.join(sorted(paints[group]))})")
+    if len(set(entry["wall_paints"])) < 6:
+        raise ModuleFileError(f"{where}.wall_paints: needs at least 6 distinct paints "
+                              f"(5 texture sets take distinct ones, plus an accent)")
+
+
+def _load_batches(root: Path, tables: dict[str, dict[str, dict[str, Any]]], structures: dict[str, dict[str, Any]],
+                  paints: dict[str, dict[str, dict[str, Any]]]) -> dict[int, dict[str, Any]]:
+    """batches.toml: every batch's sizes, its weighted choices of modules and its paints, each
+    reference checked against the modules, structures and paints it names."""
     path = root / "batches.toml"
     batches: dict[int, dict[str, Any]] = {}
     raw = _read_toml(path)
     for b in BATCHES:
         if str(b) not in raw:
-            raise ModuleFileError(f"{path}: [{b}]: batch {b} is missing (batches 1-12 are required)")
+            raise ModuleFileError(f"{path}: [{b}]: batch {b} is missing (batches {ALL_BATCHES} are required)")
     for key, val in raw.items():
         where = f"{path}: [{key}]"
-        if not key.isdigit() or not 1 <= int(key) <= 12:
-            raise ModuleFileError(f"{where}: batch keys must be 1..12")
+        if not key.isdigit() or int(key) not in BATCHES:
+            raise ModuleFileError(f"{where}: batch keys must be 1..{N_BATCHES}")
         spec: dict[str, tuple[Check, Any]] = {
             "name": (_text, ...), "description": (_text, ...),
             "storeys": (_range(1, 4, integer=True), ...), "width_m": (_range(4.0, 40.0), ...),
@@ -315,22 +342,17 @@ def _load_cached(root: Path) -> Vocabulary:
             known = structures if ref == "structures" else tables[ref]
             entry[attr] = _weights(f"{where}.{attr}", entry[attr], known,
                                     allow_none=attr in {"porches", "dormers", "chimneys", "balconies"} | _OPTIONAL_REFS)
-        for attr, group in _BATCH_PAINTS.items():
-            v = entry[attr]
-            if not isinstance(v, list) or not v or not all(isinstance(x, str) for x in v):
-                raise ModuleFileError(f"{where}.{attr}: expected a list of paint names, got {v!r}")
-            for name in v:
-                if name not in paints[group]:
-                    raise ModuleFileError(f"{where}.{attr}: unknown {group} paint {name!r} "
-                                          f"(known: {', '.join(sorted(paints[group]))})")
-        if len(set(entry["wall_paints"])) < 6:
-            raise ModuleFileError(f"{where}.wall_paints: needs at least 6 distinct paints "
-                                  f"(5 texture sets take distinct ones, plus an accent)")
+        _check_batch_paints(where, entry, paints)
         batches[int(key)] = entry
+    return batches
 
+
+def _load_redesigns(root: Path) -> dict[tuple[int, int, str], dict[str, Any]]:
+    """texture_redesigns.toml, if present: the texture QC's adopted fixes (see houses3k.qc), by
+    (dataset seed, batch, set)."""
     path = root / "texture_redesigns.toml"
     redesigns: dict[tuple[int, int, str], dict[str, Any]] = {}
-    if path.exists():   # optional: the texture QC's adopted fixes (see houses3k.qc)
+    if path.exists():
         for key, val in _read_toml(path).items():
             where = f"{path}: [{key}]"
             try:
@@ -339,6 +361,16 @@ def _load_cached(root: Path) -> Vocabulary:
                 raise ModuleFileError(f"{where}: keys name a batch and texture set, like BAT9_SETB") from None
             entry = _validate_fields(where, val, _REDESIGN_SPEC)
             redesigns[(entry["seed"], batch, set_)] = entry
+    return redesigns
 
+
+@lru_cache(maxsize=4)
+def _load_cached(root: Path) -> Vocabulary:
+    if not root.is_dir():
+        raise ModuleFileError(f"{root}: module directory does not exist")
+    tables = _load_modules(root)
+    structures = _load_structures(root)
+    paints = _load_paints(root)
+    batches = _load_batches(root, tables, structures, paints)
     return Vocabulary(root=root, structures=structures, paints=paints, batches=batches,
-                      redesigns=redesigns, **tables)  # type: ignore[arg-type]
+                      redesigns=_load_redesigns(root), **tables)  # type: ignore[arg-type]
