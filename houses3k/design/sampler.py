@@ -280,11 +280,23 @@ def _volumes(d: _Draft, batch: int, number: int, gseed: int) -> None:
                            walls={"name": c["walls"], **d.wall}, trims=vocab.trims, plinth_h=plinth)
 
 
-def _openings(d: _Draft) -> None:
-    """Stage 4: the front door, then windows in rows on every free stretch of wall, storey by
-    storey; a garage's door; bays on the main volume's ground floor."""
-    vocab, style, rng, c, design, main = d.vocab, d.style, d.rng, d.choice, d.design, d.main
-    volumes, storey_h = design.volumes, d.storey_h
+@dataclass
+class _WindowPlan:
+    """The windows a house gets: the style and its sampled parameters, width and height (m),
+    the spacing of a row (m) and the bay windows still to place (front or back, ground floor
+    of the main volume)."""
+
+    style: str
+    params: dict[str, Any]
+    width: float
+    height: float
+    spacing: float
+    bays: int
+
+
+def _window_plan(d: _Draft) -> _WindowPlan:
+    """The window style (a bay choice becomes bays plus another style) and its sizes."""
+    vocab, style, rng, c = d.vocab, d.style, d.rng, d.choice
     win_weights = {k: v for k, v in style["windows"].items() if k != "bay"} or {"sash": 1.0}
     bays = 0
     window_style = c["windows"]
@@ -296,66 +308,85 @@ def _openings(d: _Draft) -> None:
     win_w, win_h = _u(rng, wstyle["width_m"]), _u(rng, wstyle["height_m"])
     win_params = {**wstyle, "mullions": int(rng.integers(wstyle["mullions"][0], wstyle["mullions"][1] + 1)),
                   "transoms": int(rng.integers(wstyle["transoms"][0], wstyle["transoms"][1] + 1))}
-    spacing = _u(rng, style["window_spacing_m"])
-    dstyle = vocab.doors[c["doors"]]
-    door_w, door_h = _u(rng, dstyle["width_m"]), _u(rng, dstyle["height_m"])
+    d.wstyle = wstyle
+    return _WindowPlan(window_style, win_params, win_w, win_h, _u(rng, style["window_spacing_m"]), bays)
 
+
+def _front_door(d: _Draft, dstyle: dict[str, Any]) -> None:
+    """The front door: on the longest free stretch of the main volume's front, near its middle."""
+    rng, c, design, main = d.rng, d.choice, d.design, d.main
+    door_w, door_h = _u(rng, dstyle["width_m"]), _u(rng, dstyle["height_m"])
     main_front = main.faces()["front"]
     free_front = _intervals_minus(EDGE_MARGIN_M, main_front.length - EDGE_MARGIN_M,
-                                  _face_blocks(main_front, main, volumes, main.floor_z + 1.0))
+                                  _face_blocks(main_front, main, design.volumes, main.floor_z + 1.0))
     longest = max(free_front, key=lambda ab: ab[1] - ab[0]) if free_front else (1.0, main_front.length - 1.0)
     door_u = (longest[0] + longest[1]) / 2 + (longest[1] - longest[0]) * (rng.random() - 0.5) * 0.3
     door_u = min(max(door_u, longest[0] + door_w / 2 + 0.3), longest[1] - door_w / 2 - 0.3)
     design.openings.append(Opening("door", c["doors"], "main", main_front, door_u, main.floor_z,
-                                   door_w, min(door_h, storey_h - 0.35), dict(dstyle)))
-    d.main_front, d.longest, d.door_u, d.door_w, d.door_h, d.wstyle = (main_front, longest, door_u, door_w, door_h,
-                                                                       wstyle)
+                                   door_w, min(door_h, d.storey_h - 0.35), dict(dstyle)))
+    d.main_front, d.longest, d.door_u, d.door_w, d.door_h = main_front, longest, door_u, door_w, door_h
 
-    for vol in volumes:
-        vfaces = vol.faces()
-        for fname, face in vfaces.items():
-            if vol.tower_sides:
-                mid = face.point(face.length / 2, 0.0)
-                away = (mid[0] - main.centre[0]) * face.normal[0] + (mid[1] - main.centre[1]) * face.normal[1]
-                inside = main.x0 - 0.2 < mid[0] < main.x1 + 0.2 and main.y0 - 0.2 < mid[1] < main.y1 + 0.2
-                if away <= 0.5 or inside or int(fname[5:]) % 2:
-                    continue
+
+def _tower_face_looks_out(vol, fname: str, face: Face, main) -> bool:
+    """Whether a tower face gets windows: every other side, facing away from the main volume
+    and not inside it."""
+    mid = face.point(face.length / 2, 0.0)
+    away = (mid[0] - main.centre[0]) * face.normal[0] + (mid[1] - main.centre[1]) * face.normal[1]
+    inside = main.x0 - 0.2 < mid[0] < main.x1 + 0.2 and main.y0 - 0.2 < mid[1] < main.y1 + 0.2
+    return not (away <= 0.5 or inside or int(fname[5:]) % 2)
+
+
+def _storey_openings(d: _Draft, plan: _WindowPlan, dstyle: dict[str, Any], vol, fname: str, face: Face,
+                     k: int) -> None:
+    """Storey ``k`` of one face of ``vol``: a garage's door, or a row of windows on the free
+    stretches of wall (a bay among them where bays are left)."""
+    vocab, rng, design, main = d.vocab, d.rng, d.design, d.main
+    fz = vol.floor_z + k * vol.storey_h
+    top = fz + vol.storey_h - 0.3
+    if vol.kind == "garage":
+        if fname == "front":
+            g = vocab.doors["garage"] if "garage" in vocab.doors else dstyle
+            gw = min(_u(rng, g["width_m"]), face.length - 1.2)
+            design.openings.append(Opening("garage", "garage", vol.name, face, face.length / 2,
+                                           0.0, gw, min(_u(rng, g["height_m"]), vol.top_z - 0.5), dict(g)))
+            return
+        w_here, h_here = min(plan.width, 0.9), min(plan.height, 0.8)
+    elif vol.tower_sides:
+        w_here, h_here = min(plan.width, face.length - 0.5), plan.height
+    else:
+        w_here, h_here = plan.width, plan.height
+    h_here = min(h_here, vol.storey_h - 0.6)
+    z0 = max(fz + 0.35, top - h_here)
+    if vol.tower_sides:
+        us = [face.length / 2] if face.length > w_here + 0.3 else []
+    else:
+        blocks = _face_blocks(face, vol, design.volumes, z0)
+        if vol is main and fname == "front" and k == 0:
+            blocks.append((d.door_u - d.door_w / 2 - 0.5, d.door_u + d.door_w / 2 + 0.5))
+        free = _intervals_minus(EDGE_MARGIN_M, face.length - EDGE_MARGIN_M, blocks)
+        us = _place_row(free, w_here, plan.spacing)
+    for u in us:
+        if plan.bays and vol is main and fname in ("front", "back") and k == 0 and u + 1.4 < face.length:
+            plan.bays -= 1
+            design.openings.append(Opening("bay", "bay", vol.name, face, u, z0, min(w_here * 1.6, 2.4), h_here,
+                                           {**plan.params, **{"bay": True}}))
+        else:
+            design.openings.append(Opening("window", plan.style, vol.name, face, u, z0, w_here, h_here,
+                                           plan.params))
+
+
+def _openings(d: _Draft) -> None:
+    """Stage 4: the front door, then windows in rows on every free stretch of wall, storey by
+    storey; a garage's door; bays on the main volume's ground floor."""
+    plan = _window_plan(d)
+    dstyle = d.vocab.doors[d.choice["doors"]]
+    _front_door(d, dstyle)
+    for vol in d.design.volumes:
+        for fname, face in vol.faces().items():
+            if vol.tower_sides and not _tower_face_looks_out(vol, fname, face, d.main):
+                continue
             for k in range(vol.storeys):
-                fz = vol.floor_z + k * vol.storey_h
-                top = fz + vol.storey_h - 0.3
-                if vol.kind == "garage":
-                    if fname == "front":
-                        g = vocab.doors["garage"] if "garage" in vocab.doors else dstyle
-                        gw = min(_u(rng, g["width_m"]), face.length - 1.2)
-                        design.openings.append(Opening("garage", "garage", vol.name, face, face.length / 2,
-                                                       0.0, gw, min(_u(rng, g["height_m"]), vol.top_z - 0.5), dict(g)))
-                        continue
-                    w_here, h_here = min(win_w, 0.9), min(win_h, 0.8)
-                elif vol.tower_sides:
-                    w_here, h_here = min(win_w, face.length - 0.5), win_h
-                else:
-                    w_here, h_here = win_w, win_h
-                h_here = min(h_here, vol.storey_h - 0.6)
-                z0 = max(fz + 0.35, top - h_here)
-                if vol.tower_sides:
-                    us = [face.length / 2] if face.length > w_here + 0.3 else []
-                else:
-                    blocks = _face_blocks(face, vol, volumes, z0)
-                    if vol is main and fname == "front" and k == 0:
-                        blocks.append((door_u - door_w / 2 - 0.5, door_u + door_w / 2 + 0.5))
-                    free = _intervals_minus(EDGE_MARGIN_M, face.length - EDGE_MARGIN_M, blocks)
-                    us = _place_row(free, w_here, spacing)
-                for u in us:
-                    kind = "window"
-                    params = win_params
-                    w_use = w_here
-                    if bays and vol is main and fname in ("front", "back") and k == 0 and u + 1.4 < face.length:
-                        bays -= 1
-                        kind = "bay"
-                        params = {**win_params, **{"bay": True}}
-                        w_use = min(w_here * 1.6, 2.4)
-                    design.openings.append(Opening(kind, window_style if kind == "window" else "bay",
-                                                   vol.name, face, u, z0, w_use, h_here, params))
+                _storey_openings(d, plan, dstyle, vol, fname, face, k)
 
 
 def _porch(d: _Draft) -> None:
