@@ -10,7 +10,7 @@ from houses3k.model.ids import HouseId, parse_house_id
 __all__ = ["GENERATOR_VERSION", "__version__", "HouseId", "parse_house_id", "House",
            "build_house", "build_geometry"]
 
-_LAZY = {"build_house": "houses3k.house", "build_geometry": "houses3k.house", "House": "houses3k.model.house"}
+_LAZY = {"build_house": "houses3k.builder", "build_geometry": "houses3k.builder", "House": "houses3k.model.house"}
 
 
 def __getattr__(name: str):

@@ -36,8 +36,8 @@ def _cmd_generate(ns: argparse.Namespace) -> int:
 
 
 def _cmd_show(ns: argparse.Namespace) -> int:
+    from houses3k.builder import build_house
     from houses3k.gallery import render_house, save_png
-    from houses3k.house import build_house
     from houses3k.model.ids import parse_house_id
 
     hid = parse_house_id(ns.house_id)

@@ -9,9 +9,9 @@ import numpy as np
 from PIL import Image, ImageDraw
 from tqdm import tqdm
 
+from houses3k.builder import build_geometry, build_house
 from houses3k.core.atomic import atomic_path
 from houses3k.design.sampler import sample_design
-from houses3k.house import build_geometry, build_house
 from houses3k.model.ids import HouseId
 from houses3k.model.vocabulary import load_vocabulary
 from houses3k.render.camera import Camera, framing_distance, orbit_pose

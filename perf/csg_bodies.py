@@ -34,9 +34,9 @@ from houses3k.model.ids import ALL_BATCHES, parse_int_range
 
 def count_bodies(batch: int, number: int) -> dict:
     """Shells, cavities and manifold3d components of one geometry's raw union, and the verdict
-    of :func:`houses3k.house.build_geometry`."""
+    of :func:`houses3k.builder.build_geometry`."""
+    from houses3k.builder import assemble, build_geometry
     from houses3k.design.sampler import sample_design
-    from houses3k.house import assemble, build_geometry
     from houses3k.mesh.watertight import NotWatertightError, shell_labels, shell_volumes
     from houses3k.model.vocabulary import load_vocabulary
 

@@ -26,9 +26,9 @@ import tempfile
 import time
 from pathlib import Path
 
+from houses3k.builder import build_house
 from houses3k.dataset import build_and_write
 from houses3k.export.house_files import write_house
-from houses3k.house import build_house
 from houses3k.model.ids import SETS, HouseId, parse_int_range
 from houses3k.model.vocabulary import load_vocabulary
 from houses3k.texture.paint import DEFAULT_TEXELS_PER_M

@@ -20,7 +20,7 @@ HOUSES3K_RANKS = {
     "parts": 4,     # one factory per part kind
     "texture": 4,   # atlas, patterns, paints, redesigns
     "render": 5,    # camera, scene, kernels, raster
-    "house": 6,     # build_geometry / build_house
+    "builder": 6,   # build_geometry / build_house
     "export": 7,    # obj, usd, ply, house folders
     "dataset": 8,   # generate: the dataset on disk
     "gallery": 8,   # contact sheets

@@ -1,1 +1,1 @@
-"""Exporters: each takes an in-memory :class:`houses3k.house.House` and writes atomically."""
+"""Exporters: each takes an in-memory :class:`houses3k.builder.House` and writes atomically."""

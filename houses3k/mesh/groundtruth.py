@@ -35,7 +35,7 @@ def sample_surface(vertices: np.ndarray, faces: np.ndarray, normals: np.ndarray,
 
 
 def ground_truth_points(geometry, seed: int = 0, n: int = N_POINTS):
-    """Ground-truth points of a :class:`houses3k.house.Geometry`: (points, normals)."""
+    """Ground-truth points of a :class:`houses3k.builder.Geometry`: (points, normals)."""
     rng = rng_for(seed, "ground-truth", geometry.key)
     pts, nrm, _ = sample_surface(geometry.vertices, geometry.faces, geometry.face_normals,
                                  geometry.face_areas, n, rng)

@@ -23,13 +23,13 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
+from houses3k.builder import build_house
 from houses3k.core.atomic import write_text
 from houses3k.core.executor import run_tasks
 from houses3k.core.seeding import rng_for
 from houses3k.core.version import GENERATOR_VERSION
 from houses3k.dataset import GenerateConfig, generate
 from houses3k.export.house_files import dumps
-from houses3k.house import build_house
 from houses3k.mesh.groundtruth import ground_truth_points
 from houses3k.model.ids import BATCHES, N_HOUSES, SETS, HouseId, parse_house_id
 from houses3k.model.vocabulary import load_vocabulary

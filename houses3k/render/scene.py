@@ -100,7 +100,7 @@ class Scene:
     @classmethod
     def from_house(cls, house, scale: float = 1.0, ground: bool = False, flat_grey: bool = False,
                    **kw) -> "Scene":
-        """Scene of a :class:`houses3k.house.House`, positions multiplied by ``scale``."""
+        """Scene of a :class:`houses3k.builder.House`, positions multiplied by ``scale``."""
         g = house.geometry
         size = float(np.abs(g.bounds[:, :2]).max()) * scale * 6 if ground else 0.0
         return cls(g.vertices * scale, g.faces, house.uv, None if flat_grey else house.texture,

@@ -119,7 +119,7 @@ def paint_atlas(atlas: Atlas, material_names: tuple[str, ...], paints: dict[str,
 def texture_house(hid: HouseId, geometry, vocab: Vocabulary, seed: int = 0, detail: float = 1.0,
                   variant: int = 0, texels_per_m: float = DEFAULT_TEXELS_PER_M, flat: bool = False,
                   contrast: float = 0.0):
-    """Texture ``geometry`` as house ``hid``: returns a :class:`houses3k.house.House`."""
+    """Texture ``geometry`` as house ``hid``: returns a :class:`houses3k.builder.House`."""
     cache = geometry.__dict__.setdefault("_atlas_cache", {})
     atlas = cache.get(texels_per_m)
     if atlas is None:

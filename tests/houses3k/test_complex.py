@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 import trimesh
 
+from houses3k.builder import build_geometry
 from houses3k.design.sampler import sample_design
 from houses3k.gallery import PARTS
-from houses3k.house import build_geometry
 
 COMPLEX = (7, 8, 9, 10)
 

@@ -5,8 +5,8 @@ import pytest
 import trimesh
 from pxr import Usd, UsdGeom, UsdShade
 
+from houses3k.builder import build_geometry
 from houses3k.export.ply import read_ply
-from houses3k.house import build_geometry
 from houses3k.model.ids import house_dir, parse_house_id
 
 HID = "BAT6_SETA_HOUSE44"
@@ -133,8 +133,8 @@ def test_corrupt_ply_gives_a_clear_error(tmp_path):
 def test_usd_of_every_batch_passes_every_registered_validator(tmp_path, vocab):
     from pxr import UsdValidation
 
+    from houses3k.builder import build_house
     from houses3k.export.house_files import write_house
-    from houses3k.house import build_house
     from houses3k.model.ids import SETS, HouseId
 
     validators = UsdValidation.ValidationRegistry().GetOrLoadAllValidators()
@@ -160,10 +160,10 @@ def test_the_sets_of_a_geometry_write_one_obj_but_for_the_lines_naming_the_house
 
 
 def test_exporters_come_from_the_registry_for_write_house_and_formats(tmp_path, vocab, monkeypatch):
+    from houses3k.builder import build_house
     from houses3k.dataset import GenerateConfig
     from houses3k.export import registry
     from houses3k.export.house_files import write_house
-    from houses3k.house import build_house
 
     assert registry.formats() == ("obj", "usd")
     assert not registry.EXPORTERS["ply"].optional   # the ground truth goes with every house

@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 import trimesh
 
+from houses3k.builder import build_geometry, build_house
 from houses3k.design.sampler import sample_design
-from houses3k.house import build_geometry, build_house
 from houses3k.model.materials import MATERIALS
 
 # two geometries from every batch, spread over the numbers
@@ -131,7 +131,7 @@ def test_pinches_are_detected_and_repaired(vocab):
 
 def _with_extra_part(monkeypatch, make_part):
     """build_geometry on BAT1_HOUSE3 with one more part unioned into the assembled solid."""
-    import houses3k.house as house_mod
+    import houses3k.builder as house_mod
 
     real = house_mod.assemble
 

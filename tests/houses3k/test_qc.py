@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from houses3k.house import build_house
+from houses3k.builder import build_house
 from houses3k.mesh.groundtruth import ground_truth_points
 from houses3k.qc.campaign import check_house, representatives
 from houses3k.qc.config import QCConfig

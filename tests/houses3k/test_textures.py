@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from houses3k.house import build_geometry, build_house
+from houses3k.builder import build_geometry, build_house
 from houses3k.model.ids import parse_house_id
 from houses3k.model.materials import MATERIALS
 from houses3k.texture.paint import texture_house
