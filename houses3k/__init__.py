@@ -1,16 +1,18 @@
 """Houses3K: procedural, watertight, textured 3D house models.
 
 The public entry point is :func:`build_house`, which builds one house in memory;
-:mod:`houses3k.dataset` writes the dataset to disk. The builders are imported on first use, so
-that a light module of the package (the ids, the command runner) loads without the generator.
+:mod:`houses3k.dataset` writes the dataset to disk and :class:`Dataset` reads it back. The
+builders are imported on first use, so that a light module of the package (the ids, the command
+runner) loads without the generator.
 """
 from houses3k.core.version import GENERATOR_VERSION, __version__
 from houses3k.model.ids import HouseId, parse_house_id
 
 __all__ = ["GENERATOR_VERSION", "__version__", "HouseId", "parse_house_id", "House",
-           "build_house", "build_geometry"]
+           "build_house", "build_geometry", "Dataset"]
 
-_LAZY = {"build_house": "houses3k.builder", "build_geometry": "houses3k.builder", "House": "houses3k.model.house"}
+_LAZY = {"build_house": "houses3k.builder", "build_geometry": "houses3k.builder", "House": "houses3k.model.house",
+         "Dataset": "houses3k.reader"}
 
 
 def __getattr__(name: str):

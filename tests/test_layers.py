@@ -24,6 +24,7 @@ HOUSES3K_RANKS = {
     "export": 7,    # obj, usd, ply, house folders
     "dataset": 8,   # generate: the dataset on disk
     "gallery": 8,   # contact sheets
+    "reader": 8,    # Dataset: a generated dataset read back
     "qc": 9,        # the texture quality check (re-exports the sets it redesigns)
     "cli": 10, "__init__": 10,
 }

@@ -1,0 +1,143 @@
+"""Reading a generated dataset: :class:`Dataset` checks its manifest and hands out houses by
+id or index, each loaded when first touched, so that it drops into a data loader (torch's
+``DataLoader`` takes it as it is: ``len`` and indexing) without the package importing torch."""
+from __future__ import annotations
+
+import json
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from houses3k.core.atomic import sha256_file
+from houses3k.export.house_files import dumps
+from houses3k.model.ids import HouseId, house_dir, parse_house_id
+
+
+class DatasetError(ValueError):
+    """A dataset folder that cannot be read: its path and what is wrong."""
+
+    def __init__(self, path: str | Path, problem: str):
+        self.path, self.problem = str(path), problem
+        super().__init__(f"{path}: {problem}")
+
+
+@dataclass
+class HouseRecord:
+    """One house of a :class:`Dataset`. ``mesh`` (a textured ``trimesh.Trimesh``, metres, z up),
+    ``points`` and ``normals`` (the ground truth, (N, 3) float64) and ``meta`` (its
+    ``meta.json``) are read on first access."""
+
+    id: HouseId
+    folder: Path
+    _cache: dict[str, Any] = field(default_factory=dict, repr=False)
+
+    @cached_property
+    def meta(self) -> dict[str, Any]:
+        return json.loads((self.folder / "meta.json").read_text())
+
+    @cached_property
+    def mesh(self):
+        import trimesh
+
+        obj = self.folder / f"{self.id}.obj"
+        if not obj.exists():
+            raise DatasetError(obj, "missing (the dataset was generated without the obj format?)")
+        return trimesh.load(obj, force="mesh", process=False)
+
+    def _ground_truth(self) -> tuple[np.ndarray, np.ndarray]:
+        if "gt" not in self._cache:
+            from houses3k.export.ply import read_ply
+
+            self._cache["gt"] = read_ply(self.folder / f"{self.id}_gt.ply")
+        return self._cache["gt"]
+
+    @property
+    def points(self) -> np.ndarray:
+        return self._ground_truth()[0]
+
+    @property
+    def normals(self) -> np.ndarray:
+        return self._ground_truth()[1]
+
+
+class Dataset:
+    """A dataset written by ``houses3k generate --out DIR``.
+
+    ``Dataset(DIR)`` reads ``DIR/manifest.json`` and checks that every house it lists is there
+    (with ``verify=True``, that every file's sha256 matches too); ``ds["BAT6_SETA_HOUSE44"]`` or
+    ``ds[i]`` is a :class:`HouseRecord`; :meth:`houses` lists ids by batch, set, or among a
+    collection of ids (a split's: ``load_split("geometry", 6).test``, from :mod:`benchmark.splits`).
+    """
+
+    def __init__(self, root: str | Path, verify: bool = False):
+        self.root = Path(root)
+        path = self.root / "manifest.json"
+        if not self.root.is_dir():
+            raise DatasetError(self.root, "no such dataset folder (generate one with `houses3k generate --out DIR`)")
+        try:
+            self.manifest = json.loads(path.read_text())
+        except FileNotFoundError:
+            raise DatasetError(path, "missing: not a finished dataset (`houses3k generate` again resumes it)") \
+                from None
+        except json.JSONDecodeError as exc:
+            raise DatasetError(path, f"not valid JSON ({exc})") from None
+        files = self.manifest.get("files")
+        if not isinstance(files, list) or "dataset_hash" not in self.manifest:
+            raise DatasetError(path, "not a Houses3K manifest (no files or dataset_hash)")
+        import hashlib
+
+        if hashlib.sha256(dumps(files).encode()).hexdigest() != self.manifest["dataset_hash"]:
+            raise DatasetError(path, "its file list does not match its dataset_hash (edited by hand?)")
+        ids = set()
+        for f in files:
+            p = self.root / f["path"]
+            if not p.exists():
+                raise DatasetError(p, "listed in the manifest but missing")
+            if verify and sha256_file(p) != f["sha256"]:
+                raise DatasetError(p, "its sha256 differs from the manifest's")
+            if p.name == "meta.json":
+                ids.add(parse_house_id(p.parent.name))
+        self._ids = sorted(ids)
+        self._index = {str(h): h for h in self._ids}
+
+    @property
+    def dataset_hash(self) -> str:
+        return self.manifest["dataset_hash"]
+
+    @property
+    def generator_version(self) -> str:
+        return self.manifest["generator_version"]
+
+    def __len__(self) -> int:
+        return len(self._ids)
+
+    def __contains__(self, house_id: object) -> bool:
+        return str(house_id) in self._index
+
+    def __iter__(self):
+        return (self[i] for i in range(len(self)))
+
+    def __getitem__(self, key: int | str | HouseId) -> HouseRecord:
+        if isinstance(key, (int, np.integer)):
+            hid = self._ids[int(key)]   # IndexError past the end, as a sequence gives
+        else:
+            hid = self._index.get(str(key))
+            if hid is None:
+                parse_house_id(str(key))   # a malformed id says so
+                raise KeyError(f"{key} is not in the dataset at {self.root} ({len(self)} houses)")
+        return HouseRecord(hid, house_dir(self.root, hid))
+
+    def houses(self, batch: int | None = None, set: str | None = None,   # noqa: A002 - the dataset's word
+               among: Iterable[str] | None = None) -> list[str]:
+        """The ids of the houses of ``batch`` and texture ``set`` (either or both), or among
+        ``among``, sorted."""
+        keep = None if among is None else {str(h) for h in among}
+        return [str(h) for h in self._ids if (batch is None or h.batch == batch) and (set is None or h.set == set)
+                and (keep is None or str(h) in keep)]
+
+    def __repr__(self) -> str:
+        return f"Dataset({str(self.root)!r}: {len(self)} houses, generator {self.generator_version})"
