@@ -6,7 +6,7 @@ import json
 import sys
 
 from houses3k.core.cliargs import add_execution_args
-from houses3k.core.command import run_command
+from houses3k.core.command import add_version, run_command
 from houses3k.model.ids import ALL_BATCHES, BATCHES
 
 DEFAULT_DB = "results/leaderboard/leaderboard.sqlite"
@@ -331,6 +331,7 @@ def _add_leaderboard(sub) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="benchmark", description="Houses3K next-best-view benchmark.")
+    add_version(p, "benchmark")
     sub = p.add_subparsers(dest="command", required=True)
     _add_run(sub)
     _add_prepare(sub)

@@ -6,10 +6,11 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 
 from houses3k.core.options import option
+from houses3k.core.version import PROTOCOL_VERSION
 from scanrl.agents import registry
 from scanrl.config import EnvConfig
 
-PROTOCOL_VERSION = "1"
+__all__ = ["PROTOCOL_VERSION", "Protocol", "Budget", "BUDGETS", "budget"]
 
 
 @dataclass(frozen=True)

@@ -10,7 +10,7 @@ from pathlib import Path
 
 from houses3k.core.atomic import write_text
 from houses3k.core.cliargs import add_dataclass_args, add_execution_args, dataclass_from_args
-from houses3k.core.command import run_command
+from houses3k.core.command import add_version, run_command
 from houses3k.model.ids import ALL_BATCHES
 
 # Each subcommand imports what it runs when it runs: `--help` and the light commands start
@@ -119,6 +119,7 @@ def build_parser() -> argparse.ArgumentParser:
     from houses3k.dataset import GenerateConfig
 
     p = argparse.ArgumentParser(prog="houses3k", description="Procedural Houses3K dataset.")
+    add_version(p, "houses3k")
     sub = p.add_subparsers(dest="command", required=True)
     g = sub.add_parser("generate", help="build houses and write OBJ/USD, ground truth and a manifest")
     add_dataclass_args(g, GenerateConfig)

@@ -6,7 +6,7 @@ import sys
 
 import numpy as np
 
-from houses3k.core.command import run_command
+from houses3k.core.command import add_version, run_command
 from houses3k.model.ids import DEFAULT_HOUSE
 
 # Each subcommand imports what it runs when it runs: `--help` and the light commands start
@@ -60,23 +60,32 @@ def _cmd_train(ns) -> int:
 
 
 def _eval_env(ns, policy):
-    import json
+    """The env a policy is scored in: ``--config``; else the env on its card (``NAME.json``
+    beside ``NAME.onnx``), or its run's ``config.toml`` beside a ``.zip``; else, only with
+    ``--default-env``, the bundled single-house config of its action space."""
     from pathlib import Path
 
-    from scanrl.agents.runconfig import env_config_from, load_config
+    from scanrl.agents.policy_card import read_card
+    from scanrl.agents.runconfig import load_config
     from scanrl.agents.train import make_env
+    from scanrl.config import EnvConfig
 
-    config, card = ns.config, Path(ns.policy).with_suffix(".json")
-    env_of_card = None
+    config, env_of_card = ns.config, None
+    default = "single_3lv_45" if policy.spec.kind == "discrete" else "single_continuous_150"
     if config is None:
         beside = Path(ns.policy).parent / "config.toml"
-        if beside.exists():
+        card = read_card(ns.policy) if Path(ns.policy).suffix == ".onnx" else None
+        if card is not None:
+            where = f"{Path(ns.policy).with_suffix('.json')} env"
+            config, env_of_card = default, EnvConfig.from_dict(card["env"], where)
+        elif Path(ns.policy).suffix == ".zip" and beside.exists():
             config = beside
-        elif card.exists() and "env" in (doc := json.loads(card.read_text())):
-            # a shipped policy's card: the env it was trained in
-            config, env_of_card = "single_3lv_45", env_config_from(doc["env"], str(card))
+        elif ns.default_env:
+            config = default
         else:
-            config = "single_3lv_45" if policy.spec.kind == "discrete" else "single_continuous_150"
+            raise ValueError(f"{ns.policy}: no card beside it ({Path(ns.policy).with_suffix('.json').name}, written by "
+                             "scanrl export) to say which env it drives: pass --config CONFIG, or --default-env to "
+                             f"score it in the bundled {default} env")
     cfg = load_config(config)
     if env_of_card is not None:
         cfg.env = env_of_card
@@ -106,8 +115,12 @@ def _cmd_eval(ns) -> int:
 def _cmd_export(ns) -> int:
     from scanrl.agents.onnx_export import export_onnx
 
-    diff = export_onnx(ns.policy, ns.onnx)
+    diff = export_onnx(ns.policy, ns.onnx, card=not ns.no_card)
     print(f"{ns.onnx}: written; onnxruntime matches torch (max |diff| {diff:.2e}, same greedy actions)")
+    if not ns.no_card:
+        from scanrl.agents.policy_card import card_path
+
+        print(f"{card_path(ns.onnx)}: its card (the env it drives, its training run, the versions)")
     return 0
 
 
@@ -122,6 +135,7 @@ def build_parser() -> argparse.ArgumentParser:
     from scanrl.baselines import BASELINES
 
     p = argparse.ArgumentParser(prog="scanrl", description="Scan-RL next-best-view environment.")
+    add_version(p, "scanrl")
     sub = p.add_subparsers(dest="command", required=True)
     b = sub.add_parser("baseline", help="run baselines on a house and print steps, distance and coverage")
     b.add_argument(
@@ -163,9 +177,11 @@ def build_parser() -> argparse.ArgumentParser:
     e = sub.add_parser("eval", help="evaluate a policy (.onnx or a scanrl .zip) greedily")
     e.add_argument("policy")
     e.add_argument("--house", default=None, help="house id (default: the config's)")
-    e.add_argument("--config", default=None, help="env config (default: the run's config.toml beside the policy, "
-                                                  "or the env on the card NAME.json beside NAME.onnx)")
-    e.add_argument("--data-dir", default=None)
+    e.add_argument("--config", default=None, help="env config (default: the env on the card NAME.json beside "
+                                                  "NAME.onnx, or the run's config.toml beside a .zip)")
+    e.add_argument("--default-env", action="store_true",
+                   help="score a policy that has no card in the bundled single-house env of its action space")
+    e.add_argument("--data-dir", default=None, help="a generated dataset (default: build the house in memory)")
     e.add_argument("--episodes", type=int, default=1)
     e.add_argument("--max-steps", type=int, default=50, help="evaluation step limit (paper: 50)")
     e.add_argument("--seed", type=int, default=0)
@@ -173,7 +189,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     x = sub.add_parser("export", help="export a trained policy to ONNX, checked against torch")
     x.add_argument("policy", help="policy.zip written by scanrl train")
-    x.add_argument("--onnx", required=True, help="output .onnx file")
+    x.add_argument("--onnx", required=True, help="output .onnx file (its card goes beside it, NAME.json)")
+    x.add_argument("--no-card", action="store_true", help="write no card (the ONNX alone cannot say its env)")
     x.set_defaults(func=_cmd_export)
 
     from scanrl.experiments import EXPERIMENTS

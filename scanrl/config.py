@@ -2,11 +2,13 @@
 a field, so a setup is a config, not code."""
 from __future__ import annotations
 
+import json
 import os
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
-from houses3k.core.options import option
+from houses3k.core.options import from_dict, option
 from houses3k.model.ids import parse_house_id
 from scanrl.recon.tsdf import TSDFConfig
 
@@ -62,6 +64,39 @@ class EnvConfig:
                                  "are painted at it, a dataset's textures reduced to it (a 160x120 view resolves no "
                                  "finer)")
     keep_frames: bool = option(False, "keep every (depth, pose) of the episode (for the re-fusion reference)")
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.tsdf, TSDFConfig):
+            # EnvConfig(**card["env"]) gets the table as a dict, which fails far from here
+            raise ValueError(f"EnvConfig: tsdf must be a TSDFConfig, got {type(self.tsdf).__name__}; build a config "
+                             "from a dict (a card's env, a TOML table) with EnvConfig.from_dict")
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], where: str = "env config") -> EnvConfig:
+        """The config from its fields as a dict: a TOML ``[env]`` table, a policy card's
+        ``env``, or ``dataclasses.asdict`` of one (nested ``tsdf`` table, lists for tuples).
+        Fields left out take their defaults. A ConfigError (a ValueError) lists every unknown
+        key and every value of the wrong type, naming ``where``."""
+        cfg = from_dict(cls, dict(data), where)
+        cfg.validate()
+        return cfg
+
+    @classmethod
+    def from_card(cls, path: str | Path) -> EnvConfig:
+        """The env a policy was trained in, from its card (``NAME.json`` beside ``NAME.onnx``,
+        written by ``scanrl export`` and ``benchmark generalist``)."""
+        p = Path(path)
+        if p.suffix == ".onnx":
+            p = p.with_suffix(".json")
+        try:
+            card = json.loads(p.read_text())
+        except FileNotFoundError:
+            raise FileNotFoundError(f"{p}: no policy card (scanrl export writes one beside the ONNX)") from None
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"{p}: not a policy card (bad JSON: {exc})") from None
+        if not isinstance(card, dict) or not isinstance(card.get("env"), dict):
+            raise ValueError(f"{p}: the card has no 'env' table")
+        return cls.from_dict(card["env"], f"{p} env")
 
     def validate(self) -> None:
         if self.action_space not in ("discrete", "continuous"):

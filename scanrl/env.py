@@ -82,7 +82,8 @@ class ScanEnv(gym.Env):
     - ``houses``: house ids, one drawn per episode;
     - ``target``: a :class:`scanrl.targets.Target` to scan instead (the bunny, say);
     - ``data_dir``: read houses from a generated dataset instead of building them in memory;
-    - ``config``: an :class:`scanrl.config.EnvConfig`; keyword ``overrides`` replace its fields;
+    - ``config``: an :class:`scanrl.config.EnvConfig`, or its fields as a dict (a policy card's
+      ``env``: ``EnvConfig.from_dict``); keyword ``overrides`` replace its fields;
     - ``render_mode``: ``"rgb_array"`` to keep the colour view for ``render()``;
     - ``target_cache``: a dict of built targets shared with other envs (a vector env's);
     - ``render_threads``: threads of a ray-cast view, 0 for all cores (a process shard uses 1);
@@ -100,10 +101,12 @@ class ScanEnv(gym.Env):
 
     def __init__(self, house: str | None = None, houses: Sequence[str] | None = None,
                  target: Target | None = None, data_dir: str | None = None,
-                 config: EnvConfig | None = None, render_mode: str | None = None,
+                 config: EnvConfig | dict | None = None, render_mode: str | None = None,
                  target_cache: OrderedDict | None = None, render_threads: int = 0,
                  target_store: str | Path | None = "auto", **overrides: Any):
         super().__init__()
+        if isinstance(config, dict):   # a TOML [env] table or a policy card's env
+            config = EnvConfig.from_dict(config, "ScanEnv config")
         cfg = replace(config or EnvConfig(), **overrides)
         cfg.validate()
         self.cfg = cfg

@@ -26,3 +26,18 @@ def test_the_three_commands_report_errors_and_ctrl_c_alike(prog, tmp_path, capsy
     assert "error: [Errno 2] No such file or directory: 'gone.json'" in capsys.readouterr().err
     assert run(KeyboardInterrupt()) == 130
     assert capsys.readouterr().err == f"{prog} {command}: interrupted; what was finished is kept\n"
+
+
+@pytest.mark.parametrize("prog", ["houses3k", "scanrl", "benchmark"])
+def test_version_names_the_package_generator_dataset_and_protocol(prog, capsys):
+    import importlib
+
+    from houses3k.core.release import RELEASED_DATASET
+    from houses3k.core.version import GENERATOR_VERSION, PROTOCOL_VERSION, __version__
+
+    with pytest.raises(SystemExit) as done:
+        importlib.import_module(f"{prog}.cli").main(["--version"])
+    assert done.value.code == 0
+    out = capsys.readouterr().out
+    assert out == (f"{prog} {__version__} (generator {GENERATOR_VERSION}, dataset "
+                   f"{RELEASED_DATASET['dataset_hash'][:16]}, benchmark protocol {PROTOCOL_VERSION})\n")

@@ -17,6 +17,32 @@ EXIT_ERROR = 2
 EXIT_INTERRUPTED = 130
 
 
+def version_text(prog: str) -> str:
+    """What ``PROG --version`` prints: the package, the generator, the released dataset's hash
+    and the benchmark protocol."""
+    from houses3k.core.release import RELEASED_DATASET
+    from houses3k.core.version import GENERATOR_VERSION, PROTOCOL_VERSION, __version__
+
+    return (f"{prog} {__version__} (generator {GENERATOR_VERSION}, dataset {RELEASED_DATASET['dataset_hash'][:16]}, "
+            f"benchmark protocol {PROTOCOL_VERSION})")
+
+
+class _Version(argparse.Action):
+    """Prints :func:`version_text` on one line (argparse's own version action wraps it)."""
+
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS, help=None):
+        super().__init__(option_strings, dest=dest, default=default, nargs=0, help=help)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(version_text(parser.prog.split()[0]))
+        parser.exit()
+
+
+def add_version(parser: argparse.ArgumentParser, prog: str) -> None:
+    """``--version``: the package, generator, dataset and protocol versions, then exit 0."""
+    parser.add_argument("--version", action=_Version, help=f"print {prog}'s versions and exit")
+
+
 def run_command(prog: str, parser: argparse.ArgumentParser, argv: Sequence[str] | None = None) -> int:
     """Parse ``argv`` with ``parser`` and run the subcommand's ``func(ns)``; its return value
     is the exit status (see the module doc for errors and Ctrl-C)."""

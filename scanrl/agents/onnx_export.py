@@ -22,10 +22,13 @@ def torch_head(model, algo: str | None = None) -> tuple[nn.Module, list[str]]:
     return found.module().onnx_head(model)
 
 
-def export_onnx(policy_zip: str | Path, onnx_path: str | Path, check_batch: int = 8, seed: int = 0) -> float:
+def export_onnx(policy_zip: str | Path, onnx_path: str | Path, check_batch: int = 8, seed: int = 0,
+                card: bool = False) -> float:
     """Export a ``scanrl train`` policy to ``onnx_path``; returns the largest absolute difference
     between onnxruntime's and torch's outputs on ``check_batch`` random observations. Raises
-    :class:`~scanrl.agents.policy_file.PolicyFileError` if the export does not match."""
+    :class:`~scanrl.agents.policy_file.PolicyFileError` if the export does not match. With
+    ``card``, the policy's card is written beside it (:mod:`scanrl.agents.policy_card`): the
+    env and the training run from the run directory's ``config.toml``."""
     # onnx: loaded only where a policy file is exported or checked
     import onnx
 
@@ -63,4 +66,21 @@ def export_onnx(policy_zip: str | Path, onnx_path: str | Path, check_batch: int 
         scale = max(1.0, max(float(np.max(np.abs(r))) for r in ref))
         if diff > 1e-4 * scale:
             raise PolicyFileError(onnx_path, f"exported outputs differ from torch's by {diff:.3g}")
+    if card:
+        _write_export_card(policy_zip, onnx_path, src)
     return diff
+
+
+def _write_export_card(policy_zip: str | Path, onnx_path: Path, src: SB3Policy) -> Path:
+    import dataclasses
+
+    from scanrl.agents.policy_card import make_card, run_dir_of, write_card
+    from scanrl.agents.runconfig import load_config
+
+    run_dir = run_dir_of(policy_zip)
+    if run_dir is None:
+        raise PolicyFileError(policy_zip, "no config.toml in its run directory, so its card cannot say which env it "
+                                          "drives (export a policy of a scanrl train run)")
+    cfg = load_config(run_dir / "config.toml")
+    return write_card(onnx_path, make_card(onnx_path, env=cfg.env, algorithm=src.algo, network=cfg.extractor,
+                                           source=policy_zip, config=dataclasses.asdict(cfg), run_dir=run_dir))

@@ -5,7 +5,6 @@ bundled name or a path."""
 from __future__ import annotations
 
 import dataclasses
-import typing
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -13,7 +12,7 @@ from typing import Any
 
 import tomllib
 
-from houses3k.core.options import option
+from houses3k.core.options import from_dict, option
 from houses3k.model.ids import DEFAULT_HOUSE
 from scanrl.agents import registry
 from scanrl.agents.ddpg import DDPGConfig
@@ -191,43 +190,20 @@ def _sections_of_flat_keys(data: dict[str, Any], where: str) -> dict[str, Any]:
     return out
 
 
+def _prepare(cls: type, data: dict[str, Any], where: str) -> dict[str, Any]:
+    return _sections_of_flat_keys(data, where) if cls is TrainConfig else data
+
+
 def _build(cls: type, data: dict[str, Any], where: str) -> Any:
-    if cls is TrainConfig:
-        data = _sections_of_flat_keys(data, where)
-    hints = typing.get_type_hints(cls)
-    names = {f.name for f in dataclasses.fields(cls)}
-    unknown = sorted(set(data) - names)
-    if unknown:
-        raise ValueError(f"{where}: unknown key(s) {', '.join(unknown)} (known: {', '.join(sorted(names))})")
-    kw: dict[str, Any] = {}
-    for key, value in data.items():
-        typ = hints[key]
-        if dataclasses.is_dataclass(typ):
-            if not isinstance(value, dict):
-                raise ValueError(f"{where}: [{key}] must be a table")
-            kw[key] = _build(typ, value, f"{where} [{key}]")
-        elif typing.get_origin(typ) is tuple:
-            if not isinstance(value, list):
-                raise ValueError(f"{where}: {key} must be a list, got {value!r}")
-            kw[key] = tuple(tuple(v) if isinstance(v, list) else v for v in value)   # pairs come back as lists
-        elif typ is float and isinstance(value, int) and not isinstance(value, bool):
-            kw[key] = float(value)
-        else:
-            base = (
-                typing.get_args(typ)[0]
-                if typing.get_origin(typ) in (typing.Union, getattr(__import__("types"), "UnionType", None))
-                else typ
-            )
-            if isinstance(base, type) and not isinstance(value, base):
-                raise ValueError(f"{where}: {key} must be {base.__name__}, got {value!r}")
-            kw[key] = value
-    return cls(**kw)
+    """``cls`` from its table (:func:`houses3k.core.options.from_dict`; a training config's flat
+    keys of before go to their sections)."""
+    return from_dict(cls, data, where, prepare=_prepare)
 
 
 def env_config_from(data: dict[str, Any], where: str) -> EnvConfig:
     """An :class:`~scanrl.config.EnvConfig` from its fields as a dict (a TOML ``[env]`` table or a
-    policy card's ``env``); errors name ``where`` and the key."""
-    return _build(EnvConfig, data, where)
+    policy card's ``env``); errors name ``where`` and the key. See :meth:`EnvConfig.from_dict`."""
+    return EnvConfig.from_dict(data, where)
 
 
 def bundled_configs() -> list[str]:
