@@ -106,7 +106,24 @@ def _limits(ns):
     return Limits(wall_s=ns.time_limit, memory_bytes=int(ns.memory_limit_gb * 2**30), max_houses=ns.max_houses)
 
 
+def _check_card(policy: str) -> None:
+    """A card beside the submitted file (scanrl export writes one) must describe a policy the
+    tracks can score: discrete actions over the benchmark's observation."""
+    from benchmark.protocol import Protocol
+    from scanrl.agents.policy_card import card_path, read_card
+
+    card = read_card(policy)
+    if card is None:
+        return
+    env = Protocol().env_config("geometry", 1)
+    want = f"(N, {env.frame_stack}, {env.image_size}, {env.image_size}) uint8"
+    if card.get("action_space") != env.action_space or card.get("observation", want) != want:
+        raise ValueError(f"{card_path(policy)}: the card says {card.get('action_space')} actions over "
+                         f"{card.get('observation')}; the tracks score {env.action_space} policies over {want}")
+
+
 def _cmd_submit(ns) -> int:
+    _check_card(ns.policy)
     if ns.server:
         from benchmark.leaderboard import client
 

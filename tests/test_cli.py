@@ -41,3 +41,18 @@ def test_version_names_the_package_generator_dataset_and_protocol(prog, capsys):
     out = capsys.readouterr().out
     assert out == (f"{prog} {__version__} (generator {GENERATOR_VERSION}, dataset "
                    f"{RELEASED_DATASET['dataset_hash'][:16]}, benchmark protocol {PROTOCOL_VERSION})\n")
+
+
+def test_benchmark_submit_reads_the_card_beside_the_file(tmp_path, capsys):
+    import json
+
+    from benchmark.cli import main
+
+    onnx = tmp_path / "mine.onnx"
+    onnx.write_bytes(b"not read: the card is checked first")
+    (tmp_path / "mine.json").write_text(json.dumps({"env": {"action_space": "continuous"}, "action_space": "continuous",
+                                                    "observation": "(N, 6, 84, 84) uint8"}))
+    assert main(["submit", str(onnx), "--name", "mine", "--track", "geometry", "--db", str(tmp_path / "db")]) == 2
+    err = capsys.readouterr().err
+    assert "mine.json: the card says continuous actions" in err and "score discrete policies" in err
+    assert not (tmp_path / "db").exists()
