@@ -5,7 +5,7 @@ import argparse
 import json
 import sys
 
-from houses3k.core.cliargs import add_execution_args
+from houses3k.core.cliargs import CommandParser, add_execution_args
 from houses3k.core.command import add_version, run_command
 from houses3k.model.ids import ALL_BATCHES, BATCHES
 
@@ -95,7 +95,10 @@ def _cmd_splits(ns) -> int:
         info = split_info(kind)
         batches = [0] if kind == "gennbv" else BATCHES
         sizes = [(len(s.train), len(s.test)) for b in batches for s in [load_split(kind, b)]]
-        print(f"{kind:9s} {info['split_version']}: train/test {sizes[0][0]}/{sizes[0][1]} a batch; dataset "
+        train, test = sum(a for a, _ in sizes), sum(b for _, b in sizes)
+        each = (f"{sizes[0][0]}/{sizes[0][1]} in each of {len(sizes)} batches, " if len(sizes) > 1
+                and len(set(sizes)) == 1 else "")
+        print(f"{kind:9s} {info['split_version']}: train/test {each}{train:,}/{test:,} in all; dataset "
               f"{info['dataset_version']['dataset_hash'][:16]}")
     return 0
 
@@ -163,9 +166,22 @@ def _cmd_serve(ns) -> int:
     return 0
 
 
+def _existing_db(given: str | None, command: str, create: bool = False) -> str:
+    """The database a command reads: ``--db`` (made if missing where ``create``), else the default,
+    which must exist: a mistyped or forgotten --db would otherwise make an empty one unseen."""
+    from pathlib import Path
+
+    db = given or DEFAULT_DB
+    if not Path(db).exists() and not (create and given):
+        raise FileNotFoundError(f"no leaderboard database at {db}: pass --db PATH (benchmark serve, submit and "
+                                f"baselines make one{'; token add makes one at a --db given' if create else ''})")
+    return db
+
+
 def _cmd_token(ns) -> int:
     from benchmark.leaderboard import jobs
 
+    ns.db = _existing_db(ns.db, "token", create=ns.action == "add")
     con = jobs.open_db(ns.db)
     try:
         if ns.action == "add":
@@ -193,6 +209,7 @@ def _cmd_baselines(ns) -> int:
 def _cmd_leaderboard(ns) -> int:
     from benchmark.leaderboard.db import rows, table_text
 
+    ns.db = _existing_db(ns.db, "leaderboard")
     if ns.json:
         print(json.dumps(rows(ns.db, ns.track), indent=1))
     else:
@@ -209,7 +226,7 @@ def _add_run(sub) -> None:
 
     r = sub.add_parser("run", help="train and score Scan-RL per batch (Table 3), or the GenNBV protocol")
     r.add_argument("--split", choices=("random", "geometry"), default="geometry")
-    r.add_argument("--batches", default=ALL_BATCHES)
+    r.add_argument("--batches", default=ALL_BATCHES, help="batches trained and scored")
     r.add_argument("--budget", choices=("paper", "small"), default="small")
     r.add_argument("--episodes", type=int, default=None, help="override the budget's training episodes")
     r.add_argument("--algo", choices=registry.names("discrete"), default="dqn",
@@ -219,7 +236,7 @@ def _add_run(sub) -> None:
                                                   "train one with --budget "
                         "on the protocol's train houses)")
     r.add_argument("--houses", type=int, default=0, help="gennbv: score the first N test houses only (0 = all 50)")
-    r.add_argument("--out", default="results/benchmark")
+    r.add_argument("--out", default="results/benchmark", help="where the per-batch result files and tables go")
     r.add_argument("--runs", default=None, help="training runs directory (default: OUT/runs); apart from --out, "
                                                "OUT holds only the per-batch result files")
     add_execution_args(r, workers_help="evaluation processes", executor=True, data_dir=True)
@@ -229,7 +246,7 @@ def _add_run(sub) -> None:
 def _add_prepare(sub) -> None:
     pr = sub.add_parser("prepare", help="build and store every house of a split once, so resets are file reads")
     pr.add_argument("--split", choices=("random", "geometry"), default="geometry")
-    pr.add_argument("--batches", default=ALL_BATCHES)
+    pr.add_argument("--batches", default=ALL_BATCHES, help="batches whose houses are built")
     pr.add_argument("--part", choices=("train", "test", "all"), default="all")
     add_execution_args(pr, data_dir=True)
     pr.set_defaults(func=_cmd_prepare)
@@ -237,10 +254,10 @@ def _add_prepare(sub) -> None:
 
 def _add_study(sub) -> None:
     st = sub.add_parser("study", help="learning curves of the training candidates on a fixed multi-house set")
-    st.add_argument("--out", default="results/study")
+    st.add_argument("--out", default="results/study", help="runs, curves and the table")
     st.add_argument("--minutes", type=float, default=8.0, help="training wall time per candidate")
     st.add_argument("--snapshots", type=int, default=4, help="policy snapshots scored per candidate")
-    st.add_argument("--train-houses", type=int, default=20)
+    st.add_argument("--train-houses", type=int, default=20, help="training houses of the batch")
     st.add_argument("--test-houses", type=int, default=10, help="held-out houses (unseen geometries)")
     st.add_argument("--batch", type=int, default=1, help="geometry-split batch the houses come from")
     st.add_argument("--candidates", nargs="+", default=None, help="default: all")
@@ -269,8 +286,8 @@ def _add_generalist(sub) -> None:
 
 def _add_difficulty(sub) -> None:
     df = sub.add_parser("difficulty", help="steps Circ-27, the oracle and information gain need, per batch")
-    df.add_argument("--out", default="results/difficulty")
-    df.add_argument("--batches", default="7-10")
+    df.add_argument("--out", default="results/difficulty", help="where the table and curves go")
+    df.add_argument("--batches", default="7-10", help="batches measured")
     df.add_argument("--houses", type=int, default=4, help="houses a batch, spread over its 50 geometries")
     df.add_argument("--seed", type=int, default=7, help="dataset seed the houses are drawn from")
     add_execution_args(df)
@@ -286,7 +303,8 @@ def _add_limits(q) -> None:
     """A scored submission's database, track and limits (submit, baselines)."""
     from benchmark.tracks import TRACKS
 
-    q.add_argument("--db", default=DEFAULT_DB)
+    q.add_argument("--db", default=DEFAULT_DB, help=f"the leaderboard database, made if missing "
+                                                   f"(default: {DEFAULT_DB})")
     q.add_argument("--track", choices=TRACKS, required=True)
     q.add_argument("--time-limit", type=float, default=3600.0, help="evaluation wall seconds")
     q.add_argument("--memory-limit-gb", type=float, default=16.0, help="evaluation address space (GiB)")
@@ -307,9 +325,10 @@ def _add_submit(sub) -> None:
 
 def _add_serve(sub) -> None:
     sv = sub.add_parser("serve", help="run the leaderboard as an HTTP service with a job queue")
-    sv.add_argument("--db", default=DEFAULT_DB)
-    sv.add_argument("--host", default="127.0.0.1")
-    sv.add_argument("--port", type=int, default=8000)
+    sv.add_argument("--db", default=DEFAULT_DB, help=f"the leaderboard database, made if missing "
+                                                    f"(default: {DEFAULT_DB})")
+    sv.add_argument("--host", default="127.0.0.1", help="address to listen on")
+    sv.add_argument("--port", type=int, default=8000, help="port to listen on")
     sv.add_argument("--workers", type=int, default=1, help="job runners, each scoring one submission at a time")
     sv.add_argument("--time-limit", type=float, default=3600.0, help="seconds to check and score one submission")
     sv.add_argument("--memory-limit-gb", type=float, default=16.0, help="address space of an evaluation (GiB)")
@@ -324,13 +343,15 @@ def _add_token(sub) -> None:
     tk = sub.add_parser("token", help="API tokens of the leaderboard service")
     tk.add_argument("action", choices=("add", "list", "revoke"))
     tk.add_argument("name", nargs="?", default="")
-    tk.add_argument("--db", default=DEFAULT_DB)
+    tk.add_argument("--db", default=None, help=f"the leaderboard database (default: {DEFAULT_DB}, which must exist; "
+                                               "a --db given is made if missing)")
     tk.set_defaults(func=_cmd_token)
 
 
 def _add_baselines(sub) -> None:
     b = sub.add_parser("baselines", help="score and record the non-learned baselines on a track")
-    b.add_argument("--players", nargs="+", default=["circ27", "random", "infogain", "oracle"])
+    b.add_argument("--players", nargs="+", default=["circ27", "random", "infogain", "oracle"],
+                   help="baselines scored")
     _add_limits(b)
     b.set_defaults(func=_cmd_baselines)
 
@@ -339,7 +360,7 @@ def _add_leaderboard(sub) -> None:
     from benchmark.tracks import TRACKS
 
     lb = sub.add_parser("leaderboard", help="print the leaderboard (or write --html / --json)")
-    lb.add_argument("--db", default=DEFAULT_DB)
+    lb.add_argument("--db", default=None, help=f"the leaderboard database (default: {DEFAULT_DB}; it must exist)")
     lb.add_argument("--track", choices=TRACKS, default=None)
     lb.add_argument("--html", default=None, help="write a static, sortable page here")
     lb.add_argument("--json", action="store_true")
@@ -347,7 +368,7 @@ def _add_leaderboard(sub) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="benchmark", description="Houses3K next-best-view benchmark.")
+    p = CommandParser(prog="benchmark", description="Houses3K next-best-view benchmark.")
     add_version(p, "benchmark")
     sub = p.add_subparsers(dest="command", required=True)
     _add_run(sub)

@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 
 from houses3k.core.atomic import write_text
-from houses3k.core.cliargs import add_dataclass_args, add_execution_args, dataclass_from_args
+from houses3k.core.cliargs import CommandParser, add_dataclass_args, add_execution_args, dataclass_from_args
 from houses3k.core.command import add_version, run_command
 from houses3k.model.ids import ALL_BATCHES
 
@@ -41,6 +41,8 @@ def _cmd_show(ns: argparse.Namespace) -> int:
     from houses3k.model.ids import parse_house_id
 
     hid = parse_house_id(ns.house_id)
+    if ns.out.is_dir():   # a folder: the picture is named for the house
+        ns.out = ns.out / f"{hid}.png"
     house = build_house(hid, seed=ns.seed)
     img = render_house(house, ns.width, ns.height, ns.azimuth, ns.elevation)
     save_png(img, ns.out)
@@ -118,7 +120,7 @@ def _cmd_modules(ns: argparse.Namespace) -> int:
 def build_parser() -> argparse.ArgumentParser:
     from houses3k.dataset import GenerateConfig
 
-    p = argparse.ArgumentParser(prog="houses3k", description="Procedural Houses3K dataset.")
+    p = CommandParser(prog="houses3k", description="Procedural Houses3K dataset.")
     add_version(p, "houses3k")
     sub = p.add_subparsers(dest="command", required=True)
     g = sub.add_parser("generate", help="build houses and write OBJ/USD, ground truth and a manifest")
@@ -127,20 +129,20 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("show", help="render a preview of one house")
     s.add_argument("house_id", help="e.g. BAT6_SETA_HOUSE44")
-    s.add_argument("--out", type=Path, required=True, help="PNG file to write")
+    s.add_argument("--out", type=Path, required=True, help="PNG file to write, or a folder (ID.png goes in it)")
     s.add_argument("--seed", type=int, default=0, help="dataset seed (default: 0)")
-    s.add_argument("--width", type=int, default=640)
-    s.add_argument("--height", type=int, default=480)
-    s.add_argument("--azimuth", type=float, default=30.0, help="view azimuth in degrees")
-    s.add_argument("--elevation", type=float, default=22.0, help="view elevation in degrees")
+    s.add_argument("--width", type=int, default=640, help="image width in pixels (default: 640)")
+    s.add_argument("--height", type=int, default=480, help="image height in pixels (default: 480)")
+    s.add_argument("--azimuth", type=float, default=30.0, help="view azimuth in degrees (default: 30)")
+    s.add_argument("--elevation", type=float, default=22.0, help="view elevation in degrees (default: 22)")
     s.set_defaults(func=_cmd_show)
 
     c = sub.add_parser("gallery", help="contact sheet: one house per batch (rows) and set (columns)")
     c.add_argument("--out", type=Path, required=True, help="PNG file to write")
-    c.add_argument("--batches", default=ALL_BATCHES)
-    c.add_argument("--sets", default="A-E")
-    c.add_argument("--house", type=int, default=None, help="geometry number shown (default 44)")
-    c.add_argument("--seed", type=int, default=0)
+    c.add_argument("--batches", default=ALL_BATCHES, help=f"batches shown, one a row (default: {ALL_BATCHES})")
+    c.add_argument("--sets", default="A-E", help="texture sets shown, one a column (default: A-E)")
+    c.add_argument("--house", type=int, default=None, help="geometry number shown (default: 44)")
+    c.add_argument("--seed", type=int, default=0, help="dataset seed (default: 0)")
     c.add_argument("--by", choices=("batch", "structure"), default="batch",
                    help="batch: batches x sets (default); structure: every structure type and complex part "
                         "from four sides, the parts also close up")
@@ -150,8 +152,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     q = sub.add_parser("qc", help="texture QC: 108 circular views of 2 houses a set through pycolmap SfM")
     q.add_argument("--out", type=Path, required=True, help="the dataset directory (written by generate)")
-    q.add_argument("--batches", default=ALL_BATCHES)
-    q.add_argument("--sets", default="A-E")
+    q.add_argument("--batches", default=ALL_BATCHES, help="batches checked")
+    q.add_argument("--sets", default="A-E", help="texture sets checked")
     q.add_argument("--seed", type=int, default=0, help="dataset seed (default: 0)")
     q.add_argument("--max-tries", type=int, default=2, help="checks per set, redesigns included (default: 2)")
     add_execution_args(q, executor=True)

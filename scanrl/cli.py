@@ -6,6 +6,7 @@ import sys
 
 import numpy as np
 
+from houses3k.core.cliargs import CommandParser
 from houses3k.core.command import add_version, run_command
 from houses3k.model.ids import DEFAULT_HOUSE
 
@@ -134,7 +135,7 @@ def _cmd_experiment(ns) -> int:
 def build_parser() -> argparse.ArgumentParser:
     from scanrl.baselines import BASELINES
 
-    p = argparse.ArgumentParser(prog="scanrl", description="Scan-RL next-best-view environment.")
+    p = CommandParser(prog="scanrl", description="Scan-RL next-best-view environment.")
     add_version(p, "scanrl")
     sub = p.add_subparsers(dest="command", required=True)
     b = sub.add_parser("baseline", help="run baselines on a house and print steps, distance and coverage")
@@ -149,11 +150,11 @@ def build_parser() -> argparse.ArgumentParser:
         default="single",
         help="single-house elevations 20/45/70 or multi-house 10/45/80 (default single)",
     )
-    b.add_argument("--levels", type=int, choices=(2, 3), default=3, help="distance levels")
+    b.add_argument("--levels", type=int, choices=(2, 3), default=3, help="distance levels (default: 3)")
     b.add_argument("--azimuth-step", type=float, default=45.0, help="degrees (45 or 22.5)")
     b.add_argument("--action-space", choices=("discrete", "continuous"), default="discrete")
     b.add_argument("--max-distance", type=float, default=150.0, help="continuous: farthest distance")
-    b.add_argument("--max-steps", type=int, default=50)
+    b.add_argument("--max-steps", type=int, default=50, help="episode step limit")
     b.add_argument("--terminal", type=float, default=96.0, help="terminal coverage in percent")
     b.add_argument("--seed", type=int, default=0)
     b.add_argument("--plot", default=None, help="PNG: coverage curves and camera paths")
@@ -163,7 +164,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     t = sub.add_parser("train", help="train a DQN, PPO or DDPG agent from a config (resumable)")
     t.add_argument("config", help=f"a TOML file or a bundled config: {', '.join(bundled_configs())}")
-    t.add_argument("--out", default="results/runs", help="runs directory (the run goes to OUT/NAME)")
+    t.add_argument("--out", default="results/runs",
+                   help="runs directory (the run goes to OUT/NAME; default: results/runs)")
     t.add_argument("--name", default=None, help="run name (default: the config's)")
     t.add_argument("--episodes", type=int, default=None, help="override the config's episodes")
     t.add_argument("--seed", type=int, default=None, help="override the config's seed")
@@ -182,7 +184,7 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--default-env", action="store_true",
                    help="score a policy that has no card in the bundled single-house env of its action space")
     e.add_argument("--data-dir", default=None, help="a generated dataset (default: build the house in memory)")
-    e.add_argument("--episodes", type=int, default=1)
+    e.add_argument("--episodes", type=int, default=1, help="episodes scored")
     e.add_argument("--max-steps", type=int, default=50, help="evaluation step limit (paper: 50)")
     e.add_argument("--seed", type=int, default=0)
     e.set_defaults(func=_cmd_eval)

@@ -56,3 +56,38 @@ def test_benchmark_submit_reads_the_card_beside_the_file(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "mine.json: the card says continuous actions" in err and "score discrete policies" in err
     assert not (tmp_path / "db").exists()
+
+
+def test_the_fixes_met_on_the_way(tmp_path, capsys, monkeypatch):
+    from benchmark.cli import main as benchmark_main
+    from houses3k.cli import main as houses3k_main
+
+    monkeypatch.chdir(tmp_path)   # no default database here
+    assert benchmark_main(["leaderboard"]) == 2 and benchmark_main(["token", "add", "alice"]) == 2
+    assert "no leaderboard database at results/leaderboard/leaderboard.sqlite" in capsys.readouterr().err
+    assert not (tmp_path / "results").exists()
+    assert benchmark_main(["splits"]) == 0
+    out = capsys.readouterr().out
+    assert "225/25 in each of 12 batches, 2,700/300 in all" in out and "gennbv    v1: train/test 256/50 in all" in out
+    (tmp_path / "pics").mkdir()
+    assert houses3k_main(["show", "BAT1_SETA_HOUSE2", "--out", "pics", "--width", "80", "--height", "60"]) == 0
+    assert (tmp_path / "pics" / "BAT1_SETA_HOUSE2.png").stat().st_size > 0
+
+
+def test_every_flag_says_its_default():
+    from houses3k.cli import build_parser as houses3k_parser
+
+    gen = houses3k_parser()._subparsers._group_actions[0].choices["generate"]
+    ray = next(a for a in gen._actions if "--ray-address" in a.option_strings)
+    assert ray.help == "Ray cluster address (default: a local Ray instance)"
+    import importlib
+
+    for prog in ("houses3k", "scanrl", "benchmark"):
+        parser = importlib.import_module(f"{prog}.cli").build_parser()
+        for name, sub in parser._subparsers._group_actions[0].choices.items():
+            text = sub._get_formatter()
+            for a in sub._actions:
+                has_default = a.default is not None and a.default is not argparse.SUPPRESS \
+                    and not isinstance(a.default, bool) and not a.required and a.option_strings
+                if has_default:
+                    assert "default" in text._get_help_string(a), f"{prog} {name} {a.option_strings[0]}"

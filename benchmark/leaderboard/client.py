@@ -20,7 +20,8 @@ class ServiceError(ValueError):
 
     def __init__(self, status: int, message: str):
         self.status = status
-        super().__init__(f"the leaderboard service answered {status}: {message}")
+        # status 0: no answer at all (the server is down or the address is wrong)
+        super().__init__(message if status == 0 else f"the leaderboard service answered {status}: {message}")
 
 
 def _request(req: urllib.request.Request, timeout: float = 120.0) -> dict:
@@ -35,7 +36,7 @@ def _request(req: urllib.request.Request, timeout: float = 120.0) -> dict:
             message = body.decode(errors="replace")[:300]
         raise ServiceError(exc.code, str(message)) from None
     except urllib.error.URLError as exc:
-        raise ServiceError(0, f"cannot reach it ({exc.reason})") from None
+        raise ServiceError(0, f"cannot reach the leaderboard service at {req.full_url} ({exc.reason})") from None
 
 
 def upload(server: str, token: str, path: str | Path, name: str, track: str) -> dict:

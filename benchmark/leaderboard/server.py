@@ -35,13 +35,17 @@ from benchmark.leaderboard import jobs
 from benchmark.leaderboard.db import rows
 from benchmark.leaderboard.html import render_page
 from benchmark.leaderboard.submission import MAX_BYTES, name_problem
-from benchmark.tracks import TRACKS
+from benchmark.tracks import TRACKS, hidden_seed
 
 FIELD_BYTES = 1024   # the name and track fields
 
 
 class UploadTooLarge(Exception):
     pass
+
+
+class FieldTooLarge(UploadTooLarge):
+    """A form field (name, track) over FIELD_BYTES: a bad field, not a file over the limit."""
 
 
 class _Form:
@@ -93,7 +97,7 @@ class _Form:
         else:
             self._buf += chunk
             if len(self._buf) > FIELD_BYTES:
-                raise UploadTooLarge
+                raise FieldTooLarge(self._name)
 
     def _end(self) -> None:
         if self._name == "file":
@@ -191,13 +195,19 @@ def create_app(db: str | Path, uploads: str | Path | None = None, max_bytes: int
             async for chunk in request.stream():
                 form.parser.write(chunk)
             form.parser.finalize()
-        except UploadTooLarge:
+        except UploadTooLarge as exc:
             form.discard()   # nothing over the limit is kept; the rest is read and dropped, so that
             seen = form.file_bytes   # the client, still sending, gets the answer and not a reset
-            async for chunk in request.stream():
-                seen += len(chunk)
-                if seen > 4 * max_bytes:
-                    break
+            try:
+                async for chunk in request.stream():
+                    seen += len(chunk)
+                    if seen > 4 * max_bytes:
+                        break
+            except RuntimeError:   # the body was read to its end already
+                pass
+            if isinstance(exc, FieldTooLarge):
+                raise HTTPException(422, f"the field {exc.args[0]!r} is over {FIELD_BYTES} bytes "
+                                         "(a submission needs a name of 1-80 printable characters)") from None
             raise HTTPException(413, f"the upload is over the {max_bytes / 2**20:g} MiB limit") from None
         except Exception as exc:   # a malformed body: python-multipart raises its own errors
             form.discard()
@@ -212,6 +222,13 @@ def create_app(db: str | Path, uploads: str | Path | None = None, max_bytes: int
         if problem:
             form.discard()
             raise HTTPException(422, problem)
+        if track == "hidden":
+            try:
+                hidden_seed()   # refused now, not after the upload has waited in the queue
+            except ValueError:
+                form.discard()
+                raise HTTPException(503, "the hidden track is closed on this service: its operator has set no "
+                                         "hidden seed") from None
         sha = form.sha.hexdigest()
 
         def queue() -> int:

@@ -31,8 +31,9 @@ def add_dataclass_args(parser: argparse.ArgumentParser, cls: type, skip: tuple[s
             continue   # nested configs and optional values are not flags
         else:
             conv = Path if typ is Path else typ
-            parser.add_argument(flag, dest=f.name, type=conv, default=default,
-                                help=f"{help_} (default: {default})")
+            # a help text that says its default itself (an empty string's meaning) keeps its own words
+            shown = help_ if "(default" in help_ or default == "" else f"{help_} (default: {default})"
+            parser.add_argument(flag, dest=f.name, type=conv, default=default, help=shown)
 
 
 def dataclass_from_args(cls: type[T], ns: argparse.Namespace, **extra: Any) -> T:
@@ -56,3 +57,26 @@ def add_execution_args(parser: argparse.ArgumentParser, *, workers_help: str = "
     if data_dir:
         parser.add_argument("--data-dir", default=None,
                             help="a generated dataset (default: build houses in memory)")
+
+
+class DefaultsHelpFormatter(argparse.HelpFormatter):
+    """Every option's help ends with its default, unless it says it already or has none to say
+    (a flag, a required option, one whose default is None)."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        unset = action.default is None or action.default is argparse.SUPPRESS or isinstance(action.default, bool)
+        shown = not unset and not action.required and action.option_strings
+        if shown and "default" not in text and "%(default)" not in text:
+            value = " ".join(map(str, action.default)) if isinstance(action.default, (list, tuple)) else action.default
+            text = f"{text} (default: {value})" if text else f"default: {value}"
+        return text
+
+
+class CommandParser(argparse.ArgumentParser):
+    """The parser of a command and its subcommands: help texts with their defaults
+    (:class:`DefaultsHelpFormatter`), for every subcommand too."""
+
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("formatter_class", DefaultsHelpFormatter)
+        super().__init__(*args, **kwargs)
