@@ -291,3 +291,25 @@ def test_jobs_are_claimed_once_and_fail_after_three_lost_leases(tmp_path):
     # a worker that lost its lease cannot end the job
     assert not jobs.finish(con, a, "w1", "scored")
     con.close()
+
+
+def test_bad_uploads_are_answered_in_one_line_not_a_server_error(tmp_path, monkeypatch):
+    monkeypatch.delenv("HOUSES3K_HIDDEN_SEED", raising=False)
+    monkeypatch.setenv("HOME", str(tmp_path))   # the server's operator config: none
+    db = tmp_path / "lb.sqlite"
+    con = jobs.open_db(db)
+    token = jobs.add_token(con, "alice")
+    con.close()
+    onnx = tmp_path / "p.onnx"
+    onnx.write_bytes(b"\x08\x07" * 64)
+    svc = Service(db, workers=1).start()
+    try:
+        msg = expect(422, client.upload, svc.url, token, onnx, "n" * 5000, "geometry")
+        assert "'name' is over 1024 bytes" in msg
+        msg = expect(503, client.upload, svc.url, token, onnx, "ok", "hidden")
+        assert "the hidden track is closed on this service" in msg
+    finally:
+        svc.stop()
+    down = f"http://127.0.0.1:{free_port()}"
+    msg = expect(0, client.upload, down, token, onnx, "ok", "geometry")
+    assert msg.startswith(f"cannot reach the leaderboard service at {down}/") and "answered" not in msg
