@@ -7,7 +7,7 @@ BIN := $(VENV)/bin
 # the newest versions pyproject.toml's ranges allow, apart from the lock (make test-latest)
 LATEST ?= .venv-latest
 
-.PHONY: setup sysdeps browser demo test test-latest lock perf perf-smoke clean
+.PHONY: setup sysdeps browser demo test test-latest lock perf perf-smoke wheel-check clean
 
 # open3d needs the system library libusb-1.0 to import: install it where it is missing.
 sysdeps:
@@ -24,7 +24,7 @@ $(VENV)/.installed: pyproject.toml constraints.txt
 	@$(MAKE) --no-print-directory sysdeps
 	$(PY) -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip
-	$(BIN)/pip install -q -c constraints.txt -e '.[test]'
+	$(BIN)/pip install -q -c constraints.txt -e '.[all,test]'
 	@touch $@
 
 setup: $(VENV)/.installed
@@ -47,7 +47,13 @@ browser:
 test: setup browser
 	$(BIN)/ruff check .
 	@$(MAKE) --no-print-directory perf-smoke
+	@$(MAKE) --no-print-directory wheel-check
 	$(BIN)/python -m pytest -q -ra
+
+# The wheel and sdist, installed from the lock in fresh venvs and used from outside the checkout
+# (.ci/wheel-check says what it checks).
+wheel-check: setup
+	PY=$(PY) bash .ci/wheel-check
 
 # The suite against the newest releases the ranges allow, in a venv of its own, to see a break
 # coming before it reaches a fresh install; CI keeps the lock. torch stays at the CPU wheel on
@@ -56,7 +62,7 @@ test-latest: sysdeps browser
 	rm -rf $(LATEST)
 	$(PY) -m venv $(LATEST)
 	$(LATEST)/bin/pip install -q --upgrade pip
-	$(LATEST)/bin/pip install -q --upgrade --upgrade-strategy eager 'torch==2.13.0' -e '.[test]'
+	$(LATEST)/bin/pip install -q --upgrade --upgrade-strategy eager 'torch==2.13.0' -e '.[all,test]'
 	$(LATEST)/bin/pip freeze --exclude-editable | sed 's/+cpu$$//' > $(LATEST)/versions.txt
 	@echo "versions that differ from the lock (< lock, > latest):"; \
 	  diff <(grep -v '^#' constraints.txt | sort -f) <(sort -f $(LATEST)/versions.txt) | grep '^[<>]' || echo "  none"

@@ -387,7 +387,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     # SubmissionError, LeaderboardError, SplitError and ServiceError are ValueErrors
-    return run_command("benchmark", build_parser(), argv)
+    return run_command("benchmark", build_parser, argv)
 
 
 if __name__ == "__main__":

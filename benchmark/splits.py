@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import json
 from dataclasses import dataclass
+from importlib import resources
 from pathlib import Path
 
 from houses3k.core.atomic import write_text
@@ -23,7 +24,7 @@ from houses3k.core.release import RELEASED_DATASET, version_differences
 from houses3k.core.seeding import rng_for
 from houses3k.model.ids import BATCHES, N_BATCHES, N_HOUSES, SETS, HouseId, parse_house_id
 
-SPLIT_DIR = Path(__file__).parent / "splits"
+SPLIT_DIR = Path(str(resources.files("benchmark") / "splits"))
 SPLIT_VERSION = "v1"
 SPLIT_SEED = 2019
 KINDS = ("random", "geometry", "gennbv")

@@ -186,7 +186,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     # ModuleFileError is a ValueError; a missing or unwritable path an OSError
-    return run_command("houses3k", build_parser(), argv)
+    return run_command("houses3k", build_parser, argv)
 
 
 if __name__ == "__main__":

@@ -209,7 +209,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     # PolicyFileError and config errors are ValueErrors
-    return run_command("scanrl", build_parser(), argv)
+    return run_command("scanrl", build_parser, argv)
 
 
 if __name__ == "__main__":

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 from dataclasses import dataclass
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -136,4 +137,6 @@ def mesh_target(path: str | Path, n_points: int = 10_000, seed: int = 0, **kw) -
 
 
 #: The Stanford Bunny (public domain, Stanford 3D Scanning Repository), shipped with the project.
-BUNNY_PATH = Path(__file__).resolve().parents[1] / "assets" / "targets" / "stanford_bunny.ply"
+#: The Stanford Bunny the package ships (``scanrl/meshes``: in a checkout a link to
+#: ``assets/targets``).
+BUNNY_PATH = Path(str(resources.files("scanrl") / "meshes" / "stanford_bunny.ply")).resolve()

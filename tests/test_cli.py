@@ -91,3 +91,33 @@ def test_every_flag_says_its_default():
                     and not isinstance(a.default, bool) and not a.required and a.option_strings
                 if has_default:
                     assert "default" in text._get_help_string(a), f"{prog} {name} {a.option_strings[0]}"
+
+
+def test_a_missing_extra_is_named_in_one_line(capsys, monkeypatch):
+    from pathlib import Path
+
+    import tomllib
+
+    from houses3k.core.command import run_command
+    from houses3k.core.extras import EXTRAS_OF_MODULE
+
+    def needs_torch(ns):
+        raise ModuleNotFoundError("No module named 'torch'", name="torch")
+
+    parser = argparse.ArgumentParser()
+    parser.set_defaults(func=needs_torch, command="train")
+    assert run_command("scanrl", parser, []) == 2
+    assert capsys.readouterr().err == ("scanrl train: error: this needs the [rl] extra (torch is not installed): "
+                                       "pip install 'houses3k[rl]' (or [all])\n")
+
+    def a_bug(ns):
+        raise ModuleNotFoundError("No module named 'scanrl.nothing'", name="scanrl.nothing")
+
+    parser.set_defaults(func=a_bug)
+    with pytest.raises(ModuleNotFoundError):   # not an extra: a bug, shown as one
+        run_command("scanrl", parser, [])
+    extras = tomllib.loads((Path(__file__).parents[1] / "pyproject.toml").read_text())["project"]
+    declared = set(extras["optional-dependencies"])
+    assert {e for es in EXTRAS_OF_MODULE.values() for e in es} <= declared
+    base = " ".join(extras["dependencies"])
+    assert not any(m in base for m in ("torch", "gymnasium", "pycolmap", "fastapi", "open3d"))

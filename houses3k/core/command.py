@@ -4,6 +4,8 @@ one way to report an error and one set of exit codes.
 - a bad input (``ValueError``: config and argument errors, the typed errors of the packages,
   which subclass it) or a file or connection that fails (``OSError``) is one line
   ``PROG COMMAND: error: ...`` on stderr and exit status 2, as argparse's own usage errors;
+- a module of an extra that is not installed (``pip install 'houses3k[rl]'``) is one line naming
+  the extra, exit status 2;
 - Ctrl-C (or SIGTERM where a long job turns it into KeyboardInterrupt) is one line and exit
   status 130, the shell's code for a stop by SIGINT; long jobs have kept what they finished.
 """
@@ -11,7 +13,9 @@ from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+
+from houses3k.core.extras import missing_extra
 
 EXIT_ERROR = 2
 EXIT_INTERRUPTED = 130
@@ -43,13 +47,24 @@ def add_version(parser: argparse.ArgumentParser, prog: str) -> None:
     parser.add_argument("--version", action=_Version, help=f"print {prog}'s versions and exit")
 
 
-def run_command(prog: str, parser: argparse.ArgumentParser, argv: Sequence[str] | None = None) -> int:
-    """Parse ``argv`` with ``parser`` and run the subcommand's ``func(ns)``; its return value
-    is the exit status (see the module doc for errors and Ctrl-C)."""
-    ns = parser.parse_args(argv)
-    where = f"{prog} {getattr(ns, 'command', '') or ''}".strip()
+def run_command(prog: str, parser: argparse.ArgumentParser | Callable[[], argparse.ArgumentParser],
+                argv: Sequence[str] | None = None) -> int:
+    """Parse ``argv`` with ``parser`` (or the parser its factory builds: building one may import
+    an extra that is missing) and run the subcommand's ``func(ns)``; its return value is the
+    exit status (see the module doc for errors and Ctrl-C)."""
+    where = prog
     try:
+        if not isinstance(parser, argparse.ArgumentParser):
+            parser = parser()
+        ns = parser.parse_args(argv)
+        where = f"{prog} {getattr(ns, 'command', '') or ''}".strip()
         return int(ns.func(ns) or 0)
+    except ModuleNotFoundError as exc:
+        line = missing_extra(exc)
+        if line is None:
+            raise
+        print(f"{where}: error: {line}", file=sys.stderr)
+        return EXIT_ERROR
     except KeyboardInterrupt as exc:
         why = f" ({exc})" if str(exc) else ""
         print(f"{where}: interrupted{why}; what was finished is kept", file=sys.stderr)

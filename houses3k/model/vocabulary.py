@@ -13,6 +13,7 @@ import os
 import re
 from dataclasses import dataclass, field
 from functools import lru_cache
+from importlib import resources
 from pathlib import Path
 from typing import Any, Callable
 
@@ -21,7 +22,9 @@ import tomllib
 from houses3k.model.ids import ALL_BATCHES, BATCHES, N_BATCHES, parse_set_key
 
 #: Default location of the module files: ``assets/modules`` at the repository root.
-DEFAULT_MODULES_DIR = Path(__file__).resolve().parents[2] / "assets" / "modules"
+#: The module vocabulary the package ships: ``houses3k/modules`` (in a checkout a link to
+#: ``assets/modules``, the files' source; in a wheel the files themselves).
+DEFAULT_MODULES_DIR = Path(str(resources.files("houses3k") / "modules")).resolve()
 
 WALL_PATTERNS = {"brick", "siding", "stucco", "stone", "board_batten", "shingle", "timber", "panel"}
 ROOF_PATTERNS = {"clay_tile", "roof_shingle", "slate", "metal_seam", "membrane", "gravel"}

@@ -14,6 +14,7 @@ import csv
 import dataclasses
 import hashlib
 import json
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -21,6 +22,16 @@ from houses3k.core.atomic import write_text
 from houses3k.core.release import RELEASED_DATASET
 from houses3k.core.version import GENERATOR_VERSION, PROTOCOL_VERSION, __version__
 from scanrl.config import EnvConfig
+
+
+def shipped_policy(split: str = "geometry") -> Path:
+    """The policy the package ships for ``split`` (``scanrl_SPLIT.onnx``, its card beside it):
+    the generalist trained on every batch's train houses of that split."""
+    path = Path(str(resources.files("scanrl") / "policies" / f"scanrl_{split}.onnx")).resolve()
+    if not path.is_file():
+        known = sorted(p.stem.removeprefix("scanrl_") for p in path.parent.glob("scanrl_*.onnx"))
+        raise FileNotFoundError(f"no shipped policy for the {split!r} split (shipped: {', '.join(known) or 'none'})")
+    return path
 
 
 def card_path(policy: str | Path) -> Path:

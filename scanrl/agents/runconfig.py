@@ -7,6 +7,7 @@ from __future__ import annotations
 import dataclasses
 import warnings
 from dataclasses import dataclass
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -24,7 +25,7 @@ from scanrl.config import EnvConfig, default_store_dir
 #: without loading torch).
 EXTRACTORS = ("nature", "paper", "light")
 
-CONFIG_DIR = Path(__file__).parent / "configs"
+CONFIG_DIR = Path(str(resources.files("scanrl.agents") / "configs"))
 
 
 def __getattr__(name: str):
