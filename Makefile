@@ -7,7 +7,7 @@ BIN := $(VENV)/bin
 # the newest versions pyproject.toml's ranges allow, apart from the lock (make test-latest)
 LATEST ?= .venv-latest
 
-.PHONY: setup sysdeps browser demo test test-latest lock perf perf-smoke wheel-check clean
+.PHONY: setup sysdeps browser demo test test-latest lock perf perf-smoke wheel-check docs clean
 
 # open3d needs the system library libusb-1.0 to import: install it where it is missing.
 sysdeps:
@@ -48,7 +48,12 @@ test: setup browser
 	$(BIN)/ruff check .
 	@$(MAKE) --no-print-directory perf-smoke
 	@$(MAKE) --no-print-directory wheel-check
+	@$(MAKE) --no-print-directory docs
 	$(BIN)/python -m pytest -q -ra
+
+# The documentation site (docs/, mkdocs.yml) into site/; a broken link or reference fails it.
+docs: setup
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --quiet
 
 # The wheel and sdist, installed from the lock in fresh venvs and used from outside the checkout
 # (.ci/wheel-check says what it checks).
@@ -104,4 +109,4 @@ perf-smoke: setup
 	@echo "perf-smoke: every perf/ script ran"
 
 clean:
-	rm -rf out .pytest_cache $(LATEST)
+	rm -rf out .pytest_cache site $(LATEST)

@@ -1,0 +1,40 @@
+"""The README is a front door and the docs are reference, not a lab notebook: both stay short where
+they should and say nothing that goes stale with the calendar."""
+import re
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+#: Wording that is true only on the day it was written.
+STALE = re.compile(r"\b(this session|last session|next session|earlier session|today'?s?|yesterday|"
+                   r"the previous commit|the commit before|at the start of this)\b", re.IGNORECASE)
+
+
+def _prose() -> list[Path]:
+    pages = [ROOT / "README.md", ROOT / "CHANGELOG.md"]
+    pages += sorted(p for p in (ROOT / "docs").glob("*.md"))
+    return pages
+
+
+def test_the_readme_is_a_front_door():
+    lines = (ROOT / "README.md").read_text().splitlines()
+    assert len(lines) <= 200, len(lines)
+    first = "\n".join(lines[:12])
+    assert "make demo" in first and "make test" in first   # the two commands come first
+
+
+def test_no_wording_of_time_or_sessions():
+    found = [f"{p.relative_to(ROOT)}:{i}: {m.group(0)!r}" for p in _prose()
+             for i, line in enumerate(p.read_text().splitlines(), 1) for m in [STALE.search(line)] if m]
+    assert not found, "\n".join(found)
+
+
+def test_the_stale_wording_check_catches_it(tmp_path):
+    assert STALE.search("as measured at the start of this session")
+    assert STALE.search("Today's defaults") and STALE.search("the previous commit")
+    assert not STALE.search("the current defaults, the commit 92761e8")
+
+
+def test_every_docs_page_is_in_the_site_nav():
+    nav = (ROOT / "mkdocs.yml").read_text()
+    pages = {p.name for p in (ROOT / "docs").glob("*.md")}
+    assert pages and all(name in nav for name in pages), sorted(n for n in pages if n not in nav)
