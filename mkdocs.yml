@@ -37,6 +37,7 @@ plugins:
         python:
           options:
             show_source: false
+            show_root_heading: true
             docstring_style: sphinx
             merge_init_into_class: true
 exclude_docs: |
