@@ -74,7 +74,9 @@ def wait(server: str, token: str, job_id: int, poll_s: float = 1.0, show: bool =
                 print(f"\rsubmission {job_id}: {st['status']}{' ' * 30}", file=sys.stderr)
             return st
         if show:
-            print(f"\rsubmission {job_id}: {st['status']} {next(spin)} {time.monotonic() - t0:.0f} s",
+            done, total = st.get("houses_done"), st.get("houses_total")
+            scored = f", {done}/{total} houses scored" if total else ""
+            print(f"\rsubmission {job_id}: {st['status']}{scored} {next(spin)} {time.monotonic() - t0:.0f} s",
                   end="", file=sys.stderr, flush=True)
         time.sleep(poll_s)
 

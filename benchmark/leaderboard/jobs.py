@@ -43,6 +43,8 @@ CREATE TABLE IF NOT EXISTS submissions (
     tries INTEGER NOT NULL DEFAULT 0,
     worker TEXT,
     lease_until REAL,
+    houses_done INTEGER,
+    houses_total INTEGER,
     created_at REAL NOT NULL,
     updated_at REAL NOT NULL
 );
@@ -53,11 +55,27 @@ STATUSES = ("queued", "running", "scored", "refused", "failed")
 MAX_TRIES = 3
 
 
+#: Columns added to the submissions table since it was first made: a database of before gains them.
+ADDED_COLUMNS = {"houses_done": "INTEGER", "houses_total": "INTEGER"}
+
+
 def open_db(db: str | Path) -> sqlite3.Connection:
     """A connection to the leaderboard database with the service's tables."""
     con = connect(db)
     con.executescript(SCHEMA)
+    have = {r[1] for r in con.execute("PRAGMA table_info(submissions)")}
+    for name, kind in ADDED_COLUMNS.items():
+        if name not in have:
+            con.execute(f"ALTER TABLE submissions ADD COLUMN {name} {kind}")
+    con.commit()
     return con
+
+
+def set_progress(con: sqlite3.Connection, job_id: int, worker: str, done: int, total: int) -> None:
+    """Houses scored of the job's total, as its runner (``worker``, the lease holder) last saw."""
+    with con:
+        con.execute("UPDATE submissions SET houses_done = ?, houses_total = ? WHERE id = ? AND worker = ?",
+                    (int(done), int(total), job_id, worker))
 
 
 def token_digest(token: str) -> str:

@@ -45,7 +45,16 @@ def run_job(db: str | Path, job: dict, worker: str, limits: Limits, lease_s: flo
     try:
         if job["track"] == "hidden":
             hidden_seed()
-        doc = score_in_worker(job["path"], job["track"], "discrete", limits, eval_workers, validate_file=True)
+        progress_con = jobs.open_db(db)
+
+        def progress(done: int, total: int) -> None:
+            jobs.set_progress(progress_con, job["id"], worker, done, total)
+
+        try:
+            doc = score_in_worker(job["path"], job["track"], "discrete", limits, eval_workers, validate_file=True,
+                                  progress=progress)
+        finally:
+            progress_con.close()
         status = "scored"
         result = {"name": job["name"], "track": job["track"], "sha": job["sha256"], "kind": doc["kind"], "doc": doc,
                   "baseline": False}

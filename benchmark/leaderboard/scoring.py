@@ -12,6 +12,7 @@ import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 from benchmark.leaderboard.db import LeaderboardError, connect, existing, insert_row
 from benchmark.leaderboard.submission import (
@@ -48,12 +49,33 @@ class Refused(LeaderboardError):
     """A submission that broke a rule or a limit (as opposed to one the service failed to score)."""
 
 
+def progress_path(out: str | Path) -> Path:
+    """Where an evaluation process keeps its progress, beside its result file: ``{"done", "total"}``
+    houses."""
+    return Path(str(out) + ".progress")
+
+
+def _report(path: Path, progress: Callable[[int, int], None] | None, seen):
+    """Call ``progress`` if the child's progress file says something new; what it says."""
+    if progress is None or not path.exists():
+        return seen
+    try:
+        doc = json.loads(path.read_text())
+    except (json.JSONDecodeError, OSError):
+        return seen
+    now = (int(doc["done"]), int(doc["total"]))
+    if now != seen:
+        progress(*now)
+    return now
+
+
 def score_in_worker(player: str, track: str, kind: str, limits: Limits, workers: int = 0,
-                    validate_file: bool = False) -> dict:
+                    validate_file: bool = False, progress: Callable[[int, int], None] | None = None) -> dict:
     """Run :mod:`benchmark.leaderboard.worker` in a child process (its own process group) under
     ``limits``; its result dict. ``validate_file``: the child checks the submitted file first
     (a :class:`~benchmark.leaderboard.submission.SubmissionError` if it breaks a rule). Past the
-    time limit the whole group is killed: :class:`Refused`, as for the memory limit."""
+    time limit the whole group is killed: :class:`Refused`, as for the memory limit.
+    ``progress(done, total)`` is called as the houses scored so far change."""
     with tempfile.TemporaryDirectory(prefix="lb-") as tmp:
         out = Path(tmp) / "result.json"
         cmd = [sys.executable, "-m", "benchmark.leaderboard.worker", "--player", player, "--track", track,
@@ -61,16 +83,25 @@ def score_in_worker(player: str, track: str, kind: str, limits: Limits, workers:
         if validate_file:
             cmd.append("--validate")
         t0 = time.perf_counter()
-        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                                start_new_session=True, env={**os.environ, "PYTHONHASHSEED": "0"},
-                                preexec_fn=_limit_memory(limits.memory_bytes) if limits.memory_bytes else None)
-        try:
-            stdout, stderr = proc.communicate(timeout=limits.wall_s)
-        except subprocess.TimeoutExpired:
-            raise Refused(f"evaluation of {player} on {track} passed the time limit of {limits.wall_s:g} s: "
-                          "no row written") from None
-        finally:
-            _kill_group(proc)   # past the limit, or evaluation processes it started that are left
+        # the child's output goes to files: polled for progress, a pipe it filled would block it
+        with open(Path(tmp) / "stdout", "w+") as so, open(Path(tmp) / "stderr", "w+") as se:
+            proc = subprocess.Popen(cmd, stdout=so, stderr=se, text=True, start_new_session=True,
+                                    env={**os.environ, "PYTHONHASHSEED": "0"},
+                                    preexec_fn=_limit_memory(limits.memory_bytes) if limits.memory_bytes else None)
+            seen = None
+            try:
+                while proc.poll() is None:
+                    if time.perf_counter() - t0 > limits.wall_s:
+                        raise Refused(f"evaluation of {player} on {track} passed the time limit of "
+                                      f"{limits.wall_s:g} s: no row written")
+                    seen = _report(progress_path(out), progress, seen)
+                    time.sleep(0.2)
+                _report(progress_path(out), progress, seen)
+            finally:
+                _kill_group(proc)   # past the limit, or evaluation processes it started that are left
+            so.seek(0)
+            se.seek(0)
+            stdout, stderr = so.read(), se.read()
         doc = json.loads(out.read_text()) if out.exists() else None
         if doc is not None and "refused" in doc:
             if proc.returncode == EXIT_REFUSED:

@@ -256,7 +256,8 @@ def create_app(db: str | Path, uploads: str | Path | None = None, max_bytes: int
         job = jobs.get(con(), job_id)
         if job is None or job["token_name"] != who:
             raise HTTPException(404, f"no submission {job_id} of yours")
-        return {k: job[k] for k in ("id", "name", "track", "status", "reason")} | {"row": job["row_id"]}
+        return {k: job[k] for k in ("id", "name", "track", "status", "reason", "houses_done", "houses_total")} \
+            | {"row": job["row_id"]}
 
     @app.get("/api/v1/leaderboard")
     def leaderboard(track: str | None = None):

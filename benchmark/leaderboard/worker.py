@@ -13,6 +13,7 @@ import sys
 import numpy as np
 
 from benchmark.evaluate import evaluate_player, summarise
+from benchmark.leaderboard.scoring import progress_path
 from benchmark.leaderboard.submission import EXIT_OUT_OF_MEMORY, EXIT_REFUSED, SubmissionError, validate
 from benchmark.metrics import padded_curve
 from benchmark.tracks import track_episodes
@@ -44,8 +45,13 @@ def _score(ns) -> int:
     if ns.validate:
         ns.kind = validate(ns.player).kind
     rows = []
-    for group in track_episodes(ns.track, ns.kind, ns.max_houses):
+    groups = list(track_episodes(ns.track, ns.kind, ns.max_houses))
+    total = sum(len(g.houses) for g in groups)
+    progress = progress_path(ns.out)
+    write_text(progress, json.dumps({"done": 0, "total": total}))
+    for group in groups:
         rows += evaluate_player(ns.player, list(group.houses), group.env, workers=ns.workers, progress=False)
+        write_text(progress, json.dumps({"done": len(rows), "total": total}))
     coverages = [[float(c) for c in r["coverage"].split()] for r in rows]
     horizon = max(len(c) for c in coverages) - 1
     curves = [padded_curve(c, horizon) for c in coverages]

@@ -313,3 +313,31 @@ def test_bad_uploads_are_answered_in_one_line_not_a_server_error(tmp_path, monke
     down = f"http://127.0.0.1:{free_port()}"
     msg = expect(0, client.upload, down, token, onnx, "ok", "geometry")
     assert msg.startswith(f"cannot reach the leaderboard service at {down}/") and "answered" not in msg
+
+
+def test_a_job_reports_the_houses_it_has_scored(tmp_path):
+    from benchmark.leaderboard.runner import run_job
+    from benchmark.leaderboard.scoring import Limits
+
+    db = tmp_path / "lb.sqlite"
+    con = jobs.open_db(db)
+    job_id = jobs.enqueue(con, "constant", "gennbv", "ab" * 32, "alice", str(constant_policy(tmp_path / "c.onnx", 0)))
+    job = jobs.claim(con, "runner-1", 30.0)
+    assert job["id"] == job_id and job["houses_done"] is None
+    seen = []
+    real = jobs.set_progress
+
+    def spy(c, i, w, done, total):
+        seen.append((done, total))
+        real(c, i, w, done, total)
+
+    jobs.set_progress = spy
+    try:
+        assert run_job(db, job, "runner-1", Limits(wall_s=TIME_LIMIT, memory_bytes=3 * 2**30, max_houses=2), 30.0) \
+            == "scored"
+    finally:
+        jobs.set_progress = real
+    assert seen[0] == (0, 2) and seen[-1] == (2, 2)
+    after = jobs.get(con, job_id)
+    assert (after["houses_done"], after["houses_total"]) == (2, 2)
+    con.close()
