@@ -29,8 +29,11 @@ class StepBound:
     best_short: float
 
 
-def fewest_steps(env, goal: float | None = None, max_steps: int = 20, beam: int = 3000) -> StepBound:
-    """Beam search from ``env``'s start pose (discrete action space only)."""
+def fewest_steps(env, goal: float | None = None, max_steps: int = 20, beam: int = 3000,
+                 best_if_unreached: bool = False) -> StepBound:
+    """Beam search from ``env``'s start pose (discrete action space only). If no sequence of at
+    most ``max_steps`` reaches ``goal``, ``steps`` is None and, with ``best_if_unreached``, the
+    ``actions`` are the best sequence of ``max_steps`` found (replayed like a reaching one)."""
     cfg = env.cfg
     if cfg.action_space != "discrete":
         raise ValueError("fewest_steps needs the discrete action space")
@@ -70,5 +73,13 @@ def fewest_steps(env, goal: float | None = None, max_steps: int = 20, beam: int 
             env.reset(seed=0)
             return StepBound(k, actions, best, replayed, prev_best)
         prev_best = best
+    if best_if_unreached and frontier[0][2]:
+        actions = frontier[0][2]
+        env.reset(seed=0)
+        for a in actions:
+            env.step(a)
+        replayed = env.coverage
+        env.reset(seed=0)
+        return StepBound(None, actions, prev_best, replayed, prev_best)
     env.reset(seed=0)
     return StepBound(None, [], prev_best, float("nan"), prev_best)

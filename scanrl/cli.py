@@ -125,6 +125,23 @@ def _cmd_export(ns) -> int:
     return 0
 
 
+def _cmd_plan(ns) -> int:
+    import time
+
+    from scanrl.plan import plan_mesh, warn_if_not_watertight, write_plan
+
+    t0 = time.perf_counter()
+    plan = plan_mesh(ns.mesh, policy=ns.policy, baseline=ns.baseline, units=ns.units, up=ns.up,
+                     coverage=ns.coverage, max_views=ns.max_views, beam=ns.beam)
+    warn_if_not_watertight(plan)
+    out = write_plan(plan, ns.out)
+    f = plan.frame
+    print(f"{plan.mesh.name}: {len(plan.poses)} views ({plan.planner}), coverage {100 * plan.coverage[-1]:.1f}% "
+          f"(goal {100 * plan.goal:g}%: {'reached' if plan.solved else 'not reached'}); scale "
+          f"{f.scale * f.m_per_unit:.4g} scene units per {f.units}; {time.perf_counter() - t0:.1f} s -> {out}")
+    return 0
+
+
 def _cmd_experiment(ns) -> int:
     from scanrl import experiments
 
@@ -194,6 +211,24 @@ def build_parser() -> argparse.ArgumentParser:
     x.add_argument("--onnx", required=True, help="output .onnx file (its card goes beside it, NAME.json)")
     x.add_argument("--no-card", action="store_true", help="write no card (the ONNX alone cannot say its env)")
     x.set_defaults(func=_cmd_export)
+
+    from scanrl.plan import BASELINES as PLAN_BASELINES
+    from scanrl.plan import UNITS_M, UP_TO_Z
+
+    pl = sub.add_parser("plan", help="a camera path for any mesh, written for survey and SfM tools")
+    pl.add_argument("mesh", help="a mesh trimesh reads (OBJ, PLY, GLB/GLTF, STL, OFF)")
+    who = pl.add_mutually_exclusive_group()
+    who.add_argument("--policy", default=None, help="a policy file (default: the shipped generalist)")
+    who.add_argument("--baseline", choices=PLAN_BASELINES, default=None,
+                     help="plan with a baseline instead: the 27-view circle, information gain, or the ceiling "
+                          "(the fewest views a beam search finds)")
+    pl.add_argument("--units", choices=tuple(UNITS_M), default="m", help="the mesh's units")
+    pl.add_argument("--up", choices=tuple(UP_TO_Z), default="z", help="the mesh's up axis")
+    pl.add_argument("--coverage", type=float, default=0.96, help="the surface coverage to reach (fraction)")
+    pl.add_argument("--max-views", type=int, default=50, help="the most views planned")
+    pl.add_argument("--beam", type=int, default=300, help="--baseline ceiling: the beam search's width")
+    pl.add_argument("--out", required=True, help="a new folder for the path and its files")
+    pl.set_defaults(func=_cmd_plan)
 
     from scanrl.experiments import EXPERIMENTS
 

@@ -1,0 +1,403 @@
+"""``scanrl plan``: a camera path for any mesh, in the mesh's own frame and units, in forms that
+survey and structure-from-motion tools read.
+
+The mesh is read with trimesh, turned z-up (``up``) and into metres (``units``), and then put into
+the env's frame the way a house is: the centre of its footprint at the origin, its base on the
+ground, and scaled to fit the scene's sphere (``PlanFrame``). A planner (a policy file, the shipped
+generalist by default, a baseline, or the ceiling's beam search) scans it until the coverage goal or
+the view limit. Every view is written back in the mesh's frame:
+
+- ``path.json``: each view's position, its orientation as a quaternion and as look-at + up, the
+  intrinsics and the coverage after it; the frame, the units, the planner and its sha256;
+- ``cameras.txt``, ``images.txt``, ``points3D.txt``: COLMAP's text model, with the views as posed
+  images and the reconstructed surface points as its points;
+- ``waypoints.csv``: x, y, z, yaw, pitch and the distance flown so far;
+- ``coverage.png``, ``path.png``, ``reconstruction.ply``.
+
+The output folder is written beside its target and renamed into place, so it is never half
+written.
+"""
+from __future__ import annotations
+
+import csv
+import hashlib
+import io
+import json
+import math
+import os
+import shutil
+import sys
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from houses3k.core.seeding import rng_for
+from houses3k.mesh.groundtruth import sample_surface
+from scanrl.config import EnvConfig
+
+#: Metres per unit of each ``--units``.
+UNITS_M = {"m": 1.0, "cm": 0.01, "mm": 0.001, "ft": 0.3048, "in": 0.0254}
+#: The mesh's up axis -> the rotation that makes it z-up (right-handed both ways).
+UP_TO_Z = {"z": np.eye(3), "y": np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])}
+#: The sizes the pose grid plans for, as the radius of the mesh's bounding sphere in metres:
+#: from a statue to a block of buildings. Outside them the units are most likely wrong.
+MIN_RADIUS_M, MAX_RADIUS_M = 0.2, 500.0
+#: A mesh whose smallest extent is under this share of its largest is a sheet, not a solid.
+MIN_THICKNESS = 0.01
+BASELINES = ("circ27", "infogain", "ceiling")
+
+
+def matrix_to_quaternion(r: np.ndarray) -> np.ndarray:
+    """A rotation matrix (3, 3) as a unit quaternion (w, x, y, z), w >= 0 (COLMAP's order)."""
+    from scipy.spatial.transform import Rotation
+
+    x, y, z, w = Rotation.from_matrix(np.asarray(r, dtype=np.float64)).as_quat()
+    q = np.array([w, x, y, z])
+    return -q if w < 0 else q
+
+
+class PlanError(ValueError):
+    """A mesh, a policy or an output folder that cannot be planned: the path and the problem."""
+
+    def __init__(self, path: str | Path, problem: str):
+        self.path, self.problem = str(path), problem
+        super().__init__(f"{path}: {problem}")
+
+
+@dataclass(frozen=True)
+class PlanFrame:
+    """How the mesh's frame maps to the env's: ``p_scene = scale * (R @ (m_per_unit * p_mesh) - shift)``.
+    ``rotation`` (3, 3) turns the mesh z-up; ``shift`` (3,) metres puts the footprint's centre at
+    the origin and the base on the ground; ``scale`` is scene units per metre."""
+
+    units: str
+    up: str
+    rotation: np.ndarray
+    shift: np.ndarray
+    scale: float
+
+    @property
+    def m_per_unit(self) -> float:
+        return UNITS_M[self.units]
+
+    def to_metres_z_up(self, p: np.ndarray) -> np.ndarray:
+        return (np.asarray(p, dtype=np.float64) * self.m_per_unit) @ self.rotation.T - self.shift
+
+    def scene_to_mesh(self, p: np.ndarray) -> np.ndarray:
+        """Points (N, 3) in scene units -> the mesh's frame and units."""
+        return ((np.asarray(p, dtype=np.float64) / self.scale + self.shift) @ self.rotation) / self.m_per_unit
+
+    def rotation_to_mesh(self, r: np.ndarray) -> np.ndarray:
+        """A rotation in the scene's axes -> the mesh's axes."""
+        return self.rotation.T @ r
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"units": self.units, "up": self.up, "metres_per_unit": self.m_per_unit,
+                "rotation_to_z_up": self.rotation.tolist(), "shift_m": self.shift.tolist(),
+                "scene_units_per_metre": self.scale,
+                "scene_units_per_mesh_unit": self.scale * self.m_per_unit}
+
+
+@dataclass
+class Plan:
+    """A planned path: the views (camera-to-world (4, 4) in the mesh's frame), the coverage after
+    each, the planner, and what the output files need."""
+
+    mesh: Path
+    planner: str
+    planner_sha256: str | None
+    frame: PlanFrame
+    camera: Any
+    poses: list[np.ndarray]
+    coverage: list[float]
+    goal: float
+    reconstruction: np.ndarray
+    mesh_vertices: np.ndarray
+    scene_path: list[tuple[float, float, float]] = field(default_factory=list)
+    watertight: bool = True
+
+    @property
+    def solved(self) -> bool:
+        return bool(self.coverage) and self.coverage[-1] > self.goal
+
+
+def load_mesh(path: str | Path, units: str = "m", up: str = "z"):
+    """The mesh at ``path`` (any format trimesh reads), checked: a PlanError names an unreadable or
+    empty file, a point cloud, or a mesh too thin, too small or too large at ``units``. Returns
+    (trimesh mesh, vertices (V, 3) in metres z-up with the base at z = 0 and the footprint centred,
+    the PlanFrame without its scale)."""
+    import trimesh
+
+    p = Path(path)
+    if units not in UNITS_M:
+        raise PlanError(p, f"unknown units {units!r} (known: {', '.join(UNITS_M)})")
+    if up not in UP_TO_Z:
+        raise PlanError(p, f"unknown up axis {up!r} (known: {', '.join(UP_TO_Z)})")
+    if not p.is_file():
+        raise PlanError(p, "no such file")
+    try:
+        loaded = trimesh.load(str(p), process=True)
+    except Exception as exc:   # trimesh raises its own and its loaders' errors
+        raise PlanError(p, f"not a mesh trimesh can read ({type(exc).__name__}: {exc})") from None
+    if isinstance(loaded, trimesh.PointCloud):
+        raise PlanError(p, f"a point cloud ({len(loaded.vertices)} points, no faces): plan needs a surface mesh")
+    if isinstance(loaded, trimesh.Scene):
+        meshes = [g for g in loaded.dump() if isinstance(g, trimesh.Trimesh)] if loaded.geometry else []
+        loaded = trimesh.util.concatenate(meshes) if meshes else None
+    if loaded is None or not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
+        raise PlanError(p, "no faces: an empty file or a point cloud, and plan needs a surface mesh")
+    rotation = UP_TO_Z[up]
+    v = (np.asarray(loaded.vertices, dtype=np.float64) * UNITS_M[units]) @ rotation.T
+    lo, hi = v.min(0), v.max(0)
+    shift = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, lo[2]])
+    v = v - shift
+    extent = hi - lo
+    radius = float(np.linalg.norm(v, axis=1).max())
+    if extent.min() < MIN_THICKNESS * extent.max():
+        raise PlanError(p, f"too thin to scan around: {extent.min():.3g} m against {extent.max():.3g} m "
+                           f"(a sheet, not a solid; its extents in metres at --units {units})")
+    if not MIN_RADIUS_M <= radius <= MAX_RADIUS_M:
+        raise PlanError(p, f"{2 * radius:.3g} m across at --units {units}: the pose grid plans for "
+                           f"{2 * MIN_RADIUS_M:g}-{2 * MAX_RADIUS_M:g} m (are the units right?)")
+    return loaded, v, PlanFrame(units, up, rotation, shift, 1.0)
+
+
+def _outside_points(v: np.ndarray, faces: np.ndarray, n: int, seed: int, name: str) -> np.ndarray:
+    """``n`` ground-truth points sampled by area over the faces a camera above the ground can
+    see: the faces of the base the mesh stands on (facing down, at its bottom) are left out."""
+    tri = v[faces]
+    nrm = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    areas = 0.5 * np.linalg.norm(nrm, axis=1)
+    normals = nrm / np.maximum(2 * areas[:, None], 1e-30)
+    height = max(float(v[:, 2].max()), 1e-9)
+    base = (normals[:, 2] < -0.9) & (tri[:, :, 2].max(1) <= 0.01 * height)
+    keep = ~base & (areas > 0)
+    # seeded by the seed alone: the same mesh in other units or another file name samples the same points
+    pts, _, _ = sample_surface(v, faces[keep], normals[keep], areas[keep], n, rng_for(seed, "plan-gt"))
+    return pts
+
+
+def _env_for(mesh_path: Path, v: np.ndarray, faces: np.ndarray, frame: PlanFrame, cfg: EnvConfig):
+    from scanrl.env import ScanEnv
+    from scanrl.targets import make_target
+
+    gt = _outside_points(v, faces, 10_000, cfg.seed, mesh_path.name)
+    target = make_target(mesh_path.stem, v, faces, gt, radius=cfg.scene_radius, tsdf=cfg.tsdf,
+                         threshold=cfg.coverage_threshold, ground=cfg.ground)
+    env = ScanEnv(target=target, config=cfg, target_store=None)
+    frame = PlanFrame(frame.units, frame.up, frame.rotation, frame.shift, target.scale)
+    return env, frame
+
+
+def _policy_actor(policy_path: Path, env):
+    from scanrl.agents.policy_file import PolicyFileError, check_compatible, load_policy
+
+    try:
+        policy = load_policy(policy_path)
+        check_compatible(policy, env)
+    except PolicyFileError as exc:
+        raise PlanError(policy_path, f"{exc.problem} (plan drives the discrete 6-action env of the shipped "
+                                     "policy's card)") from None
+
+    def act(_env, obs):
+        return policy.act(obs[None])[0]
+
+    return act
+
+
+def plan_mesh(mesh: str | Path, policy: str | Path | None = None, baseline: str | None = None, units: str = "m",
+              up: str = "z", coverage: float = 0.96, max_views: int = 50, beam: int = 300) -> Plan:
+    """Plan views of ``mesh``: with ``policy`` (an ONNX or SB3 file; default the shipped
+    generalist) or ``baseline`` (circ27, infogain, or ceiling: the benchmark's beam search for the
+    fewest views, ``beam`` wide), until ``coverage`` or ``max_views`` views."""
+    from scanrl.agents.policy_card import file_sha256, read_card, shipped_policy
+    from scanrl.baselines import run_episode
+
+    mesh = Path(mesh)
+    if policy is not None and baseline is not None:
+        raise PlanError(mesh, "give --policy or --baseline, not both")
+    if baseline is not None and baseline not in BASELINES:
+        raise PlanError(mesh, f"unknown baseline {baseline!r} (known: {', '.join(BASELINES)})")
+    if not 0 < coverage <= 1:
+        raise PlanError(mesh, f"--coverage must be in (0, 1], got {coverage}")
+    if max_views < 1:
+        raise PlanError(mesh, f"--max-views must be >= 1, got {max_views}")
+    loaded, v, frame = load_mesh(mesh, units, up)
+    faces = np.asarray(loaded.faces)
+    policy_path = None if baseline else Path(policy) if policy else shipped_policy()
+    card = read_card(policy_path) if policy_path is not None and policy_path.suffix == ".onnx" else None
+    base = EnvConfig.from_dict(card["env"], f"{policy_path} card env") if card else EnvConfig()
+    # a view is the start view or a step's: max_views views are max_views - 1 steps
+    cfg = EnvConfig.from_dict({**_env_dict(base), "terminal_coverage": coverage, "max_steps": max(1, max_views - 1),
+                               "terminal_coverage_by_batch": []}, "plan env")
+    env, frame = _env_for(mesh, v, faces, frame, cfg)
+    limit = max_views - 1
+    if baseline == "ceiling":
+        from scanrl.bounds import fewest_steps
+
+        bound = fewest_steps(env, goal=coverage, max_steps=limit, beam=beam, best_if_unreached=True)
+        replay = iter(bound.actions)
+        run_episode(env, lambda _env, _obs: next(replay), max_steps=len(bound.actions))
+        name, sha = f"ceiling (beam {beam})", None
+    elif baseline is not None:
+        run_episode(env, baseline, max_steps=limit)
+        name, sha = baseline, None
+    else:
+        run_episode(env, _policy_actor(policy_path, env), max_steps=limit)
+        name, sha = policy_path.name, file_sha256(policy_path)
+    poses = [frame_pose(frame, p.camera_to_world()) for p in env.path]
+    recon = frame.scene_to_mesh(env.reconstruction_points()) if len(env.reconstruction_points()) else np.zeros((0, 3))
+    return Plan(mesh=mesh, planner=name, planner_sha256=sha, frame=frame, camera=env.depth_camera, poses=poses,
+                coverage=[float(c) for c in env.coverage_curve], goal=coverage, reconstruction=recon,
+                mesh_vertices=np.asarray(loaded.vertices, dtype=np.float64),
+                scene_path=[tuple(p.as_array().tolist()) for p in env.path], watertight=bool(loaded.is_watertight))
+
+
+def _env_dict(cfg: EnvConfig) -> dict[str, Any]:
+    import dataclasses
+
+    return {k: v for k, v in dataclasses.asdict(cfg).items() if v is not None}
+
+
+def frame_pose(frame: PlanFrame, scene_c2w: np.ndarray) -> np.ndarray:
+    """A camera-to-world (4, 4) in scene units -> the same camera in the mesh's frame and units."""
+    out = np.eye(4)
+    out[:3, :3] = frame.rotation_to_mesh(scene_c2w[:3, :3])
+    out[:3, 3] = frame.scene_to_mesh(scene_c2w[None, :3, 3])[0]
+    return out
+
+
+def _look(frame: PlanFrame, c2w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(look-at point, up vector) of a view in the mesh's frame: the orbit's centre, and the
+    image's up (the camera's -y, OpenCV axes)."""
+    target = frame.scene_to_mesh(np.zeros((1, 3)))[0]
+    return target, -c2w[:3, 1]
+
+
+def yaw_pitch(c2w: np.ndarray, frame: PlanFrame) -> tuple[float, float]:
+    """The view direction's heading and pitch in degrees, in the z-up metres frame: yaw from +x
+    towards +y, pitch up from the horizontal (negative looking down)."""
+    d = frame.rotation @ c2w[:3, 2]
+    return math.degrees(math.atan2(d[1], d[0])), math.degrees(math.asin(max(-1.0, min(1.0, d[2]))))
+
+
+def write_plan(plan: Plan, out: str | Path) -> Path:
+    """Write every output file of ``plan`` into a new folder ``out`` (see the module doc),
+    renamed into place when complete; refuses an ``out`` that exists and is not empty."""
+    out = Path(out)
+    if out.exists() and (not out.is_dir() or any(out.iterdir())):
+        raise PlanError(out, "exists and is not empty: pick another --out (nothing is overwritten)")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    try:
+        _write_all(plan, tmp)
+        if out.exists():
+            out.rmdir()
+        os.replace(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return out
+
+
+def _write_all(plan: Plan, d: Path) -> None:
+    cam, frame = plan.camera, plan.frame
+    views = []
+    flown = 0.0
+    waypoints = []
+    for i, (c2w, cov) in enumerate(zip(plan.poses, plan.coverage, strict=True)):
+        if i:
+            flown += float(np.linalg.norm(c2w[:3, 3] - plan.poses[i - 1][:3, 3]))
+        look, up = _look(frame, c2w)
+        yaw, pitch = yaw_pitch(c2w, frame)
+        views.append({"index": i, "image": f"view_{i:03d}.png", "position": c2w[:3, 3].tolist(),
+                      "quaternion_wxyz": matrix_to_quaternion(c2w[:3, :3]).tolist(),
+                      "look_at": look.tolist(), "up": up.tolist(), "coverage": cov})
+        x, y, z = (float(c) for c in c2w[:3, 3])
+        waypoints.append({"index": i, "x": x, "y": y, "z": z, "yaw_deg": round(yaw, 4), "pitch_deg": round(pitch, 4),
+                          "distance_flown": round(flown, 6)})
+    doc = {"mesh": str(plan.mesh), "mesh_sha256": hashlib.sha256(plan.mesh.read_bytes()).hexdigest(),
+           "frame": frame.as_dict(), "planner": plan.planner, "planner_sha256": plan.planner_sha256,
+           "coverage_goal": plan.goal, "final_coverage": plan.coverage[-1], "solved": plan.solved,
+           "views_count": len(views), "distance_flown": flown, "watertight": plan.watertight,
+           "orientation": "camera-to-world, OpenCV axes: x right, y down, z forward (the view direction)",
+           "intrinsics": {"model": "PINHOLE", "width": cam.width, "height": cam.height, "fx": cam.fx, "fy": cam.fy,
+                          "cx": cam.cx, "cy": cam.cy},
+           "views": views}
+    (d / "path.json").write_text(json.dumps(doc, indent=1) + "\n")
+    _write_colmap(plan, d)
+    with open(d / "waypoints.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, list(waypoints[0]))
+        w.writeheader()
+        w.writerows(waypoints)
+    _write_ply(d / "reconstruction.ply", plan.reconstruction)
+    _plot(plan, d)
+
+
+def _write_colmap(plan: Plan, d: Path) -> None:
+    cam = plan.camera
+    params = " ".join(repr(float(x)) for x in (cam.fx, cam.fy, cam.cx, cam.cy))
+    (d / "cameras.txt").write_text("# Camera list: CAMERA_ID, MODEL, WIDTH, HEIGHT, PARAMS[]\n"
+                                   f"1 PINHOLE {cam.width} {cam.height} {params}\n")
+    lines = ["# Image list: IMAGE_ID, QW, QX, QY, QZ, TX, TY, TZ, CAMERA_ID, NAME (world-to-camera), then its "
+             "POINTS2D[] (none: the views are planned, not yet taken)"]
+    for i, c2w in enumerate(plan.poses):
+        r_wc = c2w[:3, :3].T
+        t_wc = -r_wc @ c2w[:3, 3]
+        q = matrix_to_quaternion(r_wc)
+        nums = " ".join(repr(float(x)) for x in (*q, *t_wc))
+        lines.append(f"{i + 1} {nums} 1 view_{i:03d}.png")
+        lines.append("")
+    (d / "images.txt").write_text("\n".join(lines) + "\n")
+    buf = io.StringIO()
+    buf.write("# 3D point list: POINT3D_ID, X, Y, Z, R, G, B, ERROR, TRACK[] (the fused surface points)\n")
+    for k, p in enumerate(plan.reconstruction):
+        buf.write(f"{k + 1} {float(p[0])!r} {float(p[1])!r} {float(p[2])!r} 128 128 128 0\n")
+    (d / "points3D.txt").write_text(buf.getvalue())
+
+
+def _write_ply(path: Path, pts: np.ndarray) -> None:
+    head = (f"ply\nformat binary_little_endian 1.0\ncomment scanrl plan: fused surface points, mesh units\n"
+            f"element vertex {len(pts)}\nproperty float x\nproperty float y\nproperty float z\nend_header\n")
+    path.write_bytes(head.encode() + np.asarray(pts, dtype="<f4").tobytes())
+
+
+def _plot(plan: Plan, d: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from scanrl.plots import save_figure
+
+    fig, ax = plt.subplots(figsize=(5, 3.2))
+    ax.plot(range(1, len(plan.coverage) + 1), [100 * c for c in plan.coverage], marker="o")
+    ax.axhline(100 * plan.goal, color="grey", ls="--", lw=1, label=f"goal {100 * plan.goal:g}%")
+    ax.set(xlabel="views", ylabel="surface coverage (%)", title=f"{plan.mesh.name}: {plan.planner}", ylim=(0, 100))
+    ax.legend(loc="lower right")
+    save_figure(fig, d / "coverage.png")
+    frame = plan.frame
+    v = frame.to_metres_z_up(plan.mesh_vertices)
+    cams = np.array([frame.to_metres_z_up(p[None, :3, 3])[0] for p in plan.poses])
+    rng = np.random.default_rng(0)
+    sub = v[rng.choice(len(v), size=min(len(v), 4000), replace=False)]
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4.5))
+    for ax, (i, j, title) in zip(axes, ((0, 1, "from above (x, y)"), (0, 2, "from the side (x, z)")), strict=True):
+        ax.scatter(sub[:, i], sub[:, j], s=0.5, c="0.6")
+        ax.plot(cams[:, i], cams[:, j], "-", c="tab:blue", lw=1)
+        ax.scatter(cams[:, i], cams[:, j], c=np.arange(len(cams)), cmap="viridis", s=24, zorder=3)
+        for k, p in enumerate(cams):
+            ax.annotate(str(k), p[[i, j]], fontsize=7, xytext=(3, 3), textcoords="offset points")
+        ax.set(title=title, xlabel="x (m, z up)", ylabel=("y" if j == 1 else "z") + " (m, z up)", aspect="equal")
+    fig.suptitle(f"{plan.mesh.name}: {len(cams)} views, {100 * plan.coverage[-1]:.1f}% coverage ({plan.planner})")
+    save_figure(fig, d / "path.png")
+    plt.close("all")
+
+
+def warn_if_not_watertight(plan: Plan) -> None:
+    if not plan.watertight:
+        print(f"scanrl plan: warning: {plan.mesh} is not watertight; it was planned all the same (coverage is "
+              "measured on its surface points)", file=sys.stderr)

@@ -1,0 +1,144 @@
+"""scanrl plan: any mesh, in its own units and up axis, gives a path that COLMAP reads and that
+replays to the coverage it records; bad input is one line and no folder."""
+import json
+
+import numpy as np
+import onnx
+import pycolmap
+import pytest
+import trimesh
+from onnx import TensorProto, helper
+
+from scanrl.cli import main as scanrl_main
+from scanrl.plan import PlanError, load_mesh, plan_mesh, write_plan
+from scanrl.targets import BUNNY_PATH
+
+FAST = {"max_views": 6}
+
+
+@pytest.fixture(scope="module")
+def bunny_files(tmp_path_factory):
+    """The bunny as shipped (y up; its units taken as metres) and the same in centimetres, z up."""
+    d = tmp_path_factory.mktemp("meshes")
+    mesh = trimesh.load(BUNNY_PATH, force="mesh")
+    y_up = d / "bunny_m.ply"
+    mesh.export(y_up)
+    z_up_cm = mesh.copy()
+    v = np.asarray(z_up_cm.vertices) * 100.0
+    z_up_cm.vertices = np.column_stack([v[:, 0], -v[:, 2], v[:, 1]])   # y up -> z up
+    cm = d / "bunny_cm.ply"
+    z_up_cm.export(cm)
+    return y_up, cm
+
+
+def test_the_same_mesh_in_other_units_and_up_axes_gives_the_same_path_scaled(bunny_files, tmp_path):
+    y_up, cm = bunny_files
+    a = plan_mesh(y_up, baseline="circ27", units="m", up="y", **FAST)
+    b = plan_mesh(cm, baseline="circ27", units="cm", up="z", **FAST)
+    assert a.coverage == pytest.approx(b.coverage, abs=1e-9) and len(a.poses) == 6
+    to_z_up = np.array([[1, 0, 0], [0, 0, -1], [0, 1, 0]])
+    for pa, pb in zip(a.poses, b.poses, strict=True):
+        assert np.allclose(to_z_up @ pa[:3, 3] * 100.0, pb[:3, 3], atol=1e-6)
+    assert b.frame.as_dict()["scene_units_per_mesh_unit"] == pytest.approx(a.frame.scale / 100.0)
+
+
+def test_the_files_load_in_colmap_see_the_mesh_and_replay_to_the_recorded_coverage(bunny_files, tmp_path):
+    y_up, _ = bunny_files
+    plan = plan_mesh(y_up, units="m", up="y", **FAST)   # the shipped generalist
+    out = write_plan(plan, tmp_path / "plan")
+    assert sorted(p.name for p in out.iterdir()) == sorted(
+        ["path.json", "cameras.txt", "images.txt", "points3D.txt", "waypoints.csv", "coverage.png", "path.png",
+         "reconstruction.ply"])
+    doc = json.loads((out / "path.json").read_text())
+    assert doc["planner"] == "scanrl_geometry.onnx" and len(doc["planner_sha256"]) == 64
+    assert [v["coverage"] for v in doc["views"]] == plan.coverage and doc["frame"]["up"] == "y"
+    rec = pycolmap.Reconstruction()
+    rec.read_text(str(out))
+    assert rec.num_images() == len(plan.poses) and rec.num_points3D() == len(plan.reconstruction) > 0
+    mesh_pts = trimesh.load(y_up, force="mesh").sample(2000, seed=0)
+    cam = next(iter(rec.cameras.values()))
+    for image in rec.images.values():
+        pose = image.cam_from_world() if callable(image.cam_from_world) else image.cam_from_world
+        x = (pose.rotation.matrix() @ mesh_pts.T).T + pose.translation
+        front = x[:, 2] > 0
+        uv = x[front, :2] / x[front, 2:] * [cam.params[0], cam.params[1]] + [cam.params[2], cam.params[3]]
+        inside = (uv[:, 0] >= 0) & (uv[:, 0] < cam.width) & (uv[:, 1] >= 0) & (uv[:, 1] < cam.height)
+        assert front.all() and inside.mean() > 0.9, image.name   # the mesh is in front, in the picture
+    view = doc["views"][2]
+    assert np.allclose(view["position"], plan.poses[2][:3, 3]) and len(view["quaternion_wxyz"]) == 4
+
+    # the recorded path, replayed pose by pose in a fresh env, gives the recorded coverage
+    from scanrl.plan import _env_for, load_mesh
+    from scanrl.poses import Pose
+
+    loaded, v, frame = load_mesh(y_up, "m", "y")
+    from scanrl.config import EnvConfig
+
+    env, _ = _env_for(y_up, v, np.asarray(loaded.faces), frame,
+                      EnvConfig.from_card(BUNNY_PATH.parent.parent / "policies" / "scanrl_geometry.onnx"))
+    env.reset(seed=0)
+    got = [env.coverage]
+    for az, el, dist in plan.scene_path[1:]:
+        env.pose = Pose(az, el, dist)
+        gray, depth = env.view()
+        env.score(gray, depth, 0.0)
+        got.append(env.coverage)
+    assert got == pytest.approx(plan.coverage, abs=1e-9)
+
+
+def _continuous_policy(path):
+    obs = helper.make_tensor_value_info("obs", TensorProto.UINT8, ["N", 6, 84, 84])
+    act = helper.make_tensor_value_info("action", TensorProto.FLOAT, ["N", 3])
+    nodes = [helper.make_node("Cast", ["obs"], ["f"], to=TensorProto.FLOAT),
+             helper.make_node("ReduceMean", ["f"], ["m"], axes=[1, 2, 3], keepdims=1),
+             helper.make_node("Reshape", ["m", "shape"], ["m2"]),
+             helper.make_node("Concat", ["m2", "m2", "m2"], ["action"], axis=1)]
+    shape = helper.make_tensor("shape", TensorProto.INT64, [2], [-1, 1])
+    graph = helper.make_graph(nodes, "p", [obs], [act], initializer=[shape])
+    model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 13)])
+    model.ir_version = 9
+    onnx.save(model, str(path))
+    return path
+
+
+def test_bad_input_is_one_line_and_no_folder(tmp_path, capsys):
+    (tmp_path / "empty.obj").write_text("")
+    (tmp_path / "junk.stl").write_bytes(b"\x00\x01 not a mesh at all")
+    trimesh.PointCloud(np.random.default_rng(0).random((100, 3))).export(tmp_path / "cloud.ply")
+    trimesh.creation.box((10, 10, 0.01)).export(tmp_path / "sheet.obj")
+    trimesh.creation.box((3, 3, 3)).export(tmp_path / "box.obj")
+    cases = [
+        (["missing.obj"], "missing.obj: no such file"),
+        (["empty.obj"], "empty.obj: "),
+        (["junk.stl"], "junk.stl: "),
+        (["cloud.ply"], "cloud.ply: a point cloud"),
+        (["sheet.obj"], "sheet.obj: too thin to scan around"),
+        (["box.obj", "--units", "mm"], "box.obj: 0.00735 m across at --units mm"),
+        (["box.obj", "--units", "in", "--max-views", "0"], "--max-views must be >= 1"),
+        (["box.obj", "--policy", str(_continuous_policy(tmp_path / "cont.onnx"))], "cont.onnx: continuous policy"),
+    ]
+    for args, message in cases:
+        out = tmp_path / "out"
+        assert scanrl_main(["plan", *[a if a.startswith("-") or "/" in a or a.isdigit() or a in
+                                      ("mm", "in") else str(tmp_path / a) for a in args], "--out", str(out)]) == 2
+        err = capsys.readouterr().err
+        assert message in err and "Traceback" not in err and len(err.strip().splitlines()) == 1, (args, err)
+        assert not out.exists() and not list(tmp_path.glob(".out.*"))
+    with pytest.raises(PlanError, match="too thin"):
+        load_mesh(tmp_path / "sheet.obj")
+    (tmp_path / "taken").mkdir()
+    (tmp_path / "taken" / "x").write_text("mine")
+    assert scanrl_main(["plan", str(tmp_path / "box.obj"), "--baseline", "circ27", "--max-views", "2",
+                        "--out", str(tmp_path / "taken")]) == 2
+    assert "taken: exists and is not empty" in capsys.readouterr().err
+
+
+def test_an_open_mesh_is_planned_with_a_warning(tmp_path, capsys):
+    box = trimesh.creation.box((4, 3, 2.5))
+    box.update_faces(np.arange(len(box.faces)) != 0)   # one triangle missing: not watertight
+    box.export(tmp_path / "open.obj")
+    assert scanrl_main(["plan", str(tmp_path / "open.obj"), "--baseline", "circ27", "--max-views", "3",
+                        "--out", str(tmp_path / "p")]) == 0
+    captured = capsys.readouterr()
+    assert "open.obj is not watertight; it was planned all the same" in captured.err
+    assert "3 views (circ27)" in captured.out and (tmp_path / "p" / "path.json").exists()
