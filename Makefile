@@ -91,6 +91,7 @@ perf: setup
 	$(BIN)/python perf/agents.py
 	$(BIN)/python perf/executor.py
 	$(BIN)/python perf/leaderboard_service.py
+	$(BIN)/python perf/plan.py
 
 # Every perf/ script on its smallest input, so a script that no longer runs is seen in CI; the
 # figures are printed, not asserted (on a shared CI machine they say little). `make perf` runs
@@ -106,6 +107,7 @@ perf-smoke: setup
 	$(BIN)/python perf/agents.py --steps 2 --train-steps 64 --houses 2
 	$(BIN)/python perf/executor.py --batches 1 --sets A --houses 1-2 --workers 2
 	$(BIN)/python perf/leaderboard_service.py --submissions 2 --max-houses 1
+	$(BIN)/python perf/plan.py --max-views 5
 	@echo "perf-smoke: every perf/ script ran"
 
 clean:

@@ -14,6 +14,7 @@ nav:
   - Scan-RL:
       - The environment: env.md
       - Agents and training: agents.md
+      - Plan views for your mesh: plan.md
   - Benchmark:
       - Protocol, metrics and results: benchmark.md
       - Leaderboard: leaderboard.md

@@ -116,6 +116,7 @@ class Plan:
     goal: float
     reconstruction: np.ndarray
     mesh_vertices: np.ndarray
+    mesh_faces: np.ndarray
     scene_path: list[tuple[float, float, float]] = field(default_factory=list)
     watertight: bool = True
 
@@ -252,7 +253,7 @@ def plan_mesh(mesh: str | Path, policy: str | Path | None = None, baseline: str 
     recon = frame.scene_to_mesh(env.reconstruction_points()) if len(env.reconstruction_points()) else np.zeros((0, 3))
     return Plan(mesh=mesh, planner=name, planner_sha256=sha, frame=frame, camera=env.depth_camera, poses=poses,
                 coverage=[float(c) for c in env.coverage_curve], goal=coverage, reconstruction=recon,
-                mesh_vertices=np.asarray(loaded.vertices, dtype=np.float64),
+                mesh_vertices=np.asarray(loaded.vertices, dtype=np.float64), mesh_faces=faces,
                 scene_path=[tuple(p.as_array().tolist()) for p in env.path], watertight=bool(loaded.is_watertight))
 
 
@@ -382,8 +383,14 @@ def _plot(plan: Plan, d: Path) -> None:
     frame = plan.frame
     v = frame.to_metres_z_up(plan.mesh_vertices)
     cams = np.array([frame.to_metres_z_up(p[None, :3, 3])[0] for p in plan.poses])
+    # the mesh drawn as points spread over its surface by area (a box's 8 vertices would not show it)
+    tri = v[plan.mesh_faces]
+    area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
     rng = np.random.default_rng(0)
-    sub = v[rng.choice(len(v), size=min(len(v), 4000), replace=False)]
+    pick = rng.choice(len(tri), size=6000, p=area / area.sum())
+    ab = rng.random((6000, 2))
+    ab = np.where(ab.sum(1, keepdims=True) > 1, 1 - ab, ab)
+    sub = tri[pick, 0] + ab[:, :1] * (tri[pick, 1] - tri[pick, 0]) + ab[:, 1:] * (tri[pick, 2] - tri[pick, 0])
     fig, axes = plt.subplots(1, 2, figsize=(10, 4.5))
     for ax, (i, j, title) in zip(axes, ((0, 1, "from above (x, y)"), (0, 2, "from the side (x, z)")), strict=True):
         ax.scatter(sub[:, i], sub[:, j], s=0.5, c="0.6")

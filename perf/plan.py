@@ -1,0 +1,122 @@
+"""scanrl plan on meshes that are not Houses3K houses, in other units and up axes.
+
+Default: the time to plan a mesh of about 10,000 faces with the shipped generalist (the goal:
+under 30 s), as a ratio against planning the Stanford Bunny in the same run. With
+``--compare OUT``: the five meshes (the bunny and four made here) planned by the generalist, the
+ceiling's beam search and Circ-27, views and coverage of each, written to OUT/plan_meshes.md and
+.json with each one's path picture.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import trimesh
+
+from houses3k.core.machine import cpu_model
+from scanrl.plan import plan_mesh, write_plan
+from scanrl.targets import BUNNY_PATH
+
+
+def made_meshes(d: Path) -> list[tuple[str, Path, str, str]]:
+    """(name, file, units, up) of four buildings of other shapes, units and up axes."""
+    out = []
+    # an L-shaped block, in feet, z up
+    wing_a = trimesh.creation.box((60, 25, 22))
+    wing_b = trimesh.creation.box((25, 50, 22))
+    wing_b.apply_translation((-17.5, 12.5, 0))
+    out.append(("L-shaped block (ft, z up)", trimesh.boolean.union([wing_a, wing_b], engine="manifold"), "ft", "z"))
+    # a tower on a hall, in millimetres, y up
+    hall = trimesh.creation.box((14000, 6000, 9000))
+    tower = trimesh.creation.box((4000, 14000, 4000))
+    tower.apply_translation((4000, 4000, 0))
+    out.append(("tower on a hall (mm, y up)", trimesh.boolean.union([hall, tower], engine="manifold"), "mm", "y"))
+    # a silo: a cylinder with a dome, in inches, z up (fine: about 10,000 faces)
+    silo = trimesh.creation.cylinder(radius=120, height=480, sections=512)
+    silo.apply_translation((0, 0, 240))
+    dome = trimesh.creation.icosphere(subdivisions=5, radius=120)
+    dome.apply_translation((0, 0, 480))
+    out.append(("silo with a dome (in, z up)", trimesh.boolean.union([silo, dome], engine="manifold"), "in", "z"))
+    # a gate: a block with an arch through it, in centimetres, y up
+    block = trimesh.creation.box((1200, 900, 400))
+    arch = trimesh.creation.cylinder(radius=300, height=1200, sections=64)
+    arch.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, (1, 0, 0)))   # its axis along y
+    arch.apply_translation((0, 0, -200))   # through the block, its crown 1 m under the top
+    out.append(("gate with an arch (cm, y up)", trimesh.boolean.difference([block, arch], engine="manifold"), "cm",
+                "y"))
+    files = []
+    for name, mesh, units, up in out:
+        if up == "y":   # the files are y up: turn the z-up shape over
+            mesh = mesh.copy()
+            mesh.apply_transform(trimesh.transformations.rotation_matrix(-np.pi / 2, (1, 0, 0)))
+        path = d / (name.split(" (")[0].replace(" ", "_") + ".ply")
+        mesh.export(path)
+        files.append((name, path, units, up))
+    return files
+
+
+def timed(path: Path, **kw) -> tuple[float, object]:
+    t = time.perf_counter()
+    plan = plan_mesh(path, **kw)
+    return time.perf_counter() - t, plan
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--compare", type=Path, default=None, help="write the five meshes' comparison here")
+    ap.add_argument("--max-views", type=int, default=50)
+    ap.add_argument("--beam", type=int, default=300, help="the ceiling's beam width")
+    ns = ap.parse_args()
+    work = Path(tempfile.mkdtemp())
+    try:
+        meshes = [("Stanford Bunny (m, y up)", BUNNY_PATH, "m", "y")] + made_meshes(work)
+        silo = next(m for m in meshes if m[0].startswith("silo"))
+        faces = len(trimesh.load(silo[1], force="mesh").faces)
+        plan_mesh(BUNNY_PATH, units="m", up="y", max_views=2)   # warm-up: numba and onnxruntime
+        ref, _ = timed(BUNNY_PATH, units="m", up="y", max_views=ns.max_views)
+        got, plan = timed(silo[1], units=silo[2], up=silo[3], max_views=ns.max_views)
+        print(f"CPU: {cpu_model()}")
+        print(f"{silo[0]}, {faces:,} faces, shipped generalist: {got:.1f} s for {len(plan.poses)} views "
+              f"({100 * plan.coverage[-1]:.1f}%); the bunny ({len(trimesh.load(BUNNY_PATH).faces):,} faces): "
+              f"{ref:.1f} s -> ratio {got / ref:.2f}x")
+        if ns.compare is None:
+            return
+        rows = []
+        for name, path, units, up in meshes:
+            row = {"mesh": name}
+            for who, kw in (("generalist", {}), ("ceiling", {"baseline": "ceiling", "beam": ns.beam}),
+                            ("circ27", {"baseline": "circ27"})):
+                s, p = timed(path, units=units, up=up, max_views=ns.max_views, **kw)
+                row[who] = {"views": len(p.poses), "coverage": round(p.coverage[-1], 4), "solved": p.solved,
+                            "seconds": round(s, 1)}
+                if who == "generalist":
+                    pic = ns.compare / (path.stem + ".png")
+                    tmp = work / f"out_{path.stem}"
+                    write_plan(p, tmp)
+                    ns.compare.mkdir(parents=True, exist_ok=True)
+                    shutil.copy(tmp / "path.png", pic)
+            rows.append(row)
+            print(name, json.dumps({k: v for k, v in row.items() if k != "mesh"}))
+        ns.compare.mkdir(parents=True, exist_ok=True)
+        (ns.compare / "plan_meshes.json").write_text(json.dumps({"cpu": cpu_model(), "rows": rows}, indent=1))
+        lines = ["# scanrl plan on five meshes that are not Houses3K houses", "",
+                 f"Views planned to 96% coverage (at most {ns.max_views}), and the coverage reached; the ceiling "
+                 f"is the beam search of `scanrl.bounds` (width {ns.beam}). Made by `python perf/plan.py "
+                 f"--compare docs/results/plan` ({cpu_model()}).", "",
+                 "| mesh | generalist | ceiling | Circ-27 |", "|---|---|---|---|"]
+        for r in rows:
+            cells = [f"{r[w]['views']} views, {100 * r[w]['coverage']:.1f}%"
+                     + ("" if r[w]["solved"] else " (not reached)") for w in ("generalist", "ceiling", "circ27")]
+            lines.append(f"| {r['mesh']} | " + " | ".join(cells) + " |")
+        (ns.compare / "plan_meshes.md").write_text("\n".join(lines) + "\n")
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+
+
+if __name__ == "__main__":
+    main()
