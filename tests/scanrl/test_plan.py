@@ -42,6 +42,22 @@ def test_the_same_mesh_in_other_units_and_up_axes_gives_the_same_path_scaled(bun
     assert b.frame.as_dict()["scene_units_per_mesh_unit"] == pytest.approx(a.frame.scale / 100.0)
 
 
+def test_a_house_obj_in_metres_and_in_centimetres_gives_the_same_path_scaled(small_dataset, tmp_path):
+    from houses3k.model.ids import house_dir
+
+    root, _ = small_dataset
+    obj = house_dir(root, "BAT6_SETA_HOUSE44") / "BAT6_SETA_HOUSE44.obj"
+    cm = trimesh.load(obj, force="mesh")
+    cm.apply_scale(100.0)
+    cm.export(tmp_path / "house_cm.obj")
+    a = plan_mesh(obj, baseline="infogain", units="m", **FAST)
+    b = plan_mesh(tmp_path / "house_cm.obj", baseline="infogain", units="cm", **FAST)
+    assert a.coverage == pytest.approx(b.coverage, abs=1e-6)
+    for pa, pb in zip(a.poses, b.poses, strict=True):
+        assert np.allclose(pa[:3, 3] * 100.0, pb[:3, 3], atol=1e-4)
+        assert np.allclose(pa[:3, :3], pb[:3, :3], atol=1e-9)
+
+
 def test_the_files_load_in_colmap_see_the_mesh_and_replay_to_the_recorded_coverage(bunny_files, tmp_path):
     y_up, _ = bunny_files
     plan = plan_mesh(y_up, units="m", up="y", **FAST)   # the shipped generalist
@@ -107,6 +123,7 @@ def test_bad_input_is_one_line_and_no_folder(tmp_path, capsys):
     trimesh.PointCloud(np.random.default_rng(0).random((100, 3))).export(tmp_path / "cloud.ply")
     trimesh.creation.box((10, 10, 0.01)).export(tmp_path / "sheet.obj")
     trimesh.creation.box((3, 3, 3)).export(tmp_path / "box.obj")
+    trimesh.creation.box((3000, 2000, 300)).export(tmp_path / "city.obj")
     cases = [
         (["missing.obj"], "missing.obj: no such file"),
         (["empty.obj"], "empty.obj: "),
@@ -114,6 +131,7 @@ def test_bad_input_is_one_line_and_no_folder(tmp_path, capsys):
         (["cloud.ply"], "cloud.ply: a point cloud"),
         (["sheet.obj"], "sheet.obj: too thin to scan around"),
         (["box.obj", "--units", "mm"], "box.obj: 0.00735 m across at --units mm"),
+        (["city.obj"], "city.obj: 3.66e+03 m across at --units m"),
         (["box.obj", "--units", "in", "--max-views", "0"], "--max-views must be >= 1"),
         (["box.obj", "--policy", str(_continuous_policy(tmp_path / "cont.onnx"))], "cont.onnx: continuous policy"),
     ]
