@@ -78,3 +78,28 @@ def score_episode(result, reconstruction: np.ndarray, gt_points: np.ndarray, sca
                         distance=float(result.distance), final_coverage_30=final_coverage(result.coverage, horizon),
                         auc_30=coverage_auc(result.coverage, horizon), chamfer=ch, chamfer_m=ch / scale,
                         accuracy=acc, coverage=[float(c) for c in result.coverage])
+
+
+def view_efficiency(solved: bool, fewest: int, steps: int) -> float:
+    """SPL-style view efficiency of one episode: ``solved * fewest / max(fewest, steps)``, 0 when
+    unsolved. ``fewest`` is the ceiling's step count for the house; an episode that beats it
+    counts 1 (see :func:`beats_ceiling`: the search missed a shorter sequence)."""
+    if fewest < 1:
+        raise ValueError(f"fewest steps must be >= 1, got {fewest}")
+    if not solved:
+        return 0.0
+    return fewest / max(fewest, steps)
+
+
+def beats_ceiling(solved: bool, fewest: int, steps: int) -> bool:
+    """Whether a solved episode took fewer steps than the ceiling found: worth reporting."""
+    return bool(solved) and steps < fewest
+
+
+def normalized_auc(auc: float, auc_random: float, auc_ceiling: float) -> float:
+    """AUC@30 on a 0-100 scale between the random policy (0) and the ceiling (100) on the same
+    house: ``100 * (auc - auc_random) / (auc_ceiling - auc_random)``; it can leave [0, 100]."""
+    span = auc_ceiling - auc_random
+    if not span > 0:
+        raise ValueError(f"the ceiling's AUC ({auc_ceiling:.4f}) must exceed the random policy's ({auc_random:.4f})")
+    return 100.0 * (auc - auc_random) / span
