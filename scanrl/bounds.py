@@ -29,6 +29,16 @@ class StepBound:
     best_short: float
 
 
+def _replay(env, actions: list[int]) -> float:
+    """The env's coverage after ``actions`` from the start pose (the env is left reset)."""
+    env.reset(seed=0)
+    for a in actions:
+        env.step(a)
+    replayed = env.coverage
+    env.reset(seed=0)
+    return replayed
+
+
 def fewest_steps(env, goal: float | None = None, max_steps: int = 20, beam: int = 3000,
                  best_if_unreached: bool = False) -> StepBound:
     """Beam search from ``env``'s start pose (discrete action space only). If no sequence of at
@@ -66,20 +76,10 @@ def fewest_steps(env, goal: float | None = None, max_steps: int = 20, beam: int 
         best = float(frontier[0][1].mean())
         if best > goal:
             actions = frontier[0][2]
-            env.reset(seed=0)
-            for a in actions:
-                env.step(a)
-            replayed = env.coverage
-            env.reset(seed=0)
-            return StepBound(k, actions, best, replayed, prev_best)
+            return StepBound(k, actions, best, _replay(env, actions), prev_best)
         prev_best = best
     if best_if_unreached and frontier[0][2]:
         actions = frontier[0][2]
-        env.reset(seed=0)
-        for a in actions:
-            env.step(a)
-        replayed = env.coverage
-        env.reset(seed=0)
-        return StepBound(None, actions, prev_best, replayed, prev_best)
+        return StepBound(None, actions, prev_best, _replay(env, actions), prev_best)
     env.reset(seed=0)
     return StepBound(None, [], prev_best, float("nan"), prev_best)

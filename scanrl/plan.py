@@ -166,7 +166,7 @@ def load_mesh(path: str | Path, units: str = "m", up: str = "z"):
     return loaded, v, PlanFrame(units, up, rotation, shift, 1.0)
 
 
-def _outside_points(v: np.ndarray, faces: np.ndarray, n: int, seed: int, name: str) -> np.ndarray:
+def _outside_points(v: np.ndarray, faces: np.ndarray, n: int, seed: int) -> np.ndarray:
     """``n`` ground-truth points sampled by area over the faces a camera above the ground can
     see: the faces of the base the mesh stands on (facing down, at its bottom) are left out."""
     tri = v[faces]
@@ -185,7 +185,7 @@ def _env_for(mesh_path: Path, v: np.ndarray, faces: np.ndarray, frame: PlanFrame
     from scanrl.env import ScanEnv
     from scanrl.targets import make_target
 
-    gt = _outside_points(v, faces, 10_000, cfg.seed, mesh_path.name)
+    gt = _outside_points(v, faces, 10_000, cfg.seed)
     target = make_target(mesh_path.stem, v, faces, gt, radius=cfg.scene_radius, tsdf=cfg.tsdf,
                          threshold=cfg.coverage_threshold, ground=cfg.ground)
     env = ScanEnv(target=target, config=cfg, target_store=None)
