@@ -294,6 +294,42 @@ def _add_difficulty(sub) -> None:
     df.set_defaults(func=_cmd_difficulty)
 
 
+def _cmd_ceiling(ns) -> int:
+    import shutil
+
+    from benchmark.ceilings import CEILING_DIR, compute_ceilings
+
+    if ns.ship and ns.track == "hidden":
+        raise ValueError("the hidden track's ceilings stay with the operator: they are never shipped")
+    doc = compute_ceilings(ns.track, ns.out, beam=ns.beam, workers=ns.workers, executor=ns.executor,
+                           ray_address=ns.ray_address or None, max_houses=ns.max_houses, data_dir=ns.data_dir)
+    rows = list(doc["houses"].values())
+    solved = [r["fewest"] for r in rows if r["fewest"] is not None]
+    print(f"{ns.track}: {len(rows)} houses; fewest steps {min(solved, default=0)}-{max(solved, default=0)} "
+          f"({len(solved)} reachable), ceiling AUC@30 {100 * min(r['auc_30'] for r in rows):.1f}-"
+          f"{100 * max(r['auc_30'] for r in rows):.1f}%; {doc['replay_misses']} replay miss(es) -> "
+          f"{ns.out}/{ns.track}.json")
+    if ns.ship:
+        CEILING_DIR.mkdir(parents=True, exist_ok=True)
+        shutil.copy(f"{ns.out}/{ns.track}.json", CEILING_DIR / f"{ns.track}.json")
+        print(f"shipped -> {CEILING_DIR / (ns.track + '.json')}")
+    return 0
+
+
+def _add_ceiling(sub) -> None:
+    from benchmark.ceilings import CEILING_BEAM
+    from benchmark.tracks import TRACKS
+
+    c = sub.add_parser("ceiling", help="the best any discrete policy can do on every house of a track (resumable)")
+    c.add_argument("--track", choices=TRACKS, required=True)
+    c.add_argument("--out", default="results/ceilings", help="per-house results and the track's file")
+    c.add_argument("--beam", type=int, default=CEILING_BEAM, help="the searches' beam width (the protocol's)")
+    c.add_argument("--max-houses", type=int, default=0, help="houses per group (0 = the whole track)")
+    c.add_argument("--ship", action="store_true", help="copy the track's file into the package (benchmark/ceilings)")
+    add_execution_args(c, executor=True, data_dir=True)
+    c.set_defaults(func=_cmd_ceiling)
+
+
 def _add_splits(sub) -> None:
     s = sub.add_parser("splits", help="show the shipped split files and their versions")
     s.set_defaults(func=_cmd_splits)
@@ -377,6 +413,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_generalist(sub)
     _add_difficulty(sub)
     _add_splits(sub)
+    _add_ceiling(sub)
     _add_submit(sub)
     _add_serve(sub)
     _add_token(sub)

@@ -29,6 +29,24 @@ class StepBound:
     best_short: float
 
 
+def _view_sets(env):
+    """A function: pose -> the ground-truth points its view alone observes (bool (P,)), each
+    pose's view fused once and kept."""
+    probe, cam = env.target.probe, env.depth_camera
+    views: dict[tuple, np.ndarray] = {}
+
+    def seen(p: Pose) -> np.ndarray:
+        key = tuple(np.round(p.as_array(), 6))
+        if key not in views:
+            env.grid.reset()
+            depth, m = env.fusable_depth(p)
+            env.grid.integrate(depth, m, cam.fx, cam.fy, cam.cx, cam.cy)
+            views[key] = probe.observed(env.grid.surface_mask())
+        return views[key]
+
+    return seen
+
+
 def _replay(env, actions: list[int]) -> float:
     """The env's coverage after ``actions`` from the start pose (the env is left reset)."""
     env.reset(seed=0)
@@ -49,17 +67,7 @@ def fewest_steps(env, goal: float | None = None, max_steps: int = 20, beam: int 
         raise ValueError("fewest_steps needs the discrete action space")
     goal = cfg.terminal_coverage if goal is None else goal
     env.reset(seed=0)
-    probe, cam = env.target.probe, env.depth_camera
-    views: dict[tuple, np.ndarray] = {}
-
-    def seen(p: Pose) -> np.ndarray:
-        key = tuple(np.round(p.as_array(), 6))
-        if key not in views:
-            env.grid.reset()
-            depth, m = env.fusable_depth(p)
-            env.grid.integrate(depth, m, cam.fx, cam.fy, cam.cx, cam.cy)
-            views[key] = probe.observed(env.grid.surface_mask())
-        return views[key]
+    seen = _view_sets(env)
 
     start = Pose(cfg.start_azimuth_deg, cfg.start_elevation_deg, cfg.start_pose_distance())
     frontier = [(start, seen(start).copy(), [])]
@@ -83,3 +91,30 @@ def fewest_steps(env, goal: float | None = None, max_steps: int = 20, beam: int 
         return StepBound(None, actions, prev_best, _replay(env, actions), prev_best)
     env.reset(seed=0)
     return StepBound(None, [], prev_best, float("nan"), prev_best)
+
+
+def best_running_area(env, steps: int = 30, beam: int = 3000) -> list[int]:
+    """The action sequence of ``steps`` whose running coverage has the largest area (the best
+    AUC over ``steps``), by the same beam search as :func:`fewest_steps` with the sum of the
+    union coverages so far as its score; the caller replays it for the true curve."""
+    cfg = env.cfg
+    if cfg.action_space != "discrete":
+        raise ValueError("best_running_area needs the discrete action space")
+    env.reset(seed=0)
+    seen = _view_sets(env)
+
+    start = Pose(cfg.start_azimuth_deg, cfg.start_elevation_deg, cfg.start_pose_distance())
+    frontier = [(start, seen(start).copy(), [], 0.0)]
+    for _ in range(steps):
+        nxt: dict[tuple, tuple] = {}
+        for pose, mask, acts, area in frontier:
+            for a in range(6):
+                p2 = discrete_step(pose, a, cfg.azimuth_step_deg, cfg.elevation_levels_deg, cfg.distance_levels)
+                m2 = mask | seen(p2)
+                key = (tuple(np.round(p2.as_array(), 6)), m2.tobytes())
+                cand = (p2, m2, acts + [a], area + float(m2.mean()))
+                if key not in nxt or cand[3] > nxt[key][3]:
+                    nxt[key] = cand
+        frontier = sorted(nxt.values(), key=lambda t: -t[3])[:beam]
+    env.reset(seed=0)
+    return frontier[0][2]
