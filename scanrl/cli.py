@@ -149,12 +149,9 @@ def _cmd_experiment(ns) -> int:
     return 0
 
 
-def build_parser() -> argparse.ArgumentParser:
+def _add_baseline(sub) -> None:
     from scanrl.baselines import BASELINES
 
-    p = CommandParser(prog="scanrl", description="Scan-RL next-best-view environment.")
-    add_version(p, "scanrl")
-    sub = p.add_subparsers(dest="command", required=True)
     b = sub.add_parser("baseline", help="run baselines on a house and print steps, distance and coverage")
     b.add_argument(
         "names", nargs="+", choices=BASELINES, metavar="NAME", help=f"one or more of: {', '.join(BASELINES)}"
@@ -177,6 +174,8 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--plot", default=None, help="PNG: coverage curves and camera paths")
     b.set_defaults(func=_cmd_baseline)
 
+
+def _add_train(sub) -> None:
     from scanrl.agents.runconfig import EXTRACTORS, bundled_configs
 
     t = sub.add_parser("train", help="train a DQN, PPO or DDPG agent from a config (resumable)")
@@ -193,6 +192,8 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--quiet", action="store_true", help="no progress bar")
     t.set_defaults(func=_cmd_train)
 
+
+def _add_eval(sub) -> None:
     e = sub.add_parser("eval", help="evaluate a policy (.onnx or a scanrl .zip) greedily")
     e.add_argument("policy")
     e.add_argument("--house", default=None, help="house id (default: the config's)")
@@ -206,12 +207,16 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--seed", type=int, default=0)
     e.set_defaults(func=_cmd_eval)
 
+
+def _add_export(sub) -> None:
     x = sub.add_parser("export", help="export a trained policy to ONNX, checked against torch")
     x.add_argument("policy", help="policy.zip written by scanrl train")
     x.add_argument("--onnx", required=True, help="output .onnx file (its card goes beside it, NAME.json)")
     x.add_argument("--no-card", action="store_true", help="write no card (the ONNX alone cannot say its env)")
     x.set_defaults(func=_cmd_export)
 
+
+def _add_plan(sub) -> None:
     from scanrl.plan import BASELINES as PLAN_BASELINES
     from scanrl.plan import UNITS_M, UP_TO_Z
 
@@ -230,6 +235,8 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--out", required=True, help="a new folder for the path and its files")
     pl.set_defaults(func=_cmd_plan)
 
+
+def _add_experiment(sub) -> None:
     from scanrl.experiments import EXPERIMENTS
 
     r = sub.add_parser("experiment", help="the paper's experiments: " + ", ".join(EXPERIMENTS))
@@ -239,6 +246,18 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--episodes", type=int, default=None, help="override training episodes (default: the configs')")
     r.add_argument("--seeds", type=int, default=1, help="training seeds per setup")
     r.set_defaults(func=_cmd_experiment)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = CommandParser(prog="scanrl", description="Scan-RL next-best-view environment.")
+    add_version(p, "scanrl")
+    sub = p.add_subparsers(dest="command", required=True)
+    _add_baseline(sub)
+    _add_train(sub)
+    _add_eval(sub)
+    _add_export(sub)
+    _add_plan(sub)
+    _add_experiment(sub)
     return p
 
 

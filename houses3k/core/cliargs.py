@@ -64,7 +64,7 @@ class DefaultsHelpFormatter(argparse.HelpFormatter):
     (a flag, a required option, one whose default is None)."""
 
     def _get_help_string(self, action: argparse.Action) -> str:
-        text = action.help or ""
+        text = (action.help or "").strip()
         unset = action.default is None or action.default is argparse.SUPPRESS or isinstance(action.default, bool)
         shown = not unset and not action.required and action.option_strings
         if shown and "default" not in text and "%(default)" not in text:
@@ -80,3 +80,10 @@ class CommandParser(argparse.ArgumentParser):
     def __init__(self, *args, **kwargs):
         kwargs.setdefault("formatter_class", DefaultsHelpFormatter)
         super().__init__(*args, **kwargs)
+
+    def _add_action(self, action: argparse.Action) -> argparse.Action:
+        # an option given no help still shows its default (argparse prints no line for help=None)
+        unset = action.default is None or action.default is argparse.SUPPRESS or isinstance(action.default, bool)
+        if action.help is None and action.option_strings and not unset and not action.required:
+            action.help = "default: %(default)s"
+        return super()._add_action(action)
