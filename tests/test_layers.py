@@ -22,6 +22,7 @@ HOUSES3K_RANKS = {
     "render": 5,    # camera, scene, kernels, raster
     "builder": 6,   # build_geometry / build_house
     "export": 7,    # obj, usd, ply, house folders
+    "house": 7,     # the deprecated alias of builder
     "dataset": 8,   # generate: the dataset on disk
     "gallery": 8,   # contact sheets
     "reader": 8,    # Dataset: a generated dataset read back

@@ -198,3 +198,17 @@ def test_shells_are_counted_by_shared_edges_not_shared_vertices():
     assert len(np.unique(labels)) == 2 and labels[0] != labels[4]
     vols = shell_volumes(v, f, labels)
     assert np.allclose(sorted(np.abs(vols)), [1 / 6, 1 / 6])
+
+
+def test_the_old_builder_module_still_imports_with_a_deprecation_note():
+    import importlib
+    import sys
+
+    import pytest
+
+    sys.modules.pop("houses3k.house", None)
+    with pytest.warns(DeprecationWarning, match="houses3k.house is deprecated"):
+        old = importlib.import_module("houses3k.house")
+    from houses3k.builder import build_geometry, build_house
+
+    assert old.build_house is build_house and old.build_geometry is build_geometry
