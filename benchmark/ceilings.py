@@ -17,6 +17,7 @@ width. :func:`load_ceilings` refuses a file made for another dataset or protocol
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import json
 from importlib import resources
 from pathlib import Path
@@ -95,13 +96,16 @@ def compute_ceilings(track: str, out: str | Path, beam: int = CEILING_BEAM, work
     protocol = Protocol()
     out = Path(out)
     key = _key(track, beam)
-    tag = f"{key['dataset_hash'][:16]}-p{PROTOCOL_VERSION}-b{beam}"
     cache = out / "houses"
-    tasks, got = [], {}
+    tasks, got, paths = [], {}, {}
     for group in track_episodes(track, "discrete", max_houses, protocol):
         env = {k: v for k, v in dataclasses.asdict(group.env).items() if v is not None}
+        # a house's ceiling depends on the env it is scanned in (the same house has another goal
+        # and step limit on another track): the cache names it
+        env_tag = hashlib.sha256(json.dumps(env, sort_keys=True).encode()).hexdigest()[:10]
+        tag = f"{key['dataset_hash'][:16]}-p{PROTOCOL_VERSION}-b{beam}-e{env_tag}-h{protocol.horizon}"
         for h in group.houses:
-            path = cache / f"{h}-{tag}.json"
+            path = paths[h] = cache / f"{h}-{tag}.json"
             if path.exists():
                 got[h] = json.loads(path.read_text())
             else:
@@ -109,7 +113,7 @@ def compute_ceilings(track: str, out: str | Path, beam: int = CEILING_BEAM, work
     bar = tqdm(total=len(tasks) + len(got), initial=len(got), desc=f"ceiling {track}", unit="house",
                disable=not progress)
     for task, res in run_tasks(house_ceiling, tasks, workers, executor, ray_address):
-        write_text(cache / f"{task[0]}-{tag}.json", json.dumps(res) + "\n")
+        write_text(paths[task[0]], json.dumps(res) + "\n")
         got[task[0]] = res
         bar.update()
     bar.close()

@@ -53,3 +53,17 @@ def test_a_ceiling_file_for_another_dataset_or_protocol_is_refused(tmp_path, mon
     # a rerun reads the houses it has back instead of searching again
     monkeypatch.setattr(ceilings, "house_ceiling", lambda *a: pytest.fail("searched again"))
     assert compute_ceilings("gennbv", tmp_path, workers=1, max_houses=2, progress=False) == doc
+
+
+def test_a_house_on_two_tracks_gets_the_ceiling_of_each_tracks_env(tmp_path, monkeypatch):
+    import benchmark.ceilings as ceilings
+
+    monkeypatch.setattr(ceilings, "house_ceiling", lambda h, env, horizon, beam, data_dir: {
+        "house": h, "goal": env["terminal_coverage"], "fewest": None, "fewest_actions": [],
+        "fewest_replayed_coverage": None, "replay_misses": 0, "area_actions": [], "auc_30": 0.9,
+        "coverage_5": 0.5, "coverage_10": 0.8})
+    gennbv = compute_ceilings("gennbv", tmp_path, workers=1, progress=False)
+    geometry = compute_ceilings("geometry", tmp_path, workers=1, progress=False)
+    shared = set(gennbv["houses"]) & set(geometry["houses"])
+    assert shared   # batch 12's set A test houses are on both tracks
+    assert all(gennbv["houses"][h]["goal"] == 1.0 and geometry["houses"][h]["goal"] == 0.96 for h in shared)
