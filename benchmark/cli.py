@@ -5,8 +5,8 @@ import argparse
 import json
 import sys
 
-from houses3k.core.cliargs import CommandParser, add_execution_args
-from houses3k.core.command import add_version, run_command
+from houses3k.core.cliargs import add_execution_args
+from houses3k.core.command import command_parser, run_command
 from houses3k.model.ids import ALL_BATCHES, BATCHES
 
 DEFAULT_DB = "results/leaderboard/leaderboard.sqlite"
@@ -404,9 +404,7 @@ def _add_leaderboard(sub) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = CommandParser(prog="benchmark", description="Houses3K next-best-view benchmark.")
-    add_version(p, "benchmark")
-    sub = p.add_subparsers(dest="command", required=True)
+    p, sub = command_parser("benchmark", "Houses3K next-best-view benchmark.")
     _add_run(sub)
     _add_prepare(sub)
     _add_study(sub)

@@ -9,8 +9,8 @@ import sys
 from pathlib import Path
 
 from houses3k.core.atomic import write_text
-from houses3k.core.cliargs import CommandParser, add_dataclass_args, add_execution_args, dataclass_from_args
-from houses3k.core.command import add_version, run_command
+from houses3k.core.cliargs import add_dataclass_args, add_execution_args, dataclass_from_args
+from houses3k.core.command import command_parser, run_command
 from houses3k.model.ids import ALL_BATCHES
 
 # Each subcommand imports what it runs when it runs: `--help` and the light commands start
@@ -120,9 +120,7 @@ def _cmd_modules(ns: argparse.Namespace) -> int:
 def build_parser() -> argparse.ArgumentParser:
     from houses3k.dataset import GenerateConfig
 
-    p = CommandParser(prog="houses3k", description="Procedural Houses3K dataset.")
-    add_version(p, "houses3k")
-    sub = p.add_subparsers(dest="command", required=True)
+    p, sub = command_parser("houses3k", "Procedural Houses3K dataset.")
     g = sub.add_parser("generate", help="build houses and write OBJ/USD, ground truth and a manifest")
     add_dataclass_args(g, GenerateConfig)
     g.set_defaults(func=_cmd_generate)

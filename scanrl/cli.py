@@ -6,8 +6,7 @@ import sys
 
 import numpy as np
 
-from houses3k.core.cliargs import CommandParser
-from houses3k.core.command import add_version, run_command
+from houses3k.core.command import command_parser, run_command
 from houses3k.model.ids import DEFAULT_HOUSE
 
 # Each subcommand imports what it runs when it runs: `--help` and the light commands start
@@ -249,9 +248,7 @@ def _add_experiment(sub) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = CommandParser(prog="scanrl", description="Scan-RL next-best-view environment.")
-    add_version(p, "scanrl")
-    sub = p.add_subparsers(dest="command", required=True)
+    p, sub = command_parser("scanrl", "Scan-RL next-best-view environment.")
     _add_baseline(sub)
     _add_train(sub)
     _add_eval(sub)

@@ -59,15 +59,19 @@ def add_execution_args(parser: argparse.ArgumentParser, *, workers_help: str = "
                             help="a generated dataset (default: build houses in memory)")
 
 
+def _shows_default(action: argparse.Action) -> bool:
+    """Whether an option has a default worth printing: not a flag, not required, not None."""
+    unset = action.default is None or action.default is argparse.SUPPRESS or isinstance(action.default, bool)
+    return bool(action.option_strings) and not unset and not action.required
+
+
 class DefaultsHelpFormatter(argparse.HelpFormatter):
     """Every option's help ends with its default, unless it says it already or has none to say
     (a flag, a required option, one whose default is None)."""
 
     def _get_help_string(self, action: argparse.Action) -> str:
         text = (action.help or "").strip()
-        unset = action.default is None or action.default is argparse.SUPPRESS or isinstance(action.default, bool)
-        shown = not unset and not action.required and action.option_strings
-        if shown and "default" not in text and "%(default)" not in text:
+        if _shows_default(action) and "default" not in text and "%(default)" not in text:
             value = " ".join(map(str, action.default)) if isinstance(action.default, (list, tuple)) else action.default
             text = f"{text} (default: {value})" if text else f"default: {value}"
         return text
@@ -83,7 +87,6 @@ class CommandParser(argparse.ArgumentParser):
 
     def _add_action(self, action: argparse.Action) -> argparse.Action:
         # an option given no help still shows its default (argparse prints no line for help=None)
-        unset = action.default is None or action.default is argparse.SUPPRESS or isinstance(action.default, bool)
-        if action.help is None and action.option_strings and not unset and not action.required:
+        if action.help is None and _shows_default(action):
             action.help = "default: %(default)s"
         return super()._add_action(action)

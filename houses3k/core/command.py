@@ -15,6 +15,7 @@ import argparse
 import sys
 from collections.abc import Callable, Sequence
 
+from houses3k.core.cliargs import CommandParser
 from houses3k.core.extras import missing_extra
 
 EXIT_ERROR = 2
@@ -45,6 +46,14 @@ class _Version(argparse.Action):
 def add_version(parser: argparse.ArgumentParser, prog: str) -> None:
     """``--version``: the package, generator, dataset and protocol versions, then exit 0."""
     parser.add_argument("--version", action=_Version, help=f"print {prog}'s versions and exit")
+
+
+def command_parser(prog: str, description: str):
+    """A command's parser (its help texts with their defaults, ``--version``) and the
+    subparsers its subcommands are added to, one of which is required."""
+    parser = CommandParser(prog=prog, description=description)
+    add_version(parser, prog)
+    return parser, parser.add_subparsers(dest="command", required=True)
 
 
 def run_command(prog: str, parser: argparse.ArgumentParser | Callable[[], argparse.ArgumentParser],
