@@ -30,6 +30,7 @@ from benchmark.protocol import PROTOCOL_VERSION, Protocol
 from benchmark.tracks import track_episodes
 from houses3k.core.atomic import write_text
 from houses3k.core.executor import run_tasks
+from houses3k.core.problems import PathProblem
 from houses3k.core.release import RELEASED_DATASET
 
 #: The beam width of the ceiling's searches: part of the protocol (a wider beam finds more).
@@ -39,12 +40,8 @@ MAX_REPLAY_MISSES = 3
 CEILING_DIR = Path(str(resources.files("benchmark") / "ceilings"))
 
 
-class CeilingError(ValueError):
+class CeilingError(PathProblem):
     """A ceiling file that cannot be used: its path and the problem."""
-
-    def __init__(self, path: str | Path, problem: str):
-        self.path, self.problem = str(path), problem
-        super().__init__(f"{path}: {problem}")
 
 
 def house_ceiling(house: str, env: dict[str, Any], horizon: int, beam: int = CEILING_BEAM,

@@ -13,16 +13,13 @@ from typing import Any
 import numpy as np
 
 from houses3k.core.atomic import sha256_file
+from houses3k.core.problems import PathProblem
 from houses3k.export.house_files import dumps
 from houses3k.model.ids import HouseId, house_dir, parse_house_id
 
 
-class DatasetError(ValueError):
+class DatasetError(PathProblem):
     """A dataset folder that cannot be read: its path and what is wrong."""
-
-    def __init__(self, path: str | Path, problem: str):
-        self.path, self.problem = str(path), problem
-        super().__init__(f"{path}: {problem}")
 
 
 @dataclass

@@ -34,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from houses3k.core.problems import PathProblem
 from houses3k.core.seeding import rng_for
 from houses3k.mesh.groundtruth import sample_surface
 from scanrl.config import EnvConfig
@@ -59,12 +60,8 @@ def matrix_to_quaternion(r: np.ndarray) -> np.ndarray:
     return -q if w < 0 else q
 
 
-class PlanError(ValueError):
+class PlanError(PathProblem):
     """A mesh, a policy or an output folder that cannot be planned: the path and the problem."""
-
-    def __init__(self, path: str | Path, problem: str):
-        self.path, self.problem = str(path), problem
-        super().__init__(f"{path}: {problem}")
 
 
 @dataclass(frozen=True)

@@ -19,15 +19,12 @@ from pathlib import Path
 
 import numpy as np
 
+from houses3k.core.problems import PathProblem
 from scanrl.agents import registry
 
 
-class PolicyFileError(ValueError):
+class PolicyFileError(PathProblem):
     """A policy file that cannot be used: ``path`` and what is wrong with it."""
-
-    def __init__(self, path: str | Path, problem: str):
-        self.path, self.problem = str(path), problem
-        super().__init__(f"{path}: {problem}")
 
 
 @dataclass
