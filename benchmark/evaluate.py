@@ -7,8 +7,6 @@ the number of workers.
 """
 from __future__ import annotations
 
-import hashlib
-import zipfile
 from dataclasses import asdict
 from pathlib import Path
 
@@ -17,25 +15,15 @@ from tqdm import tqdm
 
 from benchmark.metrics import score_episode
 from benchmark.protocol import Protocol
-from houses3k.core.atomic import sha256_file
 from houses3k.core.executor import run_tasks
 from scanrl.agents.evaluate import evaluate_batched
-from scanrl.agents.policy_file import check_compatible, load_policy
+from scanrl.agents.policy_file import check_compatible, load_policy, policy_digest  # noqa: F401 (re-exported)
 from scanrl.baselines import run_episode
 from scanrl.config import EnvConfig, default_store_dir
 from scanrl.env import ScanEnv
 from scanrl.recon.tsdf import TSDFConfig
 
 BASELINE_PLAYERS = ("circ27", "random", "infogain", "oracle", "circ1", "circ2", "circ3")
-
-
-def policy_digest(path: str | Path) -> str:
-    """sha256 naming a policy: of the file for ONNX; of the weights (``policy.pth``) inside a
-    stable-baselines3 zip, whose other entries carry save times and system details."""
-    if Path(path).suffix == ".zip":
-        with zipfile.ZipFile(path) as zf:
-            return hashlib.sha256(zf.read("policy.pth")).hexdigest()
-    return sha256_file(path)
 
 
 def _eval_chunk(players: tuple[str, ...], houses: list[str], first_index: int, env_cfg: dict, horizon: int,

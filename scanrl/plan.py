@@ -20,7 +20,6 @@ written.
 from __future__ import annotations
 
 import csv
-import hashlib
 import io
 import json
 import math
@@ -34,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from houses3k.core.atomic import sha256_file
 from houses3k.core.problems import PathProblem
 from houses3k.core.seeding import rng_for
 from houses3k.mesh.groundtruth import sample_surface
@@ -211,7 +211,8 @@ def plan_mesh(mesh: str | Path, policy: str | Path | None = None, baseline: str 
     """Plan views of ``mesh``: with ``policy`` (an ONNX or SB3 file; default the shipped
     generalist) or ``baseline`` (circ27, infogain, or ceiling: the benchmark's beam search for the
     fewest views, ``beam`` wide), until ``coverage`` or ``max_views`` views."""
-    from scanrl.agents.policy_card import file_sha256, read_card, shipped_policy
+    from scanrl.agents.policy_card import read_card, shipped_policy
+    from scanrl.agents.policy_file import policy_digest
     from scanrl.baselines import run_episode
 
     mesh = Path(mesh)
@@ -245,7 +246,7 @@ def plan_mesh(mesh: str | Path, policy: str | Path | None = None, baseline: str 
         name, sha = baseline, None
     else:
         run_episode(env, _policy_actor(policy_path, env), max_steps=limit)
-        name, sha = policy_path.name, file_sha256(policy_path)
+        name, sha = policy_path.name, policy_digest(policy_path)
     poses = [frame_pose(frame, p.camera_to_world()) for p in env.path]
     recon = frame.scene_to_mesh(env.reconstruction_points()) if len(env.reconstruction_points()) else np.zeros((0, 3))
     return Plan(mesh=mesh, planner=name, planner_sha256=sha, frame=frame, camera=env.depth_camera, poses=poses,
@@ -317,7 +318,7 @@ def _write_all(plan: Plan, d: Path) -> None:
         x, y, z = (float(c) for c in c2w[:3, 3])
         waypoints.append({"index": i, "x": x, "y": y, "z": z, "yaw_deg": round(yaw, 4), "pitch_deg": round(pitch, 4),
                           "distance_flown": round(flown, 6)})
-    doc = {"mesh": str(plan.mesh), "mesh_sha256": hashlib.sha256(plan.mesh.read_bytes()).hexdigest(),
+    doc = {"mesh": str(plan.mesh), "mesh_sha256": sha256_file(plan.mesh),
            "frame": frame.as_dict(), "planner": plan.planner, "planner_sha256": plan.planner_sha256,
            "coverage_goal": plan.goal, "final_coverage": plan.coverage[-1], "solved": plan.solved,
            "views_count": len(views), "distance_flown": flown, "watertight": plan.watertight,

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import csv
 import dataclasses
-import hashlib
 import json
 from importlib import resources
 from pathlib import Path
@@ -21,6 +20,7 @@ from typing import Any
 from houses3k.core.atomic import write_text
 from houses3k.core.release import RELEASED_DATASET
 from houses3k.core.version import GENERATOR_VERSION, PROTOCOL_VERSION, __version__
+from scanrl.agents.policy_file import policy_digest
 from scanrl.config import EnvConfig
 
 
@@ -37,10 +37,6 @@ def shipped_policy(split: str = "geometry") -> Path:
 def card_path(policy: str | Path) -> Path:
     """Where the card of ``policy`` (``NAME.onnx``) is: ``NAME.json`` beside it."""
     return Path(policy).with_suffix(".json")
-
-
-def file_sha256(path: str | Path) -> str:
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
 def run_dir_of(policy_zip: str | Path) -> Path | None:
@@ -70,7 +66,7 @@ def make_card(onnx_path: str | Path, *, env: EnvConfig, algorithm: str, network:
     exported from; ``config``: the training config as a dict; ``run_dir``: the run directory."""
     onnx_path = Path(onnx_path)
     card: dict[str, Any] = {
-        "name": onnx_path.stem, "file": onnx_path.name, "sha256": file_sha256(onnx_path),
+        "name": onnx_path.stem, "file": onnx_path.name, "sha256": policy_digest(onnx_path),
         "algorithm": algorithm, "network": network, "action_space": env.action_space,
         "observation": f"(N, {env.frame_stack}, {env.image_size}, {env.image_size}) uint8",
         # the env as EnvConfig.from_card reads it back (a field left at None is its default)
@@ -79,7 +75,7 @@ def make_card(onnx_path: str | Path, *, env: EnvConfig, algorithm: str, network:
         "versions": {"package": __version__, "generator": GENERATOR_VERSION, "protocol": PROTOCOL_VERSION},
     }
     if source is not None:
-        card["source"], card["source_sha256"] = Path(source).name, file_sha256(source)
+        card["source"], card["source_sha256"] = Path(source).name, policy_digest(source)
     if config is not None:
         card["config"] = config
     if run_dir is not None:

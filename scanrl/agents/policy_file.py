@@ -12,6 +12,7 @@ Every failure (missing, truncated or corrupt file, wrong shapes or types) is a
 """
 from __future__ import annotations
 
+import hashlib
 import json
 import zipfile
 from dataclasses import dataclass
@@ -19,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from houses3k.core.atomic import sha256_file
 from houses3k.core.problems import PathProblem
 from scanrl.agents import registry
 
@@ -137,6 +139,15 @@ class SB3Policy:
     def act(self, obs: np.ndarray) -> np.ndarray:
         action, _ = self.model.predict(obs, deterministic=True)
         return np.asarray(action)
+
+
+def policy_digest(path: str | Path) -> str:
+    """sha256 naming a policy: of the file for ONNX; of the weights (``policy.pth``) inside a
+    stable-baselines3 zip, whose other entries carry save times and system details."""
+    if Path(path).suffix == ".zip":
+        with zipfile.ZipFile(path) as zf:
+            return hashlib.sha256(zf.read("policy.pth")).hexdigest()
+    return sha256_file(path)
 
 
 def load_policy(path: str | Path):
