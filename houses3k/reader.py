@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Iterable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
 from typing import Any
@@ -30,7 +30,6 @@ class HouseRecord:
 
     id: HouseId
     folder: Path
-    _cache: dict[str, Any] = field(default_factory=dict, repr=False)
 
     @cached_property
     def meta(self) -> dict[str, Any]:
@@ -45,20 +44,19 @@ class HouseRecord:
             raise DatasetError(obj, "missing (the dataset was generated without the obj format?)")
         return trimesh.load(obj, force="mesh", process=False)
 
+    @cached_property
     def _ground_truth(self) -> tuple[np.ndarray, np.ndarray]:
-        if "gt" not in self._cache:
-            from houses3k.export.ply import read_ply
+        from houses3k.export.ply import read_ply
 
-            self._cache["gt"] = read_ply(self.folder / f"{self.id}_gt.ply")
-        return self._cache["gt"]
+        return read_ply(self.folder / f"{self.id}_gt.ply")
 
     @property
     def points(self) -> np.ndarray:
-        return self._ground_truth()[0]
+        return self._ground_truth[0]
 
     @property
     def normals(self) -> np.ndarray:
-        return self._ground_truth()[1]
+        return self._ground_truth[1]
 
 
 class Dataset:

@@ -20,6 +20,7 @@ written.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
 import json
 import math
@@ -230,8 +231,9 @@ def plan_mesh(mesh: str | Path, policy: str | Path | None = None, baseline: str 
     card = read_card(policy_path) if policy_path is not None and policy_path.suffix == ".onnx" else None
     base = EnvConfig.from_dict(card["env"], f"{policy_path} card env") if card else EnvConfig()
     # a view is the start view or a step's: max_views views are max_views - 1 steps
-    cfg = EnvConfig.from_dict({**_env_dict(base), "terminal_coverage": coverage, "max_steps": max(1, max_views - 1),
-                               "terminal_coverage_by_batch": []}, "plan env")
+    cfg = dataclasses.replace(base, terminal_coverage=coverage, max_steps=max(1, max_views - 1),
+                              terminal_coverage_by_batch=())
+    cfg.validate()
     env, frame = _env_for(mesh, v, faces, frame, cfg)
     limit = max_views - 1
     if baseline == "ceiling":
@@ -248,17 +250,11 @@ def plan_mesh(mesh: str | Path, policy: str | Path | None = None, baseline: str 
         run_episode(env, _policy_actor(policy_path, env), max_steps=limit)
         name, sha = policy_path.name, policy_digest(policy_path)
     poses = [frame_pose(frame, p.camera_to_world()) for p in env.path]
-    recon = frame.scene_to_mesh(env.reconstruction_points()) if len(env.reconstruction_points()) else np.zeros((0, 3))
+    recon = frame.scene_to_mesh(np.asarray(env.reconstruction_points()).reshape(-1, 3))
     return Plan(mesh=mesh, planner=name, planner_sha256=sha, frame=frame, camera=env.depth_camera, poses=poses,
                 coverage=[float(c) for c in env.coverage_curve], goal=coverage, reconstruction=recon,
                 mesh_vertices=np.asarray(loaded.vertices, dtype=np.float64), mesh_faces=faces,
                 scene_path=[tuple(p.as_array().tolist()) for p in env.path], watertight=bool(loaded.is_watertight))
-
-
-def _env_dict(cfg: EnvConfig) -> dict[str, Any]:
-    import dataclasses
-
-    return {k: v for k, v in dataclasses.asdict(cfg).items() if v is not None}
 
 
 def frame_pose(frame: PlanFrame, scene_c2w: np.ndarray) -> np.ndarray:
