@@ -42,31 +42,27 @@ def run_job(db: str | Path, job: dict, worker: str, limits: Limits, lease_s: flo
     beat = threading.Thread(target=heartbeat, daemon=True)
     beat.start()
     status, reason, result = "failed", None, None
+    con = jobs.open_db(db)   # this thread's: the progress while scoring, then the job's end
+
+    def progress(done: int, total: int) -> None:
+        jobs.set_progress(con, job["id"], worker, done, total)
+
     try:
-        if job["track"] == "hidden":
-            hidden_seed()
-        progress_con = jobs.open_db(db)
-
-        def progress(done: int, total: int) -> None:
-            jobs.set_progress(progress_con, job["id"], worker, done, total)
-
         try:
+            if job["track"] == "hidden":
+                hidden_seed()
             doc = score_in_worker(job["path"], job["track"], "discrete", limits, eval_workers, validate_file=True,
                                   progress=progress)
+            status = "scored"
+            result = {"name": job["name"], "track": job["track"], "sha": job["sha256"], "kind": doc["kind"],
+                      "doc": doc, "baseline": False}
+        except (SubmissionError, Refused) as exc:
+            status, reason = "refused", str(exc.problem if isinstance(exc, SubmissionError) else exc)
+        except (LeaderboardError, ValueError, OSError) as exc:
+            status, reason = "failed", str(exc)
         finally:
-            progress_con.close()
-        status = "scored"
-        result = {"name": job["name"], "track": job["track"], "sha": job["sha256"], "kind": doc["kind"], "doc": doc,
-                  "baseline": False}
-    except (SubmissionError, Refused) as exc:
-        status, reason = "refused", str(exc.problem if isinstance(exc, SubmissionError) else exc)
-    except (LeaderboardError, ValueError, OSError) as exc:
-        status, reason = "failed", str(exc)
-    finally:
-        stop.set()
-        beat.join()
-    con = jobs.open_db(db)
-    try:
+            stop.set()
+            beat.join()
         return status if jobs.finish(con, job["id"], worker, status, reason, result) else ""
     finally:
         con.close()
