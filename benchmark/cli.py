@@ -166,7 +166,7 @@ def _cmd_serve(ns) -> int:
     return 0
 
 
-def _existing_db(given: str | None, command: str, create: bool = False) -> str:
+def _existing_db(given: str | None, create: bool = False) -> str:
     """The database a command reads: ``--db`` (made if missing where ``create``), else the default,
     which must exist: a mistyped or forgotten --db would otherwise make an empty one unseen."""
     from pathlib import Path
@@ -181,7 +181,7 @@ def _existing_db(given: str | None, command: str, create: bool = False) -> str:
 def _cmd_token(ns) -> int:
     from benchmark.leaderboard import jobs
 
-    ns.db = _existing_db(ns.db, "token", create=ns.action == "add")
+    ns.db = _existing_db(ns.db, create=ns.action == "add")
     con = jobs.open_db(ns.db)
     try:
         if ns.action == "add":
@@ -209,7 +209,7 @@ def _cmd_baselines(ns) -> int:
 def _cmd_leaderboard(ns) -> int:
     from benchmark.leaderboard.db import rows, table_text
 
-    ns.db = _existing_db(ns.db, "leaderboard")
+    ns.db = _existing_db(ns.db)
     if ns.json:
         print(json.dumps(rows(ns.db, ns.track), indent=1))
     else:
