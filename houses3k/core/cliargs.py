@@ -33,7 +33,8 @@ def add_dataclass_args(parser: argparse.ArgumentParser, cls: type, skip: tuple[s
             conv = Path if typ is Path else typ
             # a help text that says its default itself (an empty string's meaning) keeps its own words
             shown = help_ if "(default" in help_ or default == "" else f"{help_} (default: {default})"
-            parser.add_argument(flag, dest=f.name, type=conv, default=default, help=shown)
+            parser.add_argument(flag, dest=f.name, type=conv, default=default, help=shown,
+                                choices=f.metadata.get("choices"))
 
 
 def dataclass_from_args(cls: type[T], ns: argparse.Namespace, **extra: Any) -> T:

@@ -8,14 +8,18 @@ from typing import Any, Callable
 
 
 def option(default: Any = dataclasses.MISSING, help: str = "", *,
-           factory: Callable[[], Any] | None = None) -> Any:
+           factory: Callable[[], Any] | None = None, choices: tuple[Any, ...] | None = None) -> Any:
     """A dataclass field with ``default`` (or ``factory`` for a mutable or nested default) and
-    its ``help`` text in the field's metadata."""
+    its ``help`` text in the field's metadata; ``choices``, the values it may take, become the
+    command line's choices (the dataclass checks them itself)."""
+    meta: dict[str, Any] = {"help": help}
+    if choices is not None:
+        meta["choices"] = tuple(choices)
     if factory is not None:
         if default is not dataclasses.MISSING:
             raise TypeError("option: give a default or a factory, not both")
-        return dataclasses.field(default_factory=factory, metadata={"help": help})
-    return dataclasses.field(default=default, metadata={"help": help})
+        return dataclasses.field(default_factory=factory, metadata=meta)
+    return dataclasses.field(default=default, metadata=meta)
 
 
 class ConfigError(ValueError):
