@@ -78,9 +78,13 @@ def _cmd_qc(ns: argparse.Namespace) -> int:
     cfg = dataclass_from_args(QCConfig, ns)
     report = run_qc(Path(ns.out), cfg, seed=ns.seed, batches=parse_int_range(ns.batches, 1, 12, "batches"),
                     sets=parse_set_range(ns.sets), max_tries=ns.max_tries, workers=ns.workers,
-                    progress=ns.progress, executor=ns.executor, ray_address=ns.ray_address or None)
+                    progress=ns.progress, executor=ns.executor, ray_address=ns.ray_address or None,
+                    controls=ns.controls)
+    m = report.get("margins")
+    controls = (f"; {m['controls_failed']} / {m['controls']} controls fail, resolving power "
+                f"{m['resolving_power']:.2f}x" if m and m["resolving_power"] is not None else "")
     print(f"texture QC: {report['passed']} / {report['total']} houses pass; "
-          f"{len(report['redesigned'])} sets redesigned; report: {Path(ns.out) / 'qc' / 'report.md'}")
+          f"{len(report['redesigned'])} sets redesigned{controls}; report: {Path(ns.out) / 'qc' / 'report.md'}")
     return 0
 
 
@@ -89,14 +93,16 @@ def _cmd_qc_house(ns: argparse.Namespace) -> int:
     from houses3k.qc.config import QCConfig
 
     cfg = dataclass_from_args(QCConfig, ns)
-    rows = check_houses(ns.houses, cfg, seed=ns.seed, flat_grey=ns.flat_grey, workers=ns.workers)
+    control = "flat_grey" if ns.flat_grey else (ns.control or "")
+    rows = check_houses(ns.houses, cfg, seed=ns.seed, control=control, workers=ns.workers)
     for r in rows:
-        print(f"{r['house']}: {'pass' if r['passed'] else 'FAIL'}  registered {r['registered']}/{r['views']}, "
+        subject = f"{r['house']} {control}" if control else r["house"]
+        print(f"{subject}: {'pass' if r['passed'] else 'FAIL'}  registered {r['registered']}/{r['views']}, "
               f"SfM coverage {r['sfm_coverage']:.1%}, camera error {r['camera_error']:.4f}, {r['seconds']:.0f} s"
               + (f"  ({r['failure']})" if r['failure'] else ""))
     if ns.json is not None:
         write_text(ns.json, json.dumps({"config": dataclasses.asdict(cfg), "seed": ns.seed,
-                                        "flat_grey": ns.flat_grey, "houses": rows}, indent=1) + "\n")
+                                        "control": control, "houses": rows}, indent=1) + "\n")
     return 0 if all(r["passed"] for r in rows) else 1
 
 
@@ -147,6 +153,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.set_defaults(func=_cmd_gallery)
 
     from houses3k.qc.config import QCConfig
+    from houses3k.qc.controls import CONTROLS
 
     q = sub.add_parser("qc", help="texture QC: 108 circular views of 2 houses a set through pycolmap SfM")
     q.add_argument("--out", type=Path, required=True, help="the dataset directory (written by generate)")
@@ -154,6 +161,9 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--sets", default="A-E", help="texture sets checked")
     q.add_argument("--seed", type=int, default=0, help="dataset seed (default: 0)")
     q.add_argument("--max-tries", type=int, default=2, help="checks per set, redesigns included (default: 2)")
+    q.add_argument("--controls", action="store_true",
+                   help="also check the known-bad controls of 2 houses a batch (a patch of the atlas tiled at "
+                        "0.5, 1 and 2 m, the atlas at a quarter of its contrast, flat grey) and report the margins")
     add_execution_args(q, executor=True)
     q.add_argument("--progress", action=argparse.BooleanOptionalAction, default=True)
     add_dataclass_args(q, QCConfig)
@@ -163,7 +173,9 @@ def build_parser() -> argparse.ArgumentParser:
                                         "probe QC settings on the houses that decide them")
     h.add_argument("houses", nargs="+", help="house ids, e.g. BAT5_SETC_HOUSE4")
     h.add_argument("--seed", type=int, default=0, help="dataset seed (default: 0)")
-    h.add_argument("--flat-grey", action="store_true", help="the untextured control: every material plain grey")
+    h.add_argument("--control", choices=list(CONTROLS), default=None,
+                   help="check this known-bad control of each house instead of its own textures")
+    h.add_argument("--flat-grey", action="store_true", help="the untextured control (same as --control flat_grey)")
     add_execution_args(h)
     h.add_argument("--json", type=Path, default=None, help="also write the settings and results here")
     add_dataclass_args(h, QCConfig)

@@ -33,7 +33,9 @@ from houses3k.export.house_files import dumps
 from houses3k.mesh.groundtruth import ground_truth_points
 from houses3k.model.ids import BATCHES, N_HOUSES, SETS, HouseId, parse_house_id
 from houses3k.model.vocabulary import load_vocabulary
-from houses3k.qc.config import QCConfig, QCResult, texture_tag
+from houses3k.qc.config import THRESHOLDS, QCConfig, QCResult, texture_tag
+from houses3k.qc.controls import CONTROLS, control_house
+from houses3k.qc.criteria import criteria_failures, judged, margins
 from houses3k.qc.report import overlay_picture, redesigns_toml, report_markdown
 from houses3k.qc.sfm import evaluate, run_sfm
 from houses3k.qc.views import render_views
@@ -42,15 +44,21 @@ from houses3k.texture.redesigns import texture_entry, texture_params
 
 
 def check_house(house, gt_points: np.ndarray, cfg: QCConfig, keep_dir: Path | None = None,
-                flat_grey: bool = False) -> tuple[QCResult, dict[str, Any]]:
-    """Render, reconstruct and judge one house (in memory)."""
+                flat_grey: bool = False, control: str = "") -> tuple[QCResult, dict[str, Any]]:
+    """Render, reconstruct and judge one house (in memory); ``control`` (a name of
+    :data:`houses3k.qc.controls.CONTROLS`) judges that control of it instead, ``flat_grey``
+    is the flat-grey one."""
     t0 = time.perf_counter()
+    control = control or ("flat_grey" if flat_grey else "")
+    subject = control_house(house, control) if control else house
     work = Path(tempfile.mkdtemp(prefix="houses3k-qc-"))
     try:
         img_dir = work / "images"
-        names, poses, cam = render_views(house, cfg, img_dir, flat_grey=flat_grey)
-        rec = run_sfm(img_dir, names, cam, work, cfg)
-        ev = evaluate(rec, names, poses, gt_points, cfg)
+        names, poses, cam = render_views(subject, cfg, img_dir)
+        t_render = time.perf_counter() - t0
+        run = run_sfm(img_dir, names, cam, work, cfg)
+        ev = evaluate(run, names, poses, gt_points, cfg)
+        ev["phase_seconds"] = {"render": round(t_render, 3), **ev["phase_seconds"]}
         if keep_dir is not None:
             keep_dir.mkdir(parents=True, exist_ok=True)
             shutil.copy(img_dir / names[1], keep_dir / "sample_view.png")
@@ -60,19 +68,14 @@ def check_house(house, gt_points: np.ndarray, cfg: QCConfig, keep_dir: Path | No
                 poses[1], cam, outputs=("depth",), nthreads=1)["depth"][0]
     finally:
         shutil.rmtree(work, ignore_errors=True)
-    n = cfg.n_views
-    reasons = []
-    if ev["registered"] < cfg.min_registered * n:
-        reasons.append(f"registered {ev['registered']}/{n} ({ev['registered'] / n:.0%}) < {cfg.min_registered:.0%}")
-    if not ev["camera_error"] <= cfg.max_camera_error:
-        reasons.append(f"camera error {ev['camera_error']:.3f} > {cfg.max_camera_error}")
-    if ev["sfm_coverage"] < cfg.min_coverage:
-        reasons.append(f"SfM coverage {ev['sfm_coverage']:.2f} < {cfg.min_coverage}")
-    res = QCResult(house=str(house.id), registered=ev["registered"], views=n, points=ev["points"],
+    reasons = criteria_failures(ev, cfg)
+    res = QCResult(house=str(house.id), registered=ev["registered"], views=cfg.n_views, points=ev["points"],
                    reprojection_error_px=ev["reprojection_error_px"], camera_error=ev["camera_error"],
                    sfm_coverage=ev["sfm_coverage"], passed=not reasons, seconds=time.perf_counter() - t0,
                    detail=float(house.meta["texture"]["detail"]), variant=int(house.meta["texture"]["variant"]),
-                   contrast=float(house.meta["texture"].get("contrast", 0.0)), failure="; ".join(reasons))
+                   contrast=float(house.meta["texture"].get("contrast", 0.0)), failure="; ".join(reasons),
+                   control=control, verified_pairs=ev["verified_pairs"], wrong_pair_share=ev["wrong_pair_share"],
+                   rejected_match_share=ev["rejected_match_share"], phase_seconds=ev["phase_seconds"])
     return res, ev
 
 
@@ -84,26 +87,30 @@ def _house_and_truth(hid: str, seed: int, **texture: float):
     return house, gt
 
 
-def _check_task(hid: str, seed: int, cfg: QCConfig, flat_grey: bool) -> dict[str, Any]:
+def _check_task(hid: str, seed: int, cfg: QCConfig, control: str) -> dict[str, Any]:
     house, gt = _house_and_truth(hid, seed)
-    res, _ = check_house(house, gt, cfg, flat_grey=flat_grey)
+    res, _ = check_house(house, gt, cfg, control=control)
     return asdict(res)
 
 
 def check_houses(house_ids: list[str], cfg: QCConfig | None = None, seed: int = 0, flat_grey: bool = False,
-                 workers: int = 0) -> list[dict[str, Any]]:
+                 workers: int = 0, control: str = "") -> list[dict[str, Any]]:
     """The QC of the named houses, built in memory with the textures a generated dataset of
     ``seed`` holds (adopted redesigns included), without redesigning any: one
-    :class:`~houses3k.qc.config.QCResult` dict a house, in the order given. ``flat_grey``: the
-    untextured control. For probing QC settings on the houses that decide them."""
+    :class:`~houses3k.qc.config.QCResult` dict a house, in the order given. ``control``: judge
+    that control of each house instead (``flat_grey``: the flat-grey one). For probing QC
+    settings on the houses that decide them."""
     cfg = cfg or QCConfig()
+    control = control or ("flat_grey" if flat_grey else "")
+    if control and control not in CONTROLS:
+        raise ValueError(f"unknown QC control {control!r}; the controls are {', '.join(CONTROLS)}")
     ids = []
     for h in house_ids:   # a bad id fails before any work
         try:
             ids.append(str(parse_house_id(h)))
         except ValueError as exc:
             raise ValueError(f"house {h!r}: {exc}") from None
-    got = {task[0]: res for task, res in run_tasks(_check_task, [(h, seed, cfg, flat_grey) for h in ids], workers)}
+    got = {task[0]: res for task, res in run_tasks(_check_task, [(h, seed, cfg, control) for h in ids], workers)}
     return [got[h] for h in ids]
 
 
@@ -113,16 +120,35 @@ def representatives(batch: int, set_: str, seed: int = 0, k: int = 2) -> list[in
 
 
 def config_digest(cfg: QCConfig) -> str:
-    """Short hash of the QC settings: cached results are only reused under the same ones."""
-    return hashlib.sha256(json.dumps(asdict(cfg), sort_keys=True).encode()).hexdigest()[:10]
+    """Short hash of the QC settings that shape a result's figures: cached results are only
+    reused under the same ones (the thresholds are not among them: a cached result is judged
+    again, :func:`_cached`)."""
+    shaping = {k: v for k, v in asdict(cfg).items() if k not in THRESHOLDS}
+    return hashlib.sha256(json.dumps(shaping, sort_keys=True).encode()).hexdigest()[:10]
+
+
+def _cached(path: Path, cfg: QCConfig) -> dict[str, Any]:
+    """A cached result, judged under ``cfg``'s thresholds."""
+    return judged(json.loads(path.read_text()), cfg)
+
+
+def control_houses(batch: int, seed: int = 0) -> list[HouseId]:
+    """The 2 QC houses of a batch that the controls are run on: the representatives of one set
+    of the batch, drawn by ``seed``."""
+    set_ = SETS[int(rng_for(seed, "qc-controls", batch).integers(len(SETS)))]
+    return [HouseId(batch, set_, n) for n in representatives(batch, set_, seed)]
+
+
+def _tag(hid: str, detail: float, variant: int, contrast: float, control: str) -> str:
+    return f"{hid}_{texture_tag(detail, variant, contrast)}" + (f"_{control}" if control else "")
 
 
 def _qc_task(hid: str, seed: int, detail: float, variant: int, contrast: float, cfg: QCConfig,
-             pictures: str) -> dict[str, Any]:
+             pictures: str, control: str = "") -> dict[str, Any]:
     house, gt = _house_and_truth(hid, seed, detail=detail, variant=variant, contrast=contrast)
-    tag = f"{hid}_{texture_tag(detail, variant, contrast)}"
+    tag = _tag(hid, detail, variant, contrast, control)
     keep = Path(pictures) / tag
-    res, ev = check_house(house, gt, cfg, keep_dir=keep)
+    res, ev = check_house(house, gt, cfg, keep_dir=keep, control=control)
     overlay_picture(keep / "sample_view.png", ev["aligned_points"], ev["sample_pose"], ev["camera"],
                     Path(pictures) / f"{tag}.png", depth=ev["sample_depth"])
     shutil.rmtree(keep, ignore_errors=True)
@@ -130,11 +156,11 @@ def _qc_task(hid: str, seed: int, detail: float, variant: int, contrast: float, 
 
 
 def _result_path(results_dir: Path, hid: str, detail: float, variant: int, contrast: float,
-                 cfg: QCConfig) -> Path:
-    """Where one house's result under one texture setting, QC config and generator version is
-    cached (another generator may build the same id otherwise)."""
-    tag = texture_tag(detail, variant, contrast)
-    return results_dir / f"{hid}_{tag}_{config_digest(cfg)}_g{GENERATOR_VERSION}.json"
+                 cfg: QCConfig, control: str = "") -> Path:
+    """Where one house's result under one texture setting (and control), QC config and
+    generator version is cached (another generator may build the same id otherwise)."""
+    tag = _tag(hid, detail, variant, contrast, control)
+    return results_dir / f"{tag}_{config_digest(cfg)}_g{GENERATOR_VERSION}.json"
 
 
 @dataclass
@@ -196,7 +222,7 @@ def _best_try(st: SetTextures, last: list[dict[str, Any]], results_dir: Path, cf
             path = _result_path(results_dir, str(HouseId(st.batch, st.set, n)), params["detail"], params["variant"],
                                 params["contrast"], cfg)
             if path.exists():
-                rs.append(json.loads(path.read_text()))
+                rs.append(_cached(path, cfg))
         if len(rs) == len(last) and _try_score(rs) > best_score:
             best, best_score, best_params = rs, _try_score(rs), params
     return None if best is None else (best_params, best)
@@ -233,7 +259,7 @@ def _check_sets(pending: set[tuple[int, str]], state: dict[tuple[int, str], SetT
             hid = str(HouseId(st.batch, st.set, n))
             path = _result_path(results_dir, hid, st.detail, st.variant, st.contrast, cfg)
             if path.exists():
-                got.append(json.loads(path.read_text()))
+                got.append(_cached(path, cfg))
             else:
                 tasks.append((hid, seed, st.detail, st.variant, st.contrast, cfg, str(pictures)))
     cached = len(got)
@@ -249,20 +275,56 @@ def _check_sets(pending: set[tuple[int, str]], state: dict[tuple[int, str], SetT
     return by_set
 
 
+def _check_controls(state: dict[tuple[int, str], SetTextures], seed: int, cfg: QCConfig, qc_dir: Path,
+                    workers: int, executor: str, ray_address: str | None, bar) -> list[dict[str, Any]]:
+    """Every control of the control houses of the batches checked, under their set's textures
+    as the loop left them (a cached result is read back, a new one cached)."""
+    results_dir, pictures = qc_dir / "results", qc_dir / "pictures"
+    tasks, got = [], []
+    for b in sorted({b for b, _ in state}):
+        for hid in control_houses(b, seed):
+            st = state.get((hid.batch, hid.set))
+            if st is None:   # its set is not among those checked
+                continue
+            for control in CONTROLS:
+                path = _result_path(results_dir, str(hid), st.detail, st.variant, st.contrast, cfg, control)
+                if path.exists():
+                    got.append(_cached(path, cfg))
+                else:
+                    tasks.append((str(hid), seed, st.detail, st.variant, st.contrast, cfg, str(pictures), control))
+    bar.total += len(tasks) + len(got)
+    bar.update(len(got))
+    for task, res in run_tasks(_qc_task, tasks, workers, executor, ray_address):
+        write_text(_result_path(results_dir, task[0], *task[2:5], cfg, task[7]), dumps(res))
+        got.append(res)
+        bar.update()
+    order = {name: i for i, name in enumerate(CONTROLS)}
+    return sorted(got, key=lambda r: (parse_house_id(r["house"]), order.get(r["control"], len(order))))
+
+
 def _qc_report(cfg: QCConfig, seed: int, final: dict[str, dict[str, Any]],
-               state: dict[tuple[int, str], SetTextures], changed: list[tuple[int, str]]) -> dict[str, Any]:
-    return {"config": {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(cfg).items()},
-            "seed": seed, "generator_version": GENERATOR_VERSION, "houses": [final[k] for k in sorted(final)],
-            "redesigned": [{"batch": b, "set": s, "history": state[(b, s)].history,
-                            "final": state[(b, s)].settings()} for b, s in changed],
-            "passed": sum(r["passed"] for r in final.values()), "total": len(final)}
+               state: dict[tuple[int, str], SetTextures], changed: list[tuple[int, str]],
+               controls: list[dict[str, Any]] | None = None) -> dict[str, Any]:
+    houses = [final[k] for k in sorted(final)]
+    report = {"config": {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(cfg).items()},
+              "seed": seed, "generator_version": GENERATOR_VERSION, "houses": houses,
+              "redesigned": [{"batch": b, "set": s, "history": state[(b, s)].history,
+                              "final": state[(b, s)].settings()} for b, s in changed],
+              "passed": sum(r["passed"] for r in final.values()), "total": len(final)}
+    if controls is not None:
+        report["controls"] = controls
+        report["margins"] = margins(houses, controls, cfg)
+    return report
 
 
 def run_qc(out: Path, cfg: QCConfig | None = None, seed: int = 0, batches: list[int] | None = None,
            sets: list[str] | None = None, max_tries: int = 2, workers: int = 0, progress: bool = True,
-           reexport: bool = True, executor: str = "local", ray_address: str | None = None) -> dict[str, Any]:
+           reexport: bool = True, executor: str = "local", ray_address: str | None = None,
+           controls: bool = False) -> dict[str, Any]:
     """QC every (batch, set) of the dataset in ``out``, redesign failing sets, write the report
-    (``cfg`` default: :class:`QCConfig`'s defaults)."""
+    (``cfg`` default: :class:`QCConfig`'s defaults). ``controls``: also run the known-bad
+    controls (:mod:`houses3k.qc.controls`) of 2 houses a batch (:func:`control_houses`), and
+    report them and the margins (:func:`houses3k.qc.criteria.margins`)."""
     cfg = cfg or QCConfig()
     qc_dir = out / "qc"
     (qc_dir / "pictures").mkdir(parents=True, exist_ok=True)
@@ -301,13 +363,15 @@ def run_qc(out: Path, cfg: QCConfig | None = None, seed: int = 0, batches: list[
             bar.total += 2
             nxt.add(key)
         pending = nxt
+    control_rows = (_check_controls(state, seed, cfg, qc_dir, workers, executor, ray_address, bar)
+                    if controls else None)
     bar.close()
     changed = sorted(k for k, st in state.items() if st.history)
     if reexport and changed:
         for b, s in changed:   # the dataset on disk must hold the textures that passed
             generate(GenerateConfig(out=out, batches=str(b), sets=s, seed=seed, progress=progress, workers=workers,
                                     executor=executor, ray_address=ray_address or ""))
-    report = _qc_report(cfg, seed, final, state, changed)
+    report = _qc_report(cfg, seed, final, state, changed, control_rows)
     write_text(qc_dir / "report.json", dumps(report))
     write_text(qc_dir / "report.md", report_markdown(report))
     write_text(qc_dir / "texture_redesigns.toml", redesigns_toml(state, final, seed))

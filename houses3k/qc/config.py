@@ -2,9 +2,14 @@
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from houses3k.core.options import option
+
+MATCHING = ("neighbours", "exhaustive")
+#: The fields that judge the figures but do not shape them: cached results are judged again
+#: under the thresholds in force, not run again.
+THRESHOLDS = ("min_registered", "max_camera_error", "min_coverage")
 
 
 @dataclass
@@ -19,9 +24,15 @@ class QCConfig:
     # ones stalled the mapping; the larger image gives back the pixels per metre they lose
     distance_factor: float = option(0.75, "camera distance as a multiple of the framing distance")
     max_features: int = option(4096, "SIFT features per image")
-    first_octave: int = option(-1, "SIFT's first octave: -1 doubles the image first (COLMAP's default), 0 starts at "
-                               "the rendered size")
+    # the image doubled first (-1, COLMAP's default) finds many more points, and a house whose atlas
+    # is one patch tiled, or a quarter of its contrast, then reconstructs: known-bad textures pass.
+    # From the rendered size they fail, and extraction is several times cheaper (docs/qc.md)
+    first_octave: int = option(0, "SIFT's first octave: 0 starts at the rendered size, -1 doubles the image first "
+                               "(COLMAP's default)")
     upright: bool = option(False, "SIFT without orientation: the QC cameras never roll")
+    matching: str = option("neighbours", "which view pairs are matched: neighbours (along the path, see "
+                           "--neighbours) or exhaustive (every pair, as COLMAP's exhaustive matcher)",
+                           choices=MATCHING)
     neighbours: int = option(2, "each view is matched with the views up to this many azimuth steps ahead, at every "
                              "elevation (the circle closes)")
     min_pose_inliers: int = option(15, "2D-3D inliers a view needs to register (COLMAP: 30)")
@@ -33,7 +44,13 @@ class QCConfig:
                                      "distance")
     coverage_threshold_m: float = option(0.25, "GT point covered if an aligned SfM point is this close (m)")
     min_coverage: float = option(0.3, "share of GT points that must be covered")
+    wrong_pair_deg: float = option(20.0, "a verified pair whose estimated relative rotation is this far from the "
+                                   "true one (deg) relates its views wrongly (reported, not a criterion)")
     supersample: int = option(2, "anti-aliasing of the renders")
+
+    def __post_init__(self):
+        if self.matching not in MATCHING:
+            raise ValueError(f"QC matching {self.matching!r}: must be one of {', '.join(MATCHING)}")
 
     @property
     def n_views(self) -> int:
@@ -56,6 +73,11 @@ class QCResult:
     contrast: float = 0.0
     tries: int = 1
     failure: str = ""
+    control: str = ""                 # the control's name (houses3k.qc.controls), "" for the house itself
+    verified_pairs: int = 0
+    wrong_pair_share: float = 0.0
+    rejected_match_share: float = 0.0
+    phase_seconds: dict[str, float] = field(default_factory=dict)   # render, extract, match, map
 
 
 def texture_tag(detail: float, variant: int, contrast: float) -> str:

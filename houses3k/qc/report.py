@@ -90,7 +90,9 @@ def _markdown(report: dict[str, Any], picture_ext: str, pictures_per_batch: int 
         f"Criteria: registered >= {cfg['min_registered']:.0%} of "
         f"{cfg['azimuths'] * len(cfg['elevations_deg'])} views, camera error <= "
         f"{cfg['max_camera_error']} of the camera distance, SfM coverage >= "
-        f"{cfg['min_coverage']:.0%} of GT points within {cfg['coverage_threshold_m']} m.",
+        f"{cfg['min_coverage']:.0%} of GT points within {cfg['coverage_threshold_m']} m"
+        + (f"; SIFT first octave {cfg['first_octave']}, matching: {cfg['matching']}" if "matching" in cfg else "")
+        + ".",
         "",
     ]
     if pictures_per_batch is not None:
@@ -108,6 +110,8 @@ def _markdown(report: dict[str, Any], picture_ext: str, pictures_per_batch: int 
     if adopted:
         lines += [f"Sets checked with a redesign adopted from an earlier run "
                   f"(`assets/modules/texture_redesigns.toml`; tries counts it): {', '.join(adopted)}.", ""]
+    if report.get("controls"):
+        lines += _controls_markdown(report, picture)
     by_batch: dict[int, list] = {}
     for r in report["houses"]:
         by_batch.setdefault(parse_house_id(r["house"]).batch, []).append(r)
@@ -149,6 +153,88 @@ def _markdown(report: dict[str, Any], picture_ext: str, pictures_per_batch: int 
                     lines += [picture(f"{r['house']} before", f"{r['house']}_{before}"),
                               picture(f"{r['house']} after", f"{r['house']}_{after}"), ""]
     return "\n".join(lines) + "\n", list(linked)
+
+
+def _factor(x: float | None) -> str:
+    return "n/a" if x is None else ("inf" if not np.isfinite(x) else f"{x:.2f}x")
+
+
+def _controls_markdown(report: dict[str, Any], picture) -> list[str]:
+    """The margins and, for each control house, its figures beside its controls'."""
+    from houses3k.qc.config import QCConfig
+    from houses3k.qc.criteria import slack
+
+    cfg = QCConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in report["config"].items()})
+    m = report["margins"]
+    lines = ["## Controls and margins", "",
+             f"Known-bad controls (`houses3k qc --controls`, :mod:`houses3k.qc.controls`): {m['controls_failed']} "
+             f"of {m['controls']} fail; {m['houses_passed']} of {m['houses']} generated houses pass.", ""]
+    if m["pass"]:
+        p = m["pass"]
+        lines.append(f"- **Pass margin {_factor(p['factor'])}**: the closest generated house, {p['house']}, passes "
+                     f"its tightest criterion ({p['criterion']}) by that factor.")
+    if m["fail"]:
+        f = m["fail"]
+        lines.append(f"- **Fail margin {_factor(f['factor'])}**: the control closest to passing, {f['control']} of "
+                     f"{f['house']}, fails {f['criterion']} by that factor.")
+    lines += [f"- **Resolving power {_factor(m['resolving_power'])}**: the smaller of the two. A texture would "
+              "have to be that much better or worse than these to be judged the other way.", "",
+              "![margins](margins.png)", "",
+              "| house | texture | registered | camera err | SfM coverage | wrong pairs (not a criterion) | slack "
+              "| result |",
+              "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    houses = {r["house"]: r for r in report["houses"]}
+    by_house: dict[str, list] = {}
+    for r in report["controls"]:
+        by_house.setdefault(r["house"], []).append(r)
+    for hid, rows in by_house.items():
+        for r in ([houses[hid]] if hid in houses else []) + rows:
+            lines.append(f"| {hid} | {r.get('control') or 'generated'} | {r['registered']}/{r['views']} | "
+                         f"{r['camera_error']:.4f} | {r['sfm_coverage']:.1%} | {r.get('wrong_pair_share', 0.0):.1%} | "
+                         f"{_factor(slack(r, cfg)[0])} | {'pass' if r['passed'] else 'fail'} |")
+    lines.append("")
+    first = next(iter(by_house.values()), [])
+    for r in first:
+        tag = texture_tag(r["detail"], r["variant"], r.get("contrast", 0.0))
+        lines.append(picture(f"{r['house']} {r['control']}", f"{r['house']}_{tag}_{r['control']}"))
+    return lines + [""]
+
+
+def margins_plot(report: dict[str, Any], out: Path) -> None:
+    """Each house's and control's slack (log scale) by criterion, the pass line at 1: where the
+    generated houses and the controls fall, and how far apart."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from houses3k.qc.config import QCConfig
+    from houses3k.qc.controls import CONTROLS
+    from houses3k.qc.criteria import criterion_ratios
+
+    cfg = QCConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in report["config"].items()})
+    groups = [("generated", report["houses"])] + [
+        (name, [r for r in report.get("controls", []) if r["control"] == name]) for name in CONTROLS]
+    groups = [(n, rs) for n, rs in groups if rs]
+    names = list(criterion_ratios(report["houses"][0], cfg))
+    fig, axes = plt.subplots(1, len(names), figsize=(3.2 * len(names), 3.6), sharey=True)
+    axes = np.atleast_1d(axes)
+    lo, hi = 1e-2, 1e2
+    for ax, crit in zip(axes, names, strict=True):
+        for i, (g, rs) in enumerate(groups):
+            v = np.clip([criterion_ratios(r, cfg)[crit] for r in rs], lo, hi)
+            jitter = np.random.default_rng(i).uniform(-0.25, 0.25, len(v))   # a fixed scatter: plots stay byte-stable
+            ax.scatter(i + jitter, v, s=8, alpha=0.6, color="tab:green" if g == "generated" else "tab:red")
+        ax.axhline(1.0, color="k", lw=0.8)
+        ax.set_yscale("log")
+        ax.set_ylim(lo, hi)
+        ax.set_xticks(range(len(groups)), [g for g, _ in groups], rotation=60, ha="right", fontsize=7)
+        ax.set_title(crit, fontsize=9)
+    axes[0].set_ylabel("ratio to threshold (> 1 passes)")
+    fig.tight_layout()
+    with atomic_path(out) as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
+    plt.close(fig)
 
 
 def publish_report(qc_dir: Path, dest: Path, pictures_per_batch: int = 1, quality: int = 90) -> list[str]:

@@ -50,9 +50,9 @@ def view_poses(house, cfg: QCConfig) -> tuple[np.ndarray, Camera]:
     return np.stack(poses), cam
 
 
-def render_views(house, cfg: QCConfig, out_dir: Path, flat_grey: bool = False) -> tuple[list[str], np.ndarray, Camera]:
+def render_views(house, cfg: QCConfig, out_dir: Path) -> tuple[list[str], np.ndarray, Camera]:
     poses, cam = view_poses(house, cfg)
-    scene = Scene.from_house(house, ground=False, flat_grey=flat_grey)
+    scene = Scene.from_house(house, ground=False)
     out_dir.mkdir(parents=True, exist_ok=True)
     names = []
     for i, pose in enumerate(poses):   # a view at a time: big ray buffers cost more in page faults than they save

@@ -112,7 +112,7 @@ def test_a_set_out_of_tries_keeps_its_best_try_not_its_last(tmp_path):
     reps = representatives(5, "C", 0)
     def result(n, registered, coverage):
         return {"house": f"BAT5_SETC_HOUSE{n}", "passed": False, "registered": registered, "views": 108,
-                "sfm_coverage": coverage}
+                "sfm_coverage": coverage, "camera_error": 0.001}
     tries = [({"detail": 1.0, "variant": 0, "contrast": 0.0}, 60),
              ({"detail": 1.6, "variant": 1, "contrast": 1.0}, 88)]   # the best
     for params, reg in tries:

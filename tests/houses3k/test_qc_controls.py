@@ -1,0 +1,116 @@
+"""The QC's known-bad controls and its criteria's margins."""
+import math
+
+import numpy as np
+import pytest
+
+from houses3k.builder import build_house
+from houses3k.qc.config import QCConfig
+from houses3k.qc.controls import CONTROLS, control_house, low_contrast, tiled_patch
+from houses3k.qc.criteria import criteria_failures, criterion_ratios, margins, slack
+from houses3k.qc.sfm import SfMRun, pair_rotation_errors
+from houses3k.render.camera import orbit_pose
+
+
+@pytest.fixture(scope="module")
+def house():
+    return build_house("BAT1_SETA_HOUSE3")
+
+
+def _atlas(house):
+    return house.geometry.__dict__["_atlas_cache"][house.meta["texture"]["texels_per_m"]]
+
+
+@pytest.mark.parametrize("period_m", [0.5, 2.0])
+def test_tiled_patch_repeats_at_its_period_and_is_a_piece_of_the_atlas(house, period_m):
+    t = tiled_patch(house, period_m).texture
+    side = int(round(period_m * house.meta["texture"]["texels_per_m"]))
+    assert t.shape == house.texture.shape and t.dtype == np.uint8
+    assert np.array_equal(t[side:2 * side], t[:side]) and np.array_equal(t[:, side:2 * side], t[:, :side])
+    # the patch is found in the original atlas, and it is not one flat colour
+    patch = t[:side, :side]
+    H, W = house.texture.shape[:2]
+    found = any(np.array_equal(house.texture[y:y + side, x:x + side], patch)
+                for y in range(0, H - side + 1) for x in range(0, W - side + 1, 1)
+                if house.texture[y, x].tolist() == patch[0, 0].tolist())
+    assert found and patch.reshape(-1, 3).std(axis=0).max() > 3
+    assert house.texture is not t   # the house itself is left alone
+
+
+def test_low_contrast_keeps_the_mean_and_a_quarter_of_the_spread(house):
+    atlas = _atlas(house)
+    mask = np.zeros(house.texture.shape[:2], bool)
+    for x0, y0, w, h in zip(atlas.x0, atlas.y0, atlas.w, atlas.h, strict=True):
+        mask[y0:y0 + h, x0:x0 + w] = True
+    before = house.texture[mask].astype(float)
+    after = low_contrast(house).texture[mask].astype(float)
+    assert np.allclose(after.mean(0), before.mean(0), atol=0.6)
+    assert np.allclose(after.std(0), 0.25 * before.std(0), rtol=0.05, atol=0.3)
+
+
+def test_every_control_is_a_house_with_the_same_geometry(house):
+    for name in CONTROLS:
+        c = control_house(house, name)
+        assert c.geometry is house.geometry and c.id == house.id
+    assert control_house(house, "flat_grey").texture is None
+    with pytest.raises(ValueError, match="unknown QC control 'stripes'.*tiled_1m"):
+        control_house(house, "stripes")
+
+
+def _row(registered=108, camera_error=0.002, sfm_coverage=0.5, wrong_pair_share=0.0, control=""):
+    return {"house": "BAT1_SETA_HOUSE3", "registered": registered, "views": 108, "camera_error": camera_error,
+            "sfm_coverage": sfm_coverage, "wrong_pair_share": wrong_pair_share, "control": control}
+
+
+def test_ratios_pass_above_one_and_fail_below():
+    cfg = QCConfig(min_registered=0.9, max_camera_error=0.02, min_coverage=0.1)
+    r = criterion_ratios(_row(sfm_coverage=0.3, camera_error=0.01), cfg)
+    assert r["SfM coverage"] == pytest.approx(3.0) and r["camera error"] == pytest.approx(2.0)
+    assert r["registered views"] == pytest.approx(1 / 0.9)
+    bad = _row(registered=10, camera_error=math.inf, sfm_coverage=0.0)
+    assert criterion_ratios(bad, cfg)["camera error"] == 0.0
+    assert len(criteria_failures(bad, cfg)) == 3 and criteria_failures(_row(), cfg) == []
+    assert criteria_failures(_row(sfm_coverage=0.05), cfg) == ["SfM coverage 5.0% < 10.0%"]
+
+
+def test_a_cached_result_is_judged_again_under_new_thresholds():
+    from houses3k.qc.campaign import config_digest
+    from houses3k.qc.criteria import judged
+
+    row = {**_row(sfm_coverage=0.2), "passed": False, "failure": "SfM coverage 20.0% < 30.0%"}
+    assert judged(row, QCConfig(min_coverage=0.1)) == {**row, "passed": True, "failure": ""}
+    # thresholds do not shape the figures, so they do not name the cache; the settings that do, do
+    assert config_digest(QCConfig(min_coverage=0.1)) == config_digest(QCConfig(min_coverage=0.3))
+    assert config_digest(QCConfig(first_octave=0)) != config_digest(QCConfig(first_octave=-1))
+
+
+def test_margins_are_the_closest_house_and_the_closest_control():
+    cfg = QCConfig(min_registered=0.5, max_camera_error=0.02, min_coverage=0.1)
+    houses = [_row(sfm_coverage=0.5), _row(sfm_coverage=0.15)]   # the second passes coverage by 1.5x
+    controls = [_row(registered=10, control="flat_grey"),          # fails registration by 5.4x
+                _row(sfm_coverage=0.04, control="tiled_1m")]      # fails coverage by 2.5x
+    m = margins(houses, controls, cfg)
+    assert m["houses_passed"] == 2 and m["controls_failed"] == 2
+    assert m["pass"]["factor"] == pytest.approx(1.5) and m["pass"]["criterion"] == "SfM coverage"
+    assert m["fail"]["factor"] == pytest.approx(2.5) and m["fail"]["control"] == "tiled_1m"
+    assert m["resolving_power"] == pytest.approx(1.5)
+    # a control that passes makes the fail side's factor below 1
+    assert margins(houses, [_row(control="tiled_2m")], cfg)["fail"]["factor"] < 1
+    assert slack(_row(sfm_coverage=0.15), cfg) == (pytest.approx(1.5), "SfM coverage")
+
+
+def test_pair_rotation_errors_are_zero_for_the_truth_and_catch_a_wrong_pair():
+    poses = np.stack([orbit_pose(az, 20.0, 10.0) for az in (0.0, 10.0, 20.0)])
+    pairs = np.array([[0, 1], [1, 2], [0, 2]])
+    r = poses[:, :3, :3]
+    true = np.stack([r[b].T @ r[a] for a, b in pairs])
+    wrong = true.copy()
+    c, s = np.cos(np.radians(30)), np.sin(np.radians(30))
+    wrong[2] = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]]) @ true[2]
+    missing = true.copy()
+    missing[1] = np.nan
+    run = SfMRun(None, {}, pairs, true, 10, 10)
+    assert np.allclose(pair_rotation_errors(run, poses), 0.0, atol=1e-4)
+    err = pair_rotation_errors(SfMRun(None, {}, pairs, wrong, 10, 10), poses)
+    assert err[2] == pytest.approx(30.0, abs=1e-4) and err[0] < 1e-4
+    assert np.isinf(pair_rotation_errors(SfMRun(None, {}, pairs, missing, 10, 10), poses)[1])
