@@ -9,6 +9,9 @@ For each house:
   the protocol's step limit (the GenNBV track, which never stops early).
 - ``auc_30``, ``coverage_5``, ``coverage_10``: the AUC over the protocol's horizon and the coverage
   after 5 and 10 steps of the sequence with the largest running area, replayed.
+- ``random_auc_30``: the random policy's AUC on the house, with the seed the track scores it
+  with (the protocol's evaluation seed plus the house's place in its group): the 0 of the
+  normalized AUC, as the ceiling's ``auc_30`` is its 100.
 
 ``benchmark ceiling --track T`` writes one JSON a track (under ``benchmark/ceilings/``; the hidden
 track's stays with the operator), keyed by the dataset hash, the protocol version and the beam
@@ -27,7 +30,7 @@ from tqdm import tqdm
 
 from benchmark.metrics import coverage_auc, final_coverage
 from benchmark.protocol import PROTOCOL_VERSION, Protocol
-from benchmark.tracks import track_episodes
+from benchmark.tracks import hidden_ceilings_path, hidden_seed, track_episodes
 from houses3k.core.atomic import write_text
 from houses3k.core.executor import run_tasks
 from houses3k.core.problems import PathProblem
@@ -45,8 +48,9 @@ class CeilingError(PathProblem):
 
 
 def house_ceiling(house: str, env: dict[str, Any], horizon: int, beam: int = CEILING_BEAM,
-                  data_dir: str | None = None) -> dict[str, Any]:
-    """The ceiling of ``house`` in the env ``env`` (an EnvConfig as a dict)."""
+                  data_dir: str | None = None, random_seed: int = 0) -> dict[str, Any]:
+    """The ceiling of ``house`` in the env ``env`` (an EnvConfig as a dict); ``random_seed``: the
+    seed of the random policy's episode."""
     from scanrl.bounds import best_running_area, fewest_steps
     from scanrl.config import EnvConfig
     from scanrl.env import ScanEnv
@@ -77,12 +81,35 @@ def house_ceiling(house: str, env: dict[str, Any], horizon: int, beam: int = CEI
     return {"house": house, "goal": goal, "fewest": fewest, "fewest_actions": actions,
             "fewest_replayed_coverage": replayed, "replay_misses": misses, "area_actions": best,
             "auc_30": coverage_auc(curve, horizon), "coverage_5": final_coverage(curve, 5),
-            "coverage_10": final_coverage(curve, 10)}
+            "coverage_10": final_coverage(curve, 10), **_random_auc(e, house, horizon, random_seed)}
+
+
+def _random_auc(e, house: str, horizon: int, seed: int) -> dict[str, Any]:
+    from scanrl.baselines import run_episode
+
+    rnd = run_episode(e, "random", seed=seed, house=house)
+    return {"random_seed": seed, "random_auc_30": coverage_auc(rnd.coverage, horizon)}
+
+
+def random_auc(house: str, env: dict[str, Any], horizon: int, data_dir: str | None = None,
+               seed: int = 0) -> dict[str, Any]:
+    """The random policy's part of a ceiling alone: for a house whose searches are cached from
+    before it was part of one."""
+    from scanrl.config import EnvConfig
+    from scanrl.env import ScanEnv
+
+    e = ScanEnv(house=house, config=EnvConfig.from_dict(env, f"{house} env"), data_dir=data_dir)
+    return {"house": house, **_random_auc(e, house, horizon, seed)}
 
 
 def _key(track: str, beam: int) -> dict[str, Any]:
-    return {"track": track, "dataset_hash": RELEASED_DATASET["dataset_hash"], "protocol_version": PROTOCOL_VERSION,
-            "beam": beam}
+    key = {"track": track, "dataset_hash": RELEASED_DATASET["dataset_hash"], "protocol_version": PROTOCOL_VERSION,
+           "beam": beam}
+    if track == "hidden":
+        # the hidden houses come from the operator's seed: a file for another seed is refused
+        # (its digest, not the seed, is written)
+        key["hidden_seed_digest"] = hashlib.sha256(str(hidden_seed()).encode()).hexdigest()[:16]
+    return key
 
 
 def compute_ceilings(track: str, out: str | Path, beam: int = CEILING_BEAM, workers: int = 0,
@@ -94,25 +121,30 @@ def compute_ceilings(track: str, out: str | Path, beam: int = CEILING_BEAM, work
     out = Path(out)
     key = _key(track, beam)
     cache = out / "houses"
-    tasks, got, paths = [], {}, {}
+    tasks, partial, got, paths = [], [], {}, {}
     for group in track_episodes(track, "discrete", max_houses, protocol):
         env = {k: v for k, v in dataclasses.asdict(group.env).items() if v is not None}
-        # a house's ceiling depends on the env it is scanned in (the same house has another goal
-        # and step limit on another track): the cache names it
+        # a house's searches depend on the dataset, the env it is scanned in (the same house has
+        # another goal and step limit on another track), the beam and the horizon: the cache names
+        # them all, and nothing else (a protocol that leaves them alone reuses them)
         env_tag = hashlib.sha256(json.dumps(env, sort_keys=True).encode()).hexdigest()[:10]
-        tag = f"{key['dataset_hash'][:16]}-p{PROTOCOL_VERSION}-b{beam}-e{env_tag}-h{protocol.horizon}"
-        for h in group.houses:
+        tag = f"{key['dataset_hash'][:16]}-b{beam}-e{env_tag}-h{protocol.horizon}"
+        for i, h in enumerate(group.houses):
             path = paths[h] = cache / f"{h}-{tag}.json"
+            seed = protocol.eval_seed + i
             if path.exists():
                 got[h] = json.loads(path.read_text())
+                if got[h].get("random_seed") != seed:   # searched before the random policy was part of it
+                    partial.append((h, env, protocol.horizon, data_dir, seed))
             else:
-                tasks.append((h, env, protocol.horizon, beam, data_dir))
-    bar = tqdm(total=len(tasks) + len(got), initial=len(got), desc=f"ceiling {track}", unit="house",
-               disable=not progress)
-    for task, res in run_tasks(house_ceiling, tasks, workers, executor, ray_address):
-        write_text(paths[task[0]], json.dumps(res) + "\n")
-        got[task[0]] = res
-        bar.update()
+                tasks.append((h, env, protocol.horizon, beam, data_dir, seed))
+    bar = tqdm(total=len(tasks) + len(got), initial=len(got) - len(partial), desc=f"ceiling {track}",
+               unit="house", disable=not progress)
+    for fn, todo in ((random_auc, partial), (house_ceiling, tasks)):
+        for task, res in run_tasks(fn, todo, workers, executor, ray_address):
+            got[task[0]] = {**got.get(task[0], {}), **res}
+            write_text(paths[task[0]], json.dumps(got[task[0]]) + "\n")
+            bar.update()
     bar.close()
     doc = {**key, "houses": {h: got[h] for h in sorted(got)},
            "replay_misses": sum(r["replay_misses"] for r in got.values())}
@@ -123,11 +155,12 @@ def compute_ceilings(track: str, out: str | Path, beam: int = CEILING_BEAM, work
 def load_ceilings(track: str, path: str | Path | None = None, beam: int = CEILING_BEAM) -> dict[str, dict]:
     """The ceilings of ``track`` by house (default: the file the package ships); a CeilingError
     for a missing file or one made for another dataset, protocol or beam."""
-    p = Path(path) if path else CEILING_DIR / f"{track}.json"
+    p = Path(path) if path else (hidden_ceilings_path() if track == "hidden" else CEILING_DIR / f"{track}.json")
     try:
         doc = json.loads(p.read_text())
     except FileNotFoundError:
-        raise CeilingError(p, f"no ceilings for the {track} track (benchmark ceiling --track {track})") from None
+        hint = f" --out {p.parent}" if track == "hidden" else ""
+        raise CeilingError(p, f"no ceilings for the {track} track (benchmark ceiling --track {track}{hint})") from None
     except json.JSONDecodeError as exc:
         raise CeilingError(p, f"not a ceiling file (bad JSON: {exc})") from None
     want = _key(track, beam)

@@ -50,6 +50,23 @@ def hidden_seed() -> int:
                      f"{OPERATOR_CONFIG} (it is never in the repository)")
 
 
+def hidden_ceilings_path() -> Path:
+    """Where the operator keeps the hidden track's ceilings (never in the repository):
+    ``HOUSES3K_HIDDEN_CEILINGS``, else ``hidden_ceilings`` in the operator's config, else
+    ``ceilings/hidden.json`` beside that config."""
+    env = os.environ.get("HOUSES3K_HIDDEN_CEILINGS")
+    if env:
+        return Path(env)
+    if OPERATOR_CONFIG.exists():
+        try:
+            given = tomllib.loads(OPERATOR_CONFIG.read_text()).get("hidden_ceilings")
+        except tomllib.TOMLDecodeError as exc:
+            raise ValueError(f"{OPERATOR_CONFIG}: not TOML ({exc})") from None
+        if given:
+            return Path(given).expanduser()
+    return OPERATOR_CONFIG.parent / "ceilings" / "hidden.json"
+
+
 def track_size(track: str) -> int:
     """Houses of the whole track (the hidden one's count needs no seed)."""
     if track == "hidden":

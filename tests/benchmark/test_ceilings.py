@@ -37,9 +37,10 @@ def test_a_ceilings_sequences_replay_to_its_figures():
 def test_a_ceiling_file_for_another_dataset_or_protocol_is_refused(tmp_path, monkeypatch):
     import benchmark.ceilings as ceilings
 
-    monkeypatch.setattr(ceilings, "house_ceiling", lambda h, env, horizon, beam, data_dir: {
+    monkeypatch.setattr(ceilings, "house_ceiling", lambda h, env, horizon, beam, data_dir, random_seed: {
         "house": h, "goal": 0.96, "fewest": 8, "fewest_actions": [0] * 8, "fewest_replayed_coverage": 0.97,
-        "replay_misses": 0, "area_actions": [0] * 30, "auc_30": 0.9, "coverage_5": 0.7, "coverage_10": 0.95})
+        "replay_misses": 0, "area_actions": [0] * 30, "auc_30": 0.9, "coverage_5": 0.7, "coverage_10": 0.95,
+        "random_seed": random_seed, "random_auc_30": 0.5})
     doc = compute_ceilings("gennbv", tmp_path, workers=1, max_houses=2, progress=False)
     assert len(doc["houses"]) == 2 and (tmp_path / "gennbv.json").exists()
     assert set(load_ceilings("gennbv", tmp_path / "gennbv.json")) == set(doc["houses"])
@@ -58,12 +59,63 @@ def test_a_ceiling_file_for_another_dataset_or_protocol_is_refused(tmp_path, mon
 def test_a_house_on_two_tracks_gets_the_ceiling_of_each_tracks_env(tmp_path, monkeypatch):
     import benchmark.ceilings as ceilings
 
-    monkeypatch.setattr(ceilings, "house_ceiling", lambda h, env, horizon, beam, data_dir: {
+    monkeypatch.setattr(ceilings, "house_ceiling", lambda h, env, horizon, beam, data_dir, random_seed: {
         "house": h, "goal": env["terminal_coverage"], "fewest": None, "fewest_actions": [],
         "fewest_replayed_coverage": None, "replay_misses": 0, "area_actions": [], "auc_30": 0.9,
-        "coverage_5": 0.5, "coverage_10": 0.8})
+        "coverage_5": 0.5, "coverage_10": 0.8, "random_seed": random_seed, "random_auc_30": 0.5})
     gennbv = compute_ceilings("gennbv", tmp_path, workers=1, progress=False)
     geometry = compute_ceilings("geometry", tmp_path, workers=1, progress=False)
     shared = set(gennbv["houses"]) & set(geometry["houses"])
     assert shared   # batch 12's set A test houses are on both tracks
     assert all(gennbv["houses"][h]["goal"] == 1.0 and geometry["houses"][h]["goal"] == 0.96 for h in shared)
+
+
+def test_normalized_auc_is_0_for_the_random_policy_and_100_for_the_ceilings_sequence(tmp_path, monkeypatch):
+    from benchmark.evaluate import evaluate_player
+    from benchmark.metrics import normalized_auc
+
+    cfg = dataclasses.replace(Protocol().env_config("gennbv", 12), max_steps=12)
+    house = "BAT12_SETA_HOUSE1"
+    got = house_ceiling(house, _env_dict(cfg), horizon=12, beam=20, random_seed=3)
+    # the random baseline as a track scores it: the house first in its group, evaluation seed 3
+    row = evaluate_player("random", [house], cfg, Protocol(horizon=12, eval_seed=3), workers=1, progress=False)[0]
+    assert normalized_auc(row["auc_30"], got["random_auc_30"], got["auc_30"]) == pytest.approx(0.0, abs=1e-9)
+    env = ScanEnv(house=house, config=cfg)
+    env.reset(seed=0)
+    for a in got["area_actions"]:
+        env.step(a)
+    replayed = coverage_auc(env.coverage_curve, 12)
+    assert normalized_auc(replayed, got["random_auc_30"], got["auc_30"]) == pytest.approx(100.0)
+    # a cached search from before the random policy was part of a ceiling gets only that part added
+    import benchmark.ceilings as ceilings
+
+    monkeypatch.setattr(ceilings, "house_ceiling", lambda h, env, horizon, beam, data_dir, random_seed: {
+        "house": h, "goal": 1.0, "fewest": None, "fewest_actions": [], "fewest_replayed_coverage": None,
+        "replay_misses": 0, "area_actions": [0] * 30, "auc_30": 0.9, "coverage_5": 0.7, "coverage_10": 0.95})
+    old = compute_ceilings("gennbv", tmp_path, workers=1, max_houses=2, progress=False)
+    assert all("random_auc_30" not in r for r in old["houses"].values())
+    monkeypatch.setattr(ceilings, "house_ceiling", lambda *a: pytest.fail("searched again"))
+    monkeypatch.setattr(ceilings, "random_auc", lambda h, env, horizon, data_dir, seed: {
+        "house": h, "random_seed": seed, "random_auc_30": 0.25 + seed})
+    now = compute_ceilings("gennbv", tmp_path, workers=1, max_houses=2, progress=False)
+    assert [r["random_auc_30"] for r in now["houses"].values()] == [0.25, 1.25]   # seeds 0 and 1, in track order
+    assert all(now["houses"][h]["auc_30"] == old["houses"][h]["auc_30"] for h in old["houses"])
+
+
+def test_the_hidden_tracks_ceilings_are_the_operators_and_name_their_seed(tmp_path, monkeypatch):
+    import benchmark.ceilings as ceilings
+
+    monkeypatch.setattr(ceilings, "house_ceiling", lambda h, env, horizon, beam, data_dir, random_seed: {
+        "house": h, "goal": env["terminal_coverage"], "fewest": 7, "fewest_actions": [0] * 7,
+        "fewest_replayed_coverage": 0.97, "replay_misses": 0, "area_actions": [], "auc_30": 0.9,
+        "coverage_5": 0.5, "coverage_10": 0.8, "random_seed": random_seed, "random_auc_30": 0.5})
+    monkeypatch.setenv("HOUSES3K_HIDDEN_SEED", "12345")
+    monkeypatch.setenv("HOUSES3K_HIDDEN_CEILINGS", str(tmp_path / "op" / "hidden.json"))
+    with pytest.raises(CeilingError, match=r"op/hidden.json: no ceilings for the hidden track .*--out"):
+        load_ceilings("hidden")
+    doc = compute_ceilings("hidden", tmp_path / "op", workers=1, max_houses=1, progress=False)
+    assert len(doc["houses"]) == 12 and "12345" not in json.dumps(doc)   # the seed's digest, not the seed
+    assert set(load_ceilings("hidden")) == set(doc["houses"])   # read from the operator's path
+    monkeypatch.setenv("HOUSES3K_HIDDEN_SEED", "999")
+    with pytest.raises(CeilingError, match="made for hidden_seed_digest"):
+        load_ceilings("hidden")
