@@ -4,6 +4,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 
 from houses3k.core.cliargs import add_execution_args
 from houses3k.core.command import command_parser, run_command
@@ -125,14 +126,38 @@ def _check_card(policy: str) -> None:
                          f"{card.get('observation')}; the tracks score {env.action_space} policies over {want}")
 
 
+def _declared(ns) -> dict:
+    """The training budget the submission declares: its card's, the flags given replacing it."""
+    from benchmark.leaderboard.submission import budget_from_card, declared_budget
+    from scanrl.agents.policy_card import read_card
+
+    return {**budget_from_card(read_card(ns.policy)),
+            **declared_budget(ns.env_steps, ns.train_wall_s, ns.hardware)}
+
+
+def _row_line(row: dict) -> str:
+    """One scored row in a line: its rank and ranking metric with the interval, then the paper's."""
+    houses = f"{row['episodes']} house{'s' if row['episodes'] != 1 else ''}"
+    paper = (f"solved {100 * row['solved_ratio']:.1f}%, AUC@30 {100 * row['auc_30']:.1f}%, "
+             f"coverage@30 {100 * row['final_coverage_30']:.1f}%, {houses}")
+    iv = row.get("interval")
+    if not iv:
+        return paper
+    name = {"view_efficiency": "view efficiency", "normalized_auc_30": "normalized AUC@30"}[row["metric"]]
+    scale, fmt = (1, "{:.3f}") if row["metric"] == "view_efficiency" else (1, "{:.1f}")
+    v, lo, hi = (fmt.format(scale * iv[k]) for k in ("value", "lo", "hi"))
+    return f"rank {row['rank']}{' (tied)' if row.get('tied') else ''}, {name} {v} [{lo}, {hi}]; {paper}"
+
+
 def _cmd_submit(ns) -> int:
     _check_card(ns.policy)
+    declared = _declared(ns)
     if ns.server:
         from benchmark.leaderboard import client
 
         if not ns.token:
             raise ValueError("--server needs --token (ask the operator for one)")
-        got = client.upload(ns.server, ns.token, ns.policy, ns.name, ns.track)
+        got = client.upload(ns.server, ns.token, ns.policy, ns.name, ns.track, declared)
         print(f"submission {got['id']}: {got['status']}")
         if not ns.wait:
             return 0
@@ -141,14 +166,12 @@ def _cmd_submit(ns) -> int:
             print(f"{st['status']}: {st['reason']}")
             return 1
         row = next(r for r in client.leaderboard(ns.server, ns.track) if r["id"] == st["row"])
-        print(f"row {row['id']} on the {ns.track} track: solved {100 * row['solved_ratio']:.1f}%, "
-              f"AUC@30 {100 * row['auc_30']:.1f}%, coverage@30 {100 * row['final_coverage_30']:.1f}%, "
-              f"{row['episodes']} house{'s' if row['episodes'] != 1 else ''}")
+        print(f"row {row['id']} on the {ns.track} track: {_row_line(row)}")
         return 0
-    from benchmark.leaderboard.db import table_text
+    from benchmark.leaderboard.ranking import table_text
     from benchmark.leaderboard.scoring import submit
 
-    row = submit(ns.db, ns.policy, ns.name, ns.track, _limits(ns), ns.workers)
+    row = submit(ns.db, ns.policy, ns.name, ns.track, _limits(ns), ns.workers, declared=declared)
     print(f"accepted: row {row} on the {ns.track} track")
     print(table_text(ns.db, ns.track))
     return 0
@@ -198,7 +221,7 @@ def _cmd_token(ns) -> int:
 
 
 def _cmd_baselines(ns) -> int:
-    from benchmark.leaderboard.db import table_text
+    from benchmark.leaderboard.ranking import table_text
     from benchmark.leaderboard.scoring import add_baselines
 
     add_baselines(ns.db, ns.track, tuple(ns.players), _limits(ns), ns.workers)
@@ -207,11 +230,11 @@ def _cmd_baselines(ns) -> int:
 
 
 def _cmd_leaderboard(ns) -> int:
-    from benchmark.leaderboard.db import rows, table_text
+    from benchmark.leaderboard.ranking import api_rows, table_text
 
     ns.db = _existing_db(ns.db)
     if ns.json:
-        print(json.dumps(rows(ns.db, ns.track), indent=1))
+        print(json.dumps(api_rows(ns.db, ns.track), indent=1))
     else:
         print(table_text(ns.db, ns.track))
     if ns.html:
@@ -301,6 +324,11 @@ def _cmd_ceiling(ns) -> int:
 
     if ns.ship and ns.track == "hidden":
         raise ValueError("the hidden track's ceilings stay with the operator: they are never shipped")
+    if ns.out is None:
+        from benchmark.tracks import hidden_ceilings_path
+
+        # the hidden track's go where the service reads them: the operator's folder
+        ns.out = str(hidden_ceilings_path().parent) if ns.track == "hidden" else "results/ceilings"
     doc = compute_ceilings(ns.track, ns.out, beam=ns.beam, workers=ns.workers, executor=ns.executor,
                            ray_address=ns.ray_address or None, max_houses=ns.max_houses, data_dir=ns.data_dir)
     rows = list(doc["houses"].values())
@@ -313,6 +341,14 @@ def _cmd_ceiling(ns) -> int:
         CEILING_DIR.mkdir(parents=True, exist_ok=True)
         shutil.copy(f"{ns.out}/{ns.track}.json", CEILING_DIR / f"{ns.track}.json")
         print(f"shipped -> {CEILING_DIR / (ns.track + '.json')}")
+    if ns.track == "hidden":
+        from benchmark.tracks import hidden_ceilings_path
+        from houses3k.core.atomic import write_text
+
+        target = hidden_ceilings_path()
+        if target.resolve() != (Path(ns.out) / "hidden.json").resolve():
+            write_text(target, (Path(ns.out) / "hidden.json").read_text())
+        print(f"the service reads them from {target}")
     return 0
 
 
@@ -322,7 +358,9 @@ def _add_ceiling(sub) -> None:
 
     c = sub.add_parser("ceiling", help="the best any discrete policy can do on every house of a track (resumable)")
     c.add_argument("--track", choices=TRACKS, required=True)
-    c.add_argument("--out", default="results/ceilings", help="per-house results and the track's file")
+    c.add_argument("--out", default=None, help="per-house results and the track's file (default: results/ceilings; "
+                                               "the hidden track's: where the service reads them, "
+                                               "~/.config/houses3k/ceilings or $HOUSES3K_HIDDEN_CEILINGS's folder)")
     c.add_argument("--beam", type=int, default=CEILING_BEAM, help="the searches' beam width (the protocol's)")
     c.add_argument("--max-houses", type=int, default=0, help="houses per group (0 = the whole track)")
     c.add_argument("--ship", action="store_true", help="copy the track's file into the package (benchmark/ceilings)")
@@ -355,6 +393,12 @@ def _add_submit(sub) -> None:
     u.add_argument("--server", default=None, help="a leaderboard service's URL (default: score it here)")
     u.add_argument("--token", default=None, help="your token for --server")
     u.add_argument("--wait", action="store_true", help="--server: follow the submission until it is scored")
+    u.add_argument("--env-steps", default=None, help="declare the env steps it was trained for (default: its "
+                                                     "card's, else not declared)")
+    u.add_argument("--train-wall-s", default=None, help="declare its training wall time in seconds (default: its "
+                                                        "card's, else not declared)")
+    u.add_argument("--hardware", default=None, help="declare what it was trained on, e.g. '1x H100, 16 cores' "
+                                                    "(default: its card's machine, else not declared)")
     _add_limits(u)
     u.set_defaults(func=_cmd_submit)
 

@@ -1,6 +1,10 @@
 """The benchmark's fixed task: environment, terminal coverages, step limits, evaluation seeds
 and training budgets. Change any of these and the scores are no longer comparable, which is why
-every score records the versions it was made with."""
+every score records the versions it was made with.
+
+Protocol 2 scores every episode against its house's ceiling (:mod:`benchmark.ceilings`, the beam
+width fixed there) and ranks the paper's tracks by view efficiency, the gennbv track by normalized
+AUC@30, each with intervals over geometries (:mod:`benchmark.scores`). Its env is protocol 1's."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace

@@ -39,14 +39,14 @@ def _request(req: urllib.request.Request, timeout: float = 120.0) -> dict:
         raise ServiceError(0, f"cannot reach the leaderboard service at {req.full_url} ({exc.reason})") from None
 
 
-def upload(server: str, token: str, path: str | Path, name: str, track: str) -> dict:
-    """POST the file; the service's answer (``{"id", "status"}``)."""
+def upload(server: str, token: str, path: str | Path, name: str, track: str, declared: dict | None = None) -> dict:
+    """POST the file (and the training budget it ``declared``); the service's answer (``{"id", "status"}``)."""
     p = Path(path)
     if not p.is_file():
         raise FileNotFoundError(f"{p}: no such file")
     boundary = uuid.uuid4().hex
     parts = []
-    for key, value in (("name", name), ("track", track)):
+    for key, value in (("name", name), ("track", track), *((k, v) for k, v in (declared or {}).items())):
         parts.append(f'--{boundary}\r\nContent-Disposition: form-data; name="{key}"\r\n\r\n{value}\r\n'.encode())
     parts.append(f'--{boundary}\r\nContent-Disposition: form-data; name="file"; filename="{p.name}"\r\n'
                  "Content-Type: application/octet-stream\r\n\r\n".encode() + p.read_bytes() + b"\r\n")

@@ -10,7 +10,6 @@ from pathlib import Path
 
 from benchmark.protocol import PROTOCOL_VERSION
 from benchmark.splits import DATASET_VERSION, SPLIT_VERSION
-from benchmark.tracks import TRACKS
 from houses3k.core.version import __version__
 
 SCHEMA = """
@@ -39,6 +38,13 @@ BEGIN SELECT RAISE(ABORT, 'leaderboard rows are never deleted'); END;
 
 
 METRICS = ("solved_ratio", "mean_steps", "mean_distance", "auc_30", "final_coverage_30", "chamfer", "chamfer_m")
+#: Protocol 2's metrics (means; ``stats`` holds their IQMs, intervals and per-geometry units).
+METRICS_V2 = ("view_efficiency", "normalized_auc_30", "coverage_5", "coverage_10")
+#: What a submission may declare of its training: env steps, wall seconds, hardware (text).
+DECLARED = {"env_steps": "INTEGER", "train_wall_s": "REAL", "hardware": "TEXT"}
+#: Columns added to the results table since it was first made: a database of before gains them
+#: (its rows keep NULL there: a protocol-1 row has no ceiling metrics, nor declared budgets).
+ADDED_COLUMNS = {**{m: "REAL" for m in METRICS_V2}, "stats": "TEXT", **DECLARED}
 
 
 class LeaderboardError(ValueError):
@@ -53,27 +59,39 @@ def connect(db: str | Path) -> sqlite3.Connection:
     con.execute("PRAGMA journal_mode=WAL")
     con.execute("PRAGMA foreign_keys=ON")
     con.executescript(SCHEMA)
+    have = {r[1] for r in con.execute("PRAGMA table_info(results)")}
+    for name, kind in ADDED_COLUMNS.items():
+        if name not in have:
+            con.execute(f"ALTER TABLE results ADD COLUMN {name} {kind}")
     return con
 
 
 def existing(con: sqlite3.Connection, sha256: str, track: str) -> sqlite3.Row | None:
-    return con.execute("SELECT * FROM results WHERE sha256 = ? AND track = ? ORDER BY id LIMIT 1",
-                       (sha256, track)).fetchone()
+    """The row of this file on ``track`` under the current protocol, or None (a file scored under
+    an earlier protocol may be scored again)."""
+    return con.execute("SELECT * FROM results WHERE sha256 = ? AND track = ? AND protocol_version = ? "
+                       "ORDER BY id LIMIT 1", (sha256, track, PROTOCOL_VERSION)).fetchone()
 
 
-def insert_values(name: str, track: str, sha: str, kind: str, doc: dict, baseline: bool) -> tuple[str, tuple]:
-    """(column list, values) of a result row for ``doc`` (a scoring result)."""
+def insert_values(name: str, track: str, sha: str, kind: str, doc: dict, baseline: bool,
+                  declared: dict | None = None) -> tuple[str, tuple]:
+    """(column list, values) of a result row for ``doc`` (a scoring result); ``declared``: the
+    training budget the submission states (keys of :data:`DECLARED`; absent ones stay NULL)."""
     s = doc["summary"]
     row = {"name": name, "track": track, "sha256": sha, "is_baseline": int(baseline), "kind": kind,
            "submitted_at": datetime.now(timezone.utc).isoformat(timespec="seconds"), "episodes": s["episodes"],
-           **{m: s[m] for m in METRICS}, "curve": json.dumps(doc["curve"]), "eval_wall_s": doc["eval_wall_s"],
+           **{m: s[m] for m in METRICS}, **{m: s.get(m) for m in METRICS_V2},
+           "stats": json.dumps(doc["stats"]) if doc.get("stats") is not None else None,
+           **{k: (declared or {}).get(k) for k in DECLARED},
+           "curve": json.dumps(doc["curve"]), "eval_wall_s": doc["eval_wall_s"],
            "package_version": __version__, "protocol_version": PROTOCOL_VERSION, "split_version": SPLIT_VERSION,
            "dataset_hash": DATASET_VERSION["dataset_hash"]}
     return ", ".join(row), tuple(row.values())
 
 
-def insert_row(con, name: str, track: str, sha: str, kind: str, doc: dict, baseline: bool) -> int:
-    cols, values = insert_values(name, track, sha, kind, doc, baseline)
+def insert_row(con, name: str, track: str, sha: str, kind: str, doc: dict, baseline: bool,
+               declared: dict | None = None) -> int:
+    cols, values = insert_values(name, track, sha, kind, doc, baseline, declared)
     with con:   # one transaction: the row is there whole or not at all
         con.execute("BEGIN IMMEDIATE")
         cur = con.execute(f"INSERT INTO results ({cols}) VALUES ({', '.join('?' * len(values))})", values)
@@ -81,26 +99,13 @@ def insert_row(con, name: str, track: str, sha: str, kind: str, doc: dict, basel
 
 
 def rows(db: str | Path, track: str | None = None) -> list[dict]:
+    """Every row (of ``track``), ``stats`` parsed (None for a protocol-1 row)."""
     con = connect(db)
     try:
         q = "SELECT * FROM results" + (" WHERE track = ?" if track else "") + " ORDER BY track, auc_30 DESC, id"
-        return [dict(r) for r in con.execute(q, (track,) if track else ())]
+        out = [dict(r) for r in con.execute(q, (track,) if track else ())]
     finally:
         con.close()
-
-
-def table_text(db: str | Path, track: str | None = None) -> str:
-    out = []
-    for tr in ([track] if track else TRACKS):
-        rs = rows(db, tr)
-        if not rs:
-            continue
-        out.append(f"== {tr} ==")
-        out.append(f"{'#':>3} {'name':24s} {'kind':4s} {'eps':>4} {'solved':>7} {'steps':>6} {'AUC30':>6} "
-                   f"{'cov30':>6} {'chamfer':>8} {'submitted':>20}")
-        for r in rs:
-            tag = "base" if r["is_baseline"] else "sub"
-            out.append(f"{r['id']:>3} {r['name'][:24]:24s} {tag:4s} {r['episodes']:>4} {100 * r['solved_ratio']:6.1f}% "
-                       f"{r['mean_steps']:6.1f} {100 * r['auc_30']:5.1f}% {100 * r['final_coverage_30']:5.1f}% "
-                       f"{r['chamfer']:8.2f} {r['submitted_at']:>20}")
-    return "\n".join(out) if out else "(no rows yet)"
+    for r in out:
+        r["stats"] = json.loads(r["stats"]) if r.get("stats") else None
+    return out

@@ -21,7 +21,8 @@ import sqlite3
 import time
 from pathlib import Path
 
-from benchmark.leaderboard.db import connect, insert_values
+from benchmark.leaderboard.db import DECLARED, connect, insert_values
+from benchmark.protocol import PROTOCOL_VERSION
 
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS tokens (
@@ -56,7 +57,7 @@ MAX_TRIES = 3
 
 
 #: Columns added to the submissions table since it was first made: a database of before gains them.
-ADDED_COLUMNS = {"houses_done": "INTEGER", "houses_total": "INTEGER"}
+ADDED_COLUMNS = {"houses_done": "INTEGER", "houses_total": "INTEGER", **DECLARED}
 
 
 def open_db(db: str | Path) -> sqlite3.Connection:
@@ -120,7 +121,8 @@ def recent_submissions(con: sqlite3.Connection, token_name: str, seconds: float 
 
 def duplicate(con: sqlite3.Connection, sha256: str, track: str) -> str | None:
     """Why a file with ``sha256`` cannot be submitted to ``track`` again, or None."""
-    r = con.execute("SELECT id, name FROM results WHERE sha256 = ? AND track = ? LIMIT 1", (sha256, track)).fetchone()
+    r = con.execute("SELECT id, name FROM results WHERE sha256 = ? AND track = ? AND protocol_version = ? LIMIT 1",
+                    (sha256, track, PROTOCOL_VERSION)).fetchone()
     if r is not None:
         return f"this file is already on the {track} track as row {r['id']} ({r['name']!r})"
     r = con.execute("SELECT id, status FROM submissions WHERE sha256 = ? AND track = ? AND status IN "
@@ -130,13 +132,18 @@ def duplicate(con: sqlite3.Connection, sha256: str, track: str) -> str | None:
     return None
 
 
-def enqueue(con: sqlite3.Connection, name: str, track: str, sha256: str, token_name: str, path: str) -> int:
-    """Queue a submission; committed when this returns."""
+def enqueue(con: sqlite3.Connection, name: str, track: str, sha256: str, token_name: str, path: str,
+            declared: dict | None = None) -> int:
+    """Queue a submission (``declared``: the training budget it states, keys of
+    :data:`~benchmark.leaderboard.db.DECLARED`); committed when this returns."""
     now = time.time()
+    d = declared or {}
     with con:
         con.execute("BEGIN IMMEDIATE")
-        cur = con.execute("INSERT INTO submissions (name, track, sha256, token_name, path, created_at, updated_at) "
-                          "VALUES (?, ?, ?, ?, ?, ?, ?)", (name, track, sha256, token_name, path, now, now))
+        cur = con.execute("INSERT INTO submissions (name, track, sha256, token_name, path, created_at, updated_at, "
+                          "env_steps, train_wall_s, hardware) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                          (name, track, sha256, token_name, path, now, now, d.get("env_steps"),
+                           d.get("train_wall_s"), d.get("hardware")))
     return int(cur.lastrowid)
 
 

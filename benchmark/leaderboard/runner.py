@@ -20,7 +20,7 @@ import time
 from pathlib import Path
 
 from benchmark.leaderboard import jobs
-from benchmark.leaderboard.db import LeaderboardError
+from benchmark.leaderboard.db import DECLARED, LeaderboardError
 from benchmark.leaderboard.scoring import Limits, Refused, score_in_worker
 from benchmark.leaderboard.submission import SubmissionError
 from benchmark.tracks import hidden_seed
@@ -55,7 +55,8 @@ def run_job(db: str | Path, job: dict, worker: str, limits: Limits, lease_s: flo
                                   progress=progress)
             status = "scored"
             result = {"name": job["name"], "track": job["track"], "sha": job["sha256"], "kind": doc["kind"],
-                      "doc": doc, "baseline": False}
+                      "doc": doc, "baseline": False,
+                      "declared": {k: job[k] for k in DECLARED if job.get(k) is not None}}
         except (SubmissionError, Refused) as exc:
             status, reason = "refused", str(exc.problem if isinstance(exc, SubmissionError) else exc)
         except (LeaderboardError, ValueError, OSError) as exc:

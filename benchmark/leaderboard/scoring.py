@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
+from benchmark.ceilings import load_ceilings
 from benchmark.leaderboard.db import LeaderboardError, connect, existing, insert_row
 from benchmark.leaderboard.submission import (
     ALLOCATION_FAILURES,
@@ -141,11 +142,13 @@ def check_submission(path: str | Path, name: str, track: str, max_bytes: int = M
 
 
 def submit(
-    db: str | Path, onnx_file: str | Path, name: str, track: str, limits: Limits = Limits(), workers: int = 0
+    db: str | Path, onnx_file: str | Path, name: str, track: str, limits: Limits = Limits(), workers: int = 0,
+    declared: dict | None = None,
 ) -> int:
     """Validate, score and record a submission; returns its row id. The checks that run the
     model (its test forward pass included) and the scoring run in a child process under
-    ``limits``."""
+    ``limits``. ``declared``: the training budget it states
+    (:func:`~benchmark.leaderboard.submission.declared_budget`)."""
     sha = check_submission(onnx_file, name, track)
     con = connect(db)
     try:
@@ -158,8 +161,9 @@ def submit(
             )
         if track == "hidden":
             hidden_seed()  # fail before the evaluation, not inside it
+        load_ceilings(track)
         doc = score_in_worker(str(Path(onnx_file).resolve()), track, "discrete", limits, workers, validate_file=True)
-        return insert_row(con, name, track, sha, doc["kind"], doc, baseline=False)
+        return insert_row(con, name, track, sha, doc["kind"], doc, baseline=False, declared=declared)
     finally:
         con.close()
 
@@ -173,6 +177,7 @@ def add_baselines(
 ) -> list[int]:
     """Score the non-learned baselines on ``track`` and record them (once each)."""
     ids = []
+    load_ceilings(track)
     con = connect(db)
     try:
         for p in players:

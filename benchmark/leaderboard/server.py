@@ -16,8 +16,6 @@ evaluation process under the limits; one that dies is started again.
 from __future__ import annotations
 
 import hashlib
-import json
-import math
 import os
 import subprocess
 import sys
@@ -31,10 +29,11 @@ from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import HTMLResponse, JSONResponse
 from python_multipart.multipart import MultipartParser, parse_options_header
 
+from benchmark.ceilings import CeilingError, load_ceilings
 from benchmark.leaderboard import jobs
-from benchmark.leaderboard.db import rows
 from benchmark.leaderboard.html import render_page
-from benchmark.leaderboard.submission import MAX_BYTES, name_problem
+from benchmark.leaderboard.ranking import api_rows
+from benchmark.leaderboard.submission import MAX_BYTES, declared_budget, name_problem
 from benchmark.tracks import TRACKS, hidden_seed
 
 FIELD_BYTES = 1024   # the name and track fields
@@ -219,6 +218,12 @@ def create_app(db: str | Path, uploads: str | Path | None = None, max_bytes: int
             problem = f"unknown track {track!r} (known: {', '.join(TRACKS)})"
         else:
             problem = name_problem(name)
+        declared = {}
+        if not problem:
+            try:
+                declared = declared_budget(*(form.fields.get(k) for k in ("env_steps", "train_wall_s", "hardware")))
+            except ValueError as exc:
+                problem = str(exc)
         if problem:
             form.discard()
             raise HTTPException(422, problem)
@@ -229,6 +234,11 @@ def create_app(db: str | Path, uploads: str | Path | None = None, max_bytes: int
                 form.discard()
                 raise HTTPException(503, "the hidden track is closed on this service: its operator has set no "
                                          "hidden seed") from None
+        try:
+            load_ceilings(track)   # the ranking needs them: refused now, not after the queue
+        except CeilingError as exc:
+            form.discard()
+            raise HTTPException(503, f"the {track} track cannot be scored on this service: {exc.problem}") from None
         sha = form.sha.hexdigest()
 
         def queue() -> int:
@@ -242,7 +252,7 @@ def create_app(db: str | Path, uploads: str | Path | None = None, max_bytes: int
             final = folder / f"{sha}.onnx"
             os.replace(form.file_path, final)
             form.file_path = None
-            return jobs.enqueue(c, name, track, sha, who, str(final))
+            return jobs.enqueue(c, name, track, sha, who, str(final), declared)
 
         try:
             job_id = await run_in_threadpool(queue)
@@ -263,13 +273,7 @@ def create_app(db: str | Path, uploads: str | Path | None = None, max_bytes: int
     def leaderboard(track: str | None = None):
         if track is not None and track not in TRACKS:
             raise HTTPException(422, f"unknown track {track!r} (known: {', '.join(TRACKS)})")
-        out = rows(db, track)
-        for r in out:
-            r["curve"] = json.loads(r["curve"])
-            for k, v in r.items():   # JSON has no inf or NaN (a Chamfer distance of nothing reconstructed)
-                if isinstance(v, float) and not math.isfinite(v):
-                    r[k] = None
-        return out
+        return api_rows(db, track)
 
     @app.get("/healthz")
     def healthz():

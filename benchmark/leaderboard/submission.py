@@ -59,6 +59,47 @@ def name_problem(name: str) -> str | None:
     return None
 
 
+def declared_budget(env_steps=None, train_wall_s=None, hardware=None) -> dict:
+    """The training budget a submission declares, checked: ``env_steps`` a whole number >= 0,
+    ``train_wall_s`` seconds >= 0, ``hardware`` 1-120 printable characters; a value not given
+    (None or "") is left out. A ValueError names the field and what is wrong."""
+    out: dict = {}
+    if env_steps not in (None, ""):
+        try:
+            steps = int(str(env_steps).strip())
+        except ValueError:
+            raise ValueError(f"env_steps must be a whole number of env steps, got {env_steps!r}") from None
+        if steps < 0:
+            raise ValueError(f"env_steps must be >= 0, got {steps}")
+        out["env_steps"] = steps
+    if train_wall_s not in (None, ""):
+        try:
+            wall = float(str(train_wall_s).strip())
+        except ValueError:
+            raise ValueError(f"train_wall_s must be a number of seconds, got {train_wall_s!r}") from None
+        if not (wall >= 0 and wall < float("inf")):
+            raise ValueError(f"train_wall_s must be a finite number of seconds >= 0, got {train_wall_s!r}")
+        out["train_wall_s"] = wall
+    if hardware not in (None, ""):
+        text = str(hardware).strip()
+        if not (1 <= len(text) <= 120) or not text.isprintable():
+            raise ValueError("hardware must be 1-120 printable characters (e.g. '1x A100, 16 CPU cores')")
+        out["hardware"] = text
+    return out
+
+
+def budget_from_card(card: dict | None) -> dict:
+    """The training budget a policy card states (:mod:`scanrl.agents.policy_card`): its
+    ``training`` section's (or its top level's) env steps and wall seconds, and its machine."""
+    if not card:
+        return {}
+    t = card.get("training") or card
+    machine = card.get("machine") or {}
+    hardware = ", ".join(str(x) for x in (machine.get("cpu"), f"{machine['cores']} cores" if machine.get("cores")
+                                          else None, machine.get("gpu")) if x) or None
+    return declared_budget(t.get("env_steps"), t.get("wall_s"), hardware)
+
+
 def validate(path: str | Path, max_bytes: int = MAX_BYTES) -> Submission:
     # onnx: loaded only where a policy file is exported or checked
     import onnx

@@ -12,10 +12,12 @@ import sys
 
 import numpy as np
 
+from benchmark.ceilings import load_ceilings
 from benchmark.evaluate import evaluate_player, summarise
 from benchmark.leaderboard.scoring import progress_path
 from benchmark.leaderboard.submission import EXIT_OUT_OF_MEMORY, EXIT_REFUSED, SubmissionError, validate
 from benchmark.metrics import padded_curve
+from benchmark.scores import METRICS_V2, summarise_v2, with_ceilings
 from benchmark.tracks import track_episodes
 from houses3k.core.atomic import write_text
 
@@ -44,6 +46,7 @@ def main(argv=None) -> int:
 def _score(ns) -> int:
     if ns.validate:
         ns.kind = validate(ns.player).kind
+    ceilings = load_ceilings(ns.track)   # before any scoring: a track without them cannot be ranked
     rows = []
     groups = list(track_episodes(ns.track, ns.kind, ns.max_houses))
     total = sum(len(g.houses) for g in groups)
@@ -57,7 +60,11 @@ def _score(ns) -> int:
     curves = [padded_curve(c, horizon) for c in coverages]
     first = float(np.mean([c[0] for c in coverages]))
     curve = [first] + [float(x) for x in np.mean(curves, axis=0)]
-    write_text(ns.out, json.dumps({"summary": summarise(rows), "curve": curve, "episodes": rows, "kind": ns.kind}))
+    rows = with_ceilings(rows, ceilings)
+    summary, stats = summarise(rows), summarise_v2(rows, ns.track)
+    summary.update({m: stats["metrics"][m]["mean"]["value"] for m in METRICS_V2})
+    write_text(ns.out, json.dumps({"summary": summary, "stats": stats, "curve": curve, "episodes": rows,
+                                   "kind": ns.kind}))
     return 0
 
 

@@ -8,4 +8,4 @@ change alters how a policy is scored. It is kept here, beside the others, so tha
 """
 __version__ = "0.1.0"
 GENERATOR_VERSION = "1.4.0"
-PROTOCOL_VERSION = "1"
+PROTOCOL_VERSION = "2"

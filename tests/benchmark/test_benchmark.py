@@ -237,9 +237,11 @@ def _chromium() -> str | None:
 
 
 def test_leaderboard_page_in_headless_chromium(tmp_path):
-    """The page lists every row, marks the baselines, and sorts on a header click."""
+    """The page ranks the rows by the track's metric, marks the baselines, lists an earlier
+    protocol's row apart, and sorts on a header click."""
     from benchmark.leaderboard.db import connect, insert_row
     from benchmark.leaderboard.html import write_html
+    from tests.benchmark.rows import episodes, result_doc
 
     browser = _chromium()
     if browser is None:
@@ -248,30 +250,26 @@ def test_leaderboard_page_in_headless_chromium(tmp_path):
         pytest.skip("no chromium on this machine")
     db = tmp_path / "lb.sqlite"
     con = connect(db)
-    for i, (name, base, auc) in enumerate([("circ27", True, 0.80), ("my policy", False, 0.86), ("random", True, 0.5)]):
-        doc = {
-            "summary": {
-                "episodes": 5,
-                "solved_ratio": auc,
-                "mean_steps": 20 - i,
-                "mean_distance": 900.0,
-                "auc_30": auc,
-                "final_coverage_30": auc + 0.05,
-                "chamfer": 1.2,
-                "chamfer_m": 0.01,
-            },
-            "curve": list(np.linspace(0.3, auc, 31)),
-            "eval_wall_s": 1.0,
-        }
+    houses = [f"BAT12_SETA_HOUSE{n}" for n in range(1, 6)]
+    for i, (name, base, steps) in enumerate([("circ27", True, 24), ("my policy", False, 9), ("random", True, 30)]):
+        doc = result_doc(episodes(lambda h, s=steps: s, houses=houses), "gennbv")
         insert_row(con, name, "gennbv", f"sha{i}", "discrete", doc, baseline=base)
+    with con:   # a row of protocol 1, before ceilings: listed apart, not ranked
+        con.execute("INSERT INTO results (name, track, sha256, kind, submitted_at, episodes, solved_ratio, "
+                    "mean_steps, mean_distance, auc_30, final_coverage_30, chamfer, chamfer_m, curve, eval_wall_s, "
+                    "package_version, protocol_version, split_version, dataset_hash) VALUES ('old policy', "
+                    "'gennbv', 'sha9', 'discrete', 'then', 5, 0.0, 30.0, 1.0, 0.95, 0.99, 0.1, 0.01, '[0.3, 0.99]', "
+                    "1.0, '0.0.1', '1', 'v1', 'x')")
     con.close()
     page = write_html(db, tmp_path / "board.html")
     text = page.read_text()
-    # ranked by the gennbv track's own metric, AUC@30 (no early stop there), a part of the track marked
-    ranks = [text.index(f"data-v='{n}'") for n in ("my policy", "circ27", "random")]
-    assert ranks == sorted(ranks) and text.count("5 of 50 houses") == 3
-    assert "<th class='' data-key='solved_ratio'>" not in text and text.index("AUC 30") < text.index("Chamfer")
-    # click the "AUC 30" header (column 2: ascending) after load, then dump the DOM
+    # ranked by the gennbv track's own metric, normalized AUC@30 (no early stop there), a part of the track
+    # marked, the earlier protocol's row after the ranked ones, in a table of its own
+    ranks = [text.index(f"data-v='{n}'") for n in ("my policy", "circ27", "random", "old policy")]
+    assert ranks == sorted(ranks) and text.count("5 of 50 houses") == 4
+    assert text.index("normalized AUC@30, mean") < text.index("Chamfer") and "table class='lb earlier'" in text
+    assert "data-rank='1'" in text and text.count(">not declared<") == 1 and text.count(">n/a (baseline)<") == 2
+    # click the "normalized AUC" header (column 2: ascending) after load, then dump the DOM
     clicker = tmp_path / "click.html"
     clicker.write_text(
         text.replace("</body>", "<script>document.querySelectorAll('th')[2].click();</script></body>")
@@ -290,9 +288,9 @@ def test_leaderboard_page_in_headless_chromium(tmp_path):
     dom = subprocess.run(
         [browser, *flags, "--dump-dom", clicker.as_uri()], capture_output=True, text=True, timeout=120
     ).stdout
-    assert dom.count('<tr class="baseline"') == 2 and dom.count('<tr class="submission"') == 1
+    assert dom.count('<tr class="baseline') == 2 and dom.count('<tr class="submission') == 2
     order = [dom.index(f'data-v="{n}"') for n in ("random", "circ27", "my policy")]
-    assert order == sorted(order), "sorting by AUC (ascending) did not reorder the rows"
+    assert order == sorted(order), "sorting by normalized AUC (ascending) did not reorder the rows"
     shot = tmp_path / "board.png"
     subprocess.run(
         [browser, *flags, f"--screenshot={shot}", "--window-size=1200,1400", page.as_uri()],

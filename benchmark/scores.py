@@ -1,0 +1,82 @@
+"""A track's scores under protocol 2: every episode measured against its house's ceiling, every
+row summarised with intervals.
+
+Per episode (:func:`ceiling_scores`): ``view_efficiency`` (SPL-style, against the fewest steps),
+``beats_ceiling``, ``normalized_auc_30`` (0 the random policy, 100 the ceiling), ``coverage_5``
+and ``coverage_10``. Per row (:func:`summarise_v2`): for each of those, the mean and the IQM
+with a 95% stratified-bootstrap interval over geometries (:mod:`benchmark.intervals`), and the
+per-geometry scores of the track's ranking metric, which the leaderboard compares rows with.
+
+The paper's tracks (geometry, random, hidden), whose episodes end at the terminal coverage, rank
+by view efficiency; the gennbv track, which never stops early, by normalized AUC@30.
+"""
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from benchmark.intervals import geometry_scores, iqm, mean, stratified_interval
+from benchmark.metrics import beats_ceiling, final_coverage, normalized_auc, view_efficiency
+
+#: The metrics every protocol-2 row carries, each with its mean, IQM and intervals.
+METRICS_V2 = ("view_efficiency", "normalized_auc_30", "coverage_5", "coverage_10")
+
+
+def ranking_metric(track: str) -> str:
+    """The metric a track ranks by."""
+    return "normalized_auc_30" if track == "gennbv" else "view_efficiency"
+
+
+def ceiling_scores(row: dict[str, Any], ceiling: dict[str, Any]) -> dict[str, Any]:
+    """One episode's protocol-2 scores (``row``: an evaluated episode, its ``coverage`` a
+    space-separated curve or a list) against its house's ``ceiling``."""
+    cov = row["coverage"]
+    curve = [float(c) for c in (cov.split() if isinstance(cov, str) else cov)]
+    solved, steps, fewest = bool(row["solved"]), int(row["steps"]), ceiling.get("fewest")
+    if fewest is None:
+        # no sequence reaches the goal (the gennbv track never stops, or the search found none):
+        # a solved episode then beats the ceiling, an unsolved one scores 0
+        ve, beats = (1.0 if solved else 0.0), solved and ceiling["goal"] < 1.0
+    else:
+        ve, beats = view_efficiency(solved, int(fewest), steps), beats_ceiling(solved, int(fewest), steps)
+    return {"fewest": fewest, "view_efficiency": ve, "beats_ceiling": bool(beats),
+            "normalized_auc_30": normalized_auc(float(row["auc_30"]), float(ceiling["random_auc_30"]),
+                                                float(ceiling["auc_30"])),
+            "coverage_5": final_coverage(curve, 5), "coverage_10": final_coverage(curve, 10)}
+
+
+def with_ceilings(rows: list[dict[str, Any]], ceilings: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
+    """Each episode row with its :func:`ceiling_scores`; a house without a ceiling is an error
+    that names it."""
+    missing = sorted({r["house"] for r in rows} - set(ceilings))
+    if missing:
+        raise KeyError(f"no ceiling for {len(missing)} house(s) of the track, e.g. {missing[0]}: the ceiling file "
+                       "does not cover the track")
+    return [{**r, **ceiling_scores(r, ceilings[r["house"]])} for r in rows]
+
+
+def summarise_v2(rows: list[dict[str, Any]], track: str, reps: int = 2000) -> dict[str, Any]:
+    """The protocol-2 summary of a row's episodes (each with :func:`ceiling_scores`): per metric
+    its mean and IQM, each ``{"value", "lo", "hi"}``; ``beats_ceiling`` (episodes that took fewer
+    steps than the ceiling); ``ranking_metric``; ``units``: the ranking metric per batch and
+    geometry (the resampled units); ``houses``: the ranking metric per house (the performance
+    profile's)."""
+    out: dict[str, Any] = {"ranking_metric": ranking_metric(track),
+                           "beats_ceiling": int(sum(bool(r["beats_ceiling"]) for r in rows)), "metrics": {}}
+    for m in METRICS_V2:
+        strata = geometry_scores({r["house"]: r[m] for r in _by_house(rows, m)})
+        out["metrics"][m] = {"mean": stratified_interval(strata, mean, reps).as_dict(),
+                             "iqm": stratified_interval(strata, iqm, reps).as_dict()}
+        if m == out["ranking_metric"]:
+            out["units"] = {str(b): g for b, g in strata.items()}
+            out["houses"] = {r["house"]: r[m] for r in _by_house(rows, m)}
+    return out
+
+
+def _by_house(rows: list[dict[str, Any]], metric: str) -> list[dict[str, Any]]:
+    """One entry a house: a house scored twice (it should not be) keeps its mean."""
+    acc: dict[str, list[float]] = {}
+    for r in rows:
+        acc.setdefault(r["house"], []).append(float(r[metric]))
+    return [{"house": h, metric: float(np.mean(v))} for h, v in acc.items()]
