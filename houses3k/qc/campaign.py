@@ -36,7 +36,7 @@ from houses3k.model.vocabulary import load_vocabulary
 from houses3k.qc.config import THRESHOLDS, QCConfig, QCResult, texture_tag
 from houses3k.qc.controls import CONTROLS, control_house
 from houses3k.qc.criteria import criteria_failures, judged, margins
-from houses3k.qc.report import overlay_picture, redesigns_toml, report_markdown
+from houses3k.qc.report import margins_plot, overlay_picture, redesigns_toml, report_markdown
 from houses3k.qc.sfm import evaluate, run_sfm
 from houses3k.qc.views import render_views
 from houses3k.render.scene import Scene
@@ -373,6 +373,8 @@ def run_qc(out: Path, cfg: QCConfig | None = None, seed: int = 0, batches: list[
                                     executor=executor, ray_address=ray_address or ""))
     report = _qc_report(cfg, seed, final, state, changed, control_rows)
     write_text(qc_dir / "report.json", dumps(report))
+    if control_rows is not None:
+        margins_plot(report, qc_dir / "margins.png")
     write_text(qc_dir / "report.md", report_markdown(report))
     write_text(qc_dir / "texture_redesigns.toml", redesigns_toml(state, final, seed))
     return report

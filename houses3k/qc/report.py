@@ -167,7 +167,7 @@ def _controls_markdown(report: dict[str, Any], picture) -> list[str]:
     cfg = QCConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in report["config"].items()})
     m = report["margins"]
     lines = ["## Controls and margins", "",
-             f"Known-bad controls (`houses3k qc --controls`, :mod:`houses3k.qc.controls`): {m['controls_failed']} "
+             f"Known-bad controls (`houses3k qc --controls`, `houses3k.qc.controls`): {m['controls_failed']} "
              f"of {m['controls']} fail; {m['houses_passed']} of {m['houses']} generated houses pass.", ""]
     if m["pass"]:
         p = m["pass"]
@@ -261,6 +261,9 @@ def publish_report(qc_dir: Path, dest: Path, pictures_per_batch: int = 1, qualit
     for old in pictures.glob("*.jpg"):
         if old.stem not in names:
             old.unlink()
+    if (qc_dir / "margins.png").exists():
+        with atomic_path(dest / "margins.png") as tmp:
+            tmp.write_bytes((qc_dir / "margins.png").read_bytes())
     write_text(dest / "report.json", report_path.read_text())
     write_text(dest / "report.md", md)
     if (qc_dir / "texture_redesigns.toml").exists():

@@ -114,3 +114,27 @@ def test_pair_rotation_errors_are_zero_for_the_truth_and_catch_a_wrong_pair():
     err = pair_rotation_errors(SfMRun(None, {}, pairs, wrong, 10, 10), poses)
     assert err[2] == pytest.approx(30.0, abs=1e-4) and err[0] < 1e-4
     assert np.isinf(pair_rotation_errors(SfMRun(None, {}, pairs, missing, 10, 10), poses)[1])
+
+
+def test_the_report_shows_each_control_beside_its_house_and_the_margins(tmp_path):
+    from dataclasses import asdict
+
+    from houses3k.qc.report import margins_plot, report_markdown
+
+    cfg = QCConfig(min_registered=0.5, min_coverage=0.1)
+    extra = {"points": 900, "reprojection_error_px": 0.5, "tries": 1, "detail": 1.0, "variant": 0, "contrast": 0.0}
+    house = {**_row(sfm_coverage=0.25), **extra, "passed": True, "failure": ""}
+    controls = [{**_row(registered=9, sfm_coverage=0.004, control=n), **extra, "passed": False, "failure": "x"}
+                for n in CONTROLS]
+    report = {"passed": 1, "total": 1, "houses": [house], "redesigned": [], "controls": controls,
+              "config": {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(cfg).items()},
+              "margins": margins(houses=[house], controls=controls, cfg=cfg)}
+    md = report_markdown(report)
+    assert "Pass margin 2.00x" in md and "Fail margin 25.00x" in md and "5 of 5 fail" in md
+    assert "| BAT1_SETA_HOUSE3 | tiled_1m | 9/108 |" in md
+    assert md.index("| BAT1_SETA_HOUSE3 | generated |") < md.index("| BAT1_SETA_HOUSE3 | tiled_0.5m |")
+    assert "![BAT1_SETA_HOUSE3 flat_grey](pictures/BAT1_SETA_HOUSE3_d1_v0_flat_grey.png)" in md
+    margins_plot(report, tmp_path / "margins.png")
+    from PIL import Image
+
+    assert Image.open(tmp_path / "margins.png").size[0] > 300
