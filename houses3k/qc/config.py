@@ -39,11 +39,13 @@ class QCConfig:
     min_pose_inlier_ratio: float = option(0.1, "share of a view's 2D-3D matches that must be inliers (COLMAP: 0.25); "
                                           "the camera-error check catches a wrong pose")
     max_runtime_s: float = option(120.0, "cap on incremental mapping (s)")
-    min_registered: float = option(0.9, "share of views that must register")
+    # the thresholds sit between the generated houses and the known-bad controls (houses3k qc
+    # --controls), as far from both as they can be: docs/qc.md has the figures
+    min_registered: float = option(0.55, "share of views that must register")
     max_camera_error: float = option(0.02, "mean camera-centre error after alignment, as a share of the camera "
                                      "distance")
     coverage_threshold_m: float = option(0.25, "GT point covered if an aligned SfM point is this close (m)")
-    min_coverage: float = option(0.3, "share of GT points that must be covered")
+    min_coverage: float = option(0.1, "share of GT points that must be covered")
     wrong_pair_deg: float = option(20.0, "a verified pair whose estimated relative rotation is this far from the "
                                    "true one (deg) relates its views wrongly (reported, not a criterion)")
     supersample: int = option(2, "anti-aliasing of the renders")

@@ -87,7 +87,8 @@ def margins(houses: list[dict[str, Any]], controls: list[dict[str, Any]], cfg: Q
     ``pass``: the smallest slack of a house (> 1 when all pass), with its house and criterion;
     ``fail``: the smallest factor by which a control fails (> 1 when all fail: the inverse of its
     smallest ratio); ``resolving_power``: the smaller of the two; ``houses_passed`` and
-    ``controls_failed`` count. A side with no results is None."""
+    ``controls_failed`` count; ``by_control``: per control, how many failed of how many, and the
+    fail factor of the one closest to passing (below 1: it passed). A side with no results is None."""
     out: dict[str, Any] = {"houses": len(houses), "controls": len(controls),
                            "houses_passed": sum(slack(r, cfg)[0] >= 1.0 for r in houses),
                            "controls_failed": sum(slack(r, cfg)[0] < 1.0 for r in controls),
@@ -103,4 +104,11 @@ def margins(houses: list[dict[str, Any]], controls: list[dict[str, Any]], cfg: Q
                        "criterion": name}
     sides = [out[k]["factor"] for k in ("pass", "fail") if out[k] is not None]
     out["resolving_power"] = min(sides) if sides else None
+    out["by_control"] = {}
+    for name in dict.fromkeys(r["control"] for r in controls):
+        rs = [r for r in controls if r["control"] == name]
+        closest = max(rs, key=lambda r: slack(r, cfg)[0])
+        s = slack(closest, cfg)[0]
+        out["by_control"][name] = {"failed": sum(slack(r, cfg)[0] < 1.0 for r in rs), "total": len(rs),
+                                   "fail_factor": (1.0 / s) if s > 0 else math.inf, "closest": closest["house"]}
     return out

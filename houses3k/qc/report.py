@@ -178,7 +178,12 @@ def _controls_markdown(report: dict[str, Any], picture) -> list[str]:
         lines.append(f"- **Fail margin {_factor(f['factor'])}**: the control closest to passing, {f['control']} of "
                      f"{f['house']}, fails {f['criterion']} by that factor.")
     lines += [f"- **Resolving power {_factor(m['resolving_power'])}**: the smaller of the two. A texture would "
-              "have to be that much better or worse than these to be judged the other way.", "",
+              "have to be that much better or worse than these to be judged the other way "
+              "(below 1x: a control passed).", "",
+              "| control | failed | fail factor of the one closest to passing |", "| --- | --- | --- |"]
+    for name, c in m.get("by_control", {}).items():
+        lines.append(f"| {name} | {c['failed']} / {c['total']} | {_factor(c['fail_factor'])} ({c['closest']}) |")
+    lines += ["",
               "![margins](margins.png)", "",
               "| house | texture | registered | camera err | SfM coverage | wrong pairs (not a criterion) | slack "
               "| result |",

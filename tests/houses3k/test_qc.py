@@ -7,24 +7,26 @@ from houses3k.qc.campaign import check_house, representatives
 from houses3k.qc.config import QCConfig
 from houses3k.qc.sfm import umeyama
 
-# small images and fewer views; the check itself (pycolmap SIFT, matching, mapping, alignment,
-# SfM coverage) is the real one. The cameras stand closer than the default's: a 320x240 view from
-# that far gives a metre of wall too few pixels (the default's 640x480 views make up for the distance)
-SMALL = QCConfig(width=320, height=240, azimuths=18, elevations_deg=(15.0, 35.0), max_features=2048,
-                 neighbours=2, min_registered=0.85, distance_factor=0.55)
+# smaller images and fewer views, at the default thresholds; the check itself (pycolmap SIFT,
+# matching, mapping, alignment, SfM coverage) is the real one. The cameras stand a little closer than
+# the default's, which give the smaller views back some of the pixels per metre they lose
+SMALL = QCConfig(width=480, height=360, azimuths=18, elevations_deg=(15.0, 35.0), max_features=2048,
+                 neighbours=2, distance_factor=0.6)
 
 
 @pytest.mark.slow
-def test_untextured_house_fails_and_textured_passes():
+def test_a_textured_house_passes_and_its_known_bad_controls_fail():
     house = build_house("BAT1_SETA_HOUSE3")
     gt, _ = ground_truth_points(house.geometry, 0)
     textured, ev = check_house(house, gt, SMALL)
-    flat, _ = check_house(house, gt, SMALL, flat_grey=True)
     assert textured.passed, textured.failure
-    assert textured.registered >= 0.85 * SMALL.n_views and textured.camera_error < 0.02
-    assert not flat.passed
-    assert flat.sfm_coverage < 0.05 and flat.registered < 0.5 * SMALL.n_views
-    assert len(ev["aligned_points"]) == textured.points
+    assert textured.registered >= 0.9 * SMALL.n_views and textured.camera_error < 0.02
+    assert len(ev["aligned_points"]) == textured.points and set(textured.phase_seconds) == {
+        "render", "extract", "match", "map"}
+    for control in ("flat_grey", "tiled_0.5m"):
+        bad, _ = check_house(house, gt, SMALL, control=control)
+        assert not bad.passed and bad.control == control, control
+        assert bad.sfm_coverage < 0.5 * textured.sfm_coverage and bad.registered < 0.5 * SMALL.n_views, control
 
 
 def test_umeyama_recovers_a_similarity():
@@ -108,7 +110,7 @@ def test_a_set_out_of_tries_keeps_its_best_try_not_its_last(tmp_path):
 
     from houses3k.qc.campaign import SetTextures, _best_try, _result_path
 
-    cfg = QCConfig()
+    cfg = QCConfig(min_registered=0.9, min_coverage=0.3)   # thresholds under which every try below fails
     reps = representatives(5, "C", 0)
     def result(n, registered, coverage):
         return {"house": f"BAT5_SETC_HOUSE{n}", "passed": False, "registered": registered, "views": 108,
@@ -149,9 +151,9 @@ def test_qc_house_reports_named_houses_and_fails_on_a_bad_id(tmp_path, capsys):
     from houses3k.cli import main
 
     out = tmp_path / "probe.json"
-    # tiny views: too few for the coverage criterion, so the house fails and the exit code says so
+    # tiny views (SIFT on them doubled, so that some register): the exit code says whether the house passed
     rc = main(["qc-house", "BAT1_SETA_HOUSE3", "--azimuths", "12", "--elevations-deg", "20", "40", "--width", "240",
-               "--height", "180", "--workers", "1", "--json", str(out)])
+               "--height", "180", "--first-octave", "-1", "--workers", "1", "--json", str(out)])
     doc = json.loads(out.read_text())
     (row,) = doc["houses"]
     assert doc["config"]["azimuths"] == 12 and doc["config"]["elevations_deg"] == [20.0, 40.0]

@@ -94,6 +94,8 @@ def test_margins_are_the_closest_house_and_the_closest_control():
     assert m["pass"]["factor"] == pytest.approx(1.5) and m["pass"]["criterion"] == "SfM coverage"
     assert m["fail"]["factor"] == pytest.approx(2.5) and m["fail"]["control"] == "tiled_1m"
     assert m["resolving_power"] == pytest.approx(1.5)
+    assert m["by_control"]["tiled_1m"] == {"failed": 1, "total": 1, "fail_factor": pytest.approx(2.5),
+                                           "closest": "BAT1_SETA_HOUSE3"}
     # a control that passes makes the fail side's factor below 1
     assert margins(houses, [_row(control="tiled_2m")], cfg)["fail"]["factor"] < 1
     assert slack(_row(sfm_coverage=0.15), cfg) == (pytest.approx(1.5), "SfM coverage")
