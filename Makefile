@@ -92,6 +92,7 @@ perf: setup
 	$(BIN)/python perf/executor.py
 	$(BIN)/python perf/leaderboard_service.py
 	$(BIN)/python perf/plan.py
+	$(BIN)/python perf/qc.py
 
 # Every perf/ script on its smallest input, so a script that no longer runs is seen in CI; the
 # figures are printed, not asserted (on a shared CI machine they say little). `make perf` runs
@@ -108,6 +109,7 @@ perf-smoke: setup
 	$(BIN)/python perf/executor.py --batches 1 --sets A --houses 1-2 --workers 2
 	$(BIN)/python perf/leaderboard_service.py --submissions 2 --max-houses 1
 	$(BIN)/python perf/plan.py --max-views 5
+	$(BIN)/python perf/qc.py --houses BAT1_SETA_HOUSE11 --azimuths 6
 	@echo "perf-smoke: every perf/ script ran"
 
 clean:
