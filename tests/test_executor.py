@@ -102,12 +102,9 @@ def test_ray_evaluation_scores_equal_local(ray_local):
 
 @pytest.mark.slow
 def test_ray_qc_is_identical_to_local(ray_local, tmp_path):
-    from test_qc import (
-        SMALL as small,  # a config under which SfM reconstructs these houses
-    )
-
     from houses3k.dataset import GenerateConfig, generate
     from houses3k.qc.campaign import representatives, run_qc
+    from tests.houses3k.test_qc import SMALL as small  # smaller views: SfM registers some of these houses
     reports = {}
     nums = ",".join(map(str, representatives(3, "A")))
     for ex in ("local", "ray"):
@@ -115,7 +112,8 @@ def test_ray_qc_is_identical_to_local(ray_local, tmp_path):
         generate(GenerateConfig(out=out, batches="3", sets="A", houses=nums, formats="obj", progress=False))
         rep = run_qc(out, small, batches=[3], sets=["A"], max_tries=1, progress=False, reexport=False,
                      executor=ex, workers=2)
-        reports[ex] = [{k: v for k, v in h.items() if k != "seconds"} for h in rep["houses"]]
+        # everything but the timings
+        reports[ex] = [{k: v for k, v in h.items() if k not in ("seconds", "phase_seconds")} for h in rep["houses"]]
     assert len(reports["local"]) == 2 and all(h["registered"] > 0 for h in reports["local"])
     assert json.dumps(reports["local"]) == json.dumps(reports["ray"])   # NaN-safe equality
 
