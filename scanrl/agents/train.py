@@ -201,8 +201,14 @@ class _Progress(BaseCallback):
         self.ep_reward = np.zeros(cfg.n_envs)
         self.ep_dist = np.zeros(cfg.n_envs)
         # a run stopped by wall time has no episode total to show
-        self.bar = tqdm(total=cfg.episodes if run.max_wall_s is None else None, initial=len(run.rows),
-                        desc=f"train {cfg.name}", unit="ep", disable=not progress, dynamic_ncols=True)
+        # a run stopped by its wall time has no total to show; one stopped by env steps counts those
+        if run.max_env_steps is not None:
+            total, initial, unit = run.max_env_steps, run.start_steps, "step"
+        else:
+            total, initial, unit = (cfg.episodes if run.max_wall_s is None else None), len(run.rows), "ep"
+        self.by_steps = run.max_env_steps is not None
+        self.bar = tqdm(total=total, initial=initial, desc=f"train {cfg.name}", unit=unit, disable=not progress,
+                        dynamic_ncols=True)
 
     def _on_step(self) -> bool:
         run, cfg = self.run, self.run.cfg
@@ -219,14 +225,19 @@ class _Progress(BaseCallback):
                              "solved": int(info["coverage"] > cfg.env.terminal_for(info["house"])),
                              "timesteps": int(self.num_timesteps), "wall_s": round(run.wall(), 2)})
             self.ep_reward[i] = self.ep_dist[i] = 0.0
-            self.bar.update(1)
+            if not self.by_steps:
+                self.bar.update(1)
             self._show(run.rows[-1])
             if len(run.rows) % cfg.checkpoint_every == 0 or len(run.rows) >= cfg.episodes:
                 run.checkpoint()
+        if self.by_steps:
+            self.bar.update(int(self.num_timesteps) - self.bar.n)
         wall = run.wall()
         if run.snapshot_every_s and wall >= run.snapshot_every_s * (len(run.snapshots) + 1):
             run.snapshot(wall)
         if run.max_wall_s is not None and wall >= run.max_wall_s:
+            return False
+        if run.max_env_steps is not None and self.num_timesteps >= run.max_env_steps:
             return False
         return len(run.rows) < cfg.episodes
 
@@ -250,14 +261,21 @@ class TrainingRun:
     :meth:`snapshot` and :meth:`finish`. :func:`train` runs them in that order.
 
     ``max_wall_s``: also stop once the run (all its invocations) has trained this many seconds.
+    ``max_env_steps``: also stop once the model has taken this many env steps (all the envs
+    together, all invocations): a budget that does not depend on the machine, so runs of several
+    seeds, or of several people, compare. The count moves by ``n_envs`` a step, so the run stops
+    at the first multiple of ``n_envs`` at or past it.
     ``snapshot_every_s``: every that many seconds of training, keep the model as
     ``snapshots/NN.zip``, listed with its env steps, episodes and wall seconds in
     ``snapshots.csv`` (a learning curve's points, evaluated afterwards)."""
 
     def __init__(self, cfg: TrainConfig, out: str | Path = "results/runs", max_wall_s: float | None = None,
-                 snapshot_every_s: float | None = None):
+                 snapshot_every_s: float | None = None, max_env_steps: int | None = None):
         cfg.validate()
+        if max_env_steps is not None and max_env_steps <= 0:
+            raise ValueError(f"max_env_steps must be > 0, got {max_env_steps}")
         self.cfg, self.max_wall_s, self.snapshot_every_s = cfg, max_wall_s, snapshot_every_s
+        self.max_env_steps = max_env_steps
         self.run_dir = Path(out) / cfg.name
         self.ckpt = self.run_dir / "checkpoint"
         self.model = self.venv = self.eval_env = None
@@ -294,8 +312,10 @@ class TrainingRun:
         self.state = _read_state(self.ckpt)
         trained_s = _trained_seconds(self.state, done)
         out_of_time = self.max_wall_s is not None and trained_s >= self.max_wall_s
-        if (run_dir / "policy.zip").exists() and (len(done) >= cfg.episodes or out_of_time):
-            steps = int(done[-1]["timesteps"]) if done else 0
+        stepped = int((self.state or {}).get("timesteps", 0))
+        out_of_steps = self.max_env_steps is not None and stepped >= self.max_env_steps
+        if (run_dir / "policy.zip").exists() and (len(done) >= cfg.episodes or out_of_time or out_of_steps):
+            steps = stepped or (int(done[-1]["timesteps"]) if done else 0)
             return RunResult(run_dir, len(done), steps, 0.0, 0.0)
         self.wall_before = trained_s if self.state else 0.0
         return None
@@ -380,7 +400,8 @@ class TrainingRun:
         (self.run_dir / "policy.zip").unlink(missing_ok=True)
         try:
             with _sigterm_as_interrupt():
-                if len(self.rows) < self.cfg.episodes:
+                spent = self.max_env_steps is not None and self.model.num_timesteps >= self.max_env_steps
+                if len(self.rows) < self.cfg.episodes and not spent:
                     self.model.learn(total_timesteps=10**9, callback=cb, reset_num_timesteps=self.state is None,
                                      log_interval=10**9)
         except KeyboardInterrupt:
@@ -401,10 +422,11 @@ class TrainingRun:
 
 
 def train(cfg: TrainConfig, out: str | Path = "results/runs", progress: bool = True, max_wall_s: float | None = None,
-          snapshot_every_s: float | None = None) -> RunResult:
+          snapshot_every_s: float | None = None, max_env_steps: int | None = None) -> RunResult:
     """Train ``cfg`` into ``out/cfg.name``, resuming from its checkpoint if one exists (a
     :class:`TrainingRun`'s steps in order; its doc has the arguments)."""
-    run = TrainingRun(cfg, out, max_wall_s=max_wall_s, snapshot_every_s=snapshot_every_s)
+    run = TrainingRun(cfg, out, max_wall_s=max_wall_s, snapshot_every_s=snapshot_every_s,
+                      max_env_steps=max_env_steps)
     finished = run.set_up()
     if finished is not None:
         return finished

@@ -292,6 +292,25 @@ def test_a_run_stopped_with_sigterm_checkpoints_like_ctrl_c(tmp_path):
     assert r.episodes == len(rows) + 1 and r.policy.exists()
 
 
+def test_a_step_budget_stops_at_its_env_steps_and_a_larger_one_resumes(tmp_path):
+    """A run given ``max_env_steps`` stops at the first multiple of n_envs at or past it, whatever
+    its episodes; the same budget again trains nothing; a larger one goes on from the checkpoint."""
+    from scanrl.agents.train import train
+
+    cfg = tiny_config(tmp_path, episodes=10**6, n_envs=2, checkpoint_every=10**6, keep_best=False)
+    out = tmp_path / "runs"
+    r = train(cfg, out=out, progress=False, max_env_steps=41)
+    assert r.timesteps == 42 and r.policy.exists()
+    state = json.loads((out / "tiny" / "checkpoint" / "state.json").read_text())
+    assert state["timesteps"] == 42
+    again = train(cfg, out=out, progress=False, max_env_steps=41)
+    assert again.wall_s == 0.0 and again.timesteps == 42
+    more = train(cfg, out=out, progress=False, max_env_steps=60)
+    assert more.timesteps == 60
+    with pytest.raises(ValueError, match="max_env_steps must be > 0"):
+        train(cfg, out=out, progress=False, max_env_steps=0)
+
+
 @pytest.mark.slow
 def test_short_training_beats_a_random_policy(tmp_path):
     from scanrl.agents.evaluate import evaluate
