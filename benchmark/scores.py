@@ -12,12 +12,15 @@ by view efficiency; the gennbv track, which never stops early, by normalized AUC
 """
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
+from benchmark.ceilings import load_ceilings
+from benchmark.evaluate import evaluate_player, summarise
 from benchmark.intervals import geometry_scores, iqm, mean, stratified_interval
-from benchmark.metrics import beats_ceiling, final_coverage, normalized_auc, view_efficiency
+from benchmark.metrics import beats_ceiling, final_coverage, normalized_auc, padded_curve, view_efficiency
+from benchmark.tracks import track_episodes
 
 #: The metrics every protocol-2 row carries, each with its mean, IQM and intervals.
 METRICS_V2 = ("view_efficiency", "normalized_auc_30", "coverage_5", "coverage_10")
@@ -80,3 +83,32 @@ def _by_house(rows: list[dict[str, Any]], metric: str) -> list[dict[str, Any]]:
     for r in rows:
         acc.setdefault(r["house"], []).append(float(r[metric]))
     return [{"house": h, metric: float(np.mean(v))} for h, v in acc.items()]
+
+
+def score_track(player: str, track: str, kind: str = "discrete", max_houses: int = 0, workers: int = 0,
+                progress: bool = False, on_group: Callable[[int, int], None] | None = None) -> dict[str, Any]:
+    """Score ``player`` (a baseline's name or a policy file) on every house of ``track`` under
+    protocol 2: ``{"summary", "stats", "curve", "episodes"}``. ``summary``: the protocol-1 means
+    with the protocol-2 metrics' means; ``stats``: :func:`summarise_v2`; ``curve``: the mean
+    coverage after each step (steps 0..horizon); ``episodes``: every episode with its
+    :func:`ceiling_scores`. The ceilings are loaded first: a track without them fails before any
+    scoring. ``on_group(done, total)`` is called after each group of houses."""
+    ceilings = load_ceilings(track)
+    groups = list(track_episodes(track, kind, max_houses))
+    total, rows = sum(len(g.houses) for g in groups), []
+    if on_group is not None:
+        on_group(0, total)
+    for group in groups:
+        rows += evaluate_player(player, list(group.houses), group.env, workers=workers, progress=progress,
+                                desc=f"{track} {len(rows)}/{total}")
+        if on_group is not None:
+            on_group(len(rows), total)
+    coverages = [[float(c) for c in r["coverage"].split()] for r in rows]
+    horizon = max(len(c) for c in coverages) - 1
+    curves = [padded_curve(c, horizon) for c in coverages]
+    first = float(np.mean([c[0] for c in coverages]))
+    curve = [first] + [float(x) for x in np.mean(curves, axis=0)]
+    rows = with_ceilings(rows, ceilings)
+    summary, stats = summarise(rows), summarise_v2(rows, track)
+    summary.update({m: stats["metrics"][m]["mean"]["value"] for m in METRICS_V2})
+    return {"summary": summary, "stats": stats, "curve": curve, "episodes": rows}

@@ -10,15 +10,9 @@ import argparse
 import json
 import sys
 
-import numpy as np
-
-from benchmark.ceilings import load_ceilings
-from benchmark.evaluate import evaluate_player, summarise
 from benchmark.leaderboard.scoring import progress_path
 from benchmark.leaderboard.submission import EXIT_OUT_OF_MEMORY, EXIT_REFUSED, SubmissionError, validate
-from benchmark.metrics import padded_curve
-from benchmark.scores import METRICS_V2, summarise_v2, with_ceilings
-from benchmark.tracks import track_episodes
+from benchmark.scores import score_track
 from houses3k.core.atomic import write_text
 
 
@@ -46,25 +40,13 @@ def main(argv=None) -> int:
 def _score(ns) -> int:
     if ns.validate:
         ns.kind = validate(ns.player).kind
-    ceilings = load_ceilings(ns.track)   # before any scoring: a track without them cannot be ranked
-    rows = []
-    groups = list(track_episodes(ns.track, ns.kind, ns.max_houses))
-    total = sum(len(g.houses) for g in groups)
     progress = progress_path(ns.out)
-    write_text(progress, json.dumps({"done": 0, "total": total}))
-    for group in groups:
-        rows += evaluate_player(ns.player, list(group.houses), group.env, workers=ns.workers, progress=False)
-        write_text(progress, json.dumps({"done": len(rows), "total": total}))
-    coverages = [[float(c) for c in r["coverage"].split()] for r in rows]
-    horizon = max(len(c) for c in coverages) - 1
-    curves = [padded_curve(c, horizon) for c in coverages]
-    first = float(np.mean([c[0] for c in coverages]))
-    curve = [first] + [float(x) for x in np.mean(curves, axis=0)]
-    rows = with_ceilings(rows, ceilings)
-    summary, stats = summarise(rows), summarise_v2(rows, ns.track)
-    summary.update({m: stats["metrics"][m]["mean"]["value"] for m in METRICS_V2})
-    write_text(ns.out, json.dumps({"summary": summary, "stats": stats, "curve": curve, "episodes": rows,
-                                   "kind": ns.kind}))
+
+    def report(done: int, total: int) -> None:
+        write_text(progress, json.dumps({"done": done, "total": total}))
+
+    doc = score_track(ns.player, ns.track, ns.kind, ns.max_houses, workers=ns.workers, on_group=report)
+    write_text(ns.out, json.dumps({**doc, "kind": ns.kind}))
     return 0
 
 
