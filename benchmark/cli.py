@@ -307,6 +307,40 @@ def _add_generalist(sub) -> None:
     g.set_defaults(func=_cmd_generalist)
 
 
+def _cmd_seeds(ns) -> int:
+    from benchmark.runs.seeds import seeds, seeds_table, ship_median
+
+    if ns.ship:
+        onnx, card = ship_median(ns.results, ns.split, dest=ns.ship_to)
+        print(f"{onnx}: shipped, the median seed ({card.name} beside it lists every seed)")
+        return 0
+    md = seeds_table(ns.results, ns.split) if ns.table else seeds(
+        ns.split, ns.seeds, ns.env_steps, out=ns.out, results=ns.results, data_dir=ns.data_dir, workers=ns.workers,
+        max_houses=ns.max_houses)
+    print(open(md).read())
+    print(f"-> {md}")
+    return 0
+
+
+def _add_seeds(sub) -> None:
+    from benchmark.runs.seeds import SEED_ENV_STEPS
+
+    s = sub.add_parser("seeds", help="train the generalist with several seeds at one env-step budget, score each "
+                                     "under protocol 2 (one JSON a seed, resumable), tabulate; --ship the median")
+    s.add_argument("--split", choices=("random", "geometry"), default="geometry")
+    s.add_argument("--seeds", default="0-4", help="training seeds, such as 0-4 or 0,3")
+    s.add_argument("--env-steps", type=int, default=SEED_ENV_STEPS, help="env steps each seed trains")
+    s.add_argument("--out", default="results/seeds", help="training runs directory")
+    s.add_argument("--results", default="docs/results/generalist", help="the seeds' JSON and ONNX go under "
+                                                                         "RESULTS/SPLIT/seeds/")
+    s.add_argument("--max-houses", type=int, default=0, help="score only this many houses a group (quick runs)")
+    s.add_argument("--table", action="store_true", help="no training: tabulate the seeds that are done")
+    s.add_argument("--ship", action="store_true", help="no training: ship the median seed to --ship-to")
+    s.add_argument("--ship-to", default="assets/policies", help="where scanrl_SPLIT.onnx and its card go")
+    add_execution_args(s, workers_help="evaluation processes", data_dir=True)
+    s.set_defaults(func=_cmd_seeds)
+
+
 def _add_difficulty(sub) -> None:
     df = sub.add_parser("difficulty", help="steps Circ-27, the oracle and information gain need, per batch")
     df.add_argument("--out", default="results/difficulty", help="where the table and curves go")
@@ -453,6 +487,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_prepare(sub)
     _add_study(sub)
     _add_generalist(sub)
+    _add_seeds(sub)
     _add_difficulty(sub)
     _add_splits(sub)
     _add_ceiling(sub)

@@ -1,0 +1,303 @@
+"""``benchmark seeds``: the generalist trained with several seeds at one budget in env steps,
+each seed scored under protocol 2, and the median seed shipped.
+
+One seed's result says little about a training method: the spread over seeds is part of the
+result. Each seed is the run of :func:`benchmark.runs.generalist.generalist_config` with its own
+seed, stopped at the same number of env steps (not wall time: a step budget is what makes seeds,
+machines and submissions comparable). A finished seed is one JSON under ``RESULTS/SPLIT/seeds/``
+beside its ONNX, written atomically, so a rerun, on this machine or a fresh one, goes on with the
+next seed; the JSON keeps every scored episode, the learning curve and the card the policy would
+ship with.
+
+- :func:`run_seed` trains one seed (resuming), picks its policy as the generalist does, exports it
+  and scores it on the split's track and on the gennbv track.
+- :func:`seeds_table` tabulates the seeds that are done: each seed's view efficiency and
+  normalized AUC@30 with its interval over geometries, and the interval over seeds and
+  geometries together (a geometry's unit: its mean over houses and seeds).
+- :func:`ship_median` ships the median seed by the split track's view efficiency (not the best:
+  the shipped file should be what the method typically gives), its card listing every seed.
+"""
+from __future__ import annotations
+
+import json
+import shutil
+import statistics
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from benchmark.evaluate import policy_digest
+from benchmark.intervals import geometry_scores, iqm, mean, stratified_interval
+from benchmark.protocol import PROTOCOL_VERSION, Protocol
+from benchmark.runs.batches import versions
+from benchmark.runs.generalist import _card, generalist_config, pick
+from benchmark.scores import METRICS_V2, score_track
+from benchmark.splits import check_dataset
+from benchmark.tracks import track_episodes
+from houses3k.core.atomic import atomic_path, write_text
+from houses3k.model.ids import parse_int_range
+from scanrl.agents.train import read_episodes, train, trained_seconds
+from scanrl.target_store import prepare
+
+#: env steps a seed trains: about what the generalist shipped with protocol 1 took in its 30 minutes
+SEED_ENV_STEPS = 150_000
+#: the seeds of ``benchmark seeds``
+DEFAULT_SEEDS = (0, 1, 2, 3, 4)
+#: the learning curve's bins, in env steps
+CURVE_BIN_STEPS = 10_000
+#: tracks every seed is scored on, beside its split's own
+EXTRA_TRACKS = ("gennbv",)
+
+
+class SeedsError(ValueError):
+    """Seed results that cannot be combined (another budget, dataset or protocol)."""
+
+
+def seed_dir(results: str | Path, split: str) -> Path:
+    return Path(results) / split / "seeds"
+
+
+def seed_json(results: str | Path, split: str, seed: int) -> Path:
+    return seed_dir(results, split) / f"seed_{seed}.json"
+
+
+def learning_curve(episodes: list[dict], bin_steps: int = CURVE_BIN_STEPS) -> list[dict[str, Any]]:
+    """Training episodes binned by the env steps at their end: per bin its last step count, the
+    episodes it holds, their mean coverage, solved share and mean steps."""
+    bins: dict[int, list[dict]] = {}
+    for e in episodes:
+        bins.setdefault(int(e["timesteps"]) // bin_steps, []).append(e)
+    return [{"env_steps": (k + 1) * bin_steps, "episodes": len(es),
+             "coverage": round(float(np.mean([float(e["coverage"]) for e in es])), 4),
+             "solved": round(float(np.mean([int(e["solved"]) for e in es])), 4),
+             "steps": round(float(np.mean([int(e["steps"]) for e in es])), 2)} for k, es in sorted(bins.items())]
+
+
+def _compact(rows: list[dict]) -> list[dict]:
+    """A scored episode as the seed file keeps it: what the tables and the intervals read."""
+    keep = ("house", "steps", "solved", "auc_30", "final_coverage_30", "chamfer_m", "distance", "fewest",
+            "view_efficiency", "beats_ceiling", "normalized_auc_30", "coverage_5", "coverage_10")
+    return [{k: r[k] for k in keep if k in r} for r in rows]
+
+
+def run_seed(split: str, seed: int, env_steps: int = SEED_ENV_STEPS, out: str | Path = "results/seeds",
+             results: str | Path = "docs/results/generalist", data_dir: str | None = None, workers: int = 0,
+             progress: bool = True, max_houses: int = 0, **overrides) -> Path:
+    """Train ``seed`` for ``env_steps`` (resuming), pick, export and score it; its JSON's path.
+    A seed already done with this budget on this dataset is not redone. ``max_houses`` > 0
+    scores that many houses a group of each track (quick runs and tests; the file says so)."""
+    if env_steps <= 0:
+        raise ValueError(f"env_steps must be > 0, got {env_steps}")
+    path = seed_json(results, split, seed)
+    info = versions(split)
+    if path.exists():
+        old = json.loads(path.read_text())
+        if (old.get("budget_env_steps"), old.get("dataset_hash"), old.get("protocol_version"),
+                old.get("max_houses", 0)) == (env_steps, info["dataset_version"]["dataset_hash"],
+                                              PROTOCOL_VERSION, max_houses):
+            return path
+    check_dataset(data_dir, split)
+    protocol = Protocol()
+    cfg = generalist_config(split, protocol, data_dir, seed=seed, name=f"generalist_{split}_seed{seed}",
+                            **overrides)
+    tracks = (split, *EXTRA_TRACKS)
+    scored = [h for t in tracks for g in track_episodes(t, max_houses=max_houses) for h in g.houses]
+    prepare(list(cfg.houses) + scored, cfg.env, data_dir=data_dir, progress=progress)
+    run = train(cfg, out=out, progress=progress, max_env_steps=env_steps)
+    chosen, why = pick(cfg, run, split, protocol, data_dir, workers, progress)
+    from scanrl.agents.onnx_export import export_onnx
+
+    onnx = path.with_suffix(".onnx")
+    onnx.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_path(onnx) as tmp:
+        export_onnx(chosen, tmp)
+    scores = {}
+    for t in tracks:
+        doc = score_track(str(onnx), t, max_houses=max_houses, workers=workers, progress=progress)
+        scores[t] = {"summary": doc["summary"], "stats": {k: v for k, v in doc["stats"].items() if k != "units"},
+                     "curve": [round(c, 5) for c in doc["curve"]], "episodes": _compact(doc["episodes"])}
+    episodes = read_episodes(run.run_dir / "episodes.csv")
+    card = {**_card(cfg, run, split, onnx, minutes=None), "source_sha256": policy_digest(chosen), "kept": why}
+    card["budget_env_steps"] = env_steps
+    doc = {"seed": seed, "split": split, "budget_env_steps": env_steps, "max_houses": max_houses,
+           "protocol_version": PROTOCOL_VERSION, "dataset_hash": info["dataset_version"]["dataset_hash"],
+           "env_steps": card["env_steps"], "episodes": card["episodes"], "wall_s": trained_seconds(run.run_dir),
+           "machine": card["machine"], "onnx": onnx.name, "onnx_sha256": card["sha256"], "kept": why,
+           "learning_curve": learning_curve(episodes), "greedy_checks": read_episodes(run.run_dir / "evals.csv"),
+           "tracks": scores, "card": card}
+    write_text(path, json.dumps(doc, indent=1) + "\n")
+    return path
+
+
+def load_seeds(results: str | Path, split: str) -> list[dict]:
+    """The finished seeds of ``split``, by seed; a SeedsError if they were made with different
+    budgets, datasets or protocols (they would not be one result)."""
+    docs = [json.loads(p.read_text()) for p in sorted(seed_dir(results, split).glob("seed_*.json"))]
+    docs.sort(key=lambda d: d["seed"])
+    for field in ("budget_env_steps", "dataset_hash", "protocol_version", "max_houses"):
+        seen = {d.get(field) for d in docs}
+        if len(seen) > 1:
+            raise SeedsError(f"{seed_dir(results, split)}: the seeds differ in {field} ({sorted(map(str, seen))}): "
+                             "train them all with one budget on one dataset")
+    return docs
+
+
+def over_seeds(docs: list[dict], track: str, metric: str, reps: int = 2000) -> dict[str, Any]:
+    """The mean and IQM of ``metric`` on ``track`` over every seed and geometry, with 95%
+    stratified-bootstrap intervals (a geometry's unit: its mean over its houses and the seeds)."""
+    per_house: dict[str, list[float]] = {}
+    for d in docs:
+        for r in d["tracks"][track]["episodes"]:
+            per_house.setdefault(r["house"], []).append(float(r[metric]))
+    strata = geometry_scores(per_house)
+    return {"mean": stratified_interval(strata, mean, reps).as_dict(),
+            "iqm": stratified_interval(strata, iqm, reps).as_dict()}
+
+
+def median_seed(docs: list[dict], split: str) -> dict:
+    """The seed whose mean view efficiency on the split's track is the median (the lower of the
+    two middle ones for an even count)."""
+    if not docs:
+        raise SeedsError(f"no finished {split} seeds")
+    ve = sorted(docs, key=lambda d: (d["tracks"][split]["summary"]["view_efficiency"], d["seed"]))
+    return ve[(len(ve) - 1) // 2]
+
+
+def seed_rows(docs: list[dict], split: str) -> list[dict[str, Any]]:
+    """One row a seed: env steps, wall time, and per track its ranking metric's mean with interval."""
+    rows = []
+    for d in docs:
+        row = {"seed": d["seed"], "env_steps": d["env_steps"], "wall_s": d["wall_s"], "episodes": d["episodes"]}
+        for t, sc in d["tracks"].items():
+            for m in METRICS_V2:
+                row[f"{t}_{m}"] = sc["stats"]["metrics"][m]["mean"]
+            row[f"{t}_solved_ratio"] = sc["summary"]["solved_ratio"]
+            row[f"{t}_auc_30"] = sc["summary"]["auc_30"]
+        rows.append(row)
+    return rows
+
+
+def _iv(x: dict[str, float], scale: float = 1.0, digits: int = 3) -> str:
+    return f"{scale * x['value']:.{digits}f} [{scale * x['lo']:.{digits}f}, {scale * x['hi']:.{digits}f}]"
+
+
+def seeds_table(results: str | Path, split: str) -> Path:
+    """``RESULTS/seeds_SPLIT.md`` (and a PNG of the learning curves and the seeds' scores)."""
+    docs = load_seeds(results, split)
+    if not docs:
+        raise SeedsError(f"{seed_dir(results, split)}: no finished seeds (benchmark seeds --split {split})")
+    tracks = list(docs[0]["tracks"])
+    med = median_seed(docs, split)
+    lines = [f"# The generalist over training seeds, {split} split", "",
+             f"{len(docs)} seed(s) ({', '.join(str(d['seed']) for d in docs)}), each trained "
+             f"{docs[0]['budget_env_steps']:,} env steps on the {split} split's train houses of all 12 batches "
+             f"(dataset `{docs[0]['dataset_hash'][:16]}...`, protocol {docs[0]['protocol_version']}), scored "
+             "greedily. Intervals: 95% stratified bootstrap over geometries (strata: batches).", ""]
+    if docs[0].get("max_houses"):
+        lines += [f"**Quick run: {docs[0]['max_houses']} house(s) a group of each track, not the whole track.**", ""]
+    head = "| seed | env steps | train wall | " + " | ".join(
+        f"{t}: {'nAUC@30' if t == 'gennbv' else 'view efficiency'}" for t in tracks) + " | " + \
+        " | ".join(f"{t}: solved" for t in tracks) + " |"
+    lines += [head, "|" + "---|" * (3 + 2 * len(tracks))]
+    for r, d in zip(seed_rows(docs, split), docs, strict=True):
+        cells = [_iv(r[f"{t}_normalized_auc_30"], 1, 1) if t == "gennbv" else _iv(r[f"{t}_view_efficiency"])
+                 for t in tracks]
+        solved = [f"{100 * r[f'{t}_solved_ratio']:.1f}%" for t in tracks]
+        mark = " (shipped: median)" if d is med else ""
+        lines.append(f"| {d['seed']}{mark} | {r['env_steps']:,} | {r['wall_s'] / 60:.0f} min | " + " | ".join(cells)
+                     + " | " + " | ".join(solved) + " |")
+    lines += ["", "Over all seeds (a geometry's unit: its mean over its houses and the seeds):", "",
+              "| track | metric | mean [95% CI] | IQM [95% CI] |", "|---|---|---|---|"]
+    for t in tracks:
+        for m in METRICS_V2:
+            s = over_seeds(docs, t, m)
+            scale, digits = (1, 1) if m == "normalized_auc_30" else (1, 3)
+            lines.append(f"| {t} | {m} | {_iv(s['mean'], scale, digits)} | {_iv(s['iqm'], scale, digits)} |")
+    vals = [d["tracks"][split]["summary"]["view_efficiency"] for d in docs]
+    if len(vals) > 1:
+        lines += ["", f"Spread of the seeds' mean view efficiency on {split}: {min(vals):.3f}-{max(vals):.3f} "
+                      f"(standard deviation {statistics.stdev(vals):.3f})."]
+    md = Path(results) / f"seeds_{split}.md"
+    write_text(md, "\n".join(lines) + "\n")
+    _plot(docs, split, Path(results) / f"seeds_{split}.png")
+    return md
+
+
+def _plot(docs: list[dict], split: str, path: Path) -> None:
+    # matplotlib: loaded only to draw a figure
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from scanrl.plots import save_figure
+
+    fig, (curve_ax, cov_ax, ve_ax) = plt.subplots(1, 3, figsize=(15, 4.2))
+    for d in docs:
+        lc = d["learning_curve"]
+        x = [p["env_steps"] / 1000 for p in lc]
+        curve_ax.plot(x, [p["solved"] for p in lc], label=f"seed {d['seed']}")
+        cov_ax.plot(x, [p["coverage"] for p in lc], label=f"seed {d['seed']}")
+    for ax, what in ((curve_ax, "solved share of training episodes"), (cov_ax, "mean final coverage, training")):
+        ax.set_xlabel("env steps (thousands)")
+        ax.set_ylabel(what)
+        ax.grid(alpha=0.3)
+    curve_ax.legend(fontsize=8)
+    for k, d in enumerate(docs):
+        iv = d["tracks"][split]["stats"]["metrics"]["view_efficiency"]["mean"]
+        ve_ax.errorbar([k], [iv["value"]], yerr=[[iv["value"] - iv["lo"]], [iv["hi"] - iv["value"]]], fmt="o",
+                       capsize=4, color=f"C{k}")
+    ve_ax.set_xticks(range(len(docs)), [f"seed {d['seed']}" for d in docs])
+    ve_ax.set_ylabel(f"view efficiency, {split} test houses (95% CI)")
+    ve_ax.set_ylim(0, 1)
+    ve_ax.axhline(1.0, color="k", lw=0.8, ls=":")
+    ve_ax.grid(axis="y", alpha=0.3)
+    fig.suptitle(f"The generalist over training seeds ({docs[0]['budget_env_steps']:,} env steps each)")
+    fig.tight_layout()
+    save_figure(fig, path, dpi=100)
+
+
+def ship_median(results: str | Path, split: str, dest: str | Path = "assets/policies",
+                expect: int = len(DEFAULT_SEEDS)) -> tuple[Path, Path]:
+    """Ship the median seed's ONNX as ``dest/scanrl_SPLIT.onnx`` with its card, which lists every
+    seed (``seeds``) with its scores and the interval over seeds; refused until ``expect`` seeds
+    are done (a median of fewer is another claim)."""
+    docs = load_seeds(results, split)
+    if len(docs) < expect:
+        raise SeedsError(f"{seed_dir(results, split)}: {len(docs)} of {expect} seeds finished; "
+                         "train the rest first (benchmark seeds)")
+    med = median_seed(docs, split)
+    src = seed_dir(results, split) / med["onnx"]
+    if policy_digest(src) != med["onnx_sha256"]:
+        raise SeedsError(f"{src}: not the file seed {med['seed']} was scored with (sha256 differs)")
+    dest = Path(dest)
+    dest.mkdir(parents=True, exist_ok=True)
+    onnx, card_path = dest / f"scanrl_{split}.onnx", dest / f"scanrl_{split}.json"
+    with atomic_path(onnx) as tmp:
+        shutil.copyfile(src, tmp)
+    card = dict(med["card"])
+    card["kept"] = (f"the median of {len(docs)} seeds by view efficiency on the {split} track (seed {med['seed']}); "
+                    f"within the seed, {med['kept']}")
+    card["seeds"] = [{"seed": r["seed"], "env_steps": r["env_steps"], "wall_s": r["wall_s"],
+                      **{k: v for k, v in r.items() if k.endswith(("view_efficiency", "normalized_auc_30"))}}
+                     for r in seed_rows(docs, split)]
+    card["over_seeds"] = {t: {m: over_seeds(docs, t, m) for m in ("view_efficiency", "normalized_auc_30")}
+                          for t in docs[0]["tracks"]}
+    card["scores"] = {}
+    write_text(card_path, json.dumps(card, indent=1) + "\n")
+    return onnx, card_path
+
+
+def seeds(split: str = "geometry", which: str = "0-4", env_steps: int = SEED_ENV_STEPS,
+          out: str | Path = "results/seeds", results: str | Path = "docs/results/generalist",
+          data_dir: str | None = None, workers: int = 0, progress: bool = True, max_houses: int = 0,
+          on_seed=None, **overrides) -> Path:
+    """Run every seed of ``which`` (a range such as ``0-4``) in turn, then the table; ``on_seed``
+    is called with each finished seed's JSON path (to commit it, say)."""
+    for s in parse_int_range(which, 0, 10**6, "seeds"):
+        p = run_seed(split, s, env_steps, out, results, data_dir, workers, progress, max_houses, **overrides)
+        print(f"seed {s}: {p}", flush=True)
+        if on_seed is not None:
+            on_seed(p)
+    return seeds_table(results, split)

@@ -1,0 +1,116 @@
+"""``benchmark seeds``: seeds at one env-step budget, combined into intervals over seeds and
+geometries, the median one shipped; one tiny seed trained, scored and resumed end to end."""
+import json
+
+import numpy as np
+import pytest
+
+from benchmark.evaluate import policy_digest
+from benchmark.runs.seeds import (
+    SeedsError,
+    learning_curve,
+    load_seeds,
+    median_seed,
+    over_seeds,
+    run_seed,
+    seed_dir,
+    seeds_table,
+    ship_median,
+)
+from benchmark.scores import with_ceilings
+from tests.benchmark.rows import CEILING, HOUSES, episodes, result_doc
+
+
+def seed_doc(results, seed, steps_of, budget=1000, dataset="d" * 64):
+    """A finished seed's file (and a stand-in ONNX beside it) whose episodes solve every house
+    in ``steps_of(house)`` steps."""
+    eps = episodes(steps_of)
+    doc = result_doc(eps)
+    scored = with_ceilings(eps, {e["house"]: CEILING for e in eps})
+    d = seed_dir(results, "geometry")
+    d.mkdir(parents=True, exist_ok=True)
+    onnx = d / f"seed_{seed}.onnx"
+    onnx.write_bytes(f"policy of seed {seed}".encode())
+    body = {"seed": seed, "split": "geometry", "budget_env_steps": budget, "max_houses": 0, "protocol_version": "2",
+            "dataset_hash": dataset, "env_steps": budget, "episodes": 10, "wall_s": 60.0, "onnx": onnx.name,
+            "onnx_sha256": policy_digest(onnx), "kept": "policy.zip: the only policy the run kept",
+            "learning_curve": [{"env_steps": 1000, "episodes": 10, "coverage": 0.9, "solved": 0.5, "steps": 20}],
+            "tracks": {"geometry": {"summary": doc["summary"], "stats": doc["stats"], "curve": doc["curve"],
+                                    "episodes": scored}},
+            "card": {"name": "scanrl_geometry", "file": "scanrl_geometry.onnx", "env_steps": budget}}
+    (d / f"seed_{seed}.json").write_text(json.dumps(body))
+    return body
+
+
+def test_the_median_seed_is_shipped_with_every_seed_on_its_card(tmp_path):
+    # seed k needs 8 + k steps on every house: view efficiency 8 / (8 + k)
+    for k in (3, 0, 4, 1, 2):
+        seed_doc(tmp_path, k, lambda h, k=k: 8 + k)
+    docs = load_seeds(tmp_path, "geometry")
+    assert [d["seed"] for d in docs] == [0, 1, 2, 3, 4]
+    assert median_seed(docs, "geometry")["seed"] == 2
+    assert median_seed(docs[:4], "geometry")["seed"] == 2   # an even count: the lower middle one
+    onnx, card_path = ship_median(tmp_path, "geometry", dest=tmp_path / "policies")
+    assert onnx.read_bytes() == b"policy of seed 2"
+    card = json.loads(card_path.read_text())
+    assert [s["seed"] for s in card["seeds"]] == [0, 1, 2, 3, 4] and "median of 5 seeds" in card["kept"]
+    ves = [s["geometry_view_efficiency"]["value"] for s in card["seeds"]]
+    assert ves == pytest.approx([8 / (8 + k) for k in range(5)])
+    both = card["over_seeds"]["geometry"]["view_efficiency"]["mean"]
+    assert both["value"] == pytest.approx(np.mean([8 / (8 + k) for k in range(5)]))
+    assert both["lo"] <= both["value"] <= both["hi"]
+    md = seeds_table(tmp_path, "geometry").read_text()
+    assert "| 2 (shipped: median) |" in md and "standard deviation" in md
+    assert (tmp_path / "seeds_geometry.png").stat().st_size > 0
+
+
+def test_the_interval_over_seeds_takes_a_geometry_as_one_unit_of_its_houses_and_seeds(tmp_path):
+    # houses of batch 1, geometry 1 are slow under seed 0 only: their unit is the mean of both seeds
+    seed_doc(tmp_path, 0, lambda h: 16 if h.startswith("BAT1_") and h.endswith("HOUSE1") else 8)
+    seed_doc(tmp_path, 1, lambda h: 8)
+    iv = over_seeds(load_seeds(tmp_path, "geometry"), "geometry", "view_efficiency")["mean"]
+    units = np.ones(len(HOUSES) // 2)
+    units[0] = (0.5 + 1.0) / 2
+    assert iv["value"] == pytest.approx(units.mean())
+    assert iv["lo"] < iv["value"] <= iv["hi"] == pytest.approx(1.0)
+
+
+def test_seeds_of_other_budgets_or_too_few_are_refused(tmp_path):
+    seed_doc(tmp_path, 0, lambda h: 8)
+    seed_doc(tmp_path, 1, lambda h: 9, budget=2000)
+    with pytest.raises(SeedsError, match="differ in budget_env_steps"):
+        load_seeds(tmp_path, "geometry")
+    seed_doc(tmp_path, 1, lambda h: 9)
+    with pytest.raises(SeedsError, match="2 of 5 seeds finished"):
+        ship_median(tmp_path, "geometry", dest=tmp_path / "policies")
+    (seed_dir(tmp_path, "geometry") / "seed_1.onnx").write_bytes(b"another file")
+    with pytest.raises(SeedsError, match="not the file seed 1 was scored with"):
+        ship_median(tmp_path, "geometry", dest=tmp_path / "policies", expect=2)
+    assert not (tmp_path / "policies" / "scanrl_geometry.onnx").exists()
+
+
+def test_the_learning_curve_bins_training_episodes_by_env_steps():
+    eps = [{"timesteps": t, "coverage": c, "solved": s, "steps": n}
+           for t, c, s, n in ((500, 0.5, 0, 50), (900, 0.7, 1, 30), (1500, 0.9, 1, 10))]
+    assert learning_curve(eps, bin_steps=1000) == [
+        {"env_steps": 1000, "episodes": 2, "coverage": 0.6, "solved": 0.5, "steps": 40.0},
+        {"env_steps": 2000, "episodes": 1, "coverage": 0.9, "solved": 1.0, "steps": 10.0}]
+
+
+@pytest.mark.slow
+def test_a_tiny_seed_is_trained_to_its_steps_scored_and_not_redone(tmp_path):
+    kw = dict(env_steps=64, out=tmp_path / "runs", results=tmp_path / "results", workers=1, progress=False,
+              max_houses=1, houses=("BAT1_SETA_HOUSE3", "BAT7_SETB_HOUSE5"), n_envs=2, processes=1)
+    p = run_seed("geometry", 3, **kw)
+    doc = json.loads(p.read_text())
+    assert doc["env_steps"] == 64 and doc["budget_env_steps"] == 64 and doc["seed"] == 3
+    assert doc["card"]["config"]["seed"] == 3
+    assert set(doc["tracks"]) == {"geometry", "gennbv"}
+    geo = doc["tracks"]["geometry"]
+    assert len(geo["episodes"]) == 12   # one house a batch: max_houses=1
+    for r in geo["episodes"]:
+        assert 0.0 <= r["view_efficiency"] <= 1.0 and "normalized_auc_30" in r
+    assert policy_digest(p.with_suffix(".onnx")) == doc["onnx_sha256"]
+    stamp = p.stat().st_mtime_ns
+    assert run_seed("geometry", 3, **kw) == p and p.stat().st_mtime_ns == stamp
+    assert "Quick run: 1 house(s) a group" in seeds_table(tmp_path / "results", "geometry").read_text()
