@@ -85,6 +85,20 @@ def _by_house(rows: list[dict[str, Any]], metric: str) -> list[dict[str, Any]]:
     return [{"house": h, metric: float(np.mean(v))} for h, v in acc.items()]
 
 
+def scored_stats(rows: list[dict[str, Any]], track: str, reps: int = 2000) -> tuple[list[dict[str, Any]], dict]:
+    """Episodes scored before (a batch's or a table's, with their coverage curves) under protocol
+    2 against the shipped ceilings of ``track``: the rows with their :func:`ceiling_scores` and
+    their :func:`summarise_v2`. A CeilingError where the track has no ceilings for today's
+    dataset."""
+    scored = with_ceilings(rows, load_ceilings(track))
+    return scored, summarise_v2(scored, track, reps)
+
+
+def interval_text(iv: dict[str, float], scale: float = 1.0, digits: int = 3) -> str:
+    """``value [lo, hi]`` of an interval dict."""
+    return f"{scale * iv['value']:.{digits}f} [{scale * iv['lo']:.{digits}f}, {scale * iv['hi']:.{digits}f}]"
+
+
 def score_track(player: str, track: str, kind: str = "discrete", max_houses: int = 0, workers: int = 0,
                 progress: bool = False, on_group: Callable[[int, int], None] | None = None) -> dict[str, Any]:
     """Score ``player`` (a baseline's name or a policy file) on every house of ``track`` under

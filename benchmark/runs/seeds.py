@@ -32,11 +32,11 @@ from benchmark.intervals import geometry_scores, iqm, mean, stratified_interval
 from benchmark.protocol import PROTOCOL_VERSION, Protocol
 from benchmark.runs.batches import versions
 from benchmark.runs.generalist import _card, generalist_config, pick
-from benchmark.scores import METRICS_V2, score_track
+from benchmark.scores import METRICS_V2, interval_text, score_track
 from benchmark.splits import check_dataset
 from benchmark.tracks import track_episodes
 from houses3k.core.atomic import atomic_path, write_text
-from houses3k.model.ids import parse_int_range
+from houses3k.model.ids import BATCHES, parse_house_id, parse_int_range
 from scanrl.agents.train import read_episodes, train, trained_seconds
 from scanrl.target_store import prepare
 
@@ -143,13 +143,15 @@ def load_seeds(results: str | Path, split: str) -> list[dict]:
     return docs
 
 
-def over_seeds(docs: list[dict], track: str, metric: str, reps: int = 2000) -> dict[str, Any]:
-    """The mean and IQM of ``metric`` on ``track`` over every seed and geometry, with 95%
-    stratified-bootstrap intervals (a geometry's unit: its mean over its houses and the seeds)."""
+def over_seeds(docs: list[dict], track: str, metric: str, reps: int = 2000, batch: int | None = None) -> dict[str, Any]:
+    """The mean and IQM of ``metric`` on ``track`` over every seed and geometry (of ``batch``
+    only, if given), with 95% stratified-bootstrap intervals (a geometry's unit: its mean over its
+    houses and the seeds)."""
     per_house: dict[str, list[float]] = {}
     for d in docs:
         for r in d["tracks"][track]["episodes"]:
-            per_house.setdefault(r["house"], []).append(float(r[metric]))
+            if batch is None or parse_house_id(r["house"]).batch == batch:
+                per_house.setdefault(r["house"], []).append(float(r[metric]))
     strata = geometry_scores(per_house)
     return {"mean": stratified_interval(strata, mean, reps).as_dict(),
             "iqm": stratified_interval(strata, iqm, reps).as_dict()}
@@ -178,10 +180,6 @@ def seed_rows(docs: list[dict], split: str) -> list[dict[str, Any]]:
     return rows
 
 
-def _iv(x: dict[str, float], scale: float = 1.0, digits: int = 3) -> str:
-    return f"{scale * x['value']:.{digits}f} [{scale * x['lo']:.{digits}f}, {scale * x['hi']:.{digits}f}]"
-
-
 def seeds_table(results: str | Path, split: str) -> Path:
     """``RESULTS/seeds_SPLIT.md`` (and a PNG of the learning curves and the seeds' scores)."""
     docs = load_seeds(results, split)
@@ -201,8 +199,8 @@ def seeds_table(results: str | Path, split: str) -> Path:
         " | ".join(f"{t}: solved" for t in tracks) + " |"
     lines += [head, "|" + "---|" * (3 + 2 * len(tracks))]
     for r, d in zip(seed_rows(docs, split), docs, strict=True):
-        cells = [_iv(r[f"{t}_normalized_auc_30"], 1, 1) if t == "gennbv" else _iv(r[f"{t}_view_efficiency"])
-                 for t in tracks]
+        cells = [interval_text(r[f"{t}_normalized_auc_30"], digits=1) if t == "gennbv"
+                 else interval_text(r[f"{t}_view_efficiency"]) for t in tracks]
         solved = [f"{100 * r[f'{t}_solved_ratio']:.1f}%" for t in tracks]
         mark = " (shipped: median)" if d is med else ""
         lines.append(f"| {d['seed']}{mark} | {r['env_steps']:,} | {r['wall_s'] / 60:.0f} min | " + " | ".join(cells)
@@ -212,8 +210,18 @@ def seeds_table(results: str | Path, split: str) -> Path:
     for t in tracks:
         for m in METRICS_V2:
             s = over_seeds(docs, t, m)
-            scale, digits = (1, 1) if m == "normalized_auc_30" else (1, 3)
-            lines.append(f"| {t} | {m} | {_iv(s['mean'], scale, digits)} | {_iv(s['iqm'], scale, digits)} |")
+            digits = 1 if m == "normalized_auc_30" else 3
+            lines.append(f"| {t} | {m} | {interval_text(s['mean'], digits=digits)} | "
+                         f"{interval_text(s['iqm'], digits=digits)} |")
+    lines += ["", f"Table 3's generalist column over the seeds: per batch of the {split} split's test houses, the "
+                  "solved share and the view efficiency, mean [95% interval over the batch's geometries, a "
+                  "geometry's unit its mean over its houses and the seeds]:", "",
+              "| batch | solved | view efficiency |", "|---|---|---|"]
+    held = {parse_house_id(r["house"]).batch for r in docs[0]["tracks"][split]["episodes"]}
+    for b in (b for b in BATCHES if b in held):
+        solved = over_seeds(docs, split, "solved", batch=b)["mean"]
+        ve = over_seeds(docs, split, "view_efficiency", batch=b)["mean"]
+        lines.append(f"| {b} | {interval_text(solved)} | {interval_text(ve)} |")
     vals = [d["tracks"][split]["summary"]["view_efficiency"] for d in docs]
     if len(vals) > 1:
         lines += ["", f"Spread of the seeds' mean view efficiency on {split}: {min(vals):.3f}-{max(vals):.3f} "
