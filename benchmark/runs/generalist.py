@@ -18,11 +18,13 @@ import os
 from dataclasses import asdict, replace
 from pathlib import Path
 
+from benchmark.ceilings import CeilingError
 from benchmark.evaluate import evaluate_players, policy_digest, summarise
 from benchmark.protocol import Budget, Protocol
 from benchmark.published import TABLE3, TABLE3_COLUMNS, cell_ratio
 from benchmark.runs.batches import eval_houses, run_batch, versions
 from benchmark.runs.report import solved_cell
+from benchmark.scores import interval_text, scored_stats
 from benchmark.splits import check_dataset, load_split
 from houses3k.core.atomic import atomic_path, write_csv, write_text
 from houses3k.core.machine import cpu_model
@@ -222,12 +224,47 @@ def table(results: Path, split: str, card: dict) -> Path:
         mean = f"{sum(r['steps'] for r in solved) / len(solved):.1f}" if solved else "-"
         lines += ["", f"Test houses solved at least as often as by the paper's per-batch policy: {at_least_paper} of "
                       f"{len(docs)} batches; mean steps on every solved test house: {mean}."]
+        lines += _protocol2_lines(docs, split, rows)
     md = results / f"table3_generalist_{split}.md"
     write_text(md, "\n".join(lines) + "\n")
     write_csv(results / f"table3_generalist_{split}.csv", rows)
     if docs:
         _plot(docs, split, results / f"table3_generalist_{split}.png")
     return md
+
+
+def _protocol2_lines(docs: dict[int, dict], split: str, rows: list[dict]) -> list[str]:
+    """Protocol 2 on the same test episodes: per batch, the generalist's and Circ-27's view
+    efficiency with 95% intervals over the batch's geometries (added to the CSV ``rows``), and
+    over all the test houses, stratified by batch. Nothing where the split's track has no
+    ceilings for the dataset the batches were scored on."""
+    try:
+        per_batch = {b: {pl: scored_stats(d["results"][f"test/{pl}"]["episodes"], split)[1]
+                         for pl in ("scanrl", "circ27")} for b, d in docs.items()}
+    except (CeilingError, KeyError):
+        return []
+    lines = ["", "## Under protocol 2", "",
+             "View efficiency (SPL-style: solved x fewest steps / max(fewest, steps), the fewest from the "
+             f"track's ceilings, `benchmark/ceilings/{split}.json`), mean [95% stratified-bootstrap interval over "
+             "geometries], on the same test episodes:", "",
+             "| batch | generalist | Circ-27 |", "|---|---|---|"]
+    for row in rows:
+        b = row["batch"]
+        for pl in ("scanrl", "circ27"):
+            iv = per_batch[b][pl]["metrics"]["view_efficiency"]["mean"]
+            row[f"test_{pl}_view_efficiency"] = iv["value"]
+            row[f"test_{pl}_view_efficiency_lo"], row[f"test_{pl}_view_efficiency_hi"] = iv["lo"], iv["hi"]
+        lines.append(f"| {b} | {interval_text(per_batch[b]['scanrl']['metrics']['view_efficiency']['mean'])} | "
+                     f"{interval_text(per_batch[b]['circ27']['metrics']['view_efficiency']['mean'])} |")
+    lines.append("")
+    for pl, label in (("scanrl", "generalist"), ("circ27", "Circ-27")):
+        st = scored_stats([r for d in docs.values() for r in d["results"][f"test/{pl}"]["episodes"]], split)[1]
+        m = st["metrics"]
+        lines.append(f"- {label}, all {sum(len(u) for u in st['units'].values())} test geometries (strata: batches): "
+                     f"view efficiency {interval_text(m['view_efficiency']['mean'])}, IQM "
+                     f"{interval_text(m['view_efficiency']['iqm'])}; normalized AUC@30 "
+                     f"{interval_text(m['normalized_auc_30']['mean'], digits=1)}.")
+    return lines
 
 
 def _scored_on(card: dict, docs: dict[int, dict]) -> str:
