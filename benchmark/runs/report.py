@@ -7,8 +7,10 @@ from pathlib import Path
 
 import numpy as np
 
+from benchmark.ceilings import CeilingError
 from benchmark.protocol import Protocol
 from benchmark.published import GENNBV, TABLE3, TABLE3_COLUMNS, cell_ratio
+from benchmark.scores import interval_text, scored_stats
 from houses3k.core.atomic import write_csv, write_text
 from houses3k.model.ids import BATCHES
 from scanrl.plots import save_figure
@@ -118,8 +120,8 @@ def gennbv_markdown(results: dict[str, dict], n_houses: int, protocol: Protocol)
     if datasets:
         lines += ["Dataset " + ", ".join(f"{v} (`{h[:16]}...`)" for v, h in datasets) + ".", ""]
     lines += [
-        "| method | AUC (%) | final coverage (%) | Chamfer (units) | Chamfer (m) |",
-        "|---|---|---|---|---|",
+        "| method | AUC (%) | final coverage (%) | Chamfer (units) | Chamfer (m) | normalized AUC@30 [95% CI] |",
+        "|---|---|---|---|---|---|",
     ]
     for label, doc in results.items():
         s = doc["summary"]
@@ -129,9 +131,22 @@ def gennbv_markdown(results: dict[str, dict], n_houses: int, protocol: Protocol)
 
         lines.append(
             f"| {label} | {100 * s['auc_30']:.1f}{ref(0)} | {100 * s['final_coverage_30']:.1f}{ref(1)} | "
-            f"{s['chamfer']:.2f}{ref(2)} | {s['chamfer_m']:.3f} |"
+            f"{s['chamfer']:.2f}{ref(2)} | {s['chamfer_m']:.3f} | {_normalized_auc_cell(doc)} |"
         )
     for name, pub in GENNBV.items():
         if name not in results and name not in ("uniform hemisphere",):
-            lines.append(f"| {name} (published only) | [{pub[0]}] | [{pub[1]}] | [{pub[2]}] | - |")
+            lines.append(f"| {name} (published only) | [{pub[0]}] | [{pub[1]}] | [{pub[2]}] | - | - |")
+    lines += ["", "Normalized AUC@30 (protocol 2): 0 is the random policy's AUC on each house, 100 the best AUC the "
+                  "ceiling's beam search replayed there (`benchmark/ceilings/gennbv.json`); the mean with its 95% "
+                  "stratified-bootstrap interval over the houses' geometries."]
     return "\n".join(lines) + "\n"
+
+
+def _normalized_auc_cell(doc: dict) -> str:
+    """A method's normalized AUC@30 with its interval, '-' where the gennbv track has no ceilings
+    for the dataset (or the document keeps no episodes)."""
+    try:
+        stats = scored_stats(doc["episodes"], "gennbv")[1]
+    except (CeilingError, KeyError):
+        return "-"
+    return interval_text(stats["metrics"]["normalized_auc_30"]["mean"], digits=1)
