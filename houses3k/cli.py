@@ -101,9 +101,30 @@ def _cmd_qc_house(ns: argparse.Namespace) -> int:
               f"SfM coverage {r['sfm_coverage']:.1%}, camera error {r['camera_error']:.4f}, {r['seconds']:.0f} s"
               + (f"  ({r['failure']})" if r['failure'] else ""))
     if ns.json is not None:
+        from houses3k.core.version import GENERATOR_VERSION
+
         write_text(ns.json, json.dumps({"config": dataclasses.asdict(cfg), "seed": ns.seed,
-                                        "control": control, "houses": rows}, indent=1) + "\n")
+                                        "generator_version": GENERATOR_VERSION, "control": control,
+                                        "houses": rows}, indent=1) + "\n")
     return 0 if all(r["passed"] for r in rows) else 1
+
+
+def _cmd_qc_rejudge(ns: argparse.Namespace) -> int:
+    from houses3k.qc.campaign import rejudge
+    from houses3k.qc.config import QCConfig
+
+    report = rejudge(Path(ns.report_dir), dataclass_from_args(QCConfig, ns), workers=ns.workers,
+                     progress=ns.progress)
+    m = report.get("margins")
+    controls = (f"; {m['controls_failed']} / {m['controls']} controls fail, resolving power "
+                f"{m['resolving_power']:.2f}x" if m and m["resolving_power"] is not None else "")
+    failing = [r["house"] for r in report["houses"] if not r["passed"]]
+    print(f"texture QC judged again: {report['passed']} / {report['total']} houses pass{controls}; "
+          f"report: {Path(ns.report_dir) / 'report.md'}")
+    if failing:
+        print(f"{len(failing)} house(s) fail now ({', '.join(failing[:5])}{', ...' if len(failing) > 5 else ''}): "
+              "run `houses3k qc` on the dataset to redesign their sets")
+    return 0 if not failing else 1
 
 
 def _cmd_qc_publish(ns: argparse.Namespace) -> int:
@@ -152,7 +173,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "from four sides, the parts also close up")
     c.set_defaults(func=_cmd_gallery)
 
-    from houses3k.qc.config import QCConfig
+    from houses3k.qc.config import THRESHOLDS, QCConfig
     from houses3k.qc.controls import CONTROLS
 
     q = sub.add_parser("qc", help="texture QC: 108 circular views of 2 houses a set through pycolmap SfM")
@@ -180,6 +201,16 @@ def build_parser() -> argparse.ArgumentParser:
     h.add_argument("--json", type=Path, default=None, help="also write the settings and results here")
     add_dataclass_args(h, QCConfig)
     h.set_defaults(func=_cmd_qc_house)
+
+    rj = sub.add_parser("qc-rejudge", help="judge a published QC report again under today's criteria (the texture "
+                                           "figures it lacks computed, no SfM run), rewriting it in place")
+    rj.add_argument("report_dir", type=Path, help="a directory holding report.json (e.g. docs/results/qc/controls)")
+    add_execution_args(rj)
+    rj.add_argument("--progress", action=argparse.BooleanOptionalAction, default=True)
+    # only the thresholds: the settings that shaped the figures are the report's
+    shaping = tuple(f.name for f in dataclasses.fields(QCConfig) if f.name not in THRESHOLDS)
+    add_dataclass_args(rj, QCConfig, skip=shaping)
+    rj.set_defaults(func=_cmd_qc_rejudge)
 
     pub = sub.add_parser("qc-publish", help="copy a QC run's report for a repository: a picture a batch and "
                                              "every redesigned house before and after, as JPEG")

@@ -1,4 +1,4 @@
-"""Texture QC speed: where one house's time goes (render, SIFT extraction, matching, mapping)
+"""Texture QC speed: where one house's time goes (render, SIFT extraction, matching, mapping, texture)
 under the QC's defaults, as a ratio against the settings of the QC before dataset 1.5.0
 (SIFT on the image doubled first, ``first_octave=-1``) measured on the same houses in the same
 run, one process, houses one after the other.
@@ -15,7 +15,7 @@ from dataclasses import replace
 from houses3k.qc.campaign import _house_and_truth, check_house
 from houses3k.qc.config import QCConfig
 
-PHASES = ("render", "extract", "match", "map")
+PHASES = ("render", "extract", "match", "map", "texture")
 #: The QC settings the defaults are measured against: those before dataset 1.5.0.
 REFERENCE = {"first_octave": -1, "min_coverage": 0.3, "min_registered": 0.9}
 

@@ -36,6 +36,7 @@ from houses3k.model.vocabulary import load_vocabulary
 from houses3k.qc.config import THRESHOLDS, QCConfig, QCResult, texture_tag
 from houses3k.qc.controls import CONTROLS, control_house
 from houses3k.qc.criteria import criteria_failures, judged, margins
+from houses3k.qc.repetition import house_repetition
 from houses3k.qc.report import margins_plot, overlay_picture, redesigns_toml, report_markdown
 from houses3k.qc.sfm import evaluate, run_sfm
 from houses3k.qc.views import render_views
@@ -68,6 +69,9 @@ def check_house(house, gt_points: np.ndarray, cfg: QCConfig, keep_dir: Path | No
                 poses[1], cam, outputs=("depth",), nthreads=1)["depth"][0]
     finally:
         shutil.rmtree(work, ignore_errors=True)
+    t_texture = time.perf_counter()
+    ev.update(_repetition_figures(subject))
+    ev["phase_seconds"]["texture"] = round(time.perf_counter() - t_texture, 3)
     reasons = criteria_failures(ev, cfg)
     res = QCResult(house=str(house.id), registered=ev["registered"], views=cfg.n_views, points=ev["points"],
                    reprojection_error_px=ev["reprojection_error_px"], camera_error=ev["camera_error"],
@@ -75,8 +79,16 @@ def check_house(house, gt_points: np.ndarray, cfg: QCConfig, keep_dir: Path | No
                    detail=float(house.meta["texture"]["detail"]), variant=int(house.meta["texture"]["variant"]),
                    contrast=float(house.meta["texture"].get("contrast", 0.0)), failure="; ".join(reasons),
                    control=control, verified_pairs=ev["verified_pairs"], wrong_pair_share=ev["wrong_pair_share"],
-                   rejected_match_share=ev["rejected_match_share"], phase_seconds=ev["phase_seconds"])
+                   rejected_match_share=ev["rejected_match_share"], phase_seconds=ev["phase_seconds"],
+                   repetition=ev["repetition"], repetition_shift_m=ev["repetition_shift_m"])
     return res, ev
+
+
+def _repetition_figures(subject) -> dict[str, Any]:
+    """The texture's repetition figure (:func:`houses3k.qc.repetition.house_repetition`) as a
+    result's fields."""
+    rep = house_repetition(subject)
+    return {"repetition": rep["repetition"], "repetition_shift_m": rep["shift_m"]}
 
 
 def _house_and_truth(hid: str, seed: int, **texture: float):
@@ -127,9 +139,26 @@ def config_digest(cfg: QCConfig) -> str:
     return hashlib.sha256(json.dumps(shaping, sort_keys=True).encode()).hexdigest()[:10]
 
 
-def _cached(path: Path, cfg: QCConfig) -> dict[str, Any]:
-    """A cached result, judged under ``cfg``'s thresholds."""
-    return judged(json.loads(path.read_text()), cfg)
+def with_texture_figures(result: dict[str, Any], seed: int = 0) -> dict[str, Any]:
+    """``result`` (a QCResult dict) with the figures of its texture, computed where it was made
+    before the QC had them (the repetition figure): its house is built again, with the result's
+    texture settings and control, which gives the texture it was judged on."""
+    if "repetition" in result:
+        return result
+    house = build_house(result["house"], seed=seed, detail=result.get("detail", 1.0),
+                        variant=result.get("variant", 0), contrast=result.get("contrast", 0.0))
+    subject = control_house(house, result["control"]) if result.get("control") else house
+    return {**result, **_repetition_figures(subject)}
+
+
+def _cached(path: Path, cfg: QCConfig, seed: int) -> dict[str, Any]:
+    """A cached result, judged under ``cfg``'s thresholds (one made before a texture figure was
+    measured gets it, and the cache keeps it)."""
+    raw = json.loads(path.read_text())
+    full = with_texture_figures(raw, seed)
+    if full is not raw:
+        write_text(path, dumps(full))
+    return judged(full, cfg)
 
 
 def control_houses(batch: int, seed: int = 0) -> list[HouseId]:
@@ -222,7 +251,7 @@ def _best_try(st: SetTextures, last: list[dict[str, Any]], results_dir: Path, cf
             path = _result_path(results_dir, str(HouseId(st.batch, st.set, n)), params["detail"], params["variant"],
                                 params["contrast"], cfg)
             if path.exists():
-                rs.append(_cached(path, cfg))
+                rs.append(_cached(path, cfg, seed))
         if len(rs) == len(last) and _try_score(rs) > best_score:
             best, best_score, best_params = rs, _try_score(rs), params
     return None if best is None else (best_params, best)
@@ -259,7 +288,7 @@ def _check_sets(pending: set[tuple[int, str]], state: dict[tuple[int, str], SetT
             hid = str(HouseId(st.batch, st.set, n))
             path = _result_path(results_dir, hid, st.detail, st.variant, st.contrast, cfg)
             if path.exists():
-                got.append(_cached(path, cfg))
+                got.append(_cached(path, cfg, seed))
             else:
                 tasks.append((hid, seed, st.detail, st.variant, st.contrast, cfg, str(pictures)))
     cached = len(got)
@@ -289,7 +318,7 @@ def _check_controls(state: dict[tuple[int, str], SetTextures], seed: int, cfg: Q
             for control in CONTROLS:
                 path = _result_path(results_dir, str(hid), st.detail, st.variant, st.contrast, cfg, control)
                 if path.exists():
-                    got.append(_cached(path, cfg))
+                    got.append(_cached(path, cfg, seed))
                 else:
                     tasks.append((str(hid), seed, st.detail, st.variant, st.contrast, cfg, str(pictures), control))
     bar.total += len(tasks) + len(got)
@@ -377,4 +406,47 @@ def run_qc(out: Path, cfg: QCConfig | None = None, seed: int = 0, batches: list[
         margins_plot(report, qc_dir / "margins.png")
     write_text(qc_dir / "report.md", report_markdown(report))
     write_text(qc_dir / "texture_redesigns.toml", redesigns_toml(state, final, seed))
+    return report
+
+
+def _texture_figures_task(index: int, result: dict[str, Any], seed: int) -> dict[str, Any]:
+    return with_texture_figures(result, seed)
+
+
+def rejudge(report_dir: Path, cfg: QCConfig | None = None, workers: int = 0, progress: bool = True) -> dict[str, Any]:
+    """Judge a QC report's results again under today's criteria, without running SfM again:
+    the figures of each house and control stay as measured, the texture figures a result lacks
+    are computed (its house built again), and the report in ``report_dir`` (``report.json``,
+    ``report.md`` linking its pictures as JPEG, ``margins.png``) is written anew. ``cfg``: the
+    thresholds to judge by (default: :class:`QCConfig`'s); the settings that shape the figures
+    are the report's. A house that fails now is reported, not redesigned: run ``houses3k qc``."""
+    report_dir = Path(report_dir)
+    path = report_dir / "report.json"
+    if not path.exists():
+        raise FileNotFoundError(f"{path}: no QC report to judge again")
+    report = json.loads(path.read_text())
+    if report.get("generator_version") != GENERATOR_VERSION:
+        raise ValueError(f"{path}: a report on houses of generator {report.get('generator_version')}, not "
+                         f"{GENERATOR_VERSION}: its houses cannot be built again as they were")
+    thresholds = cfg or QCConfig()
+    shaping = {k: tuple(v) if isinstance(v, list) else v for k, v in report["config"].items() if k not in THRESHOLDS}
+    cfg = QCConfig(**shaping, **{k: getattr(thresholds, k) for k in THRESHOLDS})
+    rows = report["houses"] + report.get("controls", [])
+    seed = int(report["seed"])
+    done = list(rows)
+    todo = [(i, r, seed) for i, r in enumerate(rows) if "repetition" not in r]
+    with tqdm(total=len(todo), desc="texture figures", unit="result", disable=not progress) as bar:
+        for task, res in run_tasks(_texture_figures_task, todo, workers):
+            done[task[0]] = res
+            bar.update()
+    judged_rows = [judged(r, cfg) for r in done]
+    houses, controls = judged_rows[:len(report["houses"])], judged_rows[len(report["houses"]):]
+    report.update({"config": {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(cfg).items()},
+                   "houses": houses, "passed": sum(r["passed"] for r in houses), "total": len(houses)})
+    if "controls" in report:
+        report["controls"] = controls
+        report["margins"] = margins(houses, controls, cfg)
+        margins_plot(report, report_dir / "margins.png")
+    write_text(path, dumps(report))
+    write_text(report_dir / "report.md", report_markdown(report, "jpg", pictures_per_batch=1))
     return report

@@ -9,7 +9,7 @@ from houses3k.core.options import option
 MATCHING = ("neighbours", "exhaustive")
 #: The fields that judge the figures but do not shape them: cached results are judged again
 #: under the thresholds in force, not run again.
-THRESHOLDS = ("min_registered", "max_camera_error", "min_coverage")
+THRESHOLDS = ("min_registered", "max_camera_error", "min_coverage", "max_repetition")
 
 
 @dataclass
@@ -46,6 +46,8 @@ class QCConfig:
                                      "distance")
     coverage_threshold_m: float = option(0.25, "GT point covered if an aligned SfM point is this close (m)")
     min_coverage: float = option(0.1, "share of GT points that must be covered")
+    max_repetition: float = option(0.85, "largest correlation of the atlas's fine detail with itself at a shift of "
+                                   "0.3-4 m that a texture may have (1: a copy; houses3k.qc.repetition)")
     wrong_pair_deg: float = option(20.0, "a verified pair whose estimated relative rotation is this far from the "
                                    "true one (deg) relates its views wrongly (reported, not a criterion)")
     supersample: int = option(2, "anti-aliasing of the renders")
@@ -79,7 +81,9 @@ class QCResult:
     verified_pairs: int = 0
     wrong_pair_share: float = 0.0
     rejected_match_share: float = 0.0
-    phase_seconds: dict[str, float] = field(default_factory=dict)   # render, extract, match, map
+    phase_seconds: dict[str, float] = field(default_factory=dict)   # render, extract, match, map, texture
+    repetition: float = 0.0           # houses3k.qc.repetition: 1 for a texture that is a copy of itself shifted
+    repetition_shift_m: list[float] = field(default_factory=list)   # (dy, dx) where it was found
 
 
 def texture_tag(detail: float, variant: int, contrast: float) -> str:

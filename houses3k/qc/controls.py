@@ -20,7 +20,7 @@ TILE_PERIODS_M = (0.5, 1.0, 2.0)
 LOW_CONTRAST = 0.25
 
 
-def _atlas(house):
+def atlas_layout(house):
     """The house's chart layout: cached on its geometry by :func:`~houses3k.texture.paint.texture_house`."""
     tpm = float(house.meta["texture"]["texels_per_m"])
     atlas = house.geometry.__dict__.get("_atlas_cache", {}).get(tpm)
@@ -29,7 +29,7 @@ def _atlas(house):
     return atlas, tpm
 
 
-def _chart_mask(atlas, shape: tuple[int, int]) -> np.ndarray:
+def chart_mask(atlas, shape: tuple[int, int]) -> np.ndarray:
     """(H, W) bool: the texels inside a chart (the rest of the atlas is never sampled)."""
     mask = np.zeros(shape, dtype=bool)
     for x0, y0, w, h in zip(atlas.x0.tolist(), atlas.y0.tolist(), atlas.w.tolist(), atlas.h.tolist(), strict=True):
@@ -43,7 +43,7 @@ def tiled_patch(house, period_m: float):
     wall or a roof plane), so it repeats every ``period_m`` on every surface at that density."""
     from houses3k.texture.uvmap import PAD_TEXELS  # numba: the CLI lists the controls without it
 
-    atlas, tpm = _atlas(house)
+    atlas, tpm = atlas_layout(house)
     side = max(2, int(round(period_m * tpm)))
     full = np.flatnonzero(np.isclose(atlas.density, tpm))
     pool = full if len(full) else np.arange(len(atlas.x0))
@@ -61,9 +61,9 @@ def tiled_patch(house, period_m: float):
 def low_contrast(house, keep: float = LOW_CONTRAST):
     """The house with its atlas at ``keep`` of its contrast: every texel pulled towards the mean
     colour of the charts."""
-    atlas, _ = _atlas(house)
+    atlas, _ = atlas_layout(house)
     img = house.texture.astype(np.float64)
-    mean = img[_chart_mask(atlas, img.shape[:2])].mean(axis=0)
+    mean = img[chart_mask(atlas, img.shape[:2])].mean(axis=0)
     out = np.clip(np.rint(mean + keep * (img - mean)), 0, 255).astype(np.uint8)
     return replace(house, texture=out)
 

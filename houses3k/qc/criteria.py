@@ -1,12 +1,13 @@
 """The texture QC's pass criteria and their margins.
 
-Each criterion compares one figure of a house's SfM run (:func:`houses3k.qc.sfm.evaluate`) with a
-threshold of :class:`~houses3k.qc.config.QCConfig`. Its *ratio* says how far a figure is from
-the threshold, the same way for every criterion: above 1 it passes (by that factor), below 1 it
-fails. A house passes when every criterion does, so its slack is its smallest ratio; a control
-fails when one criterion does, and fails by the inverse of its smallest ratio. The QC's margins
-are the smallest slack of a generated house and the smallest failing factor of a control; the
-smaller of the two is the QC's resolving power.
+Each criterion compares one figure of a house's SfM run (:func:`houses3k.qc.sfm.evaluate`), or of
+its texture (:mod:`houses3k.qc.repetition`), with a threshold of
+:class:`~houses3k.qc.config.QCConfig`. Its *ratio* says how far a figure is from the threshold,
+the same way for every criterion: above 1 it passes (by that factor), below 1 it fails. A house
+passes when every criterion does, so its slack is its smallest ratio; a control fails when one
+criterion does, and fails by the inverse of its smallest ratio. The QC's margins are the smallest
+slack of a generated house and the smallest failing factor of a control; the smaller of the two
+is the QC's resolving power.
 """
 from __future__ import annotations
 
@@ -46,11 +47,12 @@ CRITERIA: tuple[Criterion, ...] = (
     Criterion("registered views", "registered", True, lambda c: c.min_registered),
     Criterion("camera error", "camera_error", False, lambda c: c.max_camera_error),
     Criterion("SfM coverage", "sfm_coverage", True, lambda c: c.min_coverage),
+    Criterion("texture repetition", "repetition", False, lambda c: c.max_repetition),
 )
 
 
 def _fmt(c: Criterion, v: float) -> str:
-    return f"{v:.1%}" if c.figure != "camera_error" else f"{v:.4f}"
+    return f"{v:.4f}" if c.figure in ("camera_error", "repetition") else f"{v:.1%}"
 
 
 def criterion_ratios(result: dict[str, Any], cfg: QCConfig) -> dict[str, float]:

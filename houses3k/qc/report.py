@@ -91,6 +91,7 @@ def _markdown(report: dict[str, Any], picture_ext: str, pictures_per_batch: int 
         f"{cfg['azimuths'] * len(cfg['elevations_deg'])} views, camera error <= "
         f"{cfg['max_camera_error']} of the camera distance, SfM coverage >= "
         f"{cfg['min_coverage']:.0%} of GT points within {cfg['coverage_threshold_m']} m"
+        + (f", texture repetition <= {cfg['max_repetition']:g}" if "max_repetition" in cfg else "")
         + (f"; SIFT first octave {cfg['first_octave']}, matching: {cfg['matching']}" if "matching" in cfg else "")
         + ".",
         "",
@@ -119,14 +120,14 @@ def _markdown(report: dict[str, Any], picture_ext: str, pictures_per_batch: int 
         lines += [
             f"## Batch {b}",
             "",
-            "| house | registered | points | reproj. px | camera err | SfM coverage | tries | result |",
-            "| --- | --- | --- | --- | --- | --- | --- | --- |",
+            "| house | registered | points | reproj. px | camera err | SfM coverage | repetition | tries | result |",
+            "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
         ]
         for r in by_batch[b]:
             lines.append(
                 f"| {r['house']} | {r['registered']}/{r['views']} | {r['points']} | "
                 f"{r['reprojection_error_px']:.2f} | {r['camera_error']:.3f} | {r['sfm_coverage']:.1%} | "
-                f"{r['tries']} | {'pass' if r['passed'] else 'FAIL: ' + r['failure']} |"
+                f"{_repetition(r)} | {r['tries']} | {'pass' if r['passed'] else 'FAIL: ' + r['failure']} |"
             )
         lines.append("")
         shown = by_batch[b][::2] if pictures_per_batch is None else by_batch[b][:pictures_per_batch]
@@ -153,6 +154,15 @@ def _markdown(report: dict[str, Any], picture_ext: str, pictures_per_batch: int 
                     lines += [picture(f"{r['house']} before", f"{r['house']}_{before}"),
                               picture(f"{r['house']} after", f"{r['house']}_{after}"), ""]
     return "\n".join(lines) + "\n", list(linked)
+
+
+def _repetition(r: dict[str, Any]) -> str:
+    """A result's repetition figure, with the shift (m) it was found at; '-' for a result made
+    before the QC measured it."""
+    if "repetition" not in r:
+        return "-"
+    dy, dx = r.get("repetition_shift_m") or (0.0, 0.0)
+    return f"{r['repetition']:.3f}" + (f" at ({dy:g}, {dx:g}) m" if (dy or dx) else "")
 
 
 def _factor(x: float | None) -> str:
@@ -185,9 +195,9 @@ def _controls_markdown(report: dict[str, Any], picture) -> list[str]:
         lines.append(f"| {name} | {c['failed']} / {c['total']} | {_factor(c['fail_factor'])} ({c['closest']}) |")
     lines += ["",
               "![margins](margins.png)", "",
-              "| house | texture | registered | camera err | SfM coverage | wrong pairs (not a criterion) | slack "
-              "| result |",
-              "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+              "| house | texture | registered | camera err | SfM coverage | repetition | wrong pairs (not a criterion) "
+              "| slack | result |",
+              "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     houses = {r["house"]: r for r in report["houses"]}
     by_house: dict[str, list] = {}
     for r in report["controls"]:
@@ -195,7 +205,8 @@ def _controls_markdown(report: dict[str, Any], picture) -> list[str]:
     for hid, rows in by_house.items():
         for r in ([houses[hid]] if hid in houses else []) + rows:
             lines.append(f"| {hid} | {r.get('control') or 'generated'} | {r['registered']}/{r['views']} | "
-                         f"{r['camera_error']:.4f} | {r['sfm_coverage']:.1%} | {r.get('wrong_pair_share', 0.0):.1%} | "
+                         f"{r['camera_error']:.4f} | {r['sfm_coverage']:.1%} | {_repetition(r)} | "
+                         f"{r.get('wrong_pair_share', 0.0):.1%} | "
                          f"{_factor(slack(r, cfg)[0])} | {'pass' if r['passed'] else 'fail'} |")
     lines.append("")
     first = next(iter(by_house.values()), [])

@@ -22,7 +22,8 @@ def test_a_textured_house_passes_and_its_known_bad_controls_fail():
     assert textured.passed, textured.failure
     assert textured.registered >= 0.9 * SMALL.n_views and textured.camera_error < 0.02
     assert len(ev["aligned_points"]) == textured.points and set(textured.phase_seconds) == {
-        "render", "extract", "match", "map"}
+        "render", "extract", "match", "map", "texture"}
+    assert 0.0 < textured.repetition < SMALL.max_repetition
     for control in ("flat_grey", "tiled_0.5m"):
         bad, _ = check_house(house, gt, SMALL, control=control)
         assert not bad.passed and bad.control == control, control

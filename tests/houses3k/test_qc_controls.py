@@ -57,9 +57,10 @@ def test_every_control_is_a_house_with_the_same_geometry(house):
         control_house(house, "stripes")
 
 
-def _row(registered=108, camera_error=0.002, sfm_coverage=0.5, wrong_pair_share=0.0, control=""):
+def _row(registered=108, camera_error=0.002, sfm_coverage=0.5, wrong_pair_share=0.0, control="", repetition=0.3):
     return {"house": "BAT1_SETA_HOUSE3", "registered": registered, "views": 108, "camera_error": camera_error,
-            "sfm_coverage": sfm_coverage, "wrong_pair_share": wrong_pair_share, "control": control}
+            "sfm_coverage": sfm_coverage, "wrong_pair_share": wrong_pair_share, "control": control,
+            "repetition": repetition, "repetition_shift_m": [0.0, 0.3]}
 
 
 def test_ratios_pass_above_one_and_fail_below():
@@ -71,6 +72,9 @@ def test_ratios_pass_above_one_and_fail_below():
     assert criterion_ratios(bad, cfg)["camera error"] == 0.0
     assert len(criteria_failures(bad, cfg)) == 3 and criteria_failures(_row(), cfg) == []
     assert criteria_failures(_row(sfm_coverage=0.05), cfg) == ["SfM coverage 5.0% < 10.0%"]
+    # a copy of itself fails however well SfM did; a flat texture has nothing to repeat
+    assert criteria_failures(_row(repetition=0.9999), cfg) == ["texture repetition 0.9999 > 0.8500"]
+    assert criterion_ratios(_row(repetition=0.0), cfg)["texture repetition"] == math.inf
 
 
 def test_a_cached_result_is_judged_again_under_new_thresholds():
@@ -140,3 +144,88 @@ def test_the_report_shows_each_control_beside_its_house_and_the_margins(tmp_path
     from PIL import Image
 
     assert Image.open(tmp_path / "margins.png").size[0] > 300
+
+
+def test_every_tiled_control_repeats_beyond_the_threshold_and_the_house_does_not(house):
+    from houses3k.qc.repetition import house_repetition
+
+    limit = QCConfig().max_repetition
+    own = house_repetition(house)
+    assert own["repetition"] < limit
+    for period in (0.5, 1.0, 2.0):
+        rep = house_repetition(control_house(house, f"tiled_{period:g}m"))
+        assert rep["repetition"] > 0.99, period
+        # found at the period itself (or a multiple), along a texel axis
+        assert max(abs(c) for c in rep["shift_m"]) % period == pytest.approx(0.0, abs=0.03), (period, rep)
+    # contrast does not change what repeats, and a house without a texture has nothing that does
+    assert house_repetition(control_house(house, "contrast_0.25"))["repetition"] == pytest.approx(
+        own["repetition"], abs=0.01)
+    assert house_repetition(control_house(house, "flat_grey"))["repetition"] == 0.0
+
+
+def test_repetition_tells_a_copied_patch_from_a_regular_lattice_with_its_own_grain():
+    from houses3k.qc.repetition import texture_repetition
+
+    rng = np.random.default_rng(0)
+    tpm, H, W = 50.0, 300, 400
+    mask = np.ones((H, W), bool)
+    # bricks 0.3 m x 0.1 m: dark mortar lines on a lattice, every brick its own shade, every texel its grain
+    y, x = np.mgrid[:H, :W]
+    course = y // 5
+    brick = (x + (course % 2) * 7) // 15
+    shade = rng.normal(0, 12, (course.max() + 1, brick.max() + 2))[course, brick]
+    lattice = np.where((y % 5 == 0) | ((x + (course % 2) * 7) % 15 == 0), 110.0, 150.0)
+    wall = np.clip(lattice + shade + rng.normal(0, 15, (H, W)), 0, 255).astype(np.uint8)
+    own = texture_repetition(wall, mask, tpm)
+    assert own["repetition"] < 0.6
+    side = 50   # a 1 m patch, tiled
+    tiled = np.tile(wall[:side, :side], (H // side, W // side))
+    rep = texture_repetition(tiled, mask, tpm)
+    assert rep["repetition"] > 0.99 and max(abs(c) for c in rep["shift_m"]) % 1.0 == pytest.approx(0.0, abs=1e-6)
+    # the texels outside the charts are never compared (the blur reaches a texel or two past a
+    # chart's edge): a copy there does not count
+    part = mask.copy()
+    part[:, W // 2:] = False
+    half = wall.copy()
+    half[:, W // 2:] = np.tile(wall[:, :50], (1, 4))
+    assert texture_repetition(half, part, tpm)["repetition"] == pytest.approx(
+        texture_repetition(wall, part, tpm)["repetition"], abs=0.01)
+    with pytest.raises(ValueError, match="chart mask"):
+        texture_repetition(wall, mask[:10], tpm)
+
+
+def test_a_published_report_is_judged_again_and_a_repeating_control_that_sfm_passed_fails(tmp_path):
+    """qc-rejudge: the SfM figures stay as measured; the repetition figure each result lacked is
+    computed from its house built again; the tiled control that SfM reconstructed fails now."""
+    import json
+    from dataclasses import asdict
+
+    from houses3k.core.version import GENERATOR_VERSION
+    from houses3k.qc.campaign import rejudge
+
+    def made_before(**kw):
+        r = {**_row(**kw), "points": 900, "reprojection_error_px": 0.5, "tries": 1, "detail": 1.0, "variant": 0,
+             "contrast": 0.0, "passed": True, "failure": ""}
+        del r["repetition"], r["repetition_shift_m"]
+        return r
+
+    house_row, control = made_before(sfm_coverage=0.3), made_before(sfm_coverage=0.3, control="tiled_2m")
+    old = QCConfig(min_registered=0.5, min_coverage=0.1)
+    report = {"passed": 1, "total": 1, "houses": [house_row], "controls": [control], "redesigned": [], "seed": 0,
+              "generator_version": GENERATOR_VERSION,
+              "config": {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(old).items()
+                         if k != "max_repetition"},
+              "margins": margins([], [], old)}
+    (tmp_path / "report.json").write_text(json.dumps(report))
+    got = rejudge(tmp_path, QCConfig(min_registered=0.5, min_coverage=0.1), workers=1, progress=False)
+    assert got["passed"] == 1 and got["houses"][0]["repetition"] < 0.85
+    c = got["controls"][0]
+    assert not c["passed"] and c["failure"].startswith("texture repetition") and c["sfm_coverage"] == 0.3
+    assert got["margins"]["controls_failed"] == 1 and got["config"]["max_repetition"] == 0.85
+    assert json.loads((tmp_path / "report.json").read_text())["controls"][0]["repetition"] == c["repetition"]
+    assert "texture repetition <= 0.85" in (tmp_path / "report.md").read_text()
+    assert (tmp_path / "margins.png").stat().st_size > 0
+    # a report on houses of another generator cannot be built again
+    (tmp_path / "report.json").write_text(json.dumps({**report, "generator_version": "0.1.0"}))
+    with pytest.raises(ValueError, match="generator 0.1.0"):
+        rejudge(tmp_path, progress=False)
