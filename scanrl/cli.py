@@ -53,7 +53,7 @@ def _cmd_train(ns) -> int:
 
     cfg = load_config(ns.config, episodes=ns.episodes, seed=ns.seed, name=ns.name, extractor=ns.extractor,
                       n_envs=ns.n_envs, processes=ns.processes)
-    r = train(cfg, out=ns.out, progress=not ns.quiet)
+    r = train(cfg, out=ns.out, progress=not ns.quiet, max_env_steps=ns.env_steps)
     print(f"{cfg.name}: {r.episodes} episodes, {r.timesteps} env steps; this run {r.wall_s:.0f} s "
           f"({r.steps_per_s:.1f} env steps/s); policy -> {r.policy}")
     return 0
@@ -188,6 +188,9 @@ def _add_train(sub) -> None:
     t.add_argument("--n-envs", type=int, default=None, help="override the envs collected from together")
     t.add_argument("--processes", type=int, default=None,
                    help="override the processes the envs are sharded over (0: one per core)")
+    t.add_argument("--env-steps", type=int, default=None,
+                   help="also stop at this many env steps, all envs together (a budget that makes runs "
+                        "comparable; the same budget again trains nothing, a larger one resumes)")
     t.add_argument("--quiet", action="store_true", help="no progress bar")
     t.set_defaults(func=_cmd_train)
 

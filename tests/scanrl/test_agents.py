@@ -305,8 +305,15 @@ def test_a_step_budget_stops_at_its_env_steps_and_a_larger_one_resumes(tmp_path)
     assert state["timesteps"] == 42
     again = train(cfg, out=out, progress=False, max_env_steps=41)
     assert again.wall_s == 0.0 and again.timesteps == 42
-    more = train(cfg, out=out, progress=False, max_env_steps=60)
-    assert more.timesteps == 60
+    # the command's --env-steps is the same budget
+    from scanrl.agents.runconfig import config_to_toml
+    from scanrl.cli import main as scanrl_main
+
+    cfg_file = tmp_path / "tiny.toml"
+    cfg_file.write_text(config_to_toml(cfg))
+    assert scanrl_main(["train", str(cfg_file), "--out", str(out), "--env-steps", "60", "--quiet"]) == 0
+    state = json.loads((out / "tiny" / "checkpoint" / "state.json").read_text())
+    assert state["timesteps"] == 60
     with pytest.raises(ValueError, match="max_env_steps must be > 0"):
         train(cfg, out=out, progress=False, max_env_steps=0)
 
