@@ -202,7 +202,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_dataclass_args(h, QCConfig)
     h.set_defaults(func=_cmd_qc_house)
 
-    rj = sub.add_parser("qc-rejudge", help="judge a published QC report again under today's criteria (the texture "
+    rj = sub.add_parser("qc-rejudge", help="judge a published QC report again under the current criteria (the texture "
                                            "figures it lacks computed, no SfM run), rewriting it in place")
     rj.add_argument("report_dir", type=Path, help="a directory holding report.json (e.g. docs/results/qc/controls)")
     add_execution_args(rj)

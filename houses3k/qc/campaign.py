@@ -414,7 +414,7 @@ def _texture_figures_task(index: int, result: dict[str, Any], seed: int) -> dict
 
 
 def rejudge(report_dir: Path, cfg: QCConfig | None = None, workers: int = 0, progress: bool = True) -> dict[str, Any]:
-    """Judge a QC report's results again under today's criteria, without running SfM again:
+    """Judge a QC report's results again under the current criteria, without running SfM again:
     the figures of each house and control stay as measured, the texture figures a result lacks
     are computed (its house built again), and the report in ``report_dir`` (``report.json``,
     ``report.md`` linking its pictures as JPEG, ``margins.png``) is written anew. ``cfg``: the
