@@ -6,6 +6,9 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 # the newest versions pyproject.toml's ranges allow, apart from the lock (make test-latest)
 LATEST ?= .venv-latest
+# pytest-xdist processes for the suite, one per logical core: most tests are single-threaded
+# Python (TEST_WORKERS=0: all in one process)
+TEST_WORKERS ?= $(shell nproc 2>/dev/null || echo 2)
 
 .PHONY: setup sysdeps browser demo test test-latest lock perf perf-smoke wheel-check docs clean
 
@@ -49,7 +52,7 @@ test: setup browser
 	@$(MAKE) --no-print-directory perf-smoke
 	@$(MAKE) --no-print-directory wheel-check
 	@$(MAKE) --no-print-directory docs
-	$(BIN)/python -m pytest -q -ra
+	$(BIN)/python -m pytest -q -ra -n $(TEST_WORKERS)
 
 # The documentation site (docs/, mkdocs.yml) into site/; a broken link or reference fails it.
 docs: setup
@@ -72,7 +75,7 @@ test-latest: sysdeps browser
 	@echo "versions that differ from the lock (< lock, > latest):"; \
 	  diff <(grep -v '^#' constraints.txt | sort -f) <(sort -f $(LATEST)/versions.txt) | grep '^[<>]' || echo "  none"
 	$(LATEST)/bin/ruff check .
-	$(LATEST)/bin/python -m pytest -q -ra
+	$(LATEST)/bin/python -m pytest -q -ra -n $(TEST_WORKERS)
 
 # After a green test-latest: take its versions as the new lock (the header is kept). Then
 # regenerate the dataset and update houses3k/core/release.py: a test holds the two together.
