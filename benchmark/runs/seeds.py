@@ -32,7 +32,7 @@ from benchmark.intervals import geometry_scores, iqm, mean, stratified_interval
 from benchmark.protocol import PROTOCOL_VERSION, Protocol
 from benchmark.runs.batches import versions
 from benchmark.runs.generalist import _card, generalist_config, pick
-from benchmark.scores import METRICS_V2, interval_text, score_track
+from benchmark.scores import METRICS_V2, interval_text, ranking_metric, score_track
 from benchmark.splits import check_dataset
 from benchmark.tracks import track_episodes
 from houses3k.core.atomic import atomic_path, write_text
@@ -194,21 +194,23 @@ def seeds_table(results: str | Path, split: str) -> Path:
              "greedily. Intervals: 95% stratified bootstrap over geometries (strata: batches).", ""]
     if docs[0].get("max_houses"):
         lines += [f"**Quick run: {docs[0]['max_houses']} house(s) a group of each track, not the whole track.**", ""]
+    # the gennbv track never stops early: no episode of it is solved, and view efficiency says nothing there
+    goals = [t for t in tracks if ranking_metric(t) == "view_efficiency"]
     head = "| seed | env steps | train wall | " + " | ".join(
-        f"{t}: {'nAUC@30' if t == 'gennbv' else 'view efficiency'}" for t in tracks) + " | " + \
-        " | ".join(f"{t}: solved" for t in tracks) + " |"
-    lines += [head, "|" + "---|" * (3 + 2 * len(tracks))]
+        f"{t}: {'nAUC@30' if ranking_metric(t) == 'normalized_auc_30' else 'view efficiency'}" for t in tracks) + \
+        " | " + " | ".join(f"{t}: solved" for t in goals) + " |"
+    lines += [head, "|" + "---|" * (3 + len(tracks) + len(goals))]
+    complete = len(docs) == len(DEFAULT_SEEDS)
     for r, d in zip(seed_rows(docs, split), docs, strict=True):
-        cells = [interval_text(r[f"{t}_normalized_auc_30"], digits=1) if t == "gennbv"
-                 else interval_text(r[f"{t}_view_efficiency"]) for t in tracks]
-        solved = [f"{100 * r[f'{t}_solved_ratio']:.1f}%" for t in tracks]
-        mark = " (shipped: median)" if d is med else ""
+        cells = [interval_text(r[f"{t}_{ranking_metric(t)}"], digits=1 if t not in goals else 3) for t in tracks]
+        solved = [f"{100 * r[f'{t}_solved_ratio']:.1f}%" for t in goals]
+        mark = (" (median: what --ship ships)" if complete else " (median of those done)") if d is med else ""
         lines.append(f"| {d['seed']}{mark} | {r['env_steps']:,} | {r['wall_s'] / 60:.0f} min | " + " | ".join(cells)
                      + " | " + " | ".join(solved) + " |")
     lines += ["", "Over all seeds (a geometry's unit: its mean over its houses and the seeds):", "",
               "| track | metric | mean [95% CI] | IQM [95% CI] |", "|---|---|---|---|"]
     for t in tracks:
-        for m in METRICS_V2:
+        for m in (m for m in METRICS_V2 if t in goals or m != "view_efficiency"):
             s = over_seeds(docs, t, m)
             digits = 1 if m == "normalized_auc_30" else 3
             lines.append(f"| {t} | {m} | {interval_text(s['mean'], digits=digits)} | "
@@ -241,13 +243,17 @@ def _plot(docs: list[dict], split: str, path: Path) -> None:
 
     from scanrl.plots import save_figure
 
-    fig, (curve_ax, cov_ax, ve_ax) = plt.subplots(1, 3, figsize=(15, 4.2))
+    # the steps an episode takes show whether training still shortens the scan once nearly every
+    # episode is solved
+    fig, (curve_ax, cov_ax, steps_ax, ve_ax) = plt.subplots(1, 4, figsize=(19, 4.2))
     for d in docs:
         lc = d["learning_curve"]
         x = [p["env_steps"] / 1000 for p in lc]
         curve_ax.plot(x, [p["solved"] for p in lc], label=f"seed {d['seed']}")
         cov_ax.plot(x, [p["coverage"] for p in lc], label=f"seed {d['seed']}")
-    for ax, what in ((curve_ax, "solved share of training episodes"), (cov_ax, "mean final coverage, training")):
+        steps_ax.plot(x, [p["steps"] for p in lc], label=f"seed {d['seed']}")
+    for ax, what in ((curve_ax, "solved share of training episodes"), (cov_ax, "mean final coverage, training"),
+                     (steps_ax, "mean steps of a training episode")):
         ax.set_xlabel("env steps (thousands)")
         ax.set_ylabel(what)
         ax.grid(alpha=0.3)

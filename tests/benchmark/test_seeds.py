@@ -60,8 +60,12 @@ def test_the_median_seed_is_shipped_with_every_seed_on_its_card(tmp_path):
     assert both["value"] == pytest.approx(np.mean([8 / (8 + k) for k in range(5)]))
     assert both["lo"] <= both["value"] <= both["hi"]
     md = seeds_table(tmp_path, "geometry").read_text()
-    assert "| 2 (shipped: median) |" in md and "standard deviation" in md
+    assert "| 2 (median: what --ship ships) |" in md and "standard deviation" in md
     assert (tmp_path / "seeds_geometry.png").stat().st_size > 0
+    # before all five are done, the table claims no more than a median so far
+    (seed_dir(tmp_path, "geometry") / "seed_4.json").unlink()
+    md = seeds_table(tmp_path, "geometry").read_text()
+    assert "(median of those done)" in md and "what --ship ships" not in md
 
 
 def test_the_interval_over_seeds_takes_a_geometry_as_one_unit_of_its_houses_and_seeds(tmp_path):
