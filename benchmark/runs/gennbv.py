@@ -11,6 +11,7 @@ from benchmark.evaluate import evaluate_players, policy_digest, summarise
 from benchmark.protocol import Budget, Protocol
 from benchmark.runs.batches import current_doc, versions
 from benchmark.runs.report import gennbv_markdown
+from benchmark.scores import interval_text
 from benchmark.splits import check_dataset, load_split
 from houses3k.core.atomic import write_text
 from scanrl.agents.runconfig import TrainConfig
@@ -61,6 +62,7 @@ def run_gennbv(out: str | Path = "results/benchmark", policy: str | None = None,
     text = gennbv_markdown(results, len(test), protocol)
     if policy:
         text += _seen_in_training(policy, results["scan-rl"], results["information gain"])
+        text += _over_seeds(policy)
     write_text(md, text)
     return md
 
@@ -86,3 +88,20 @@ def _seen_in_training(policy: str, doc: dict, infogain: dict) -> str:
                      f"{ours['chamfer']:.2f} units; information gain {100 * theirs['auc_30']:.1f}%, "
                      f"{100 * theirs['final_coverage_30']:.1f}%, {theirs['chamfer']:.2f}.")
     return "\n".join(lines) + "\n"
+
+
+def _over_seeds(policy: str) -> str:
+    """For a policy shipped by ``benchmark seeds --ship`` (its card lists the seeds): each seed's
+    normalized AUC@30 here and the interval over seeds and geometries together, so the row above,
+    one seed, is read beside the spread of its training method."""
+    card = Path(policy).with_suffix(".json")
+    meta = json.loads(card.read_text()) if card.exists() else {}
+    over = meta.get("over_seeds", {}).get("gennbv")
+    if not over or not meta.get("seeds"):
+        return ""
+    seeds = meta["seeds"]
+    each = ", ".join(f"seed {r['seed']} {r['gennbv_normalized_auc_30']['value']:.1f}" for r in seeds)
+    m = over["normalized_auc_30"]
+    return (f"\nScan-RL over its {len(seeds)} training seeds ({meta.get('env_steps', 0):,} env steps the shipped one, "
+            f"the row above; {meta['kept']}): normalized AUC@30 {interval_text(m['mean'], digits=1)}, IQM "
+            f"{interval_text(m['iqm'], digits=1)} (95% interval over seeds and geometries); {each}.\n")

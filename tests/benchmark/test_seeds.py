@@ -118,3 +118,20 @@ def test_a_tiny_seed_is_trained_to_its_steps_scored_and_not_redone(tmp_path):
     stamp = p.stat().st_mtime_ns
     assert run_seed("geometry", 3, **kw) == p and p.stat().st_mtime_ns == stamp
     assert "Quick run: 1 house(s) a group" in seeds_table(tmp_path / "results", "geometry").read_text()
+
+
+def test_the_gennbv_table_gives_the_shipped_policys_seeds_beside_its_row(tmp_path):
+    from benchmark.runs.gennbv import _over_seeds
+
+    for k in range(5):
+        body = seed_doc(tmp_path, k, lambda h, k=k: 8 + k)
+        body["tracks"]["gennbv"] = body["tracks"]["geometry"]   # stand-in episodes for the second track
+        (seed_dir(tmp_path, "geometry") / f"seed_{k}.json").write_text(json.dumps(body))
+    onnx, card_path = ship_median(tmp_path, "geometry", dest=tmp_path / "policies")
+    text = _over_seeds(str(onnx))
+    card = json.loads(card_path.read_text())
+    m = card["over_seeds"]["gennbv"]["normalized_auc_30"]["mean"]
+    assert "over its 5 training seeds" in text and f"{m['value']:.1f} [{m['lo']:.1f}, {m['hi']:.1f}]" in text
+    assert all(f"seed {k} " in text for k in range(5))
+    card_path.unlink()   # a policy without a card of seeds gets no such line
+    assert _over_seeds(str(onnx)) == ""
