@@ -291,6 +291,8 @@ def ship_median(results: str | Path, split: str, dest: str | Path = "assets/poli
     with atomic_path(onnx) as tmp:
         shutil.copyfile(src, tmp)
     card = dict(med["card"])
+    # the seed's card names its own file (seed_K.onnx); the shipped one is the package's policy
+    card.update(name=onnx.stem, file=onnx.name)
     card["kept"] = (f"the median of {len(docs)} seeds by view efficiency on the {split} track (seed {med['seed']}); "
                     f"within the seed, {med['kept']}")
     card["seeds"] = [{"seed": r["seed"], "env_steps": r["env_steps"], "wall_s": r["wall_s"],

@@ -37,7 +37,7 @@ def seed_doc(results, seed, steps_of, budget=1000, dataset="d" * 64):
             "learning_curve": [{"env_steps": 1000, "episodes": 10, "coverage": 0.9, "solved": 0.5, "steps": 20}],
             "tracks": {"geometry": {"summary": doc["summary"], "stats": doc["stats"], "curve": doc["curve"],
                                     "episodes": scored}},
-            "card": {"name": "scanrl_geometry", "file": "scanrl_geometry.onnx", "env_steps": budget}}
+            "card": {"name": f"seed_{seed}", "file": f"seed_{seed}.onnx", "env_steps": budget}}
     (d / f"seed_{seed}.json").write_text(json.dumps(body))
     return body
 
@@ -54,6 +54,7 @@ def test_the_median_seed_is_shipped_with_every_seed_on_its_card(tmp_path):
     assert onnx.read_bytes() == b"policy of seed 2"
     card = json.loads(card_path.read_text())
     assert [s["seed"] for s in card["seeds"]] == [0, 1, 2, 3, 4] and "median of 5 seeds" in card["kept"]
+    assert (card["name"], card["file"]) == ("scanrl_geometry", "scanrl_geometry.onnx")
     ves = [s["geometry_view_efficiency"]["value"] for s in card["seeds"]]
     assert ves == pytest.approx([8 / (8 + k) for k in range(5)])
     both = card["over_seeds"]["geometry"]["view_efficiency"]["mean"]
