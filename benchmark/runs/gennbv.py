@@ -102,6 +102,10 @@ def _over_seeds(policy: str) -> str:
     seeds = meta["seeds"]
     each = ", ".join(f"seed {r['seed']} {r['gennbv_normalized_auc_30']['value']:.1f}" for r in seeds)
     m = over["normalized_auc_30"]
-    return (f"\nScan-RL over its {len(seeds)} training seeds ({meta.get('env_steps', 0):,} env steps the shipped one, "
-            f"the row above; {meta['kept']}): normalized AUC@30 {interval_text(m['mean'], digits=1)}, IQM "
-            f"{interval_text(m['iqm'], digits=1)} (95% interval over seeds and geometries); {each}.\n")
+    shipped = meta.get("config", {}).get("seed")
+    which = f"seed {shipped}, " if shipped is not None else ""
+    budget = meta.get("budget_env_steps", 0)
+    return (f"\nScan-RL over its {len(seeds)} training seeds at {budget:,} env steps each (the "
+            f"row above is the shipped one, {which}the median by view efficiency on the geometry track): normalized "
+            f"AUC@30 {interval_text(m['mean'], digits=1)}, IQM {interval_text(m['iqm'], digits=1)} (95% interval over "
+            f"seeds and geometries); {each}.\n")
