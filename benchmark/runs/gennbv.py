@@ -14,6 +14,7 @@ from benchmark.runs.report import gennbv_markdown
 from benchmark.scores import interval_text
 from benchmark.splits import check_dataset, load_split
 from houses3k.core.atomic import write_text
+from scanrl.agents.policy_card import read_card
 from scanrl.agents.runconfig import TrainConfig
 from scanrl.agents.train import train
 
@@ -61,18 +62,18 @@ def run_gennbv(out: str | Path = "results/benchmark", policy: str | None = None,
     md = out / "gennbv.md"
     text = gennbv_markdown(results, len(test), protocol)
     if policy:
-        text += _seen_in_training(policy, results["scan-rl"], results["information gain"])
-        text += _over_seeds(policy)
+        card = read_card(policy) or {}
+        text += _seen_in_training(policy, card, results["scan-rl"], results["information gain"])
+        text += _over_seeds(card)
     write_text(md, text)
     return md
 
 
-def _seen_in_training(policy: str, doc: dict, infogain: dict) -> str:
-    """For a policy whose card (``NAME.json`` beside ``NAME.onnx``) names the split it was
-    trained on: how many of the protocol's houses it trained on, and its scores and information
-    gain's on the others alone."""
-    card = Path(policy).with_suffix(".json")
-    if not card.exists() or "train_houses" not in (meta := json.loads(card.read_text())):
+def _seen_in_training(policy: str, meta: dict, doc: dict, infogain: dict) -> str:
+    """For a policy whose card ``meta`` (``NAME.json`` beside ``NAME.onnx``; empty if none) names
+    the split it was trained on: how many of the protocol's houses it trained on, and its scores
+    and information gain's on the others alone."""
+    if "train_houses" not in meta:
         return ""
     split, seen = meta["trained_on"]["split"], set(meta["train_houses"])
     unseen = [r for r in doc["episodes"] if r["house"] not in seen]
@@ -90,12 +91,10 @@ def _seen_in_training(policy: str, doc: dict, infogain: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _over_seeds(policy: str) -> str:
-    """For a policy shipped by ``benchmark seeds --ship`` (its card lists the seeds): each seed's
-    normalized AUC@30 here and the interval over seeds and geometries together, so the row above,
-    one seed, is read beside the spread of its training method."""
-    card = Path(policy).with_suffix(".json")
-    meta = json.loads(card.read_text()) if card.exists() else {}
+def _over_seeds(meta: dict) -> str:
+    """For a policy shipped by ``benchmark seeds --ship`` (its card ``meta`` lists the seeds):
+    each seed's normalized AUC@30 here and the interval over seeds and geometries together, so
+    the row above, one seed, is read beside the spread of its training method."""
     over = meta.get("over_seeds", {}).get("gennbv")
     if not over or not meta.get("seeds"):
         return ""

@@ -37,7 +37,7 @@ def seed_doc(results, seed, steps_of, budget=1000, dataset="d" * 64):
             "learning_curve": [{"env_steps": 1000, "episodes": 10, "coverage": 0.9, "solved": 0.5, "steps": 20}],
             "tracks": {"geometry": {"summary": doc["summary"], "stats": doc["stats"], "curve": doc["curve"],
                                     "episodes": scored}},
-            "card": {"name": f"seed_{seed}", "file": f"seed_{seed}.onnx", "env_steps": budget}}
+            "card": {"name": f"seed_{seed}", "file": f"seed_{seed}.onnx", "env_steps": budget, "env": {}}}
     (d / f"seed_{seed}.json").write_text(json.dumps(body))
     return body
 
@@ -123,16 +123,17 @@ def test_a_tiny_seed_is_trained_to_its_steps_scored_and_not_redone(tmp_path):
 
 def test_the_gennbv_table_gives_the_shipped_policys_seeds_beside_its_row(tmp_path):
     from benchmark.runs.gennbv import _over_seeds
+    from scanrl.agents.policy_card import read_card
 
     for k in range(5):
         body = seed_doc(tmp_path, k, lambda h, k=k: 8 + k)
         body["tracks"]["gennbv"] = body["tracks"]["geometry"]   # stand-in episodes for the second track
         (seed_dir(tmp_path, "geometry") / f"seed_{k}.json").write_text(json.dumps(body))
     onnx, card_path = ship_median(tmp_path, "geometry", dest=tmp_path / "policies")
-    text = _over_seeds(str(onnx))
+    text = _over_seeds(read_card(onnx))
     card = json.loads(card_path.read_text())
     m = card["over_seeds"]["gennbv"]["normalized_auc_30"]["mean"]
     assert "over its 5 training seeds" in text and f"{m['value']:.1f} [{m['lo']:.1f}, {m['hi']:.1f}]" in text
     assert all(f"seed {k} " in text for k in range(5))
     card_path.unlink()   # a policy without a card of seeds gets no such line
-    assert _over_seeds(str(onnx)) == ""
+    assert read_card(onnx) is None and _over_seeds({}) == ""
