@@ -197,12 +197,12 @@ def seeds_table(results: str | Path, split: str) -> Path:
     # the gennbv track never stops early: no episode of it is solved, and view efficiency says nothing there
     goals = [t for t in tracks if ranking_metric(t) == "view_efficiency"]
     head = "| seed | env steps | train wall | " + " | ".join(
-        f"{t}: {'nAUC@30' if ranking_metric(t) == 'normalized_auc_30' else 'view efficiency'}" for t in tracks) + \
+        f"{t}: {'view efficiency' if t in goals else 'nAUC@30'}" for t in tracks) + \
         " | " + " | ".join(f"{t}: solved" for t in goals) + " |"
     lines += [head, "|" + "---|" * (3 + len(tracks) + len(goals))]
     complete = len(docs) == len(DEFAULT_SEEDS)
     for r, d in zip(seed_rows(docs, split), docs, strict=True):
-        cells = [interval_text(r[f"{t}_{ranking_metric(t)}"], digits=1 if t not in goals else 3) for t in tracks]
+        cells = [interval_text(r[f"{t}_{ranking_metric(t)}"], digits=3 if t in goals else 1) for t in tracks]
         solved = [f"{100 * r[f'{t}_solved_ratio']:.1f}%" for t in goals]
         mark = (" (median: what --ship ships)" if complete else " (median of those done)") if d is med else ""
         lines.append(f"| {d['seed']}{mark} | {r['env_steps']:,} | {r['wall_s'] / 60:.0f} min | " + " | ".join(cells)
