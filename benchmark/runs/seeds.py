@@ -37,6 +37,7 @@ from benchmark.splits import check_dataset
 from benchmark.tracks import track_episodes
 from houses3k.core.atomic import atomic_path, write_text
 from houses3k.model.ids import BATCHES, parse_house_id, parse_int_range
+from scanrl.agents.runconfig import with_settings
 from scanrl.agents.train import read_episodes, train, trained_seconds
 from scanrl.target_store import prepare
 
@@ -48,6 +49,8 @@ DEFAULT_SEEDS = (0, 1, 2, 3, 4)
 CURVE_BIN_STEPS = 10_000
 #: tracks every seed is scored on, beside its split's own
 EXTRA_TRACKS = ("gennbv",)
+#: what a variant's settings may not change: the houses it trains on, its seed, its budget
+FIXED_SETTINGS = ("name", "house", "houses", "seed", "episodes", "data_dir", "target_mesh")
 
 
 class SeedsError(ValueError):
@@ -81,26 +84,51 @@ def _compact(rows: list[dict]) -> list[dict]:
     return [{k: r[k] for k in keep if k in r} for r in rows]
 
 
+def check_settings(settings: dict[str, Any]) -> None:
+    """A SeedsError if a variant's ``settings`` change what makes its seeds comparable with the
+    generalist's (:data:`FIXED_SETTINGS`)."""
+    fixed = sorted(set(settings) & set(FIXED_SETTINGS))
+    if fixed:
+        raise SeedsError(f"a variant may not set {', '.join(fixed)}: its seeds train the generalist's houses, "
+                         "each with its own seed, for --env-steps")
+
+
+def settings_tag(settings: dict[str, Any]) -> str:
+    """A short name of a variant's settings for its training runs' directories ("" for none)."""
+    if not settings:
+        return ""
+    import hashlib
+
+    return "_" + hashlib.sha256(json.dumps(settings, sort_keys=True).encode()).hexdigest()[:8]
+
+
 def run_seed(split: str, seed: int, env_steps: int = SEED_ENV_STEPS, out: str | Path = "results/seeds",
              results: str | Path = "docs/results/generalist", data_dir: str | None = None, workers: int = 0,
-             progress: bool = True, max_houses: int = 0, **overrides) -> Path:
+             progress: bool = True, max_houses: int = 0, settings: dict[str, Any] | None = None,
+             **overrides) -> Path:
     """Train ``seed`` for ``env_steps`` (resuming), pick, export and score it; its JSON's path.
-    A seed already done with this budget on this dataset is not redone. ``max_houses`` > 0
-    scores that many houses a group of each track (quick runs and tests; the file says so)."""
+    A seed already done with this budget and these settings on this dataset is not redone.
+    ``settings``: a variant of the generalist's training (a table of
+    :func:`scanrl.agents.runconfig.parse_settings`, such as ``{"replay_ratio": 0.25}``), recorded
+    in the JSON; seeds of different settings are not one result. ``max_houses`` > 0 scores that
+    many houses a group of each track (quick runs and tests; the file says so)."""
     if env_steps <= 0:
         raise ValueError(f"env_steps must be > 0, got {env_steps}")
+    settings = dict(settings or {})
+    check_settings(settings)
     path = seed_json(results, split, seed)
     info = versions(split)
     if path.exists():
         old = json.loads(path.read_text())
         if (old.get("budget_env_steps"), old.get("dataset_hash"), old.get("protocol_version"),
-                old.get("max_houses", 0)) == (env_steps, info["dataset_version"]["dataset_hash"],
-                                              PROTOCOL_VERSION, max_houses):
+                old.get("max_houses", 0), old.get("settings", {})) == (
+                    env_steps, info["dataset_version"]["dataset_hash"], PROTOCOL_VERSION, max_houses, settings):
             return path
     check_dataset(data_dir, split)
     protocol = Protocol()
-    cfg = generalist_config(split, protocol, data_dir, seed=seed, name=f"generalist_{split}_seed{seed}",
-                            **overrides)
+    cfg = generalist_config(split, protocol, data_dir, seed=seed,
+                            name=f"generalist_{split}_seed{seed}{settings_tag(settings)}", **overrides)
+    cfg = with_settings(cfg, settings)
     tracks = (split, *EXTRA_TRACKS)
     scored = [h for t in tracks for g in track_episodes(t, max_houses=max_houses) for h in g.houses]
     prepare(list(cfg.houses) + scored, cfg.env, data_dir=data_dir, progress=progress)
@@ -120,7 +148,7 @@ def run_seed(split: str, seed: int, env_steps: int = SEED_ENV_STEPS, out: str | 
     episodes = read_episodes(run.run_dir / "episodes.csv")
     card = {**_card(cfg, run, split, onnx, minutes=None), "source_sha256": policy_digest(chosen), "kept": why}
     card["budget_env_steps"] = env_steps
-    doc = {"seed": seed, "split": split, "budget_env_steps": env_steps, "max_houses": max_houses,
+    doc = {"seed": seed, "split": split, "budget_env_steps": env_steps, "max_houses": max_houses, "settings": settings,
            "protocol_version": PROTOCOL_VERSION, "dataset_hash": info["dataset_version"]["dataset_hash"],
            "env_steps": card["env_steps"], "episodes": card["episodes"], "wall_s": trained_seconds(run.run_dir),
            "machine": card["machine"], "onnx": onnx.name, "onnx_sha256": card["sha256"], "kept": why,
@@ -135,11 +163,11 @@ def load_seeds(results: str | Path, split: str) -> list[dict]:
     budgets, datasets or protocols (they would not be one result)."""
     docs = [json.loads(p.read_text()) for p in sorted(seed_dir(results, split).glob("seed_*.json"))]
     docs.sort(key=lambda d: d["seed"])
-    for field in ("budget_env_steps", "dataset_hash", "protocol_version", "max_houses"):
-        seen = {d.get(field) for d in docs}
+    for field in ("budget_env_steps", "dataset_hash", "protocol_version", "max_houses", "settings"):
+        seen = {json.dumps(d.get(field, {} if field == "settings" else None), sort_keys=True) for d in docs}
         if len(seen) > 1:
-            raise SeedsError(f"{seed_dir(results, split)}: the seeds differ in {field} ({sorted(map(str, seen))}): "
-                             "train them all with one budget on one dataset")
+            raise SeedsError(f"{seed_dir(results, split)}: the seeds differ in {field} ({sorted(seen)}): "
+                             "train them all with one budget and settings on one dataset")
     return docs
 
 
@@ -192,6 +220,9 @@ def seeds_table(results: str | Path, split: str) -> Path:
              f"{docs[0]['budget_env_steps']:,} env steps on the {split} split's train houses of all 12 batches "
              f"(dataset `{docs[0]['dataset_hash'][:16]}...`, protocol {docs[0]['protocol_version']}), scored "
              "greedily. Intervals: 95% stratified bootstrap over geometries (strata: batches).", ""]
+    if docs[0].get("settings"):
+        lines += ["Settings changed from the generalist's: " + ", ".join(
+            f"`{k} = {json.dumps(v)}`" for k, v in sorted(docs[0]["settings"].items())) + ".", ""]
     if docs[0].get("max_houses"):
         lines += [f"**Quick run: {docs[0]['max_houses']} house(s) a group of each track, not the whole track.**", ""]
     # the gennbv track never stops early: no episode of it is solved, and view efficiency says nothing there
@@ -308,11 +339,12 @@ def ship_median(results: str | Path, split: str, dest: str | Path = "assets/poli
 def seeds(split: str = "geometry", which: str = "0-4", env_steps: int = SEED_ENV_STEPS,
           out: str | Path = "results/seeds", results: str | Path = "docs/results/generalist",
           data_dir: str | None = None, workers: int = 0, progress: bool = True, max_houses: int = 0,
-          on_seed=None, **overrides) -> Path:
+          on_seed=None, settings: dict[str, Any] | None = None, **overrides) -> Path:
     """Run every seed of ``which`` (a range such as ``0-4``) in turn, then the table; ``on_seed``
     is called with each finished seed's JSON path (to commit it, say)."""
     for s in parse_int_range(which, 0, 10**6, "seeds"):
-        p = run_seed(split, s, env_steps, out, results, data_dir, workers, progress, max_houses, **overrides)
+        p = run_seed(split, s, env_steps, out, results, data_dir, workers, progress, max_houses, settings,
+                     **overrides)
         print(f"seed {s}: {p}", flush=True)
         if on_seed is not None:
             on_seed(p)

@@ -236,6 +236,41 @@ def load_config(name_or_path: str | Path, **overrides: Any) -> TrainConfig:
     return cfg
 
 
+def parse_settings(pairs: list[str] | tuple[str, ...], where: str = "--set") -> dict[str, Any]:
+    """``KEY=VALUE`` pairs (``replay_ratio=0.25``, ``extractor="nature"``, ``dqn.learning_rate=3e-4``)
+    as the nested table they set, each value read as TOML (a bare word as a string). The keys and
+    types are checked against :class:`TrainConfig`; a ValueError names the pair and the problem."""
+    lines = []
+    for pair in pairs:
+        key, sep, value = pair.partition("=")
+        if not sep or not key.strip() or not value.strip():
+            raise ValueError(f"{where} {pair!r}: expected KEY=VALUE")
+        value = value.strip()
+        try:
+            tomllib.loads(f"v = {value}")
+        except tomllib.TOMLDecodeError:
+            value = '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'   # a bare word: a string
+        lines.append(f"{key.strip()} = {value}")
+    try:
+        table = tomllib.loads("\n".join(lines))
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"{where}: {exc} (in {', '.join(pairs)})") from None
+    _build(TrainConfig, table, where)   # unknown keys and wrong types fail here, named
+    return table
+
+
+def with_settings(cfg: TrainConfig, table: dict[str, Any]) -> TrainConfig:
+    """``cfg`` with the fields of ``table`` (:func:`parse_settings`) replaced; a section's table
+    (``dqn``, ``env``, ...) replaces only the keys it gives."""
+    top = {}
+    for key, value in table.items():
+        current = getattr(cfg, key)
+        top[key] = dataclasses.replace(current, **value) if dataclasses.is_dataclass(current) else value
+    out = dataclasses.replace(cfg, **top)
+    out.validate()
+    return out
+
+
 def config_to_toml(cfg: TrainConfig) -> str:
     """The config as TOML (what a run directory keeps next to its outputs)."""
 
