@@ -21,7 +21,7 @@ from benchmark.scores import with_ceilings
 from tests.benchmark.rows import CEILING, HOUSES, episodes, result_doc
 
 
-def seed_doc(results, seed, steps_of, budget=1000, dataset="d" * 64):
+def seed_doc(results, seed, steps_of, budget=1000, dataset="d" * 64, settings=None):
     """A finished seed's file (and a stand-in ONNX beside it) whose episodes solve every house
     in ``steps_of(house)`` steps."""
     eps = episodes(steps_of)
@@ -32,7 +32,8 @@ def seed_doc(results, seed, steps_of, budget=1000, dataset="d" * 64):
     onnx = d / f"seed_{seed}.onnx"
     onnx.write_bytes(f"policy of seed {seed}".encode())
     body = {"seed": seed, "split": "geometry", "budget_env_steps": budget, "max_houses": 0, "protocol_version": "2",
-            "dataset_hash": dataset, "env_steps": budget, "episodes": 10, "wall_s": 60.0, "onnx": onnx.name,
+            "dataset_hash": dataset, "settings": settings or {}, "env_steps": budget, "episodes": 10, "wall_s": 60.0,
+            "onnx": onnx.name,
             "onnx_sha256": policy_digest(onnx), "kept": "policy.zip: the only policy the run kept",
             "learning_curve": [{"env_steps": 1000, "episodes": 10, "coverage": 0.9, "solved": 0.5, "steps": 20}],
             "tracks": {"geometry": {"summary": doc["summary"], "stats": doc["stats"], "curve": doc["curve"],
@@ -85,6 +86,11 @@ def test_seeds_of_other_budgets_or_too_few_are_refused(tmp_path):
     seed_doc(tmp_path, 1, lambda h: 9, budget=2000)
     with pytest.raises(SeedsError, match="differ in budget_env_steps"):
         load_seeds(tmp_path, "geometry")
+    seed_doc(tmp_path, 1, lambda h: 9, settings={"replay_ratio": 0.25})
+    with pytest.raises(SeedsError, match="differ in settings"):
+        load_seeds(tmp_path, "geometry")
+    with pytest.raises(SeedsError, match="may not set houses, seed"):
+        run_seed("geometry", 1, results=tmp_path, settings={"seed": 2, "houses": ["BAT1_SETA_HOUSE1"]})
     seed_doc(tmp_path, 1, lambda h: 9)
     with pytest.raises(SeedsError, match="2 of 5 seeds finished"):
         ship_median(tmp_path, "geometry", dest=tmp_path / "policies")
@@ -92,6 +98,16 @@ def test_seeds_of_other_budgets_or_too_few_are_refused(tmp_path):
     with pytest.raises(SeedsError, match="not the file seed 1 was scored with"):
         ship_median(tmp_path, "geometry", dest=tmp_path / "policies", expect=2)
     assert not (tmp_path / "policies" / "scanrl_geometry.onnx").exists()
+
+
+def test_a_variants_table_says_which_settings_it_changed(tmp_path):
+    for k in (0, 1):
+        seed_doc(tmp_path, k, lambda h, k=k: 8 + k, settings={"replay_ratio": 0.25, "extractor": "nature"})
+    md = seeds_table(tmp_path, "geometry").read_text()
+    assert "Settings changed from the generalist's: `extractor = \"nature\"`, `replay_ratio = 0.25`." in md
+    seed_doc(tmp_path, 2, lambda h: 8)   # the generalist's own settings: not one result with them
+    with pytest.raises(SeedsError, match="differ in settings"):
+        seeds_table(tmp_path, "geometry")
 
 
 def test_the_learning_curve_bins_training_episodes_by_env_steps():

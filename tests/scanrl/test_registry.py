@@ -7,7 +7,7 @@ import sys
 import pytest
 
 from scanrl.agents import registry
-from scanrl.agents.runconfig import TrainConfig, config_to_toml, load_config
+from scanrl.agents.runconfig import TrainConfig, config_to_toml, load_config, parse_settings, with_settings
 
 
 def test_every_registered_algorithm_has_its_section_and_implementation():
@@ -74,3 +74,17 @@ def test_flat_keys_of_before_set_their_sections_with_a_note(tmp_path):
         TrainConfig(ppo_epoch=2)
     with pytest.raises(AttributeError):
         _ = TrainConfig().ppo_epoch
+
+
+def test_settings_given_as_key_value_pairs_change_only_what_they_name():
+    table = parse_settings(["replay_ratio=0.25", "extractor=nature", "dqn.learning_rate=3e-4"])
+    assert table == {"replay_ratio": 0.25, "extractor": "nature", "dqn": {"learning_rate": 3e-4}}
+    base = TrainConfig(gamma=0.9)
+    cfg = with_settings(base, table)
+    assert (cfg.replay_ratio, cfg.extractor, cfg.dqn.learning_rate) == (0.25, "nature", 3e-4)
+    # what the table leaves out keeps the base's value, in a section too
+    assert cfg.gamma == 0.9 and cfg.dqn.double == base.dqn.double and cfg.env == base.env
+    for bad, said in ((["replay_ratio"], "expected KEY=VALUE"), (["no_such=1"], "unknown key"),
+                      (["n_envs=1.5"], "n_envs must be int"), (["extractor=wide"], "unknown network")):
+        with pytest.raises(ValueError, match=said):
+            with_settings(base, parse_settings(bad))
