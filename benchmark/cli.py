@@ -316,9 +316,9 @@ def _cmd_seeds(ns) -> int:
         return 0
     from scanrl.agents.runconfig import parse_settings
 
-    md = seeds_table(ns.results, ns.split) if ns.table else seeds(
+    md = seeds_table(ns.results, ns.split, ns.against) if ns.table else seeds(
         ns.split, ns.seeds, ns.env_steps, out=ns.out, results=ns.results, data_dir=ns.data_dir, workers=ns.workers,
-        max_houses=ns.max_houses, settings=parse_settings(ns.set or []))
+        max_houses=ns.max_houses, settings=parse_settings(ns.set or []), against=ns.against)
     print(open(md).read())
     print(f"-> {md}")
     return 0
@@ -339,6 +339,9 @@ def _add_seeds(sub) -> None:
     s.add_argument("--set", action="append", default=None, metavar="KEY=VALUE",
                    help="a variant: change a training setting from the generalist's (repeatable; TOML values, "
                         "such as replay_ratio=0.25 or dqn.learning_rate=3e-4); give it its own --results")
+    s.add_argument("--against", default=None, metavar="RESULTS",
+                   help="compare with the seeds under RESULTS/SPLIT/seeds (a variant against the generalist's: "
+                        "docs/results/generalist)")
     s.add_argument("--table", action="store_true", help="no training: tabulate the seeds that are done")
     s.add_argument("--ship", action="store_true", help="no training: ship the median seed to --ship-to")
     s.add_argument("--ship-to", default="assets/policies", help="where scanrl_SPLIT.onnx and its card go")

@@ -13,7 +13,8 @@ ship with.
   and scores it on the split's track and on the gennbv track.
 - :func:`seeds_table` tabulates the seeds that are done: each seed's view efficiency and
   normalized AUC@30 with its interval over geometries, and the interval over seeds and
-  geometries together (a geometry's unit: its mean over houses and seeds).
+  geometries together (a geometry's unit: its mean over houses and seeds); a variant's table
+  (``--set``) compares its seeds with the generalist's (``against``).
 - :func:`ship_median` ships the median seed by the split track's view efficiency (not the best:
   the shipped file should be what the method typically gives), its card listing every seed.
 """
@@ -28,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from benchmark.evaluate import policy_digest
-from benchmark.intervals import geometry_scores, iqm, mean, stratified_interval
+from benchmark.intervals import geometry_scores, iqm, mean, probability_of_improvement, stratified_interval
 from benchmark.protocol import PROTOCOL_VERSION, Protocol
 from benchmark.runs.batches import versions
 from benchmark.runs.generalist import _card, generalist_config, pick
@@ -175,14 +176,38 @@ def over_seeds(docs: list[dict], track: str, metric: str, reps: int = 2000, batc
     """The mean and IQM of ``metric`` on ``track`` over every seed and geometry (of ``batch``
     only, if given), with 95% stratified-bootstrap intervals (a geometry's unit: its mean over its
     houses and the seeds)."""
+    strata = _strata(docs, track, metric, batch)
+    return {"mean": stratified_interval(strata, mean, reps).as_dict(),
+            "iqm": stratified_interval(strata, iqm, reps).as_dict()}
+
+
+def _strata(docs: list[dict], track: str, metric: str, batch: int | None = None) -> dict[int, dict[str, float]]:
+    """Per batch, each geometry's mean of ``metric`` over its houses and the seeds of ``docs``."""
     per_house: dict[str, list[float]] = {}
     for d in docs:
         for r in d["tracks"][track]["episodes"]:
             if batch is None or parse_house_id(r["house"]).batch == batch:
                 per_house.setdefault(r["house"], []).append(float(r[metric]))
-    strata = geometry_scores(per_house)
-    return {"mean": stratified_interval(strata, mean, reps).as_dict(),
-            "iqm": stratified_interval(strata, iqm, reps).as_dict()}
+    return geometry_scores(per_house)
+
+
+def comparison_rows(docs: list[dict], base: list[dict]) -> list[dict[str, Any]]:
+    """Seeds of a variant (``docs``) against seeds of the generalist (``base``), per track and
+    metric: the interval over each's seeds and geometries, and the probability that a geometry
+    scores higher under the variant. A SeedsError if the two differ in budget, dataset or
+    protocol (they are compared on settings alone)."""
+    for field in ("budget_env_steps", "dataset_hash", "protocol_version", "max_houses"):
+        if docs[0].get(field) != base[0].get(field):
+            raise SeedsError(f"the seeds compared differ in {field} ({docs[0].get(field)} against "
+                             f"{base[0].get(field)}): only their settings may differ")
+    goals = [t for t in docs[0]["tracks"] if ranking_metric(t) == "view_efficiency"]
+    rows = []
+    for t in (t for t in docs[0]["tracks"] if t in base[0]["tracks"]):
+        for m in (m for m in METRICS_V2 if t in goals or m != "view_efficiency"):
+            rows.append({"track": t, "metric": m, "variant": over_seeds(docs, t, m)["mean"],
+                         "base": over_seeds(base, t, m)["mean"],
+                         "p_improvement": probability_of_improvement(_strata(docs, t, m), _strata(base, t, m))})
+    return rows
 
 
 def median_seed(docs: list[dict], split: str) -> dict:
@@ -208,9 +233,14 @@ def seed_rows(docs: list[dict], split: str) -> list[dict[str, Any]]:
     return rows
 
 
-def seeds_table(results: str | Path, split: str) -> Path:
-    """``RESULTS/seeds_SPLIT.md`` (and a PNG of the learning curves and the seeds' scores)."""
+def seeds_table(results: str | Path, split: str, against: str | Path | None = None) -> Path:
+    """``RESULTS/seeds_SPLIT.md`` (and a PNG of the learning curves and the seeds' scores);
+    ``against``: the results directory of other seeds (the generalist's, for a variant's table) to
+    compare with, drawn in grey."""
     docs = load_seeds(results, split)
+    base = load_seeds(against, split) if against is not None else []
+    if against is not None and not base:
+        raise SeedsError(f"{seed_dir(against, split)}: no finished seeds to compare with")
     if not docs:
         raise SeedsError(f"{seed_dir(results, split)}: no finished seeds (benchmark seeds --split {split})")
     tracks = list(docs[0]["tracks"])
@@ -259,13 +289,23 @@ def seeds_table(results: str | Path, split: str) -> Path:
     if len(vals) > 1:
         lines += ["", f"Spread of the seeds' mean view efficiency on {split}: {min(vals):.3f}-{max(vals):.3f} "
                       f"(standard deviation {statistics.stdev(vals):.3f})."]
+    if base:
+        lines += ["", f"Against the {len(base)} seed(s) of `{against}` (the same budget, dataset and protocol; "
+                      "a geometry's unit: its mean over its houses and each's seeds). P(improvement): the chance "
+                      "that a geometry scores higher with these seeds, ties a half, averaged over batches.", "",
+                  f"| track | metric | these {len(docs)} seed(s) | those {len(base)} | P(improvement) |",
+                  "|---|---|---|---|---|"]
+        for r in comparison_rows(docs, base):
+            digits = 1 if r["metric"] == "normalized_auc_30" else 3
+            lines.append(f"| {r['track']} | {r['metric']} | {interval_text(r['variant'], digits=digits)} | "
+                         f"{interval_text(r['base'], digits=digits)} | {r['p_improvement']:.2f} |")
     md = Path(results) / f"seeds_{split}.md"
     write_text(md, "\n".join(lines) + "\n")
-    _plot(docs, split, Path(results) / f"seeds_{split}.png")
+    _plot(docs, split, Path(results) / f"seeds_{split}.png", base)
     return md
 
 
-def _plot(docs: list[dict], split: str, path: Path) -> None:
+def _plot(docs: list[dict], split: str, path: Path, base: list[dict] = ()) -> None:
     # matplotlib: loaded only to draw a figure
     import matplotlib
 
@@ -277,6 +317,11 @@ def _plot(docs: list[dict], split: str, path: Path) -> None:
     # the steps an episode takes show whether training still shortens the scan once nearly every
     # episode is solved
     fig, (curve_ax, cov_ax, steps_ax, ve_ax) = plt.subplots(1, 4, figsize=(19, 4.2))
+    for k, d in enumerate(base):   # seeds compared against: grey, under these
+        lc = d["learning_curve"]
+        x = [p["env_steps"] / 1000 for p in lc]
+        for ax, key in ((curve_ax, "solved"), (cov_ax, "coverage"), (steps_ax, "steps")):
+            ax.plot(x, [p[key] for p in lc], color="0.65", lw=1, label="compared seeds" if k == 0 else None)
     for d in docs:
         lc = d["learning_curve"]
         x = [p["env_steps"] / 1000 for p in lc]
@@ -293,7 +338,12 @@ def _plot(docs: list[dict], split: str, path: Path) -> None:
         iv = d["tracks"][split]["stats"]["metrics"]["view_efficiency"]["mean"]
         ve_ax.errorbar([k], [iv["value"]], yerr=[[iv["value"] - iv["lo"]], [iv["hi"] - iv["value"]]], fmt="o",
                        capsize=4, color=f"C{k}")
-    ve_ax.set_xticks(range(len(docs)), [f"seed {d['seed']}" for d in docs])
+    for k, d in enumerate(base):
+        iv = d["tracks"][split]["stats"]["metrics"]["view_efficiency"]["mean"]
+        ve_ax.errorbar([len(docs) + k], [iv["value"]], yerr=[[iv["value"] - iv["lo"]], [iv["hi"] - iv["value"]]],
+                       fmt="o", capsize=4, color="0.55")
+    ve_ax.set_xticks(range(len(docs) + len(base)), [f"seed {d['seed']}" for d in docs]
+                     + [f"({d['seed']})" for d in base])
     ve_ax.set_ylabel(f"view efficiency, {split} test houses (95% CI)")
     ve_ax.set_ylim(0, 1)
     ve_ax.axhline(1.0, color="k", lw=0.8, ls=":")
@@ -339,13 +389,15 @@ def ship_median(results: str | Path, split: str, dest: str | Path = "assets/poli
 def seeds(split: str = "geometry", which: str = "0-4", env_steps: int = SEED_ENV_STEPS,
           out: str | Path = "results/seeds", results: str | Path = "docs/results/generalist",
           data_dir: str | None = None, workers: int = 0, progress: bool = True, max_houses: int = 0,
-          on_seed=None, settings: dict[str, Any] | None = None, **overrides) -> Path:
-    """Run every seed of ``which`` (a range such as ``0-4``) in turn, then the table; ``on_seed``
-    is called with each finished seed's JSON path (to commit it, say)."""
+          on_seed=None, settings: dict[str, Any] | None = None, against: str | Path | None = None,
+          **overrides) -> Path:
+    """Run every seed of ``which`` (a range such as ``0-4``) in turn, then the table (against
+    the seeds under ``against``, if given); ``on_seed`` is called with each finished seed's JSON
+    path (to commit it, say)."""
     for s in parse_int_range(which, 0, 10**6, "seeds"):
         p = run_seed(split, s, env_steps, out, results, data_dir, workers, progress, max_houses, settings,
                      **overrides)
         print(f"seed {s}: {p}", flush=True)
         if on_seed is not None:
             on_seed(p)
-    return seeds_table(results, split)
+    return seeds_table(results, split, against)

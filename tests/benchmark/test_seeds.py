@@ -105,6 +105,16 @@ def test_a_variants_table_says_which_settings_it_changed(tmp_path):
         seed_doc(tmp_path, k, lambda h, k=k: 8 + k, settings={"replay_ratio": 0.25, "extractor": "nature"})
     md = seeds_table(tmp_path, "geometry").read_text()
     assert "Settings changed from the generalist's: `extractor = \"nature\"`, `replay_ratio = 0.25`." in md
+    # against seeds of the generalist's settings that need 10 steps: better on every geometry
+    for k in (0, 1):
+        seed_doc(tmp_path / "base", k, lambda h: 10)
+    md = seeds_table(tmp_path, "geometry", against=tmp_path / "base").read_text()
+    row = [line for line in md.splitlines() if line.startswith("| geometry | view_efficiency |")][-1]
+    these, those, p = (c.strip() for c in row.strip("|").split("|")[2:])
+    assert p == "1.00" and float(these.split()[0]) > float(those.split()[0])
+    seed_doc(tmp_path / "base", 0, lambda h: 10, budget=2000)
+    with pytest.raises(SeedsError, match="differ in budget_env_steps"):
+        seeds_table(tmp_path, "geometry", against=tmp_path / "base")
     seed_doc(tmp_path, 2, lambda h: 8)   # the generalist's own settings: not one result with them
     with pytest.raises(SeedsError, match="differ in settings"):
         seeds_table(tmp_path, "geometry")
