@@ -20,6 +20,7 @@ ship with.
 """
 from __future__ import annotations
 
+import hashlib
 import json
 import shutil
 import statistics
@@ -50,6 +51,8 @@ DEFAULT_SEEDS = (0, 1, 2, 3, 4)
 CURVE_BIN_STEPS = 10_000
 #: tracks every seed is scored on, beside its split's own
 EXTRA_TRACKS = ("gennbv",)
+#: what seeds must share to be one result, or to be compared (a variant's seeds differ in settings too)
+COMPARABLE_FIELDS = ("budget_env_steps", "dataset_hash", "protocol_version", "max_houses")
 #: what a variant's settings may not change: the houses it trains on, its seed, its budget
 FIXED_SETTINGS = ("name", "house", "houses", "seed", "episodes", "data_dir", "target_mesh")
 
@@ -98,8 +101,6 @@ def settings_tag(settings: dict[str, Any]) -> str:
     """A short name of a variant's settings for its training runs' directories ("" for none)."""
     if not settings:
         return ""
-    import hashlib
-
     return "_" + hashlib.sha256(json.dumps(settings, sort_keys=True).encode()).hexdigest()[:8]
 
 
@@ -164,7 +165,7 @@ def load_seeds(results: str | Path, split: str) -> list[dict]:
     budgets, datasets or protocols (they would not be one result)."""
     docs = [json.loads(p.read_text()) for p in sorted(seed_dir(results, split).glob("seed_*.json"))]
     docs.sort(key=lambda d: d["seed"])
-    for field in ("budget_env_steps", "dataset_hash", "protocol_version", "max_houses", "settings"):
+    for field in (*COMPARABLE_FIELDS, "settings"):
         seen = {json.dumps(d.get(field, {} if field == "settings" else None), sort_keys=True) for d in docs}
         if len(seen) > 1:
             raise SeedsError(f"{seed_dir(results, split)}: the seeds differ in {field} ({sorted(seen)}): "
@@ -179,6 +180,13 @@ def over_seeds(docs: list[dict], track: str, metric: str, reps: int = 2000, batc
     strata = _strata(docs, track, metric, batch)
     return {"mean": stratified_interval(strata, mean, reps).as_dict(),
             "iqm": stratified_interval(strata, iqm, reps).as_dict()}
+
+
+def _metrics_of(track: str) -> list[str]:
+    """The protocol-2 metrics that say something on ``track``: all of them, but view efficiency
+    only where episodes stop at a goal (gennbv's never do: it would be 0)."""
+    goal = ranking_metric(track) == "view_efficiency"
+    return [m for m in METRICS_V2 if goal or m != "view_efficiency"]
 
 
 def _strata(docs: list[dict], track: str, metric: str, batch: int | None = None) -> dict[int, dict[str, float]]:
@@ -196,14 +204,13 @@ def comparison_rows(docs: list[dict], base: list[dict]) -> list[dict[str, Any]]:
     metric: the interval over each's seeds and geometries, and the probability that a geometry
     scores higher under the variant. A SeedsError if the two differ in budget, dataset or
     protocol (they are compared on settings alone)."""
-    for field in ("budget_env_steps", "dataset_hash", "protocol_version", "max_houses"):
+    for field in COMPARABLE_FIELDS:
         if docs[0].get(field) != base[0].get(field):
             raise SeedsError(f"the seeds compared differ in {field} ({docs[0].get(field)} against "
                              f"{base[0].get(field)}): only their settings may differ")
-    goals = [t for t in docs[0]["tracks"] if ranking_metric(t) == "view_efficiency"]
     rows = []
     for t in (t for t in docs[0]["tracks"] if t in base[0]["tracks"]):
-        for m in (m for m in METRICS_V2 if t in goals or m != "view_efficiency"):
+        for m in _metrics_of(t):
             rows.append({"track": t, "metric": m, "variant": over_seeds(docs, t, m)["mean"],
                          "base": over_seeds(base, t, m)["mean"],
                          "p_improvement": probability_of_improvement(_strata(docs, t, m), _strata(base, t, m))})
@@ -271,7 +278,7 @@ def seeds_table(results: str | Path, split: str, against: str | Path | None = No
     lines += ["", "Over all seeds (a geometry's unit: its mean over its houses and the seeds):", "",
               "| track | metric | mean [95% CI] | IQM [95% CI] |", "|---|---|---|---|"]
     for t in tracks:
-        for m in (m for m in METRICS_V2 if t in goals or m != "view_efficiency"):
+        for m in _metrics_of(t):
             s = over_seeds(docs, t, m)
             digits = 1 if m == "normalized_auc_30" else 3
             lines.append(f"| {t} | {m} | {interval_text(s['mean'], digits=digits)} | "
@@ -317,31 +324,25 @@ def _plot(docs: list[dict], split: str, path: Path, base: list[dict] = ()) -> No
     # the steps an episode takes show whether training still shortens the scan once nearly every
     # episode is solved
     fig, (curve_ax, cov_ax, steps_ax, ve_ax) = plt.subplots(1, 4, figsize=(19, 4.2))
-    for k, d in enumerate(base):   # seeds compared against: grey, under these
+    # the seeds compared against in grey, drawn first (under these); these in colour
+    styles = ([{"color": "0.65", "lw": 1, "label": "compared seeds" if k == 0 else None} for k in range(len(base))]
+              + [{"label": f"seed {d['seed']}"} for d in docs])
+    for d, style in zip([*base, *docs], styles, strict=True):
         lc = d["learning_curve"]
         x = [p["env_steps"] / 1000 for p in lc]
         for ax, key in ((curve_ax, "solved"), (cov_ax, "coverage"), (steps_ax, "steps")):
-            ax.plot(x, [p[key] for p in lc], color="0.65", lw=1, label="compared seeds" if k == 0 else None)
-    for d in docs:
-        lc = d["learning_curve"]
-        x = [p["env_steps"] / 1000 for p in lc]
-        curve_ax.plot(x, [p["solved"] for p in lc], label=f"seed {d['seed']}")
-        cov_ax.plot(x, [p["coverage"] for p in lc], label=f"seed {d['seed']}")
-        steps_ax.plot(x, [p["steps"] for p in lc], label=f"seed {d['seed']}")
+            ax.plot(x, [p[key] for p in lc], **style)
     for ax, what in ((curve_ax, "solved share of training episodes"), (cov_ax, "mean final coverage, training"),
                      (steps_ax, "mean steps of a training episode")):
         ax.set_xlabel("env steps (thousands)")
         ax.set_ylabel(what)
         ax.grid(alpha=0.3)
     curve_ax.legend(fontsize=8)
-    for k, d in enumerate(docs):
+    colours = [f"C{k}" for k in range(len(docs))] + ["0.55"] * len(base)
+    for k, (d, colour) in enumerate(zip([*docs, *base], colours, strict=True)):
         iv = d["tracks"][split]["stats"]["metrics"]["view_efficiency"]["mean"]
         ve_ax.errorbar([k], [iv["value"]], yerr=[[iv["value"] - iv["lo"]], [iv["hi"] - iv["value"]]], fmt="o",
-                       capsize=4, color=f"C{k}")
-    for k, d in enumerate(base):
-        iv = d["tracks"][split]["stats"]["metrics"]["view_efficiency"]["mean"]
-        ve_ax.errorbar([len(docs) + k], [iv["value"]], yerr=[[iv["value"] - iv["lo"]], [iv["hi"] - iv["value"]]],
-                       fmt="o", capsize=4, color="0.55")
+                       capsize=4, color=colour)
     ve_ax.set_xticks(range(len(docs) + len(base)), [f"seed {d['seed']}" for d in docs]
                      + [f"({d['seed']})" for d in base])
     ve_ax.set_ylabel(f"view efficiency, {split} test houses (95% CI)")
