@@ -78,7 +78,7 @@ test-latest: sysdeps browser
 	$(LATEST)/bin/python -m pytest -q -ra -n $(TEST_WORKERS)
 
 # After a green test-latest: take its versions as the new lock (the header is kept). Then
-# regenerate the dataset and update houses3k/core/release.py: a test holds the two together.
+# regenerate the dataset and update houses3k/release.py: a test holds the two together.
 lock:
 	@test -f $(LATEST)/versions.txt || { echo "run make test-latest first"; exit 1; }
 	{ grep '^#' constraints.txt; cat $(LATEST)/versions.txt; } > constraints.txt.new && mv constraints.txt.new constraints.txt

@@ -31,10 +31,10 @@ from tqdm import tqdm
 from benchmark.metrics import coverage_auc, final_coverage
 from benchmark.protocol import PROTOCOL_VERSION, Protocol
 from benchmark.tracks import hidden_ceilings_path, hidden_seed, track_episodes
-from houses3k.core.atomic import write_text
-from houses3k.core.executor import run_tasks
-from houses3k.core.problems import PathProblem
-from houses3k.core.release import RELEASED_DATASET
+from groundwork.atomic import write_text
+from groundwork.executor import run_tasks
+from groundwork.problems import PathProblem
+from houses3k.release import RELEASED_DATASET
 
 #: The beam width of the ceiling's searches: part of the protocol (a wider beam finds more).
 CEILING_BEAM = 300

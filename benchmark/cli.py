@@ -6,8 +6,8 @@ import json
 import sys
 from pathlib import Path
 
-from houses3k.core.cliargs import add_execution_args
-from houses3k.core.command import command_parser, run_command
+from groundwork.cliargs import add_execution_args
+from groundwork.command import command_parser, run_command
 from houses3k.model.ids import ALL_BATCHES, BATCHES
 
 DEFAULT_DB = "results/leaderboard/leaderboard.sqlite"
@@ -15,6 +15,12 @@ DEFAULT_DB = "results/leaderboard/leaderboard.sqlite"
 # Each subcommand imports what it runs when it runs: `--help` and the light commands start
 # without loading the generator, the QC, torch or the env.
 
+
+
+def _version_details() -> str:
+    from benchmark.protocol import version_details  # the protocol imports the env: only for --version
+
+    return version_details()
 
 def _cmd_run(ns) -> int:
     from benchmark import runs
@@ -385,7 +391,7 @@ def _cmd_ceiling(ns) -> int:
         print(f"shipped -> {CEILING_DIR / (ns.track + '.json')}")
     if ns.track == "hidden":
         from benchmark.tracks import hidden_ceilings_path
-        from houses3k.core.atomic import write_text
+        from groundwork.atomic import write_text
 
         target = hidden_ceilings_path()
         if target.resolve() != (Path(ns.out) / "hidden.json").resolve():
@@ -490,7 +496,7 @@ def _add_leaderboard(sub) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p, sub = command_parser("benchmark", "Houses3K next-best-view benchmark.")
+    p, sub = command_parser("benchmark", "Houses3K next-best-view benchmark.", _version_details)
     _add_run(sub)
     _add_prepare(sub)
     _add_study(sub)

@@ -1,6 +1,6 @@
 """Scoring a player (a baseline by name, or a policy file) on a list of houses, in parallel.
 
-Houses are split into chunks, one task each, run by :func:`houses3k.core.executor.run_tasks` (local
+Houses are split into chunks, one task each, run by :func:`groundwork.executor.run_tasks` (local
 processes over all cores by default); each chunk builds its own environment. Episode ``i`` of the
 list uses seed ``protocol.eval_seed + i`` whichever process runs it, so scores do not depend on
 the number of workers.
@@ -15,7 +15,7 @@ from tqdm import tqdm
 
 from benchmark.metrics import score_episode
 from benchmark.protocol import Protocol
-from houses3k.core.executor import run_tasks
+from groundwork.executor import run_tasks
 from scanrl.agents.evaluate import evaluate_batched
 from scanrl.agents.policy_file import check_compatible, load_policy, policy_digest  # noqa: F401 (re-exported)
 from scanrl.baselines import run_episode

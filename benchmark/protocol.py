@@ -9,12 +9,22 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 
-from houses3k.core.options import option
-from houses3k.core.version import PROTOCOL_VERSION
+from groundwork.options import option
+from houses3k.release import version_details as dataset_version_details
 from scanrl.agents import registry
 from scanrl.config import EnvConfig
 
-__all__ = ["PROTOCOL_VERSION", "Protocol", "Budget", "BUDGETS", "budget"]
+__all__ = ["PROTOCOL_VERSION", "Protocol", "Budget", "BUDGETS", "budget", "version_details"]
+
+#: Part of every score: bump it whenever a change alters how a policy is scored, so that scores of
+#: different protocols are never ranked together.
+PROTOCOL_VERSION = "2"
+
+
+def version_details() -> str:
+    """What ``benchmark --version`` names beside the package: the generator, the released
+    dataset and the protocol."""
+    return f"{dataset_version_details()}, benchmark protocol {PROTOCOL_VERSION}"
 
 
 @dataclass(frozen=True)

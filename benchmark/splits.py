@@ -19,10 +19,10 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
-from houses3k.core.atomic import write_text
-from houses3k.core.release import RELEASED_DATASET, version_differences
-from houses3k.core.seeding import rng_for
+from groundwork.atomic import write_text
+from groundwork.seeding import rng_for
 from houses3k.model.ids import BATCHES, N_BATCHES, N_HOUSES, SETS, HouseId, parse_house_id
+from houses3k.release import RELEASED_DATASET, version_differences
 
 SPLIT_DIR = Path(str(resources.files("benchmark") / "splits"))
 SPLIT_VERSION = "v1"
@@ -32,7 +32,7 @@ HELD_OUT = 5
 #: the original geometry split of batch 6
 BATCH6_GEOMETRY_TEST = (19, 30, 37, 38, 45)
 #: the published dataset the splits are made for: generator version, seed, manifest hash of the
-#: full dataset and the library versions that made it (houses3k.core.release)
+#: full dataset and the library versions that made it (houses3k.release)
 DATASET_VERSION = RELEASED_DATASET
 
 

@@ -17,7 +17,7 @@ import tomllib
 
 from benchmark.protocol import Protocol
 from benchmark.splits import load_split
-from houses3k.core.seeding import rng_for
+from groundwork.seeding import rng_for
 from houses3k.model.ids import BATCHES, N_BATCHES, SETS, HouseId
 from scanrl.config import EnvConfig
 

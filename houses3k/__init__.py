@@ -5,8 +5,9 @@ The public entry point is :func:`build_house`, which builds one house in memory;
 builders are imported on first use, so that a light module of the package (the ids, the command
 runner) loads without the generator.
 """
-from houses3k.core.version import GENERATOR_VERSION, __version__
+from groundwork.version import __version__
 from houses3k.model.ids import HouseId, parse_house_id
+from houses3k.version import GENERATOR_VERSION
 
 __all__ = ["GENERATOR_VERSION", "__version__", "HouseId", "parse_house_id", "House",
            "build_house", "build_geometry", "Dataset"]

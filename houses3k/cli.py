@@ -8,10 +8,11 @@ import json
 import sys
 from pathlib import Path
 
-from houses3k.core.atomic import write_text
-from houses3k.core.cliargs import add_dataclass_args, add_execution_args, dataclass_from_args
-from houses3k.core.command import command_parser, run_command
+from groundwork.atomic import write_text
+from groundwork.cliargs import add_dataclass_args, add_execution_args, dataclass_from_args
+from groundwork.command import command_parser, run_command
 from houses3k.model.ids import ALL_BATCHES
+from houses3k.release import version_details
 
 # Each subcommand imports what it runs when it runs: `--help` and the light commands start
 # without loading the generator, the QC, torch or the env.
@@ -101,7 +102,7 @@ def _cmd_qc_house(ns: argparse.Namespace) -> int:
               f"SfM coverage {r['sfm_coverage']:.1%}, camera error {r['camera_error']:.4f}, {r['seconds']:.0f} s"
               + (f"  ({r['failure']})" if r['failure'] else ""))
     if ns.json is not None:
-        from houses3k.core.version import GENERATOR_VERSION
+        from houses3k.version import GENERATOR_VERSION
 
         write_text(ns.json, json.dumps({"config": dataclasses.asdict(cfg), "seed": ns.seed,
                                         "generator_version": GENERATOR_VERSION, "control": control,
@@ -147,7 +148,7 @@ def _cmd_modules(ns: argparse.Namespace) -> int:
 def build_parser() -> argparse.ArgumentParser:
     from houses3k.dataset import GenerateConfig
 
-    p, sub = command_parser("houses3k", "Procedural Houses3K dataset.")
+    p, sub = command_parser("houses3k", "Procedural Houses3K dataset.", version_details)
     g = sub.add_parser("generate", help="build houses and write OBJ/USD, ground truth and a manifest")
     add_dataclass_args(g, GenerateConfig)
     g.set_defaults(func=_cmd_generate)

@@ -17,23 +17,23 @@ from typing import Any
 
 from tqdm import tqdm
 
+from groundwork.atomic import sha256_file, write_text
+from groundwork.executor import run_tasks
+from groundwork.options import option
 from houses3k.builder import build_geometry, build_house
-from houses3k.core.atomic import sha256_file, write_text
-from houses3k.core.executor import run_tasks
-from houses3k.core.options import option
-from houses3k.core.release import (
-    RELEASED_DATASET,
-    installed_versions,
-    version_differences,
-)
-from houses3k.core.version import GENERATOR_VERSION
 from houses3k.export.house_files import dumps, read_complete_meta, write_house
 from houses3k.export.registry import check_formats
 from houses3k.mesh.groundtruth import ground_truth_points
 from houses3k.model.ids import ALL_BATCHES, HouseId, geometry_key, parse_int_range, parse_set_range
 from houses3k.model.vocabulary import load_vocabulary
+from houses3k.release import (
+    RELEASED_DATASET,
+    installed_versions,
+    version_differences,
+)
 from houses3k.texture.paint import DEFAULT_TEXELS_PER_M
 from houses3k.texture.redesigns import texture_params
+from houses3k.version import GENERATOR_VERSION
 
 
 @dataclass

@@ -9,8 +9,8 @@ import numpy as np
 from PIL import Image, ImageDraw
 from tqdm import tqdm
 
+from groundwork.atomic import atomic_path
 from houses3k.builder import build_geometry, build_house
-from houses3k.core.atomic import atomic_path
 from houses3k.design.sampler import sample_design
 from houses3k.model.ids import HouseId
 from houses3k.model.vocabulary import load_vocabulary

@@ -12,8 +12,8 @@ from typing import Any
 
 import numpy as np
 
-from houses3k.core.atomic import sha256_file
-from houses3k.core.problems import PathProblem
+from groundwork.atomic import sha256_file
+from groundwork.problems import PathProblem
 from houses3k.export.house_files import dumps
 from houses3k.model.ids import HouseId, house_dir, parse_house_id
 

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from houses3k.core.machine import cpu_model
+from groundwork.machine import cpu_model
 
 
 def grad_step_ms(extractor: str, steps: int) -> float:

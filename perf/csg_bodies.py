@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from houses3k.core.executor import run_tasks
+from groundwork.executor import run_tasks
 from houses3k.model.ids import ALL_BATCHES, parse_int_range
 
 

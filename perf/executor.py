@@ -11,7 +11,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from houses3k.core.executor import default_workers
+from groundwork.executor import default_workers
 from houses3k.dataset import GenerateConfig, generate
 
 

@@ -25,7 +25,7 @@ import onnx
 from onnx import TensorProto, helper, numpy_helper
 
 from benchmark.leaderboard import client, jobs
-from houses3k.core.machine import cpu_model
+from groundwork.machine import cpu_model
 
 
 def policy_file(path: Path, tag: int, mib: int = 4) -> Path:

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-from houses3k.core.machine import cpu_model
+from groundwork.machine import cpu_model
 from scanrl.plan import plan_mesh, write_plan
 from scanrl.targets import BUNNY_PATH
 

@@ -15,7 +15,7 @@ import time
 
 import numpy as np
 
-from houses3k.core.machine import cpu_model
+from groundwork.machine import cpu_model
 from scanrl.env import ScanEnv
 from scanrl.recon.coverage import CoverageProbe
 from scanrl.recon.tsdf import TSDFConfig

@@ -14,8 +14,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from groundwork.machine import cpu_model
 from houses3k.builder import build_house
-from houses3k.core.machine import cpu_model
 from houses3k.dataset import build_and_write
 from houses3k.gallery import render_house, save_png
 from houses3k.model.ids import parse_int_range

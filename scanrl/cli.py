@@ -6,8 +6,9 @@ import sys
 
 import numpy as np
 
-from houses3k.core.command import command_parser, run_command
+from groundwork.command import command_parser, run_command
 from houses3k.model.ids import DEFAULT_HOUSE
+from houses3k.release import version_details
 
 # Each subcommand imports what it runs when it runs: `--help` and the light commands start
 # without loading the generator, the QC, torch or the env.
@@ -251,7 +252,7 @@ def _add_experiment(sub) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p, sub = command_parser("scanrl", "Scan-RL next-best-view environment.")
+    p, sub = command_parser("scanrl", "Scan-RL next-best-view environment.", version_details)
     _add_baseline(sub)
     _add_train(sub)
     _add_eval(sub)

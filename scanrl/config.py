@@ -8,7 +8,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from houses3k.core.options import from_dict, option
+from groundwork.options import from_dict, option
 from houses3k.model.ids import parse_house_id
 from scanrl.recon.tsdf import TSDFConfig
 

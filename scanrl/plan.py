@@ -34,9 +34,9 @@ from typing import Any
 
 import numpy as np
 
-from houses3k.core.atomic import sha256_file
-from houses3k.core.problems import PathProblem
-from houses3k.core.seeding import rng_for
+from groundwork.atomic import sha256_file
+from groundwork.problems import PathProblem
+from groundwork.seeding import rng_for
 from houses3k.mesh.groundtruth import sample_surface
 from scanrl.config import EnvConfig
 

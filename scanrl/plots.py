@@ -5,7 +5,7 @@ from pathlib import Path
 
 import numpy as np
 
-from houses3k.core.atomic import atomic_path
+from groundwork.atomic import atomic_path
 from houses3k.render.camera import orbit_position
 
 

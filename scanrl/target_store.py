@@ -19,10 +19,10 @@ from pathlib import Path
 
 import numpy as np
 
-from houses3k.core.atomic import atomic_path, sha256_file
-from houses3k.core.release import installed_versions
-from houses3k.core.version import GENERATOR_VERSION
+from groundwork.atomic import atomic_path, sha256_file
+from houses3k.release import installed_versions
 from houses3k.render.scene import Scene
+from houses3k.version import GENERATOR_VERSION
 from scanrl.config import EnvConfig, default_store_dir
 from scanrl.recon.coverage import CoverageProbe
 from scanrl.recon.tsdf import TSDF
@@ -38,7 +38,7 @@ def prepare(houses: list[str], cfg: EnvConfig, data_dir: str | Path | None = Non
     # the executor and tqdm: only where a store is prepared
     from tqdm import tqdm
 
-    from houses3k.core.executor import run_tasks
+    from groundwork.executor import run_tasks
 
     store = TargetStore(root)
     todo = [h for h in houses if not store.path(store.key(h, cfg, data_dir), h).exists()]

@@ -16,8 +16,8 @@ import numpy as np
 import trimesh
 from PIL import Image
 
+from groundwork.seeding import rng_for
 from houses3k import build_house
-from houses3k.core.seeding import rng_for
 from houses3k.export.obj import read_obj
 from houses3k.export.ply import read_ply
 from houses3k.mesh.groundtruth import ground_truth_points, sample_surface

@@ -29,18 +29,21 @@ def test_the_three_commands_report_errors_and_ctrl_c_alike(prog, tmp_path, capsy
 
 
 @pytest.mark.parametrize("prog", ["houses3k", "scanrl", "benchmark"])
-def test_version_names_the_package_generator_dataset_and_protocol(prog, capsys):
+def test_version_names_the_package_generator_dataset_and_for_benchmark_the_protocol(prog, capsys):
     import importlib
 
-    from houses3k.core.release import RELEASED_DATASET
-    from houses3k.core.version import GENERATOR_VERSION, PROTOCOL_VERSION, __version__
+    from benchmark.protocol import PROTOCOL_VERSION
+    from groundwork.version import __version__
+    from houses3k.release import RELEASED_DATASET
+    from houses3k.version import GENERATOR_VERSION
 
     with pytest.raises(SystemExit) as done:
         importlib.import_module(f"{prog}.cli").main(["--version"])
     assert done.value.code == 0
     out = capsys.readouterr().out
+    protocol = f", benchmark protocol {PROTOCOL_VERSION}" if prog == "benchmark" else ""
     assert out == (f"{prog} {__version__} (generator {GENERATOR_VERSION}, dataset "
-                   f"{RELEASED_DATASET['dataset_hash'][:16]}, benchmark protocol {PROTOCOL_VERSION})\n")
+                   f"{RELEASED_DATASET['dataset_hash'][:16]}{protocol})\n")
 
 
 def test_benchmark_submit_reads_the_card_beside_the_file(tmp_path, capsys):
@@ -98,8 +101,8 @@ def test_a_missing_extra_is_named_in_one_line(capsys, monkeypatch):
 
     import tomllib
 
-    from houses3k.core.command import run_command
-    from houses3k.core.extras import EXTRAS_OF_MODULE
+    from groundwork.command import run_command
+    from groundwork.extras import EXTRAS_OF_MODULE
 
     def needs_torch(ns):
         raise ModuleNotFoundError("No module named 'torch'", name="torch")

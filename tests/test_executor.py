@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from houses3k.core.executor import run_tasks
+from groundwork.executor import run_tasks
 
 
 def square_or_die_once(i: int, marker_dir: str) -> int:

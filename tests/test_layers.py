@@ -1,19 +1,21 @@
 """The layers, read from the code's imports with ``ast``: data flows assets -> houses3k -> scanrl ->
-benchmark, inside houses3k each room imports only its own room and the rooms below it, and no
-modules import each other in a circle. Function-local imports count like the others: hiding an
-import in a function does not remove the dependency."""
+benchmark, all three on the floor ``groundwork``, which imports nothing of the project; inside
+houses3k each room imports only its own room and the rooms below it, and no modules import each
+other in a circle. Function-local imports count like the others: hiding an import in a function
+does not remove the dependency."""
 import ast
 from pathlib import Path
 
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = ("houses3k", "scanrl", "benchmark")   # each may import only those before it
+PACKAGES = ("groundwork", "houses3k", "scanrl", "benchmark")   # each may import only those before it
 
 #: houses3k's rooms from the bottom up; a module imports its own room or a lower one. Rooms of
 #: one rank do not import each other.
 HOUSES3K_RANKS = {
-    "core": 0,      # atomic writes, executor, seeding, CLI arguments, versions: nothing of the project
+    "version": 0,   # the generator's version
+    "release": 1,   # the released dataset's record
     "mesh": 1,      # manifold3d primitives, the assembly, watertight checks, ground truth
     "model": 2,     # ids, vocabulary, materials, design types, the in-memory house
     "design": 3,    # the sampler and the roofline
@@ -77,6 +79,26 @@ def test_a_package_never_imports_one_above_it(graph):
     assert not bad, bad
 
 
+def test_the_floor_imports_nothing_of_the_project_and_the_packages_stand_on_it(graph):
+    floor = {m: ts for m, ts in graph.items() if m.startswith("groundwork")}
+    assert floor and not {t for ts in floor.values() for t in ts if not t.startswith("groundwork")}, floor
+    # the floor is used from all three packages, each through its own imports
+    users = {m.split(".")[0] for m, ts in graph.items() if any(t.startswith("groundwork") for t in ts)}
+    assert users >= {"houses3k", "scanrl", "benchmark"}, users
+
+
+def test_scanrl_and_benchmark_import_of_houses3k_only_its_public_api(graph):
+    """Above the generator, houses3k is its public API (the builders and the reader, the ids,
+    the version and the released dataset's record, the camera and scene it renders with, the
+    ground truth and the file writers), not its internals; the floor is ``groundwork``."""
+    public = {"houses3k", "houses3k.builder", "houses3k.reader", "houses3k.model.ids", "houses3k.version",
+              "houses3k.release", "houses3k.render.camera", "houses3k.render.scene", "houses3k.mesh.groundtruth",
+              "houses3k.export.obj", "houses3k.export.ply", "houses3k.export.house_files"}
+    bad = sorted(f"{m} imports {t}" for m, ts in graph.items() if m.split(".")[0] in ("scanrl", "benchmark")
+                 for t in ts if t.startswith("houses3k") and t not in public)
+    assert not bad, "\n".join(bad)
+
+
 def test_every_houses3k_module_is_in_a_ranked_room(graph):
     rooms = {_room(m) for m in graph if m.startswith("houses3k")}
     assert rooms <= set(HOUSES3K_RANKS), f"rooms without a rank: {sorted(rooms - set(HOUSES3K_RANKS))}"
@@ -128,10 +150,10 @@ def test_no_import_circles(graph):
 
 
 def test_the_checker_sees_a_circle_and_a_layer_break():
-    # the rules above must be able to fail: a two-module circle and a core module importing a part
-    fake = {"houses3k.core.a": {"houses3k.parts.b"}, "houses3k.parts.b": {"houses3k.core.a"}}
-    assert HOUSES3K_RANKS[_room("houses3k.parts.b")] > HOUSES3K_RANKS[_room("houses3k.core.a")]
-    with pytest.raises(AssertionError, match="houses3k.core.a"):
+    # the rules above must be able to fail: a two-module circle and a mesh module importing a part
+    fake = {"houses3k.mesh.a": {"houses3k.parts.b"}, "houses3k.parts.b": {"houses3k.mesh.a"}}
+    assert HOUSES3K_RANKS[_room("houses3k.parts.b")] > HOUSES3K_RANKS[_room("houses3k.mesh.a")]
+    with pytest.raises(AssertionError, match="houses3k.mesh.a"):
         test_no_import_circles(fake)
     with pytest.raises(AssertionError, match="imports houses3k.parts.b"):
         test_a_houses3k_room_imports_only_itself_and_rooms_below(fake)

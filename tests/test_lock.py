@@ -1,5 +1,5 @@
 """The lock (constraints.txt), the ranges (pyproject.toml) and the published dataset's record
-(houses3k.core.release) tell one story, and a generation records and checks its library versions."""
+(houses3k.release) tell one story, and a generation records and checks its library versions."""
 import json
 import re
 from pathlib import Path
@@ -7,13 +7,13 @@ from pathlib import Path
 import tomllib
 from packaging.requirements import Requirement
 
-from houses3k.core.release import (
+from houses3k.dataset import GenerateConfig, generate
+from houses3k.model.ids import house_dir
+from houses3k.release import (
     DATASET_LIBRARIES,
     RELEASED_DATASET,
     installed_versions,
 )
-from houses3k.dataset import GenerateConfig, generate
-from houses3k.model.ids import house_dir
 
 ROOT = Path(__file__).resolve().parents[1]
 

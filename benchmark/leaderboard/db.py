@@ -10,7 +10,7 @@ from pathlib import Path
 
 from benchmark.protocol import PROTOCOL_VERSION
 from benchmark.splits import DATASET_VERSION, SPLIT_VERSION
-from houses3k.core.version import __version__
+from groundwork.version import __version__
 
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS results (

@@ -19,7 +19,7 @@ from benchmark.leaderboard.db import rows
 from benchmark.leaderboard.ranking import ranked
 from benchmark.protocol import PROTOCOL_VERSION
 from benchmark.tracks import TRACKS, track_size
-from houses3k.core.atomic import write_text
+from groundwork.atomic import write_text
 
 COLUMN = {"rank": ("#", "{}"), "name": ("name", "{}"), "solved_ratio": ("solved", "{:.1%}"),
           "mean_steps": ("mean steps", "{:.1f}"), "mean_distance": ("distance (units)", "{:.0f}"),

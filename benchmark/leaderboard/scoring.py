@@ -25,7 +25,7 @@ from benchmark.leaderboard.submission import (
     name_problem,
 )
 from benchmark.tracks import TRACKS, hidden_seed
-from houses3k.core.atomic import sha256_file
+from groundwork.atomic import sha256_file
 
 
 @dataclass(frozen=True)

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from houses3k.core.atomic import sha256_file
+from groundwork.atomic import sha256_file
 from scanrl.agents.policy_file import OnnxPolicy, PolicyFileError
 
 MAX_BYTES = 64 * 1024 * 1024

@@ -13,7 +13,7 @@ import sys
 from benchmark.leaderboard.scoring import progress_path
 from benchmark.leaderboard.submission import EXIT_OUT_OF_MEMORY, EXIT_REFUSED, SubmissionError, validate
 from benchmark.scores import score_track
-from houses3k.core.atomic import write_text
+from groundwork.atomic import write_text
 
 
 def main(argv=None) -> int:

@@ -16,10 +16,10 @@ from benchmark.evaluate import evaluate_players, policy_digest, summarise
 from benchmark.protocol import PROTOCOL_VERSION, Budget, Protocol
 from benchmark.runs.report import solved_cell, table3
 from benchmark.splits import check_dataset, load_split, split_info
-from houses3k.core.atomic import write_text
-from houses3k.core.executor import run_tasks
-from houses3k.core.seeding import rng_for
-from houses3k.core.version import __version__
+from groundwork.atomic import write_text
+from groundwork.executor import run_tasks
+from groundwork.seeding import rng_for
+from groundwork.version import __version__
 from scanrl.agents.runconfig import TrainConfig
 from scanrl.agents.train import train
 from scanrl.target_store import prepare

@@ -19,11 +19,11 @@ import numpy as np
 from tqdm import tqdm
 
 from benchmark.protocol import Protocol
-from houses3k.core.atomic import write_text
-from houses3k.core.executor import run_tasks
-from houses3k.core.version import GENERATOR_VERSION
+from groundwork.atomic import write_text
+from groundwork.executor import run_tasks
 from houses3k.export.house_files import dumps
 from houses3k.model.ids import HouseId
+from houses3k.version import GENERATOR_VERSION
 from scanrl.baselines import run_episode
 from scanrl.env import ScanEnv
 from scanrl.experiments.compute import best_reachable_coverage

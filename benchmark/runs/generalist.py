@@ -26,8 +26,8 @@ from benchmark.runs.batches import eval_houses, run_batch, versions
 from benchmark.runs.report import solved_cell
 from benchmark.scores import interval_text, scored_stats
 from benchmark.splits import check_dataset, load_split
-from houses3k.core.atomic import atomic_path, write_csv, write_text
-from houses3k.core.machine import cpu_model
+from groundwork.atomic import atomic_path, write_csv, write_text
+from groundwork.machine import cpu_model
 from houses3k.model.ids import BATCHES, N_BATCHES
 from scanrl.agents.runconfig import TrainConfig
 from scanrl.agents.train import RunResult, read_episodes, train, trained_seconds

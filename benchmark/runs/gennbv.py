@@ -13,7 +13,7 @@ from benchmark.runs.batches import current_doc, versions
 from benchmark.runs.report import gennbv_markdown
 from benchmark.scores import interval_text
 from benchmark.splits import check_dataset, load_split
-from houses3k.core.atomic import write_text
+from groundwork.atomic import write_text
 from scanrl.agents.policy_card import read_card
 from scanrl.agents.runconfig import TrainConfig
 from scanrl.agents.train import train

@@ -37,7 +37,7 @@ from benchmark.runs.generalist import _card, generalist_config, pick
 from benchmark.scores import METRICS_V2, interval_text, ranking_metric, score_track
 from benchmark.splits import check_dataset
 from benchmark.tracks import track_episodes
-from houses3k.core.atomic import atomic_path, write_text
+from groundwork.atomic import atomic_path, write_text
 from houses3k.model.ids import BATCHES, parse_house_id, parse_int_range
 from scanrl.agents.runconfig import with_settings
 from scanrl.agents.train import read_episodes, train, trained_seconds

@@ -21,8 +21,8 @@ from benchmark.evaluate import evaluate_players, summarise
 from benchmark.protocol import Protocol
 from benchmark.runs.batches import versions
 from benchmark.splits import load_split
-from houses3k.core.atomic import atomic_path, write_text
-from houses3k.core.machine import cpu_model
+from groundwork.atomic import atomic_path, write_text
+from groundwork.machine import cpu_model
 from scanrl.agents.ppo import PPOConfig
 from scanrl.agents.runconfig import TrainConfig
 from scanrl.agents.train import train

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from houses3k.core.seeding import derive_seed, rng_for
+from groundwork.seeding import derive_seed, rng_for
 from houses3k.design.roofline import (
     eave_z,
     ridge_z,

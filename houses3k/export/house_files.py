@@ -10,12 +10,12 @@ import json
 from pathlib import Path
 from typing import Any
 
-from houses3k.core.atomic import remove_stale_temps, sha256_file, write_text
-from houses3k.core.release import installed_versions
+from groundwork.atomic import remove_stale_temps, sha256_file, write_text
 from houses3k.export.obj import encode_texture
 from houses3k.export.registry import ExportJob, formats, run_exporters
 from houses3k.mesh.groundtruth import ground_truth_points
 from houses3k.model.house import House
+from houses3k.release import installed_versions
 
 #: The mesh formats ``--formats`` chooses among (the optional exporters of the registry).
 FORMATS = formats()

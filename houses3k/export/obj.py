@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
-from houses3k.core.atomic import write_bytes, write_text
+from groundwork.atomic import write_bytes, write_text
 from houses3k.model.house import House
 from houses3k.model.materials import MATERIALS
 

@@ -5,7 +5,7 @@ from pathlib import Path
 
 import numpy as np
 
-from houses3k.core.atomic import write_bytes
+from groundwork.atomic import write_bytes
 
 
 def ply_bytes(points: np.ndarray, normals: np.ndarray, comment: str) -> bytes:

@@ -13,7 +13,7 @@ from typing import Callable
 
 import numpy as np
 
-from houses3k.core.atomic import write_bytes
+from groundwork.atomic import write_bytes
 from houses3k.export.obj import texture_name, write_obj
 from houses3k.export.ply import write_ply
 from houses3k.export.usd import write_usd

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 from pxr import Gf, Sdf, Usd, UsdGeom, UsdShade, Vt
 
-from houses3k.core.atomic import atomic_path
+from groundwork.atomic import atomic_path
 from houses3k.export.obj import corner_uvs, texture_name
 from houses3k.model.house import House
 from houses3k.model.materials import MATERIALS

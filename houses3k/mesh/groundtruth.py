@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from houses3k.core.seeding import rng_for
+from groundwork.seeding import rng_for
 
 N_POINTS = 10_000
 GROUND_EPS_M = 1e-6

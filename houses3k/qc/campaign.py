@@ -23,11 +23,10 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
+from groundwork.atomic import write_text
+from groundwork.executor import run_tasks
+from groundwork.seeding import rng_for
 from houses3k.builder import build_house
-from houses3k.core.atomic import write_text
-from houses3k.core.executor import run_tasks
-from houses3k.core.seeding import rng_for
-from houses3k.core.version import GENERATOR_VERSION
 from houses3k.dataset import GenerateConfig, generate
 from houses3k.export.house_files import dumps
 from houses3k.mesh.groundtruth import ground_truth_points
@@ -42,6 +41,7 @@ from houses3k.qc.sfm import evaluate, run_sfm
 from houses3k.qc.views import render_views
 from houses3k.render.scene import Scene
 from houses3k.texture.redesigns import texture_entry, texture_params
+from houses3k.version import GENERATOR_VERSION
 
 
 def check_house(house, gt_points: np.ndarray, cfg: QCConfig, keep_dir: Path | None = None,

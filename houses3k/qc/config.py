@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from houses3k.core.options import option
+from groundwork.options import option
 
 MATCHING = ("neighbours", "exhaustive")
 #: The fields that judge the figures but do not shape them: cached results are judged again

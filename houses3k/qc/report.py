@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 from PIL import Image
 
-from houses3k.core.atomic import atomic_path, write_text
+from groundwork.atomic import atomic_path, write_text
 from houses3k.model.ids import parse_house_id, set_key
 from houses3k.qc.config import texture_tag
 from houses3k.render.camera import Camera

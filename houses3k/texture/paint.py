@@ -16,14 +16,14 @@ from typing import Any
 import numpy as np
 from numba import njit
 
-from houses3k.core.seeding import derive_seed, rng_for
-from houses3k.core.version import GENERATOR_VERSION
+from groundwork.seeding import derive_seed, rng_for
 from houses3k.model.house import House
 from houses3k.model.ids import HouseId
 from houses3k.model.materials import MATERIALS
 from houses3k.model.vocabulary import Vocabulary
 from houses3k.texture.patterns import CONTRAST, DETAIL, N_PARAMS, SCALE, SEED, TEXEL_M, WALL, paint_material
 from houses3k.texture.uvmap import Atlas, build_atlas
+from houses3k.version import GENERATOR_VERSION
 
 DEFAULT_TEXELS_PER_M = 50.0   # 2 cm a texel
 

@@ -10,7 +10,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from houses3k.core.executor import default_workers
+from groundwork.executor import default_workers
 from scanrl.agents.policy_file import check_compatible
 from scanrl.baselines import EpisodeResult, run_episode
 from scanrl.env import ScanEnv

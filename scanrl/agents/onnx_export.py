@@ -10,7 +10,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from houses3k.core.atomic import atomic_path
+from groundwork.atomic import atomic_path
 from scanrl.agents import registry
 from scanrl.agents.policy_file import OnnxPolicy, PolicyFileError, SB3Policy
 

@@ -4,7 +4,7 @@ how it was made, so that the file carries its env wherever it goes.
 A card holds the env config the policy was trained in (``env``: ``EnvConfig.from_card`` reads
 it back), its action space and observation, the algorithm and network, the training run (its
 config, episodes and env steps where the run directory is known), the dataset it trained on and
-the versions of the package, generator and protocol. ``scanrl export`` writes one;
+the versions of the package and the generator. ``scanrl export`` writes one;
 ``scanrl eval`` and ``benchmark submit`` read it; ``benchmark generalist`` writes a card with the
 same keys and the policy's scores.
 """
@@ -17,9 +17,10 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from houses3k.core.atomic import write_text
-from houses3k.core.release import RELEASED_DATASET
-from houses3k.core.version import GENERATOR_VERSION, PROTOCOL_VERSION, __version__
+from groundwork.atomic import write_text
+from groundwork.version import __version__
+from houses3k.release import RELEASED_DATASET
+from houses3k.version import GENERATOR_VERSION
 from scanrl.agents.policy_file import policy_digest
 from scanrl.config import EnvConfig
 
@@ -72,7 +73,7 @@ def make_card(onnx_path: str | Path, *, env: EnvConfig, algorithm: str, network:
         # the env as EnvConfig.from_card reads it back (a field left at None is its default)
         "env": {k: v for k, v in dataclasses.asdict(env).items() if v is not None},
         "dataset_hash": RELEASED_DATASET["dataset_hash"], "generator_version": GENERATOR_VERSION,
-        "versions": {"package": __version__, "generator": GENERATOR_VERSION, "protocol": PROTOCOL_VERSION},
+        "versions": {"package": __version__, "generator": GENERATOR_VERSION},
     }
     if source is not None:
         card["source"], card["source_sha256"] = Path(source).name, policy_digest(source)

@@ -20,8 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
-from houses3k.core.atomic import sha256_file
-from houses3k.core.problems import PathProblem
+from groundwork.atomic import sha256_file
+from groundwork.problems import PathProblem
 from scanrl.agents import registry
 
 

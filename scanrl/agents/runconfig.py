@@ -13,7 +13,7 @@ from typing import Any
 
 import tomllib
 
-from houses3k.core.options import from_dict, option
+from groundwork.options import from_dict, option
 from houses3k.model.ids import DEFAULT_HOUSE
 from scanrl.agents import registry
 from scanrl.agents.ddpg import DDPGConfig
@@ -196,7 +196,7 @@ def _prepare(cls: type, data: dict[str, Any], where: str) -> dict[str, Any]:
 
 
 def _build(cls: type, data: dict[str, Any], where: str) -> Any:
-    """``cls`` from its table (:func:`houses3k.core.options.from_dict`; a training config's flat
+    """``cls`` from its table (:func:`groundwork.options.from_dict`; a training config's flat
     keys of before go to their sections)."""
     return from_dict(cls, data, where, prepare=_prepare)
 

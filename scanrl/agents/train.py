@@ -29,9 +29,9 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.logger import configure
 from tqdm import tqdm
 
-from houses3k.core.atomic import atomic_path, write_csv, write_text
-from houses3k.core.executor import default_workers
-from houses3k.core.version import GENERATOR_VERSION
+from groundwork.atomic import atomic_path, write_csv, write_text
+from groundwork.executor import default_workers
+from houses3k.version import GENERATOR_VERSION
 from scanrl.agents import registry
 from scanrl.agents.networks import extractor_class
 from scanrl.agents.runconfig import TrainConfig, _build, config_to_toml

@@ -17,7 +17,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Callable
 
-from houses3k.core.atomic import write_csv, write_text
+from groundwork.atomic import write_csv, write_text
 from scanrl.experiments import compute, draw
 from scanrl.experiments.setups import TABLE1, TABLE2
 from scanrl.plots import save_figure

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from houses3k.core.atomic import write_text
+from groundwork.atomic import write_text
 from scanrl.agents.evaluate import evaluate, policy_callable
 from scanrl.agents.policy_file import SB3Policy
 from scanrl.agents.runconfig import load_config

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from houses3k.core.options import option
+from groundwork.options import option
 
 
 @dataclass

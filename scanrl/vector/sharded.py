@@ -22,7 +22,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from houses3k.core.executor import default_workers
+from groundwork.executor import default_workers
 from scanrl.vector.inprocess import ScanVecEnv, autoreset_mode_of
 
 

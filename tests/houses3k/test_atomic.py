@@ -3,7 +3,7 @@ import hashlib
 
 import pytest
 
-from houses3k.core.atomic import (
+from groundwork.atomic import (
     TMP_MARK,
     atomic_path,
     remove_stale_temps,

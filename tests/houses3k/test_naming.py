@@ -1,6 +1,6 @@
 import pytest
 
-from houses3k.core.seeding import derive_seed
+from groundwork.seeding import derive_seed
 from houses3k.model.ids import HouseId, parse_house_id, parse_int_range, parse_set_range
 
 

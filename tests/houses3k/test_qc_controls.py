@@ -200,8 +200,8 @@ def test_a_published_report_is_judged_again_and_a_repeating_control_that_sfm_pas
     import json
     from dataclasses import asdict
 
-    from houses3k.core.version import GENERATOR_VERSION
     from houses3k.qc.campaign import rejudge
+    from houses3k.version import GENERATOR_VERSION
 
     def made_before(**kw):
         r = {**_row(**kw), "points": 900, "reprojection_error_px": 0.5, "tries": 1, "detail": 1.0, "variant": 0,

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from houses3k.core.options import option
+from groundwork.options import option
 from scanrl.agents.registry import Algorithm, register
 
 LOSSES = ("mse", "huber")

@@ -1,5 +1,5 @@
 """The package's extras and the modules each brings, so that a command run without the one it
-needs says which to install instead of a traceback (:mod:`houses3k.core.command`).
+needs says which to install instead of a traceback (:mod:`groundwork.command`).
 
 The base install is the generator; see ``pyproject.toml`` for what each extra holds.
 """

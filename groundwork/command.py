@@ -15,44 +15,43 @@ import argparse
 import sys
 from collections.abc import Callable, Sequence
 
-from houses3k.core.cliargs import CommandParser
-from houses3k.core.extras import missing_extra
+from groundwork.cliargs import CommandParser
+from groundwork.extras import missing_extra
+from groundwork.version import __version__
 
 EXIT_ERROR = 2
 EXIT_INTERRUPTED = 130
 
 
-def version_text(prog: str) -> str:
-    """What ``PROG --version`` prints: the package, the generator, the released dataset's hash
-    and the benchmark protocol."""
-    from houses3k.core.release import RELEASED_DATASET
-    from houses3k.core.version import GENERATOR_VERSION, PROTOCOL_VERSION, __version__
-
-    return (f"{prog} {__version__} (generator {GENERATOR_VERSION}, dataset {RELEASED_DATASET['dataset_hash'][:16]}, "
-            f"benchmark protocol {PROTOCOL_VERSION})")
+def version_text(prog: str, details: Callable[[], str]) -> str:
+    """What ``PROG --version`` prints: the package's version, then what ``details()`` names
+    (each command names the versions of its own layer and those below it)."""
+    return f"{prog} {__version__} ({details()})"
 
 
 class _Version(argparse.Action):
     """Prints :func:`version_text` on one line (argparse's own version action wraps it)."""
 
-    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS, help=None):
+    def __init__(self, option_strings, details, dest=argparse.SUPPRESS, default=argparse.SUPPRESS, help=None):
         super().__init__(option_strings, dest=dest, default=default, nargs=0, help=help)
+        self.details = details
 
     def __call__(self, parser, namespace, values, option_string=None):
-        print(version_text(parser.prog.split()[0]))
+        print(version_text(parser.prog.split()[0], self.details))
         parser.exit()
 
 
-def add_version(parser: argparse.ArgumentParser, prog: str) -> None:
-    """``--version``: the package, generator, dataset and protocol versions, then exit 0."""
-    parser.add_argument("--version", action=_Version, help=f"print {prog}'s versions and exit")
+def add_version(parser: argparse.ArgumentParser, prog: str, details: Callable[[], str]) -> None:
+    """``--version``: the package's version and ``details()``, then exit 0."""
+    parser.add_argument("--version", action=_Version, details=details, help=f"print {prog}'s versions and exit")
 
 
-def command_parser(prog: str, description: str):
-    """A command's parser (its help texts with their defaults, ``--version``) and the
-    subparsers its subcommands are added to, one of which is required."""
+def command_parser(prog: str, description: str, version_details: Callable[[], str]):
+    """A command's parser (its help texts with their defaults, ``--version`` naming the package
+    and ``version_details()``) and the subparsers its subcommands are added to, one of which is
+    required."""
     parser = CommandParser(prog=prog, description=description)
-    add_version(parser, prog)
+    add_version(parser, prog, version_details)
     return parser, parser.add_subparsers(dest="command", required=True)
 
 

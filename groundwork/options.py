@@ -1,5 +1,5 @@
 """Config fields that carry their documentation: :func:`option` is ``dataclasses.field`` with
-the help text every config dataclass gives its fields (read by :mod:`houses3k.core.cliargs`
+the help text every config dataclass gives its fields (read by :mod:`groundwork.cliargs`
 for the command lines, and by the docs)."""
 from __future__ import annotations
 
