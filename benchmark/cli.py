@@ -368,7 +368,7 @@ def _add_difficulty(sub) -> None:
 def _cmd_ceiling(ns) -> int:
     import shutil
 
-    from benchmark.ceilings import CEILING_DIR, compute_ceilings
+    from benchmark.scoring.ceilings import CEILING_DIR, compute_ceilings
 
     if ns.ship and ns.track == "hidden":
         raise ValueError("the hidden track's ceilings stay with the operator: they are never shipped")
@@ -401,7 +401,7 @@ def _cmd_ceiling(ns) -> int:
 
 
 def _add_ceiling(sub) -> None:
-    from benchmark.ceilings import CEILING_BEAM
+    from benchmark.scoring.ceilings import CEILING_BEAM
     from benchmark.tracks import TRACKS
 
     c = sub.add_parser("ceiling", help="the best any discrete policy can do on every house of a track (resumable)")

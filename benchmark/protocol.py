@@ -2,9 +2,9 @@
 and training budgets. Change any of these and the scores are no longer comparable, which is why
 every score records the versions it was made with.
 
-Protocol 2 scores every episode against its house's ceiling (:mod:`benchmark.ceilings`, the beam
+Protocol 2 scores every episode against its house's ceiling (:mod:`benchmark.scoring.ceilings`, the beam
 width fixed there) and ranks the paper's tracks by view efficiency, the gennbv track by normalized
-AUC@30, each with intervals over geometries (:mod:`benchmark.scores`). Its env is protocol 1's."""
+AUC@30, each with intervals over geometries (:mod:`benchmark.scoring.against_ceilings`). Its env is protocol 1's."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace

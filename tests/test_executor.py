@@ -90,8 +90,8 @@ def test_ray_generation_is_identical_to_local(ray_local, tmp_path):
 
 
 def test_ray_evaluation_scores_equal_local(ray_local):
-    from benchmark.evaluate import evaluate_player
     from benchmark.protocol import Protocol
+    from benchmark.scoring.evaluate import evaluate_player
 
     houses = ["BAT1_SETA_HOUSE3", "BAT1_SETB_HOUSE5", "BAT2_SETC_HOUSE7"]
     cfg = Protocol().env_config("geometry", 1)

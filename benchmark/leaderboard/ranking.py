@@ -1,11 +1,11 @@
 """A track's rows in rank order, as the page, ``benchmark leaderboard --json`` and the API give them.
 
 Rows scored under the current protocol rank by the track's metric
-(:func:`benchmark.scores.ranking_metric`: view efficiency on the paper's tracks, normalized AUC@30
+(:func:`benchmark.scoring.against_ceilings.ranking_metric`: view efficiency on the paper's tracks, normalized AUC@30
 on gennbv), by its mean over the track's houses, each with its 95% interval. A row whose interval
 overlaps the one above or below it is ``tied`` with it; ``p_better_than_next`` is the
 probability that the row's score on a geometry beats the next row's
-(:func:`benchmark.intervals.probability_of_improvement`). Rows of an earlier protocol are kept
+(:func:`benchmark.scoring.intervals.probability_of_improvement`). Rows of an earlier protocol are kept
 and listed, but not ranked among them (``rank`` None): their scores mean something else.
 """
 from __future__ import annotations
@@ -15,10 +15,10 @@ import math
 from pathlib import Path
 from typing import Any
 
-from benchmark.intervals import Interval, probability_of_improvement
 from benchmark.leaderboard.db import rows
 from benchmark.protocol import PROTOCOL_VERSION
-from benchmark.scores import ranking_metric
+from benchmark.scoring.against_ceilings import ranking_metric
+from benchmark.scoring.intervals import Interval, probability_of_improvement
 from benchmark.tracks import TRACKS
 
 

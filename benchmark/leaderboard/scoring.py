@@ -14,7 +14,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
-from benchmark.ceilings import load_ceilings
 from benchmark.leaderboard.db import LeaderboardError, connect, existing, insert_row
 from benchmark.leaderboard.submission import (
     ALLOCATION_FAILURES,
@@ -24,6 +23,7 @@ from benchmark.leaderboard.submission import (
     check_size,
     name_problem,
 )
+from benchmark.scoring.ceilings import load_ceilings
 from benchmark.tracks import TRACKS, hidden_seed
 from groundwork.atomic import sha256_file
 

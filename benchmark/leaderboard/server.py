@@ -29,11 +29,11 @@ from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import HTMLResponse, JSONResponse
 from python_multipart.multipart import MultipartParser, parse_options_header
 
-from benchmark.ceilings import CeilingError, load_ceilings
 from benchmark.leaderboard import jobs
 from benchmark.leaderboard.html import render_page
 from benchmark.leaderboard.ranking import api_rows
 from benchmark.leaderboard.submission import MAX_BYTES, declared_budget, name_problem
+from benchmark.scoring.ceilings import CeilingError, load_ceilings
 from benchmark.tracks import TRACKS, hidden_seed
 
 FIELD_BYTES = 1024   # the name and track fields

@@ -12,7 +12,7 @@ import sys
 
 from benchmark.leaderboard.scoring import progress_path
 from benchmark.leaderboard.submission import EXIT_OUT_OF_MEMORY, EXIT_REFUSED, SubmissionError, validate
-from benchmark.scores import score_track
+from benchmark.scoring.against_ceilings import score_track
 from groundwork.atomic import write_text
 
 

@@ -12,9 +12,9 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
-from benchmark.evaluate import evaluate_players, policy_digest, summarise
 from benchmark.protocol import PROTOCOL_VERSION, Budget, Protocol
 from benchmark.runs.report import solved_cell, table3
+from benchmark.scoring.evaluate import episode_means, evaluate_players, policy_digest
 from benchmark.splits import check_dataset, load_split, split_info
 from groundwork.atomic import write_text
 from groundwork.executor import run_tasks
@@ -96,7 +96,7 @@ def run_batch(split: str, batch: int, budget: Budget, out: Path, protocol: Proto
                                workers=workers, progress=progress, desc=f"{split} batch {batch} {part}",
                                executor=executor, ray_address=ray_address)
         for player, name in ((run["policy"], "scanrl"), ("circ27", "circ27")):
-            doc["results"][f"{part}/{name}"] = {"summary": summarise(got[player]), "episodes": got[player]}
+            doc["results"][f"{part}/{name}"] = {"summary": episode_means(got[player]), "episodes": got[player]}
     doc["policy_sha256"] = policy_digest(run["policy"])
     doc["wall_s"] = round(run["wall_s"] + time.perf_counter() - t_eval, 1)
     write_text(path, json.dumps(doc, indent=1) + "\n")

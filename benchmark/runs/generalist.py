@@ -18,13 +18,13 @@ import os
 from dataclasses import asdict, replace
 from pathlib import Path
 
-from benchmark.ceilings import CeilingError
-from benchmark.evaluate import evaluate_players, policy_digest, summarise
 from benchmark.protocol import Budget, Protocol
 from benchmark.published import TABLE3, TABLE3_COLUMNS, cell_ratio
 from benchmark.runs.batches import eval_houses, run_batch, versions
 from benchmark.runs.report import solved_cell
-from benchmark.scores import interval_text, scored_stats
+from benchmark.scoring.against_ceilings import interval_text, scored_stats
+from benchmark.scoring.ceilings import CeilingError
+from benchmark.scoring.evaluate import episode_means, evaluate_players, policy_digest
 from benchmark.splits import check_dataset, load_split
 from groundwork.atomic import atomic_path, write_csv, write_text
 from groundwork.machine import cpu_model
@@ -84,7 +84,7 @@ def pick(cfg: TrainConfig, run: RunResult, split: str, protocol: Protocol, data_
     env = replace(protocol.generalist_env_config(split), max_steps=protocol.eval_steps)
     got = evaluate_players([str(p) for p in cands], houses, env, protocol, data_dir=data_dir, workers=workers,
                            progress=progress, desc="pick")
-    score_of = {p: summarise(got[str(p)]) for p in cands}
+    score_of = {p: episode_means(got[str(p)]) for p in cands}
     chosen = max(cands, key=lambda p: (score_of[p]["solved_ratio"], score_of[p]["auc_30"]))
     said = ", ".join(f"{p.name} solved {round(score_of[p]['solved_ratio'] * len(houses))}, AUC@30 "
                      f"{100 * score_of[p]['auc_30']:.1f}%" for p in cands)

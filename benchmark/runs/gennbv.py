@@ -7,11 +7,11 @@ import json
 from dataclasses import replace
 from pathlib import Path
 
-from benchmark.evaluate import evaluate_players, policy_digest, summarise
 from benchmark.protocol import Budget, Protocol
 from benchmark.runs.batches import current_doc, versions
 from benchmark.runs.report import gennbv_markdown
-from benchmark.scores import interval_text
+from benchmark.scoring.against_ceilings import interval_text
+from benchmark.scoring.evaluate import episode_means, evaluate_players, policy_digest
 from benchmark.splits import check_dataset, load_split
 from groundwork.atomic import write_text
 from scanrl.agents.policy_card import read_card
@@ -52,7 +52,7 @@ def run_gennbv(out: str | Path = "results/benchmark", policy: str | None = None,
                                desc="gennbv", executor=executor, ray_address=ray_address)
         for player, label in players:
             if player in got:
-                doc = {"player": label, **versions("gennbv"), "summary": summarise(got[player]),
+                doc = {"player": label, **versions("gennbv"), "summary": episode_means(got[player]),
                        "episodes": got[player]}
                 if Path(player).is_file():
                     doc["policy_sha256"] = policy_digest(player)
@@ -82,8 +82,8 @@ def _seen_in_training(policy: str, meta: dict, doc: dict, infogain: dict) -> str
              f"{n - len(unseen)} of these {n} houses are among them."]
     if unseen:
         houses = {r["house"] for r in unseen}
-        ours = summarise(unseen)
-        theirs = summarise([r for r in infogain["episodes"] if r["house"] in houses])
+        ours = episode_means(unseen)
+        theirs = episode_means([r for r in infogain["episodes"] if r["house"] in houses])
         lines.append(f"On the other {len(unseen)} alone ({', '.join(sorted(houses))}): Scan-RL AUC "
                      f"{100 * ours['auc_30']:.1f}%, coverage@30 {100 * ours['final_coverage_30']:.1f}%, Chamfer "
                      f"{ours['chamfer']:.2f} units; information gain {100 * theirs['auc_30']:.1f}%, "

@@ -7,10 +7,10 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmark.ceilings import CeilingError
 from benchmark.protocol import Protocol
 from benchmark.published import GENNBV, TABLE3, TABLE3_COLUMNS, cell_ratio
-from benchmark.scores import interval_text, scored_stats
+from benchmark.scoring.against_ceilings import interval_text, scored_stats
+from benchmark.scoring.ceilings import CeilingError
 from groundwork.atomic import write_csv, write_text
 from houses3k.model.ids import BATCHES
 from scanrl.plots import save_figure

@@ -29,12 +29,12 @@ from typing import Any
 
 import numpy as np
 
-from benchmark.evaluate import policy_digest
-from benchmark.intervals import geometry_scores, iqm, mean, probability_of_improvement, stratified_interval
 from benchmark.protocol import PROTOCOL_VERSION, Protocol
 from benchmark.runs.batches import versions
 from benchmark.runs.generalist import _card, generalist_config, pick
-from benchmark.scores import METRICS_V2, interval_text, ranking_metric, score_track
+from benchmark.scoring.against_ceilings import METRICS_V2, interval_text, ranking_metric, score_track
+from benchmark.scoring.evaluate import policy_digest
+from benchmark.scoring.intervals import geometry_scores, iqm, mean, probability_of_improvement, stratified_interval
 from benchmark.splits import check_dataset
 from benchmark.tracks import track_episodes
 from groundwork.atomic import atomic_path, write_text

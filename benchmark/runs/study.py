@@ -17,9 +17,9 @@ import json
 from dataclasses import replace
 from pathlib import Path
 
-from benchmark.evaluate import evaluate_players, summarise
 from benchmark.protocol import Protocol
 from benchmark.runs.batches import versions
+from benchmark.scoring.evaluate import episode_means, evaluate_players
 from benchmark.splits import load_split
 from groundwork.atomic import atomic_path, write_text
 from groundwork.machine import cpu_model
@@ -78,7 +78,7 @@ def study(out: str | Path = "results/study", minutes: float = 8.0, snapshots: in
         got = evaluate_players(players, test_set, env_eval, protocol, workers=workers, progress=progress,
                                desc=f"study {name}")
         curve = [{"wall_s": float(p["wall_s"]), "env_steps": int(p["timesteps"]),
-                  "train_episodes": int(p["episodes"]), "eval": summarise(got[player])}
+                  "train_episodes": int(p["episodes"]), "eval": episode_means(got[player])}
                  for p, player in zip(points, players, strict=True)]
         doc = {"candidate": name, "config": CANDIDATES[name], **versions("geometry"), "batch": batch,
                "train_houses": train_set, "test_houses": test_set, "minutes": minutes, "cpu": cpu_model(),

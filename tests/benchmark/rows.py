@@ -2,7 +2,7 @@
 tests of the ranking and the page that need protocol-2 rows without scoring a policy."""
 import numpy as np
 
-from benchmark.scores import summarise_v2, with_ceilings
+from benchmark.scoring.against_ceilings import geometry_intervals, with_ceilings
 
 HOUSES = [f"BAT{b}_SET{s}_HOUSE{g}" for b in (1, 2, 3) for g in range(1, 9) for s in "AB"]
 CEILING = {"goal": 0.96, "fewest": 8, "auc_30": 0.9, "random_auc_30": 0.5}
@@ -23,7 +23,7 @@ def episodes(steps_of, solved=True, houses=HOUSES):
 def result_doc(eps, track="geometry", ceiling=CEILING):
     """The worker's result document for episodes ``eps`` (every house at ``ceiling``)."""
     scored = with_ceilings(eps, {e["house"]: ceiling for e in eps})
-    stats = summarise_v2(scored, track, reps=300)
+    stats = geometry_intervals(scored, track, reps=300)
     summary = {"episodes": len(scored), "solved_ratio": float(np.mean([e["solved"] for e in scored])),
                "mean_steps": float(np.mean([e["steps"] for e in scored])), "mean_distance": 0.0,
                "auc_30": float(np.mean([e["auc_30"] for e in scored])), "final_coverage_30": 0.97,

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from benchmark import metrics
+from benchmark.scoring import metrics
 from benchmark.splits import (
     BATCH6_GEOMETRY_TEST,
     DATASET_VERSION,

@@ -5,9 +5,9 @@ import json
 
 import pytest
 
-from benchmark.ceilings import CeilingError, compute_ceilings, house_ceiling, load_ceilings
-from benchmark.metrics import coverage_auc, view_efficiency
 from benchmark.protocol import Protocol
+from benchmark.scoring.ceilings import CeilingError, compute_ceilings, house_ceiling, load_ceilings
+from benchmark.scoring.metrics import coverage_auc, view_efficiency
 from scanrl.env import ScanEnv
 
 
@@ -35,7 +35,7 @@ def test_a_ceilings_sequences_replay_to_its_figures():
 
 
 def test_a_ceiling_file_for_another_dataset_or_protocol_is_refused(tmp_path, monkeypatch):
-    import benchmark.ceilings as ceilings
+    import benchmark.scoring.ceilings as ceilings
 
     monkeypatch.setattr(ceilings, "house_ceiling", lambda h, env, horizon, beam, data_dir, random_seed: {
         "house": h, "goal": 0.96, "fewest": 8, "fewest_actions": [0] * 8, "fewest_replayed_coverage": 0.97,
@@ -57,7 +57,7 @@ def test_a_ceiling_file_for_another_dataset_or_protocol_is_refused(tmp_path, mon
 
 
 def test_a_house_on_two_tracks_gets_the_ceiling_of_each_tracks_env(tmp_path, monkeypatch):
-    import benchmark.ceilings as ceilings
+    import benchmark.scoring.ceilings as ceilings
 
     monkeypatch.setattr(ceilings, "house_ceiling", lambda h, env, horizon, beam, data_dir, random_seed: {
         "house": h, "goal": env["terminal_coverage"], "fewest": None, "fewest_actions": [],
@@ -71,8 +71,8 @@ def test_a_house_on_two_tracks_gets_the_ceiling_of_each_tracks_env(tmp_path, mon
 
 
 def test_normalized_auc_is_0_for_the_random_policy_and_100_for_the_ceilings_sequence(tmp_path, monkeypatch):
-    from benchmark.evaluate import evaluate_player
-    from benchmark.metrics import normalized_auc
+    from benchmark.scoring.evaluate import evaluate_player
+    from benchmark.scoring.metrics import normalized_auc
 
     cfg = dataclasses.replace(Protocol().env_config("gennbv", 12), max_steps=12)
     house = "BAT12_SETA_HOUSE1"
@@ -87,7 +87,7 @@ def test_normalized_auc_is_0_for_the_random_policy_and_100_for_the_ceilings_sequ
     replayed = coverage_auc(env.coverage_curve, 12)
     assert normalized_auc(replayed, got["random_auc_30"], got["auc_30"]) == pytest.approx(100.0)
     # a cached search from before the random policy was part of a ceiling gets only that part added
-    import benchmark.ceilings as ceilings
+    import benchmark.scoring.ceilings as ceilings
 
     monkeypatch.setattr(ceilings, "house_ceiling", lambda h, env, horizon, beam, data_dir, random_seed: {
         "house": h, "goal": 1.0, "fewest": None, "fewest_actions": [], "fewest_replayed_coverage": None,
@@ -103,7 +103,7 @@ def test_normalized_auc_is_0_for_the_random_policy_and_100_for_the_ceilings_sequ
 
 
 def test_the_hidden_tracks_ceilings_are_the_operators_and_name_their_seed(tmp_path, monkeypatch):
-    import benchmark.ceilings as ceilings
+    import benchmark.scoring.ceilings as ceilings
 
     monkeypatch.setattr(ceilings, "house_ceiling", lambda h, env, horizon, beam, data_dir, random_seed: {
         "house": h, "goal": env["terminal_coverage"], "fewest": 7, "fewest_actions": [0] * 7,

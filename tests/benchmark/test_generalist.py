@@ -7,9 +7,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from benchmark.evaluate import policy_digest
 from benchmark.protocol import Protocol
 from benchmark.runs.generalist import generalist, generalist_config, rescore, train_houses
+from benchmark.scoring.evaluate import policy_digest
 from benchmark.splits import load_split, split_info
 from houses3k.model.ids import parse_house_id
 

@@ -3,7 +3,7 @@ intervals over geometries stratified by batch that say when two rows are tied.""
 import numpy as np
 import pytest
 
-from benchmark.intervals import (
+from benchmark.scoring.intervals import (
     geometry_scores,
     iqm,
     mean,
@@ -11,7 +11,7 @@ from benchmark.intervals import (
     rank_rows,
     stratified_interval,
 )
-from benchmark.metrics import beats_ceiling, coverage_auc, normalized_auc, view_efficiency
+from benchmark.scoring.metrics import beats_ceiling, coverage_auc, normalized_auc, view_efficiency
 
 
 def test_view_efficiency_against_the_ceiling():

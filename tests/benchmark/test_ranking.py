@@ -10,7 +10,7 @@ from benchmark.leaderboard.db import connect, insert_row, rows
 from benchmark.leaderboard.ranking import api_rows, ranked, table_text
 from benchmark.leaderboard.submission import budget_from_card, declared_budget
 from benchmark.protocol import PROTOCOL_VERSION
-from benchmark.scores import ceiling_scores, with_ceilings
+from benchmark.scoring.against_ceilings import ceiling_scores, with_ceilings
 from tests.benchmark.rows import CEILING, HOUSES, result_doc
 from tests.benchmark.rows import episodes as _episodes
 

@@ -5,7 +5,6 @@ import json
 import numpy as np
 import pytest
 
-from benchmark.evaluate import policy_digest
 from benchmark.runs.seeds import (
     SeedsError,
     learning_curve,
@@ -17,7 +16,8 @@ from benchmark.runs.seeds import (
     seeds_table,
     ship_median,
 )
-from benchmark.scores import with_ceilings
+from benchmark.scoring.against_ceilings import with_ceilings
+from benchmark.scoring.evaluate import policy_digest
 from tests.benchmark.rows import CEILING, HOUSES, episodes, result_doc
 
 

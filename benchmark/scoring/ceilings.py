@@ -28,8 +28,8 @@ from typing import Any
 
 from tqdm import tqdm
 
-from benchmark.metrics import coverage_auc, final_coverage
 from benchmark.protocol import PROTOCOL_VERSION, Protocol
+from benchmark.scoring.metrics import coverage_auc, final_coverage
 from benchmark.tracks import hidden_ceilings_path, hidden_seed, track_episodes
 from groundwork.atomic import write_text
 from groundwork.executor import run_tasks

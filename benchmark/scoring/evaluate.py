@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from benchmark.metrics import score_episode
 from benchmark.protocol import Protocol
+from benchmark.scoring.metrics import score_episode
 from groundwork.executor import run_tasks
 from scanrl.agents.evaluate import evaluate_batched
 from scanrl.agents.policy_file import check_compatible, load_policy, policy_digest  # noqa: F401 (re-exported)
@@ -89,7 +89,7 @@ def evaluate_player(player: str, houses: list[str], env_cfg: EnvConfig, protocol
     return evaluate_players([player], houses, env_cfg, protocol, **kw)[player]
 
 
-def summarise(rows: list[dict]) -> dict:
+def episode_means(rows: list[dict]) -> dict:
     """Mean scores over episodes: solved ratio, steps and distance (all and solved), AUC,
     final coverage, Chamfer (units and metres)."""
     if not rows:

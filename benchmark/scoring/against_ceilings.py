@@ -3,8 +3,8 @@ row summarised with intervals.
 
 Per episode (:func:`ceiling_scores`): ``view_efficiency`` (SPL-style, against the fewest steps),
 ``beats_ceiling``, ``normalized_auc_30`` (0 the random policy, 100 the ceiling), ``coverage_5``
-and ``coverage_10``. Per row (:func:`summarise_v2`): for each of those, the mean and the IQM
-with a 95% stratified-bootstrap interval over geometries (:mod:`benchmark.intervals`), and the
+and ``coverage_10``. Per row (:func:`geometry_intervals`): for each of those, the mean and the IQM
+with a 95% stratified-bootstrap interval over geometries (:mod:`benchmark.scoring.intervals`), and the
 per-geometry scores of the track's ranking metric, which the leaderboard compares rows with.
 
 The paper's tracks (geometry, random, hidden), whose episodes end at the terminal coverage, rank
@@ -16,10 +16,10 @@ from typing import Any, Callable
 
 import numpy as np
 
-from benchmark.ceilings import load_ceilings
-from benchmark.evaluate import evaluate_player, summarise
-from benchmark.intervals import geometry_scores, iqm, mean, stratified_interval
-from benchmark.metrics import beats_ceiling, final_coverage, normalized_auc, padded_curve, view_efficiency
+from benchmark.scoring.ceilings import load_ceilings
+from benchmark.scoring.evaluate import episode_means, evaluate_player
+from benchmark.scoring.intervals import geometry_scores, iqm, mean, stratified_interval
+from benchmark.scoring.metrics import beats_ceiling, final_coverage, normalized_auc, padded_curve, view_efficiency
 from benchmark.tracks import track_episodes
 
 #: The metrics every protocol-2 row carries, each with its mean, IQM and intervals.
@@ -59,7 +59,7 @@ def with_ceilings(rows: list[dict[str, Any]], ceilings: dict[str, dict[str, Any]
     return [{**r, **ceiling_scores(r, ceilings[r["house"]])} for r in rows]
 
 
-def summarise_v2(rows: list[dict[str, Any]], track: str, reps: int = 2000) -> dict[str, Any]:
+def geometry_intervals(rows: list[dict[str, Any]], track: str, reps: int = 2000) -> dict[str, Any]:
     """The protocol-2 summary of a row's episodes (each with :func:`ceiling_scores`): per metric
     its mean and IQM, each ``{"value", "lo", "hi"}``; ``beats_ceiling`` (episodes that took fewer
     steps than the ceiling); ``ranking_metric``; ``units``: the ranking metric per batch and
@@ -88,10 +88,10 @@ def _by_house(rows: list[dict[str, Any]], metric: str) -> list[dict[str, Any]]:
 def scored_stats(rows: list[dict[str, Any]], track: str, reps: int = 2000) -> tuple[list[dict[str, Any]], dict]:
     """Episodes scored before (a batch's or a table's, with their coverage curves) under protocol
     2 against the shipped ceilings of ``track``: the rows with their :func:`ceiling_scores` and
-    their :func:`summarise_v2`. A CeilingError where the track has no ceilings for today's
+    their :func:`geometry_intervals`. A CeilingError where the track has no ceilings for today's
     dataset."""
     scored = with_ceilings(rows, load_ceilings(track))
-    return scored, summarise_v2(scored, track, reps)
+    return scored, geometry_intervals(scored, track, reps)
 
 
 def interval_text(iv: dict[str, float], scale: float = 1.0, digits: int = 3) -> str:
@@ -103,7 +103,7 @@ def score_track(player: str, track: str, kind: str = "discrete", max_houses: int
                 progress: bool = False, on_group: Callable[[int, int], None] | None = None) -> dict[str, Any]:
     """Score ``player`` (a baseline's name or a policy file) on every house of ``track`` under
     protocol 2: ``{"summary", "stats", "curve", "episodes"}``. ``summary``: the protocol-1 means
-    with the protocol-2 metrics' means; ``stats``: :func:`summarise_v2`; ``curve``: the mean
+    with the protocol-2 metrics' means; ``stats``: :func:`geometry_intervals`; ``curve``: the mean
     coverage after each step (steps 0..horizon); ``episodes``: every episode with its
     :func:`ceiling_scores`. The ceilings are loaded first: a track without them fails before any
     scoring. ``on_group(done, total)`` is called after each group of houses."""
@@ -123,6 +123,6 @@ def score_track(player: str, track: str, kind: str = "discrete", max_houses: int
     first = float(np.mean([c[0] for c in coverages]))
     curve = [first] + [float(x) for x in np.mean(curves, axis=0)]
     rows = with_ceilings(rows, ceilings)
-    summary, stats = summarise(rows), summarise_v2(rows, track)
+    summary, stats = episode_means(rows), geometry_intervals(rows, track)
     summary.update({m: stats["metrics"][m]["mean"]["value"] for m in METRICS_V2})
     return {"summary": summary, "stats": stats, "curve": curve, "episodes": rows}
