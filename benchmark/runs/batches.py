@@ -20,6 +20,7 @@ from groundwork.atomic import write_text
 from groundwork.executor import run_tasks
 from groundwork.seeding import rng_for
 from groundwork.version import __version__
+from scanrl.agents.off_policy import OffPolicyConfig
 from scanrl.agents.runconfig import TrainConfig
 from scanrl.agents.train import train
 from scanrl.target_store import prepare
@@ -50,7 +51,8 @@ def train_batch(split: str, batch: int, budget: Budget, runs: str, data_dir: str
     if budget.prepare:
         prepare(list(sp.train) + list(sp.test), env_eval, data_dir=data_dir, progress=progress)
     cfg = TrainConfig(name=budget.run_name(f"{split}_batch{batch:02d}"), houses=sp.train, episodes=budget.episodes,
-                      batch_size=budget.batch_size, algo=budget.algo, data_dir=data_dir or "",
+                      off_policy=OffPolicyConfig(batch_size=budget.batch_size), algo=budget.algo,
+                      data_dir=data_dir or "",
                       torch_threads=torch_threads, env=replace(env_eval, max_steps=budget.train_max_steps))
     run = train(cfg, out=runs, progress=progress)
     return {"policy": str(run.policy), "episodes": run.episodes, "timesteps": run.timesteps,

@@ -22,6 +22,7 @@ from benchmark.protocol import Budget, Protocol
 from benchmark.published import TABLE3, TABLE3_COLUMNS, cell_ratio
 from benchmark.runs.batches import eval_houses, run_batch, versions
 from benchmark.runs.report import solved_cell
+from benchmark.runs.setups import SETUP_DIR, apply_setup, setup_table
 from benchmark.scoring.against_ceilings import interval_text, scored_stats
 from benchmark.scoring.ceilings import CeilingError
 from benchmark.scoring.evaluate import episode_means, evaluate_players, policy_digest
@@ -37,8 +38,6 @@ from scanrl.target_store import prepare
 DEFAULT_MINUTES = 90.0
 #: train houses a batch scored (of 225); every test house (25) is scored
 TRAIN_EVAL_HOUSES = 25
-#: episodes between checkpoints: each one writes the replay buffer, which costs seconds
-CHECKPOINT_EVERY = 2000
 #: train houses a batch on which the kept policies are compared before one is shipped
 PICK_HOUSES = 5
 
@@ -53,14 +52,15 @@ def train_houses(split: str) -> tuple[str, ...]:
 
 def generalist_config(split: str, protocol: Protocol = Protocol(), data_dir: str | None = None, seed: int = 0,
                       **overrides) -> TrainConfig:
-    """The generalist's training run: ``scanrl train``'s defaults (the benchmark study's winner)
-    over the split's train houses of every batch, 100-step training episodes, a greedy check on
-    one house a batch at each checkpoint (the best kept), and episodes unbounded: the run stops
-    at its wall time."""
-    env = replace(protocol.generalist_env_config(split), max_steps=100)
-    fields = {"name": f"generalist_{split}", "houses": train_houses(split), "episodes": 10**9, "seed": seed,
-              "data_dir": data_dir or "", "checkpoint_every": CHECKPOINT_EVERY, "eval_houses": N_BATCHES, "env": env}
-    return TrainConfig(**{**fields, **overrides})
+    """The generalist's training run: ``benchmark/configs/generalist.toml`` (100-step training
+    episodes, a greedy check on one house a batch at each checkpoint, the best kept, and episodes
+    unbounded: the run stops at its budget) over ``scanrl train``'s defaults (the benchmark
+    study's winner), on the split's train houses of every batch in the split's env;
+    ``overrides`` replace fields last."""
+    base = TrainConfig(name=f"generalist_{split}", houses=train_houses(split), seed=seed, data_dir=data_dir or "",
+                       env=protocol.generalist_env_config(split))
+    cfg = apply_setup(base, setup_table("generalist"), str(SETUP_DIR / "generalist.toml"))
+    return replace(cfg, **overrides) if overrides else cfg
 
 
 def _kept(run: RunResult) -> list[Path]:

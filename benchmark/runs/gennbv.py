@@ -14,6 +14,7 @@ from benchmark.scoring.against_ceilings import interval_text
 from benchmark.scoring.evaluate import episode_means, evaluate_players, policy_digest
 from benchmark.splits import check_dataset, load_split
 from groundwork.atomic import write_text
+from scanrl.agents.off_policy import OffPolicyConfig
 from scanrl.agents.policy_card import read_card
 from scanrl.agents.runconfig import TrainConfig
 from scanrl.agents.train import train
@@ -38,7 +39,8 @@ def run_gennbv(out: str | Path = "results/benchmark", policy: str | None = None,
 
         env = protocol.env_config("random", 1)
         cfg = TrainConfig(name=budget.run_name("gennbv"), houses=sp.train, episodes=budget.episodes,
-                          batch_size=budget.batch_size, algo=budget.algo, data_dir=data_dir or "",
+                          off_policy=OffPolicyConfig(batch_size=budget.batch_size), algo=budget.algo,
+                          data_dir=data_dir or "",
                           env=replace(env, max_steps=budget.train_max_steps))
         policy = str(train(cfg, out=out / "runs", progress=progress).policy)
     if policy:

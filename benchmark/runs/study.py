@@ -19,30 +19,19 @@ from pathlib import Path
 
 from benchmark.protocol import Protocol
 from benchmark.runs.batches import versions
+from benchmark.runs.setups import SETUP_DIR, apply_setup, setup_table
 from benchmark.scoring.evaluate import episode_means, evaluate_players
 from benchmark.splits import load_split
 from groundwork.atomic import atomic_path, write_text
 from groundwork.machine import cpu_model
-from scanrl.agents.ppo import PPOConfig
 from scanrl.agents.runconfig import TrainConfig
 from scanrl.agents.train import train
 from scanrl.target_store import prepare
 
-#: name -> TrainConfig fields. The paper's DQN (one env, a gradient step per env step, its
-#: multi-house minibatch of 10, the Nature strides), DQN over 8 envs at an eighth of the replay
-#: ratio with the light network, PPO over 8 envs with the light network (SB3's Atari settings, and
-#: short rollouts at a higher rate, which learn a tiny house), and DQN over 16 envs at a sixteenth.
-CANDIDATES = {
-    "dqn_paper": {"algo": "dqn", "n_envs": 1, "processes": 1, "replay_ratio": 1.0, "batch_size": 10,
-                  "extractor": "nature"},
-    "dqn_8envs": {"algo": "dqn", "n_envs": 8, "processes": 0, "replay_ratio": 0.125, "batch_size": 32,
-                  "extractor": "light"},
-    "ppo_8envs": {"algo": "ppo", "n_envs": 8, "processes": 0, "extractor": "light"},
-    "dqn_16envs": {"algo": "dqn", "n_envs": 16, "processes": 0, "replay_ratio": 1 / 16, "batch_size": 32,
-                   "extractor": "light"},
-    "ppo_8envs_short": {"algo": "ppo", "n_envs": 8, "processes": 0, "extractor": "light",
-                        "ppo": PPOConfig(n_steps=32, minibatch=64, learning_rate=1e-3)},
-}
+#: name -> the candidate's TrainConfig fields, from ``benchmark/configs/study.toml`` (its
+#: comment says what each is), in the file's order.
+CANDIDATES = setup_table("study")
+STUDY_FILE = str(SETUP_DIR / "study.toml")
 
 
 def study(out: str | Path = "results/study", minutes: float = 8.0, snapshots: int = 4, train_houses: int = 20,
@@ -68,9 +57,9 @@ def study(out: str | Path = "results/study", minutes: float = 8.0, snapshots: in
         doc_path = out / f"{name}.json"
         if doc_path.exists():
             continue
-        cfg = TrainConfig(name=name, houses=tuple(train_set), episodes=10**6, learning_starts=100,
-                          checkpoint_every=50, keep_best=False, env=replace(env_eval, max_steps=50),
-                          **CANDIDATES[name])
+        base = TrainConfig(name=name, houses=tuple(train_set), episodes=10**6, checkpoint_every=50, keep_best=False,
+                           env=replace(env_eval, max_steps=protocol.eval_steps))
+        cfg = apply_setup(base, CANDIDATES[name], f"{STUDY_FILE} [{name}]")
         run = train(cfg, out=out / "runs", progress=progress, max_wall_s=wall, snapshot_every_s=wall / snapshots)
         with open(run.run_dir / "snapshots.csv", newline="") as fh:
             points = list(csv.DictReader(fh))

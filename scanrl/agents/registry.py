@@ -7,26 +7,49 @@ torch side (the stable-baselines3 class, the model builder, the ONNX head). The 
 section are light; the implementation module is imported only when a model is built, loaded or
 exported, so a config is checked without loading torch.
 
-An implementation module defines:
-
-- ``MODEL_CLASS``: the stable-baselines3 class that trains and loads the algorithm's models;
-- ``build(cfg, venv, policy_kwargs, off_policy_kwargs)``: a new model for a
-  :class:`~scanrl.agents.runconfig.TrainConfig` (``off_policy_kwargs``: the replay settings
-  DQN and DDPG share);
-- ``onnx_head(model)``: ``(torch module, output names)``, the greedy policy as ONNX exports it;
-- optionally ``checkpoint_state(model) -> dict`` and ``restore_state(model, state)``: what a
-  checkpoint keeps beside the model file (DDPG: how far its noise has annealed).
+An implementation module is an :class:`AlgorithmModule` (a test holds every registered one to
+it): ``MODEL_CLASS``, ``build`` and ``onnx_head``; one whose checkpoints keep more than the model
+file is also a :class:`CheckpointingModule`.
 """
 from __future__ import annotations
 
 import importlib
 from dataclasses import dataclass
 from types import ModuleType
+from typing import Any, Protocol, runtime_checkable
 
 #: The packages that register the built-in algorithms, imported on the first look-up.
 BUILTIN = ("scanrl.agents.dqn", "scanrl.agents.ppo", "scanrl.agents.ddpg")
 
 _REGISTRY: dict[str, Algorithm] = {}
+
+
+@runtime_checkable
+class AlgorithmModule(Protocol):
+    """The contract of an algorithm's implementation module.
+
+    ``MODEL_CLASS``: the stable-baselines3 class that trains and loads its models;
+    ``build(cfg, venv, policy_kwargs, common_kwargs)``: a new model for a
+    :class:`~scanrl.agents.runconfig.TrainConfig` (``common_kwargs``: what every algorithm is
+    given, the discount, seed and device; an off-policy one adds ``cfg.off_policy``'s replay
+    settings itself); ``onnx_head(model)``: ``(torch module, output names)``, the greedy policy
+    as ONNX exports it."""
+
+    MODEL_CLASS: type
+
+    def build(self, cfg: Any, venv: Any, policy_kwargs: dict, common_kwargs: dict) -> Any: ...
+
+    def onnx_head(self, model: Any) -> tuple[Any, list[str]]: ...
+
+
+@runtime_checkable
+class CheckpointingModule(AlgorithmModule, Protocol):
+    """An :class:`AlgorithmModule` whose checkpoints keep state beside the model file (DDPG:
+    how far its noise has annealed)."""
+
+    def checkpoint_state(self, model: Any) -> dict: ...
+
+    def restore_state(self, model: Any, state: dict) -> None: ...
 
 
 @dataclass(frozen=True)
@@ -50,9 +73,10 @@ class Algorithm:
     summary: str
     flat_prefix: str = ""
 
-    def module(self) -> ModuleType:
+    def module(self) -> AlgorithmModule:
         """The implementation module (imports torch and stable-baselines3)."""
-        return importlib.import_module(self.implementation)
+        module: ModuleType = importlib.import_module(self.implementation)
+        return module   # type: ignore[return-value]  (tests/scanrl/test_registry.py holds it to the contract)
 
     def flat_keys(self) -> dict[str, str]:
         """Flat config key -> field of this algorithm's section."""

@@ -18,6 +18,7 @@ from houses3k.model.ids import DEFAULT_HOUSE
 from scanrl.agents import registry
 from scanrl.agents.ddpg import DDPGConfig
 from scanrl.agents.dqn import DQNConfig
+from scanrl.agents.off_policy import OffPolicyConfig
 from scanrl.agents.ppo import PPOConfig
 from scanrl.config import EnvConfig, default_store_dir
 
@@ -36,16 +37,19 @@ def __getattr__(name: str):
 
 
 def _flat_keys() -> dict[str, tuple[str, str]]:
-    """A flat config key of before -> (its algorithm's section, the key there)."""
-    return {flat: (a.name, key) for a in registry.algorithms().values() for flat, key in a.flat_keys().items()}
+    """A flat config key of before -> (its section, the key there): an algorithm's, or the
+    replay settings' (``replay_ratio`` is ``[off_policy] replay_ratio``)."""
+    out = {flat: (a.name, key) for a in registry.algorithms().values() for flat, key in a.flat_keys().items()}
+    return {**out, **{f.name: ("off_policy", f.name) for f in dataclasses.fields(OffPolicyConfig)}}
 
 
 @dataclass(init=False)
 class TrainConfig:
-    """One training run: the part every algorithm shares, then one section per algorithm
-    (``dqn``, ``ppo``, ``ddpg``: the ``[dqn]``, ``[ppo]``, ``[ddpg]`` tables of a TOML config),
-    of which ``algo`` names the one in use, and the env (``[env]``). Steps are env steps; rates
-    per gradient step.
+    """One training run: the part every algorithm shares, the replay settings of the off-policy
+    algorithms (``off_policy``, the ``[off_policy]`` table: only DQN and DDPG read it), then one
+    section per algorithm (``dqn``, ``ppo``, ``ddpg``: the ``[dqn]``, ``[ppo]``, ``[ddpg]`` tables
+    of a TOML config), of which ``algo`` names the one in use, and the env (``[env]``). Steps are
+    env steps; rates per gradient step.
 
     The collection defaults (16 envs over all cores, a gradient step per 16 env steps, the light
     network) won ``benchmark study`` against the paper's DQN (1 env, ratio 1, Nature strides), DQN
@@ -53,9 +57,10 @@ class TrainConfig:
     paper's.
 
     A section's keys given flat, as configs and callers wrote them before the sections
-    (``TrainConfig(learning_rate=...)``, ``ppo_n_steps = 32`` in a TOML file), still set the
-    section's field (``dqn.learning_rate``, ``ppo.n_steps``), with a deprecation note; reading
-    ``cfg.ppo_n_steps`` reads ``cfg.ppo.n_steps``."""
+    (``TrainConfig(learning_rate=...)``, ``ppo_n_steps = 32`` or ``replay_ratio = 1.0`` in a TOML
+    file), still set the section's field (``dqn.learning_rate``, ``ppo.n_steps``,
+    ``off_policy.replay_ratio``), with a deprecation note; reading ``cfg.ppo_n_steps`` reads
+    ``cfg.ppo.n_steps``."""
 
     name: str = option("run", "run name: outputs go to OUT/NAME")
     algo: str = option("dqn", "the algorithm: dqn (discrete actions), ppo (discrete) or ddpg (continuous)")
@@ -75,18 +80,13 @@ class TrainConfig:
     processes: int = option(0, "processes the n_envs are sharded over, this one included (0: one per core)")
     features_dim: int = option(256, "width of the dense layer after the convolutions")
     gamma: float = option(0.95, "discount (DQN 0.95; the ddpg configs set 0.99)")
-    replay_ratio: float = option(
-        1 / 16, "DQN/DDPG: gradient steps per env step (the paper's: 1; below 1 trains every "
-                "round(1 / (ratio * n_envs)) collection steps)")
-    buffer_size: int = option(10_000, "DQN/DDPG: replay capacity in transitions (DQN 10,000; DDPG 20,000)")
-    batch_size: int = option(32, "DQN/DDPG: minibatch (32 single-house, 10 multi-house)")
-    learning_starts: int = option(100, "DQN/DDPG: env steps before the first gradient step")
-    tau: float = option(0.01, "DQN/DDPG: soft target update rate, every step (DQN 0.01; DDPG 0.001)")
     checkpoint_every: int = option(25, "episodes between checkpoints (model, replay, progress)")
     keep_best: bool = option(
         True, "at each checkpoint, run the greedy policy (50 steps) and keep the best one as best.zip")
     eval_houses: int = option(1, "houses of that greedy check (the first of houses; single-house runs: the house)")
     torch_threads: int = option(0, "torch CPU threads (0 = all cores)")
+    off_policy: OffPolicyConfig = option(
+        factory=OffPolicyConfig, help="the replay settings DQN and DDPG share ([off_policy] table)")
     dqn: DQNConfig = option(factory=DQNConfig, help="DQN's settings ([dqn] table)")
     ppo: PPOConfig = option(factory=PPOConfig, help="PPO's settings ([ppo] table)")
     ddpg: DDPGConfig = option(factory=DDPGConfig, help="DDPG's settings ([ddpg] table)")
@@ -136,13 +136,12 @@ class TrainConfig:
         want = self.algorithm.action_space
         if self.env.action_space != want:
             raise ValueError(f"{self.algo} needs env.action_space = {want!r}, got {self.env.action_space!r}")
-        for name in ("episodes", "n_envs", "batch_size"):
+        for name in ("episodes", "n_envs"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
         if self.processes < 0:
             raise ValueError(f"processes must be >= 0 (0: one per core), got {self.processes}")
-        if not self.replay_ratio > 0:
-            raise ValueError(f"replay_ratio must be > 0 (gradient steps per env step), got {self.replay_ratio}")
+        self.off_policy.validate()
         if self.target_mesh and self.processes != 1:
             raise ValueError("a target_mesh run steps its envs in one process: set processes = 1")
         for name in registry.names():
@@ -158,19 +157,15 @@ class TrainConfig:
         return self.target_store
 
     def train_schedule(self) -> tuple[int, int]:
-        """DQN/DDPG: (collection steps between updates, gradient steps per update) that give
-        ``replay_ratio`` gradient steps per env step with ``n_envs`` envs, rounded."""
-        per_collection = self.replay_ratio * self.n_envs
-        if per_collection >= 1:
-            return 1, max(1, round(per_collection))
-        return max(1, round(1 / per_collection)), 1
+        """DQN/DDPG: :meth:`OffPolicyConfig.train_schedule` for this run's ``n_envs``."""
+        return self.off_policy.train_schedule(self.n_envs)
 
 
 def note_flat_keys(flat: dict[str, Any], where: str) -> None:
     """The one-line deprecation note for section keys given flat."""
     flat_map = _flat_keys()
     moved = ", ".join(f"{k} -> [{flat_map[k][0]}] {flat_map[k][1]}" for k in flat)
-    warnings.warn(f"{where}: flat algorithm keys are deprecated, write them in their section: {moved}",
+    warnings.warn(f"{where}: flat section keys are deprecated, write them in their section: {moved}",
                   FutureWarning, stacklevel=3)
 
 
@@ -255,8 +250,14 @@ def parse_settings(pairs: list[str] | tuple[str, ...], where: str = "--set") -> 
         table = tomllib.loads("\n".join(lines))
     except tomllib.TOMLDecodeError as exc:
         raise ValueError(f"{where}: {exc} (in {', '.join(pairs)})") from None
-    _build(TrainConfig, table, where)   # unknown keys and wrong types fail here, named
+    check_settings(table, where)
     return table
+
+
+def check_settings(table: dict[str, Any], where: str) -> None:
+    """A ValueError naming ``where`` and the key where ``table`` (a setup's or ``--set``'s
+    fields) holds a key or a type :class:`TrainConfig` does not take."""
+    _build(TrainConfig, table, where)
 
 
 def with_settings(cfg: TrainConfig, table: dict[str, Any]) -> TrainConfig:

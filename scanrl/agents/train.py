@@ -85,13 +85,9 @@ def build_model(cfg: TrainConfig, venv):
     implementation (:mod:`scanrl.agents.registry`)."""
     policy_kwargs = {"features_extractor_class": extractor_class(cfg.extractor),
                      "features_extractor_kwargs": {"features_dim": cfg.features_dim}}
-    every, grad_steps = cfg.train_schedule()
-    off_policy = dict(buffer_size=cfg.buffer_size, batch_size=cfg.batch_size, learning_starts=cfg.learning_starts,
-                      tau=cfg.tau, gamma=cfg.gamma, train_freq=(every, "step"), gradient_steps=grad_steps,
-                      seed=cfg.seed, device="cpu", verbose=0, tensorboard_log=None,
-                      # observations stored once (next = the following slot): half the replay's memory
-                      optimize_memory_usage=True, replay_buffer_kwargs={"handle_timeout_termination": False})
-    return cfg.algorithm.module().build(cfg, venv, policy_kwargs, off_policy)
+    # what every algorithm is given; an off-policy one adds cfg.off_policy.algorithm_kwargs(n_envs)
+    common = dict(gamma=cfg.gamma, seed=cfg.seed, device="cpu", verbose=0)
+    return cfg.algorithm.module().build(cfg, venv, policy_kwargs, common)
 
 
 def algo_class(algo: str):
@@ -332,7 +328,7 @@ class TrainingRun:
             self.model = impl.MODEL_CLASS.load(self.ckpt / "model.zip", env=self.venv, device="cpu")
             if hasattr(self.model, "load_replay_buffer"):   # off-policy only: PPO's rollout restarts
                 self.model.load_replay_buffer(self.ckpt / "replay.pkl")
-            if hasattr(impl, "restore_state"):
+            if isinstance(impl, registry.CheckpointingModule):
                 impl.restore_state(self.model, state)
             self.rows = read_episodes(self.run_dir / "episodes.csv", state["episodes"])
             self.best_return = float(state.get("best_return", float("-inf")))
@@ -378,7 +374,7 @@ class TrainingRun:
                 model.save_replay_buffer(tmp)
         write_csv(self.run_dir / "episodes.csv", self.rows, EPISODE_FIELDS)
         impl = self.cfg.algorithm.module()
-        extra = impl.checkpoint_state(model) if hasattr(impl, "checkpoint_state") else {}
+        extra = impl.checkpoint_state(model) if isinstance(impl, registry.CheckpointingModule) else {}
         state = {"episodes": len(self.rows), "timesteps": int(model.num_timesteps),
                  "noise_calls": None, **extra, "best_return": self.best_return, "wall_s": round(self.wall(), 2)}
         write_text(self.ckpt / "state.json", json.dumps(state))

@@ -1,6 +1,7 @@
 """The algorithm registry: every list of algorithms reads it, each algorithm's settings live in
 its own config section, and the flat configs of before still load to the same run."""
 import dataclasses
+import inspect
 import subprocess
 import sys
 
@@ -17,8 +18,12 @@ def test_every_registered_algorithm_has_its_section_and_implementation():
         section = getattr(TrainConfig(), name)
         assert isinstance(section, algo.section)
         impl = algo.module()
-        for attr in ("MODEL_CLASS", "build", "onnx_head"):
-            assert hasattr(impl, attr), (name, attr)
+        assert isinstance(impl, registry.AlgorithmModule), name
+        for fn in ("build", "onnx_head"):   # the Protocol checks names; the arity too
+            want = list(inspect.signature(getattr(registry.AlgorithmModule, fn)).parameters)[1:]
+            assert list(inspect.signature(getattr(impl, fn)).parameters) == want, (name, fn)
+    assert isinstance(registry.get("ddpg").module(), registry.CheckpointingModule)
+    assert not isinstance(registry.get("dqn").module(), registry.CheckpointingModule)
     assert registry.names("continuous") == ("ddpg",)
     with pytest.raises(ValueError, match="unknown algorithm 'sac'.*known: dqn, ppo, ddpg"):
         registry.get("sac")
@@ -88,3 +93,47 @@ def test_settings_given_as_key_value_pairs_change_only_what_they_name():
                       (["n_envs=1.5"], "n_envs must be int"), (["extractor=wide"], "unknown network")):
         with pytest.raises(ValueError, match=said):
             with_settings(base, parse_settings(bad))
+
+
+def test_only_the_off_policy_algorithms_are_given_the_replay_settings(monkeypatch):
+    from scanrl.agents import train
+    from scanrl.agents.off_policy import OffPolicyConfig
+    from scanrl.config import EnvConfig
+
+    seen = {}
+    for name in registry.names():
+        monkeypatch.setattr(registry.get(name).module(), "build",
+                            lambda cfg, venv, policy_kwargs, common, name=name: seen.setdefault(name, common))
+    replay_keys = {"buffer_size", "batch_size", "learning_starts", "tau", "train_freq", "gradient_steps"}
+    for name in registry.names():
+        env = {"action_space": registry.get(name).action_space}
+        train.build_model(TrainConfig(algo=name, env=EnvConfig(**env)), venv=None)
+        assert not replay_keys & set(seen[name]), (name, seen[name])
+    # the off-policy ones take them from their own section, at the run's update rate
+    kw = OffPolicyConfig(replay_ratio=0.25, batch_size=10).algorithm_kwargs(n_envs=8)
+    assert (kw["batch_size"], kw["train_freq"], kw["gradient_steps"]) == (10, (1, "step"), 2)
+    assert {a.name for a in registry.algorithms().values() if a.off_policy} == {"dqn", "ddpg"}
+
+
+def test_every_setup_is_a_file_that_loads_without_deprecated_keys():
+    import warnings
+
+    from benchmark.runs.generalist import generalist_config
+    from benchmark.runs.setups import setup_table
+    from benchmark.runs.study import CANDIDATES, STUDY_FILE
+    from scanrl.agents.runconfig import bundled_configs
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", FutureWarning)   # no flat key left in a shipped setup
+        for name in bundled_configs():
+            load_config(name).validate()
+        cfg = generalist_config("geometry")
+        from benchmark.runs.setups import apply_setup
+        for name, table in CANDIDATES.items():
+            apply_setup(TrainConfig(), table, f"{STUDY_FILE} [{name}]").validate()
+    assert (cfg.env.max_steps, cfg.checkpoint_every) == (setup_table("generalist")["env"]["max_steps"], 2000)
+    assert CANDIDATES["dqn_paper"]["off_policy"] == {"replay_ratio": 1.0, "batch_size": 10}
+    with pytest.raises(ValueError, match=r"study.toml \[x\].*unknown key"):
+        apply_setup(TrainConfig(), {"no_such": 1}, f"{STUDY_FILE} [x]")
+    with pytest.raises(FileNotFoundError, match="no such benchmark setup .known: generalist, study"):
+        setup_table("nope")

@@ -6,6 +6,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from scanrl.agents.off_policy import OffPolicyConfig
 from scanrl.agents.policy_file import PolicySpec
 from scanrl.agents.ppo import PPOConfig
 from scanrl.agents.runconfig import TrainConfig, load_config
@@ -75,19 +76,19 @@ def test_same_step_autoreset_keeps_the_final_step_and_shards_agree():
 
 
 def test_replay_ratio_schedule():
-    assert TrainConfig(n_envs=1, replay_ratio=1.0).train_schedule() == (1, 1)   # the paper's
+    assert TrainConfig(n_envs=1, off_policy=OffPolicyConfig(replay_ratio=1.0)).train_schedule() == (1, 1)   # the paper's
     assert TrainConfig().train_schedule() == (1, 1)         # the default: 16 envs at 1/16
-    assert TrainConfig(n_envs=8, replay_ratio=1.0).train_schedule() == (1, 8)
-    assert TrainConfig(n_envs=8, replay_ratio=0.125).train_schedule() == (1, 1)
-    assert TrainConfig(n_envs=8, replay_ratio=1 / 32).train_schedule() == (4, 1)
-    assert TrainConfig(n_envs=1, replay_ratio=0.25).train_schedule() == (4, 1)
+    assert TrainConfig(n_envs=8, off_policy=OffPolicyConfig(replay_ratio=1.0)).train_schedule() == (1, 8)
+    assert TrainConfig(n_envs=8, off_policy=OffPolicyConfig(replay_ratio=0.125)).train_schedule() == (1, 1)
+    assert TrainConfig(n_envs=8, off_policy=OffPolicyConfig(replay_ratio=1 / 32)).train_schedule() == (4, 1)
+    assert TrainConfig(n_envs=1, off_policy=OffPolicyConfig(replay_ratio=0.25)).train_schedule() == (4, 1)
 
 
 def test_bad_training_configs_give_clear_errors(tmp_path):
     cases = [(dict(algo="a2c"), "unknown algorithm algo = 'a2c'"),
              (dict(extractor="resnet"), "unknown network extractor = 'resnet'"),
              (dict(n_envs=0), "n_envs must be >= 1"),
-             (dict(replay_ratio=0.0), "replay_ratio must be > 0"),
+             (dict(off_policy=OffPolicyConfig(replay_ratio=0.0)), "replay_ratio must be > 0"),
              (dict(algo="ppo", env=EnvConfig(action_space="continuous")), "ppo needs env.action_space"),
              (dict(target_mesh="bunny", processes=0), "processes = 1")]
     for fields, message in cases:

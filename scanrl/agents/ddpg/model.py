@@ -92,7 +92,7 @@ class PaperDDPG(DDPG):
 MODEL_CLASS = PaperDDPG
 
 
-def build(cfg, venv, policy_kwargs: dict, off_policy_kwargs: dict) -> PaperDDPG:
+def build(cfg, venv, policy_kwargs: dict, common_kwargs: dict) -> PaperDDPG:
     """A new :class:`PaperDDPG` for the :class:`~scanrl.agents.runconfig.TrainConfig` ``cfg``."""
     d = cfg.ddpg
     # actor: conv stack -> tanh (scaled to the range by SB3); critic: conv stack -> 256 -> [action] -> 128 -> 1
@@ -101,7 +101,8 @@ def build(cfg, venv, policy_kwargs: dict, off_policy_kwargs: dict) -> PaperDDPG:
                               sigma_min=d.ou_sigma_min, theta=d.ou_theta, anneal_steps=d.ou_anneal_steps,
                               seed=cfg.seed)
     return PaperDDPG("CnnPolicy", venv, actor_lr=d.actor_lr, critic_lr=d.critic_lr, action_noise=noise,
-                     policy_kwargs=policy_kwargs, **off_policy_kwargs)
+                     policy_kwargs=policy_kwargs,
+                     **common_kwargs, **cfg.off_policy.algorithm_kwargs(cfg.n_envs))
 
 
 def checkpoint_state(model: PaperDDPG) -> dict:

@@ -74,7 +74,7 @@ class DoubleDQN(DQN):
 MODEL_CLASS = DoubleDQN
 
 
-def build(cfg, venv, policy_kwargs: dict, off_policy_kwargs: dict) -> DoubleDQN:
+def build(cfg, venv, policy_kwargs: dict, common_kwargs: dict) -> DoubleDQN:
     """A new :class:`DoubleDQN` for the :class:`~scanrl.agents.runconfig.TrainConfig` ``cfg``."""
     d = cfg.dqn
     policy_kwargs["net_arch"] = []   # Dense features_dim in the extractor, then the Q-values
@@ -83,7 +83,8 @@ def build(cfg, venv, policy_kwargs: dict, off_policy_kwargs: dict) -> DoubleDQN:
                      epsilon_decay=d.epsilon_decay, max_grad_norm=10.0,
                      # a soft update every collection step (SB3 divides the interval by n_envs)
                      target_update_interval=cfg.n_envs,
-                     policy_kwargs=policy_kwargs, **off_policy_kwargs)
+                     policy_kwargs=policy_kwargs,
+                     **common_kwargs, **cfg.off_policy.algorithm_kwargs(cfg.n_envs))
 
 
 class QHead(th.nn.Module):

@@ -9,16 +9,15 @@ from torch import nn
 MODEL_CLASS = PPO
 
 
-def build(cfg, venv, policy_kwargs: dict, off_policy_kwargs: dict) -> PPO:
+def build(cfg, venv, policy_kwargs: dict, common_kwargs: dict) -> PPO:
     """A new PPO model for the :class:`~scanrl.agents.runconfig.TrainConfig` ``cfg`` (on-policy:
-    the replay settings in ``off_policy_kwargs`` do not apply)."""
+    ``cfg.off_policy`` does not apply)."""
     p = cfg.ppo
     # shared conv stack, then the policy logits and the value straight from its Dense layer
     policy_kwargs["net_arch"] = {"pi": [], "vf": []}
     return PPO("CnnPolicy", venv, learning_rate=p.learning_rate, n_steps=p.n_steps,
-               batch_size=p.minibatch, n_epochs=p.epochs, gamma=cfg.gamma,
-               gae_lambda=p.gae_lambda, clip_range=p.clip, ent_coef=p.ent_coef,
-               seed=cfg.seed, device="cpu", verbose=0, policy_kwargs=policy_kwargs)
+               batch_size=p.minibatch, n_epochs=p.epochs, gae_lambda=p.gae_lambda, clip_range=p.clip,
+               ent_coef=p.ent_coef, policy_kwargs=policy_kwargs, **common_kwargs)
 
 
 class LogitsHead(nn.Module):
