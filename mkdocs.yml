@@ -16,7 +16,8 @@ nav:
       - Agents and training: agents.md
       - Plan views for your mesh: plan.md
   - Benchmark:
-      - Protocol, metrics and results: benchmark.md
+      - Protocol and metrics: benchmark.md
+      - Results: benchmark-results.md
       - Leaderboard: leaderboard.md
   - Running:
       - Ray: ray.md

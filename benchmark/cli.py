@@ -309,7 +309,7 @@ def _add_generalist(sub) -> None:
     g.add_argument("--train-houses", type=int, default=TRAIN_EVAL_HOUSES, help="train houses scored a batch")
     add_execution_args(g, workers_help="evaluation processes", data_dir=True)
     g.add_argument("--rescore", action="store_true",
-                   help="no training: score the policy shipped in --ship-to on today's dataset")
+                   help="no training: score the policy shipped in --ship-to on the released dataset")
     g.set_defaults(func=_cmd_generalist)
 
 

@@ -7,7 +7,7 @@ trimesh reload check, in one process.
 
 ``--against DIR`` also times an earlier generator on the same houses, in a subprocess with
 ``DIR`` (a checkout of it, e.g. ``git worktree add /tmp/gen-1.2.0 dataset-1.2.0``) first on the
-path, and prints today's rate against it. The two take turns, ``--rounds`` times: a shared host's
+path, and prints this checkout's rate against it. The two take turns, ``--rounds`` times: a shared host's
 speed drifts by more within minutes than the change being measured, and turns expose both to
 the same drift. The first round compiles each checkout's kernels into its numba cache, so it is
 shown and left out of the median ratio.
@@ -57,8 +57,8 @@ def earlier_rate(checkout: Path, batches: list[int], numbers: list[int]) -> floa
     return float(done.stdout.strip().splitlines()[-1])
 
 
-def todays_rate(batches: list[int], numbers: list[int]) -> float:
-    """Houses/s of today's generator task on the given geometries, all 5 sets each."""
+def checkout_rate(batches: list[int], numbers: list[int]) -> float:
+    """Houses/s of this checkout's generator task on the given geometries, all 5 sets each."""
     out = tempfile.mkdtemp()
     t = time.perf_counter()
     for b in batches:
@@ -74,7 +74,7 @@ def main() -> None:
     ap.add_argument("--batches", default="1,6,10")
     ap.add_argument("--houses", default="1-2")
     ap.add_argument("--against", type=Path, default=None, help="checkout of an earlier generator to time too")
-    ap.add_argument("--rounds", type=int, default=3, help="turns of today's and the earlier generator (--against)")
+    ap.add_argument("--rounds", type=int, default=3, help="turns of this checkout and the earlier one (--against)")
     args = ap.parse_args()
     if args.rounds < 2:
         ap.error("--rounds: at least 2 (the first is a warm-up)")
@@ -92,7 +92,7 @@ def main() -> None:
                 write_house(build_house(HouseId(b, s, k), vocab=vocab), work / "ref", ("obj", "usd"))
     ref = n / (time.perf_counter() - t)
     shutil.rmtree(work)
-    gen = todays_rate(batches, numbers)
+    gen = checkout_rate(batches, numbers)
     print(f"houses: {n} (batches {args.batches}, geometries {args.houses}, sets A-E), one process")
     print(f"reference, each house built alone : {ref:6.2f} houses/s")
     print(f"generator, geometry shared by sets: {gen:6.2f} houses/s")
@@ -102,13 +102,13 @@ def main() -> None:
     ratios = []
     for r in range(args.rounds):
         old = earlier_rate(args.against, batches, numbers)
-        today = todays_rate(batches, numbers)
+        current = checkout_rate(batches, numbers)
         note = "  (warm-up: left out)" if r == 0 else ""
-        print(f"round {r + 1}: today's {today:6.2f}, earlier ({args.against}) {old:6.2f} houses/s: "
-              f"{today / old:.2f}x{note}")
+        print(f"round {r + 1}: this checkout {current:6.2f}, earlier ({args.against}) {old:6.2f} houses/s: "
+              f"{current / old:.2f}x{note}")
         if r:
-            ratios.append(today / old)
-    print(f"today's / earlier, median of rounds 2-{args.rounds}: {statistics.median(ratios):.2f}x")
+            ratios.append(current / old)
+    print(f"this checkout / earlier, median of rounds 2-{args.rounds}: {statistics.median(ratios):.2f}x")
 
 
 if __name__ == "__main__":

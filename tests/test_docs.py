@@ -28,6 +28,35 @@ def test_no_wording_of_time_or_sessions():
     assert not found, "\n".join(found)
 
 
+def _code_strings(path: Path):
+    """(line, text) of every string literal (docstrings, help texts, messages) and comment."""
+    import ast
+    import io
+    import tokenize
+
+    src = path.read_text()
+    for node in ast.walk(ast.parse(src)):
+        if isinstance(node, ast.Constant) and isinstance(node.value, str):
+            yield node.lineno, node.value
+    for tok in tokenize.generate_tokens(io.StringIO(src).readline):
+        if tok.type == tokenize.COMMENT:
+            yield tok.start[0], tok.string
+
+
+def test_no_wording_of_time_in_the_code_s_strings_and_comments():
+    packages = ("groundwork", "houses3k", "scanrl", "benchmark", "perf")
+    files = [f for pkg in packages for f in sorted((ROOT / pkg).rglob("*.py"))]
+    found = [f"{f.relative_to(ROOT)}:{line}: {m.group(0)!r}"
+             for f in files for line, text in _code_strings(f) for m in [STALE.search(text)] if m]
+    assert not found, "\n".join(found)
+
+
+def test_the_code_check_reads_strings_and_comments(tmp_path):
+    f = tmp_path / "m.py"
+    f.write_text('"""Doc."""\nx = f"on {1} today\'s data"  # as of yesterday\n')
+    assert [STALE.search(t).group(0) for _, t in _code_strings(f) if STALE.search(t)] == ["today's", "yesterday"]
+
+
 def test_the_stale_wording_check_catches_it(tmp_path):
     assert STALE.search("as measured at the start of this session")
     assert STALE.search("Today's defaults") and STALE.search("the previous commit")

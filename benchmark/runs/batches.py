@@ -60,7 +60,7 @@ def train_batch(split: str, batch: int, budget: Budget, runs: str, data_dir: str
 
 
 def current_doc(path: Path, split: str, policy: str | None = None) -> dict | None:
-    """The batch document at ``path`` if it was scored under today's dataset, split and protocol
+    """The batch document at ``path`` if it was scored under the current dataset, split and protocol
     versions (and, given ``policy``, with that very policy file); else None."""
     if not path.exists():
         return None

@@ -342,7 +342,7 @@ def rescore(split: str = "geometry", dest: str | Path = "assets/policies",
             results: str | Path = "docs/results/generalist", batches: list[int] | None = None,
             data_dir: str | None = None, workers: int = 0, progress: bool = True,
             train_eval_houses: int = TRAIN_EVAL_HOUSES, test_eval_houses: int = 0) -> Path:
-    """Score the policy shipped in ``dest`` (``scanrl_SPLIT.onnx`` and its card) on today's
+    """Score the policy shipped in ``dest`` (``scanrl_SPLIT.onnx`` and its card) on the current
     dataset without training it again: after a new dataset version, a batch scored on the
     earlier one is scored again, and the card, which keeps the dataset the policy trained on,
     records the one its scores are from (``scores_dataset_hash``). Returns the table's path."""

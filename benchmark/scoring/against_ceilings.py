@@ -88,7 +88,7 @@ def _by_house(rows: list[dict[str, Any]], metric: str) -> list[dict[str, Any]]:
 def scored_stats(rows: list[dict[str, Any]], track: str, reps: int = 2000) -> tuple[list[dict[str, Any]], dict]:
     """Episodes scored before (a batch's or a table's, with their coverage curves) under protocol
     2 against the shipped ceilings of ``track``: the rows with their :func:`ceiling_scores` and
-    their :func:`geometry_intervals`. A CeilingError where the track has no ceilings for today's
+    their :func:`geometry_intervals`. A CeilingError where the track has no ceilings for the current
     dataset."""
     scored = with_ceilings(rows, load_ceilings(track))
     return scored, geometry_intervals(scored, track, reps)

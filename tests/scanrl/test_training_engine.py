@@ -76,7 +76,7 @@ def test_same_step_autoreset_keeps_the_final_step_and_shards_agree():
 
 
 def test_replay_ratio_schedule():
-    assert TrainConfig(n_envs=1, off_policy=OffPolicyConfig(replay_ratio=1.0)).train_schedule() == (1, 1)   # the paper's
+    assert TrainConfig(n_envs=1, off_policy=OffPolicyConfig(replay_ratio=1.0)).train_schedule() == (1, 1)  # paper
     assert TrainConfig().train_schedule() == (1, 1)         # the default: 16 envs at 1/16
     assert TrainConfig(n_envs=8, off_policy=OffPolicyConfig(replay_ratio=1.0)).train_schedule() == (1, 8)
     assert TrainConfig(n_envs=8, off_policy=OffPolicyConfig(replay_ratio=0.125)).train_schedule() == (1, 1)
