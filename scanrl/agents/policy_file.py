@@ -150,6 +150,36 @@ def policy_digest(path: str | Path) -> str:
     return sha256_file(path)
 
 
+def weights_digest(path: str | Path) -> str:
+    """sha256 naming a policy by its weights alone: over the digest of each weight tensor (its
+    dtype, shape and values), in sorted order, so that two exports of the same weights agree
+    whatever names, node order, opset or producer the exporter wrote. ONNX: the initializers and
+    the tensors of Constant nodes; a stable-baselines3 zip: the tensors of ``policy.pth``."""
+    p = Path(path)
+    if p.suffix == ".zip":
+        import io
+
+        import torch
+
+        with zipfile.ZipFile(p) as zf:
+            state = torch.load(io.BytesIO(zf.read("policy.pth")), map_location="cpu", weights_only=True)
+        arrays = [t.detach().numpy() for t in state.values()]
+    else:
+        import onnx
+        from onnx import numpy_helper
+
+        try:
+            model = onnx.load(str(p), load_external_data=False)
+        except Exception as exc:   # onnx raises its own DecodeError types
+            raise PolicyFileError(p, f"not an ONNX model ({type(exc).__name__})") from None
+        tensors = list(model.graph.initializer)
+        tensors += [a.t for n in model.graph.node if n.op_type == "Constant" for a in n.attribute if a.name == "value"]
+        arrays = [numpy_helper.to_array(t) for t in tensors]
+    each = sorted(hashlib.sha256(f"{a.dtype.str}{a.shape}".encode() + np.ascontiguousarray(a).tobytes()).hexdigest()
+                  for a in arrays)
+    return hashlib.sha256("".join(each).encode()).hexdigest()
+
+
 def load_policy(path: str | Path):
     """An :class:`OnnxPolicy` or :class:`SB3Policy` by the file's extension."""
     p = Path(path)

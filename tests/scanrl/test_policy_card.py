@@ -4,6 +4,7 @@ import dataclasses
 import json
 
 import gymnasium as gym
+import numpy as np
 import pytest
 
 from scanrl.agents.runconfig import TrainConfig, config_to_toml
@@ -66,3 +67,29 @@ def test_a_card_env_builds_an_env_from_a_dict_and_a_bad_one_names_every_problem(
     assert "3 problems" in str(bad.value)
     for part in ("unknown key(s) colour", "max_steps must be int", "card.json env [tsdf]: voxel must be float"):
         assert part in str(bad.value)
+
+
+def test_a_policy_is_named_by_its_weights_whatever_bytes_its_export_wrote(tmp_path):
+    import onnx
+    from onnx import TensorProto, helper, numpy_helper
+
+    from scanrl.agents.policy_file import PolicyFileError, policy_digest, weights_digest
+
+    def model(path, w, *, node_name, producer, extra_constant=False):
+        nodes = [helper.make_node("MatMul", ["obs", "w"], ["action"], name=node_name)]
+        graph = helper.make_graph(nodes, "g", [helper.make_tensor_value_info("obs", TensorProto.FLOAT, [1, 2])],
+                                  [helper.make_tensor_value_info("action", TensorProto.FLOAT, [1, 2])],
+                                  [numpy_helper.from_array(w, "w")])
+        m = helper.make_model(graph, producer_name=producer)
+        onnx.save(m, str(path))
+        return path
+
+    w = np.arange(4, dtype=np.float32).reshape(2, 2)
+    a = model(tmp_path / "a.onnx", w, node_name="mm_0", producer="exporter 1")
+    b = model(tmp_path / "b.onnx", w, node_name="node_MatMul_7", producer="exporter 2")
+    c = model(tmp_path / "c.onnx", w + 1e-3, node_name="mm_0", producer="exporter 1")
+    assert policy_digest(a) != policy_digest(b) and weights_digest(a) == weights_digest(b)
+    assert weights_digest(a) != weights_digest(c)
+    (tmp_path / "bad.onnx").write_bytes(b"not a model")
+    with pytest.raises(PolicyFileError, match="bad.onnx: not an ONNX model"):
+        weights_digest(tmp_path / "bad.onnx")
