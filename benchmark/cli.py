@@ -317,21 +317,21 @@ def _cmd_seeds(ns) -> int:
     from benchmark.runs.seeds import seeds, seeds_table, ship_median
 
     if ns.ship:
-        onnx, card = ship_median(ns.results, ns.split, dest=ns.ship_to)
+        onnx, card = ship_median(ns.results, ns.split, dest=ns.ship_to, weights=ns.weights)
         print(f"{onnx}: shipped, the median seed ({card.name} beside it lists every seed)")
         return 0
     from scanrl.agents.runconfig import parse_settings
 
     md = seeds_table(ns.results, ns.split, ns.against) if ns.table else seeds(
         ns.split, ns.seeds, ns.env_steps, out=ns.out, results=ns.results, data_dir=ns.data_dir, workers=ns.workers,
-        max_houses=ns.max_houses, settings=parse_settings(ns.set or []), against=ns.against)
+        max_houses=ns.max_houses, settings=parse_settings(ns.set or []), against=ns.against, weights=ns.weights)
     print(open(md).read())
     print(f"-> {md}")
     return 0
 
 
 def _add_seeds(sub) -> None:
-    from benchmark.runs.seeds import SEED_ENV_STEPS
+    from benchmark.runs.seeds import DEFAULT_WEIGHTS, SEED_ENV_STEPS
 
     s = sub.add_parser("seeds", help="train the generalist with several seeds at one env-step budget, score each "
                                      "under protocol 2 (one JSON a seed, resumable), tabulate; --ship the median")
@@ -339,8 +339,11 @@ def _add_seeds(sub) -> None:
     s.add_argument("--seeds", default="0-4", help="training seeds, such as 0-4 or 0,3")
     s.add_argument("--env-steps", type=int, default=SEED_ENV_STEPS, help="env steps each seed trains")
     s.add_argument("--out", default="results/seeds", help="training runs directory")
-    s.add_argument("--results", default="docs/results/generalist", help="the seeds' JSON and ONNX go under "
+    s.add_argument("--results", default="docs/results/generalist", help="the seeds' JSON go under "
                                                                          "RESULTS/SPLIT/seeds/")
+    s.add_argument("--weights", default=DEFAULT_WEIGHTS, help="the seeds' ONNX files go under WEIGHTS/SPLIT/ "
+                                                              "(outside the repository: only shipped policies are "
+                                                              "committed)")
     s.add_argument("--max-houses", type=int, default=0, help="score only this many houses a group (quick runs)")
     s.add_argument("--set", action="append", default=None, metavar="KEY=VALUE",
                    help="a variant: change a training setting from the generalist's (repeatable; TOML values, "

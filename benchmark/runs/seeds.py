@@ -4,10 +4,12 @@ each seed scored under protocol 2, and the median seed shipped.
 One seed's result says little about a training method: the spread over seeds is part of the
 result. Each seed is the run of :func:`benchmark.runs.generalist.generalist_config` with its own
 seed, stopped at the same number of env steps (not wall time: a step budget is what makes seeds,
-machines and submissions comparable). A finished seed is one JSON under ``RESULTS/SPLIT/seeds/``
-beside its ONNX, written atomically, so a rerun, on this machine or a fresh one, goes on with the
-next seed; the JSON keeps every scored episode, the learning curve and the card the policy would
-ship with.
+machines and submissions comparable). A finished seed is one JSON under ``RESULTS/SPLIT/seeds/``,
+written atomically, so a rerun, on this machine or a fresh one, goes on with the next seed; the
+JSON keeps every scored episode, the learning curve, the card the policy would ship with, the
+digests of its ONNX file and of its weights, and the command that rebuilds it. The ONNX itself
+goes under ``WEIGHTS/SPLIT/`` (``results/seeds/weights`` by default, outside the repository):
+results are committed, weights only when shipped.
 
 - :func:`run_seed` trains one seed (resuming), picks its policy as the generalist does, exports it
   and scores it on the split's track and on the gennbv track.
@@ -39,6 +41,7 @@ from benchmark.splits import check_dataset
 from benchmark.tracks import track_episodes
 from groundwork.atomic import atomic_path, write_text
 from houses3k.model.ids import BATCHES, parse_house_id, parse_int_range
+from scanrl.agents.policy_file import weights_digest
 from scanrl.agents.runconfig import with_settings
 from scanrl.agents.train import read_episodes, train, trained_seconds
 from scanrl.target_store import prepare
@@ -67,6 +70,40 @@ def seed_dir(results: str | Path, split: str) -> Path:
 
 def seed_json(results: str | Path, split: str, seed: int) -> Path:
     return seed_dir(results, split) / f"seed_{seed}.json"
+
+
+#: where ``benchmark seeds`` writes the seeds' ONNX files: outside the repository, as training runs are
+DEFAULT_WEIGHTS = "results/seeds/weights"
+
+
+def seed_onnx(weights: str | Path, split: str, seed: int, settings: dict[str, Any]) -> Path:
+    """Where seed ``seed`` of a variant of ``settings`` keeps its ONNX under ``weights``."""
+    return Path(weights) / split / f"seed_{seed}{settings_tag(settings)}.onnx"
+
+
+def rebuild_command(split: str, seed: int, env_steps: int, settings: dict[str, Any], results: str | Path) -> str:
+    """The command line that trains, exports and scores the seed again."""
+    sets = "".join(f" --set {k}={json.dumps(v) if not isinstance(v, str) else v}" for k, v in settings.items()
+                   if not isinstance(v, dict))
+    sets += "".join(f" --set {k}.{kk}={json.dumps(vv)}" for k, v in settings.items() if isinstance(v, dict)
+                    for kk, vv in v.items())
+    return f"benchmark seeds --split {split} --seeds {seed} --env-steps {env_steps}{sets} --results {results}"
+
+
+def find_seed_onnx(doc: dict[str, Any], results: str | Path, weights: str | Path = DEFAULT_WEIGHTS) -> Path:
+    """The ONNX a seed's JSON was scored with: under ``weights``, or beside the JSON (where seeds
+    were committed before weights moved out of the results); checked by its digest. A SeedsError
+    says how to get it back where it is in neither."""
+    split, seed = doc["split"], doc["seed"]
+    places = [seed_onnx(weights, split, seed, doc.get("settings", {})), seed_dir(results, split) / doc["onnx"]]
+    for p in places:
+        if p.exists():
+            if policy_digest(p) != doc["onnx_sha256"]:
+                raise SeedsError(f"{p}: not the file seed {seed} was scored with (sha256 differs)")
+            return p
+    how = doc.get("rebuild") or rebuild_command(split, seed, doc["budget_env_steps"], doc.get("settings", {}), results)
+    raise SeedsError(f"{places[0]}: seed {seed}'s ONNX (sha256 {doc['onnx_sha256'][:16]}) is not here: rebuild it "
+                     f"with `{how}`, or restore a committed copy (docs/results/generalist/WEIGHTS.md)")
 
 
 def learning_curve(episodes: list[dict], bin_steps: int = CURVE_BIN_STEPS) -> list[dict[str, Any]]:
@@ -107,7 +144,7 @@ def settings_tag(settings: dict[str, Any]) -> str:
 def run_seed(split: str, seed: int, env_steps: int = SEED_ENV_STEPS, out: str | Path = "results/seeds",
              results: str | Path = "docs/results/generalist", data_dir: str | None = None, workers: int = 0,
              progress: bool = True, max_houses: int = 0, settings: dict[str, Any] | None = None,
-             **overrides) -> Path:
+             weights: str | Path = DEFAULT_WEIGHTS, **overrides) -> Path:
     """Train ``seed`` for ``env_steps`` (resuming), pick, export and score it; its JSON's path.
     A seed already done with this budget and these settings on this dataset is not redone.
     ``settings``: a variant of the generalist's training (a table of
@@ -138,7 +175,7 @@ def run_seed(split: str, seed: int, env_steps: int = SEED_ENV_STEPS, out: str | 
     chosen, why = pick(cfg, run, split, protocol, data_dir, workers, progress)
     from scanrl.agents.onnx_export import export_onnx
 
-    onnx = path.with_suffix(".onnx")
+    onnx = seed_onnx(weights, split, seed, settings)
     onnx.parent.mkdir(parents=True, exist_ok=True)
     with atomic_path(onnx) as tmp:
         export_onnx(chosen, tmp)
@@ -153,7 +190,9 @@ def run_seed(split: str, seed: int, env_steps: int = SEED_ENV_STEPS, out: str | 
     doc = {"seed": seed, "split": split, "budget_env_steps": env_steps, "max_houses": max_houses, "settings": settings,
            "protocol_version": PROTOCOL_VERSION, "dataset_hash": info["dataset_version"]["dataset_hash"],
            "env_steps": card["env_steps"], "episodes": card["episodes"], "wall_s": trained_seconds(run.run_dir),
-           "machine": card["machine"], "onnx": onnx.name, "onnx_sha256": card["sha256"], "kept": why,
+           "machine": card["machine"], "onnx": onnx.name, "onnx_sha256": card["sha256"],
+           "weights_sha256": weights_digest(onnx),
+           "rebuild": rebuild_command(split, seed, env_steps, settings, results), "kept": why,
            "learning_curve": learning_curve(episodes), "greedy_checks": read_episodes(run.run_dir / "evals.csv"),
            "tracks": scores, "card": card}
     write_text(path, json.dumps(doc, indent=1) + "\n")
@@ -355,7 +394,7 @@ def _plot(docs: list[dict], split: str, path: Path, base: list[dict] = ()) -> No
 
 
 def ship_median(results: str | Path, split: str, dest: str | Path = "assets/policies",
-                expect: int = len(DEFAULT_SEEDS)) -> tuple[Path, Path]:
+                expect: int = len(DEFAULT_SEEDS), weights: str | Path = DEFAULT_WEIGHTS) -> tuple[Path, Path]:
     """Ship the median seed's ONNX as ``dest/scanrl_SPLIT.onnx`` with its card, which lists every
     seed (``seeds``) with its scores and the interval over seeds; refused until ``expect`` seeds
     are done (a median of fewer is another claim)."""
@@ -364,9 +403,7 @@ def ship_median(results: str | Path, split: str, dest: str | Path = "assets/poli
         raise SeedsError(f"{seed_dir(results, split)}: {len(docs)} of {expect} seeds finished; "
                          "train the rest first (benchmark seeds)")
     med = median_seed(docs, split)
-    src = seed_dir(results, split) / med["onnx"]
-    if policy_digest(src) != med["onnx_sha256"]:
-        raise SeedsError(f"{src}: not the file seed {med['seed']} was scored with (sha256 differs)")
+    src = find_seed_onnx(med, results, weights)
     dest = Path(dest)
     dest.mkdir(parents=True, exist_ok=True)
     onnx, card_path = dest / f"scanrl_{split}.onnx", dest / f"scanrl_{split}.json"
@@ -391,13 +428,13 @@ def seeds(split: str = "geometry", which: str = "0-4", env_steps: int = SEED_ENV
           out: str | Path = "results/seeds", results: str | Path = "docs/results/generalist",
           data_dir: str | None = None, workers: int = 0, progress: bool = True, max_houses: int = 0,
           on_seed=None, settings: dict[str, Any] | None = None, against: str | Path | None = None,
-          **overrides) -> Path:
+          weights: str | Path = DEFAULT_WEIGHTS, **overrides) -> Path:
     """Run every seed of ``which`` (a range such as ``0-4``) in turn, then the table (against
     the seeds under ``against``, if given); ``on_seed`` is called with each finished seed's JSON
-    path (to commit it, say)."""
+    path (to commit it, say). The seeds' ONNX files go under ``weights``."""
     for s in parse_int_range(which, 0, 10**6, "seeds"):
         p = run_seed(split, s, env_steps, out, results, data_dir, workers, progress, max_houses, settings,
-                     **overrides)
+                     weights=weights, **overrides)
         print(f"seed {s}: {p}", flush=True)
         if on_seed is not None:
             on_seed(p)

@@ -18,6 +18,7 @@ from benchmark.runs.seeds import (
 )
 from benchmark.scoring.against_ceilings import with_ceilings
 from benchmark.scoring.evaluate import policy_digest
+from scanrl.agents.policy_file import weights_digest
 from tests.benchmark.rows import CEILING, HOUSES, episodes, result_doc
 
 
@@ -68,6 +69,24 @@ def test_the_median_seed_is_shipped_with_every_seed_on_its_card(tmp_path):
     (seed_dir(tmp_path, "geometry") / "seed_4.json").unlink()
     md = seeds_table(tmp_path, "geometry").read_text()
     assert "(median of those done)" in md and "what --ship ships" not in md
+
+
+def test_the_median_is_shipped_from_the_weights_folder_or_says_how_to_rebuild_it(tmp_path):
+    for k in range(5):
+        seed_doc(tmp_path, k, lambda h, k=k: 8 + k)
+    weights = tmp_path / "weights" / "geometry"
+    weights.mkdir(parents=True)
+    for k in range(5):   # the layout of now: no ONNX beside the JSON
+        (seed_dir(tmp_path, "geometry") / f"seed_{k}.onnx").rename(weights / f"seed_{k}.onnx")
+    onnx, _ = ship_median(tmp_path, "geometry", dest=tmp_path / "policies", weights=tmp_path / "weights")
+    assert onnx.read_bytes() == b"policy of seed 2"
+    (weights / "seed_2.onnx").write_bytes(b"another policy")
+    with pytest.raises(SeedsError, match="seed_2.onnx: not the file seed 2 was scored with"):
+        ship_median(tmp_path, "geometry", dest=tmp_path / "policies", weights=tmp_path / "weights")
+    (weights / "seed_2.onnx").unlink()
+    with pytest.raises(SeedsError, match=r"seed 2's ONNX .* is not here: rebuild it with `benchmark seeds "
+                                         r"--split geometry --seeds 2 --env-steps 1000"):
+        ship_median(tmp_path, "geometry", dest=tmp_path / "policies", weights=tmp_path / "weights")
 
 
 def test_the_interval_over_seeds_takes_a_geometry_as_one_unit_of_its_houses_and_seeds(tmp_path):
@@ -131,7 +150,8 @@ def test_the_learning_curve_bins_training_episodes_by_env_steps():
 @pytest.mark.slow
 def test_a_tiny_seed_is_trained_to_its_steps_scored_and_not_redone(tmp_path):
     kw = dict(env_steps=64, out=tmp_path / "runs", results=tmp_path / "results", workers=1, progress=False,
-              max_houses=1, houses=("BAT1_SETA_HOUSE3", "BAT7_SETB_HOUSE5"), n_envs=2, processes=1)
+              max_houses=1, houses=("BAT1_SETA_HOUSE3", "BAT7_SETB_HOUSE5"), n_envs=2, processes=1,
+              weights=tmp_path / "weights")
     p = run_seed("geometry", 3, **kw)
     doc = json.loads(p.read_text())
     assert doc["env_steps"] == 64 and doc["budget_env_steps"] == 64 and doc["seed"] == 3
@@ -141,7 +161,11 @@ def test_a_tiny_seed_is_trained_to_its_steps_scored_and_not_redone(tmp_path):
     assert len(geo["episodes"]) == 12   # one house a batch: max_houses=1
     for r in geo["episodes"]:
         assert 0.0 <= r["view_efficiency"] <= 1.0 and "normalized_auc_30" in r
-    assert policy_digest(p.with_suffix(".onnx")) == doc["onnx_sha256"]
+    # the weights go outside the results, named in them by both digests and the rebuild command
+    onnx = tmp_path / "weights" / "geometry" / "seed_3.onnx"
+    assert not p.with_suffix(".onnx").exists() and policy_digest(onnx) == doc["onnx_sha256"]
+    assert doc["weights_sha256"] == weights_digest(onnx) != doc["onnx_sha256"]
+    assert doc["rebuild"].startswith("benchmark seeds --split geometry --seeds 3 --env-steps 64 --results ")
     stamp = p.stat().st_mtime_ns
     assert run_seed("geometry", 3, **kw) == p and p.stat().st_mtime_ns == stamp
     assert "Quick run: 1 house(s) a group" in seeds_table(tmp_path / "results", "geometry").read_text()
