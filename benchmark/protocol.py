@@ -13,6 +13,7 @@ from groundwork.options import option
 from houses3k.release import version_details as dataset_version_details
 from scanrl.agents import registry
 from scanrl.config import EnvConfig
+from scanrl.limits import CURVE_STEPS, EVAL_STEPS, TRAIN_STEPS
 
 __all__ = ["PROTOCOL_VERSION", "Protocol", "Budget", "BUDGETS", "budget", "version_details"]
 
@@ -35,9 +36,9 @@ class Protocol:
     terminal_low: float = option(0.87, "terminal coverage of the hardest batches")
     low_batches_random: tuple[int, ...] = option((8, 10), "batches at terminal_low on the random split")
     low_batches_geometry: tuple[int, ...] = option((7, 8, 10), "batches at terminal_low on the geometry split")
-    eval_steps: int = option(50, "step limit of an evaluation episode (solved = terminal within it)")
-    horizon: int = option(30, "steps of the AUC and final-coverage scores")
-    gennbv_steps: int = option(30, "GenNBV protocol: steps per episode, no early stop")
+    eval_steps: int = option(EVAL_STEPS, "step limit of an evaluation episode (solved = terminal within it)")
+    horizon: int = option(CURVE_STEPS, "steps of the AUC and final-coverage scores")
+    gennbv_steps: int = option(CURVE_STEPS, "GenNBV protocol: steps per episode, no early stop")
     eval_seed: int = option(0, "first evaluation seed (episode i uses eval_seed + i)")
 
     def low_batches(self, split: str) -> tuple[int, ...]:
@@ -73,7 +74,7 @@ class Budget:
     test_eval_houses: int = option(0, "test houses evaluated (0 = all 25)")
     batch_size: int = option(32, "DQN minibatch (benchmark study's winner, with scanrl train's collection defaults; "
                              "the paper's multi-house minibatch was 10)")
-    train_max_steps: int = option(100, "training episode step limit")
+    train_max_steps: int = option(TRAIN_STEPS, "training episode step limit")
     algo: str = option("dqn", "training algorithm: dqn (benchmark study's winner) or ppo (GenNBV's)")
     prepare: bool = option(True, "build the batch's houses into the target store first (off: each is built when "
                            "first drawn)")
@@ -88,7 +89,7 @@ class Budget:
 BUDGETS = {
     "paper": Budget("paper", episodes=2500, train_eval_houses=0),
     # a smoke-sized run: the whole 12-batch x 2-split table in well under an hour on 2 cores
-    "small": Budget("small", episodes=20, train_eval_houses=10, train_max_steps=50),
+    "small": Budget("small", episodes=20, train_eval_houses=10, train_max_steps=EVAL_STEPS),
 }
 
 

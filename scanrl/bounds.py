@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from scanrl.limits import CURVE_STEPS
 from scanrl.poses import Pose, discrete_step
 
 
@@ -57,12 +58,14 @@ def _replay(env, actions: list[int]) -> float:
     return replayed
 
 
-def fewest_steps(env, goal: float | None = None, max_steps: int = 20, beam: int = 3000,
+def fewest_steps(env, goal: float | None = None, max_steps: int | None = None, beam: int = 3000,
                  best_if_unreached: bool = False) -> StepBound:
     """Beam search from ``env``'s start pose (discrete action space only). If no sequence of at
-    most ``max_steps`` reaches ``goal``, ``steps`` is None and, with ``best_if_unreached``, the
-    ``actions`` are the best sequence of ``max_steps`` found (replayed like a reaching one)."""
+    most ``max_steps`` (default: the env's own limit) reaches ``goal``, ``steps`` is None and, with
+    ``best_if_unreached``, the ``actions`` are the best sequence of ``max_steps`` found (replayed
+    like a reaching one)."""
     cfg = env.cfg
+    max_steps = cfg.max_steps if max_steps is None else max_steps
     if cfg.action_space != "discrete":
         raise ValueError("fewest_steps needs the discrete action space")
     goal = cfg.terminal_coverage if goal is None else goal
@@ -93,7 +96,7 @@ def fewest_steps(env, goal: float | None = None, max_steps: int = 20, beam: int 
     return StepBound(None, [], prev_best, float("nan"), prev_best)
 
 
-def best_running_area(env, steps: int = 30, beam: int = 3000) -> list[int]:
+def best_running_area(env, steps: int = CURVE_STEPS, beam: int = 3000) -> list[int]:
     """The action sequence of ``steps`` whose running coverage has the largest area (the best
     AUC over ``steps``), by the same beam search as :func:`fewest_steps` with the sum of the
     union coverages so far as its score; the caller replays it for the true curve."""

@@ -9,6 +9,7 @@ import numpy as np
 from groundwork.command import command_parser, run_command
 from houses3k.model.ids import DEFAULT_HOUSE
 from houses3k.release import version_details
+from scanrl.limits import EVAL_STEPS
 
 # Each subcommand imports what it runs when it runs: `--help` and the light commands start
 # without loading the generator, the QC, torch or the env.
@@ -168,7 +169,7 @@ def _add_baseline(sub) -> None:
     b.add_argument("--azimuth-step", type=float, default=45.0, help="degrees (45 or 22.5)")
     b.add_argument("--action-space", choices=("discrete", "continuous"), default="discrete")
     b.add_argument("--max-distance", type=float, default=150.0, help="continuous: farthest distance")
-    b.add_argument("--max-steps", type=int, default=50, help="episode step limit")
+    b.add_argument("--max-steps", type=int, default=EVAL_STEPS, help="episode step limit")
     b.add_argument("--terminal", type=float, default=96.0, help="terminal coverage in percent")
     b.add_argument("--seed", type=int, default=0)
     b.add_argument("--plot", default=None, help="PNG: coverage curves and camera paths")
@@ -206,7 +207,7 @@ def _add_eval(sub) -> None:
                    help="score a policy that has no card in the bundled single-house env of its action space")
     e.add_argument("--data-dir", default=None, help="a generated dataset (default: build the house in memory)")
     e.add_argument("--episodes", type=int, default=1, help="episodes scored")
-    e.add_argument("--max-steps", type=int, default=50, help="evaluation step limit (paper: 50)")
+    e.add_argument("--max-steps", type=int, default=EVAL_STEPS, help="evaluation step limit (the paper's)")
     e.add_argument("--seed", type=int, default=0)
     e.set_defaults(func=_cmd_eval)
 

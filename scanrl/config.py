@@ -10,6 +10,7 @@ from typing import Any
 
 from groundwork.options import from_dict, option
 from houses3k.model.ids import parse_house_id
+from scanrl.limits import TRAIN_STEPS
 from scanrl.recon.tsdf import TSDFConfig
 
 
@@ -53,7 +54,8 @@ class EnvConfig:
     k_x: float = option(0.02, "reward cost per unit of camera movement")
     step_penalty: float = option(2.0, "reward cost per step")
     terminal_bonus: float = option(100.0, "reward on reaching the terminal coverage")
-    max_steps: int = option(100, "truncation limit (100 training, 50 evaluation)")
+    max_steps: int = option(TRAIN_STEPS, "the env's truncation limit (scanrl.limits: TRAIN_STEPS training, "
+                                         "EVAL_STEPS evaluation); under gymnasium.make its TimeLimit's instead")
     scene_radius: float = option(75.0, "targets are scaled to fit a sphere of this radius (units)")
     ground: bool = option(True, "render a grass ground in the observations (never fused)")
     renderer: str = option("raster", "how views find the house: raster (a z-buffer; cheaper than ray casting for the "

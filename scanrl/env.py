@@ -69,7 +69,9 @@ class ScanEnv(gym.Env):
     ## Episode end
     Terminated when coverage exceeds ``terminal_coverage`` (0.96), or the house's batch's entry of
     ``terminal_coverage_by_batch`` (the attribute ``terminal_coverage`` holds the current house's);
-    truncated after ``max_steps`` (100).
+    truncated after ``max_steps`` (:data:`scanrl.limits.TRAIN_STEPS`) when built directly. Under
+    ``gymnasium.make`` the env never truncates itself (``truncate=False``): the TimeLimit wrapper
+    the ids are registered with does, at ``max_episode_steps`` (the same TRAIN_STEPS unless given).
 
     ## Info
     The same keys after ``reset`` as after ``step``: ``coverage`` (fraction), ``coverage_pct``,
@@ -87,6 +89,8 @@ class ScanEnv(gym.Env):
     - ``render_mode``: ``"rgb_array"`` to keep the colour view for ``render()``;
     - ``target_cache``: a dict of built targets shared with other envs (a vector env's);
     - ``render_threads``: threads of a ray-cast view, 0 for all cores (a process shard uses 1);
+    - ``truncate``: end episodes at ``max_steps`` (False: never; a TimeLimit wrapper does, as
+      under ``gymnasium.make``);
     - ``target_store``: a directory of built houses (:class:`scanrl.target_store.TargetStore`):
       a house not in memory is read from there, or built and stored, so a reset on a house seen
       by any earlier process is a file read. The default, ``"auto"``, is the store training uses
@@ -103,13 +107,14 @@ class ScanEnv(gym.Env):
                  target: Target | None = None, data_dir: str | None = None,
                  config: EnvConfig | dict | None = None, render_mode: str | None = None,
                  target_cache: OrderedDict | None = None, render_threads: int = 0,
-                 target_store: str | Path | None = "auto", **overrides: Any):
+                 target_store: str | Path | None = "auto", truncate: bool = True, **overrides: Any):
         super().__init__()
         if isinstance(config, dict):   # a TOML [env] table or a policy card's env
             config = EnvConfig.from_dict(config, "ScanEnv config")
         cfg = replace(config or EnvConfig(), **overrides)
         cfg.validate()
         self.cfg = cfg
+        self.truncate = bool(truncate)
         if target is None and house is None and not houses:
             house = DEFAULT_HOUSE
         self._fixed_target = target
@@ -254,7 +259,7 @@ class ScanEnv(gym.Env):
         if terminated:
             terms = {"coverage": 0.0, "movement": 0.0, "step": 0.0, "terminal": cfg.terminal_bonus}
         reward = float(sum(terms.values()))
-        truncated = (not terminated) and self.steps >= cfg.max_steps
+        truncated = self.truncate and (not terminated) and self.steps >= cfg.max_steps
         return self._obs_stack.copy(), reward, terminated, truncated, self._info(terms, moved, d_cov_pct)
 
     @property

@@ -11,6 +11,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
+from scanrl.limits import CURVE_STEPS
+
 
 def padded_curve(coverage, steps: int) -> np.ndarray:
     """Coverage after actions 1..``steps`` (shape (steps,)), held at the last value."""
@@ -23,13 +25,13 @@ def padded_curve(coverage, steps: int) -> np.ndarray:
     return after
 
 
-def coverage_auc(coverage, steps: int = 30) -> float:
+def coverage_auc(coverage, steps: int = CURVE_STEPS) -> float:
     """Area under the coverage-per-step curve over ``steps`` actions, normalised to [0, 1]:
     the mean coverage after actions 1..steps (GenNBV's AUC)."""
     return float(padded_curve(coverage, steps).mean())
 
 
-def final_coverage(coverage, steps: int = 30) -> float:
+def final_coverage(coverage, steps: int = CURVE_STEPS) -> float:
     """Coverage after ``steps`` actions (or the last value, if the episode stopped earlier)."""
     return float(padded_curve(coverage, steps)[-1])
 
@@ -71,7 +73,7 @@ class EpisodeScore:
 
 
 def score_episode(result, reconstruction: np.ndarray, gt_points: np.ndarray, scale: float,
-                  horizon: int = 30) -> EpisodeScore:
+                  horizon: int = CURVE_STEPS) -> EpisodeScore:
     """Scores of a :class:`scanrl.baselines.EpisodeResult`; ``scale`` is units per metre."""
     ch, acc, _ = chamfer(reconstruction, gt_points)
     return EpisodeScore(policy=result.policy, house=result.house, solved=bool(result.solved), steps=int(result.steps),

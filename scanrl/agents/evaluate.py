@@ -14,6 +14,7 @@ from groundwork.executor import default_workers
 from scanrl.agents.policy_file import check_compatible
 from scanrl.baselines import EpisodeResult, run_episode
 from scanrl.env import ScanEnv
+from scanrl.limits import EVAL_STEPS
 
 
 def policy_callable(policy, name: str = "scanrl"):
@@ -30,7 +31,7 @@ def policy_callable(policy, name: str = "scanrl"):
     return act
 
 
-def evaluate(policy, env, episodes: int = 1, max_steps: int | None = 50, houses: list[str] | None = None,
+def evaluate(policy, env, episodes: int = 1, max_steps: int | None = EVAL_STEPS, houses: list[str] | None = None,
              seed: int = 0, name: str = "scanrl") -> list[EpisodeResult]:
     """Run ``episodes`` greedy episodes (seeds ``seed``..; house ``houses[i]`` if given)."""
     check_compatible(policy, env)
@@ -42,7 +43,7 @@ def evaluate(policy, env, episodes: int = 1, max_steps: int | None = 50, houses:
     return out
 
 
-def evaluate_batched(policy, houses: list[str], n_envs: int = 8, max_steps: int | None = 50, seed: int = 0,
+def evaluate_batched(policy, houses: list[str], n_envs: int = 8, max_steps: int | None = EVAL_STEPS, seed: int = 0,
                      name: str = "scanrl", finish: Callable[[ScanEnv, EpisodeResult], Any] | None = None,
                      threads: int | None = None, **env_kwargs: Any) -> list[tuple[EpisodeResult, Any]]:
     """One greedy episode of ``policy`` on each of ``houses``, ``n_envs`` at a time.

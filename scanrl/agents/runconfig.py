@@ -82,7 +82,7 @@ class TrainConfig:
     gamma: float = option(0.95, "discount (DQN 0.95; the ddpg configs set 0.99)")
     checkpoint_every: int = option(25, "episodes between checkpoints (model, replay, progress)")
     keep_best: bool = option(
-        True, "at each checkpoint, run the greedy policy (50 steps) and keep the best one as best.zip")
+        True, "at each checkpoint, run the greedy policy (EVAL_STEPS) and keep the best one as best.zip")
     eval_houses: int = option(1, "houses of that greedy check (the first of houses; single-house runs: the house)")
     torch_threads: int = option(0, "torch CPU threads (0 = all cores)")
     off_policy: OffPolicyConfig = option(

@@ -38,6 +38,7 @@ from scanrl.agents.runconfig import TrainConfig, _build, config_to_toml
 from scanrl.agents.vec_env import SB3VecEnv
 from scanrl.baselines import run_episode
 from scanrl.env import ScanEnv
+from scanrl.limits import EVAL_STEPS
 from scanrl.targets import BUNNY_PATH, mesh_target
 
 EPISODE_FIELDS = ("episode", "reward", "steps", "coverage", "distance", "solved", "timesteps", "wall_s")
@@ -336,7 +337,7 @@ class TrainingRun:
             self.model = build_model(cfg, self.venv)
         self.model.set_logger(configure(str(self.run_dir / "sb3"), ["csv", "tensorboard"]))
         if cfg.keep_best:
-            self.eval_env = make_env(replace(cfg, env=replace(cfg.env, max_steps=50)))
+            self.eval_env = make_env(replace(cfg, env=replace(cfg.env, max_steps=EVAL_STEPS)))
         self.snapshots = read_episodes(self.run_dir / "snapshots.csv")
         self.t0 = time.perf_counter()
         self.start_steps = int(self.model.num_timesteps)

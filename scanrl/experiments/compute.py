@@ -17,13 +17,13 @@ from scanrl.agents.train import make_env
 from scanrl.baselines import run_episode
 from scanrl.bounds import fewest_steps
 from scanrl.experiments.setups import (
-    EVAL_STEPS,
     TABLE1,
     TABLE2,
     episodes,
     eval_env,
     trained,
 )
+from scanrl.limits import CURVE_STEPS, EVAL_STEPS
 from scanrl.poses import Pose
 
 
@@ -121,7 +121,8 @@ def bunny_study(out: Path, runs, n_episodes: int | None, goal: float = 0.90) -> 
                                   tsdf=dataclasses.replace(base.env.tsdf, max_depth=max_depth))
     cfg, run = trained("bunny", runs, 0, n_episodes, env=env_cfg)
     # the curves run the full length: no early stop at the terminal coverage
-    ev = make_env(dataclasses.replace(cfg, env=dataclasses.replace(cfg.env, terminal_coverage=1.0, max_steps=30)))
-    results = [run_episode(ev, pol, max_steps=30) for pol in
+    ev = make_env(dataclasses.replace(cfg, env=dataclasses.replace(cfg.env, terminal_coverage=1.0,
+                                                                   max_steps=CURVE_STEPS)))
+    results = [run_episode(ev, pol, max_steps=CURVE_STEPS) for pol in
                (policy_callable(SB3Policy(run.best_policy), "Scan-RL"), "infogain", "circ1", "circ2")]
     return {"results": results, "best": best, "terminal": terminal, "max_depth": max_depth}

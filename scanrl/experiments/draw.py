@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from houses3k.render.camera import orbit_position
-from scanrl.experiments.setups import EVAL_STEPS, LABELS, PAPER
+from scanrl.experiments.setups import LABELS, PAPER
+from scanrl.limits import EVAL_STEPS
 
 
 def _pyplot():

@@ -7,8 +7,7 @@ from pathlib import Path
 
 from scanrl.agents.runconfig import load_config
 from scanrl.agents.train import make_env, read_episodes, train
-
-EVAL_STEPS = 50
+from scanrl.limits import EVAL_STEPS
 
 #: the paper's numbers (Table 1 and Table 2): setup -> (steps Circ1, Circ2, Circ3, Scan-RL), distance
 PAPER = {
