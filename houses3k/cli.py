@@ -145,14 +145,17 @@ def _cmd_modules(ns: argparse.Namespace) -> int:
     return 0
 
 
-def build_parser() -> argparse.ArgumentParser:
-    from houses3k.dataset import GenerateConfig
+def _add_generate(sub) -> None:
+    """``houses3k generate`` and its options."""
+    from houses3k.dataset import GenerateConfig  # the generator: loaded to build this parser only
 
-    p, sub = command_parser("houses3k", "Procedural Houses3K dataset.", version_details)
     g = sub.add_parser("generate", help="build houses and write OBJ/USD, ground truth and a manifest")
     add_dataclass_args(g, GenerateConfig)
     g.set_defaults(func=_cmd_generate)
 
+
+def _add_show(sub) -> None:
+    """``houses3k show`` and its options."""
     s = sub.add_parser("show", help="render a preview of one house")
     s.add_argument("house_id", help="e.g. BAT6_SETA_HOUSE44")
     s.add_argument("--out", type=Path, required=True, help="PNG file to write, or a folder (ID.png goes in it)")
@@ -163,6 +166,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--elevation", type=float, default=22.0, help="view elevation in degrees (default: 22)")
     s.set_defaults(func=_cmd_show)
 
+
+def _add_gallery(sub) -> None:
+    """``houses3k gallery`` and its options."""
     c = sub.add_parser("gallery", help="contact sheet: one house per batch (rows) and set (columns)")
     c.add_argument("--out", type=Path, required=True, help="PNG file to write")
     c.add_argument("--batches", default=ALL_BATCHES, help=f"batches shown, one a row (default: {ALL_BATCHES})")
@@ -174,8 +180,10 @@ def build_parser() -> argparse.ArgumentParser:
                         "from four sides, the parts also close up")
     c.set_defaults(func=_cmd_gallery)
 
-    from houses3k.qc.config import THRESHOLDS, QCConfig
-    from houses3k.qc.controls import CONTROLS
+
+def _add_qc(sub) -> None:
+    """``houses3k qc`` and its options."""
+    from houses3k.qc.config import QCConfig
 
     q = sub.add_parser("qc", help="texture QC: 108 circular views of 2 houses a set through pycolmap SfM")
     q.add_argument("--out", type=Path, required=True, help="the dataset directory (written by generate)")
@@ -191,6 +199,12 @@ def build_parser() -> argparse.ArgumentParser:
     add_dataclass_args(q, QCConfig)
     q.set_defaults(func=_cmd_qc)
 
+
+def _add_qc_house(sub) -> None:
+    """``houses3k qc-house`` and its options."""
+    from houses3k.qc.config import QCConfig
+    from houses3k.qc.controls import CONTROLS
+
     h = sub.add_parser("qc-house", help="the texture QC of named houses (built in memory), no redesign: "
                                         "probe QC settings on the houses that decide them")
     h.add_argument("houses", nargs="+", help="house ids, e.g. BAT5_SETC_HOUSE4")
@@ -203,6 +217,11 @@ def build_parser() -> argparse.ArgumentParser:
     add_dataclass_args(h, QCConfig)
     h.set_defaults(func=_cmd_qc_house)
 
+
+def _add_qc_rejudge(sub) -> None:
+    """``houses3k qc-rejudge`` and its options."""
+    from houses3k.qc.config import THRESHOLDS, QCConfig
+
     rj = sub.add_parser("qc-rejudge", help="judge a published QC report again under the current criteria (the texture "
                                            "figures it lacks computed, no SfM run), rewriting it in place")
     rj.add_argument("report_dir", type=Path, help="a directory holding report.json (e.g. docs/results/qc/controls)")
@@ -213,6 +232,9 @@ def build_parser() -> argparse.ArgumentParser:
     add_dataclass_args(rj, QCConfig, skip=shaping)
     rj.set_defaults(func=_cmd_qc_rejudge)
 
+
+def _add_qc_publish(sub) -> None:
+    """``houses3k qc-publish`` and its options."""
     pub = sub.add_parser("qc-publish", help="copy a QC run's report for a repository: a picture a batch and "
                                              "every redesigned house before and after, as JPEG")
     pub.add_argument("--out", type=Path, required=True, help="the dataset directory the QC ran on")
@@ -220,9 +242,19 @@ def build_parser() -> argparse.ArgumentParser:
     pub.add_argument("--pictures-per-batch", type=int, default=1, help="sample pictures a batch (default: 1)")
     pub.set_defaults(func=_cmd_qc_publish)
 
+
+def _add_modules(sub) -> None:
+    """``houses3k modules`` and its options."""
     m = sub.add_parser("modules", help="validate the module files and summarise them")
     m.add_argument("--dir", type=Path, default=None, help="module directory (default: assets/modules)")
     m.set_defaults(func=_cmd_modules)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p, sub = command_parser("houses3k", "Procedural Houses3K dataset.", version_details)
+    for add in (_add_generate, _add_show, _add_gallery, _add_qc, _add_qc_house, _add_qc_rejudge,
+                _add_qc_publish, _add_modules):
+        add(sub)
     return p
 
 

@@ -147,6 +147,109 @@ class Runners:
                 p.kill()
 
 
+class _Submissions:
+    """What the routes share: the database (one sqlite3 connection per server thread, as
+    connections are not shared across threads), the uploads' folder and the limits."""
+
+    def __init__(self, db: Path, folder: Path, max_bytes: int, daily_limit: int):
+        self.db, self.folder, self.max_bytes, self.daily_limit = db, folder, max_bytes, daily_limit
+        self._local = threading.local()
+
+    def con(self):
+        if getattr(self._local, "con", None) is None:
+            self._local.con = jobs.open_db(self.db)
+        return self._local.con
+
+    def owner(self, request: Request) -> str:
+        """The name of the request's token; a 401 without a valid one."""
+        auth = request.headers.get("authorization", "")
+        token = auth[7:].strip() if auth.lower().startswith("bearer ") else ""
+        name = jobs.token_owner(self.con(), token) if token else None
+        if name is None:
+            raise HTTPException(401, "a valid token is needed: Authorization: Bearer TOKEN",
+                                headers={"WWW-Authenticate": "Bearer"})
+        return name
+
+    async def read_form(self, request: Request) -> _Form:
+        """The streamed multipart body, the file on disk; 413 over the size limit, 422 for a body
+        that is not a multipart form (nothing of a refused upload is kept)."""
+        ctype, opts = parse_options_header(request.headers.get("content-type", ""))
+        if ctype != b"multipart/form-data" or b"boundary" not in opts:
+            raise HTTPException(422, "send multipart/form-data with the fields file, name and track")
+        form = _Form(opts[b"boundary"], self.folder, self.max_bytes)
+        try:
+            async for chunk in request.stream():
+                form.parser.write(chunk)
+            form.parser.finalize()
+        except UploadTooLarge as exc:
+            form.discard()
+            await self._drain(request, form.file_bytes)
+            if isinstance(exc, FieldTooLarge):
+                raise HTTPException(422, f"the field {exc.args[0]!r} is over {FIELD_BYTES} bytes "
+                                         "(a submission needs a name of 1-80 printable characters)") from None
+            raise HTTPException(413, f"the upload is over the {self.max_bytes / 2**20:g} MiB limit") from None
+        except Exception as exc:   # a malformed body: python-multipart raises its own errors
+            form.discard()
+            raise HTTPException(422, f"malformed multipart body ({type(exc).__name__})") from None
+        return form
+
+    async def _drain(self, request: Request, seen: int) -> None:
+        # the rest of a body over the limit is read and dropped, so that the client, still
+        # sending, gets the answer and not a reset
+        try:
+            async for chunk in request.stream():
+                seen += len(chunk)
+                if seen > 4 * self.max_bytes:
+                    break
+        except RuntimeError:   # the body was read to its end already
+            pass
+
+    def check(self, form: _Form) -> tuple[str, str, dict]:
+        """The form's name, track and declared budget; a 422 for a bad field, a 503 for a track
+        this service cannot score (refused now, not after the upload has waited in the queue)."""
+        name, track = form.fields.get("name", ""), form.fields.get("track", "")
+        if form.file_path is None or form.file_bytes == 0:
+            problem = "no file: send the .onnx as the field 'file'"
+        elif track not in TRACKS:
+            problem = f"unknown track {track!r} (known: {', '.join(TRACKS)})"
+        else:
+            problem = name_problem(name)
+        declared = {}
+        if not problem:
+            try:
+                declared = declared_budget(*(form.fields.get(k) for k in ("env_steps", "train_wall_s", "hardware")))
+            except ValueError as exc:
+                problem = str(exc)
+        if problem:
+            raise HTTPException(422, problem)
+        if track == "hidden":
+            try:
+                hidden_seed()
+            except ValueError:
+                raise HTTPException(503, "the hidden track is closed on this service: its operator has set no "
+                                         "hidden seed") from None
+        try:
+            load_ceilings(track)   # the ranking needs them
+        except CeilingError as exc:
+            raise HTTPException(503, f"the {track} track cannot be scored on this service: {exc.problem}") from None
+        return name, track, declared
+
+    def queue(self, form: _Form, who: str, name: str, track: str, declared: dict) -> int:
+        """The upload moved to its digest's name and its job committed; 429 over the token's
+        submissions a day, 409 for a file already on the track."""
+        c, sha = self.con(), form.sha.hexdigest()
+        if jobs.recent_submissions(c, who) >= self.daily_limit:
+            raise HTTPException(429, f"{who} has made {self.daily_limit} submissions in the last 24 hours, "
+                                     "the limit: try again later")
+        dup = jobs.duplicate(c, sha, track)
+        if dup:
+            raise HTTPException(409, dup)
+        final = self.folder / f"{sha}.onnx"
+        os.replace(form.file_path, final)
+        form.file_path = None
+        return jobs.enqueue(c, name, track, sha, who, str(final), declared)
+
+
 def create_app(db: str | Path, uploads: str | Path | None = None, max_bytes: int = MAX_BYTES,
                daily_limit: int = 10, runners: int = 0, runner_args: list[str] | None = None) -> FastAPI:
     """The service over the leaderboard database ``db``; uploaded files are kept in ``uploads``
@@ -166,104 +269,28 @@ def create_app(db: str | Path, uploads: str | Path | None = None, max_bytes: int
             pool.stop()
 
     app = FastAPI(title="Houses3K next-best-view leaderboard", lifespan=lifespan)
-    local = threading.local()
+    _add_routes(app, _Submissions(db, folder, max_bytes, daily_limit))
+    return app
 
-    def con():
-        # one connection per server thread: sqlite3 connections are not shared across threads
-        if getattr(local, "con", None) is None:
-            local.con = jobs.open_db(db)
-        return local.con
 
-    def owner(request: Request) -> str:
-        auth = request.headers.get("authorization", "")
-        token = auth[7:].strip() if auth.lower().startswith("bearer ") else ""
-        name = jobs.token_owner(con(), token) if token else None
-        if name is None:
-            raise HTTPException(401, "a valid token is needed: Authorization: Bearer TOKEN",
-                                headers={"WWW-Authenticate": "Bearer"})
-        return name
+def _add_routes(app: FastAPI, subs: _Submissions) -> None:
+    """The API, the page and the health check over ``subs``."""
 
     @app.post("/api/v1/submissions", status_code=202)
     async def submit(request: Request):
-        who = await run_in_threadpool(owner, request)
-        ctype, opts = parse_options_header(request.headers.get("content-type", ""))
-        if ctype != b"multipart/form-data" or b"boundary" not in opts:
-            raise HTTPException(422, "send multipart/form-data with the fields file, name and track")
-        form = _Form(opts[b"boundary"], folder, max_bytes)
+        who = await run_in_threadpool(subs.owner, request)
+        form = await subs.read_form(request)
         try:
-            async for chunk in request.stream():
-                form.parser.write(chunk)
-            form.parser.finalize()
-        except UploadTooLarge as exc:
-            form.discard()   # nothing over the limit is kept; the rest is read and dropped, so that
-            seen = form.file_bytes   # the client, still sending, gets the answer and not a reset
-            try:
-                async for chunk in request.stream():
-                    seen += len(chunk)
-                    if seen > 4 * max_bytes:
-                        break
-            except RuntimeError:   # the body was read to its end already
-                pass
-            if isinstance(exc, FieldTooLarge):
-                raise HTTPException(422, f"the field {exc.args[0]!r} is over {FIELD_BYTES} bytes "
-                                         "(a submission needs a name of 1-80 printable characters)") from None
-            raise HTTPException(413, f"the upload is over the {max_bytes / 2**20:g} MiB limit") from None
-        except Exception as exc:   # a malformed body: python-multipart raises its own errors
-            form.discard()
-            raise HTTPException(422, f"malformed multipart body ({type(exc).__name__})") from None
-        name, track = form.fields.get("name", ""), form.fields.get("track", "")
-        if form.file_path is None or form.file_bytes == 0:
-            problem = "no file: send the .onnx as the field 'file'"
-        elif track not in TRACKS:
-            problem = f"unknown track {track!r} (known: {', '.join(TRACKS)})"
-        else:
-            problem = name_problem(name)
-        declared = {}
-        if not problem:
-            try:
-                declared = declared_budget(*(form.fields.get(k) for k in ("env_steps", "train_wall_s", "hardware")))
-            except ValueError as exc:
-                problem = str(exc)
-        if problem:
-            form.discard()
-            raise HTTPException(422, problem)
-        if track == "hidden":
-            try:
-                hidden_seed()   # refused now, not after the upload has waited in the queue
-            except ValueError:
-                form.discard()
-                raise HTTPException(503, "the hidden track is closed on this service: its operator has set no "
-                                         "hidden seed") from None
-        try:
-            load_ceilings(track)   # the ranking needs them: refused now, not after the queue
-        except CeilingError as exc:
-            form.discard()
-            raise HTTPException(503, f"the {track} track cannot be scored on this service: {exc.problem}") from None
-        sha = form.sha.hexdigest()
-
-        def queue() -> int:
-            c = con()
-            if jobs.recent_submissions(c, who) >= daily_limit:
-                raise HTTPException(429, f"{who} has made {daily_limit} submissions in the last 24 hours, "
-                                         "the limit: try again later")
-            dup = jobs.duplicate(c, sha, track)
-            if dup:
-                raise HTTPException(409, dup)
-            final = folder / f"{sha}.onnx"
-            os.replace(form.file_path, final)
-            form.file_path = None
-            return jobs.enqueue(c, name, track, sha, who, str(final), declared)
-
-        try:
-            job_id = await run_in_threadpool(queue)
+            name, track, declared = subs.check(form)
+            job_id = await run_in_threadpool(subs.queue, form, who, name, track, declared)
         finally:
             form.discard()
         return {"id": job_id, "status": "queued"}
 
     @app.get("/api/v1/submissions/{job_id}")
     def status(job_id: int, request: Request):
-        who = owner(request)
-        job = jobs.get(con(), job_id)
+        who = subs.owner(request)
+        job = jobs.get(subs.con(), job_id)
         if job is None or job["token_name"] != who:
             raise HTTPException(404, f"no submission {job_id} of yours")
         return {k: job[k] for k in ("id", "name", "track", "status", "reason", "houses_done", "houses_total")} \
@@ -273,22 +300,20 @@ def create_app(db: str | Path, uploads: str | Path | None = None, max_bytes: int
     def leaderboard(track: str | None = None):
         if track is not None and track not in TRACKS:
             raise HTTPException(422, f"unknown track {track!r} (known: {', '.join(TRACKS)})")
-        return api_rows(db, track)
+        return api_rows(subs.db, track)
 
     @app.get("/healthz")
     def healthz():
-        c = jobs.counts(con())
+        c = jobs.counts(subs.con())
         return {"ok": True, "queued": c["queued"], "running": c["running"]}
 
     @app.get("/", response_class=HTMLResponse)
     def page():
-        return HTMLResponse(render_page(db, jobs.counts(con())))
+        return HTMLResponse(render_page(subs.db, jobs.counts(subs.con())))
 
     @app.exception_handler(HTTPException)
     async def http_error(request: Request, exc: HTTPException):
         return JSONResponse({"error": exc.detail}, status_code=exc.status_code, headers=exc.headers)
-
-    return app
 
 
 def serve(db: str | Path, host: str = "127.0.0.1", port: int = 8000, runners: int = 1,

@@ -289,8 +289,16 @@ def seeds_table(results: str | Path, split: str, against: str | Path | None = No
         raise SeedsError(f"{seed_dir(against, split)}: no finished seeds to compare with")
     if not docs:
         raise SeedsError(f"{seed_dir(results, split)}: no finished seeds (benchmark seeds --split {split})")
-    tracks = list(docs[0]["tracks"])
-    med = median_seed(docs, split)
+    lines = (_intro_lines(docs, split) + _seed_lines(docs, split) + _over_seeds_lines(docs)
+             + _per_batch_lines(docs, split) + _spread_lines(docs, split)
+             + (_comparison_lines(docs, base, against) if base else []))
+    md = Path(results) / f"seeds_{split}.md"
+    write_text(md, "\n".join(lines) + "\n")
+    _plot(docs, split, Path(results) / f"seeds_{split}.png", base)
+    return md
+
+
+def _intro_lines(docs: list[dict], split: str) -> list[str]:
     lines = [f"# The generalist over training seeds, {split} split", "",
              f"{len(docs)} seed(s) ({', '.join(str(d['seed']) for d in docs)}), each trained "
              f"{docs[0]['budget_env_steps']:,} env steps on the {split} split's train houses of all 12 batches "
@@ -301,54 +309,74 @@ def seeds_table(results: str | Path, split: str, against: str | Path | None = No
             f"`{k} = {json.dumps(v)}`" for k, v in sorted(docs[0]["settings"].items())) + ".", ""]
     if docs[0].get("max_houses"):
         lines += [f"**Quick run: {docs[0]['max_houses']} house(s) a group of each track, not the whole track.**", ""]
+    return lines
+
+
+def _seed_lines(docs: list[dict], split: str) -> list[str]:
+    """A row a seed: its budget, its wall time and each track's ranking metric with its interval."""
+    tracks = list(docs[0]["tracks"])
     # the gennbv track never stops early: no episode of it is solved, and view efficiency says nothing there
     goals = [t for t in tracks if ranking_metric(t) == "view_efficiency"]
     head = "| seed | env steps | train wall | " + " | ".join(
         f"{t}: {'view efficiency' if t in goals else 'nAUC@30'}" for t in tracks) + \
         " | " + " | ".join(f"{t}: solved" for t in goals) + " |"
-    lines += [head, "|" + "---|" * (3 + len(tracks) + len(goals))]
+    lines = [head, "|" + "---|" * (3 + len(tracks) + len(goals))]
     complete = len(docs) == len(DEFAULT_SEEDS)
+    med = median_seed(docs, split)
     for r, d in zip(seed_rows(docs, split), docs, strict=True):
         cells = [interval_text(r[f"{t}_{ranking_metric(t)}"], digits=3 if t in goals else 1) for t in tracks]
         solved = [f"{100 * r[f'{t}_solved_ratio']:.1f}%" for t in goals]
         mark = (" (median: what --ship ships)" if complete else " (median of those done)") if d is med else ""
         lines.append(f"| {d['seed']}{mark} | {r['env_steps']:,} | {r['wall_s'] / 60:.0f} min | " + " | ".join(cells)
                      + " | " + " | ".join(solved) + " |")
-    lines += ["", "Over all seeds (a geometry's unit: its mean over its houses and the seeds):", "",
-              "| track | metric | mean [95% CI] | IQM [95% CI] |", "|---|---|---|---|"]
-    for t in tracks:
+    return lines
+
+
+def _over_seeds_lines(docs: list[dict]) -> list[str]:
+    lines = ["", "Over all seeds (a geometry's unit: its mean over its houses and the seeds):", "",
+             "| track | metric | mean [95% CI] | IQM [95% CI] |", "|---|---|---|---|"]
+    for t in docs[0]["tracks"]:
         for m in _metrics_of(t):
             s = over_seeds(docs, t, m)
             digits = 1 if m == "normalized_auc_30" else 3
             lines.append(f"| {t} | {m} | {interval_text(s['mean'], digits=digits)} | "
                          f"{interval_text(s['iqm'], digits=digits)} |")
-    lines += ["", f"Table 3's generalist column over the seeds: per batch of the {split} split's test houses, the "
-                  "solved share and the view efficiency, mean [95% interval over the batch's geometries, a "
-                  "geometry's unit its mean over its houses and the seeds]:", "",
-              "| batch | solved | view efficiency |", "|---|---|---|"]
+    return lines
+
+
+def _per_batch_lines(docs: list[dict], split: str) -> list[str]:
+    """Table 3's generalist column over the seeds."""
+    lines = ["", f"Table 3's generalist column over the seeds: per batch of the {split} split's test houses, the "
+                 "solved share and the view efficiency, mean [95% interval over the batch's geometries, a "
+                 "geometry's unit its mean over its houses and the seeds]:", "",
+             "| batch | solved | view efficiency |", "|---|---|---|"]
     held = {parse_house_id(r["house"]).batch for r in docs[0]["tracks"][split]["episodes"]}
     for b in (b for b in BATCHES if b in held):
         solved = over_seeds(docs, split, "solved", batch=b)["mean"]
         ve = over_seeds(docs, split, "view_efficiency", batch=b)["mean"]
         lines.append(f"| {b} | {interval_text(solved)} | {interval_text(ve)} |")
+    return lines
+
+
+def _spread_lines(docs: list[dict], split: str) -> list[str]:
     vals = [d["tracks"][split]["summary"]["view_efficiency"] for d in docs]
-    if len(vals) > 1:
-        lines += ["", f"Spread of the seeds' mean view efficiency on {split}: {min(vals):.3f}-{max(vals):.3f} "
-                      f"(standard deviation {statistics.stdev(vals):.3f})."]
-    if base:
-        lines += ["", f"Against the {len(base)} seed(s) of `{against}` (the same budget, dataset and protocol; "
-                      "a geometry's unit: its mean over its houses and each's seeds). P(improvement): the chance "
-                      "that a geometry scores higher with these seeds, ties a half, averaged over batches.", "",
-                  f"| track | metric | these {len(docs)} seed(s) | those {len(base)} | P(improvement) |",
-                  "|---|---|---|---|---|"]
-        for r in comparison_rows(docs, base):
-            digits = 1 if r["metric"] == "normalized_auc_30" else 3
-            lines.append(f"| {r['track']} | {r['metric']} | {interval_text(r['variant'], digits=digits)} | "
-                         f"{interval_text(r['base'], digits=digits)} | {r['p_improvement']:.2f} |")
-    md = Path(results) / f"seeds_{split}.md"
-    write_text(md, "\n".join(lines) + "\n")
-    _plot(docs, split, Path(results) / f"seeds_{split}.png", base)
-    return md
+    if len(vals) < 2:
+        return []
+    return ["", f"Spread of the seeds' mean view efficiency on {split}: {min(vals):.3f}-{max(vals):.3f} "
+                f"(standard deviation {statistics.stdev(vals):.3f})."]
+
+
+def _comparison_lines(docs: list[dict], base: list[dict], against: str | Path) -> list[str]:
+    lines = ["", f"Against the {len(base)} seed(s) of `{against}` (the same budget, dataset and protocol; "
+                 "a geometry's unit: its mean over its houses and each's seeds). P(improvement): the chance "
+                 "that a geometry scores higher with these seeds, ties a half, averaged over batches.", "",
+             f"| track | metric | these {len(docs)} seed(s) | those {len(base)} | P(improvement) |",
+             "|---|---|---|---|---|"]
+    for r in comparison_rows(docs, base):
+        digits = 1 if r["metric"] == "normalized_auc_30" else 3
+        lines.append(f"| {r['track']} | {r['metric']} | {interval_text(r['variant'], digits=digits)} | "
+                     f"{interval_text(r['base'], digits=digits)} | {r['p_improvement']:.2f} |")
+    return lines
 
 
 def _plot(docs: list[dict], split: str, path: Path, base: list[dict] = ()) -> None:

@@ -63,47 +63,58 @@ def evaluate_batched(policy, houses: list[str], n_envs: int = 8, max_steps: int 
     envs = [ScanEnv(target_cache=cache, render_threads=1, **env_kwargs) for _ in range(min(n_envs, len(houses)))]
     if envs:
         check_compatible(policy, envs[0])
+    batch = _Batch(envs, houses, max_steps, seed, name, finish)
     discrete = policy.spec.kind == "discrete"
-    out: list = [None] * len(houses)
-    queue = iter(range(len(houses)))
-    # per env: [house index, obs, distance, rewards, step limit], or None once the houses run out
-    state: list[list | None] = [None] * len(envs)
+    for k in range(len(envs)):   # resets in this thread: a house not built yet is built once
+        batch.start(k)
+    workers = threads or default_workers()
+    with ThreadPoolExecutor(workers) if workers > 1 else nullcontext() as pool:
+        while active := [k for k, st in enumerate(batch.state) if st is not None]:
+            actions = policy.act(np.stack([batch.state[k][1] for k in active]))
+            actions = [int(a) if discrete else np.asarray(a, dtype=np.float32) for a in actions]
+            ended = (map(batch.step, active, actions) if pool is None or len(active) == 1
+                     else pool.map(batch.step, active, actions))
+            for k, done in zip(active, list(ended), strict=True):
+                if done:
+                    batch.start(k)
+    return batch.out   # type: ignore[return-value]
 
-    def start(k: int) -> None:
+
+class _Batch:
+    """The envs of :func:`evaluate_batched` and where each stands: per env ``[house index, obs,
+    distance, rewards, step limit]``, or None once the houses run out; ``out``: (result, what
+    ``finish`` returned) per house."""
+
+    def __init__(self, envs: list[ScanEnv], houses: list[str], max_steps: int | None, seed: int, name: str,
+                 finish: Callable[[ScanEnv, EpisodeResult], Any] | None):
+        self.envs, self.houses, self.max_steps, self.seed, self.name, self.finish = \
+            envs, houses, max_steps, seed, name, finish
+        self.out: list = [None] * len(houses)
+        self.queue = iter(range(len(houses)))
+        self.state: list[list | None] = [None] * len(envs)
+
+    def _done(self, i: int, env: ScanEnv, res: EpisodeResult) -> None:
+        self.out[i] = (res, self.finish(env, res) if self.finish else None)
+
+    def start(self, k: int) -> None:
         """Env ``k`` on the next house (a zero-step limit: the episode is its first view)."""
-        while (i := next(queue, None)) is not None:
-            env = envs[k]
-            obs, _ = env.reset(seed=seed + i, options={"house": houses[i]})
-            state[k] = [i, obs, 0.0, [], env.cfg.max_steps if max_steps is None else max_steps]
-            if state[k][4] > 0:
+        while (i := next(self.queue, None)) is not None:
+            env = self.envs[k]
+            obs, _ = env.reset(seed=self.seed + i, options={"house": self.houses[i]})
+            self.state[k] = [i, obs, 0.0, [], env.cfg.max_steps if self.max_steps is None else self.max_steps]
+            if self.state[k][4] > 0:
                 return
-            res = EpisodeResult.of(env, name, 0.0, [], False)
-            out[i] = (res, finish(env, res) if finish else None)
-        state[k] = None
+            self._done(i, env, EpisodeResult.of(env, self.name, 0.0, [], False))
+        self.state[k] = None
 
-    def step(k: int, action) -> bool:
+    def step(self, k: int, action) -> bool:
         """One step of env ``k``; whether its episode ended."""
-        st = state[k]
-        obs, r, terminated, truncated, info = envs[k].step(action)
+        st = self.state[k]
+        obs, r, terminated, truncated, info = self.envs[k].step(action)
         st[1] = obs
         st[2] += info["distance_moved"]
         st[3].append(r)
         if terminated or truncated or len(st[3]) >= st[4]:
-            res = EpisodeResult.of(envs[k], name, st[2], st[3], bool(terminated))
-            out[st[0]] = (res, finish(envs[k], res) if finish else None)
+            self._done(st[0], self.envs[k], EpisodeResult.of(self.envs[k], self.name, st[2], st[3], bool(terminated)))
             return True
         return False
-
-    for k in range(len(envs)):   # resets in this thread: a house not built yet is built once
-        start(k)
-    workers = threads or default_workers()
-    with ThreadPoolExecutor(workers) if workers > 1 else nullcontext() as pool:
-        while active := [k for k, st in enumerate(state) if st is not None]:
-            actions = policy.act(np.stack([state[k][1] for k in active]))
-            actions = [int(a) if discrete else np.asarray(a, dtype=np.float32) for a in actions]
-            ended = (map(step, active, actions) if pool is None or len(active) == 1
-                     else pool.map(step, active, actions))
-            for k, done in zip(active, list(ended), strict=True):
-                if done:
-                    start(k)
-    return out   # type: ignore[return-value]
