@@ -171,3 +171,16 @@ def test_house_ids_are_built_and_parsed_only_by_the_ids_module():
             bad += [f"{f.relative_to(ROOT)}:{i}" for i, line in enumerate(f.read_text().splitlines(), 1)
                     if hand_made.search(line)]
     assert not bad, bad
+
+
+def test_no_function_is_over_60_lines():
+    """A function that long holds more than one step: give each its own name."""
+    long = []
+    for pkg in PACKAGES:
+        for f in sorted((ROOT / pkg).rglob("*.py")):
+            for node in ast.walk(ast.parse(f.read_text())):
+                if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                    n = node.end_lineno - node.lineno + 1
+                    if n > 60:
+                        long.append(f"{f.relative_to(ROOT)}:{node.lineno} {node.name}: {n} lines")
+    assert not long, "\n".join(long)

@@ -231,16 +231,7 @@ def _volumes(d: _Draft, batch: int, number: int, gseed: int) -> None:
         across_len = D if side in ("front", "back") else W
         kind = wing["kind"]
         if kind == "tower":
-            radius = _u(rng, [1.5, 2.2])
-            corner_x = main.x1 if wing["align"] == "end" else main.x0
-            if wing["align"] == "centre":
-                corner_x = main.x0 + 0.25 * W
-            cx, cy = corner_x, main.y1 - 0.2
-            t_storeys = storeys + wing["storeys"][0]
-            t_roof = RoofSpec(style="turret", shape="pyramid", pitch_deg=_u(rng, [55, 65]),
-                              fascia_m=0.15, thickness_m=0.25, overhang_m=0.3, ridge_axis="x")
-            volumes.append(Volume(f"tower{i}", "tower", cx - radius, cx + radius, cy - radius,
-                                  cy + radius, plinth, t_storeys, storey_h, t_roof, tower_sides=8))
+            volumes.append(_tower(d, i, wing, main))
             continue
         w = max(3.0, _u(rng, wing["width"]) * along_len)
         dd = max(2.5, _u(rng, wing["depth"]) * across_len)
@@ -279,6 +270,23 @@ def _volumes(d: _Draft, batch: int, number: int, gseed: int) -> None:
     d.design = HouseDesign(batch=batch, number=number, seed=gseed, volumes=volumes, style={},
                            walls={"name": c["walls"], **d.wall}, trims=vocab.trims, plinth_h=plinth)
 
+
+
+def _tower(d: _Draft, i: int, wing: dict[str, Any], main: Volume) -> Volume:
+    """Wing ``i`` of the draft when it is a tower: an octagonal turret by the main volume's y1
+    side, at the corner or a quarter along it that ``wing["align"]`` names; two draws of the
+    draft's random stream, in the order the sampler has always made them."""
+    rng = d.rng
+    radius = _u(rng, [1.5, 2.2])
+    corner_x = main.x1 if wing["align"] == "end" else main.x0
+    if wing["align"] == "centre":
+        corner_x = main.x0 + 0.25 * d.width
+    cx, cy = corner_x, main.y1 - 0.2
+    t_storeys = d.storeys + wing["storeys"][0]
+    t_roof = RoofSpec(style="turret", shape="pyramid", pitch_deg=_u(rng, [55, 65]),
+                      fascia_m=0.15, thickness_m=0.25, overhang_m=0.3, ridge_axis="x")
+    return Volume(f"tower{i}", "tower", cx - radius, cx + radius, cy - radius,
+                  cy + radius, d.plinth, t_storeys, d.storey_h, t_roof, tower_sides=8)
 
 @dataclass
 class _WindowPlan:

@@ -29,6 +29,15 @@ def add_door(asm: Assembly, o: Opening, covered: bool) -> None:
             asm.insert(f.box(u0 + 0.05, u1 - 0.05, leaf_front - 0.01, leaf_front + 0.025, zk - 0.025, zk + 0.025),
                        leaf_mat)
         return
+    _leaves(asm, o, u0, u1, z0, z1, leaf_front)
+    if covered:
+        return
+    _steps_and_canopy(asm, o, u0, u1, z0, z1)
+
+
+def _leaves(asm: Assembly, o: Opening, u0: float, u1: float, z0: float, z1: float, leaf_front: float) -> None:
+    """A hinged door's leaves: the meeting stiles, the glazing and the raised panels."""
+    f, p = o.face, o.params
     leaves = p["leaves"]
     lw = (u1 - u0) / leaves
     for li in range(leaves):
@@ -52,8 +61,12 @@ def add_door(asm: Assembly, o: Opening, covered: bool) -> None:
                         pu = lu0 + 0.08 + c * (pw + 0.08)
                         pz = z0 + 0.12 + r * (ph + 0.1)
                         asm.insert(f.box(pu, pu + pw, leaf_front - 0.01, leaf_front + 0.025, pz, pz + ph), "door")
-    if covered:
-        return
+
+
+def _steps_and_canopy(asm: Assembly, o: Opening, u0: float, u1: float, z0: float, z1: float) -> None:
+    """An uncovered door's steps up to a raised sill, and its canopy."""
+    f, p = o.face, o.params
+    frame = p["frame_m"]
     if z0 > 0.12:
         n = max(1, math.ceil(z0 / 0.18))
         for i in range(n):

@@ -366,31 +366,9 @@ def run_qc(out: Path, cfg: QCConfig | None = None, seed: int = 0, batches: list[
     bar = tqdm(total=len(state) * 2, desc="houses3k qc", unit="house", disable=not progress)
     while pending:
         by_set = _check_sets(pending, state, seed, cfg, qc_dir, workers, executor, ray_address, bar)
-        nxt = set()
-        for key in sorted(pending):
-            st, rs = state[key], by_set.get(key, [])
-            for r in rs:
-                r["tries"] = st.tries
-                final[r["house"]] = r
-            if all(r["passed"] for r in rs):
-                continue
-            if st.tries >= max_tries:
-                # out of tries: keep the texture that did best, which is not always the last
-                # (a stronger redesign can register fewer views)
-                best = _best_try(st, rs, qc_dir / "results", cfg, seed)
-                if best is not None:
-                    params, best_rs = best
-                    st.detail, st.variant, st.contrast = params["detail"], params["variant"], params["contrast"]
-                    for r in best_rs:
-                        final[r["house"]] = {**r, "tries": st.tries}
-                    _record(overrides, st)
-                    write_text(ov_path, dumps(overrides))
-                continue
-            st.redesign(rs)
-            _record(overrides, st)
-            write_text(ov_path, dumps(overrides))
-            bar.total += 2
-            nxt.add(key)
+        nxt = {key for key in sorted(pending)
+               if _settle(state[key], by_set.get(key, []), final, overrides, ov_path, max_tries, qc_dir, cfg, seed)}
+        bar.total += 2 * len(nxt)
         pending = nxt
     control_rows = (_check_controls(state, seed, cfg, qc_dir, workers, executor, ray_address, bar)
                     if controls else None)
@@ -408,6 +386,33 @@ def run_qc(out: Path, cfg: QCConfig | None = None, seed: int = 0, batches: list[
     write_text(qc_dir / "texture_redesigns.toml", redesigns_toml(state, final, seed))
     return report
 
+
+
+def _settle(st, rs: list[dict[str, Any]], final: dict[str, dict[str, Any]], overrides: dict[str, dict[str, Any]],
+            ov_path: Path, max_tries: int, qc_dir: Path, cfg: QCConfig, seed: int) -> bool:
+    """A set's houses checked (``rs``) into ``final``; whether the set is redesigned and checked
+    again. Out of tries, the texture that did best is kept, which is not always the last (a
+    stronger redesign can register fewer views); every change of a set's texture is recorded in
+    the overrides file at once."""
+    for r in rs:
+        r["tries"] = st.tries
+        final[r["house"]] = r
+    if all(r["passed"] for r in rs):
+        return False
+    if st.tries >= max_tries:
+        best = _best_try(st, rs, qc_dir / "results", cfg, seed)
+        if best is not None:
+            params, best_rs = best
+            st.detail, st.variant, st.contrast = params["detail"], params["variant"], params["contrast"]
+            for r in best_rs:
+                final[r["house"]] = {**r, "tries": st.tries}
+            _record(overrides, st)
+            write_text(ov_path, dumps(overrides))
+        return False
+    st.redesign(rs)
+    _record(overrides, st)
+    write_text(ov_path, dumps(overrides))
+    return True
 
 def _texture_figures_task(index: int, result: dict[str, Any], seed: int) -> dict[str, Any]:
     return with_texture_figures(result, seed)

@@ -83,6 +83,17 @@ def _markdown(report: dict[str, Any], picture_ext: str, pictures_per_batch: int 
         linked[name] = None
         return f"![{alt}](pictures/{name}.{picture_ext})"
 
+    lines = _header_lines(report, pictures_per_batch)
+    if report.get("controls"):
+        lines += _controls_markdown(report, picture)
+    lines += _batch_lines(report, picture, pictures_per_batch)
+    if report["redesigned"]:
+        lines += _redesign_lines(report, picture)
+    return "\n".join(lines) + "\n", list(linked)
+
+
+def _header_lines(report: dict[str, Any], pictures_per_batch: int | None) -> list[str]:
+    """The title, the criteria, the houses and views checked, and the redesigns adopted before."""
     cfg = report["config"]
     lines = [
         f"# Texture QC: {report['passed']} / {report['total']} houses pass",
@@ -111,8 +122,12 @@ def _markdown(report: dict[str, Any], picture_ext: str, pictures_per_batch: int 
     if adopted:
         lines += [f"Sets checked with a redesign adopted from an earlier run "
                   f"(`assets/modules/texture_redesigns.toml`; tries counts it): {', '.join(adopted)}.", ""]
-    if report.get("controls"):
-        lines += _controls_markdown(report, picture)
+    return lines
+
+
+def _batch_lines(report: dict[str, Any], picture, pictures_per_batch: int | None) -> list[str]:
+    """A table a batch, a row a house, and its sample pictures."""
+    lines: list[str] = []
     by_batch: dict[int, list] = {}
     for r in report["houses"]:
         by_batch.setdefault(parse_house_id(r["house"]).batch, []).append(r)
@@ -135,25 +150,29 @@ def _markdown(report: dict[str, Any], picture_ext: str, pictures_per_batch: int 
             tag = texture_tag(r["detail"], r["variant"], r.get("contrast", 0.0))
             lines.append(picture(r["house"], f"{r['house']}_{tag}"))
         lines.append("")
-    if report["redesigned"]:
-        lines += ["## Redesigned sets", ""]
-        for d in report["redesigned"]:
-            lines.append(
-                f"- batch {d['batch']} set {d['set']}: {len(d['history'])} redesign(s), final detail "
-                f"{d['final']['detail']}, variant {d['final']['variant']}, contrast {d['final']['contrast']}; "
-                "failures: " + "; ".join(f for h in d["history"] for f in h["failures"])
-            )
-        lines += ["", "Each redesigned set's houses as first generated (above) and as kept (below):", ""]
-        for d in report["redesigned"]:
-            first = d["history"][0] if d["history"] else d["final"]
-            before = texture_tag(first["detail"], first["variant"], first.get("contrast", 0.0))
-            after = texture_tag(d["final"]["detail"], d["final"]["variant"], d["final"]["contrast"])
-            for r in report["houses"]:
-                h = parse_house_id(r["house"])
-                if (h.batch, h.set) == (d["batch"], d["set"]):
-                    lines += [picture(f"{r['house']} before", f"{r['house']}_{before}"),
-                              picture(f"{r['house']} after", f"{r['house']}_{after}"), ""]
-    return "\n".join(lines) + "\n", list(linked)
+    return lines
+
+
+def _redesign_lines(report: dict[str, Any], picture) -> list[str]:
+    """The redesigned sets, and each one's houses before and after."""
+    lines = ["## Redesigned sets", ""]
+    for d in report["redesigned"]:
+        lines.append(
+            f"- batch {d['batch']} set {d['set']}: {len(d['history'])} redesign(s), final detail "
+            f"{d['final']['detail']}, variant {d['final']['variant']}, contrast {d['final']['contrast']}; "
+            "failures: " + "; ".join(f for h in d["history"] for f in h["failures"])
+        )
+    lines += ["", "Each redesigned set's houses as first generated (above) and as kept (below):", ""]
+    for d in report["redesigned"]:
+        first = d["history"][0] if d["history"] else d["final"]
+        before = texture_tag(first["detail"], first["variant"], first.get("contrast", 0.0))
+        after = texture_tag(d["final"]["detail"], d["final"]["variant"], d["final"]["contrast"])
+        for r in report["houses"]:
+            h = parse_house_id(r["house"])
+            if (h.batch, h.set) == (d["batch"], d["set"]):
+                lines += [picture(f"{r['house']} before", f"{r['house']}_{before}"),
+                          picture(f"{r['house']} after", f"{r['house']}_{after}"), ""]
+    return lines
 
 
 def _repetition(r: dict[str, Any]) -> str:

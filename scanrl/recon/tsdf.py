@@ -274,6 +274,15 @@ def _fuse(depth, pose, fx, fy, cx, cy, lo, voxel, n, trunc, max_depth, K, table,
                 nt += count == 0.0
                 pool[f, 2] += min(1.0, d / trunc)
                 pool[f, 3] = count + 1.0
+    _integrate(nt, pool, touched, old_t, old_w, band, brick_slot, slot_pool, offsets, owners, counts, covered)
+    return nt
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _integrate(nt, pool, touched, old_t, old_w, band, brick_slot, slot_pool, offsets, owners, counts, covered):
+    """Fold the frame's mean signed distance into each voxel it touched (their old TSDF and weight
+    kept in ``old_t``, ``old_w`` for an undo), and recount the coverage where a voxel enters or
+    leaves the surface band."""
     for i in range(nt):
         f = touched[i]
         s = pool[f, 2] / pool[f, 3]
@@ -293,7 +302,6 @@ def _fuse(depth, pose, fx, fy, cx, cy, lo, voxel, n, trunc, max_depth, K, table,
             row = slot_pool[sb, f & (_BRICK_VOXELS - 1)]
             if row >= 0:
                 _recount(row, 1 if now else -1, offsets, owners, counts, covered)
-    return nt
 
 
 @njit(cache=True, nogil=True, inline="always")
