@@ -4,8 +4,11 @@ house build: one ``.npz`` per house and target settings under a store directory 
 
 A file's name is a digest of everything the target depends on: the house id and seed, the
 generator version and the versions of the libraries that shape its bytes (an in-memory build) or
-the dataset files' contents (a house read from ``data_dir``), the scene radius, the ground, the
-TSDF grid and the coverage threshold. A stored target equals a fresh build bit for bit: its
+the dataset files' contents (a house read from ``data_dir``), the code that builds a target (the
+generator's modules and vocabulary, scanrl's targets and reconstruction; :func:`code_digest`),
+the scene radius, the ground, the TSDF grid and the coverage threshold. A store filled by other
+code is never read as this code's, so a training run cannot depend on what a machine's store
+holds. A stored target equals a fresh build bit for bit: its
 mesh, texture and ground-truth points as built, and its coverage probe with the tracking tables
 of the grid it was stored for. Files are written atomically; an unreadable one is rebuilt.
 """
@@ -15,6 +18,7 @@ import hashlib
 import json
 import zipfile
 from dataclasses import asdict
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -29,6 +33,29 @@ from scanrl.recon.tsdf import TSDF
 from scanrl.targets import Target, dataset_house_files, env_house_target
 
 STORE_VERSION = 1
+
+#: (package, the parts of it that shape a built target): the house's geometry, textures and
+#: scene, and the target's scaling, ground truth, coverage probe and the grid's tracking tables
+TARGET_CODE = (("houses3k", ("mesh", "model", "design", "parts", "texture", "render", "modules", "builder.py",
+                             "reader.py", "version.py")),
+               ("scanrl", ("targets.py", "recon")))
+
+
+@lru_cache(maxsize=1)
+def code_digest() -> str:
+    """The digest of :data:`TARGET_CODE` as installed: each file's bytes, by path (any edit gives
+    another digest: a store is rebuilt rather than trusted)."""
+    import importlib.util
+
+    parts = []
+    for package, names in TARGET_CODE:
+        root = Path(importlib.util.find_spec(package).origin).parent
+        for name in names:
+            files = sorted((root / name).rglob("*")) if (root / name).is_dir() else [root / name]
+            for f in files:
+                if f.suffix in (".py", ".toml"):
+                    parts.append(f"{package}/{f.relative_to(root)}:{hashlib.sha256(f.read_bytes()).hexdigest()}")
+    return hashlib.sha256("\n".join(parts).encode()).hexdigest()
 
 
 def prepare(houses: list[str], cfg: EnvConfig, data_dir: str | Path | None = None, root: str | Path | None = None,
@@ -70,7 +97,7 @@ class TargetStore:
 
     def key(self, house_id: str, cfg: EnvConfig, data_dir: str | Path | None = None) -> str:
         """The digest of what ``house_id``'s target depends on under env settings ``cfg``."""
-        doc = {"store": STORE_VERSION, "house": str(house_id), "seed": cfg.seed,
+        doc = {"store": STORE_VERSION, "house": str(house_id), "seed": cfg.seed, "code": code_digest(),
                "source": source_of(house_id, data_dir), "radius": cfg.scene_radius, "ground": cfg.ground,
                "tsdf": asdict(cfg.tsdf), "threshold": cfg.coverage_threshold, "texels_per_m": cfg.texels_per_m}
         return hashlib.sha256(json.dumps(doc, sort_keys=True, default=str).encode()).hexdigest()[:32]

@@ -222,3 +222,18 @@ def test_ddpg_over_n_envs_explores_each_env_with_its_own_noise(tmp_path):
     assert len(read_episodes(r.run_dir / "episodes.csv")) == 4 and r.policy.exists()
     again = train(replace(cfg, episodes=6), out=tmp_path, progress=False)    # resumed, noise state included
     assert again.episodes == 6
+
+
+def test_a_store_filled_by_other_code_is_not_read(tmp_path, monkeypatch):
+    import scanrl.target_store as ts
+
+    store = TargetStore(tmp_path)
+    key = store.key("BAT1_SETA_HOUSE3", SMALL)
+    assert key == store.key("BAT1_SETA_HOUSE3", SMALL)
+    monkeypatch.setattr(ts, "code_digest", lambda: "the code of another checkout")
+    assert store.key("BAT1_SETA_HOUSE3", SMALL) != key
+    # the digest covers the generator's modules and vocabulary and scanrl's target code
+    monkeypatch.undo()
+    names = {p for pkg, parts in ts.TARGET_CODE for p in parts}
+    assert {"design", "texture", "modules", "targets.py", "recon"} <= names
+    assert len(ts.code_digest()) == 64
