@@ -23,7 +23,9 @@ def default_store_dir() -> Path:
 
 @dataclass
 class EnvConfig:
-    """Scan-RL environment settings. Angles in degrees, distances in scene units (1 unit = 1 cm)."""
+    """Scan-RL environment settings. Angles in degrees, distances in scene units: the paper's frame, in
+    which every target is scaled to fit a sphere of ``scene_radius`` units (a unit's length in metres
+    depends on the target: ``info["scale"]`` is units per metre)."""
 
     action_space: str = option("discrete", "discrete (6 actions) or continuous (d_az, d_el, d_dist)")
     azimuth_step_deg: float = option(45.0, "discrete azimuth step (45 or 22.5)")

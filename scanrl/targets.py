@@ -1,9 +1,10 @@
 """Scan targets: a house (built in memory or read from a generated dataset) or any mesh, scaled
 into the paper's scene frame with its ground-truth points, ready to render and to score.
 
-Scene frame: the paper's units (1 unit = 1 Unreal cm). The target is scaled uniformly to fit in a
-sphere of ``radius`` units (default 75) around the origin with its base at z = 0, so a camera at
-100 units or more never enters it. ``scale`` is units per metre of the source mesh.
+Scene frame: the paper's (its houses' 1 unit = 1 Unreal cm, a house 100-200 units across). A
+target is scaled uniformly to fit in a sphere of ``radius`` units (default 75) around the origin
+with its base at z = 0, so a camera at 100 units or more never enters it; ``scale`` is units per
+metre of the source mesh, so a unit's length depends on the target.
 """
 from __future__ import annotations
 

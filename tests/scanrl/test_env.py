@@ -213,3 +213,20 @@ def test_each_house_ends_at_its_own_batchs_terminal_coverage():
     assert 0.5 < info["coverage"] < 0.96 and reward == env.cfg.terminal_bonus
     env.reset(options={"house": "BAT1_SETA_HOUSE3"})
     assert env.terminal_coverage == 0.96
+
+
+def test_what_the_env_page_says_of_units_and_defaults_is_what_the_code_does():
+    from pathlib import Path
+
+    from scanrl.config import EnvConfig, single_house_config
+
+    page = (Path(__file__).resolve().parents[2] / "docs" / "env.md").read_text()
+    assert "1 unit = 1 cm" not in page   # a unit is no fixed length: the target is scaled to the sphere
+    env = ScanEnv(house=HOUSE, target_store=None)
+    _, info = env.reset(seed=0)
+    t = env.target
+    assert info["scale"] == t.scale and np.linalg.norm(t.vertices, axis=1).max() == pytest.approx(75.0)
+    assert f"radius {EnvConfig().scene_radius:g}" in page
+    levels = "/".join(f"{e:g}" for e in EnvConfig().elevation_levels_deg)
+    single = "/".join(f"{e:g}" for e in single_house_config().elevation_levels_deg)
+    assert f"elevation levels {levels}" in page and f"single-house ones, {single}" in page
