@@ -114,9 +114,10 @@ def write_split_files(out_dir: Path = SPLIT_DIR, dataset_version: dict | None = 
     return paths
 
 
-def load_split(kind: str, batch: int = 0, path: str | Path | None = None) -> Split:
-    """The shipped split ``kind`` of ``batch`` (0 for gennbv). Raises :class:`SplitError`
-    naming the file if it is missing or malformed."""
+def load_split(kind: str, batch: int | None = None, path: str | Path | None = None) -> Split:
+    """The shipped split ``kind`` of ``batch``: required where the split has several (random and
+    geometry: 1-12), optional where it has one (gennbv). Raises :class:`SplitError` naming the
+    file if it is missing or malformed, or the batch is not in it."""
     p = Path(path) if path else split_path(kind)
     try:
         doc = json.loads(p.read_text())
@@ -124,7 +125,13 @@ def load_split(kind: str, batch: int = 0, path: str | Path | None = None) -> Spl
         raise SplitError(f"{p}: split file missing") from None
     except json.JSONDecodeError as exc:
         raise SplitError(f"{p}: not valid JSON ({exc})") from None
-    entry = doc.get("batches", {}).get(str(batch))
+    batches = doc.get("batches", {})
+    if batch is None:
+        if len(batches) != 1:
+            raise SplitError(f"{p}: the {kind} split has {len(batches)} batches ({', '.join(batches) or 'none'}): "
+                             f"name one, load_split({kind!r}, batch)")
+        batch = int(next(iter(batches)))
+    entry = batches.get(str(batch))
     if entry is None:
         raise SplitError(f"{p}: no batch {batch} (has {', '.join(doc.get('batches', {})) or 'none'})")
     try:

@@ -62,6 +62,7 @@ def test_geometry_split_has_no_geometry_leak_and_random_split_does():
 
 def test_gennbv_split_and_versions():
     sp = load_split("gennbv", 0)
+    assert load_split("gennbv") == sp   # one batch: it need not be named
     assert sp.test == tuple(f"BAT12_SETA_HOUSE{n}" for n in range(1, 51))
     assert len(sp.train) == 5 * 50 + 6 and "BAT11_SETA_HOUSE6" in sp.train and "BAT11_SETA_HOUSE7" not in sp.train
     for kind in KINDS:
@@ -81,6 +82,9 @@ def test_a_broken_split_file_is_named(tmp_path):
         load_split("geometry", 1, path=p)
     with pytest.raises(SplitError, match="no batch 2"):
         load_split("geometry", 2, path=p)
+    with pytest.raises(SplitError, match=r"geometry-v1.json: the geometry split has 12 batches .*name one, "
+                                         r"load_split\('geometry', batch\)"):
+        load_split("geometry")
 
 
 def test_metrics_by_hand():
