@@ -96,6 +96,7 @@ perf: setup
 	$(BIN)/python perf/leaderboard_service.py
 	$(BIN)/python perf/plan.py
 	$(BIN)/python perf/qc.py
+	$(BIN)/python perf/cli_help.py
 
 # Every perf/ script on its smallest input, so a script that no longer runs is seen in CI; the
 # figures are printed, not asserted (on a shared CI machine they say little). `make perf` runs
@@ -113,6 +114,7 @@ perf-smoke: setup
 	$(BIN)/python perf/leaderboard_service.py --submissions 2 --max-houses 1
 	$(BIN)/python perf/plan.py --max-views 5
 	$(BIN)/python perf/qc.py --houses BAT1_SETA_HOUSE11 --azimuths 6
+	$(BIN)/python perf/cli_help.py --repeat 1
 	@echo "perf-smoke: every perf/ script ran"
 
 clean:

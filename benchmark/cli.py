@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 from groundwork.cliargs import add_execution_args
-from groundwork.command import command_parser, run_command
+from groundwork.command import Subcommand, add_subcommands, command_parser, run_command
 from houses3k.model.ids import ALL_BATCHES, BATCHES
 
 DEFAULT_DB = "results/leaderboard/leaderboard.sqlite"
@@ -250,10 +250,9 @@ def _cmd_leaderboard(ns) -> int:
     return 0
 
 
-def _add_run(sub) -> None:
+def _add_run(r) -> None:
     from scanrl.agents import registry
 
-    r = sub.add_parser("run", help="train and score Scan-RL per batch (Table 3), or the GenNBV protocol")
     r.add_argument("--split", choices=("random", "geometry"), default="geometry")
     r.add_argument("--batches", default=ALL_BATCHES, help="batches trained and scored")
     r.add_argument("--budget", choices=("paper", "small"), default="small")
@@ -272,8 +271,7 @@ def _add_run(sub) -> None:
     r.set_defaults(func=_cmd_run)
 
 
-def _add_prepare(sub) -> None:
-    pr = sub.add_parser("prepare", help="build and store every house of a split once, so resets are file reads")
+def _add_prepare(pr) -> None:
     pr.add_argument("--split", choices=("random", "geometry"), default="geometry")
     pr.add_argument("--batches", default=ALL_BATCHES, help="batches whose houses are built")
     pr.add_argument("--part", choices=("train", "test", "all"), default="all")
@@ -281,8 +279,7 @@ def _add_prepare(sub) -> None:
     pr.set_defaults(func=_cmd_prepare)
 
 
-def _add_study(sub) -> None:
-    st = sub.add_parser("study", help="learning curves of the training candidates on a fixed multi-house set")
+def _add_study(st) -> None:
     st.add_argument("--out", default="results/study", help="runs, curves and the table")
     st.add_argument("--minutes", type=float, default=8.0, help="training wall time per candidate")
     st.add_argument("--snapshots", type=int, default=4, help="policy snapshots scored per candidate")
@@ -294,11 +291,9 @@ def _add_study(sub) -> None:
     st.set_defaults(func=_cmd_study)
 
 
-def _add_generalist(sub) -> None:
+def _add_generalist(g) -> None:
     from benchmark.runs.generalist import DEFAULT_MINUTES, TRAIN_EVAL_HOUSES
 
-    g = sub.add_parser("generalist", help="train one Scan-RL policy on every batch's train houses, ship it as ONNX "
-                                          "and score it per batch (Table 3's trained column); resumable")
     g.add_argument("--split", choices=("random", "geometry"), default="geometry")
     g.add_argument("--minutes", type=float, default=DEFAULT_MINUTES, help="training wall time, all runs together")
     g.add_argument("--seed", type=int, default=0, help="training seed")
@@ -330,11 +325,9 @@ def _cmd_seeds(ns) -> int:
     return 0
 
 
-def _add_seeds(sub) -> None:
+def _add_seeds(s) -> None:
     from benchmark.runs.seeds import DEFAULT_WEIGHTS, SEED_ENV_STEPS
 
-    s = sub.add_parser("seeds", help="train the generalist with several seeds at one env-step budget, score each "
-                                     "under protocol 2 (one JSON a seed, resumable), tabulate; --ship the median")
     s.add_argument("--split", choices=("random", "geometry"), default="geometry")
     s.add_argument("--seeds", default="0-4", help="training seeds, such as 0-4 or 0,3")
     s.add_argument("--env-steps", type=int, default=SEED_ENV_STEPS, help="env steps each seed trains")
@@ -358,8 +351,7 @@ def _add_seeds(sub) -> None:
     s.set_defaults(func=_cmd_seeds)
 
 
-def _add_difficulty(sub) -> None:
-    df = sub.add_parser("difficulty", help="steps Circ-27, the oracle and information gain need, per batch")
+def _add_difficulty(df) -> None:
     df.add_argument("--out", default="results/difficulty", help="where the table and curves go")
     df.add_argument("--batches", default="7-10", help="batches measured")
     df.add_argument("--houses", type=int, default=4, help="houses a batch, spread over its 50 geometries")
@@ -403,11 +395,10 @@ def _cmd_ceiling(ns) -> int:
     return 0
 
 
-def _add_ceiling(sub) -> None:
+def _add_ceiling(c) -> None:
     from benchmark.scoring.ceilings import CEILING_BEAM
     from benchmark.tracks import TRACKS
 
-    c = sub.add_parser("ceiling", help="the best any discrete policy can do on every house of a track (resumable)")
     c.add_argument("--track", choices=TRACKS, required=True)
     c.add_argument("--out", default=None, help="per-house results and the track's file (default: results/ceilings; "
                                                "the hidden track's: where the service reads them, "
@@ -419,8 +410,7 @@ def _add_ceiling(sub) -> None:
     c.set_defaults(func=_cmd_ceiling)
 
 
-def _add_splits(sub) -> None:
-    s = sub.add_parser("splits", help="show the shipped split files and their versions")
+def _add_splits(s) -> None:
     s.set_defaults(func=_cmd_splits)
 
 
@@ -437,8 +427,7 @@ def _add_limits(q) -> None:
     add_execution_args(q, workers_help="evaluation processes")
 
 
-def _add_submit(sub) -> None:
-    u = sub.add_parser("submit", help="validate, score and record an ONNX policy (here, or on --server)")
+def _add_submit(u) -> None:
     u.add_argument("policy", help="an .onnx file (observation in, action out)")
     u.add_argument("--name", required=True)
     u.add_argument("--server", default=None, help="a leaderboard service's URL (default: score it here)")
@@ -454,8 +443,7 @@ def _add_submit(sub) -> None:
     u.set_defaults(func=_cmd_submit)
 
 
-def _add_serve(sub) -> None:
-    sv = sub.add_parser("serve", help="run the leaderboard as an HTTP service with a job queue")
+def _add_serve(sv) -> None:
     sv.add_argument("--db", default=DEFAULT_DB, help=f"the leaderboard database, made if missing "
                                                     f"(default: {DEFAULT_DB})")
     sv.add_argument("--host", default="127.0.0.1", help="address to listen on")
@@ -470,8 +458,7 @@ def _add_serve(sub) -> None:
     sv.set_defaults(func=_cmd_serve)
 
 
-def _add_token(sub) -> None:
-    tk = sub.add_parser("token", help="API tokens of the leaderboard service")
+def _add_token(tk) -> None:
     tk.add_argument("action", choices=("add", "list", "revoke"))
     tk.add_argument("name", nargs="?", default="")
     tk.add_argument("--db", default=None, help=f"the leaderboard database (default: {DEFAULT_DB}, which must exist; "
@@ -479,18 +466,16 @@ def _add_token(sub) -> None:
     tk.set_defaults(func=_cmd_token)
 
 
-def _add_baselines(sub) -> None:
-    b = sub.add_parser("baselines", help="score and record the non-learned baselines on a track")
+def _add_baselines(b) -> None:
     b.add_argument("--players", nargs="+", default=["circ27", "random", "infogain", "oracle"],
                    help="baselines scored")
     _add_limits(b)
     b.set_defaults(func=_cmd_baselines)
 
 
-def _add_leaderboard(sub) -> None:
+def _add_leaderboard(lb) -> None:
     from benchmark.tracks import TRACKS
 
-    lb = sub.add_parser("leaderboard", help="print the leaderboard (or write --html / --json)")
     lb.add_argument("--db", default=None, help=f"the leaderboard database (default: {DEFAULT_DB}; it must exist)")
     lb.add_argument("--track", choices=TRACKS, default=None)
     lb.add_argument("--html", default=None, help="write a static, sortable page here")
@@ -498,21 +483,31 @@ def _add_leaderboard(sub) -> None:
     lb.set_defaults(func=_cmd_leaderboard)
 
 
-def build_parser() -> argparse.ArgumentParser:
+#: benchmark's subcommands, in the order ``benchmark --help`` lists them
+SUBCOMMANDS = (
+    Subcommand("run", "train and score Scan-RL per batch (Table 3), or the GenNBV protocol", _add_run),
+    Subcommand("prepare", "build and store every house of a split once, so resets are file reads", _add_prepare),
+    Subcommand("study", "learning curves of the training candidates on a fixed multi-house set", _add_study),
+    Subcommand("generalist", "train one Scan-RL policy on every batch's train houses, ship it as ONNX and score it "
+                             "per batch (Table 3's trained column); resumable", _add_generalist),
+    Subcommand("seeds", "train the generalist with several seeds at one env-step budget, score each under "
+                        "protocol 2 (one JSON a seed, resumable), tabulate; --ship the median", _add_seeds),
+    Subcommand("difficulty", "steps Circ-27, the oracle and information gain need, per batch", _add_difficulty),
+    Subcommand("splits", "show the shipped split files and their versions", _add_splits),
+    Subcommand("ceiling", "the best any discrete policy can do on every house of a track (resumable)", _add_ceiling),
+    Subcommand("submit", "validate, score and record an ONNX policy (here, or on --server)", _add_submit),
+    Subcommand("serve", "run the leaderboard as an HTTP service with a job queue", _add_serve),
+    Subcommand("token", "API tokens of the leaderboard service", _add_token),
+    Subcommand("baselines", "score and record the non-learned baselines on a track", _add_baselines),
+    Subcommand("leaderboard", "print the leaderboard (or write --html / --json)", _add_leaderboard),
+)
+
+
+def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
+    """The ``benchmark`` parser: every subcommand's options, or with ``argv`` only those of the
+    one it names (:func:`groundwork.command.add_subcommands`)."""
     p, sub = command_parser("benchmark", "Houses3K next-best-view benchmark.", _version_details)
-    _add_run(sub)
-    _add_prepare(sub)
-    _add_study(sub)
-    _add_generalist(sub)
-    _add_seeds(sub)
-    _add_difficulty(sub)
-    _add_splits(sub)
-    _add_ceiling(sub)
-    _add_submit(sub)
-    _add_serve(sub)
-    _add_token(sub)
-    _add_baselines(sub)
-    _add_leaderboard(sub)
+    add_subcommands(sub, SUBCOMMANDS, argv)
     return p
 
 

@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 
 from groundwork.cliargs import CommandParser
 from groundwork.extras import missing_extra
@@ -55,15 +56,38 @@ def command_parser(prog: str, description: str, version_details: Callable[[], st
     return parser, parser.add_subparsers(dest="command", required=True)
 
 
-def run_command(prog: str, parser: argparse.ArgumentParser | Callable[[], argparse.ArgumentParser],
+@dataclass(frozen=True)
+class Subcommand:
+    """One subcommand of a command: its name, its one-line help, and ``add(parser)``, which gives
+    its parser its options and ``func`` (and may import what its defaults need)."""
+
+    name: str
+    help: str
+    add: Callable[[argparse.ArgumentParser], None]
+
+
+def add_subcommands(sub, commands: Sequence[Subcommand], argv: Sequence[str] | None = None) -> None:
+    """A parser for each of ``commands`` under ``sub``. With ``argv``, only the subcommand it names
+    gets its options; the others keep their name and help (what ``PROG --help`` lists), so that
+    building the parser imports only what the subcommand that runs needs. Without, all of them."""
+    only = None if argv is None else next((a for a in argv if not a.startswith("-")), "")
+    for c in commands:
+        parser = sub.add_parser(c.name, help=c.help)
+        if only is None or c.name == only:
+            c.add(parser)
+
+
+def run_command(prog: str, parser: argparse.ArgumentParser | Callable[[list[str]], argparse.ArgumentParser],
                 argv: Sequence[str] | None = None) -> int:
-    """Parse ``argv`` with ``parser`` (or the parser its factory builds: building one may import
-    an extra that is missing) and run the subcommand's ``func(ns)``; its return value is the
-    exit status (see the module doc for errors and Ctrl-C)."""
+    """Parse ``argv`` (default: the process's arguments) with ``parser``, or with the parser its
+    factory builds for ``argv`` (building one may import an extra that is missing; a factory may
+    build only the subcommand ``argv`` names), and run the subcommand's ``func(ns)``; its return
+    value is the exit status (see the module doc for errors and Ctrl-C)."""
     where = prog
+    argv = list(sys.argv[1:] if argv is None else argv)
     try:
         if not isinstance(parser, argparse.ArgumentParser):
-            parser = parser()
+            parser = parser(argv)
         ns = parser.parse_args(argv)
         where = f"{prog} {getattr(ns, 'command', '') or ''}".strip()
         return int(ns.func(ns) or 0)

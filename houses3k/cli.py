@@ -10,7 +10,7 @@ from pathlib import Path
 
 from groundwork.atomic import write_text
 from groundwork.cliargs import add_dataclass_args, add_execution_args, dataclass_from_args
-from groundwork.command import command_parser, run_command
+from groundwork.command import Subcommand, add_subcommands, command_parser, run_command
 from houses3k.model.ids import ALL_BATCHES
 from houses3k.release import version_details
 
@@ -145,18 +145,16 @@ def _cmd_modules(ns: argparse.Namespace) -> int:
     return 0
 
 
-def _add_generate(sub) -> None:
+def _add_generate(g) -> None:
     """``houses3k generate`` and its options."""
     from houses3k.dataset import GenerateConfig  # the generator: loaded to build this parser only
 
-    g = sub.add_parser("generate", help="build houses and write OBJ/USD, ground truth and a manifest")
     add_dataclass_args(g, GenerateConfig)
     g.set_defaults(func=_cmd_generate)
 
 
-def _add_show(sub) -> None:
+def _add_show(s) -> None:
     """``houses3k show`` and its options."""
-    s = sub.add_parser("show", help="render a preview of one house")
     s.add_argument("house_id", help="e.g. BAT6_SETA_HOUSE44")
     s.add_argument("--out", type=Path, required=True, help="PNG file to write, or a folder (ID.png goes in it)")
     s.add_argument("--seed", type=int, default=0, help="dataset seed (default: 0)")
@@ -167,9 +165,8 @@ def _add_show(sub) -> None:
     s.set_defaults(func=_cmd_show)
 
 
-def _add_gallery(sub) -> None:
+def _add_gallery(c) -> None:
     """``houses3k gallery`` and its options."""
-    c = sub.add_parser("gallery", help="contact sheet: one house per batch (rows) and set (columns)")
     c.add_argument("--out", type=Path, required=True, help="PNG file to write")
     c.add_argument("--batches", default=ALL_BATCHES, help=f"batches shown, one a row (default: {ALL_BATCHES})")
     c.add_argument("--sets", default="A-E", help="texture sets shown, one a column (default: A-E)")
@@ -181,11 +178,10 @@ def _add_gallery(sub) -> None:
     c.set_defaults(func=_cmd_gallery)
 
 
-def _add_qc(sub) -> None:
+def _add_qc(q) -> None:
     """``houses3k qc`` and its options."""
     from houses3k.qc.config import QCConfig
 
-    q = sub.add_parser("qc", help="texture QC: 108 circular views of 2 houses a set through pycolmap SfM")
     q.add_argument("--out", type=Path, required=True, help="the dataset directory (written by generate)")
     q.add_argument("--batches", default=ALL_BATCHES, help="batches checked")
     q.add_argument("--sets", default="A-E", help="texture sets checked")
@@ -200,13 +196,11 @@ def _add_qc(sub) -> None:
     q.set_defaults(func=_cmd_qc)
 
 
-def _add_qc_house(sub) -> None:
+def _add_qc_house(h) -> None:
     """``houses3k qc-house`` and its options."""
     from houses3k.qc.config import QCConfig
     from houses3k.qc.controls import CONTROLS
 
-    h = sub.add_parser("qc-house", help="the texture QC of named houses (built in memory), no redesign: "
-                                        "probe QC settings on the houses that decide them")
     h.add_argument("houses", nargs="+", help="house ids, e.g. BAT5_SETC_HOUSE4")
     h.add_argument("--seed", type=int, default=0, help="dataset seed (default: 0)")
     h.add_argument("--control", choices=list(CONTROLS), default=None,
@@ -218,12 +212,10 @@ def _add_qc_house(sub) -> None:
     h.set_defaults(func=_cmd_qc_house)
 
 
-def _add_qc_rejudge(sub) -> None:
+def _add_qc_rejudge(rj) -> None:
     """``houses3k qc-rejudge`` and its options."""
     from houses3k.qc.config import THRESHOLDS, QCConfig
 
-    rj = sub.add_parser("qc-rejudge", help="judge a published QC report again under the current criteria (the texture "
-                                           "figures it lacks computed, no SfM run), rewriting it in place")
     rj.add_argument("report_dir", type=Path, help="a directory holding report.json (e.g. docs/results/qc/controls)")
     add_execution_args(rj)
     rj.add_argument("--progress", action=argparse.BooleanOptionalAction, default=True)
@@ -233,28 +225,41 @@ def _add_qc_rejudge(sub) -> None:
     rj.set_defaults(func=_cmd_qc_rejudge)
 
 
-def _add_qc_publish(sub) -> None:
+def _add_qc_publish(pub) -> None:
     """``houses3k qc-publish`` and its options."""
-    pub = sub.add_parser("qc-publish", help="copy a QC run's report for a repository: a picture a batch and "
-                                             "every redesigned house before and after, as JPEG")
     pub.add_argument("--out", type=Path, required=True, help="the dataset directory the QC ran on")
     pub.add_argument("--to", type=Path, required=True, help="where the report goes (e.g. docs/results/qc)")
     pub.add_argument("--pictures-per-batch", type=int, default=1, help="sample pictures a batch (default: 1)")
     pub.set_defaults(func=_cmd_qc_publish)
 
 
-def _add_modules(sub) -> None:
+def _add_modules(m) -> None:
     """``houses3k modules`` and its options."""
-    m = sub.add_parser("modules", help="validate the module files and summarise them")
     m.add_argument("--dir", type=Path, default=None, help="module directory (default: assets/modules)")
     m.set_defaults(func=_cmd_modules)
 
 
-def build_parser() -> argparse.ArgumentParser:
+#: houses3k's subcommands, in the order ``houses3k --help`` lists them
+SUBCOMMANDS = (
+    Subcommand("generate", "build houses and write OBJ/USD, ground truth and a manifest", _add_generate),
+    Subcommand("show", "render a preview of one house", _add_show),
+    Subcommand("gallery", "contact sheet: one house per batch (rows) and set (columns)", _add_gallery),
+    Subcommand("qc", "texture QC: 108 circular views of 2 houses a set through pycolmap SfM", _add_qc),
+    Subcommand("qc-house", "the texture QC of named houses (built in memory), no redesign: probe QC settings on "
+                           "the houses that decide them", _add_qc_house),
+    Subcommand("qc-rejudge", "judge a published QC report again under the current criteria (the texture figures "
+                             "it lacks computed, no SfM run), rewriting it in place", _add_qc_rejudge),
+    Subcommand("qc-publish", "copy a QC run's report for a repository: a picture a batch and every redesigned "
+                             "house before and after, as JPEG", _add_qc_publish),
+    Subcommand("modules", "validate the module files and summarise them", _add_modules),
+)
+
+
+def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
+    """The ``houses3k`` parser: every subcommand's options, or with ``argv`` only those of the one
+    it names (:func:`groundwork.command.add_subcommands`)."""
     p, sub = command_parser("houses3k", "Procedural Houses3K dataset.", version_details)
-    for add in (_add_generate, _add_show, _add_gallery, _add_qc, _add_qc_house, _add_qc_rejudge,
-                _add_qc_publish, _add_modules):
-        add(sub)
+    add_subcommands(sub, SUBCOMMANDS, argv)
     return p
 
 

@@ -23,6 +23,7 @@ import numpy as np
 import torch
 
 from groundwork.machine import cpu_model
+from scanrl.agents.off_policy import OffPolicyConfig
 
 
 def grad_step_ms(extractor: str, steps: int) -> float:
@@ -31,7 +32,7 @@ def grad_step_ms(extractor: str, steps: int) -> float:
     from scanrl.agents.runconfig import TrainConfig
     from scanrl.agents.train import build_model, make_env
 
-    cfg = TrainConfig(extractor=extractor, learning_starts=0, n_envs=1, processes=1)
+    cfg = TrainConfig(extractor=extractor, off_policy=OffPolicyConfig(learning_starts=0), n_envs=1, processes=1)
     model = build_model(cfg, DummyVecEnv([lambda: make_env(cfg)]))
     model.learn(40)   # fills the replay buffer with real observations
     model.train(gradient_steps=2, batch_size=32)
@@ -84,10 +85,10 @@ def main() -> None:
     defaults = TrainConfig()
     print(f"default settings: {defaults.algo}, {defaults.n_envs} envs over {defaults.processes or 'all'} "
           f"process(es), extractor {defaults.extractor}" +
-          (f", replay ratio {defaults.replay_ratio:g}" if defaults.algo != "ppo" else ""))
+          (f", replay ratio {defaults.off_policy.replay_ratio:g}" if defaults.algo != "ppo" else ""))
     env_only = env_steps_per_s(make_env(cfg), args.train_steps)
-    paper = training_steps_per_s(TrainConfig(n_envs=1, processes=1, replay_ratio=1.0, extractor="nature",
-                                             algo="dqn"), args.train_steps // 3)
+    paper = training_steps_per_s(TrainConfig(n_envs=1, processes=1, off_policy=OffPolicyConfig(replay_ratio=1.0),
+                                             extractor="nature", algo="dqn"), args.train_steps // 3)
     default = training_steps_per_s(defaults, args.train_steps)
     print(f"training, one house: default settings {default:.1f} env steps/s, the paper's (1 env, ratio 1) "
           f"{paper:.1f}, env alone {env_only:.1f} -> the default trains at {default / env_only:.2f}x the env's "
@@ -122,7 +123,7 @@ def training_steps_per_s(cfg, steps: int) -> float:
     """Env steps per second of ``cfg``'s training, after a warm-up (the first update included)."""
     from scanrl.agents.train import build_model, make_vec_env
 
-    cfg = replace(cfg, learning_starts=50)
+    cfg = replace(cfg, off_policy=replace(cfg.off_policy, learning_starts=50))
     venv = make_vec_env(cfg)
     venv.seed(0)
     model = build_model(cfg, venv)

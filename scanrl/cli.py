@@ -6,7 +6,7 @@ import sys
 
 import numpy as np
 
-from groundwork.command import command_parser, run_command
+from groundwork.command import Subcommand, add_subcommands, command_parser, run_command
 from houses3k.model.ids import DEFAULT_HOUSE
 from houses3k.release import version_details
 from scanrl.limits import EVAL_STEPS
@@ -150,10 +150,9 @@ def _cmd_experiment(ns) -> int:
     return 0
 
 
-def _add_baseline(sub) -> None:
+def _add_baseline(b) -> None:
     from scanrl.baselines import BASELINES
 
-    b = sub.add_parser("baseline", help="run baselines on a house and print steps, distance and coverage")
     b.add_argument(
         "names", nargs="+", choices=BASELINES, metavar="NAME", help=f"one or more of: {', '.join(BASELINES)}"
     )
@@ -176,10 +175,9 @@ def _add_baseline(sub) -> None:
     b.set_defaults(func=_cmd_baseline)
 
 
-def _add_train(sub) -> None:
+def _add_train(t) -> None:
     from scanrl.agents.runconfig import EXTRACTORS, bundled_configs
 
-    t = sub.add_parser("train", help="train a DQN, PPO or DDPG agent from a config (resumable)")
     t.add_argument("config", help=f"a TOML file or a bundled config: {', '.join(bundled_configs())}")
     t.add_argument("--out", default="results/runs",
                    help="runs directory (the run goes to OUT/NAME; default: results/runs)")
@@ -197,8 +195,7 @@ def _add_train(sub) -> None:
     t.set_defaults(func=_cmd_train)
 
 
-def _add_eval(sub) -> None:
-    e = sub.add_parser("eval", help="evaluate a policy (.onnx or a scanrl .zip) greedily")
+def _add_eval(e) -> None:
     e.add_argument("policy")
     e.add_argument("--house", default=None, help="house id (default: the config's)")
     e.add_argument("--config", default=None, help="env config (default: the env on the card NAME.json beside "
@@ -212,19 +209,17 @@ def _add_eval(sub) -> None:
     e.set_defaults(func=_cmd_eval)
 
 
-def _add_export(sub) -> None:
-    x = sub.add_parser("export", help="export a trained policy to ONNX, checked against torch")
+def _add_export(x) -> None:
     x.add_argument("policy", help="policy.zip written by scanrl train")
     x.add_argument("--onnx", required=True, help="output .onnx file (its card goes beside it, NAME.json)")
     x.add_argument("--no-card", action="store_true", help="write no card (the ONNX alone cannot say its env)")
     x.set_defaults(func=_cmd_export)
 
 
-def _add_plan(sub) -> None:
+def _add_plan(pl) -> None:
     from scanrl.plan import BASELINES as PLAN_BASELINES
     from scanrl.plan import UNITS_M, UP_TO_Z
 
-    pl = sub.add_parser("plan", help="a camera path for any mesh, written for survey and SfM tools")
     pl.add_argument("mesh", help="a mesh trimesh reads (OBJ, PLY, GLB/GLTF, STL, OFF)")
     who = pl.add_mutually_exclusive_group()
     who.add_argument("--policy", default=None, help="a policy file (default: the shipped generalist)")
@@ -240,10 +235,9 @@ def _add_plan(sub) -> None:
     pl.set_defaults(func=_cmd_plan)
 
 
-def _add_experiment(sub) -> None:
+def _add_experiment(r) -> None:
     from scanrl.experiments import EXPERIMENTS
 
-    r = sub.add_parser("experiment", help="the paper's experiments: " + ", ".join(EXPERIMENTS))
     r.add_argument("name", choices=EXPERIMENTS)
     r.add_argument("--out", default="results", help="results directory")
     r.add_argument("--runs", default="results/runs", help="training runs directory (trained once, reused)")
@@ -252,14 +246,26 @@ def _add_experiment(sub) -> None:
     r.set_defaults(func=_cmd_experiment)
 
 
-def build_parser() -> argparse.ArgumentParser:
+#: ``scanrl experiment``'s names, the registry's of :mod:`scanrl.experiments` (a test holds the two
+#: together): named here, so that ``scanrl --help`` lists them without loading the experiments
+EXPERIMENT_NAMES = ("table1", "table2", "figure1", "bunny", "curves", "all")
+
+#: scanrl's subcommands, in the order ``scanrl --help`` lists them
+SUBCOMMANDS = (
+    Subcommand("baseline", "run baselines on a house and print steps, distance and coverage", _add_baseline),
+    Subcommand("train", "train a DQN, PPO or DDPG agent from a config (resumable)", _add_train),
+    Subcommand("eval", "evaluate a policy (.onnx or a scanrl .zip) greedily", _add_eval),
+    Subcommand("export", "export a trained policy to ONNX, checked against torch", _add_export),
+    Subcommand("plan", "a camera path for any mesh, written for survey and SfM tools", _add_plan),
+    Subcommand("experiment", "the paper's experiments: " + ", ".join(EXPERIMENT_NAMES), _add_experiment),
+)
+
+
+def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
+    """The ``scanrl`` parser: every subcommand's options, or with ``argv`` only those of the one
+    it names (:func:`groundwork.command.add_subcommands`)."""
     p, sub = command_parser("scanrl", "Scan-RL next-best-view environment.", version_details)
-    _add_baseline(sub)
-    _add_train(sub)
-    _add_eval(sub)
-    _add_export(sub)
-    _add_plan(sub)
-    _add_experiment(sub)
+    add_subcommands(sub, SUBCOMMANDS, argv)
     return p
 
 

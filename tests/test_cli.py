@@ -124,3 +124,24 @@ def test_a_missing_extra_is_named_in_one_line(capsys, monkeypatch):
     assert {e for es in EXTRAS_OF_MODULE.values() for e in es} <= declared
     base = " ".join(extras["dependencies"])
     assert not any(m in base for m in ("torch", "gymnasium", "pycolmap", "fastapi", "open3d"))
+
+
+@pytest.mark.parametrize("prog", ["houses3k", "scanrl", "benchmark"])
+def test_help_builds_no_subcommand_and_loads_no_heavy_library(prog):
+    import subprocess
+    import sys
+
+    heavy = ("torch", "stable_baselines3", "trimesh", "manifold3d", "open3d", "pycolmap", "fastapi", "onnxruntime",
+             "matplotlib", "numba")
+    code = (f"import sys\nimport {prog}.cli as c\ntry:\n    c.main(['--help'])\nexcept SystemExit:\n    pass\n"
+            f"print('loaded:', sorted(m for m in {heavy!r} if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip().endswith("loaded: []"), out[-300:]
+    assert "usage:" in out   # the subcommands are still listed, with their help
+
+
+def test_the_experiments_scanrl_help_names_are_the_registry_s():
+    from scanrl.cli import EXPERIMENT_NAMES
+    from scanrl.experiments import EXPERIMENTS
+
+    assert EXPERIMENT_NAMES == EXPERIMENTS
