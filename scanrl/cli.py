@@ -117,7 +117,9 @@ def _cmd_eval(ns) -> int:
 def _cmd_export(ns) -> int:
     from scanrl.agents.onnx_export import export_onnx
 
-    diff = export_onnx(ns.policy, ns.onnx, card=not ns.no_card)
+    if ns.no_card and ns.env:
+        raise ValueError("--env CONFIG says what the card holds; --no-card writes none: give one of them")
+    diff = export_onnx(ns.policy, ns.onnx, card=not ns.no_card, env_config=ns.env)
     print(f"{ns.onnx}: written; onnxruntime matches torch (max |diff| {diff:.2e}, same greedy actions)")
     if not ns.no_card:
         from scanrl.agents.policy_card import card_path
@@ -212,6 +214,9 @@ def _add_eval(e) -> None:
 def _add_export(x) -> None:
     x.add_argument("policy", help="policy.zip written by scanrl train")
     x.add_argument("--onnx", required=True, help="output .onnx file (its card goes beside it, NAME.json)")
+    x.add_argument("--env", default=None, metavar="CONFIG",
+                   help="the training config (TOML) the policy was trained with, for its card: needed where the "
+                        "policy is not in a scanrl train run directory (a plain stable-baselines3 model)")
     x.add_argument("--no-card", action="store_true", help="write no card (the ONNX alone cannot say its env)")
     x.set_defaults(func=_cmd_export)
 

@@ -2,6 +2,7 @@
 against the torch policy by running onnxruntime on the same inputs."""
 from __future__ import annotations
 
+import dataclasses
 import logging
 import warnings
 from pathlib import Path
@@ -23,12 +24,14 @@ def torch_head(model, algo: str | None = None) -> tuple[nn.Module, list[str]]:
 
 
 def export_onnx(policy_zip: str | Path, onnx_path: str | Path, check_batch: int = 8, seed: int = 0,
-                card: bool = False) -> float:
+                card: bool = False, env_config: str | Path | None = None) -> float:
     """Export a ``scanrl train`` policy to ``onnx_path``; returns the largest absolute difference
     between onnxruntime's and torch's outputs on ``check_batch`` random observations. Raises
     :class:`~scanrl.agents.policy_file.PolicyFileError` if the export does not match. With
     ``card``, the policy's card is written beside it (:mod:`scanrl.agents.policy_card`): the
-    env and the training run from the run directory's ``config.toml``."""
+    env and the training run from ``env_config`` (a training config, TOML) if given, else from
+    the run directory's ``config.toml``. Nothing is written unless all of it succeeds: a card
+    that cannot be made is refused before the ONNX is exported."""
     # onnx: loaded only where a policy file is exported or checked
     import onnx
 
@@ -36,6 +39,7 @@ def export_onnx(policy_zip: str | Path, onnx_path: str | Path, check_batch: int 
     logging.getLogger("torch.onnx._internal.exporter._registration").setLevel(logging.ERROR)
 
     src = SB3Policy(policy_zip)
+    card_source = _card_source(policy_zip, env_config) if card else None
     head, outputs = torch_head(src.model, src.algo)
     c, h, w = src.spec.obs_shape
     example = torch.zeros(2, c, h, w, dtype=torch.uint8)
@@ -66,21 +70,31 @@ def export_onnx(policy_zip: str | Path, onnx_path: str | Path, check_batch: int 
         scale = max(1.0, max(float(np.max(np.abs(r))) for r in ref))
         if diff > 1e-4 * scale:
             raise PolicyFileError(onnx_path, f"exported outputs differ from torch's by {diff:.3g}")
-    if card:
-        _write_export_card(policy_zip, onnx_path, src)
+        if card_source is not None:
+            # the card names the published file and its digest: made from the checked file, then
+            # both are published, the card last
+            cfg, run_dir = card_source
+            from scanrl.agents.policy_card import make_card, write_card
+
+            made = make_card(tmp, env=cfg.env, algorithm=src.algo, network=cfg.extractor, source=policy_zip,
+                             config=dataclasses.asdict(cfg), run_dir=run_dir)
+            made.update(name=onnx_path.stem, file=onnx_path.name)
+    if card_source is not None:
+        write_card(onnx_path, made)
     return diff
 
 
-def _write_export_card(policy_zip: str | Path, onnx_path: Path, src: SB3Policy) -> Path:
-    import dataclasses
-
-    from scanrl.agents.policy_card import make_card, run_dir_of, write_card
+def _card_source(policy_zip: str | Path, env_config: str | Path | None):
+    """(the training config, its run directory or None) that a card of ``policy_zip`` is made
+    from; a PolicyFileError naming the options where there is none."""
+    from scanrl.agents.policy_card import run_dir_of
     from scanrl.agents.runconfig import load_config
 
+    if env_config is not None:
+        return load_config(env_config), run_dir_of(policy_zip)
     run_dir = run_dir_of(policy_zip)
     if run_dir is None:
         raise PolicyFileError(policy_zip, "no config.toml in its run directory, so its card cannot say which env it "
-                                          "drives (export a policy of a scanrl train run)")
-    cfg = load_config(run_dir / "config.toml")
-    return write_card(onnx_path, make_card(onnx_path, env=cfg.env, algorithm=src.algo, network=cfg.extractor,
-                                           source=policy_zip, config=dataclasses.asdict(cfg), run_dir=run_dir))
+                                          "drives: give the training config it was trained with (--env CONFIG), "
+                                          "or export it without a card (--no-card)")
+    return load_config(run_dir / "config.toml"), run_dir

@@ -93,3 +93,26 @@ def test_a_policy_is_named_by_its_weights_whatever_bytes_its_export_wrote(tmp_pa
     (tmp_path / "bad.onnx").write_bytes(b"not a model")
     with pytest.raises(PolicyFileError, match="bad.onnx: not an ONNX model"):
         weights_digest(tmp_path / "bad.onnx")
+
+
+def test_export_of_a_plain_model_writes_nothing_unless_it_can_card_it(tmp_path, capsys):
+    cfg, policy = _run_dir_with_untrained_policy(tmp_path)
+    plain = tmp_path / "elsewhere" / "model.zip"   # an SB3 model outside any run directory
+    plain.parent.mkdir()
+    plain.write_bytes(policy.read_bytes())
+    onnx = tmp_path / "out" / "m.onnx"
+    assert scanrl_main(["export", str(plain), "--onnx", str(onnx)]) == 2
+    err = capsys.readouterr().err
+    assert "model.zip: no config.toml in its run directory" in err and "--env CONFIG" in err and "--no-card" in err
+    assert not onnx.parent.exists() or not list(onnx.parent.iterdir())   # nothing half written
+    config = tmp_path / "trained_with.toml"
+    config.write_text(config_to_toml(cfg))
+    assert scanrl_main(["export", str(plain), "--onnx", str(onnx), "--env", str(config), "--no-card"]) == 2
+    assert not onnx.exists()
+    assert scanrl_main(["export", str(plain), "--onnx", str(onnx), "--env", str(config)]) == 0
+    assert EnvConfig.from_card(onnx) == cfg.env
+    card = json.loads(onnx.with_suffix(".json").read_text())
+    assert (card["file"], card["name"]) == ("m.onnx", "m") and "training" not in card
+    from scanrl.agents.policy_file import policy_digest
+
+    assert card["sha256"] == policy_digest(onnx)
