@@ -152,7 +152,9 @@ def _row_line(row: dict) -> str:
     name = {"view_efficiency": "view efficiency", "normalized_auc_30": "normalized AUC@30"}[row["metric"]]
     scale, fmt = (1, "{:.3f}") if row["metric"] == "view_efficiency" else (1, "{:.1f}")
     v, lo, hi = (fmt.format(scale * iv[k]) for k in ("value", "lo", "hi"))
-    return f"rank {row['rank']}{' (tied)' if row.get('tied') else ''}, {name} {v} [{lo}, {hi}]; {paper}"
+    few = ("" if row.get("interval_meaningful", True) else
+           f" (an interval over {row['geometries']} geometries: too few to mean much, score 30 or more)")
+    return f"rank {row['rank']}{' (tied)' if row.get('tied') else ''}, {name} {v} [{lo}, {hi}]{few}; {paper}"
 
 
 def _cmd_submit(ns) -> int:

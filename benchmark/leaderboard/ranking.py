@@ -18,7 +18,7 @@ from typing import Any
 from benchmark.leaderboard.db import rows
 from benchmark.protocol import PROTOCOL_VERSION
 from benchmark.scoring.against_ceilings import ranking_metric
-from benchmark.scoring.intervals import Interval, probability_of_improvement
+from benchmark.scoring.intervals import MIN_GEOMETRIES, Interval, probability_of_improvement
 from benchmark.tracks import TRACKS
 
 
@@ -38,8 +38,10 @@ def rankable(row: dict[str, Any]) -> bool:
 
 def ranked(track: str, track_rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """The rows of ``track``: the current protocol's ranked, best first, each with ``rank``,
-    ``metric``, ``interval`` and ``iqm`` (``{"value", "lo", "hi"}``), ``tied`` and
-    ``p_better_than_next``; then the others, oldest first, with ``rank`` None and ``unranked``
+    ``metric``, ``interval`` and ``iqm`` (``{"value", "lo", "hi"}``), ``tied``,
+    ``p_better_than_next``, ``geometries`` (the units the intervals resample) and
+    ``interval_meaningful`` (at least :data:`~benchmark.scoring.intervals.MIN_GEOMETRIES` of
+    them); then the others, oldest first, with ``rank`` None and ``unranked``
     saying why."""
     metric = ranking_metric(track)
     now = [r for r in track_rows if rankable(r)]
@@ -49,9 +51,11 @@ def ranked(track: str, track_rows: list[dict[str, Any]]) -> list[dict[str, Any]]
         iv = _interval(r, metric)
         near = [_interval(now[j], metric) for j in (i - 1, i + 1) if 0 <= j < len(now)]
         nxt = probability_of_improvement(_units(r), _units(now[i + 1])) if i + 1 < len(now) else None
+        geometries = sum(len(g) for g in _units(r).values())
         out.append({**r, "rank": i + 1, "metric": metric, "interval": iv.as_dict(),
                     "iqm": _interval(r, metric, "iqm").as_dict(), "tied": any(iv.overlaps(o) for o in near),
-                    "p_better_than_next": nxt})
+                    "p_better_than_next": nxt, "geometries": geometries,
+                    "interval_meaningful": geometries >= MIN_GEOMETRIES})
     for r in sorted((r for r in track_rows if not rankable(r)), key=lambda r: r["id"]):
         out.append({**r, "rank": None, "metric": metric, "interval": None, "iqm": None, "tied": False,
                     "p_better_than_next": None,

@@ -19,6 +19,10 @@ from scipy.stats import trim_mean
 
 from houses3k.model.ids import parse_house_id
 
+#: the fewest geometries over which an interval is read as saying something: with fewer, the
+#: bootstrap resamples too few units for its spread to be trusted (the rule of thumb of ~30)
+MIN_GEOMETRIES = 30
+
 
 def iqm(x: np.ndarray) -> float:
     """The interquartile mean: the mean of the middle 50% of the values."""

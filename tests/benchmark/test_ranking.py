@@ -56,6 +56,13 @@ def test_rows_rank_by_view_efficiency_with_ties_and_earlier_protocols_apart(tmp_
     old = rs[-1]
     assert old["name"] == "old" and old["rank"] is None and "protocol 1" in old["unranked"]
     assert by[a]["env_steps"] == 150000 and by[a]["hardware"] == "1x H100" and by[b]["env_steps"] is None
+    # 3 batches x 8 geometries: too few for an interval to mean much, and the command's line says so
+    from benchmark.cli import _row_line
+    from benchmark.scoring.intervals import MIN_GEOMETRIES
+
+    assert by[best]["geometries"] == 24 < MIN_GEOMETRIES and not by[best]["interval_meaningful"]
+    assert "an interval over 24 geometries: too few to mean much" in _row_line(by[best])
+    assert "too few" not in _row_line({**by[best], "interval_meaningful": True})
     text = table_text(db, "geometry")
     assert "=2" in text and "(protocol 1)" in text
     got = api_rows(db, "geometry")
