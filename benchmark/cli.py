@@ -181,6 +181,11 @@ def _cmd_submit(ns) -> int:
 
     row = submit(ns.db, ns.policy, ns.name, ns.track, _limits(ns), ns.workers, declared=declared)
     print(f"accepted: row {row} on the {ns.track} track")
+    if ns.baselines is not None:   # rows to compare with, on the same houses (a database holds each once)
+        from benchmark.leaderboard.scoring import add_baselines
+
+        players = tuple(ns.baselines) or ("circ27", "random", "infogain", "oracle")
+        add_baselines(ns.db, ns.track, players, limits=_limits(ns), workers=ns.workers)
     print(table_text(ns.db, ns.track))
     return 0
 
@@ -235,6 +240,26 @@ def _cmd_baselines(ns) -> int:
     add_baselines(ns.db, ns.track, tuple(ns.players), _limits(ns), ns.workers)
     print(table_text(ns.db, ns.track))
     return 0
+
+
+def _cmd_tracks(ns) -> int:
+    from benchmark.tracks import TRACKS, track_description
+
+    docs = [track_description(t) for t in TRACKS]
+    if ns.json:
+        print(json.dumps(docs, indent=1))
+        return 0
+    for d in docs:
+        print(f"{d['track']}: {d['houses']} houses, {d['what']}; ranked by {d['ranking_metric']}")
+        print(f"  env: gymnasium.make('{d['env_id']}', max_episode_steps={d['max_episode_steps']}, config=...), "
+              f"terminal coverage {d['terminal_coverage']}; the config EnvConfig's defaults but "
+              + ", ".join(f"{k} = {v}" for k, v in d["env"].items()))
+    return 0
+
+
+def _add_tracks(t) -> None:
+    t.add_argument("--json", action="store_true", help="print the tracks as JSON")
+    t.set_defaults(func=_cmd_tracks)
 
 
 def _cmd_leaderboard(ns) -> int:
@@ -441,6 +466,10 @@ def _add_submit(u) -> None:
                                                         "card's, else not declared)")
     u.add_argument("--hardware", default=None, help="declare what it was trained on, e.g. '1x H100, 16 cores' "
                                                     "(default: its card's machine, else not declared)")
+    u.add_argument("--baselines", nargs="*", default=None, metavar="NAME",
+                   help="here: also score these baselines (none named: circ27, random, infogain, oracle) on the same "
+                        "houses into --db, to compare with (a quick local score: --max-houses 1 --baselines --db "
+                        "results/quick.sqlite)")
     _add_limits(u)
     u.set_defaults(func=_cmd_submit)
 
@@ -502,6 +531,7 @@ SUBCOMMANDS = (
     Subcommand("token", "API tokens of the leaderboard service", _add_token),
     Subcommand("baselines", "score and record the non-learned baselines on a track", _add_baselines),
     Subcommand("leaderboard", "print the leaderboard (or write --html / --json)", _add_leaderboard),
+    Subcommand("tracks", "the leaderboard's tracks: their houses, metric and the env each is scored in", _add_tracks),
 )
 
 

@@ -145,3 +145,34 @@ def test_the_experiments_scanrl_help_names_are_the_registry_s():
     from scanrl.experiments import EXPERIMENTS
 
     assert EXPERIMENT_NAMES == EXPERIMENTS
+
+
+def test_benchmark_tracks_says_which_env_each_track_scores_in(capsys):
+    import json
+
+    from benchmark.cli import main
+    from benchmark.protocol import Protocol
+
+    assert main(["tracks", "--json"]) == 0
+    docs = {d["track"]: d for d in json.loads(capsys.readouterr().out)}
+    p = Protocol()
+    assert set(docs) == {"geometry", "random", "gennbv", "hidden"}
+    assert (docs["geometry"]["houses"], docs["geometry"]["max_episode_steps"]) == (300, p.eval_steps)
+    assert "0.87 on batches 7, 8, 10" in docs["geometry"]["terminal_coverage"]
+    assert docs["gennbv"]["max_episode_steps"] == p.gennbv_steps and docs["gennbv"]["env"]["terminal_coverage"] == 1.0
+    assert docs["hidden"]["houses"] == 60   # described without the operator's seed
+    assert main(["tracks"]) == 0
+    assert "gymnasium.make('ScanRL-v0', max_episode_steps=50" in capsys.readouterr().out
+
+
+@pytest.mark.slow
+def test_a_quick_local_score_with_the_baselines_on_the_same_houses(tmp_path, capsys):
+    from benchmark.cli import main
+    from tests.benchmark.onnx_models import constant_policy
+
+    db = tmp_path / "quick.sqlite"
+    onnx = constant_policy(tmp_path / "mine.onnx", 0)
+    assert main(["submit", str(onnx), "--name", "mine", "--track", "gennbv", "--max-houses", "1", "--db", str(db),
+                 "--workers", "1", "--baselines", "circ27"]) == 0
+    out = capsys.readouterr().out
+    assert "mine" in out and "circ27" in out
