@@ -24,9 +24,11 @@ class DatasetError(PathProblem):
 
 @dataclass
 class HouseRecord:
-    """One house of a :class:`Dataset`. ``mesh`` (a textured ``trimesh.Trimesh``, metres, z up),
-    ``points`` and ``normals`` (the ground truth, (N, 3) float64) and ``meta`` (its
-    ``meta.json``) are read on first access."""
+    """One house of a :class:`Dataset`. ``mesh`` (a textured ``trimesh.Trimesh``, metres, z up:
+    its vertices split along the UV seams, as a textured mesh's are), ``solid`` (the same
+    surface welded: one watertight body, no texture, read without the atlas), ``points`` and
+    ``normals`` (the ground truth, (N, 3) float64) and ``meta`` (its ``meta.json``) are read on
+    first access."""
 
     id: HouseId
     folder: Path
@@ -43,6 +45,27 @@ class HouseRecord:
         if not obj.exists():
             raise DatasetError(obj, "missing (the dataset was generated without the obj format?)")
         return trimesh.load(obj, force="mesh", process=False)
+
+    @cached_property
+    def solid(self):
+        """The house as one welded, watertight ``trimesh.Trimesh`` (metres, z up): the OBJ's
+        vertex positions, which the generator writes once each, and its faces; no texture is
+        read, so it is light."""
+        import trimesh
+
+        obj = self.folder / f"{self.id}.obj"
+        try:
+            text = obj.read_text()
+        except FileNotFoundError:
+            raise DatasetError(obj, "missing (the dataset was generated without the obj format?)") from None
+        lines = text.splitlines()
+        vertices = np.array([ln.split()[1:4] for ln in lines if ln.startswith("v ")], dtype=np.float64)
+        faces = np.array([[c.split("/")[0] for c in ln.split()[1:4]] for ln in lines if ln.startswith("f ")],
+                         dtype=np.int64) - 1
+        if not len(vertices) or not len(faces) or faces.min() < 0 or faces.max() >= len(vertices):
+            raise DatasetError(obj, f"not a triangle mesh of its vertices ({len(vertices)} vertices, "
+                                    f"{len(faces)} faces)")
+        return trimesh.Trimesh(vertices, faces, process=False)
 
     @cached_property
     def _ground_truth(self) -> tuple[np.ndarray, np.ndarray]:

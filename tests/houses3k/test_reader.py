@@ -25,6 +25,10 @@ def test_houses_by_id_index_batch_and_set(small_dataset):
     shape = rec.mesh.copy()
     shape.merge_vertices(merge_tex=True, merge_norm=True)   # the UV seams split its vertices
     assert shape.is_watertight and shape.is_volume
+    solid = rec.solid   # welded as written, without the texture
+    assert solid.is_watertight and solid.is_volume and solid.body_count == 1
+    assert np.allclose(solid.bounds, rec.mesh.bounds) and len(solid.faces) == len(rec.mesh.faces)
+    assert solid.volume == pytest.approx(shape.volume)
     assert rec.points.shape == rec.normals.shape and rec.points.shape[1] == 3
     lo, hi = rec.mesh.bounds
     assert (rec.points >= lo - 1e-6).all() and (rec.points <= hi + 1e-6).all()
