@@ -17,7 +17,7 @@ def test_the_three_commands_report_errors_and_ctrl_c_alike(prog, tmp_path, capsy
             raise exc
 
         monkeypatch.setattr(parser, "parse_args", lambda argv: argparse.Namespace(command=command, func=fail))
-        monkeypatch.setattr(cli, "build_parser", lambda: parser)
+        monkeypatch.setattr(cli, "build_parser", lambda argv=None: parser)   # the factory takes the arguments
         return cli.main([command])
 
     assert run(ValueError("bad.toml: key x")) == 2
