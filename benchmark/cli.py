@@ -123,7 +123,8 @@ def _check_card(policy: str) -> None:
     from scanrl.agents.policy_card import card_path, read_card
 
     card = read_card(policy)
-    if card is None:
+    if card is None:   # the track fixes the env; a card would only let its fit be checked first
+        print(f"{policy}: no card beside it: scored in the track's env, its fit checked by the first forward pass")
         return
     env = Protocol().env_config("geometry", 1)
     want = f"(N, {env.frame_stack}, {env.image_size}, {env.image_size}) uint8"

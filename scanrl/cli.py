@@ -135,7 +135,7 @@ def _cmd_plan(ns) -> int:
 
     t0 = time.perf_counter()
     plan = plan_mesh(ns.mesh, policy=ns.policy, baseline=ns.baseline, units=ns.units, up=ns.up,
-                     coverage=ns.coverage, max_views=ns.max_views, beam=ns.beam)
+                     coverage=ns.coverage, max_views=ns.max_views, beam=ns.beam, default_env=ns.default_env)
     warn_if_not_watertight(plan)
     out = write_plan(plan, ns.out)
     f = plan.frame
@@ -236,6 +236,8 @@ def _add_plan(pl) -> None:
     pl.add_argument("--coverage", type=float, default=0.96, help="the surface coverage to reach (fraction)")
     pl.add_argument("--max-views", type=int, default=50, help="the most views planned")
     pl.add_argument("--beam", type=int, default=300, help="--baseline ceiling: the beam search's width")
+    pl.add_argument("--default-env", action="store_true",
+                    help="plan with a policy that has no card in EnvConfig's default env")
     pl.add_argument("--out", required=True, help="a new folder for the path and its files")
     pl.set_defaults(func=_cmd_plan)
 

@@ -208,10 +208,13 @@ def _policy_actor(policy_path: Path, env):
 
 
 def plan_mesh(mesh: str | Path, policy: str | Path | None = None, baseline: str | None = None, units: str = "m",
-              up: str = "z", coverage: float = 0.96, max_views: int = 50, beam: int = 300) -> Plan:
+              up: str = "z", coverage: float = 0.96, max_views: int = 50, beam: int = 300,
+              default_env: bool = False) -> Plan:
     """Plan views of ``mesh``: with ``policy`` (an ONNX or SB3 file; default the shipped
     generalist) or ``baseline`` (circ27, infogain, or ceiling: the benchmark's beam search for the
-    fewest views, ``beam`` wide), until ``coverage`` or ``max_views`` views."""
+    fewest views, ``beam`` wide), until ``coverage`` or ``max_views`` views. An ONNX policy plans
+    in the env its card names; one without a card only with ``default_env`` (EnvConfig's
+    defaults), as ``scanrl eval`` asks."""
     from scanrl.agents.policy_card import read_card, shipped_policy
     from scanrl.agents.policy_file import policy_digest
     from scanrl.baselines import run_episode
@@ -229,6 +232,10 @@ def plan_mesh(mesh: str | Path, policy: str | Path | None = None, baseline: str 
     faces = np.asarray(loaded.faces)
     policy_path = None if baseline else Path(policy) if policy else shipped_policy()
     card = read_card(policy_path) if policy_path is not None and policy_path.suffix == ".onnx" else None
+    if policy_path is not None and policy_path.suffix == ".onnx" and card is None and not default_env:
+        raise PlanError(policy_path, f"no card beside it ({policy_path.with_suffix('.json').name}, written by scanrl "
+                                     "export) to say which env it drives: pass --default-env to plan in the default "
+                                     "env")
     base = EnvConfig.from_dict(card["env"], f"{policy_path} card env") if card else EnvConfig()
     # a view is the start view or a step's: max_views views are max_views - 1 steps
     cfg = dataclasses.replace(base, terminal_coverage=coverage, max_steps=max(1, max_views - 1),

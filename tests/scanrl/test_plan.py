@@ -133,7 +133,9 @@ def test_bad_input_is_one_line_and_no_folder(tmp_path, capsys):
         (["box.obj", "--units", "mm"], "box.obj: 0.00735 m across at --units mm"),
         (["city.obj"], "city.obj: 3.66e+03 m across at --units m"),
         (["box.obj", "--units", "in", "--max-views", "0"], "--max-views must be >= 1"),
-        (["box.obj", "--policy", str(_continuous_policy(tmp_path / "cont.onnx"))], "cont.onnx: continuous policy"),
+        (["box.obj", "--policy", str(_continuous_policy(tmp_path / "cont.onnx")), "--default-env"],
+         "cont.onnx: continuous policy"),
+        (["box.obj", "--policy", str(tmp_path / "cont.onnx")], "cont.onnx: no card beside it (cont.json"),
     ]
     for args, message in cases:
         out = tmp_path / "out"
