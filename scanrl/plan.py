@@ -159,8 +159,9 @@ def load_mesh(path: str | Path, units: str = "m", up: str = "z"):
         raise PlanError(p, f"too thin to scan around: {extent.min():.3g} m against {extent.max():.3g} m "
                            f"(a sheet, not a solid; its extents in metres at --units {units})")
     if not MIN_RADIUS_M <= radius <= MAX_RADIUS_M:
-        raise PlanError(p, f"{2 * radius:.3g} m across at --units {units}: the pose grid plans for "
-                           f"{2 * MIN_RADIUS_M:g}-{2 * MAX_RADIUS_M:g} m (are the units right?)")
+        raise PlanError(p, f"{2 * radius:.3g} m across at --units {units} (twice its farthest point from the centre "
+                           f"of its base): the pose grid plans for {2 * MIN_RADIUS_M:g}-{2 * MAX_RADIUS_M:g} m "
+                           "(are the units right?)")
     return loaded, v, PlanFrame(units, up, rotation, shift, 1.0)
 
 
