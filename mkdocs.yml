@@ -42,8 +42,12 @@ plugins:
             show_root_heading: true
             docstring_style: sphinx
             merge_init_into_class: true
+            extensions:
+              - docs/hooks/options.py:OptionDefaults
+              - docs/hooks/options.py:SphinxRoles
 exclude_docs: |
   results/**/houses/
+  hooks/
 validation:
   links:
     not_found: warn

@@ -67,3 +67,17 @@ def test_every_docs_page_is_in_the_site_nav():
     nav = (ROOT / "mkdocs.yml").read_text()
     pages = {p.name for p in (ROOT / "docs").glob("*.md")}
     assert pages and all(name in nav for name in pages), sorted(n for n in pages if n not in nav)
+
+
+def test_the_api_page_shows_config_defaults_and_roles_as_references():
+    import griffe
+
+    hooks = str(ROOT / "docs" / "hooks" / "options.py")
+    ext = griffe.load_extensions(f"{hooks}:OptionDefaults", f"{hooks}:SphinxRoles")
+    mod = griffe.load("houses3k.dataset", extensions=ext, search_paths=[str(ROOT)])
+    out = mod["GenerateConfig"].members["out"]
+    assert str(out.value) == "Path('out/houses3k')"   # the default, not option(...)
+    env = griffe.load("scanrl.env", extensions=ext, search_paths=[str(ROOT)])
+    doc = env["ScanEnv"].docstring.value
+    assert ":class:" not in doc and ":meth:" not in doc
+    assert '<autoref identifier="scanrl.config.EnvConfig" optional><code>scanrl.config.EnvConfig</code>' in doc
