@@ -39,12 +39,55 @@ class HouseRecord:
 
     @cached_property
     def mesh(self):
+        """The textured surface as one ``trimesh.Trimesh``: a vertex per (position, UV) corner
+        pair of the OBJ, so its vertices split along the UV seams, and the house's one atlas read
+        once (trimesh's own OBJ loader repacks the 11 materials' shared atlas into one image
+        several times its size)."""
         import trimesh
+        from PIL import Image
 
+        obj = self._obj
+        positions, uvs = obj["v"], obj["vt"]
+        if not len(uvs):
+            raise DatasetError(self.folder / f"{self.id}.obj", "no texture coordinates")
+        pairs, corners = np.unique(obj["f"] * len(uvs) + obj["ft"], return_inverse=True)
+        atlas = self.folder / self._atlas_name()
+        try:
+            with Image.open(atlas) as im:
+                image = im.convert("RGB")
+        except FileNotFoundError:
+            raise DatasetError(atlas, "missing: the texture the OBJ's materials name") from None
+        visual = trimesh.visual.TextureVisuals(uv=uvs[pairs % len(uvs)], image=image)
+        return trimesh.Trimesh(positions[pairs // len(uvs)], corners.reshape(-1, 3), visual=visual, process=False)
+
+    def _atlas_name(self) -> str:
+        mtl = self.folder / f"{self.id}.mtl"
+        try:
+            names = {ln.split(maxsplit=1)[1].strip() for ln in mtl.read_text().splitlines() if ln.startswith("map_Kd")}
+        except FileNotFoundError:
+            raise DatasetError(mtl, "missing: the OBJ's materials") from None
+        if len(names) != 1:
+            raise DatasetError(mtl, f"expected one texture for every material, found {len(names)}")
+        return names.pop()
+
+    @cached_property
+    def _obj(self) -> dict[str, np.ndarray]:
+        """The OBJ's positions ``v`` (V, 3), UVs ``vt`` (T, 2), and per face the position and UV
+        indices ``f``, ``ft`` (F, 3), 0-based."""
         obj = self.folder / f"{self.id}.obj"
-        if not obj.exists():
-            raise DatasetError(obj, "missing (the dataset was generated without the obj format?)")
-        return trimesh.load(obj, force="mesh", process=False)
+        try:
+            lines = obj.read_text().splitlines()
+        except FileNotFoundError:
+            raise DatasetError(obj, "missing (the dataset was generated without the obj format?)") from None
+        v = np.array([ln.split()[1:4] for ln in lines if ln.startswith("v ")], dtype=np.float64).reshape(-1, 3)
+        vt = np.array([ln.split()[1:3] for ln in lines if ln.startswith("vt ")], dtype=np.float64).reshape(-1, 2)
+        corners = [[c.split("/") for c in ln.split()[1:4]] for ln in lines if ln.startswith("f ")]
+        f = np.array([[c[0] for c in face] for face in corners], dtype=np.int64).reshape(-1, 3) - 1
+        ft = (np.array([[c[1] for c in face] for face in corners], dtype=np.int64).reshape(-1, 3) - 1
+              if corners and len(corners[0][0]) > 1 else np.zeros((0, 3), np.int64))
+        if not len(v) or not len(f) or f.min() < 0 or f.max() >= len(v):
+            raise DatasetError(obj, f"not a triangle mesh of its vertices ({len(v)} vertices, {len(f)} faces)")
+        return {"v": v, "vt": vt, "f": f, "ft": ft}
 
     @cached_property
     def solid(self):
@@ -53,19 +96,7 @@ class HouseRecord:
         read, so it is light."""
         import trimesh
 
-        obj = self.folder / f"{self.id}.obj"
-        try:
-            text = obj.read_text()
-        except FileNotFoundError:
-            raise DatasetError(obj, "missing (the dataset was generated without the obj format?)") from None
-        lines = text.splitlines()
-        vertices = np.array([ln.split()[1:4] for ln in lines if ln.startswith("v ")], dtype=np.float64)
-        faces = np.array([[c.split("/")[0] for c in ln.split()[1:4]] for ln in lines if ln.startswith("f ")],
-                         dtype=np.int64) - 1
-        if not len(vertices) or not len(faces) or faces.min() < 0 or faces.max() >= len(vertices):
-            raise DatasetError(obj, f"not a triangle mesh of its vertices ({len(vertices)} vertices, "
-                                    f"{len(faces)} faces)")
-        return trimesh.Trimesh(vertices, faces, process=False)
+        return trimesh.Trimesh(self._obj["v"], self._obj["f"], process=False)
 
     @cached_property
     def _ground_truth(self) -> tuple[np.ndarray, np.ndarray]:

@@ -29,6 +29,8 @@ def test_houses_by_id_index_batch_and_set(small_dataset):
     assert solid.is_watertight and solid.is_volume and solid.body_count == 1
     assert np.allclose(solid.bounds, rec.mesh.bounds) and len(solid.faces) == len(rec.mesh.faces)
     assert solid.volume == pytest.approx(shape.volume)
+    assert np.array_equal(rec.mesh.vertices[rec.mesh.faces], solid.vertices[solid.faces])   # corner for corner
+    assert rec.mesh.visual.uv.min() >= 0 and rec.mesh.visual.uv.max() <= 1   # on the house's own atlas
     assert rec.points.shape == rec.normals.shape and rec.points.shape[1] == 3
     lo, hi = rec.mesh.bounds
     assert (rec.points >= lo - 1e-6).all() and (rec.points <= hi + 1e-6).all()
@@ -73,3 +75,17 @@ def test_it_feeds_a_torch_data_loader_and_imports_no_torch(small_dataset):
     loader = DataLoader(Dataset(root), batch_size=2, collate_fn=lambda recs: [len(r.points) for r in recs])
     sizes = [n for batch in loader for n in batch]
     assert len(sizes) == 4 and all(n == sizes[0] for n in sizes) and np.all(np.asarray(sizes) > 1000)
+
+
+def test_reading_the_houses_stays_light(small_dataset):
+    """Each house's atlas is read once, as it is: trimesh's OBJ loader repacked the materials'
+    shared atlas into an image several times its size, a house at a time."""
+    root, _ = small_dataset
+    # the peak of this process's own memory (VmHWM: ru_maxrss would carry the forking test runner's)
+    code = ("import sys\nfrom houses3k import Dataset\nfor r in Dataset(sys.argv[1]):\n"
+            "    assert r.mesh.visual.material.image is not None and r.solid.is_watertight\n"
+            "hwm = next(ln for ln in open('/proc/self/status') if ln.startswith('VmHWM'))\n"
+            "print(int(hwm.split()[1]) // 1024)")
+    peak_mb = int(subprocess.run([sys.executable, "-c", code, str(root)], capture_output=True, text=True,
+                                 check=True).stdout.split()[-1])
+    assert peak_mb < 500, f"{peak_mb} MB to read 4 houses"
