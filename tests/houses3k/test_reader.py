@@ -31,6 +31,10 @@ def test_houses_by_id_index_batch_and_set(small_dataset):
     assert solid.volume == pytest.approx(shape.volume)
     assert np.array_equal(rec.mesh.vertices[rec.mesh.faces], solid.vertices[solid.faces])   # corner for corner
     assert rec.mesh.visual.uv.min() >= 0 and rec.mesh.visual.uv.max() <= 1   # on the house's own atlas
+    import trimesh  # its spatial queries need rtree, which the base install brings
+
+    _, dist, _ = trimesh.proximity.closest_point(solid, rec.points[:50])
+    assert dist.max() < 1e-3   # the ground truth lies on the surface
     assert rec.points.shape == rec.normals.shape and rec.points.shape[1] == 3
     lo, hi = rec.mesh.bounds
     assert (rec.points >= lo - 1e-6).all() and (rec.points <= hi + 1e-6).all()
