@@ -108,8 +108,20 @@ def result_rows(db: Path) -> list[sqlite3.Row]:
         con.close()
 
 
+@pytest.fixture(scope="module")
+def gennbv_house_built():
+    """The houses the jobs here score (the first two of the gennbv track), built into this
+    session's target store first: the tests time the service's limits, not a first build of a
+    house, which can take longer than TIME_LIMIT on a busy machine."""
+    from benchmark.tracks import track_episodes
+    from scanrl.target_store import prepare
+
+    (group,) = track_episodes("gennbv", max_houses=2)
+    prepare(list(group.houses), group.env, workers=1, progress=False)
+
+
 @pytest.mark.slow
-def test_the_service_end_to_end(tmp_path, monkeypatch):
+def test_the_service_end_to_end(tmp_path, monkeypatch, gennbv_house_built):
     db = tmp_path / "lb.sqlite"
     con = jobs.open_db(db)
     alice, bob = jobs.add_token(con, "alice"), jobs.add_token(con, "bob")
@@ -315,7 +327,7 @@ def test_bad_uploads_are_answered_in_one_line_not_a_server_error(tmp_path, monke
     assert msg.startswith(f"cannot reach the leaderboard service at {down}/") and "answered" not in msg
 
 
-def test_a_job_reports_the_houses_it_has_scored(tmp_path):
+def test_a_job_reports_the_houses_it_has_scored(tmp_path, gennbv_house_built):
     from benchmark.leaderboard.runner import run_job
     from benchmark.leaderboard.scoring import Limits
 
