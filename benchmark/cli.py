@@ -243,10 +243,45 @@ def _cmd_baselines(ns) -> int:
     return 0
 
 
-def _cmd_tracks(ns) -> int:
-    from benchmark.tracks import TRACKS, track_description
+#: what each track scores
+TRACK_WHAT = {"geometry": "the geometry split's test houses (geometries never trained on), 25 a batch",
+              "random": "the random split's test houses, 25 a batch",
+              "gennbv": "batch 12 set A houses 1-50, GenNBV's protocol: 30 steps, no early stop",
+              "hidden": "5 houses a batch of a dataset seed only the operator holds"}
 
-    docs = [track_description(t) for t in TRACKS]
+
+def _track_description(track: str) -> dict:
+    """What ``benchmark tracks`` prints of ``track``: its houses, what they are, the metric it
+    ranks by, and its env as the fields that differ from :class:`~scanrl.config.EnvConfig`'s
+    defaults (the hidden track's: but for its dataset seed, the operator's)."""
+    from dataclasses import asdict, fields
+
+    from benchmark.protocol import Protocol
+    from benchmark.scoring.against_ceilings import ranking_metric
+    from benchmark.tracks import track_episodes, track_size
+    from scanrl.config import EnvConfig
+
+    protocol = Protocol()
+
+    env = (protocol.env_config("random", 1) if track == "hidden"
+           else track_episodes(track, max_houses=1, protocol=protocol)[0].env)
+    default, got = asdict(EnvConfig()), asdict(env)
+    differs = {f.name: got[f.name] for f in fields(EnvConfig) if got[f.name] != default[f.name]}
+    if track == "gennbv":
+        terminal = "none (1.0: every episode runs its steps)"
+    else:
+        low = ", ".join(str(b) for b in protocol.low_batches("random" if track == "hidden" else track))
+        terminal = f"{protocol.terminal_default:g}, {protocol.terminal_low:g} on batches {low}"
+        differs.pop("terminal_coverage", None)
+    return {"track": track, "houses": track_size(track), "what": TRACK_WHAT[track],
+            "ranking_metric": ranking_metric(track), "env_id": "ScanRL-v0", "max_episode_steps": env.max_steps,
+            "terminal_coverage": terminal, "env": differs}
+
+
+def _cmd_tracks(ns) -> int:
+    from benchmark.tracks import TRACKS
+
+    docs = [_track_description(t) for t in TRACKS]
     if ns.json:
         print(json.dumps(docs, indent=1))
         return 0

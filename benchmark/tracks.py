@@ -67,37 +67,6 @@ def hidden_ceilings_path() -> Path:
     return OPERATOR_CONFIG.parent / "ceilings" / "hidden.json"
 
 
-#: what each track scores
-TRACK_WHAT = {"geometry": "the geometry split's test houses (geometries never trained on), 25 a batch",
-              "random": "the random split's test houses, 25 a batch",
-              "gennbv": "batch 12 set A houses 1-50, GenNBV's protocol: 30 steps, no early stop",
-              "hidden": "5 houses a batch of a dataset seed only the operator holds"}
-
-
-def track_description(track: str, protocol: Protocol = Protocol()) -> dict:
-    """What ``benchmark tracks`` prints of ``track``: its houses, what they are, the metric it
-    ranks by, and its env as the fields that differ from :class:`~scanrl.config.EnvConfig`'s
-    defaults (the hidden track's: but for its dataset seed, the operator's)."""
-    from dataclasses import asdict, fields
-
-    from benchmark.scoring.against_ceilings import ranking_metric
-    from scanrl.config import EnvConfig
-
-    env = (protocol.env_config("random", 1) if track == "hidden"
-           else track_episodes(track, max_houses=1, protocol=protocol)[0].env)
-    default, got = asdict(EnvConfig()), asdict(env)
-    differs = {f.name: got[f.name] for f in fields(EnvConfig) if got[f.name] != default[f.name]}
-    if track == "gennbv":
-        terminal = "none (1.0: every episode runs its steps)"
-    else:
-        low = ", ".join(str(b) for b in protocol.low_batches("random" if track == "hidden" else track))
-        terminal = f"{protocol.terminal_default:g}, {protocol.terminal_low:g} on batches {low}"
-        differs.pop("terminal_coverage", None)
-    return {"track": track, "houses": track_size(track), "what": TRACK_WHAT[track],
-            "ranking_metric": ranking_metric(track), "env_id": "ScanRL-v0", "max_episode_steps": env.max_steps,
-            "terminal_coverage": terminal, "env": differs}
-
-
 def track_size(track: str) -> int:
     """Houses of the whole track (the hidden one's count needs no seed)."""
     if track == "hidden":
