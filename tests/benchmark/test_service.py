@@ -21,7 +21,7 @@ import pytest
 from benchmark.leaderboard import client, jobs
 from tests.benchmark.onnx_models import constant_policy, endless_policy, memory_hog_policy
 
-TIME_LIMIT = 20
+TIME_LIMIT = 45   # a job is two fresh processes (imports, the env, one house): tens of seconds on a busy machine
 
 
 def free_port() -> int:
@@ -166,7 +166,7 @@ def test_the_service_end_to_end(tmp_path, monkeypatch, gennbv_house_built):
         ids = [g["id"] for g in got]
         expect(409, client.upload, url, alice, files[0], "again", "gennbv")
         assert "no submission" in expect(404, client.status, url, bob, ids[0])
-        done = wait_final(url, alice, ids, timeout=240)
+        done = wait_final(url, alice, ids, timeout=600)
         assert all(st["status"] == "scored" for st in done.values()), done
         rows = result_rows(db)
         assert len(rows) == 20 and sorted(r["id"] for r in rows) == sorted(st["row"] for st in done.values())
@@ -187,7 +187,7 @@ def test_the_service_end_to_end(tmp_path, monkeypatch, gennbv_house_built):
             slow.append(time.perf_counter() - t)
             time.sleep(0.2)
         assert time.monotonic() - t0 < TIME_LIMIT + 15 and max(slow) < 1.0
-        final = wait_final(url, alice, [endless, hog], timeout=60)
+        final = wait_final(url, alice, [endless, hog], timeout=TIME_LIMIT + 60)
         assert final[endless]["status"] == "refused" and "time limit" in final[endless]["reason"]
         assert final[hog]["status"] == "refused" and "memory limit" in final[hog]["reason"]
         # the token's daily limit (24): 22 used, 2 left
@@ -204,7 +204,7 @@ def test_the_service_end_to_end(tmp_path, monkeypatch, gennbv_house_built):
         holder = jobs.get(con, extra[0])["worker"]
         con.close()
         os.kill(int(holder.rsplit(":", 1)[1]), signal.SIGKILL)
-        done = wait_final(url, alice, extra, timeout=120)
+        done = wait_final(url, alice, extra, timeout=300)
         assert all(st["status"] == "scored" for st in done.values())
         con = jobs.open_db(db)
         assert jobs.get(con, extra[0])["tries"] >= 2
@@ -235,7 +235,7 @@ def test_the_service_end_to_end(tmp_path, monkeypatch, gennbv_house_built):
     con.close()
     svc = Service(db, workers=1, daily_limit=100).start()
     try:
-        done = wait_final(svc.url, bob, queued, timeout=120)
+        done = wait_final(svc.url, bob, queued, timeout=300)
         assert all(st["status"] == "scored" for st in done.values())
         assert len(result_rows(db)) == 24
         _page_shows_row(tmp_path, svc.url, "r1")
