@@ -185,8 +185,8 @@ def _cmd_submit(ns) -> int:
     if ns.baselines is not None:   # rows to compare with, on the same houses (a database holds each once)
         from benchmark.leaderboard.scoring import add_baselines
 
-        players = tuple(ns.baselines) or ("circ27", "random", "infogain", "oracle")
-        add_baselines(ns.db, ns.track, players, limits=_limits(ns), workers=ns.workers)
+        named = {"players": tuple(ns.baselines)} if ns.baselines else {}   # none named: add_baselines' own
+        add_baselines(ns.db, ns.track, limits=_limits(ns), workers=ns.workers, **named)
     print(table_text(ns.db, ns.track))
     return 0
 
