@@ -122,6 +122,11 @@ class TSDF:
         """Coverage of the tracked probe, in [0, 1] (see :meth:`track`)."""
         return float(self._covered[0]) / max(1, self._counts.size)
 
+    def covered_points(self) -> np.ndarray:
+        """(P,) bool: the tracked probe's points that have a surface voxel within reach now (see
+        :meth:`track`): the per-point form of :attr:`tracked_coverage`."""
+        return self._counts > 0
+
     @property
     def allocated_bricks(self) -> int:
         """Bricks of 8^3 voxels touched since the last reset."""

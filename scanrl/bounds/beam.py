@@ -1,18 +1,18 @@
-"""How few steps any discrete policy needs: a beam search over action sequences.
+"""How few steps any discrete policy needs, found by a beam search over action sequences.
 
-Each pose's view is fused alone once, giving the set of ground-truth points it observes; a
-sequence's coverage is estimated as the union of its views' sets (fusing several views can also
-join or erase surface voxels, so this is an estimate), and the best ``beam`` sequences of each
-length are kept. The first length whose best union reaches the goal is replayed in the env for
-its true coverage. On BAT6_SETA_HOUSE44 this shows Circ 3's step counts are the fewest possible
-in all four discrete setups.
+Each pose's view is fused alone once, giving the set of ground-truth points it observes
+(:func:`scanrl.bounds.views.view_masks`); a sequence's coverage is estimated as the union of its
+views' sets (fusing several views can also join or erase surface voxels, so this is an
+estimate), and the best ``beam`` sequences of each length are kept. The first length whose best
+union reaches the goal is replayed in the env for its true coverage. On BAT6_SETA_HOUSE44 this
+shows Circ 3's step counts are the fewest found in all four discrete setups; the exact search of
+:mod:`scanrl.bounds.exact` proves or bounds them.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-
+from scanrl.bounds.views import pose_key, view_masks
 from scanrl.limits import CURVE_STEPS
 from scanrl.poses import Pose, discrete_step
 
@@ -28,24 +28,6 @@ class StepBound:
     union_coverage: float
     replayed_coverage: float
     best_short: float
-
-
-def _view_sets(env):
-    """A function: pose -> the ground-truth points its view alone observes (bool (P,)), each
-    pose's view fused once and kept."""
-    probe, cam = env.target.probe, env.depth_camera
-    views: dict[tuple, np.ndarray] = {}
-
-    def seen(p: Pose) -> np.ndarray:
-        key = tuple(np.round(p.as_array(), 6))
-        if key not in views:
-            env.grid.reset()
-            depth, m = env.fusable_depth(p)
-            env.grid.integrate(depth, m, cam.fx, cam.fy, cam.cx, cam.cy)
-            views[key] = probe.observed(env.grid.surface_mask())
-        return views[key]
-
-    return seen
 
 
 def _replay(env, actions: list[int]) -> float:
@@ -70,7 +52,7 @@ def fewest_steps(env, goal: float | None = None, max_steps: int | None = None, b
         raise ValueError("fewest_steps needs the discrete action space")
     goal = cfg.terminal_coverage if goal is None else goal
     env.reset(seed=0)
-    seen = _view_sets(env)
+    seen = view_masks(env)
 
     start = Pose(cfg.start_azimuth_deg, cfg.start_elevation_deg, cfg.start_pose_distance())
     frontier = [(start, seen(start).copy(), [])]
@@ -81,7 +63,7 @@ def fewest_steps(env, goal: float | None = None, max_steps: int | None = None, b
             for a in range(6):
                 p2 = discrete_step(pose, a, cfg.azimuth_step_deg, cfg.elevation_levels_deg, cfg.distance_levels)
                 m2 = mask | seen(p2)
-                key = (tuple(np.round(p2.as_array(), 6)), m2.tobytes())
+                key = (pose_key(p2), m2.tobytes())
                 nxt.setdefault(key, (p2, m2, acts + [a]))
         frontier = sorted(nxt.values(), key=lambda t: -t[1].mean())[:beam]
         best = float(frontier[0][1].mean())
@@ -104,7 +86,7 @@ def best_running_area(env, steps: int = CURVE_STEPS, beam: int = 3000) -> list[i
     if cfg.action_space != "discrete":
         raise ValueError("best_running_area needs the discrete action space")
     env.reset(seed=0)
-    seen = _view_sets(env)
+    seen = view_masks(env)
 
     start = Pose(cfg.start_azimuth_deg, cfg.start_elevation_deg, cfg.start_pose_distance())
     frontier = [(start, seen(start).copy(), [], 0.0)]
@@ -114,7 +96,7 @@ def best_running_area(env, steps: int = CURVE_STEPS, beam: int = 3000) -> list[i
             for a in range(6):
                 p2 = discrete_step(pose, a, cfg.azimuth_step_deg, cfg.elevation_levels_deg, cfg.distance_levels)
                 m2 = mask | seen(p2)
-                key = (tuple(np.round(p2.as_array(), 6)), m2.tobytes())
+                key = (pose_key(p2), m2.tobytes())
                 cand = (p2, m2, acts + [a], area + float(m2.mean()))
                 if key not in nxt or cand[3] > nxt[key][3]:
                     nxt[key] = cand
