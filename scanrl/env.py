@@ -77,7 +77,8 @@ class ScanEnv(gym.Env):
     The same keys after ``reset`` as after ``step``: ``coverage`` (fraction), ``coverage_pct``,
     ``delta_coverage_pct``, ``pose`` (azimuth deg, elevation deg, distance units), ``position`` (3,)
     units, ``distance_moved`` (units), ``step``, ``reward_terms`` (coverage, movement, step, terminal;
-    all zero at reset), ``house`` and ``scale`` (scene units per metre).
+    all zero at reset), ``house`` and ``scale`` (scene units per metre); with ``report_reachable``,
+    ``coverage_reachable`` (fraction of the reachable points, see :meth:`reachable`).
 
     ## Arguments
     - ``house``: a house id (``"BAT6_SETA_HOUSE44"``, the default when nothing else is given);
@@ -91,6 +92,9 @@ class ScanEnv(gym.Env):
     - ``render_threads``: threads of a ray-cast view, 0 for all cores (a process shard uses 1);
     - ``truncate``: end episodes at ``max_steps`` (False: never; a TimeLimit wrapper does, as
       under ``gymnasium.make``);
+    - ``report_reachable``: ``info`` also carries ``coverage_reachable``, the share of the target's
+      reachable points covered (:mod:`scanrl.visibility`; its ray casts cost about a second per
+      target, once);
     - ``target_store``: a directory of built houses (:class:`scanrl.target_store.TargetStore`):
       a house not in memory is read from there, or built and stored, so a reset on a house seen
       by any earlier process is a file read. The default, ``"auto"``, is the store training uses
@@ -107,7 +111,8 @@ class ScanEnv(gym.Env):
                  target: Target | None = None, data_dir: str | None = None,
                  config: EnvConfig | dict | None = None, render_mode: str | None = None,
                  target_cache: OrderedDict | None = None, render_threads: int = 0,
-                 target_store: str | Path | None = "auto", truncate: bool = True, **overrides: Any):
+                 target_store: str | Path | None = "auto", truncate: bool = True, report_reachable: bool = False,
+                 **overrides: Any):
         super().__init__()
         if isinstance(config, dict):   # a TOML [env] table or a policy card's env
             config = EnvConfig.from_dict(config, "ScanEnv config")
@@ -115,6 +120,8 @@ class ScanEnv(gym.Env):
         cfg.validate()
         self.cfg = cfg
         self.truncate = bool(truncate)
+        self.report_reachable = bool(report_reachable)
+        self._reachable: OrderedDict[str, np.ndarray] = OrderedDict()
         if target is None and house is None and not houses:
             house = DEFAULT_HOUSE
         self._fixed_target = target
@@ -190,6 +197,27 @@ class ScanEnv(gym.Env):
             self.frames.append((depth, m))
         self.grid.integrate(depth, m, c.fx, c.fy, c.cx, c.cy)
         return self.grid.tracked_coverage
+
+    def reachable(self) -> np.ndarray:
+        """(P,) bool: the current target's ground-truth points that some pose of the env's pose set
+        sees (:func:`scanrl.visibility.reachable_points`), computed once per target."""
+        assert self.target is not None
+        name = self.target.name
+        got = self._reachable.get(name)
+        if got is None:
+            from scanrl.visibility import reachable_points
+
+            got = self._reachable[name] = reachable_points(self.target, self.cfg)
+            while len(self._reachable) > 8:
+                self._reachable.popitem(last=False)
+        return got
+
+    @property
+    def coverage_reachable(self) -> float:
+        """The share of the target's reachable points covered now, in [0, 1] (``coverage`` is the
+        share of all of them)."""
+        reach = self.reachable()
+        return float(self.grid.covered_points()[reach].sum()) / max(1, int(reach.sum()))
 
     # ------------------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -278,7 +306,8 @@ class ScanEnv(gym.Env):
         return small, np.where(out["mask"][k], out["depth"][k], np.inf)
 
     def _info(self, reward_terms, moved: float, d_cov_pct: float = 0.0) -> dict[str, Any]:
-        return {"coverage": self.coverage, "coverage_pct": 100.0 * self.coverage,
+        extra = {"coverage_reachable": self.coverage_reachable} if self.report_reachable else {}
+        return {**extra, "coverage": self.coverage, "coverage_pct": 100.0 * self.coverage,
                 "delta_coverage_pct": d_cov_pct, "pose": self.pose.as_array(), "position": self.pose.position(),
                 "distance_moved": moved, "step": self.steps, "reward_terms": reward_terms,
                 "house": self.target.name if self.target else None,
