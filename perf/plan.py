@@ -3,8 +3,8 @@
 Default: the time to plan a mesh of about 10,000 faces with the shipped generalist (the goal:
 under 30 s), as a ratio against planning the Stanford Bunny in the same run. With
 ``--compare OUT``: the five meshes (the bunny and four made here) planned by the generalist, the
-ceiling's beam search and Circ-27, views and coverage of each, written to OUT/plan_meshes.md and
-.json with each one's path picture.
+ceiling's exact search and Circ-27, views and coverage (of the reachable surface) of each, written
+to OUT/plan_meshes.md and .json with each one's path picture.
 """
 from __future__ import annotations
 
@@ -93,7 +93,9 @@ def main() -> None:
                             ("circ27", {"baseline": "circ27"})):
                 s, p = timed(path, units=units, up=up, max_views=ns.max_views, **kw)
                 row[who] = {"views": len(p.poses), "coverage": round(p.coverage[-1], 4), "solved": p.solved,
+                            "coverage_all_surface": round(p.final_coverage_all, 4), "planner": p.planner,
                             "seconds": round(s, 1)}
+                row["reachable_share"] = round(p.reachable_share, 4)
                 if who == "generalist":
                     pic = ns.compare / (path.stem + ".png")
                     tmp = work / f"out_{path.stem}"
@@ -105,14 +107,18 @@ def main() -> None:
         ns.compare.mkdir(parents=True, exist_ok=True)
         (ns.compare / "plan_meshes.json").write_text(json.dumps({"cpu": cpu_model(), "rows": rows}, indent=1))
         lines = ["# scanrl plan on five meshes that are not Houses3K houses", "",
-                 f"Views planned to 96% coverage (at most {ns.max_views}), and the coverage reached; the ceiling "
-                 f"is the beam search of `scanrl.bounds` (width {ns.beam}). Made by `python perf/plan.py "
-                 f"--compare docs/results/plan` ({cpu_model()}).", "",
-                 "| mesh | generalist | ceiling | Circ-27 |", "|---|---|---|---|"]
+                 f"Views planned to 96% coverage of the reachable surface (the ground-truth points some pose can "
+                 f"cover; at most {ns.max_views} views), and the coverage reached; the ceiling is the exact search "
+                 f"of `scanrl.bounds` (the beam search of width {ns.beam} its incumbent), \"proven\" where it "
+                 f"proved its views the fewest. Made by `python perf/plan.py --compare docs/results/plan` "
+                 f"({cpu_model()}).", "",
+                 "| mesh | reachable | generalist | ceiling | Circ-27 |", "|---|---|---|---|---|"]
         for r in rows:
             cells = [f"{r[w]['views']} views, {100 * r[w]['coverage']:.1f}%"
-                     + ("" if r[w]["solved"] else " (not reached)") for w in ("generalist", "ceiling", "circ27")]
-            lines.append(f"| {r['mesh']} | " + " | ".join(cells) + " |")
+                     + ("" if r[w]["solved"] else " (not reached)")
+                     + (" (proven)" if w == "ceiling" and "proven" in r[w]["planner"] else "")
+                     for w in ("generalist", "ceiling", "circ27")]
+            lines.append(f"| {r['mesh']} | {100 * r['reachable_share']:.1f}% | " + " | ".join(cells) + " |")
         (ns.compare / "plan_meshes.md").write_text("\n".join(lines) + "\n")
     finally:
         shutil.rmtree(work, ignore_errors=True)

@@ -140,7 +140,9 @@ def _cmd_plan(ns) -> int:
     out = write_plan(plan, ns.out)
     f = plan.frame
     print(f"{plan.mesh.name}: {len(plan.poses)} views ({plan.planner}), coverage {100 * plan.coverage[-1]:.1f}% "
-          f"(goal {100 * plan.goal:g}%: {'reached' if plan.solved else 'not reached'}); scale "
+          f"of the reachable surface (goal {100 * plan.goal:g}%: {'reached' if plan.solved else 'not reached'}; "
+          f"{100 * plan.reachable_share:.1f}% of the surface is reachable, {100 * plan.final_coverage_all:.1f}% of "
+          f"all of it covered); scale "
           f"{f.scale * f.m_per_unit:.4g} scene units per {f.units}; {time.perf_counter() - t0:.1f} s -> {out}")
     return 0
 
@@ -233,7 +235,8 @@ def _add_plan(pl) -> None:
                           "(the fewest views a beam search finds)")
     pl.add_argument("--units", choices=tuple(UNITS_M), default="m", help="the mesh's units")
     pl.add_argument("--up", choices=tuple(UP_TO_Z), default="z", help="the mesh's up axis")
-    pl.add_argument("--coverage", type=float, default=0.96, help="the surface coverage to reach (fraction)")
+    pl.add_argument("--coverage", type=float, default=0.96,
+                    help="the coverage to reach, a fraction of the reachable surface (what some pose can cover)")
     pl.add_argument("--max-views", type=int, default=50, help="the most views planned")
     pl.add_argument("--beam", type=int, default=300, help="--baseline ceiling: the beam search's width")
     pl.add_argument("--default-env", action="store_true",

@@ -4,8 +4,10 @@ survey and structure-from-motion tools read.
 The mesh is read with trimesh, turned z-up (``up``) and into metres (``units``), and then put into
 the env's frame the way a house is: the centre of its footprint at the origin, its base on the
 ground, and scaled to fit the scene's sphere (``PlanFrame``). A planner (a policy file, the shipped
-generalist by default, a baseline, or the ceiling's beam search) scans it until the coverage goal or
-the view limit. Every view is written back in the mesh's frame:
+generalist by default, a baseline, or the ceiling's exact search) scans it until the coverage goal or
+the view limit. Coverage, and the goal, are shares of the reachable surface: the ground-truth points
+some pose of the pose set can cover (:mod:`scanrl.visibility`); the share of all of them is
+reported beside it. Every view is written back in the mesh's frame:
 
 - ``path.json``: each view's position, its orientation as a quaternion and as look-at + up, the
   intrinsics and the coverage after it; the frame, the units, the planner and its sha256;
@@ -117,6 +119,10 @@ class Plan:
     mesh_faces: np.ndarray
     scene_path: list[tuple[float, float, float]] = field(default_factory=list)
     watertight: bool = True
+    #: the share of the ground truth some pose can cover; ``coverage`` and ``goal`` are shares of it
+    reachable_share: float = 1.0
+    #: the share of all the ground truth covered at the end
+    final_coverage_all: float | None = None
 
     @property
     def solved(self) -> bool:
@@ -181,15 +187,21 @@ def _outside_points(v: np.ndarray, faces: np.ndarray, n: int, seed: int) -> np.n
 
 
 def _env_for(mesh_path: Path, v: np.ndarray, faces: np.ndarray, frame: PlanFrame, cfg: EnvConfig):
+    """(the env scanning the mesh's reachable surface, the frame with its scale, the reachable
+    share of the ground truth, a probe of all of it): coverage, and the goal, are shares of the
+    points some pose can cover (:mod:`scanrl.visibility`)."""
     from scanrl.env import ScanEnv
     from scanrl.targets import make_target
+    from scanrl.visibility import reachable_points
 
     gt = _outside_points(v, faces, 10_000, cfg.seed)
-    target = make_target(mesh_path.stem, v, faces, gt, radius=cfg.scene_radius, tsdf=cfg.tsdf,
-                         threshold=cfg.coverage_threshold, ground=cfg.ground)
+    kw = {"radius": cfg.scene_radius, "tsdf": cfg.tsdf, "threshold": cfg.coverage_threshold, "ground": cfg.ground}
+    every = make_target(mesh_path.stem, v, faces, gt, **kw)
+    reach = reachable_points(every, cfg)
+    target = make_target(mesh_path.stem, v, faces, gt[reach], **kw) if not reach.all() else every
     env = ScanEnv(target=target, config=cfg, target_store=None)
     frame = PlanFrame(frame.units, frame.up, frame.rotation, frame.shift, target.scale)
-    return env, frame
+    return env, frame, float(reach.mean()), every.probe
 
 
 def _policy_actor(policy_path: Path, env):
@@ -212,8 +224,9 @@ def plan_mesh(mesh: str | Path, policy: str | Path | None = None, baseline: str 
               up: str = "z", coverage: float = 0.96, max_views: int = 50, beam: int = 300,
               default_env: bool = False) -> Plan:
     """Plan views of ``mesh``: with ``policy`` (an ONNX or SB3 file; default the shipped
-    generalist) or ``baseline`` (circ27, infogain, or ceiling: the benchmark's beam search for the
-    fewest views, ``beam`` wide), until ``coverage`` or ``max_views`` views. An ONNX policy plans
+    generalist) or ``baseline`` (circ27, infogain, or ceiling: the exact search for the fewest
+    views, the beam search ``beam`` wide its incumbent), until ``coverage`` (a share of the
+    reachable surface) or ``max_views`` views. An ONNX policy plans
     in the env its card names; one without a card only with ``default_env`` (EnvConfig's
     defaults), as ``scanrl eval`` asks."""
     from scanrl.agents.policy_card import read_card, shipped_policy
@@ -242,15 +255,11 @@ def plan_mesh(mesh: str | Path, policy: str | Path | None = None, baseline: str 
     cfg = dataclasses.replace(base, terminal_coverage=coverage, max_steps=max(1, max_views - 1),
                               terminal_coverage_by_batch=())
     cfg.validate()
-    env, frame = _env_for(mesh, v, faces, frame, cfg)
+    env, frame, reach, every = _env_for(mesh, v, faces, frame, cfg)
     limit = max_views - 1
     if baseline == "ceiling":
-        from scanrl.bounds import fewest_steps
-
-        bound = fewest_steps(env, goal=coverage, max_steps=limit, beam=beam, best_if_unreached=True)
-        replay = iter(bound.actions)
-        run_episode(env, lambda _env, _obs: next(replay), max_steps=len(bound.actions))
-        name, sha = f"ceiling (beam {beam})", None
+        name = _run_ceiling(env, coverage, limit, beam)
+        sha = None
     elif baseline is not None:
         run_episode(env, baseline, max_steps=limit)
         name, sha = baseline, None
@@ -262,7 +271,27 @@ def plan_mesh(mesh: str | Path, policy: str | Path | None = None, baseline: str 
     return Plan(mesh=mesh, planner=name, planner_sha256=sha, frame=frame, camera=env.depth_camera, poses=poses,
                 coverage=[float(c) for c in env.coverage_curve], goal=coverage, reconstruction=recon,
                 mesh_vertices=np.asarray(loaded.vertices, dtype=np.float64), mesh_faces=faces,
-                scene_path=[tuple(p.as_array().tolist()) for p in env.path], watertight=bool(loaded.is_watertight))
+                scene_path=[tuple(p.as_array().tolist()) for p in env.path], watertight=bool(loaded.is_watertight),
+                reachable_share=reach, final_coverage_all=float(every.observed(env.grid.surface_mask()).mean()))
+
+
+def _run_ceiling(env, goal: float, limit: int, beam: int) -> str:
+    """Scan with the ceiling's sequence: the exact search's (:func:`scanrl.bounds.exact_fewest`,
+    the beam search of ``beam`` its incumbent), or where no sequence of ``limit`` steps reaches
+    ``goal``, the beam search's best; returns the planner's name, with its proof status."""
+    from scanrl.baselines import run_episode
+    from scanrl.bounds import exact_fewest, fewest_steps
+
+    b = exact_fewest(env, goal=goal, max_steps=limit, beam=beam)
+    if b.upper is not None:
+        actions = b.actions
+        name = "ceiling (exact: proven fewest)" if b.proven else f"ceiling (exact: {b.lower}-{b.upper} steps)"
+    else:
+        actions = fewest_steps(env, goal=goal, max_steps=limit, beam=beam, best_if_unreached=True).actions
+        name = f"ceiling (beam {beam}: no sequence found reaches the goal)"
+    replay = iter(actions)
+    run_episode(env, lambda _env, _obs: next(replay), max_steps=len(actions))
+    return name
 
 
 def frame_pose(frame: PlanFrame, scene_c2w: np.ndarray) -> np.ndarray:
@@ -324,7 +353,9 @@ def _write_all(plan: Plan, d: Path) -> None:
                           "distance_flown": round(flown, 6)})
     doc = {"mesh": str(plan.mesh), "mesh_sha256": sha256_file(plan.mesh),
            "frame": frame.as_dict(), "planner": plan.planner, "planner_sha256": plan.planner_sha256,
-           "coverage_goal": plan.goal, "final_coverage": plan.coverage[-1], "solved": plan.solved,
+           "coverage_of": "the reachable surface: the ground-truth points some pose of the pose set can cover",
+           "reachable_share": plan.reachable_share, "coverage_goal": plan.goal, "final_coverage": plan.coverage[-1],
+           "final_coverage_all_surface": plan.final_coverage_all, "solved": plan.solved,
            "views_count": len(views), "distance_flown": flown, "watertight": plan.watertight,
            "orientation": "camera-to-world, OpenCV axes: x right, y down, z forward (the view direction)",
            "intrinsics": {"model": "PINHOLE", "width": cam.width, "height": cam.height, "fx": cam.fx, "fy": cam.fy,

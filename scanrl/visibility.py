@@ -1,12 +1,15 @@
 """What a camera of the env can see: the ground-truth points that some pose of the env's pose set
-sees, the reachable surface.
+can cover, the reachable surface.
 
 A pose sees a ground-truth point when the point is inside its depth camera's frustum (it
 projects into the image), in front of the camera and no farther than the TSDF's ``max_depth``
 (fusion discards readings beyond it), and not occluded by the mesh: the ray from the camera's
-centre to the point meets nothing before it (a ray cast on the target's Embree scene). No planner
-on that pose set can cover a point no pose sees, so coverage is also reported as a share of the
-reachable points (``coverage_reachable``), beside the share of all of them.
+centre to the point meets nothing before it (a ray cast on the target's Embree scene). The env's
+coverage rule counts a point as covered when a reconstructed surface point lies within
+``coverage_threshold`` of it, so a point is reachable when some pose sees it or sees surface
+within that threshold of it (a point in the shadow of a sill, say). No planner on that pose set
+can cover a point that is not, so coverage is also reported as a share of the reachable points
+(``coverage_reachable``), beside the share of all of them.
 
 The pose set of a discrete env is every (azimuth, elevation level, distance level) its actions
 reach: ``360 / azimuth_step_deg`` azimuths (from the start azimuth) x the elevation levels x the
@@ -36,41 +39,71 @@ def pose_set(cfg: EnvConfig) -> list[Pose]:
             for i in range(n_az) for el in cfg.elevation_levels_deg for d in cfg.distance_levels]
 
 
-def seen_from(target, pose: Pose, camera: Camera, max_depth: float,
-              tolerance: float = OCCLUSION_TOLERANCE) -> np.ndarray:
-    """(P,) bool: the target's ground-truth points that ``pose``'s camera sees (see the module
-    doc)."""
-    pts = np.asarray(target.gt_points, dtype=np.float64)
+def _in_view(pts: np.ndarray, pose: Pose, camera: Camera, max_depth: float) -> np.ndarray:
+    """(P,) bool: points inside ``pose``'s frustum, in front and within ``max_depth``."""
     c2w = pose.camera_to_world()
-    eye = c2w[:3, 3]
-    local = (pts - eye) @ c2w[:3, :3]          # OpenCV camera axes: x right, y down, z forward
+    local = (pts - c2w[:3, 3]) @ c2w[:3, :3]          # OpenCV camera axes: x right, y down, z forward
     z = local[:, 2]
     with np.errstate(divide="ignore", invalid="ignore"):
         u = camera.fx * local[:, 0] / z + camera.cx
         v = camera.fy * local[:, 1] / z + camera.cy
-    inside = (z > 0) & (z <= max_depth) & (u >= 0) & (u < camera.width) & (v >= 0) & (v < camera.height)
-    out = np.zeros(len(pts), dtype=bool)
-    idx = np.flatnonzero(inside)
-    if len(idx) == 0:
+    return (z > 0) & (z <= max_depth) & (u >= 0) & (u < camera.width) & (v >= 0) & (v < camera.height)
+
+
+def visibility_matrix(target, cfg: EnvConfig, poses: list[Pose] | None = None,
+                      tolerance: float = OCCLUSION_TOLERANCE) -> np.ndarray:
+    """(n_poses, P) bool: which of the target's ground-truth points each pose of ``poses``
+    (default: :func:`pose_set`) sees in the strict sense of the module doc, with ``cfg``'s depth
+    camera and fusion range. One ray cast for all poses."""
+    poses = pose_set(cfg) if poses is None else poses
+    pts = np.asarray(target.gt_points, dtype=np.float64)
+    out = np.zeros((len(poses), len(pts)), dtype=bool)
+    camera = Camera().resized(cfg.depth_width, cfg.depth_height)
+    which, rays, reach = [], [], []
+    for i, p in enumerate(poses):
+        idx = np.flatnonzero(_in_view(pts, p, camera, cfg.tsdf.max_depth))
+        eye = p.position()
+        direction = pts[idx] - eye            # the point at t = 1
+        which.append((np.full(len(idx), i), idx))
+        rays.append(np.concatenate([np.broadcast_to(eye, direction.shape), direction], axis=1))
+        reach.append(1.0 - tolerance / np.linalg.norm(direction, axis=1))
+    if not rays or not sum(len(r) for r in rays):
         return out
-    # rays from the eye with the point at t = 1: a hit before 1 - tolerance / length hides it
-    direction = pts[idx] - eye
-    length = np.linalg.norm(direction, axis=1)
-    rays = np.concatenate([np.broadcast_to(eye, direction.shape), direction], axis=1).astype(np.float32)
-    t = target.scene.cast(rays)["t_hit"]
-    out[idx] = t >= 1.0 - tolerance / length
+    t = target.scene.cast(np.concatenate(rays).astype(np.float32))["t_hit"]
+    rows, cols = (np.concatenate(x) for x in zip(*which, strict=True))
+    out[rows, cols] = t >= np.concatenate(reach)
     return out
 
 
-def visibility_matrix(target, cfg: EnvConfig, poses: list[Pose] | None = None) -> np.ndarray:
-    """(n_poses, P) bool: which of the target's ground-truth points each pose of ``poses`` (default:
-    :func:`pose_set`) sees, with ``cfg``'s depth camera and fusion range."""
+def view_hits(target, cfg: EnvConfig, poses: list[Pose] | None = None) -> np.ndarray:
+    """(M, 3) scene units: every point of the target's surface that a pixel of some pose's depth
+    camera meets within ``max_depth``: the surface samples the env's fusion can receive."""
     poses = pose_set(cfg) if poses is None else poses
     camera = Camera().resized(cfg.depth_width, cfg.depth_height)
-    return np.stack([seen_from(target, p, camera, cfg.tsdf.max_depth) for p in poses]) if poses else \
-        np.zeros((0, len(target.gt_points)), dtype=bool)
+    mats = np.stack([p.camera_to_world() for p in poses])
+    out = target.scene.render(mats, camera, outputs=("depth", "mask"), engine=cfg.renderer)
+    ys, xs = np.mgrid[0:camera.height, 0:camera.width]
+    rays_cam = np.stack([(xs + 0.5 - camera.cx) / camera.fx, (ys + 0.5 - camera.cy) / camera.fy,
+                         np.ones_like(xs, dtype=np.float64)], axis=-1)
+    hits = []
+    for m, depth, mask in zip(mats, out["depth"], out["mask"], strict=True):
+        keep = mask & (depth <= cfg.tsdf.max_depth)
+        local = rays_cam[keep] * depth[keep][:, None]
+        hits.append(local @ m[:3, :3].T + m[:3, 3])
+    return np.concatenate(hits) if hits else np.zeros((0, 3))
 
 
 def reachable_points(target, cfg: EnvConfig) -> np.ndarray:
-    """(P,) bool: the ground-truth points at least one pose of the env's pose set sees."""
-    return visibility_matrix(target, cfg).any(axis=0)
+    """(P,) bool: the ground-truth points some pose of the env's pose set can cover: seen by it
+    (:func:`visibility_matrix`), or within the env's ``coverage_threshold`` of a surface point a
+    pixel of its views meets (:func:`view_hits`), which is what the coverage rule counts."""
+    from scipy.spatial import cKDTree
+
+    seen = visibility_matrix(target, cfg).any(axis=0)
+    hits = view_hits(target, cfg)
+    if len(hits):
+        # one sample per tenth of a unit is as good as all of them at a threshold of units
+        hits = np.unique(np.round(hits * 10.0), axis=0) / 10.0
+        dist, _ = cKDTree(hits).query(target.gt_points, k=1, distance_upper_bound=cfg.coverage_threshold)
+        seen |= np.isfinite(dist)
+    return seen

@@ -90,7 +90,7 @@ def test_the_files_load_in_colmap_see_the_mesh_and_replay_to_the_recorded_covera
     loaded, v, frame = load_mesh(y_up, "m", "y")
     from scanrl.config import EnvConfig
 
-    env, _ = _env_for(y_up, v, np.asarray(loaded.faces), frame,
+    env, *_ = _env_for(y_up, v, np.asarray(loaded.faces), frame,
                       EnvConfig.from_card(BUNNY_PATH.parent.parent / "policies" / "scanrl_geometry.onnx"))
     env.reset(seed=0)
     got = [env.coverage]
@@ -162,3 +162,20 @@ def test_an_open_mesh_is_planned_with_a_warning(tmp_path, capsys):
     captured = capsys.readouterr()
     assert "open.obj is not watertight; it was planned all the same" in captured.err
     assert "3 views (circ27)" in captured.out and (tmp_path / "p" / "path.json").exists()
+
+
+def test_coverage_is_a_share_of_the_reachable_surface_and_the_ceiling_replays_to_it(tmp_path):
+    # a block with a pit no pose sees into: its floor is out of every planner's reach, and the
+    # goal is a share of what is within it
+    box = trimesh.creation.box((10, 10, 10))
+    box.apply_translation((0, 0, 5))
+    pit = trimesh.creation.box((0.3, 0.3, 9.0))
+    pit.apply_translation((0, 0, 5.51))
+    path = tmp_path / "pit.ply"
+    trimesh.boolean.difference([box, pit], engine="manifold").export(path)
+    plan = plan_mesh(path, baseline="ceiling", coverage=0.99, max_views=30)
+    assert plan.reachable_share < 0.995 and plan.solved and plan.coverage[-1] > 0.99
+    assert plan.final_coverage_all < plan.coverage[-1]
+    assert plan.planner.startswith("ceiling (exact")
+    doc = json.loads((write_plan(plan, tmp_path / "out") / "path.json").read_text())
+    assert doc["reachable_share"] == plan.reachable_share and doc["final_coverage_all_surface"] < doc["final_coverage"]

@@ -101,7 +101,7 @@ def test_coverage_reachable_is_reported_beside_all_of_it():
     env = ScanEnv(house="BAT1_SETA_HOUSE3", target_store=None, report_reachable=True)
     _, info = env.reset(seed=0)
     reach = env.reachable()
-    assert 0.8 < reach.mean() < 1.0
+    assert 0.8 < reach.mean() <= 1.0
     for a in (5, 5, 0, 0):
         _, _, _, _, info = env.step(a)
     covered = env.grid.covered_points()
