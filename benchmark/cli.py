@@ -435,6 +435,8 @@ def _cmd_ceiling(ns) -> int:
 
         # the hidden track's go where the service reads them: the operator's folder
         ns.out = str(hidden_ceilings_path().parent) if ns.track == "hidden" else "results/ceilings"
+    if ns.exact:
+        return _exact_ceiling(ns)
     doc = compute_ceilings(ns.track, ns.out, beam=ns.beam, workers=ns.workers, executor=ns.executor,
                            ray_address=ns.ray_address or None, max_houses=ns.max_houses, data_dir=ns.data_dir)
     rows = list(doc["houses"].values())
@@ -458,6 +460,25 @@ def _cmd_ceiling(ns) -> int:
     return 0
 
 
+def _exact_ceiling(ns) -> int:
+    import shutil
+
+    from benchmark.scoring.ceilings import CEILING_DIR, compute_exact
+
+    doc = compute_exact(ns.track, ns.out, workers=ns.workers, executor=ns.executor,
+                        ray_address=ns.ray_address or None, max_houses=ns.max_houses, data_dir=ns.data_dir)
+    s = doc["summary"]
+    path = Path(ns.out) / f"{ns.track}-exact.json"
+    print(f"{ns.track}: {s['houses']} houses; {s['proven']} of {s['searched']} searched proven, {s['unreached']} "
+          f"with no sequence found; reachable share {100 * s['reachable_share_min']:.2f}% at the least; "
+          f"fused minus union coverage: up to {s['search_max_excess']} in the searches, "
+          f"{s['walk_excess_min']} to {s['walk_excess_max']} on random walks -> {path}")
+    if ns.ship:
+        shutil.copy(path, CEILING_DIR / path.name)
+        print(f"shipped -> {CEILING_DIR / path.name}")
+    return 0
+
+
 def _add_ceiling(c) -> None:
     from benchmark.scoring.ceilings import CEILING_BEAM
     from benchmark.tracks import TRACKS
@@ -469,6 +490,9 @@ def _add_ceiling(c) -> None:
     c.add_argument("--beam", type=int, default=CEILING_BEAM, help="the searches' beam width (the protocol's)")
     c.add_argument("--max-houses", type=int, default=0, help="houses per group (0 = the whole track)")
     c.add_argument("--ship", action="store_true", help="copy the track's file into the package (benchmark/ceilings)")
+    c.add_argument("--exact", action="store_true",
+                   help="the exact search instead (scanrl.bounds.exact: proven fewest steps, the path-free bound, "
+                        "the reachable share) -> TRACK-exact.json")
     add_execution_args(c, executor=True, data_dir=True)
     c.set_defaults(func=_cmd_ceiling)
 

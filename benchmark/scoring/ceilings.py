@@ -26,6 +26,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from tqdm import tqdm
 
 from benchmark.protocol import PROTOCOL_VERSION, Protocol
@@ -34,6 +35,7 @@ from benchmark.tracks import hidden_ceilings_path, hidden_seed, track_episodes
 from groundwork.atomic import write_text
 from groundwork.executor import run_tasks
 from groundwork.problems import PathProblem
+from groundwork.seeding import rng_for
 from houses3k.release import RELEASED_DATASET
 
 #: The beam width of the ceiling's searches: part of the protocol (a wider beam finds more).
@@ -82,6 +84,77 @@ def house_ceiling(house: str, env: dict[str, Any], horizon: int, beam: int = CEI
             "fewest_replayed_coverage": replayed, "replay_misses": misses, "area_actions": best,
             "auc_30": coverage_auc(curve, horizon), "coverage_5": final_coverage(curve, 5),
             "coverage_10": final_coverage(curve, 10), **_random_auc(e, house, horizon, random_seed)}
+
+
+#: Random walks per house whose replay is set beside their union: how far the two coverage
+#: models differ away from the goal too (the exact search sees the excess near it).
+EXCESS_WALKS = 4
+
+
+def house_exact(house: str, env: dict[str, Any], data_dir: str | None = None) -> dict[str, Any]:
+    """``house``'s exact ceiling in the env ``env`` (:func:`scanrl.bounds.exact_fewest`, with the
+    beam search of :data:`CEILING_BEAM` as its incumbent) and its reachable surface
+    (:mod:`scanrl.visibility`): ``fewest`` (the proven fewest steps, or the best sequence found
+    where unproven), ``fewest_lower``, ``fewest_proven``, ``path_free_bound`` (the fewest poses
+    covering the goal if the camera could jump, start included), ``reachable_share`` (of the GT
+    points) and the union-versus-replay excesses seen."""
+    from scanrl.bounds import exact_fewest
+    from scanrl.bounds.exact import SEARCH_VERSION
+    from scanrl.config import EnvConfig
+    from scanrl.env import ScanEnv
+
+    cfg = EnvConfig.from_dict(env, f"{house} env")
+    e = ScanEnv(house=house, config=cfg, data_dir=data_dir)
+    e.reset(seed=0)
+    goal = e.terminal_coverage
+    rec: dict[str, Any] = {"house": house, "goal": goal, "search_version": SEARCH_VERSION,
+                           "reachable_share": float(e.reachable().mean())}
+    if goal < 1.0:
+        b = exact_fewest(e, max_steps=cfg.max_steps, beam=CEILING_BEAM)
+        rec.update({"fewest": b.upper, "fewest_lower": b.lower, "fewest_proven": b.proven,
+                    "fewest_actions": b.actions, "fewest_replayed_coverage": b.replayed_coverage,
+                    "path_free_bound": b.path_free_views, "margin": b.margin, "max_excess": b.max_excess,
+                    "margin_held": b.margin_held, "search_nodes": b.nodes, "search_complete": b.search_complete})
+        walks = _walk_excess(e, house, max(1, b.upper or cfg.max_steps))
+    else:   # never reached: only the bound of views the whole reachable surface needs
+        rec.update({"fewest": None, "fewest_lower": None, "fewest_proven": False,
+                    "path_free_bound": _path_free(e, e.reachable())})
+        walks = _walk_excess(e, house, 10)
+    rec["walk_excess"] = walks
+    return rec
+
+
+def _path_free(e, points: np.ndarray) -> int | None:
+    from scanrl.bounds.cover import fewest_views
+    from scanrl.bounds.views import PoseGraph, view_masks
+
+    graph = PoseGraph(e.cfg)
+    seen = view_masks(e)
+    masks = np.stack([seen(p) for p in graph.poses]) & points[None, :]
+    views, _ = fewest_views(masks, int(points.sum()), graph.start)
+    e.reset(seed=0)
+    return views
+
+
+def _walk_excess(e, house: str, steps: int) -> list[float]:
+    """Replayed minus union coverage of :data:`EXCESS_WALKS` random walks of ``steps`` moves."""
+    from scanrl.bounds.views import view_masks
+
+    rng = rng_for("ceiling-walks", house)
+    walks = [rng.integers(0, 6, size=steps).tolist() for _ in range(EXCESS_WALKS)]
+    out = []
+    for acts in walks:
+        e.reset(seed=0)
+        poses = [e.pose]
+        for a in acts:
+            e.step(int(a))
+            poses.append(e.pose)
+        replayed = e.coverage
+        seen = view_masks(e)
+        union = float(np.logical_or.reduce([seen(p) for p in poses]).mean())
+        out.append(round(replayed - union, 6))
+    e.reset(seed=0)
+    return out
 
 
 def _random_auc(e, house: str, horizon: int, seed: int) -> dict[str, Any]:
@@ -150,6 +223,63 @@ def compute_ceilings(track: str, out: str | Path, beam: int = CEILING_BEAM, work
            "replay_misses": sum(r["replay_misses"] for r in got.values())}
     write_text(out / f"{track}.json", json.dumps(doc, indent=1) + "\n")
     return doc
+
+
+def _track_envs(track: str, max_houses: int, protocol: Protocol) -> list[tuple[str, dict[str, Any], str]]:
+    """(house, env as a dict, env tag) of every house of ``track``."""
+    out = []
+    for group in track_episodes(track, "discrete", max_houses, protocol):
+        env = {k: v for k, v in dataclasses.asdict(group.env).items() if v is not None}
+        tag = hashlib.sha256(json.dumps(env, sort_keys=True).encode()).hexdigest()[:10]
+        out.extend((h, env, tag) for h in group.houses)
+    return out
+
+
+def compute_exact(track: str, out: str | Path, workers: int = 0, executor: str = "local",
+                  ray_address: str | None = None, max_houses: int = 0, data_dir: str | None = None,
+                  progress: bool = True) -> dict[str, Any]:
+    """Every house's :func:`house_exact` on ``track``, each cached in ``out/exact/`` as it
+    finishes (a rerun does only the rest); returns the track's document, written to
+    ``out/{track}-exact.json`` with its summary (houses proven, bounded, the excesses seen)."""
+    from scanrl.bounds.exact import SEARCH_VERSION
+
+    protocol = Protocol()
+    out = Path(out)
+    key = {**_key(track, CEILING_BEAM), "search": "exact", "search_version": SEARCH_VERSION}
+    got, tasks, paths = {}, [], {}
+    for h, env, tag in _track_envs(track, max_houses, protocol):
+        path = paths[h] = out / "exact" / f"{h}-{key['dataset_hash'][:16]}-e{tag}.json"
+        cached = json.loads(path.read_text()) if path.exists() else None
+        if cached is not None and cached.get("search_version") == SEARCH_VERSION:
+            got[h] = cached
+        else:
+            tasks.append((h, env, data_dir))
+    bar = tqdm(total=len(tasks) + len(got), initial=len(got), desc=f"exact ceiling {track}", unit="house",
+               disable=not progress)
+    for task, res in run_tasks(house_exact, tasks, workers, executor, ray_address):
+        got[task[0]] = res
+        write_text(paths[task[0]], json.dumps(res) + "\n")
+        bar.update()
+    bar.close()
+    doc = {**key, "summary": exact_summary(got), "houses": {h: got[h] for h in sorted(got)}}
+    write_text(out / f"{track}-exact.json", json.dumps(doc, indent=1) + "\n")
+    return doc
+
+
+def exact_summary(houses: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    """A track's exact ceilings in a few numbers: houses proven and left bounded, the reachable
+    share's minimum and mean, and the union-versus-replay excess (the exact searches' replays and
+    the random walks')."""
+    rows = list(houses.values())
+    searched = [r for r in rows if r["goal"] < 1.0]
+    walks = [x for r in rows for x in r.get("walk_excess", [])]
+    return {"houses": len(rows), "searched": len(searched),
+            "proven": sum(bool(r["fewest_proven"]) for r in searched),
+            "unreached": sum(r["fewest"] is None for r in searched),
+            "reachable_share_min": min((r["reachable_share"] for r in rows), default=None),
+            "reachable_share_mean": float(np.mean([r["reachable_share"] for r in rows])) if rows else None,
+            "search_max_excess": max((r["max_excess"] for r in searched), default=None),
+            "walk_excess_min": min(walks, default=None), "walk_excess_max": max(walks, default=None)}
 
 
 def load_ceilings(track: str, path: str | Path | None = None, beam: int = CEILING_BEAM) -> dict[str, dict]:

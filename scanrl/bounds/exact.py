@@ -36,13 +36,17 @@ from scanrl.bounds.views import PoseGraph, view_masks
 from scanrl.bounds.words import pack
 from scanrl.bounds.words import popcount as _popcount
 
+#: Bumped when a change to the search can change what it finds: cached results of another
+#: version are searched again.
+SEARCH_VERSION = 1
 #: The lowered goal's margin (a share of the ground-truth points): how much more a fused
 #: sequence may cover than its union without the proof missing it.
 DEFAULT_MARGIN = 0.01
 #: Nodes one house's search may visit before it is left bounded, not proven.
 DEFAULT_NODE_LIMIT = 20_000_000
-#: Sequences of one length replayed, best union first, before the length is given up on.
-REPLAYS_PER_LENGTH = 24
+#: Sequences of one length (distinct sets of poses) fused, best union first, before the length
+#: is given up on.
+REPLAYS_PER_LENGTH = 512
 _CANDIDATES = 4096
 
 
@@ -119,7 +123,7 @@ def exact_fewest(env, goal: float | None = None, max_steps: int | None = None, b
     need = count_needed(goal, n_points)
     low_need = max(0, need - int(np.ceil(margin * n_points)))
     views, cover_proven = fewest_views(masks, low_need, graph.start)
-    state = _Search(env, masks, graph, goal, need, low_need)
+    state = _Search(env, seen, masks, graph, goal, need, low_need)
     inc = fewest_steps(env, goal=goal, max_steps=max_steps, beam=beam)
     if inc.steps is not None:
         state.note(inc.actions, inc.union_coverage, inc.replayed_coverage)
@@ -152,8 +156,8 @@ def exact_fewest(env, goal: float | None = None, max_steps: int | None = None, b
 class _Search:
     """One house's masks packed to bit words, and the replays made so far."""
 
-    def __init__(self, env, masks: np.ndarray, graph: PoseGraph, goal: float, need: int, low_need: int):
-        self.env, self.graph, self.goal, self.need, self.low_need = env, graph, goal, need, low_need
+    def __init__(self, env, seen, masks: np.ndarray, graph: PoseGraph, goal: float, need: int, low_need: int):
+        self.env, self.seen, self.graph, self.goal, self.need, self.low_need = env, seen, graph, goal, need, low_need
         self.n_points = masks.shape[1]
         if len(graph.poses) > 192:
             raise ValueError(f"the exact search takes at most 192 poses, the env has {len(graph.poses)}")
@@ -161,13 +165,21 @@ class _Search:
         self.excesses: list[float] = []
         self.nodes = 0
 
+    def _visits(self, actions: list[int]) -> list[int]:
+        """The pose indices a sequence visits, the start's first."""
+        out = [self.graph.start]
+        for a in actions:
+            out.append(int(self.graph.next[out[-1], a]))
+        return out
+
     def note(self, actions, union: float, replayed: float) -> None:
         self.excesses.append(float(replayed) - float(union))
 
     def length(self, k: int, node_limit: int):
-        """Sequences of ``k`` steps: None at the node limit, ``"none"`` if none comes within the
-        margin, the first (actions, replayed, union) whose replay passes the goal, or
-        ``"unreplayed"`` (a str: the caller moves on) if some came within it but none replayed."""
+        """Sequences of ``k`` steps: None at the node limit; the first (actions, replayed, union)
+        whose replay passes the goal; ``"none"`` if no sequence does: none comes within the
+        margin, or every one that does was fused and fell short; ``"unreplayed"`` if some within
+        it were left unfused (more than the caps) and none of the rest passes."""
         acts = np.zeros((_CANDIDATES, k), dtype=np.int8)
         counts = np.zeros(_CANDIDATES, dtype=np.int64)
         out = np.zeros(2, dtype=np.int64)
@@ -179,15 +191,24 @@ class _Search:
         got = int(min(out[1], _CANDIDATES))
         if got == 0:
             return "none"
-        order = np.argsort(-counts[:got], kind="stable")[:REPLAYS_PER_LENGTH]
-        for i in order:
+        tried: set[frozenset] = set()
+        for i in np.argsort(-counts[:got], kind="stable"):
             seq = acts[i].tolist()
+            visits = self._visits(seq)
+            if frozenset(visits) in tried:
+                continue
+            tried.add(frozenset(visits))
             union = float(counts[i]) / self.n_points
-            replayed = _replay(self.env, seq)
-            self.note(seq, union, replayed)
-            if replayed > self.goal:
-                return seq, replayed, union
-        return "unreplayed"
+            fused = self.seen.fused_coverage([self.graph.poses[j] for j in visits])
+            self.note(seq, union, fused)
+            if fused > self.goal:
+                replayed = _replay(self.env, seq)   # the env itself, for the record
+                if replayed > self.goal:
+                    return seq, replayed, union
+            if len(tried) >= REPLAYS_PER_LENGTH:
+                return "unreplayed"
+        # every sequence within the margin fused, and none passes: k steps cannot reach the goal
+        return "none" if out[1] <= _CANDIDATES else "unreplayed"
 
 
 _KEY = types.UniTuple(types.int64, 4)

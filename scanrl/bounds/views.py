@@ -8,8 +8,6 @@ in the env is the truth, and :mod:`scanrl.bounds.exact` measures and bounds the 
 """
 from __future__ import annotations
 
-from collections.abc import Callable
-
 import numpy as np
 
 from scanrl.poses import Pose, discrete_step
@@ -20,23 +18,43 @@ def pose_key(p: Pose) -> tuple:
     return tuple(np.round(p.as_array(), 6))
 
 
-def view_masks(env) -> Callable[[Pose], np.ndarray]:
-    """A function: pose -> the ground-truth points its view alone covers (bool (P,)), each pose's
-    view fused once and kept. ``env`` must be reset (its grid tracks the target); the grid is left
-    holding the last view fused: reset the env before stepping it."""
-    cam = env.depth_camera
-    views: dict[tuple, np.ndarray] = {}
+class ViewMasks:
+    """Pose -> the ground-truth points its view alone covers (bool (P,)), each pose's view rendered
+    and fused once and kept (call it with a :class:`Pose`). ``env`` must be reset (its grid tracks
+    the target); the grid is left holding the last fusion: reset the env before stepping it."""
 
-    def seen(p: Pose) -> np.ndarray:
+    def __init__(self, env):
+        self.env = env
+        self._views: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+
+    def _view(self, p: Pose) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         key = pose_key(p)
-        if key not in views:
+        got = self._views.get(key)
+        if got is None:
+            env, cam = self.env, self.env.depth_camera
             env.grid.reset()
             depth, m = env.fusable_depth(p)
             env.grid.integrate(depth, m, cam.fx, cam.fy, cam.cx, cam.cy)
-            views[key] = env.grid.covered_points().copy()
-        return views[key]
+            got = self._views[key] = (depth, m, env.grid.covered_points().copy())
+        return got
 
-    return seen
+    def __call__(self, p: Pose) -> np.ndarray:
+        return self._view(p)[2]
+
+    def fused_coverage(self, poses: list[Pose]) -> float:
+        """The env's coverage after fusing ``poses``' views in order into an empty grid: what a
+        replay of the sequence that visits them gives, without rendering again."""
+        env, cam = self.env, self.env.depth_camera
+        views = [self._view(p) for p in poses]
+        env.grid.reset()
+        for depth, m, _ in views:
+            env.grid.integrate(depth, m, cam.fx, cam.fy, cam.cx, cam.cy)
+        return env.grid.tracked_coverage
+
+
+def view_masks(env) -> ViewMasks:
+    """The :class:`ViewMasks` of ``env``."""
+    return ViewMasks(env)
 
 
 class PoseGraph:

@@ -6,7 +6,7 @@ import json
 import pytest
 
 from benchmark.protocol import Protocol
-from benchmark.scoring.ceilings import CeilingError, compute_ceilings, house_ceiling, load_ceilings
+from benchmark.scoring.ceilings import CeilingError, compute_ceilings, house_ceiling, house_exact, load_ceilings
 from benchmark.scoring.metrics import coverage_auc, view_efficiency
 from scanrl.env import ScanEnv
 
@@ -119,3 +119,39 @@ def test_the_hidden_tracks_ceilings_are_the_operators_and_name_their_seed(tmp_pa
     monkeypatch.setenv("HOUSES3K_HIDDEN_SEED", "999")
     with pytest.raises(CeilingError, match="made for hidden_seed_digest"):
         load_ceilings("hidden")
+
+
+def test_the_exact_ceiling_of_a_track_is_written_summarised_and_resumed(tmp_path, monkeypatch, capsys):
+    import benchmark.scoring.ceilings as ceilings
+    from benchmark.cli import main
+
+    assert main(["ceiling", "--track", "gennbv", "--exact", "--max-houses", "1", "--out", str(tmp_path),
+                 "--workers", "1"]) == 0
+    doc = json.loads((tmp_path / "gennbv-exact.json").read_text())
+    (rec,) = doc["houses"].values()
+    # the gennbv track never stops early: no fewest, but the views the reachable surface needs
+    assert rec["fewest"] is None and rec["path_free_bound"] >= 2 and 0.9 < rec["reachable_share"] <= 1.0
+    assert doc["summary"]["houses"] == 1 and doc["search"] == "exact" and "1 houses" in capsys.readouterr().out
+
+    def boom(*_a, **_k):
+        raise AssertionError("a finished house is not searched again")
+
+    monkeypatch.setattr(ceilings, "house_exact", boom)
+    again = ceilings.compute_exact("gennbv", tmp_path, workers=1, max_houses=1, progress=False)
+    assert again["houses"] == doc["houses"]
+
+
+@pytest.mark.slow
+def test_an_exact_ceiling_record_replays_and_is_no_longer_than_the_beams():
+    cfg = Protocol().env_config("geometry", 10)
+    house = "BAT10_SETA_HOUSE12"
+    rec = house_exact(house, _env_dict(cfg))
+    assert rec["fewest_proven"] and rec["fewest"] == rec["fewest_lower"] == len(rec["fewest_actions"])
+    assert rec["path_free_bound"] <= rec["fewest"] + 1 and rec["margin_held"]
+    beam = house_ceiling(house, _env_dict(cfg), horizon=5, beam=300)
+    assert rec["fewest"] < beam["fewest"]       # 6 against 7 (see tests/scanrl/test_reachable_and_exact.py)
+    env = ScanEnv(house=house, config=cfg)
+    env.reset(seed=0)
+    for a in rec["fewest_actions"]:
+        *_, terminated, _, _ = env.step(a)
+    assert terminated and env.coverage == rec["fewest_replayed_coverage"]
