@@ -1,9 +1,10 @@
 """scanrl plan on meshes that are not Houses3K houses, in other units and up axes.
 
-Default: the time to plan a mesh of about 10,000 faces with the shipped generalist (the goal:
-under 30 s), as a ratio against planning the Stanford Bunny in the same run. With
-``--compare OUT``: the five meshes (the bunny and four made here) planned by the generalist, the
-ceiling's exact search and Circ-27, views and coverage (of the reachable surface) of each, written
+Default: the time to plan a mesh of about 10,000 faces with the default planner (views chosen for
+the mesh) and with the shipped generalist (the goal: under 10 s), as ratios against planning the
+Stanford Bunny the same way in the same run. With ``--compare OUT``: the five meshes (the bunny and
+four made here) planned by the default planner, the generalist, the ceiling's exact search and
+Circ-27, views and coverage (of the reachable surface) of each, written
 to OUT/plan_meshes.md and .json with each one's path picture.
 """
 from __future__ import annotations
@@ -77,28 +78,29 @@ def main() -> None:
         meshes = [("Stanford Bunny (m, y up)", BUNNY_PATH, "m", "y")] + made_meshes(work)
         silo = next(m for m in meshes if m[0].startswith("silo"))
         faces = len(trimesh.load(silo[1], force="mesh").faces)
-        plan_mesh(BUNNY_PATH, units="m", up="y", max_views=2)   # warm-up: numba and onnxruntime
-        ref, _ = timed(BUNNY_PATH, units="m", up="y", max_views=ns.max_views)
-        got, plan = timed(silo[1], units=silo[2], up=silo[3], max_views=ns.max_views)
         print(f"CPU: {cpu_model()}")
-        print(f"{silo[0]}, {faces:,} faces, shipped generalist: {got:.1f} s for {len(plan.poses)} views "
-              f"({100 * plan.coverage[-1]:.1f}%); the bunny ({len(trimesh.load(BUNNY_PATH).faces):,} faces): "
-              f"{ref:.1f} s -> ratio {got / ref:.2f}x")
+        for who, kw in (("views chosen for the mesh", {}), ("shipped generalist", {"policy": "shipped"})):
+            plan_mesh(BUNNY_PATH, units="m", up="y", max_views=2, **kw)   # warm-up: numba and onnxruntime
+            ref, _ = timed(BUNNY_PATH, units="m", up="y", max_views=ns.max_views, **kw)
+            got, plan = timed(silo[1], units=silo[2], up=silo[3], max_views=ns.max_views, **kw)
+            print(f"{silo[0]}, {faces:,} faces, {who}: {got:.1f} s for {len(plan.poses)} views "
+                  f"({100 * plan.coverage[-1]:.1f}%); the bunny ({len(trimesh.load(BUNNY_PATH).faces):,} faces): "
+                  f"{ref:.1f} s -> ratio {got / ref:.2f}x")
         if ns.compare is None:
             return
         rows = []
         for name, path, units, up in meshes:
             row = {"mesh": name}
-            for who, kw in (("generalist", {}), ("ceiling", {"baseline": "ceiling", "beam": ns.beam}),
-                            ("circ27", {"baseline": "circ27"})):
+            for who, kw in (("views", {}), ("generalist", {"policy": "shipped"}),
+                            ("ceiling", {"baseline": "ceiling", "beam": ns.beam}), ("circ27", {"baseline": "circ27"})):
                 s, p = timed(path, units=units, up=up, max_views=ns.max_views, **kw)
                 row[who] = {"views": len(p.poses), "coverage": round(p.coverage[-1], 4), "solved": p.solved,
                             "coverage_all_surface": round(p.final_coverage_all, 4), "planner": p.planner,
                             "seconds": round(s, 1)}
                 row["reachable_share"] = round(p.reachable_share, 4)
-                if who == "generalist":
-                    pic = ns.compare / (path.stem + ".png")
-                    tmp = work / f"out_{path.stem}"
+                if who in ("views", "generalist"):
+                    pic = ns.compare / (path.stem + ("_views" if who == "views" else "") + ".png")
+                    tmp = work / f"out_{path.stem}_{who}"
                     write_plan(p, tmp)
                     ns.compare.mkdir(parents=True, exist_ok=True)
                     shutil.copy(tmp / "path.png", pic)
@@ -108,16 +110,18 @@ def main() -> None:
         (ns.compare / "plan_meshes.json").write_text(json.dumps({"cpu": cpu_model(), "rows": rows}, indent=1))
         lines = ["# scanrl plan on five meshes that are not Houses3K houses", "",
                  f"Views planned to 96% coverage of the reachable surface (the ground-truth points some pose can "
-                 f"cover; at most {ns.max_views} views), and the coverage reached; the ceiling is the exact search "
+                 f"cover; at most {ns.max_views} views), and the coverage reached. Views: the default planner, "
+                 f"views chosen for the mesh from a dense candidate set (`scanrl.view_selection`); the ceiling is "
+                 f"the exact search "
                  f"of `scanrl.bounds` (the beam search of width {ns.beam} its incumbent), \"proven\" where it "
                  f"proved its views the fewest. Made by `python perf/plan.py --compare docs/results/plan` "
                  f"({cpu_model()}).", "",
-                 "| mesh | reachable | generalist | ceiling | Circ-27 |", "|---|---|---|---|---|"]
+                 "| mesh | reachable | views | generalist | ceiling | Circ-27 |", "|---|---|---|---|---|---|"]
         for r in rows:
             cells = [f"{r[w]['views']} views, {100 * r[w]['coverage']:.1f}%"
                      + ("" if r[w]["solved"] else " (not reached)")
                      + (" (proven)" if w == "ceiling" and "proven" in r[w]["planner"] else "")
-                     for w in ("generalist", "ceiling", "circ27")]
+                     for w in ("views", "generalist", "ceiling", "circ27")]
             lines.append(f"| {r['mesh']} | {100 * r['reachable_share']:.1f}% | " + " | ".join(cells) + " |")
         (ns.compare / "plan_meshes.md").write_text("\n".join(lines) + "\n")
     finally:

@@ -229,10 +229,13 @@ def _add_plan(pl) -> None:
 
     pl.add_argument("mesh", help="a mesh trimesh reads (OBJ, PLY, GLB/GLTF, STL, OFF)")
     who = pl.add_mutually_exclusive_group()
-    who.add_argument("--policy", default=None, help="a policy file (default: the shipped generalist)")
+    who.add_argument("--policy", nargs="?", const="shipped", default=None, metavar="FILE",
+                     help="plan with a learned policy instead of with the mesh: a policy file, or none for the "
+                          "shipped generalist (for a building nobody has a model of; default: views chosen for "
+                          "the mesh from a dense candidate set, ordered into a short flight)")
     who.add_argument("--baseline", choices=PLAN_BASELINES, default=None,
                      help="plan with a baseline instead: the 27-view circle, information gain, or the ceiling "
-                          "(the fewest views a beam search finds)")
+                          "(the fewest steps of the discrete env, by the exact search)")
     pl.add_argument("--units", choices=tuple(UNITS_M), default="m", help="the mesh's units")
     pl.add_argument("--up", choices=tuple(UP_TO_Z), default="z", help="the mesh's up axis")
     pl.add_argument("--coverage", type=float, default=0.96,

@@ -52,6 +52,8 @@ MIN_RADIUS_M, MAX_RADIUS_M = 0.2, 500.0
 #: A mesh whose smallest extent is under this share of its largest is a sheet, not a solid.
 MIN_THICKNESS = 0.01
 BASELINES = ("circ27", "infogain", "ceiling")
+#: ``--policy shipped``: the shipped generalist.
+SHIPPED = "shipped"
 
 
 def matrix_to_quaternion(r: np.ndarray) -> np.ndarray:
@@ -223,12 +225,14 @@ def _policy_actor(policy_path: Path, env):
 def plan_mesh(mesh: str | Path, policy: str | Path | None = None, baseline: str | None = None, units: str = "m",
               up: str = "z", coverage: float = 0.96, max_views: int = 50, beam: int = 300,
               default_env: bool = False) -> Plan:
-    """Plan views of ``mesh``: with ``policy`` (an ONNX or SB3 file; default the shipped
-    generalist) or ``baseline`` (circ27, infogain, or ceiling: the exact search for the fewest
-    views, the beam search ``beam`` wide its incumbent), until ``coverage`` (a share of the
-    reachable surface) or ``max_views`` views. An ONNX policy plans
-    in the env its card names; one without a card only with ``default_env`` (EnvConfig's
-    defaults), as ``scanrl eval`` asks."""
+    """Plan views of ``mesh``. By default with the mesh itself: views chosen from a dense
+    candidate set by coverage and ordered into a short flight (:mod:`scanrl.view_selection`).
+    With ``policy`` (an ONNX or SB3 file, or ``"shipped"`` for the shipped generalist: what a
+    building nobody has a model of is scanned with) or ``baseline`` (circ27, infogain, or ceiling:
+    the exact search for the fewest steps of the discrete env, the beam search ``beam`` wide its
+    incumbent). Until ``coverage`` (a share of the reachable surface) or ``max_views`` views. An
+    ONNX policy plans in the env its card names; one without a card only with ``default_env``
+    (EnvConfig's defaults), as ``scanrl eval`` asks."""
     from scanrl.agents.policy_card import read_card, shipped_policy
     from scanrl.agents.policy_file import policy_digest
     from scanrl.baselines import run_episode
@@ -244,7 +248,7 @@ def plan_mesh(mesh: str | Path, policy: str | Path | None = None, baseline: str 
         raise PlanError(mesh, f"--max-views must be >= 1, got {max_views}")
     loaded, v, frame = load_mesh(mesh, units, up)
     faces = np.asarray(loaded.faces)
-    policy_path = None if baseline else Path(policy) if policy else shipped_policy()
+    policy_path = None if baseline or policy is None else shipped_policy() if str(policy) == SHIPPED else Path(policy)
     card = read_card(policy_path) if policy_path is not None and policy_path.suffix == ".onnx" else None
     if policy_path is not None and policy_path.suffix == ".onnx" and card is None and not default_env:
         raise PlanError(policy_path, f"no card beside it ({policy_path.with_suffix('.json').name}, written by scanrl "
@@ -263,9 +267,11 @@ def plan_mesh(mesh: str | Path, policy: str | Path | None = None, baseline: str 
     elif baseline is not None:
         run_episode(env, baseline, max_steps=limit)
         name, sha = baseline, None
-    else:
+    elif policy_path is not None:
         run_episode(env, _policy_actor(policy_path, env), max_steps=limit)
         name, sha = policy_path.name, policy_digest(policy_path)
+    else:
+        name, sha = _run_selected(env, coverage, max_views), None
     poses = [frame_pose(frame, p.camera_to_world()) for p in env.path]
     recon = frame.scene_to_mesh(np.asarray(env.reconstruction_points()).reshape(-1, 3))
     return Plan(mesh=mesh, planner=name, planner_sha256=sha, frame=frame, camera=env.depth_camera, poses=poses,
@@ -273,6 +279,21 @@ def plan_mesh(mesh: str | Path, policy: str | Path | None = None, baseline: str 
                 mesh_vertices=np.asarray(loaded.vertices, dtype=np.float64), mesh_faces=faces,
                 scene_path=[tuple(p.as_array().tolist()) for p in env.path], watertight=bool(loaded.is_watertight),
                 reachable_share=reach, final_coverage_all=float(every.observed(env.grid.surface_mask()).mean()))
+
+
+def _run_selected(env, goal: float, max_views: int) -> str:
+    """Scan with the views :func:`scanrl.view_selection.select_views` chooses for the mesh, in
+    their order; returns the planner's name."""
+    from scanrl.view_selection import select_views
+
+    views = select_views(env, goal, max_views)
+    env.reset(seed=0)
+    for p in views[1:]:
+        old = env.pose
+        env.pose = p
+        gray, depth = env.view()
+        env.score(gray, depth, float(np.linalg.norm(p.position() - old.position())))
+    return "views (chosen for the mesh)"
 
 
 def _run_ceiling(env, goal: float, limit: int, beam: int) -> str:

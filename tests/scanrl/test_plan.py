@@ -60,7 +60,7 @@ def test_a_house_obj_in_metres_and_in_centimetres_gives_the_same_path_scaled(sma
 
 def test_the_files_load_in_colmap_see_the_mesh_and_replay_to_the_recorded_coverage(bunny_files, tmp_path):
     y_up, _ = bunny_files
-    plan = plan_mesh(y_up, units="m", up="y", **FAST)   # the shipped generalist
+    plan = plan_mesh(y_up, policy="shipped", units="m", up="y", **FAST)   # the shipped generalist
     out = write_plan(plan, tmp_path / "plan")
     assert sorted(p.name for p in out.iterdir()) == sorted(
         ["path.json", "cameras.txt", "images.txt", "points3D.txt", "waypoints.csv", "coverage.png", "path.png",
@@ -179,3 +179,43 @@ def test_coverage_is_a_share_of_the_reachable_surface_and_the_ceiling_replays_to
     assert plan.planner.startswith("ceiling (exact")
     doc = json.loads((write_plan(plan, tmp_path / "out") / "path.json").read_text())
     assert doc["reachable_share"] == plan.reachable_share and doc["final_coverage_all_surface"] < doc["final_coverage"]
+
+
+def test_by_default_the_views_are_chosen_for_the_mesh_fewer_than_the_ceilings(bunny_files, tmp_path, capsys):
+    y_up, _ = bunny_files
+    chosen = plan_mesh(y_up, units="m", up="y")
+    ceiling = plan_mesh(y_up, baseline="ceiling", units="m", up="y")
+    assert chosen.planner.startswith("views") and chosen.solved and len(chosen.poses) < len(ceiling.poses)
+    # the same views, flown in another order, cover the same (fusion does not care for order)
+    from scanrl.plan import _env_for
+
+    loaded, v, frame = load_mesh(y_up, "m", "y")
+    from scanrl.config import EnvConfig
+
+    env, *_ = _env_for(y_up, v, np.asarray(loaded.faces), frame, EnvConfig(terminal_coverage=0.96))
+    env.reset(seed=0)
+    from scanrl.poses import Pose
+
+    for az, el, dist in reversed(chosen.scene_path[1:]):
+        env.pose = Pose(az, el, dist)
+        env.score(*env.view(), 0.0)
+    assert env.coverage == pytest.approx(chosen.coverage[-1], abs=2e-3)
+    # `--policy` alone is the shipped generalist, as the default was before
+    assert scanrl_main(["plan", str(y_up), "--up", "y", "--policy", "--max-views", "3", "--out",
+                        str(tmp_path / "gen")]) == 0
+    assert "(scanrl_geometry.onnx)" in capsys.readouterr().out
+
+
+def test_the_flight_visits_every_view_once_from_the_start_by_a_short_tour():
+    from scanrl.view_selection import _tour
+
+    rng = np.random.default_rng(0)
+    line = np.zeros((8, 3))
+    line[:, 0] = [0, 5, 2, 7, 1, 6, 3, 4]
+    assert [int(line[i, 0]) for i in _tour(list(line))] == list(range(8))   # along the line, in order
+    pts = rng.normal(size=(12, 3))
+    order = _tour(list(pts))
+    assert order[0] == 0 and sorted(order) == list(range(12))
+    length = sum(np.linalg.norm(pts[a] - pts[b]) for a, b in zip(order, order[1:]))
+    as_given = sum(np.linalg.norm(pts[a] - pts[a + 1]) for a in range(11))
+    assert length < as_given
