@@ -61,6 +61,48 @@ def made_meshes(d: Path) -> list[tuple[str, Path, str, str]]:
     return files
 
 
+def houses_compare(out: Path, per_batch: int = 2) -> None:
+    """The default planner's views on ``per_batch`` geometry test houses of each batch, in each
+    batch's env, against the shipped exact ceiling: OUT/houses_views.md and .json."""
+    from benchmark.scoring.ceilings import load_exact_ceilings
+    from benchmark.tracks import track_episodes
+    from scanrl.env import ScanEnv
+    from scanrl.view_selection import select_views
+
+    exact = load_exact_ceilings("geometry")
+    rows = []
+    for g in track_episodes("geometry", "discrete", 0):
+        for h in list(g.houses)[::13][:per_batch]:
+            env = ScanEnv(house=h, config=g.env)
+            t = time.perf_counter()
+            views = select_views(env, env.terminal_coverage, 50)
+            env.reset(seed=0)
+            for p in views[1:]:
+                env.pose = p
+                env.score(*env.view(), 0.0)
+            c = exact[h]
+            rows.append({"house": h, "goal": env.terminal_coverage, "views": len(views),
+                         "coverage": round(env.coverage, 4), "solved": env.coverage > env.terminal_coverage,
+                         "ceiling_views": None if c["fewest"] is None else c["fewest"] + 1,
+                         "ceiling_proven": c["fewest_proven"], "seconds": round(time.perf_counter() - t, 2)})
+            print(json.dumps(rows[-1]))
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "houses_views.json").write_text(json.dumps({"cpu": cpu_model(), "rows": rows}, indent=1) + "\n")
+    solved = sum(r["solved"] for r in rows)
+    fewer = sum(r["ceiling_views"] is not None and r["views"] <= r["ceiling_views"] for r in rows)
+    lines = ["# Views chosen for the mesh on Houses3K geometry test houses", "",
+             f"{per_batch} houses a batch, each in its batch's env (goal: the batch's terminal coverage), planned by "
+             "`scanrl.view_selection` and set beside the shipped exact ceiling "
+             "(`benchmark/ceilings/geometry-exact.json`; its views are its steps plus the start view). "
+             f"The goal is reached on {solved} of {len(rows)}, in no more views than the ceiling on {fewer}. "
+             f"Made by `python perf/plan.py --houses {out}` ({cpu_model()}).",
+             "", "| house | goal | views | coverage | ceiling's views | s |", "|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['house']} | {100 * r['goal']:g}% | {r['views']} | {100 * r['coverage']:.1f}% | "
+                     f"{r['ceiling_views']}{' (proven)' if r['ceiling_proven'] else ''} | {r['seconds']} |")
+    (out / "houses_views.md").write_text("\n".join(lines) + "\n")
+
+
 def timed(path: Path, **kw) -> tuple[float, object]:
     t = time.perf_counter()
     plan = plan_mesh(path, **kw)
@@ -72,7 +114,12 @@ def main() -> None:
     ap.add_argument("--compare", type=Path, default=None, help="write the five meshes' comparison here")
     ap.add_argument("--max-views", type=int, default=50)
     ap.add_argument("--beam", type=int, default=300, help="the ceiling's beam width")
+    ap.add_argument("--houses", type=Path, default=None,
+                    help="instead: the default planner on 2 geometry test houses a batch, written here")
     ns = ap.parse_args()
+    if ns.houses is not None:
+        houses_compare(ns.houses)
+        return
     work = Path(tempfile.mkdtemp())
     try:
         meshes = [("Stanford Bunny (m, y up)", BUNNY_PATH, "m", "y")] + made_meshes(work)

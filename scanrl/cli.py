@@ -128,6 +128,11 @@ def _cmd_export(ns) -> int:
     return 0
 
 
+#: ``scanrl plan``'s exit status when the plan is written but misses its coverage goal (2 is a
+#: refused input, as for every command).
+PLAN_MISSED = 3
+
+
 def _cmd_plan(ns) -> int:
     import time
 
@@ -144,6 +149,11 @@ def _cmd_plan(ns) -> int:
           f"{100 * plan.reachable_share:.1f}% of the surface is reachable, {100 * plan.final_coverage_all:.1f}% of "
           f"all of it covered); scale "
           f"{f.scale * f.m_per_unit:.4g} scene units per {f.units}; {time.perf_counter() - t0:.1f} s -> {out}")
+    if not plan.solved:
+        print(f"scanrl plan: the goal was missed: {100 * plan.coverage[-1]:.1f}% of the reachable surface after "
+              f"{len(plan.poses)} views, goal {100 * plan.goal:g}% (the plan is written; raise --max-views or "
+              "lower --coverage)", file=sys.stderr)
+        return PLAN_MISSED
     return 0
 
 

@@ -158,10 +158,11 @@ def test_an_open_mesh_is_planned_with_a_warning(tmp_path, capsys):
     box.update_faces(np.arange(len(box.faces)) != 0)   # one triangle missing: not watertight
     box.export(tmp_path / "open.obj")
     assert scanrl_main(["plan", str(tmp_path / "open.obj"), "--baseline", "circ27", "--max-views", "3",
-                        "--out", str(tmp_path / "p")]) == 0
+                        "--out", str(tmp_path / "p")]) == 3   # written, and the goal missed at 3 views
     captured = capsys.readouterr()
     assert "open.obj is not watertight; it was planned all the same" in captured.err
     assert "3 views (circ27)" in captured.out and (tmp_path / "p" / "path.json").exists()
+    assert "the goal was missed" in captured.err and "after 3 views, goal 96%" in captured.err
 
 
 def test_coverage_is_a_share_of_the_reachable_surface_and_the_ceiling_replays_to_it(tmp_path):
@@ -202,7 +203,7 @@ def test_by_default_the_views_are_chosen_for_the_mesh_fewer_than_the_ceilings(bu
     assert env.coverage == pytest.approx(chosen.coverage[-1], abs=2e-3)
     # `--policy` alone is the shipped generalist, as the default was before
     assert scanrl_main(["plan", str(y_up), "--up", "y", "--policy", "--max-views", "3", "--out",
-                        str(tmp_path / "gen")]) == 0
+                        str(tmp_path / "gen")]) == 3
     assert "(scanrl_geometry.onnx)" in capsys.readouterr().out
 
 
