@@ -136,13 +136,15 @@ PLAN_MISSED = 3
 def _cmd_plan(ns) -> int:
     import time
 
+    from scanrl.flight import Origin
     from scanrl.plan import plan_mesh, warn_if_not_watertight, write_plan
 
     t0 = time.perf_counter()
+    origin = Origin.parse(ns.origin) if ns.origin else None
     plan = plan_mesh(ns.mesh, policy=ns.policy, baseline=ns.baseline, units=ns.units, up=ns.up,
                      coverage=ns.coverage, max_views=ns.max_views, beam=ns.beam, default_env=ns.default_env)
     warn_if_not_watertight(plan)
-    out = write_plan(plan, ns.out)
+    out = write_plan(plan, ns.out, origin=origin)
     f = plan.frame
     print(f"{plan.mesh.name}: {len(plan.poses)} views ({plan.planner}), coverage {100 * plan.coverage[-1]:.1f}% "
           f"of the reachable surface (goal {100 * plan.goal:g}%: {'reached' if plan.solved else 'not reached'}; "
@@ -254,6 +256,9 @@ def _add_plan(pl) -> None:
     pl.add_argument("--beam", type=int, default=300, help="--baseline ceiling: the beam search's width")
     pl.add_argument("--default-env", action="store_true",
                     help="plan with a policy that has no card in EnvConfig's default env")
+    pl.add_argument("--origin", default=None, metavar="LAT,LON,ALT",
+                    help="the footprint centre's latitude and longitude (degrees, WGS84) and the base's altitude (m): "
+                         "waypoints_enu.csv gets geodetic coordinates and litchi.csv is written")
     pl.add_argument("--out", required=True, help="a new folder for the path and its files")
     pl.set_defaults(func=_cmd_plan)
 

@@ -13,7 +13,11 @@ reported beside it. Every view is written back in the mesh's frame:
   intrinsics and the coverage after it; the frame, the units, the planner and its sha256;
 - ``cameras.txt``, ``images.txt``, ``points3D.txt``: COLMAP's text model, with the views as posed
   images and the reconstructed surface points as its points;
-- ``waypoints.csv``: x, y, z, yaw, pitch and the distance flown so far;
+- ``waypoints.csv``: x, y, z in the mesh's frame and units, yaw and pitch (z-up, yaw from +x towards
+  +y) and the distance flown so far;
+- ``waypoints_enu.csv``: the flight in a local east-north-up frame in metres, with compass headings
+  and gimbal pitch, and with ``origin`` latitudes, longitudes and altitudes; then also
+  ``litchi.csv``, the mission for a flight app (:mod:`scanrl.flight`);
 - ``coverage.png``, ``path.png``, ``reconstruction.ply``.
 
 The output folder is written beside its target and renamed into place, so it is never half
@@ -337,9 +341,10 @@ def yaw_pitch(c2w: np.ndarray, frame: PlanFrame) -> tuple[float, float]:
     return math.degrees(math.atan2(d[1], d[0])), math.degrees(math.asin(max(-1.0, min(1.0, d[2]))))
 
 
-def write_plan(plan: Plan, out: str | Path) -> Path:
+def write_plan(plan: Plan, out: str | Path, origin=None) -> Path:
     """Write every output file of ``plan`` into a new folder ``out`` (see the module doc),
-    renamed into place when complete; refuses an ``out`` that exists and is not empty."""
+    renamed into place when complete; refuses an ``out`` that exists and is not empty.
+    ``origin``: a :class:`scanrl.flight.Origin` to put the flight on the map."""
     out = Path(out)
     if out.exists() and (not out.is_dir() or any(out.iterdir())):
         raise PlanError(out, "exists and is not empty: pick another --out (nothing is overwritten)")
@@ -347,6 +352,7 @@ def write_plan(plan: Plan, out: str | Path) -> Path:
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
     try:
         _write_all(plan, tmp)
+        _write_flight(plan, tmp, origin)
         if out.exists():
             out.rmdir()
         os.replace(tmp, out)
@@ -390,6 +396,18 @@ def _write_all(plan: Plan, d: Path) -> None:
         w.writerows(waypoints)
     _write_ply(d / "reconstruction.ply", plan.reconstruction)
     _plot(plan, d)
+
+
+def _write_flight(plan: Plan, d: Path, origin) -> None:
+    from scanrl.flight import waypoints_enu, write_litchi, write_waypoints
+
+    frame = plan.frame
+    pos = np.array([frame.to_metres_z_up(c2w[None, :3, 3])[0] for c2w in plan.poses])
+    dirs = [frame.rotation @ c2w[:3, 2] for c2w in plan.poses]
+    rows = waypoints_enu(pos, dirs, origin)
+    write_waypoints(rows, d / "waypoints_enu.csv")
+    if origin is not None:
+        write_litchi(rows, d / "litchi.csv")
 
 
 def _write_colmap(plan: Plan, d: Path) -> None:
@@ -446,13 +464,14 @@ def _plot(plan: Plan, d: Path) -> None:
     ab = np.where(ab.sum(1, keepdims=True) > 1, 1 - ab, ab)
     sub = tri[pick, 0] + ab[:, :1] * (tri[pick, 1] - tri[pick, 0]) + ab[:, 1:] * (tri[pick, 2] - tri[pick, 0])
     fig, axes = plt.subplots(1, 2, figsize=(10, 4.5))
-    for ax, (i, j, title) in zip(axes, ((0, 1, "from above (x, y)"), (0, 2, "from the side (x, z)")), strict=True):
+    # drawn in waypoints_enu.csv's frame: east the z-up mesh's +x, north its +y, metres from the footprint's centre
+    for ax, (i, j, title) in zip(axes, ((0, 1, "from above"), (0, 2, "from the south")), strict=True):
         ax.scatter(sub[:, i], sub[:, j], s=0.5, c="0.6")
         ax.plot(cams[:, i], cams[:, j], "-", c="tab:blue", lw=1)
         ax.scatter(cams[:, i], cams[:, j], c=np.arange(len(cams)), cmap="viridis", s=24, zorder=3)
         for k, p in enumerate(cams):
             ax.annotate(str(k), p[[i, j]], fontsize=7, xytext=(3, 3), textcoords="offset points")
-        ax.set(title=title, xlabel="x (m, z up)", ylabel=("y" if j == 1 else "z") + " (m, z up)", aspect="equal")
+        ax.set(title=title, xlabel="east (m)", ylabel="north (m)" if j == 1 else "up (m)", aspect="equal")
     fig.suptitle(f"{plan.mesh.name}: {len(cams)} views, {100 * plan.coverage[-1]:.1f}% coverage ({plan.planner})")
     save_figure(fig, d / "path.png")
     plt.close("all")

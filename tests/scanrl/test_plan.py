@@ -63,8 +63,8 @@ def test_the_files_load_in_colmap_see_the_mesh_and_replay_to_the_recorded_covera
     plan = plan_mesh(y_up, policy="shipped", units="m", up="y", **FAST)   # the shipped generalist
     out = write_plan(plan, tmp_path / "plan")
     assert sorted(p.name for p in out.iterdir()) == sorted(
-        ["path.json", "cameras.txt", "images.txt", "points3D.txt", "waypoints.csv", "coverage.png", "path.png",
-         "reconstruction.ply"])
+        ["path.json", "cameras.txt", "images.txt", "points3D.txt", "waypoints.csv", "waypoints_enu.csv",
+         "coverage.png", "path.png", "reconstruction.ply"])
     doc = json.loads((out / "path.json").read_text())
     assert doc["planner"] == "scanrl_geometry.onnx" and len(doc["planner_sha256"]) == 64
     assert [v["coverage"] for v in doc["views"]] == plan.coverage and doc["frame"]["up"] == "y"
@@ -220,3 +220,33 @@ def test_the_flight_visits_every_view_once_from_the_start_by_a_short_tour():
     length = sum(np.linalg.norm(pts[a] - pts[b]) for a, b in zip(order, order[1:]))
     as_given = sum(np.linalg.norm(pts[a] - pts[a + 1]) for a in range(11))
     assert length < as_given
+
+
+def test_the_flight_is_written_in_east_north_up_with_compass_headings_and_on_the_map(bunny_files, tmp_path):
+    import csv
+
+    from scanrl.flight import LITCHI_COLUMNS, Origin, heading_pitch
+
+    assert heading_pitch([0, 1, 0]) == pytest.approx((0.0, 0.0))              # looking north, level
+    assert heading_pitch([-1, 0, -1]) == pytest.approx((270.0, -45.0))        # west, 45 degrees down
+    assert heading_pitch([1, -1, 0])[0] == pytest.approx(135.0)               # south-east
+    o = Origin.parse("0, 10, 50")
+    lat, lon, alt = o.geodetic([[0.0, 1000.0, 5.0]])[0]
+    assert lat == pytest.approx(1000 / 6335439 * 180 / np.pi, rel=1e-6) and lon == 10 and alt == 55
+    for bad in ("1,2", "a,b,c", "95,0,0"):
+        with pytest.raises(ValueError, match="--origin"):
+            Origin.parse(bad)
+
+    y_up, _ = bunny_files
+    out = tmp_path / "p"
+    assert scanrl_main(["plan", str(y_up), "--up", "y", "--baseline", "circ27", "--max-views", "4",
+                        "--origin", "47.37,8.54,408", "--out", str(out)]) in (0, 3)
+    rows = list(csv.DictReader(open(out / "waypoints_enu.csv")))
+    assert len(rows) == 4 and float(rows[0]["latitude"]) == pytest.approx(47.37, abs=1e-3)
+    for r in rows:   # every view looks at the footprint's centre on the ground: its heading points there
+        e, n, u = (float(r[k]) for k in ("east_m", "north_m", "up_m"))
+        assert float(r["heading_deg"]) == pytest.approx(np.degrees(np.arctan2(-e, -n)) % 360, abs=1e-2)
+        assert float(r["gimbal_pitch_deg"]) == pytest.approx(-np.degrees(np.arctan2(u, np.hypot(e, n))), abs=1e-2)
+    litchi = list(csv.reader(open(out / "litchi.csv")))
+    assert litchi[0] == LITCHI_COLUMNS and len(litchi) == 5 and all(len(r) == len(LITCHI_COLUMNS) for r in litchi)
+    assert scanrl_main(["plan", str(y_up), "--origin", "1,2", "--out", str(tmp_path / "q")]) == 2
