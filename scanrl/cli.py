@@ -142,14 +142,15 @@ def _cmd_plan(ns) -> int:
     t0 = time.perf_counter()
     origin = Origin.parse(ns.origin) if ns.origin else None
     plan = plan_mesh(ns.mesh, policy=ns.policy, baseline=ns.baseline, units=ns.units, up=ns.up,
-                     coverage=ns.coverage, max_views=ns.max_views, beam=ns.beam, default_env=ns.default_env)
+                     coverage=ns.coverage, max_views=ns.max_views, beam=ns.beam, default_env=ns.default_env,
+                     overlap=ns.overlap, overlap_goal=ns.overlap_goal)
     warn_if_not_watertight(plan)
     out = write_plan(plan, ns.out, origin=origin)
     f = plan.frame
     print(f"{plan.mesh.name}: {len(plan.poses)} views ({plan.planner}), coverage {100 * plan.coverage[-1]:.1f}% "
           f"of the reachable surface (goal {100 * plan.goal:g}%: {'reached' if plan.solved else 'not reached'}; "
           f"{100 * plan.reachable_share:.1f}% of the surface is reachable, {100 * plan.final_coverage_all:.1f}% of "
-          f"all of it covered); scale "
+          f"all of it covered; {100 * plan.overlap_share:.1f}% seen by {plan.overlap} views or more); scale "
           f"{f.scale * f.m_per_unit:.4g} scene units per {f.units}; {time.perf_counter() - t0:.1f} s -> {out}")
     if not plan.solved:
         print(f"scanrl plan: the goal was missed: {100 * plan.coverage[-1]:.1f}% of the reachable surface after "
@@ -253,6 +254,11 @@ def _add_plan(pl) -> None:
     pl.add_argument("--coverage", type=float, default=0.96,
                     help="the coverage to reach, a fraction of the reachable surface (what some pose can cover)")
     pl.add_argument("--max-views", type=int, default=50, help="the most views planned")
+    pl.add_argument("--overlap", type=int, default=3,
+                    help="views each point should be seen by, for structure from motion (1: coverage alone); the "
+                         "default planner plans for it, every plan reports it")
+    pl.add_argument("--overlap-goal", type=float, default=0.9,
+                    help="the share of the reachable surface that --overlap views should see")
     pl.add_argument("--beam", type=int, default=300, help="--baseline ceiling: the beam search's width")
     pl.add_argument("--default-env", action="store_true",
                     help="plan with a policy that has no card in EnvConfig's default env")

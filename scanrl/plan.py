@@ -129,6 +129,9 @@ class Plan:
     reachable_share: float = 1.0
     #: the share of all the ground truth covered at the end
     final_coverage_all: float | None = None
+    #: the share of the reachable surface at least ``overlap`` views (distinct poses) cover
+    overlap: int = 1
+    overlap_share: float | None = None
 
     @property
     def solved(self) -> bool:
@@ -228,13 +231,15 @@ def _policy_actor(policy_path: Path, env):
 
 def plan_mesh(mesh: str | Path, policy: str | Path | None = None, baseline: str | None = None, units: str = "m",
               up: str = "z", coverage: float = 0.96, max_views: int = 50, beam: int = 300,
-              default_env: bool = False) -> Plan:
+              default_env: bool = False, overlap: int = 3, overlap_goal: float = 0.9) -> Plan:
     """Plan views of ``mesh``. By default with the mesh itself: views chosen from a dense
     candidate set by coverage and ordered into a short flight (:mod:`scanrl.view_selection`).
     With ``policy`` (an ONNX or SB3 file, or ``"shipped"`` for the shipped generalist: what a
     building nobody has a model of is scanned with) or ``baseline`` (circ27, infogain, or ceiling:
     the exact search for the fewest steps of the discrete env, the beam search ``beam`` wide its
-    incumbent). Until ``coverage`` (a share of the reachable surface) or ``max_views`` views. An
+    incumbent). Until ``coverage`` (a share of the reachable surface) or ``max_views`` views; the
+    default planner also until ``overlap_goal`` of it is seen by ``overlap`` views (1: coverage
+    alone), and every plan reports its ``overlap``-view share. An
     ONNX policy plans in the env its card names; one without a card only with ``default_env``
     (EnvConfig's defaults), as ``scanrl eval`` asks."""
     from scanrl.agents.policy_card import read_card, shipped_policy
@@ -248,6 +253,8 @@ def plan_mesh(mesh: str | Path, policy: str | Path | None = None, baseline: str 
         raise PlanError(mesh, f"unknown baseline {baseline!r} (known: {', '.join(BASELINES)})")
     if not 0 < coverage <= 1:
         raise PlanError(mesh, f"--coverage must be in (0, 1], got {coverage}")
+    if overlap < 1 or not 0 <= overlap_goal <= 1:
+        raise PlanError(mesh, f"--overlap must be >= 1 and --overlap-goal in [0, 1], got {overlap}, {overlap_goal}")
     if max_views < 1:
         raise PlanError(mesh, f"--max-views must be >= 1, got {max_views}")
     loaded, v, frame = load_mesh(mesh, units, up)
@@ -275,22 +282,34 @@ def plan_mesh(mesh: str | Path, policy: str | Path | None = None, baseline: str 
         run_episode(env, _policy_actor(policy_path, env), max_steps=limit)
         name, sha = policy_path.name, policy_digest(policy_path)
     else:
-        name, sha = _run_selected(env, coverage, max_views), None
+        name, sha = _run_selected(env, coverage, max_views, overlap, overlap_goal), None
     poses = [frame_pose(frame, p.camera_to_world()) for p in env.path]
     recon = frame.scene_to_mesh(np.asarray(env.reconstruction_points()).reshape(-1, 3))
+    all_surface = float(every.observed(env.grid.surface_mask()).mean())
+    shared = _overlap_share(env, overlap)   # fuses views again: after the path's fusion is read
     return Plan(mesh=mesh, planner=name, planner_sha256=sha, frame=frame, camera=env.depth_camera, poses=poses,
                 coverage=[float(c) for c in env.coverage_curve], goal=coverage, reconstruction=recon,
                 mesh_vertices=np.asarray(loaded.vertices, dtype=np.float64), mesh_faces=faces,
                 scene_path=[tuple(p.as_array().tolist()) for p in env.path], watertight=bool(loaded.is_watertight),
-                reachable_share=reach, final_coverage_all=float(every.observed(env.grid.surface_mask()).mean()))
+                reachable_share=reach, final_coverage_all=all_surface, overlap=overlap, overlap_share=shared)
 
 
-def _run_selected(env, goal: float, max_views: int) -> str:
+def _overlap_share(env, k: int) -> float:
+    """The share of the reachable surface that at least ``k`` of the env's path's views cover,
+    each view counted by what it covers alone."""
+    from scanrl.bounds.views import ViewMasks
+    from scanrl.view_selection import overlap_share
+
+    seen = ViewMasks(env)
+    return overlap_share(np.stack([seen(p) for p in dict.fromkeys(env.path)]), k)
+
+
+def _run_selected(env, goal: float, max_views: int, overlap: int, overlap_goal: float) -> str:
     """Scan with the views :func:`scanrl.view_selection.select_views` chooses for the mesh, in
     their order; returns the planner's name."""
     from scanrl.view_selection import select_views
 
-    views = select_views(env, goal, max_views)
+    views = select_views(env, goal, max_views, overlap, overlap_goal)
     env.reset(seed=0)
     for p in views[1:]:
         old = env.pose
@@ -383,6 +402,7 @@ def _write_all(plan: Plan, d: Path) -> None:
            "coverage_of": "the reachable surface: the ground-truth points some pose of the pose set can cover",
            "reachable_share": plan.reachable_share, "coverage_goal": plan.goal, "final_coverage": plan.coverage[-1],
            "final_coverage_all_surface": plan.final_coverage_all, "solved": plan.solved,
+           "overlap_views": plan.overlap, "overlap_share": plan.overlap_share,
            "views_count": len(views), "distance_flown": flown, "watertight": plan.watertight,
            "orientation": "camera-to-world, OpenCV axes: x right, y down, z forward (the view direction)",
            "intrinsics": {"model": "PINHOLE", "width": cam.width, "height": cam.height, "fx": cam.fx, "fy": cam.fy,

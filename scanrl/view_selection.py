@@ -9,11 +9,14 @@ giving the points it covers.
 
 1. **Choose.** From the start pose, add the candidate that covers the most points not yet covered
    (greedy, the classic (1 - 1/e) rule for a submodular objective) until the union passes the goal.
-2. **Check.** The chosen views are fused together, as the env does; while the fusion falls short,
+2. **Overlap.** With an overlap of k, views are added (greedy on the points seen fewer than k
+   times) until the wanted share of points is seen by k views. Throughout, one view a ray from the
+   centre, so that no view is a zoom of another and any two are apart.
+3. **Check.** The chosen views are fused together, as the env does; while the fusion falls short,
    the candidate covering most of what it misses is added.
-3. **Prune.** A view whose removal keeps the fused coverage above the goal is dropped (the start
-   stays), the least useful first.
-4. **Order.** The views are visited from the start pose by the shortest open tour found
+4. **Prune.** A view whose removal keeps the fused coverage above the goal (and the overlap) is
+   dropped (the start stays), the least useful first.
+5. **Order.** The views are visited from the start pose by the shortest open tour found
    (nearest neighbour, then 2-opt on the camera positions' distances).
 """
 from __future__ import annotations
@@ -37,50 +40,78 @@ def candidate_poses(cfg) -> list[Pose]:
             for i in range(n_az) for el in els for d in cfg.distance_levels]
 
 
-def select_views(env, goal: float, max_views: int) -> list[Pose]:
+def overlap_share(masks: np.ndarray, k: int) -> float:
+    """The share of points that at least ``k`` of the (n_views, P) bool ``masks`` cover."""
+    return float((np.asarray(masks).sum(axis=0) >= k).mean()) if len(masks) else 0.0
+
+
+class _Selection:
+    """The candidates, their masks and rays, and the views chosen so far (the start first)."""
+
+    def __init__(self, env, cands: list[Pose]):
+        self.cands = cands
+        self.seen = ViewMasks(env)
+        self.masks = np.stack([self.seen(p) for p in cands])
+        # views on one ray from the centre (the same azimuth and elevation) see the same sides: a
+        # second one is a zoom that adds no baseline, so one a ray
+        self.ray = np.unique(np.round([[p.azimuth_deg, p.elevation_deg] for p in cands], 6), axis=0,
+                             return_inverse=True)[1].reshape(-1)
+        self.chosen = [0]
+
+    def free(self) -> np.ndarray:
+        """(n,) bool: candidates on a ray no chosen view is on."""
+        return ~np.isin(self.ray, self.ray[self.chosen])
+
+    def add_best(self, wanted: np.ndarray) -> bool:
+        """Add the free candidate covering most ``wanted`` (P,) points; False if none adds any."""
+        gain = np.where(self.free(), (self.masks & wanted).sum(axis=1), -1)
+        best = int(np.argmax(gain))
+        if gain[best] <= 0:
+            return False
+        self.chosen.append(best)
+        return True
+
+    def fused(self, chosen: list[int] | None = None) -> float:
+        return self.seen.fused_coverage([self.cands[i] for i in (self.chosen if chosen is None else chosen)])
+
+    def overlap(self, k: int, chosen: list[int] | None = None) -> float:
+        return overlap_share(self.masks[self.chosen if chosen is None else chosen], k)
+
+
+def select_views(env, goal: float, max_views: int, overlap: int = 1, overlap_goal: float = 0.9) -> list[Pose]:
     """The views of ``env``'s target (reset or not) chosen, checked, pruned and ordered as the
-    module doc says, the start pose first; at most ``max_views`` (fewer where the goal is passed
-    sooner; all ``max_views`` where it cannot be). The env is left reset."""
-    cfg = env.cfg
+    module doc says, the start pose first; at most ``max_views`` (fewer where the goals are met
+    sooner). With ``overlap`` k > 1, views are also added until ``overlap_goal`` of the points are
+    covered by at least k views on k different rays from the centre (structure from motion needs
+    each point in several images, from directions apart). The env is left reset."""
     env.reset(seed=0)
     start = env.pose
-    cands = [start] + [p for p in candidate_poses(cfg) if p != start]
-    seen = ViewMasks(env)
-    masks = np.stack([seen(p) for p in cands])
-    chosen = [0]
-    covered = masks[0].copy()
-    while covered.mean() <= goal and len(chosen) < max_views:
-        gain = (masks & ~covered).sum(axis=1)
-        gain[chosen] = -1
-        best = int(np.argmax(gain))
-        if gain[best] <= 0:
+    sel = _Selection(env, [start] + [p for p in candidate_poses(env.cfg) if p != start])
+    while sel.masks[sel.chosen].any(axis=0).mean() <= goal and len(sel.chosen) < max_views:
+        if not sel.add_best(~sel.masks[sel.chosen].any(axis=0)):
             break
-        chosen.append(best)
-        covered |= masks[best]
-    fused = seen.fused_coverage([cands[i] for i in chosen])
-    while fused <= goal and len(chosen) < max_views:
-        missed = ~env.grid.covered_points()      # the grid holds the last fusion
-        gain = (masks & missed).sum(axis=1)
-        gain[chosen] = -1
-        best = int(np.argmax(gain))
-        if gain[best] <= 0:
+    while overlap > 1 and sel.overlap(overlap) < overlap_goal and len(sel.chosen) < max_views:
+        if not sel.add_best(sel.masks[sel.chosen].sum(axis=0) < overlap):
             break
-        chosen.append(best)
-        fused = seen.fused_coverage([cands[i] for i in chosen])
-    if fused > goal:
-        chosen = _prune(seen, cands, chosen, goal)
-    order = _tour([cands[i].position() for i in chosen])
+    while sel.fused() <= goal and len(sel.chosen) < max_views:
+        if not sel.add_best(~env.grid.covered_points()):      # the grid holds the last fusion
+            break
+    if sel.fused() > goal:
+        need = min(overlap_goal, sel.overlap(overlap)) if overlap > 1 else 0.0
+        sel.chosen = _prune(sel, goal, overlap, need)
+    order = _tour([sel.cands[i].position() for i in sel.chosen])
     env.reset(seed=0)
-    return [cands[chosen[i]] for i in order]
+    return [sel.cands[sel.chosen[i]] for i in order]
 
 
-def _prune(seen: ViewMasks, cands: list[Pose], chosen: list[int], goal: float) -> list[int]:
-    """``chosen`` less every view (the start's kept) whose removal keeps the fused coverage above
-    ``goal``, the latest chosen (the least useful by the greedy rule) tried first."""
-    keep = list(chosen)
-    for i in reversed(chosen[1:]):
+def _prune(sel: _Selection, goal: float, overlap: int, need: float) -> list[int]:
+    """The chosen views less every one (the start's kept) whose removal keeps the fused coverage
+    above ``goal`` and the ``overlap``-view share at ``need``, the latest chosen (the least useful
+    by the greedy rule) tried first."""
+    keep = list(sel.chosen)
+    for i in reversed(sel.chosen[1:]):
         trial = [j for j in keep if j != i]
-        if seen.fused_coverage([cands[j] for j in trial]) > goal:
+        if sel.fused(trial) > goal and (overlap <= 1 or sel.overlap(overlap, trial) >= need):
             keep = trial
     return keep
 

@@ -184,9 +184,15 @@ def test_coverage_is_a_share_of_the_reachable_surface_and_the_ceiling_replays_to
 
 def test_by_default_the_views_are_chosen_for_the_mesh_fewer_than_the_ceilings(bunny_files, tmp_path, capsys):
     y_up, _ = bunny_files
-    chosen = plan_mesh(y_up, units="m", up="y")
+    chosen = plan_mesh(y_up, units="m", up="y", overlap=1)
     ceiling = plan_mesh(y_up, baseline="ceiling", units="m", up="y")
     assert chosen.planner.startswith("views") and chosen.solved and len(chosen.poses) < len(ceiling.poses)
+    # planned for structure from motion too: 90% of the surface in 3 views on 3 rays, no zoom-ins
+    sfm = plan_mesh(y_up, units="m", up="y")
+    assert sfm.solved and sfm.overlap == 3 and sfm.overlap_share >= 0.9 > ceiling.overlap_share
+    assert len(chosen.poses) < len(sfm.poses) <= 50
+    rays = {(round(az, 6), round(el, 6)) for az, el, _ in sfm.scene_path}
+    assert len(rays) == len(sfm.scene_path)
     # the same views, flown in another order, cover the same (fusion does not care for order)
     from scanrl.plan import _env_for
 
