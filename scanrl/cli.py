@@ -137,13 +137,14 @@ def _cmd_plan(ns) -> int:
     import time
 
     from scanrl.flight import Origin
-    from scanrl.plan import plan_mesh, warn_if_not_watertight, write_plan
+    from scanrl.plan import parse_camera, plan_mesh, warn_if_not_watertight, write_plan
 
     t0 = time.perf_counter()
     origin = Origin.parse(ns.origin) if ns.origin else None
+    camera = parse_camera(ns.camera, ns.sensor)
     plan = plan_mesh(ns.mesh, policy=ns.policy, baseline=ns.baseline, units=ns.units, up=ns.up,
                      coverage=ns.coverage, max_views=ns.max_views, beam=ns.beam, default_env=ns.default_env,
-                     overlap=ns.overlap, overlap_goal=ns.overlap_goal)
+                     overlap=ns.overlap, overlap_goal=ns.overlap_goal, camera=camera)
     warn_if_not_watertight(plan)
     out = write_plan(plan, ns.out, origin=origin)
     f = plan.frame
@@ -262,6 +263,12 @@ def _add_plan(pl) -> None:
     pl.add_argument("--beam", type=int, default=300, help="--baseline ceiling: the beam search's width")
     pl.add_argument("--default-env", action="store_true",
                     help="plan with a policy that has no card in EnvConfig's default env")
+    cam = pl.add_mutually_exclusive_group()
+    cam.add_argument("--camera", default=None, metavar="W,H,FX,FY,CX,CY",
+                     help="the drone camera's intrinsics in pixels (default: the env's 160x120, 90 degrees across); "
+                          "fusion and scoring use its field of view, COLMAP's cameras.txt the camera itself")
+    cam.add_argument("--sensor", default=None, metavar="SENSOR_WIDTH_MM,FOCAL_MM,W,H",
+                     help="the drone camera as a sensor width and focal length in mm and its resolution in pixels")
     pl.add_argument("--origin", default=None, metavar="LAT,LON,ALT",
                     help="the footprint centre's latitude and longitude (degrees, WGS84) and the base's altitude (m): "
                          "waypoints_enu.csv gets geodetic coordinates and litchi.csv is written")

@@ -142,6 +142,8 @@ class ScanEnv(gym.Env):
             lim = np.asarray(cfg.continuous_range, dtype=np.float32)
             self.action_space = spaces.Box(-lim, lim, dtype=np.float32)
         self.depth_camera = Camera().resized(cfg.depth_width, cfg.depth_height)
+        #: what the observation is rendered with: the depth camera unless :meth:`use_camera` set another
+        self.image_camera = self.depth_camera
         self.grid = TSDF(cfg.tsdf)
         self.target: Target | None = None
         self.terminal_coverage = cfg.terminal_coverage   # the current house's (EnvConfig.terminal_for)
@@ -173,6 +175,14 @@ class ScanEnv(gym.Env):
         """(4, 4) camera-to-world matrix of ``pose`` (default: the current pose)."""
         return (pose or self.pose).camera_to_world()
 
+    def use_camera(self, camera: Camera) -> None:
+        """Fuse, score and see the reachable surface with ``camera`` (a user's drone camera) instead of
+        the config's depth camera; the observation is still rendered by the config's camera
+        (:attr:`image_camera`), so a policy sees what it was trained on."""
+        if camera != self.depth_camera:
+            self.depth_camera = camera
+            self._reachable.clear()
+
     def view(self) -> tuple[np.ndarray, np.ndarray]:
         """Render the current view: (grayscale image, depth of the target only)."""
         assert self.target is not None
@@ -180,6 +190,10 @@ class ScanEnv(gym.Env):
         scene = self.target.scene
         out = scene.render(m, self.depth_camera, outputs=self.render_outputs, nthreads=self.render_threads,
                            engine=self.cfg.renderer)
+        if self.image_camera is not self.depth_camera:   # the observation from the camera trained with
+            seen = scene.render(m, self.image_camera, outputs=tuple(o for o in self.render_outputs if o != "depth"),
+                                nthreads=self.render_threads, engine=self.cfg.renderer)
+            out = {**out, "gray": seen["gray"], **({"rgb": seen["rgb"]} if "rgb" in seen else {})}
         return self.frame_from(out, 0)
 
     def fusable_depth(self, pose: Pose | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -207,7 +221,7 @@ class ScanEnv(gym.Env):
         if got is None:
             from scanrl.visibility import reachable_points
 
-            got = self._reachable[name] = reachable_points(self.target, self.cfg)
+            got = self._reachable[name] = reachable_points(self.target, self.cfg, self.depth_camera)
             while len(self._reachable) > 8:
                 self._reachable.popitem(last=False)
         return got

@@ -58,6 +58,43 @@ MIN_THICKNESS = 0.01
 BASELINES = ("circ27", "infogain", "ceiling")
 #: ``--policy shipped``: the shipped generalist.
 SHIPPED = "shipped"
+#: A user's camera is fused at this width (pixels), its field of view and aspect kept: fusion's
+#: cost grows with the pixels, and the coverage threshold is coarser than a drone's pixel.
+FUSION_WIDTH = 160
+
+
+def parse_camera(intrinsics: str | None = None, sensor: str | None = None):
+    """The drone's camera from ``--camera W,H,FX,FY,CX,CY`` (pixels) or ``--sensor
+    SENSOR_WIDTH_MM,FOCAL_MM,W,H`` (square pixels, the principal point at the centre); None if
+    neither. A ValueError says what is wrong."""
+    from houses3k.render.camera import Camera
+
+    if intrinsics and sensor:
+        raise ValueError("give --camera or --sensor, not both")
+    text, want, form = ((intrinsics, 6, "--camera W,H,FX,FY,CX,CY (pixels)") if intrinsics else
+                        (sensor, 4, "--sensor SENSOR_WIDTH_MM,FOCAL_MM,W,H") if sensor else (None, 0, ""))
+    if text is None:
+        return None
+    try:
+        nums = [float(x) for x in text.split(",")]
+    except ValueError:
+        nums = []
+    if len(nums) != want or not all(np.isfinite(nums)) or min(nums) <= 0:
+        raise ValueError(f"{form} wants {want} positive numbers, got {text!r}")
+    if intrinsics:
+        w, h, fx, fy, cx, cy = nums
+    else:
+        sw, f, w, h = nums
+        fx = fy = f / sw * w
+        cx, cy = w / 2.0, h / 2.0
+    if w != int(w) or h != int(h) or min(w, h) < 16:
+        raise ValueError(f"{form}: the image size must be whole pixels, at least 16, got {w:g} x {h:g}")
+    if not (0 < cx < w and 0 < cy < h):
+        raise ValueError(f"{form}: the principal point ({cx:g}, {cy:g}) must lie in the {w:g} x {h:g} image")
+    if 2 * np.degrees(np.arctan(w / (2 * fx))) > 150:
+        raise ValueError(f"{form}: a {2 * np.degrees(np.arctan(w / (2 * fx))):.0f} degree field of view is wider "
+                         "than a pinhole model holds (fisheye lenses are not supported)")
+    return Camera(int(w), int(h), fx, fy, cx, cy)
 
 
 def matrix_to_quaternion(r: np.ndarray) -> np.ndarray:
@@ -195,10 +232,11 @@ def _outside_points(v: np.ndarray, faces: np.ndarray, n: int, seed: int) -> np.n
     return pts
 
 
-def _env_for(mesh_path: Path, v: np.ndarray, faces: np.ndarray, frame: PlanFrame, cfg: EnvConfig):
+def _env_for(mesh_path: Path, v: np.ndarray, faces: np.ndarray, frame: PlanFrame, cfg: EnvConfig, camera=None):
     """(the env scanning the mesh's reachable surface, the frame with its scale, the reachable
     share of the ground truth, a probe of all of it): coverage, and the goal, are shares of the
-    points some pose can cover (:mod:`scanrl.visibility`)."""
+    points some pose can cover (:mod:`scanrl.visibility`); ``camera``: the one to fuse with
+    instead of the env's (its working resolution)."""
     from scanrl.env import ScanEnv
     from scanrl.targets import make_target
     from scanrl.visibility import reachable_points
@@ -206,9 +244,11 @@ def _env_for(mesh_path: Path, v: np.ndarray, faces: np.ndarray, frame: PlanFrame
     gt = _outside_points(v, faces, 10_000, cfg.seed)
     kw = {"radius": cfg.scene_radius, "tsdf": cfg.tsdf, "threshold": cfg.coverage_threshold, "ground": cfg.ground}
     every = make_target(mesh_path.stem, v, faces, gt, **kw)
-    reach = reachable_points(every, cfg)
+    reach = reachable_points(every, cfg, camera)
     target = make_target(mesh_path.stem, v, faces, gt[reach], **kw) if not reach.all() else every
     env = ScanEnv(target=target, config=cfg, target_store=None)
+    if camera is not None:
+        env.use_camera(camera)
     frame = PlanFrame(frame.units, frame.up, frame.rotation, frame.shift, target.scale)
     return env, frame, float(reach.mean()), every.probe
 
@@ -231,7 +271,7 @@ def _policy_actor(policy_path: Path, env):
 
 def plan_mesh(mesh: str | Path, policy: str | Path | None = None, baseline: str | None = None, units: str = "m",
               up: str = "z", coverage: float = 0.96, max_views: int = 50, beam: int = 300,
-              default_env: bool = False, overlap: int = 3, overlap_goal: float = 0.9) -> Plan:
+              default_env: bool = False, overlap: int = 3, overlap_goal: float = 0.9, camera=None) -> Plan:
     """Plan views of ``mesh``. By default with the mesh itself: views chosen from a dense
     candidate set by coverage and ordered into a short flight (:mod:`scanrl.view_selection`).
     With ``policy`` (an ONNX or SB3 file, or ``"shipped"`` for the shipped generalist: what a
@@ -239,7 +279,9 @@ def plan_mesh(mesh: str | Path, policy: str | Path | None = None, baseline: str 
     the exact search for the fewest steps of the discrete env, the beam search ``beam`` wide its
     incumbent). Until ``coverage`` (a share of the reachable surface) or ``max_views`` views; the
     default planner also until ``overlap_goal`` of it is seen by ``overlap`` views (1: coverage
-    alone), and every plan reports its ``overlap``-view share. An
+    alone), and every plan reports its ``overlap``-view share. ``camera``: the drone's camera
+    (a :class:`houses3k.render.camera.Camera`, see :func:`parse_camera`): views are fused and scored
+    with its field of view, at :data:`FUSION_WIDTH` pixels across, and COLMAP's files name it. An
     ONNX policy plans in the env its card names; one without a card only with ``default_env``
     (EnvConfig's defaults), as ``scanrl eval`` asks."""
     from scanrl.agents.policy_card import read_card, shipped_policy
@@ -270,7 +312,9 @@ def plan_mesh(mesh: str | Path, policy: str | Path | None = None, baseline: str 
     cfg = dataclasses.replace(base, terminal_coverage=coverage, max_steps=max(1, max_views - 1),
                               terminal_coverage_by_batch=())
     cfg.validate()
-    env, frame, reach, every = _env_for(mesh, v, faces, frame, cfg)
+    fusion = None if camera is None else camera.resized(FUSION_WIDTH, max(8, round(FUSION_WIDTH * camera.height
+                                                                                 / camera.width)))
+    env, frame, reach, every = _env_for(mesh, v, faces, frame, cfg, fusion)
     limit = max_views - 1
     if baseline == "ceiling":
         name = _run_ceiling(env, coverage, limit, beam)
@@ -287,7 +331,8 @@ def plan_mesh(mesh: str | Path, policy: str | Path | None = None, baseline: str 
     recon = frame.scene_to_mesh(np.asarray(env.reconstruction_points()).reshape(-1, 3))
     all_surface = float(every.observed(env.grid.surface_mask()).mean())
     shared = _overlap_share(env, overlap)   # fuses views again: after the path's fusion is read
-    return Plan(mesh=mesh, planner=name, planner_sha256=sha, frame=frame, camera=env.depth_camera, poses=poses,
+    return Plan(mesh=mesh, planner=name, planner_sha256=sha, frame=frame, camera=camera or env.depth_camera,
+                poses=poses,
                 coverage=[float(c) for c in env.coverage_curve], goal=coverage, reconstruction=recon,
                 mesh_vertices=np.asarray(loaded.vertices, dtype=np.float64), mesh_faces=faces,
                 scene_path=[tuple(p.as_array().tolist()) for p in env.path], watertight=bool(loaded.is_watertight),

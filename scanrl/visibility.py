@@ -50,15 +50,20 @@ def _in_view(pts: np.ndarray, pose: Pose, camera: Camera, max_depth: float) -> n
     return (z > 0) & (z <= max_depth) & (u >= 0) & (u < camera.width) & (v >= 0) & (v < camera.height)
 
 
+def env_camera(cfg: EnvConfig) -> Camera:
+    """The depth camera of an env built from ``cfg``."""
+    return Camera().resized(cfg.depth_width, cfg.depth_height)
+
+
 def visibility_matrix(target, cfg: EnvConfig, poses: list[Pose] | None = None,
-                      tolerance: float = OCCLUSION_TOLERANCE) -> np.ndarray:
+                      tolerance: float = OCCLUSION_TOLERANCE, camera: Camera | None = None) -> np.ndarray:
     """(n_poses, P) bool: which of the target's ground-truth points each pose of ``poses``
-    (default: :func:`pose_set`) sees in the strict sense of the module doc, with ``cfg``'s depth
-    camera and fusion range. One ray cast for all poses."""
+    (default: :func:`pose_set`) sees in the strict sense of the module doc, with ``camera`` (default:
+    ``cfg``'s depth camera) and ``cfg``'s fusion range. One ray cast for all poses."""
     poses = pose_set(cfg) if poses is None else poses
     pts = np.asarray(target.gt_points, dtype=np.float64)
     out = np.zeros((len(poses), len(pts)), dtype=bool)
-    camera = Camera().resized(cfg.depth_width, cfg.depth_height)
+    camera = camera or env_camera(cfg)
     which, rays, reach = [], [], []
     for i, p in enumerate(poses):
         idx = np.flatnonzero(_in_view(pts, p, camera, cfg.tsdf.max_depth))
@@ -75,11 +80,11 @@ def visibility_matrix(target, cfg: EnvConfig, poses: list[Pose] | None = None,
     return out
 
 
-def view_hits(target, cfg: EnvConfig, poses: list[Pose] | None = None) -> np.ndarray:
+def view_hits(target, cfg: EnvConfig, poses: list[Pose] | None = None, camera: Camera | None = None) -> np.ndarray:
     """(M, 3) scene units: every point of the target's surface that a pixel of some pose's depth
     camera meets within ``max_depth``: the surface samples the env's fusion can receive."""
     poses = pose_set(cfg) if poses is None else poses
-    camera = Camera().resized(cfg.depth_width, cfg.depth_height)
+    camera = camera or env_camera(cfg)
     mats = np.stack([p.camera_to_world() for p in poses])
     out = target.scene.render(mats, camera, outputs=("depth", "mask"), engine=cfg.renderer)
     ys, xs = np.mgrid[0:camera.height, 0:camera.width]
@@ -93,14 +98,14 @@ def view_hits(target, cfg: EnvConfig, poses: list[Pose] | None = None) -> np.nda
     return np.concatenate(hits) if hits else np.zeros((0, 3))
 
 
-def reachable_points(target, cfg: EnvConfig) -> np.ndarray:
+def reachable_points(target, cfg: EnvConfig, camera: Camera | None = None) -> np.ndarray:
     """(P,) bool: the ground-truth points some pose of the env's pose set can cover: seen by it
     (:func:`visibility_matrix`), or within the env's ``coverage_threshold`` of a surface point a
     pixel of its views meets (:func:`view_hits`), which is what the coverage rule counts."""
     from scipy.spatial import cKDTree
 
-    seen = visibility_matrix(target, cfg).any(axis=0)
-    hits = view_hits(target, cfg)
+    seen = visibility_matrix(target, cfg, camera=camera).any(axis=0)
+    hits = view_hits(target, cfg, camera=camera)
     if len(hits):
         # one sample per tenth of a unit is as good as all of them at a threshold of units
         hits = np.unique(np.round(hits * 10.0), axis=0) / 10.0

@@ -256,3 +256,33 @@ def test_the_flight_is_written_in_east_north_up_with_compass_headings_and_on_the
     litchi = list(csv.reader(open(out / "litchi.csv")))
     assert litchi[0] == LITCHI_COLUMNS and len(litchi) == 5 and all(len(r) == len(LITCHI_COLUMNS) for r in litchi)
     assert scanrl_main(["plan", str(y_up), "--origin", "1,2", "--out", str(tmp_path / "q")]) == 2
+
+
+def test_the_drone_camera_is_fused_with_and_named_in_colmaps_files(bunny_files, tmp_path):
+    from scanrl.plan import parse_camera
+
+    y_up, _ = bunny_files
+    # a 70-degree camera (17.3 mm sensor, 12.3 mm lens, 5280 x 3956 pixels)
+    out = tmp_path / "p"
+    assert scanrl_main(["plan", str(y_up), "--up", "y", "--sensor", "17.3,12.3,5280,3956", "--overlap", "1",
+                        "--out", str(out)]) == 0
+    line = (out / "cameras.txt").read_text().splitlines()[1].split()
+    assert line[:4] == ["1", "PINHOLE", "5280", "3956"] and float(line[4]) == pytest.approx(12.3 / 17.3 * 5280)
+    doc = json.loads((out / "path.json").read_text())
+    assert doc["intrinsics"]["width"] == 5280 and doc["solved"]
+    wide = plan_mesh(y_up, units="m", up="y", overlap=1)
+    narrow = plan_mesh(y_up, units="m", up="y", overlap=1, camera=parse_camera(sensor="17.3,12.3,5280,3956"))
+    assert len(narrow.poses) >= len(wide.poses)       # a narrower view covers less a view
+    for bad, msg in (("1,2,3", "wants 6 positive"), ("100,100,10,10,50,50", "field of view is wider"),
+                     ("640,480,500,500,700,240", "principal point")):
+        with pytest.raises(ValueError, match=msg):
+            parse_camera(bad)
+    # a policy still sees the observation it was trained on
+    from scanrl.env import ScanEnv
+
+    env = ScanEnv(house="BAT1_SETA_HOUSE3", target_store=None)
+    obs, _ = env.reset(seed=0)
+    env.use_camera(narrow.camera.resized(160, 120))
+    assert env.image_camera != env.depth_camera
+    again, _ = env.reset(seed=0)
+    assert np.array_equal(obs, again)
