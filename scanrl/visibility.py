@@ -5,9 +5,11 @@ A pose sees a ground-truth point when the point is inside its depth camera's fru
 projects into the image), in front of the camera and no farther than the TSDF's ``max_depth``
 (fusion discards readings beyond it), and not occluded by the mesh: the ray from the camera's
 centre to the point meets nothing before it (a ray cast on the target's Embree scene). The env's
-coverage rule counts a point as covered when a reconstructed surface point lies within
-``coverage_threshold`` of it, so a point is reachable when some pose sees it or sees surface
-within that threshold of it (a point in the shadow of a sill, say). No planner on that pose set
+coverage rule counts a point as covered when a surface voxel's centre lies within
+``coverage_threshold`` of it, and a surface voxel's centre can sit off the surface it was fused
+from by half a voxel's diagonal plus the surface band's depth (:func:`voxel_slack`). So a point is
+reachable when some pose sees it or sees surface within the threshold plus that slack of it (a
+point in the shadow of a sill, say): no fusion of the pose set's views can cover any other. No planner on that pose set
 can cover a point that is not, so coverage is also reported as a share of the reachable points
 (``coverage_reachable``), beside the share of all of them.
 
@@ -98,10 +100,18 @@ def view_hits(target, cfg: EnvConfig, poses: list[Pose] | None = None, camera: C
     return np.concatenate(hits) if hits else np.zeros((0, 3))
 
 
+def voxel_slack(cfg: EnvConfig) -> float:
+    """How far (scene units) a TSDF surface voxel's centre can sit from the surface point it was
+    fused from: half the voxel's diagonal, plus the depth of the surface band (``surface_band``
+    of the truncation distance)."""
+    t = cfg.tsdf
+    return float(t.voxel * (np.sqrt(3.0) / 2.0 + t.surface_band * t.truncation_voxels))
+
+
 def reachable_points(target, cfg: EnvConfig, camera: Camera | None = None) -> np.ndarray:
     """(P,) bool: the ground-truth points some pose of the env's pose set can cover: seen by it
-    (:func:`visibility_matrix`), or within the env's ``coverage_threshold`` of a surface point a
-    pixel of its views meets (:func:`view_hits`), which is what the coverage rule counts."""
+    (:func:`visibility_matrix`), or within the env's ``coverage_threshold`` plus the
+    :func:`voxel_slack` of a surface point a pixel of its views meets (:func:`view_hits`)."""
     from scipy.spatial import cKDTree
 
     seen = visibility_matrix(target, cfg, camera=camera).any(axis=0)
@@ -109,6 +119,7 @@ def reachable_points(target, cfg: EnvConfig, camera: Camera | None = None) -> np
     if len(hits):
         # one sample per tenth of a unit is as good as all of them at a threshold of units
         hits = np.unique(np.round(hits * 10.0), axis=0) / 10.0
-        dist, _ = cKDTree(hits).query(target.gt_points, k=1, distance_upper_bound=cfg.coverage_threshold)
+        reach = cfg.coverage_threshold + voxel_slack(cfg)
+        dist, _ = cKDTree(hits).query(target.gt_points, k=1, distance_upper_bound=reach)
         seen |= np.isfinite(dist)
     return seen

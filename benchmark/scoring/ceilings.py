@@ -36,6 +36,7 @@ from groundwork.atomic import write_text
 from groundwork.executor import run_tasks
 from groundwork.problems import PathProblem
 from groundwork.seeding import rng_for
+from houses3k.model.ids import parse_house_id
 from houses3k.release import RELEASED_DATASET
 
 #: The beam width of the ceiling's searches: part of the protocol (a wider beam finds more).
@@ -261,25 +262,48 @@ def compute_exact(track: str, out: str | Path, workers: int = 0, executor: str =
         write_text(paths[task[0]], json.dumps(res) + "\n")
         bar.update()
     bar.close()
-    doc = {**key, "summary": exact_summary(got), "houses": {h: got[h] for h in sorted(got)}}
+    try:
+        beam = load_ceilings(track)
+    except CeilingError:   # none shipped (the hidden track): no comparison
+        beam = None
+    doc = {**key, "summary": exact_summary(got, beam), "houses": {h: got[h] for h in sorted(got)}}
     write_text(out / f"{track}-exact.json", json.dumps(doc, indent=1) + "\n")
     return doc
 
 
-def exact_summary(houses: dict[str, dict[str, Any]]) -> dict[str, Any]:
+def exact_summary(houses: dict[str, dict[str, Any]], beam: dict[str, dict[str, Any]] | None = None) -> dict[str, Any]:
     """A track's exact ceilings in a few numbers: houses proven and left bounded, the reachable
-    share's minimum and mean, and the union-versus-replay excess (the exact searches' replays and
-    the random walks')."""
+    share's minimum and mean, the union-versus-replay excess (the exact searches' and the random
+    walks'), and per batch the reachable share and, given the beam search's ceilings ``beam``,
+    the houses whose fewest steps the exact search lowered."""
     rows = list(houses.values())
     searched = [r for r in rows if r["goal"] < 1.0]
     walks = [x for r in rows for x in r.get("walk_excess", [])]
-    return {"houses": len(rows), "searched": len(searched),
-            "proven": sum(bool(r["fewest_proven"]) for r in searched),
-            "unreached": sum(r["fewest"] is None for r in searched),
-            "reachable_share_min": min((r["reachable_share"] for r in rows), default=None),
-            "reachable_share_mean": float(np.mean([r["reachable_share"] for r in rows])) if rows else None,
-            "search_max_excess": max((r["max_excess"] for r in searched), default=None),
-            "walk_excess_min": min(walks, default=None), "walk_excess_max": max(walks, default=None)}
+    out = {"houses": len(rows), "searched": len(searched),
+           "proven": sum(bool(r["fewest_proven"]) for r in searched),
+           "unreached": sum(r["fewest"] is None for r in searched),
+           "reachable_share_min": min((r["reachable_share"] for r in rows), default=None),
+           "reachable_share_mean": float(np.mean([r["reachable_share"] for r in rows])) if rows else None,
+           "search_max_excess": max((r["max_excess"] for r in searched), default=None),
+           "walk_excess_min": min(walks, default=None), "walk_excess_max": max(walks, default=None)}
+    by_batch: dict[int, list[dict[str, Any]]] = {}
+    for r in rows:
+        by_batch.setdefault(parse_house_id(r["house"]).batch, []).append(r)
+    out["by_batch"] = {str(b): _batch_summary(rs, beam) for b, rs in sorted(by_batch.items())}
+    return out
+
+
+def _batch_summary(rows: list[dict[str, Any]], beam: dict[str, dict[str, Any]] | None) -> dict[str, Any]:
+    share = [r["reachable_share"] for r in rows]
+    d = {"houses": len(rows), "goal": rows[0]["goal"], "reachable_share_min": min(share),
+         "reachable_share_mean": float(np.mean(share)),
+         # a goal of 1 is never passed by design (the gennbv track runs to its horizon): not counted
+         "goal_out_of_reach": sum(r["goal"] < 1.0 and x <= r["goal"] for x, r in zip(share, rows, strict=True))}
+    if beam is not None:
+        lowered = [r["house"] for r in rows if r["fewest"] is not None and r["house"] in beam
+                   and beam[r["house"]].get("fewest") is not None and r["fewest"] < beam[r["house"]]["fewest"]]
+        d["fewer_than_the_beam"] = lowered
+    return d
 
 
 def load_ceilings(track: str, path: str | Path | None = None, beam: int = CEILING_BEAM) -> dict[str, dict]:
@@ -298,4 +322,26 @@ def load_ceilings(track: str, path: str | Path | None = None, beam: int = CEILIN
         if doc.get(k) != v:
             raise CeilingError(p, f"made for {k} {doc.get(k)!r}, not {v!r}: compute them again "
                                   f"(benchmark ceiling --track {track})")
+    return doc["houses"]
+
+
+def load_exact_ceilings(track: str, path: str | Path | None = None) -> dict[str, dict]:
+    """The exact ceilings of ``track`` by house (default: the file the package ships,
+    ``benchmark/ceilings/{track}-exact.json``); a CeilingError for a missing file or one made for
+    another dataset, protocol or search version."""
+    from scanrl.bounds.exact import SEARCH_VERSION
+
+    p = Path(path) if path else CEILING_DIR / f"{track}-exact.json"
+    try:
+        doc = json.loads(p.read_text())
+    except FileNotFoundError:
+        raise CeilingError(p, f"no exact ceilings for the {track} track (benchmark ceiling --track {track} "
+                              "--exact)") from None
+    except json.JSONDecodeError as exc:
+        raise CeilingError(p, f"not a ceiling file (bad JSON: {exc})") from None
+    want = {**_key(track, CEILING_BEAM), "search": "exact", "search_version": SEARCH_VERSION}
+    for k, v in want.items():
+        if doc.get(k) != v:
+            raise CeilingError(p, f"made for {k} {doc.get(k)!r}, not {v!r}: compute them again "
+                                  f"(benchmark ceiling --track {track} --exact)")
     return doc["houses"]

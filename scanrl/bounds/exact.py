@@ -36,12 +36,15 @@ from scanrl.bounds.views import PoseGraph, view_masks
 from scanrl.bounds.words import pack
 from scanrl.bounds.words import popcount as _popcount
 
-#: Bumped when a change to the search can change what it finds: cached results of another
-#: version are searched again.
-SEARCH_VERSION = 1
+#: Bumped when a change to the search, or to the reachable surface a ceiling record holds beside
+#: it, can change what a record says: cached records of another version are made again.
+SEARCH_VERSION = 3
 #: The lowered goal's margin (a share of the ground-truth points): how much more a fused
 #: sequence may cover than its union without the proof missing it.
 DEFAULT_MARGIN = 0.01
+#: The widest margin a search is made again with, where a fusion beat its union by more than the
+#: one it had.
+MAX_MARGIN = 0.05
 #: Nodes one house's search may visit before it is left bounded, not proven.
 DEFAULT_NODE_LIMIT = 20_000_000
 #: Sequences of one length (distinct sets of poses) fused, best union first, before the length
@@ -109,7 +112,17 @@ def exact_fewest(env, goal: float | None = None, max_steps: int | None = None, b
                  margin: float = DEFAULT_MARGIN, node_limit: int = DEFAULT_NODE_LIMIT) -> ExactBound:
     """The proven fewest steps of ``env`` (discrete action space, a reset env or not) to
     ``goal`` (default: the env's terminal coverage for its target) within ``max_steps`` (default:
-    the env's limit); see the module doc. The env is left reset."""
+    the env's limit); see the module doc. Where a fusion beats its union by more than the margin
+    (the proof would not hold), the search is made again with twice that excess as its margin, up
+    to :data:`MAX_MARGIN`. The env is left reset."""
+    b = _exact_fewest(env, goal, max_steps, beam, margin, node_limit)
+    while not b.margin_held and b.margin < MAX_MARGIN:
+        b = _exact_fewest(env, goal, max_steps, beam, min(MAX_MARGIN, 2.0 * b.max_excess), node_limit)
+    return b
+
+
+def _exact_fewest(env, goal: float | None, max_steps: int | None, beam: int, margin: float,
+                  node_limit: int) -> ExactBound:
     cfg = env.cfg
     if cfg.action_space != "discrete":
         raise ValueError("exact_fewest needs the discrete action space")

@@ -155,3 +155,27 @@ def test_an_exact_ceiling_record_replays_and_is_no_longer_than_the_beams():
     for a in rec["fewest_actions"]:
         *_, terminated, _, _ = env.step(a)
     assert terminated and env.coverage == rec["fewest_replayed_coverage"]
+
+
+def test_no_episode_of_the_shipped_generalist_beats_a_proven_ceiling():
+    # the beam search's ceiling was beaten on the BAT10 house 12 geometry (6 steps against 7);
+    # a proven ceiling is the fewest steps, so no recorded episode may take fewer
+    from pathlib import Path
+
+    from benchmark.scoring.ceilings import load_exact_ceilings
+
+    exact = load_exact_ceilings("geometry")
+    results = Path(__file__).resolve().parents[2] / "docs" / "results" / "generalist" / "geometry"
+    episodes = [ep for f in sorted((results / "seeds").glob("seed_*.json"))
+                for ep in json.loads(f.read_text())["tracks"]["geometry"]["episodes"]]
+    episodes += [ep for f in sorted(results.glob("batch_*.json"))
+                 for ep in json.loads(f.read_text())["results"]["test/scanrl"]["episodes"]]
+    checked = 0
+    for ep in episodes:
+        r = exact[ep["house"]]
+        if ep["solved"] and r["fewest_proven"]:
+            assert ep["steps"] >= r["fewest"], ep["house"]
+            checked += 1
+    assert checked > 0.9 * len(episodes) > 1500
+    # and the houses the beam's ceiling was beaten on are among those it lowered
+    assert exact["BAT10_SETA_HOUSE12"]["fewest"] == 6 and exact["BAT10_SETA_HOUSE12"]["fewest_proven"]
