@@ -76,12 +76,13 @@ def houses_compare(out: Path, per_batch: int = 2) -> None:
             env = ScanEnv(house=h, config=g.env)
             t = time.perf_counter()
             views = select_views(env, env.terminal_coverage, 50)
+            sfm = select_views(env, env.terminal_coverage, 50, overlap=3)
             env.reset(seed=0)
             for p in views[1:]:
                 env.pose = p
                 env.score(*env.view(), 0.0)
             c = exact[h]
-            rows.append({"house": h, "goal": env.terminal_coverage, "views": len(views),
+            rows.append({"house": h, "goal": env.terminal_coverage, "views": len(views), "views_overlap_3": len(sfm),
                          "coverage": round(env.coverage, 4), "solved": env.coverage > env.terminal_coverage,
                          "ceiling_views": None if c["fewest"] is None else c["fewest"] + 1,
                          "ceiling_proven": c["fewest_proven"], "seconds": round(time.perf_counter() - t, 2)})
@@ -92,13 +93,16 @@ def houses_compare(out: Path, per_batch: int = 2) -> None:
     fewer = sum(r["ceiling_views"] is not None and r["views"] <= r["ceiling_views"] for r in rows)
     lines = ["# Views chosen for the mesh on Houses3K geometry test houses", "",
              f"{per_batch} houses a batch, each in its batch's env (goal: the batch's terminal coverage), planned by "
-             "`scanrl.view_selection` and set beside the shipped exact ceiling "
+             "`scanrl.view_selection` for coverage alone (and, in views only, for 90% of the surface in 3 views) "
+             "and set beside the shipped exact ceiling "
              "(`benchmark/ceilings/geometry-exact.json`; its views are its steps plus the start view). "
              f"The goal is reached on {solved} of {len(rows)}, in no more views than the ceiling on {fewer}. "
              f"Made by `python perf/plan.py --houses {out}` ({cpu_model()}).",
-             "", "| house | goal | views | coverage | ceiling's views | s |", "|---|---|---|---|---|---|"]
+             "", "| house | goal | views | coverage | views, overlap 3 | ceiling's views | s |",
+             "|---|---|---|---|---|---|---|"]
     for r in rows:
         lines.append(f"| {r['house']} | {100 * r['goal']:g}% | {r['views']} | {100 * r['coverage']:.1f}% | "
+                     f"{r['views_overlap_3']} | "
                      f"{r['ceiling_views']}{' (proven)' if r['ceiling_proven'] else ''} | {r['seconds']} |")
     (out / "houses_views.md").write_text("\n".join(lines) + "\n")
 
@@ -138,7 +142,7 @@ def main() -> None:
         rows = []
         for name, path, units, up in meshes:
             row = {"mesh": name}
-            for who, kw in (("views", {}), ("generalist", {"policy": "shipped"}),
+            for who, kw in (("views", {}), ("views_coverage", {"overlap": 1}), ("generalist", {"policy": "shipped"}),
                             ("ceiling", {"baseline": "ceiling", "beam": ns.beam}), ("circ27", {"baseline": "circ27"})):
                 s, p = timed(path, units=units, up=up, max_views=ns.max_views, **kw)
                 row[who] = {"views": len(p.poses), "coverage": round(p.coverage[-1], 4), "solved": p.solved,
@@ -158,17 +162,20 @@ def main() -> None:
         lines = ["# scanrl plan on five meshes that are not Houses3K houses", "",
                  f"Views planned to 96% coverage of the reachable surface (the ground-truth points some pose can "
                  f"cover; at most {ns.max_views} views), and the coverage reached. Views: the default planner, "
-                 f"views chosen for the mesh from a dense candidate set (`scanrl.view_selection`); the ceiling is "
+                 f"views chosen for the mesh from a dense candidate set (`scanrl.view_selection`), also for 90% of "
+                 f"the surface in 3 views (`--overlap 3`, the default), or for coverage alone (`--overlap 1`); "
+                 f"the ceiling is "
                  f"the exact search "
                  f"of `scanrl.bounds` (the beam search of width {ns.beam} its incumbent), \"proven\" where it "
                  f"proved its views the fewest. Made by `python perf/plan.py --compare docs/results/plan` "
                  f"({cpu_model()}).", "",
-                 "| mesh | reachable | views | generalist | ceiling | Circ-27 |", "|---|---|---|---|---|---|"]
+                 "| mesh | reachable | views | views, coverage alone | generalist | ceiling | Circ-27 |",
+                 "|---|---|---|---|---|---|---|"]
         for r in rows:
             cells = [f"{r[w]['views']} views, {100 * r[w]['coverage']:.1f}%"
                      + ("" if r[w]["solved"] else " (not reached)")
                      + (" (proven)" if w == "ceiling" and "proven" in r[w]["planner"] else "")
-                     for w in ("views", "generalist", "ceiling", "circ27")]
+                     for w in ("views", "views_coverage", "generalist", "ceiling", "circ27")]
             lines.append(f"| {r['mesh']} | {100 * r['reachable_share']:.1f}% | " + " | ".join(cells) + " |")
         (ns.compare / "plan_meshes.md").write_text("\n".join(lines) + "\n")
     finally:

@@ -128,6 +128,21 @@ def _cmd_export(ns) -> int:
     return 0
 
 
+def _verify_plan(plan, out) -> None:
+    import json
+
+    from groundwork.atomic import write_text
+    from scanrl.verify import plot_verify, verify
+
+    res = verify(plan)
+    plot_verify(res, plan, out / "verify.png")
+    keep = {k: v for k, v in res.items() if k not in ("aligned_points", "planned_positions")}
+    write_text(out / "verify.json", json.dumps(keep, indent=1, default=float) + "\n")
+    print(f"verify: {res['registered_views']} of {res['views']} views registered by SfM, camera error "
+          f"{100 * res['camera_error']:.2f}% of the distance, SfM coverage {100 * res['sfm_coverage']:.1f}% against "
+          f"{100 * res['fused_coverage']:.1f}% fused ({res['texture']} texture) -> {out / 'verify.json'}")
+
+
 #: ``scanrl plan``'s exit status when the plan is written but misses its coverage goal (2 is a
 #: refused input, as for every command).
 PLAN_MISSED = 3
@@ -144,7 +159,7 @@ def _cmd_plan(ns) -> int:
     camera = parse_camera(ns.camera, ns.sensor)
     plan = plan_mesh(ns.mesh, policy=ns.policy, baseline=ns.baseline, units=ns.units, up=ns.up,
                      coverage=ns.coverage, max_views=ns.max_views, beam=ns.beam, default_env=ns.default_env,
-                     overlap=ns.overlap, overlap_goal=ns.overlap_goal, camera=camera)
+                     overlap=ns.overlap, overlap_goal=ns.overlap_goal, camera=camera, max_angle_deg=ns.max_angle)
     warn_if_not_watertight(plan)
     out = write_plan(plan, ns.out, origin=origin)
     f = plan.frame
@@ -153,6 +168,8 @@ def _cmd_plan(ns) -> int:
           f"{100 * plan.reachable_share:.1f}% of the surface is reachable, {100 * plan.final_coverage_all:.1f}% of "
           f"all of it covered; {100 * plan.overlap_share:.1f}% seen by {plan.overlap} views or more); scale "
           f"{f.scale * f.m_per_unit:.4g} scene units per {f.units}; {time.perf_counter() - t0:.1f} s -> {out}")
+    if ns.verify:
+        _verify_plan(plan, out)
     if not plan.solved:
         print(f"scanrl plan: the goal was missed: {100 * plan.coverage[-1]:.1f}% of the reachable surface after "
               f"{len(plan.poses)} views, goal {100 * plan.goal:g}% (the plan is written; raise --max-views or "
@@ -263,6 +280,12 @@ def _add_plan(pl) -> None:
     pl.add_argument("--beam", type=int, default=300, help="--baseline ceiling: the beam search's width")
     pl.add_argument("--default-env", action="store_true",
                     help="plan with a policy that has no card in EnvConfig's default env")
+    pl.add_argument("--max-angle", type=float, default=0.0, metavar="DEG",
+                    help="the default planner: views inserted between any two the centre sees more than DEG apart, "
+                         "for structure from motion (0: none)")
+    pl.add_argument("--verify", action="store_true",
+                    help="render the planned views of the textured mesh, run SfM (pycolmap) on them and report "
+                         "registered views, camera error and SfM coverage (verify.json, verify.png)")
     cam = pl.add_mutually_exclusive_group()
     cam.add_argument("--camera", default=None, metavar="W,H,FX,FY,CX,CY",
                      help="the drone camera's intrinsics in pixels (default: the env's 160x120, 90 degrees across); "

@@ -169,6 +169,10 @@ class Plan:
     #: the share of the reachable surface at least ``overlap`` views (distinct poses) cover
     overlap: int = 1
     overlap_share: float | None = None
+    #: (P, 3) the ground truth coverage is a share of (the reachable surface), in the mesh's frame
+    gt_points: np.ndarray | None = None
+    #: the coverage threshold, scene units
+    coverage_threshold: float = 2.8
 
     @property
     def solved(self) -> bool:
@@ -271,7 +275,8 @@ def _policy_actor(policy_path: Path, env):
 
 def plan_mesh(mesh: str | Path, policy: str | Path | None = None, baseline: str | None = None, units: str = "m",
               up: str = "z", coverage: float = 0.96, max_views: int = 50, beam: int = 300,
-              default_env: bool = False, overlap: int = 3, overlap_goal: float = 0.9, camera=None) -> Plan:
+              default_env: bool = False, overlap: int = 3, overlap_goal: float = 0.9, camera=None,
+              max_angle_deg: float = 0.0) -> Plan:
     """Plan views of ``mesh``. By default with the mesh itself: views chosen from a dense
     candidate set by coverage and ordered into a short flight (:mod:`scanrl.view_selection`).
     With ``policy`` (an ONNX or SB3 file, or ``"shipped"`` for the shipped generalist: what a
@@ -281,7 +286,9 @@ def plan_mesh(mesh: str | Path, policy: str | Path | None = None, baseline: str 
     default planner also until ``overlap_goal`` of it is seen by ``overlap`` views (1: coverage
     alone), and every plan reports its ``overlap``-view share. ``camera``: the drone's camera
     (a :class:`houses3k.render.camera.Camera`, see :func:`parse_camera`): views are fused and scored
-    with its field of view, at :data:`FUSION_WIDTH` pixels across, and COLMAP's files name it. An
+    with its field of view, at :data:`FUSION_WIDTH` pixels across, and COLMAP's files name it.
+    ``max_angle_deg`` > 0: the default planner's tour gets views between any two the centre sees
+    further apart (:func:`scanrl.view_selection.densify`), for structure from motion. An
     ONNX policy plans in the env its card names; one without a card only with ``default_env``
     (EnvConfig's defaults), as ``scanrl eval`` asks."""
     from scanrl.agents.policy_card import read_card, shipped_policy
@@ -326,7 +333,7 @@ def plan_mesh(mesh: str | Path, policy: str | Path | None = None, baseline: str 
         run_episode(env, _policy_actor(policy_path, env), max_steps=limit)
         name, sha = policy_path.name, policy_digest(policy_path)
     else:
-        name, sha = _run_selected(env, coverage, max_views, overlap, overlap_goal), None
+        name, sha = _run_selected(env, coverage, max_views, overlap, overlap_goal, max_angle_deg), None
     poses = [frame_pose(frame, p.camera_to_world()) for p in env.path]
     recon = frame.scene_to_mesh(np.asarray(env.reconstruction_points()).reshape(-1, 3))
     all_surface = float(every.observed(env.grid.surface_mask()).mean())
@@ -336,7 +343,8 @@ def plan_mesh(mesh: str | Path, policy: str | Path | None = None, baseline: str 
                 coverage=[float(c) for c in env.coverage_curve], goal=coverage, reconstruction=recon,
                 mesh_vertices=np.asarray(loaded.vertices, dtype=np.float64), mesh_faces=faces,
                 scene_path=[tuple(p.as_array().tolist()) for p in env.path], watertight=bool(loaded.is_watertight),
-                reachable_share=reach, final_coverage_all=all_surface, overlap=overlap, overlap_share=shared)
+                reachable_share=reach, final_coverage_all=all_surface, overlap=overlap, overlap_share=shared,
+                gt_points=frame.scene_to_mesh(env.target.gt_points), coverage_threshold=cfg.coverage_threshold)
 
 
 def _overlap_share(env, k: int) -> float:
@@ -349,12 +357,12 @@ def _overlap_share(env, k: int) -> float:
     return overlap_share(np.stack([seen(p) for p in dict.fromkeys(env.path)]), k)
 
 
-def _run_selected(env, goal: float, max_views: int, overlap: int, overlap_goal: float) -> str:
+def _run_selected(env, goal: float, max_views: int, overlap: int, overlap_goal: float, max_angle: float) -> str:
     """Scan with the views :func:`scanrl.view_selection.select_views` chooses for the mesh, in
-    their order; returns the planner's name."""
-    from scanrl.view_selection import select_views
+    their order (densified to ``max_angle``); returns the planner's name."""
+    from scanrl.view_selection import densify, select_views
 
-    views = select_views(env, goal, max_views, overlap, overlap_goal)
+    views = densify(select_views(env, goal, max_views, overlap, overlap_goal), max_angle)[:max_views]
     env.reset(seed=0)
     for p in views[1:]:
         old = env.pose

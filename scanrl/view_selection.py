@@ -78,6 +78,33 @@ class _Selection:
         return overlap_share(self.masks[self.chosen if chosen is None else chosen], k)
 
 
+def densify(views: list[Pose], max_angle_deg: float) -> list[Pose]:
+    """``views`` with orbit poses inserted between consecutive ones that the centre sees more than
+    ``max_angle_deg`` apart (directions interpolated on the sphere, distances linearly): structure
+    from motion matches neighbouring images, and SIFT's matches thin out past a few tens of
+    degrees. 0 leaves them as they are."""
+    if max_angle_deg <= 0 or len(views) < 2:
+        return list(views)
+    out = [views[0]]
+    for a, b in zip(views[:-1], views[1:], strict=True):
+        ua, ub = a.position() / a.distance, b.position() / b.distance
+        angle = float(np.degrees(np.arccos(np.clip(ua @ ub, -1.0, 1.0))))
+        n = int(np.ceil(angle / max_angle_deg)) - 1
+        w = np.radians(angle)
+        for k in range(1, n + 1):
+            t = k / (n + 1)
+            if np.sin(w) > 1e-6:
+                u = (np.sin((1 - t) * w) * ua + np.sin(t * w) * ub) / np.sin(w)
+                az = float(np.degrees(np.arctan2(u[0], u[1])) % 360.0)
+                el = float(np.degrees(np.arcsin(np.clip(u[2], -1.0, 1.0))))
+            else:   # opposite directions: no great circle is the one; go round in azimuth
+                az = float((a.azimuth_deg + t * 180.0) % 360.0)
+                el = float((1 - t) * a.elevation_deg + t * b.elevation_deg)
+            out.append(Pose(az, el, float((1 - t) * a.distance + t * b.distance)))
+        out.append(b)
+    return out
+
+
 def select_views(env, goal: float, max_views: int, overlap: int = 1, overlap_goal: float = 0.9) -> list[Pose]:
     """The views of ``env``'s target (reset or not) chosen, checked, pruned and ordered as the
     module doc says, the start pose first; at most ``max_views`` (fewer where the goals are met

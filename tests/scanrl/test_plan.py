@@ -286,3 +286,34 @@ def test_the_drone_camera_is_fused_with_and_named_in_colmaps_files(bunny_files, 
     assert env.image_camera != env.depth_camera
     again, _ = env.reset(seed=0)
     assert np.array_equal(obs, again)
+
+
+def test_densify_keeps_the_views_and_spaces_the_ones_between():
+    from scanrl.poses import Pose
+    from scanrl.view_selection import densify
+
+    views = [Pose(0.0, 45.0, 150.0), Pose(180.0, 10.0, 100.0), Pose(190.0, 80.0, 100.0), Pose(10.0, 80.0, 120.0)]
+    dense = densify(views, 20.0)
+    assert [p for p in dense if p in views] == views and dense[0] == views[0] and dense[-1] == views[-1]
+    units = [p.position() / p.distance for p in dense]
+    gaps = [np.degrees(np.arccos(np.clip(a @ b, -1, 1))) for a, b in zip(units[:-1], units[1:], strict=True)]
+    assert max(gaps) <= 20.0 + 1e-6 and len(dense) > len(views)
+    assert densify(views, 0) == views
+    opposite = densify([Pose(0.0, 0.0, 100.0), Pose(180.0, 0.0, 100.0)], 45.0)
+    assert len(opposite) == 5 and all(np.isfinite(p.as_array()).all() for p in opposite)
+
+
+@pytest.mark.slow
+def test_verify_reconstructs_the_planned_views_of_a_textured_house(small_dataset, tmp_path, capsys):
+    from houses3k.model.ids import house_dir
+
+    root, _ = small_dataset
+    obj = house_dir(root, "BAT1_SETA_HOUSE44") / "BAT1_SETA_HOUSE44.obj"
+    out = tmp_path / "p"
+    scanrl_main(["plan", str(obj), "--max-angle", "15", "--max-views", "80", "--verify", "--out", str(out)])
+    res = json.loads((out / "verify.json").read_text())
+    assert res["texture"] == "the mesh's" and res["render_width"] == 640 and res["views"] > 20
+    # views 15 degrees apart register in chains; the camera error is after aligning what registered
+    assert res["registered_views"] >= 5 and res["camera_error"] < 0.05
+    assert 0 < res["sfm_coverage"] <= 1 and (out / "verify.png").stat().st_size > 10_000
+    assert "views registered by SfM" in capsys.readouterr().out
