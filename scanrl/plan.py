@@ -18,7 +18,9 @@ reported beside it. Every view is written back in the mesh's frame:
 - ``waypoints_enu.csv``: the flight in a local east-north-up frame in metres, with compass headings
   and gimbal pitch, and with ``origin`` latitudes, longitudes and altitudes; then also
   ``litchi.csv``, the mission for a flight app (:mod:`scanrl.flight`);
-- ``coverage.png``, ``path.png``, ``reconstruction.ply``.
+- ``coverage.png``, ``path.png``, ``reconstruction.ply``;
+- with ``--verify``, ``verify.json`` and ``verify.png``: structure from motion on the planned views
+  (:mod:`scanrl.verify`).
 
 The output folder is written beside its target and renamed into place, so it is never half
 written.
