@@ -298,16 +298,7 @@ def plan_mesh(mesh: str | Path, policy: str | Path | None = None, baseline: str 
     from scanrl.baselines import run_episode
 
     mesh = Path(mesh)
-    if policy is not None and baseline is not None:
-        raise PlanError(mesh, "give --policy or --baseline, not both")
-    if baseline is not None and baseline not in BASELINES:
-        raise PlanError(mesh, f"unknown baseline {baseline!r} (known: {', '.join(BASELINES)})")
-    if not 0 < coverage <= 1:
-        raise PlanError(mesh, f"--coverage must be in (0, 1], got {coverage}")
-    if overlap < 1 or not 0 <= overlap_goal <= 1:
-        raise PlanError(mesh, f"--overlap must be >= 1 and --overlap-goal in [0, 1], got {overlap}, {overlap_goal}")
-    if max_views < 1:
-        raise PlanError(mesh, f"--max-views must be >= 1, got {max_views}")
+    _check_plan_args(mesh, policy, baseline, coverage, overlap, overlap_goal, max_views)
     loaded, v, frame = load_mesh(mesh, units, up)
     faces = np.asarray(loaded.faces)
     policy_path = None if baseline or policy is None else shipped_policy() if str(policy) == SHIPPED else Path(policy)
@@ -324,29 +315,36 @@ def plan_mesh(mesh: str | Path, policy: str | Path | None = None, baseline: str 
     fusion = None if camera is None else camera.resized(FUSION_WIDTH, max(8, round(FUSION_WIDTH * camera.height
                                                                                  / camera.width)))
     env, frame, reach, every = _env_for(mesh, v, faces, frame, cfg, fusion)
-    limit = max_views - 1
-    if baseline == "ceiling":
-        name = _run_ceiling(env, coverage, limit, beam)
-        sha = None
-    elif baseline is not None:
-        run_episode(env, baseline, max_steps=limit)
-        name, sha = baseline, None
-    elif policy_path is not None:
-        run_episode(env, _policy_actor(policy_path, env), max_steps=limit)
+    if policy_path is not None and baseline is None:
+        run_episode(env, _policy_actor(policy_path, env), max_steps=max_views - 1)
         name, sha = policy_path.name, policy_digest(policy_path)
     else:
-        name, sha = _run_selected(env, coverage, max_views, overlap, overlap_goal, max_angle_deg), None
+        name, sha = _run_planner(env, baseline, coverage, max_views, beam, overlap, overlap_goal, max_angle_deg), None
     poses = [frame_pose(frame, p.camera_to_world()) for p in env.path]
     recon = frame.scene_to_mesh(np.asarray(env.reconstruction_points()).reshape(-1, 3))
     all_surface = float(every.observed(env.grid.surface_mask()).mean())
     shared = _overlap_share(env, overlap)   # fuses views again: after the path's fusion is read
     return Plan(mesh=mesh, planner=name, planner_sha256=sha, frame=frame, camera=camera or env.depth_camera,
-                poses=poses,
-                coverage=[float(c) for c in env.coverage_curve], goal=coverage, reconstruction=recon,
+                poses=poses, coverage=[float(c) for c in env.coverage_curve], goal=coverage, reconstruction=recon,
                 mesh_vertices=np.asarray(loaded.vertices, dtype=np.float64), mesh_faces=faces,
                 scene_path=[tuple(p.as_array().tolist()) for p in env.path], watertight=bool(loaded.is_watertight),
                 reachable_share=reach, final_coverage_all=all_surface, overlap=overlap, overlap_share=shared,
                 gt_points=frame.scene_to_mesh(env.target.gt_points), coverage_threshold=cfg.coverage_threshold)
+
+
+def _check_plan_args(mesh: Path, policy, baseline, coverage: float, overlap: int, overlap_goal: float,
+                     max_views: int) -> None:
+    """A PlanError for a planner or a goal :func:`plan_mesh` cannot take."""
+    if policy is not None and baseline is not None:
+        raise PlanError(mesh, "give --policy or --baseline, not both")
+    if baseline is not None and baseline not in BASELINES:
+        raise PlanError(mesh, f"unknown baseline {baseline!r} (known: {', '.join(BASELINES)})")
+    if not 0 < coverage <= 1:
+        raise PlanError(mesh, f"--coverage must be in (0, 1], got {coverage}")
+    if overlap < 1 or not 0 <= overlap_goal <= 1:
+        raise PlanError(mesh, f"--overlap must be >= 1 and --overlap-goal in [0, 1], got {overlap}, {overlap_goal}")
+    if max_views < 1:
+        raise PlanError(mesh, f"--max-views must be >= 1, got {max_views}")
 
 
 def _overlap_share(env, k: int) -> float:
@@ -357,6 +355,21 @@ def _overlap_share(env, k: int) -> float:
 
     seen = ViewMasks(env)
     return overlap_share(np.stack([seen(p) for p in dict.fromkeys(env.path)]), k)
+
+
+def _run_planner(env, baseline: str | None, goal: float, max_views: int, beam: int, overlap: int,
+                 overlap_goal: float, max_angle: float) -> str:
+    """Scan ``env`` with ``baseline`` (the ceiling's exact search, or a baseline of
+    :mod:`scanrl.baselines`) or, with None, the views chosen for the mesh; returns the planner's
+    name."""
+    from scanrl.baselines import run_episode
+
+    if baseline == "ceiling":
+        return _run_ceiling(env, goal, max_views - 1, beam)
+    if baseline is not None:
+        run_episode(env, baseline, max_steps=max_views - 1)
+        return baseline
+    return _run_selected(env, goal, max_views, overlap, overlap_goal, max_angle)
 
 
 def _run_selected(env, goal: float, max_views: int, overlap: int, overlap_goal: float, max_angle: float) -> str:

@@ -15,7 +15,6 @@ the wrong walls).
 """
 from __future__ import annotations
 
-import dataclasses
 import shutil
 import tempfile
 from pathlib import Path
@@ -31,6 +30,8 @@ from groundwork.seeding import rng_for
 #: camera is too coarse for features.
 RENDER_WIDTH = 640
 _BAND = 1024          # pixels a side of each direction's band of the noise texture
+#: Anti-aliasing of the renders, as the texture QC's.
+SUPERSAMPLE = 2
 
 
 def _noise_texture(rng: np.random.Generator) -> np.ndarray:
@@ -96,29 +97,24 @@ def _local_pose(frame, c2w: np.ndarray) -> np.ndarray:
 def verify(plan, keep: Path | None = None) -> dict[str, Any]:
     """Render ``plan``'s views of its mesh, run SfM on them and measure it (see the module doc).
     ``keep``: a folder to copy the rendered views into."""
-    from houses3k.qc.config import QCConfig
-    from houses3k.qc.sfm import evaluate, run_sfm
+    from houses3k.qc.sfm import reconstruct
 
     frame = plan.frame
     scene, own = textured_scene(Path(plan.mesh), frame)
     cam = plan.camera.resized(RENDER_WIDTH, max(16, round(RENDER_WIDTH * plan.camera.height / plan.camera.width)))
     poses = np.stack([_local_pose(frame, c2w) for c2w in plan.poses])
-    cfg = dataclasses.replace(QCConfig(), matching="exhaustive", width=cam.width, height=cam.height,
-                              coverage_threshold_m=plan.coverage_threshold / frame.scale)
     work = Path(tempfile.mkdtemp(prefix="scanrl-verify-"))
     try:
         images = work / "images"
         images.mkdir()
         names = []
         for i, pose in enumerate(poses):
-            img = scene.render(pose, cam, supersample=cfg.supersample, outputs=("rgb",))["rgb"][0]
+            img = scene.render(pose, cam, supersample=SUPERSAMPLE, outputs=("rgb",))["rgb"][0]
             names.append(f"view_{i:03d}.png")
             Image.fromarray(img).save(images / names[-1], compress_level=1)
-        run = run_sfm(images, names, cam, work, cfg)
-        ev = evaluate(run, names, poses, frame.to_metres_z_up(plan.gt_points), cfg)
-        rec = run.reconstruction
-        registered = sorted(names.index(im.name) for im in (rec.images.values() if rec is not None else ())
-                            if im.has_pose and im.name in names)
+        ev = reconstruct(images, names, cam, poses, frame.to_metres_z_up(plan.gt_points),
+                         plan.coverage_threshold / frame.scale)
+        registered = [names.index(n) for n in ev["registered_names"]]
         if keep is not None:
             shutil.copytree(images, keep / "views", dirs_exist_ok=True)
     finally:

@@ -90,10 +90,11 @@ def test_the_floor_imports_nothing_of_the_project_and_the_packages_stand_on_it(g
 def test_scanrl_and_benchmark_import_of_houses3k_only_its_public_api(graph):
     """Above the generator, houses3k is its public API (the builders and the reader, the ids,
     the version and the released dataset's record, the camera and scene it renders with, the
-    ground truth and the file writers), not its internals; the floor is ``groundwork``."""
+    ground truth, the file writers and the structure-from-motion check), not its internals; the
+    floor is ``groundwork``."""
     public = {"houses3k", "houses3k.builder", "houses3k.reader", "houses3k.model.ids", "houses3k.version",
               "houses3k.release", "houses3k.render.camera", "houses3k.render.scene", "houses3k.mesh.groundtruth",
-              "houses3k.export.obj", "houses3k.export.ply", "houses3k.export.house_files"}
+              "houses3k.export.obj", "houses3k.export.ply", "houses3k.export.house_files", "houses3k.qc.sfm"}
     bad = sorted(f"{m} imports {t}" for m, ts in graph.items() if m.split(".")[0] in ("scanrl", "benchmark")
                  for t in ts if t.startswith("houses3k") and t not in public)
     assert not bad, "\n".join(bad)

@@ -2,6 +2,9 @@
 """
 from __future__ import annotations
 
+import dataclasses
+import shutil
+import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -212,3 +215,23 @@ def evaluate(run: SfMRun, names: list[str], poses: np.ndarray, gt_points: np.nda
         d, _ = cKDTree(aligned).query(gt_points, k=1)
         out["sfm_coverage"] = float((d <= cfg.coverage_threshold_m).mean())
     return out
+
+
+def reconstruct(image_dir: Path, names: list[str], cam: Camera, poses: np.ndarray, gt_points: np.ndarray,
+                coverage_threshold_m: float, matching: str = "exhaustive") -> dict[str, Any]:
+    """Structure from motion on any posed, rendered views: :func:`run_sfm` with the QC's settings
+    (``matching``: every pair, or the QC's path neighbours) and :func:`evaluate` against the true
+    camera-to-world ``poses`` (N, 4, 4) and ``gt_points`` (P, 3), in metres; adds
+    ``registered_names``, the views SfM registered."""
+    cfg = dataclasses.replace(QCConfig(), matching=matching, width=cam.width, height=cam.height,
+                              coverage_threshold_m=float(coverage_threshold_m))
+    work = Path(tempfile.mkdtemp(prefix="houses3k-sfm-"))
+    try:
+        run = run_sfm(Path(image_dir), names, cam, work, cfg)
+        ev = evaluate(run, names, poses, gt_points, cfg)
+        rec = run.reconstruction
+        ev["registered_names"] = sorted(im.name for im in (rec.images.values() if rec is not None else ())
+                                        if im.has_pose and im.name in names)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    return ev
