@@ -327,9 +327,19 @@ def plan_mesh(mesh: str | Path, policy: str | Path | None = None, baseline: str 
     return Plan(mesh=mesh, planner=name, planner_sha256=sha, frame=frame, camera=camera or env.depth_camera,
                 poses=poses, coverage=[float(c) for c in env.coverage_curve], goal=coverage, reconstruction=recon,
                 mesh_vertices=np.asarray(loaded.vertices, dtype=np.float64), mesh_faces=faces,
-                scene_path=[tuple(p.as_array().tolist()) for p in env.path], watertight=bool(loaded.is_watertight),
+                scene_path=[tuple(p.as_array().tolist()) for p in env.path], watertight=_watertight(loaded),
                 reachable_share=reach, final_coverage_all=all_surface, overlap=overlap, overlap_share=shared,
                 gt_points=frame.scene_to_mesh(env.target.gt_points), coverage_threshold=cfg.coverage_threshold)
+
+
+def _watertight(loaded) -> bool:
+    """Whether the mesh is closed once its vertices are welded by position: a textured mesh's UV
+    seams split vertices that the surface shares (a Houses3K OBJ, say)."""
+    import trimesh
+
+    if loaded.is_watertight:
+        return True
+    return bool(trimesh.Trimesh(np.asarray(loaded.vertices), np.asarray(loaded.faces), process=True).is_watertight)
 
 
 def _check_plan_args(mesh: Path, policy, baseline, coverage: float, overlap: int, overlap_goal: float,

@@ -317,3 +317,15 @@ def test_verify_reconstructs_the_planned_views_of_a_textured_house(small_dataset
     assert res["registered_views"] >= 5 and res["camera_error"] < 0.05
     assert 0 < res["sfm_coverage"] <= 1 and (out / "verify.png").stat().st_size > 10_000
     assert "views registered by SfM" in capsys.readouterr().out
+
+
+def test_a_textured_house_obj_is_watertight_once_its_seams_are_welded(small_dataset):
+    from houses3k.model.ids import house_dir
+    from scanrl.plan import _watertight
+
+    root, _ = small_dataset
+    loaded, _, _ = load_mesh(house_dir(root, "BAT1_SETA_HOUSE44") / "BAT1_SETA_HOUSE44.obj")
+    assert not loaded.is_watertight and _watertight(loaded)   # trimesh keeps the UV seams apart
+    box = trimesh.creation.box((4, 3, 2.5))
+    box.update_faces(np.arange(len(box.faces)) != 0)
+    assert not _watertight(box)
