@@ -113,6 +113,7 @@ perf-smoke: setup
 	$(BIN)/python perf/executor.py --batches 1 --sets A --houses 1-2 --workers 2
 	$(BIN)/python perf/leaderboard_service.py --submissions 2 --max-houses 1
 	$(BIN)/python perf/plan.py --max-views 5
+	$(BIN)/python perf/ceiling.py --houses BAT10_SETA_HOUSE12
 	$(BIN)/python perf/qc.py --houses BAT1_SETA_HOUSE11 --azimuths 6
 	$(BIN)/python perf/cli_help.py --repeat 1
 	@echo "perf-smoke: every perf/ script ran"

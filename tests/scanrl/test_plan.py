@@ -223,7 +223,7 @@ def test_the_flight_visits_every_view_once_from_the_start_by_a_short_tour():
     pts = rng.normal(size=(12, 3))
     order = _tour(list(pts))
     assert order[0] == 0 and sorted(order) == list(range(12))
-    length = sum(np.linalg.norm(pts[a] - pts[b]) for a, b in zip(order, order[1:]))
+    length = sum(np.linalg.norm(pts[a] - pts[b]) for a, b in zip(order[:-1], order[1:], strict=True))
     as_given = sum(np.linalg.norm(pts[a] - pts[a + 1]) for a in range(11))
     assert length < as_given
 
