@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from scanrl.bounds.words import pack
+from scanrl.bounds.words import pack, top_gains
 from scanrl.bounds.words import popcount as _popcount
 
 
@@ -76,6 +76,7 @@ def _cover_exists(words, start, need, k):
     union[1] = words[start]
     nxt = np.zeros(k + 1, dtype=np.int64)     # the next pose index to try at each depth
     gains = np.zeros(n, dtype=np.int64)
+    eligible = np.zeros(n, dtype=np.bool_)
     depth = 1
     if _count(union[1]) >= need:
         return True
@@ -98,23 +99,10 @@ def _cover_exists(words, start, need, k):
         if left == 0:
             continue
         # the poses after j: their gains against the union so far bound what ``left`` more add
-        m = 0
-        for jj in range(j + 1, n):
-            if jj == start:
-                continue
-            g = 0
-            for i in range(w):
-                g += _popcount(words[jj, i] & ~union[depth + 1, i])
-            gains[m] = g
-            m += 1
-        total = 0
-        for _ in range(min(left, m)):
-            best, at = -1, -1
-            for t in range(m):
-                if gains[t] > best:
-                    best, at = gains[t], t
-            total += best
-            gains[at] = -1
+        eligible[:] = False
+        eligible[j + 1:] = True
+        eligible[start] = False
+        total = top_gains(words, union[depth + 1], eligible, left, gains)
         if c + total < need:
             continue
         depth += 1

@@ -33,7 +33,7 @@ from numba.typed import Dict
 from scanrl.bounds.beam import fewest_steps
 from scanrl.bounds.cover import fewest_views
 from scanrl.bounds.views import PoseGraph, view_masks
-from scanrl.bounds.words import pack
+from scanrl.bounds.words import pack, top_gains
 from scanrl.bounds.words import popcount as _popcount
 
 #: Bumped when a change to the search, or to the reachable surface a ceiling record holds beside
@@ -241,6 +241,7 @@ def _search(words, nxt, hops, start, need, k, node_limit, acts, counts, out):
     pose[0] = start
     act = np.zeros(k + 1, dtype=np.int64)
     gains = np.zeros(n, dtype=np.int64)
+    eligible = np.zeros(n, dtype=np.bool_)
     cur = np.zeros(3, dtype=np.int64)
     table = Dict.empty(key_type=_KEY, value_type=types.int64)
     depth, nodes, found = 0, 0, 0
@@ -276,35 +277,12 @@ def _search(words, nxt, hops, start, need, k, node_limit, acts, counts, out):
         if key in table and table[key] <= d:
             continue
         table[key] = d
-        if c + _top_gains(words, union[d], hops[q], k - d, gains) < need:
+        for j in range(n):
+            eligible[j] = hops[q, j] <= k - d
+        if c + top_gains(words, union[d], eligible, k - d, gains) < need:
             continue
         pose[d] = q
         seen[d] = cur
         act[d] = 0
         depth = d
     out[0], out[1] = nodes, found
-
-
-@njit(cache=True)
-def _top_gains(words, union, hops_from, r, gains):
-    """The sum of the ``r`` largest gains (points not in ``union``) of the poses within ``r``
-    moves."""
-    n, w = words.shape
-    m = 0
-    for j in range(n):
-        if hops_from[j] > r:
-            continue
-        g = 0
-        for i in range(w):
-            g += _popcount(words[j, i] & ~union[i])
-        gains[m] = g
-        m += 1
-    total = 0
-    for _ in range(min(r, m)):
-        best, at = -1, -1
-        for j in range(m):
-            if gains[j] > best:
-                best, at = gains[j], j
-        total += best
-        gains[at] = -1
-    return total

@@ -20,3 +20,29 @@ def popcount(x):
     x = (x & np.uint64(0x3333333333333333)) + ((x >> np.uint64(2)) & np.uint64(0x3333333333333333))
     x = (x + (x >> np.uint64(4))) & np.uint64(0x0F0F0F0F0F0F0F0F)
     return int((x * np.uint64(0x0101010101010101)) >> np.uint64(56))
+
+
+@njit(cache=True)
+def top_gains(words, union, eligible, r, gains):
+    """The sum of the ``r`` largest gains (points of a row of ``words`` not in ``union``) among the
+    rows where ``eligible`` (n,) is true: what ``r`` more views can add at most, coverage being
+    submodular. ``gains`` (n,) is scratch space."""
+    n, w = words.shape
+    m = 0
+    for j in range(n):
+        if not eligible[j]:
+            continue
+        g = 0
+        for i in range(w):
+            g += popcount(words[j, i] & ~union[i])
+        gains[m] = g
+        m += 1
+    total = 0
+    for _ in range(min(r, m)):
+        best, at = -1, -1
+        for j in range(m):
+            if gains[j] > best:
+                best, at = gains[j], j
+        total += best
+        gains[at] = -1
+    return total
