@@ -144,6 +144,7 @@ def _walk_excess(e, house: str, steps: int) -> list[float]:
     rng = rng_for("ceiling-walks", house)
     walks = [rng.integers(0, 6, size=steps).tolist() for _ in range(EXCESS_WALKS)]
     out = []
+    seen = view_masks(e)   # fuses into the env's grid: each walk's replay is read before
     for acts in walks:
         e.reset(seed=0)
         poses = [e.pose]
@@ -151,7 +152,6 @@ def _walk_excess(e, house: str, steps: int) -> list[float]:
             e.step(int(a))
             poses.append(e.pose)
         replayed = e.coverage
-        seen = view_masks(e)
         union = float(np.logical_or.reduce([seen(p) for p in poses]).mean())
         out.append(round(replayed - union, 6))
     e.reset(seed=0)

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from scanrl.bounds.views import pose_key, view_masks
+from scanrl.bounds.views import ViewMasks, pose_key, view_masks
 from scanrl.limits import CURVE_STEPS
 from scanrl.poses import Pose, discrete_step
 
@@ -30,7 +30,7 @@ class StepBound:
     best_short: float
 
 
-def _replay(env, actions: list[int]) -> float:
+def replay(env, actions: list[int]) -> float:
     """The env's coverage after ``actions`` from the start pose (the env is left reset)."""
     env.reset(seed=0)
     for a in actions:
@@ -41,18 +41,18 @@ def _replay(env, actions: list[int]) -> float:
 
 
 def fewest_steps(env, goal: float | None = None, max_steps: int | None = None, beam: int = 3000,
-                 best_if_unreached: bool = False) -> StepBound:
+                 best_if_unreached: bool = False, seen: ViewMasks | None = None) -> StepBound:
     """Beam search from ``env``'s start pose (discrete action space only). If no sequence of at
     most ``max_steps`` (default: the env's own limit) reaches ``goal``, ``steps`` is None and, with
     ``best_if_unreached``, the ``actions`` are the best sequence of ``max_steps`` found (replayed
-    like a reaching one)."""
+    like a reaching one). ``seen``: the env's views already fused (a caller that has them)."""
     cfg = env.cfg
     max_steps = cfg.max_steps if max_steps is None else max_steps
     if cfg.action_space != "discrete":
         raise ValueError("fewest_steps needs the discrete action space")
     goal = cfg.terminal_coverage if goal is None else goal
     env.reset(seed=0)
-    seen = view_masks(env)
+    seen = seen or view_masks(env)
 
     start = Pose(cfg.start_azimuth_deg, cfg.start_elevation_deg, cfg.start_pose_distance())
     frontier = [(start, seen(start).copy(), [])]
@@ -69,11 +69,11 @@ def fewest_steps(env, goal: float | None = None, max_steps: int | None = None, b
         best = float(frontier[0][1].mean())
         if best > goal:
             actions = frontier[0][2]
-            return StepBound(k, actions, best, _replay(env, actions), prev_best)
+            return StepBound(k, actions, best, replay(env, actions), prev_best)
         prev_best = best
     if best_if_unreached and frontier[0][2]:
         actions = frontier[0][2]
-        return StepBound(None, actions, prev_best, _replay(env, actions), prev_best)
+        return StepBound(None, actions, prev_best, replay(env, actions), prev_best)
     env.reset(seed=0)
     return StepBound(None, [], prev_best, float("nan"), prev_best)
 

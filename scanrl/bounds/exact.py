@@ -30,7 +30,7 @@ import numpy as np
 from numba import njit, types
 from numba.typed import Dict
 
-from scanrl.bounds.beam import fewest_steps
+from scanrl.bounds.beam import fewest_steps, replay
 from scanrl.bounds.cover import fewest_views
 from scanrl.bounds.views import PoseGraph, view_masks
 from scanrl.bounds.words import pack, top_gains
@@ -99,15 +99,6 @@ def count_needed(goal: float, n_points: int) -> int:
     return c
 
 
-def _replay(env, actions: list[int]) -> float:
-    env.reset(seed=0)
-    for a in actions:
-        env.step(int(a))
-    cov = env.coverage
-    env.reset(seed=0)
-    return cov
-
-
 def exact_fewest(env, goal: float | None = None, max_steps: int | None = None, beam: int = 300,
                  margin: float = DEFAULT_MARGIN, node_limit: int = DEFAULT_NODE_LIMIT) -> ExactBound:
     """The proven fewest steps of ``env`` (discrete action space, a reset env or not) to
@@ -137,9 +128,9 @@ def _exact_fewest(env, goal: float | None, max_steps: int | None, beam: int, mar
     low_need = max(0, need - int(np.ceil(margin * n_points)))
     views, cover_proven = fewest_views(masks, low_need, graph.start)
     state = _Search(env, seen, masks, graph, goal, need, low_need)
-    inc = fewest_steps(env, goal=goal, max_steps=max_steps, beam=beam)
+    inc = fewest_steps(env, goal=goal, max_steps=max_steps, beam=beam, seen=seen)
     if inc.steps is not None:
-        state.note(inc.actions, inc.union_coverage, inc.replayed_coverage)
+        state.note(inc.union_coverage, inc.replayed_coverage)
     upper = inc.steps if inc.steps is not None and inc.replayed_coverage > goal else None
     best = (list(inc.actions), inc.replayed_coverage, inc.union_coverage) if upper is not None else ([], None, None)
     lower = None if views is None else max(1, views - 1)
@@ -185,7 +176,7 @@ class _Search:
             out.append(int(self.graph.next[out[-1], a]))
         return out
 
-    def note(self, actions, union: float, replayed: float) -> None:
+    def note(self, union: float, replayed: float) -> None:
         self.excesses.append(float(replayed) - float(union))
 
     def length(self, k: int, node_limit: int):
@@ -213,9 +204,9 @@ class _Search:
             tried.add(frozenset(visits))
             union = float(counts[i]) / self.n_points
             fused = self.seen.fused_coverage([self.graph.poses[j] for j in visits])
-            self.note(seq, union, fused)
+            self.note(union, fused)
             if fused > self.goal:
-                replayed = _replay(self.env, seq)   # the env itself, for the record
+                replayed = replay(self.env, seq)   # the env itself, for the record
                 if replayed > self.goal:
                     return seq, replayed, union
             if len(tried) >= REPLAYS_PER_LENGTH:
