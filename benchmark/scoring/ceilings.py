@@ -310,19 +310,9 @@ def load_ceilings(track: str, path: str | Path | None = None, beam: int = CEILIN
     """The ceilings of ``track`` by house (default: the file the package ships); a CeilingError
     for a missing file or one made for another dataset, protocol or beam."""
     p = Path(path) if path else (hidden_ceilings_path() if track == "hidden" else CEILING_DIR / f"{track}.json")
-    try:
-        doc = json.loads(p.read_text())
-    except FileNotFoundError:
-        hint = f" --out {p.parent}" if track == "hidden" else ""
-        raise CeilingError(p, f"no ceilings for the {track} track (benchmark ceiling --track {track}{hint})") from None
-    except json.JSONDecodeError as exc:
-        raise CeilingError(p, f"not a ceiling file (bad JSON: {exc})") from None
-    want = _key(track, beam)
-    for k, v in want.items():
-        if doc.get(k) != v:
-            raise CeilingError(p, f"made for {k} {doc.get(k)!r}, not {v!r}: compute them again "
-                                  f"(benchmark ceiling --track {track})")
-    return doc["houses"]
+    hint = f" --out {p.parent}" if track == "hidden" else ""
+    return _read_ceilings(p, _key(track, beam), f"ceilings for the {track} track",
+                          f"benchmark ceiling --track {track}{hint}", f"benchmark ceiling --track {track}")
 
 
 def load_exact_ceilings(track: str, path: str | Path | None = None) -> dict[str, dict]:
@@ -332,16 +322,22 @@ def load_exact_ceilings(track: str, path: str | Path | None = None) -> dict[str,
     from scanrl.bounds.exact import SEARCH_VERSION
 
     p = Path(path) if path else CEILING_DIR / f"{track}-exact.json"
+    want = {**_key(track, CEILING_BEAM), "search": "exact", "search_version": SEARCH_VERSION}
+    return _read_ceilings(p, want, f"exact ceilings for the {track} track",
+                          f"benchmark ceiling --track {track} --exact")
+
+
+def _read_ceilings(p: Path, want: dict[str, Any], what: str, command: str, again: str | None = None) -> dict[str, dict]:
+    """The houses of the ceiling file ``p`` whose key holds ``want``; a CeilingError for a missing
+    file (naming ``command``, which makes it), bad JSON or another key (naming ``again``, by
+    default ``command``)."""
     try:
         doc = json.loads(p.read_text())
     except FileNotFoundError:
-        raise CeilingError(p, f"no exact ceilings for the {track} track (benchmark ceiling --track {track} "
-                              "--exact)") from None
+        raise CeilingError(p, f"no {what} ({command})") from None
     except json.JSONDecodeError as exc:
         raise CeilingError(p, f"not a ceiling file (bad JSON: {exc})") from None
-    want = {**_key(track, CEILING_BEAM), "search": "exact", "search_version": SEARCH_VERSION}
     for k, v in want.items():
         if doc.get(k) != v:
-            raise CeilingError(p, f"made for {k} {doc.get(k)!r}, not {v!r}: compute them again "
-                                  f"(benchmark ceiling --track {track} --exact)")
+            raise CeilingError(p, f"made for {k} {doc.get(k)!r}, not {v!r}: compute them again ({again or command})")
     return doc["houses"]
