@@ -10,6 +10,7 @@ from typing import Any
 
 from groundwork.options import from_dict, option
 from houses3k.model.ids import parse_house_id
+from houses3k.render.camera import Camera
 from scanrl.limits import TRAIN_STEPS
 from scanrl.recon.tsdf import TSDFConfig
 
@@ -133,6 +134,10 @@ class EnvConfig:
                 if b == batch:
                     return float(fraction)
         return self.terminal_coverage
+
+    def depth_camera(self) -> Camera:
+        """The env's depth camera: the paper's 90-degree pinhole at ``depth_width`` x ``depth_height``."""
+        return Camera().resized(self.depth_width, self.depth_height)
 
     def start_pose_distance(self) -> float:
         if self.start_distance is not None:

@@ -9,8 +9,8 @@ coverage rule counts a point as covered when a surface voxel's centre lies withi
 ``coverage_threshold`` of it, and a surface voxel's centre can sit off the surface it was fused
 from by half a voxel's diagonal plus the surface band's depth (:func:`voxel_slack`). So a point is
 reachable when some pose sees it or sees surface within the threshold plus that slack of it (a
-point in the shadow of a sill, say): no fusion of the pose set's views can cover any other. No planner on that pose set
-can cover a point that is not, so coverage is also reported as a share of the reachable points
+point in the shadow of a sill, say): no fusion of the pose set's views, and so no planner on that
+pose set, can cover any other. Coverage is also reported as a share of the reachable points
 (``coverage_reachable``), beside the share of all of them.
 
 The pose set of a discrete env is every (azimuth, elevation level, distance level) its actions
@@ -52,11 +52,6 @@ def _in_view(pts: np.ndarray, pose: Pose, camera: Camera, max_depth: float) -> n
     return (z > 0) & (z <= max_depth) & (u >= 0) & (u < camera.width) & (v >= 0) & (v < camera.height)
 
 
-def env_camera(cfg: EnvConfig) -> Camera:
-    """The depth camera of an env built from ``cfg``."""
-    return Camera().resized(cfg.depth_width, cfg.depth_height)
-
-
 def visibility_matrix(target, cfg: EnvConfig, poses: list[Pose] | None = None,
                       tolerance: float = OCCLUSION_TOLERANCE, camera: Camera | None = None) -> np.ndarray:
     """(n_poses, P) bool: which of the target's ground-truth points each pose of ``poses``
@@ -65,7 +60,7 @@ def visibility_matrix(target, cfg: EnvConfig, poses: list[Pose] | None = None,
     poses = pose_set(cfg) if poses is None else poses
     pts = np.asarray(target.gt_points, dtype=np.float64)
     out = np.zeros((len(poses), len(pts)), dtype=bool)
-    camera = camera or env_camera(cfg)
+    camera = camera or cfg.depth_camera()
     which, rays, reach = [], [], []
     for i, p in enumerate(poses):
         idx = np.flatnonzero(_in_view(pts, p, camera, cfg.tsdf.max_depth))
@@ -86,7 +81,7 @@ def view_hits(target, cfg: EnvConfig, poses: list[Pose] | None = None, camera: C
     """(M, 3) scene units: every point of the target's surface that a pixel of some pose's depth
     camera meets within ``max_depth``: the surface samples the env's fusion can receive."""
     poses = pose_set(cfg) if poses is None else poses
-    camera = camera or env_camera(cfg)
+    camera = camera or cfg.depth_camera()
     mats = np.stack([p.camera_to_world() for p in poses])
     out = target.scene.render(mats, camera, outputs=("depth", "mask"), engine=cfg.renderer)
     ys, xs = np.mgrid[0:camera.height, 0:camera.width]
