@@ -79,8 +79,7 @@ def houses_compare(out: Path, per_batch: int = 2) -> None:
             sfm = select_views(env, env.terminal_coverage, 50, overlap=3)
             env.reset(seed=0)
             for p in views[1:]:
-                env.pose = p
-                env.score(*env.view(), 0.0)
+                env.visit(p)
             c = exact[h]
             rows.append({"house": h, "goal": env.terminal_coverage, "views": len(views), "views_overlap_3": len(sfm),
                          "coverage": round(env.coverage, 4), "solved": env.coverage > env.terminal_coverage,

@@ -141,7 +141,7 @@ class ScanEnv(gym.Env):
         else:
             lim = np.asarray(cfg.continuous_range, dtype=np.float32)
             self.action_space = spaces.Box(-lim, lim, dtype=np.float32)
-        self.depth_camera = Camera().resized(cfg.depth_width, cfg.depth_height)
+        self.depth_camera = cfg.depth_camera()
         #: what the observation is rendered with: the depth camera unless :meth:`use_camera` set another
         self.image_camera = self.depth_camera
         self.grid = TSDF(cfg.tsdf)
@@ -262,6 +262,17 @@ class ScanEnv(gym.Env):
 
     def step(self, action):
         moved = self.move(action)
+        gray, depth = self.view()
+        return self.score(gray, depth, moved)
+
+    def visit(self, pose: Pose):
+        """Fly the camera straight to ``pose`` (a planner that jumps between chosen views) and take
+        a step there: the same (obs, reward, terminated, truncated, info) as :meth:`step`, the move
+        the straight line's length."""
+        if self.target is None:
+            raise RuntimeError("call reset() before visit()")
+        moved = float(np.linalg.norm(pose.position() - self.pose.position()))
+        self.pose = pose
         gray, depth = self.view()
         return self.score(gray, depth, moved)
 

@@ -390,10 +390,7 @@ def _run_selected(env, goal: float, max_views: int, overlap: int, overlap_goal: 
     views = densify(select_views(env, goal, max_views, overlap, overlap_goal), max_angle)[:max_views]
     env.reset(seed=0)
     for p in views[1:]:
-        old = env.pose
-        env.pose = p
-        gray, depth = env.view()
-        env.score(gray, depth, float(np.linalg.norm(p.position() - old.position())))
+        env.visit(p)
     return "views (chosen for the mesh)"
 
 

@@ -230,3 +230,15 @@ def test_what_the_env_page_says_of_units_and_defaults_is_what_the_code_does():
     levels = "/".join(f"{e:g}" for e in EnvConfig().elevation_levels_deg)
     single = "/".join(f"{e:g}" for e in single_house_config().elevation_levels_deg)
     assert f"elevation levels {levels}" in page and f"single-house ones, {single}" in page
+
+
+def test_visit_flies_straight_to_a_pose_and_steps_there_as_an_action_would():
+    from scanrl.poses import Pose
+
+    a, b = ScanEnv(house="BAT1_SETA_HOUSE3"), ScanEnv(house="BAT1_SETA_HOUSE3")
+    a.reset(seed=0)
+    b.reset(seed=0)
+    stepped = a.step(5)                                   # one distance level in
+    visited = b.visit(Pose(a.pose.azimuth_deg, a.pose.elevation_deg, a.pose.distance))
+    assert np.array_equal(stepped[0], visited[0]) and stepped[1:4] == visited[1:4]
+    assert visited[4]["distance_moved"] == pytest.approx(25.0) and b.path[-1] == a.pose
