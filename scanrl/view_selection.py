@@ -120,10 +120,12 @@ def select_views(env, goal: float, max_views: int, overlap: int = 1, overlap_goa
     while overlap > 1 and sel.overlap(overlap) < overlap_goal and len(sel.chosen) < max_views:
         if not sel.add_best(sel.masks[sel.chosen].sum(axis=0) < overlap):
             break
-    while sel.fused() <= goal and len(sel.chosen) < max_views:
+    fused = sel.fused()
+    while fused <= goal and len(sel.chosen) < max_views:
         if not sel.add_best(~env.grid.covered_points()):      # the grid holds the last fusion
             break
-    if sel.fused() > goal:
+        fused = sel.fused()
+    if fused > goal:
         need = min(overlap_goal, sel.overlap(overlap)) if overlap > 1 else 0.0
         sel.chosen = _prune(sel, goal, overlap, need)
     order = _tour([sel.cands[i].position() for i in sel.chosen])
