@@ -199,7 +199,7 @@ def _cmd_serve(ns) -> int:
     print(f"leaderboard service on http://{ns.host}:{ns.port}/ ({ns.workers} runner(s), database {ns.db})",
           flush=True)
     serve(ns.db, host=ns.host, port=ns.port, runners=ns.workers, runner_args=runner_args, daily_limit=ns.daily_limit,
-          max_bytes=int(ns.max_upload_mb * 2**20))
+          max_bytes=int(ns.max_upload_mb * 2**20), rate_per_minute=ns.rate_limit)
     return 0
 
 
@@ -544,6 +544,8 @@ def _add_serve(sv) -> None:
     sv.add_argument("--memory-limit-gb", type=float, default=16.0, help="address space of an evaluation (GiB)")
     sv.add_argument("--max-houses", type=int, default=0, help="houses per group (0 = the whole track)")
     sv.add_argument("--daily-limit", type=int, default=10, help="submissions per token in 24 hours")
+    sv.add_argument("--rate-limit", type=int, default=120, help="requests per token a minute (0: no limit); "
+                    "over it: 429 with Retry-After")
     sv.add_argument("--lease-s", type=float, default=30.0, help="a dead runner's job is claimed again after this")
     sv.add_argument("--max-upload-mb", type=float, default=64.0, help="largest .onnx accepted (MiB)")
     sv.set_defaults(func=_cmd_serve)

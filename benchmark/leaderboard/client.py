@@ -18,8 +18,9 @@ FINAL = ("scored", "refused", "failed")
 class ServiceError(ValueError):
     """The service answered with an error: its HTTP status and message."""
 
-    def __init__(self, status: int, message: str):
-        self.status = status
+    def __init__(self, status: int, message: str, retry_after: int | None = None):
+        #: a 429's Retry-After: seconds until the service takes the request again
+        self.status, self.retry_after = status, retry_after
         # status 0: no answer at all (the server is down or the address is wrong)
         super().__init__(message if status == 0 else f"the leaderboard service answered {status}: {message}")
 
@@ -34,7 +35,8 @@ def _request(req: urllib.request.Request, timeout: float = 120.0) -> dict:
             message = json.loads(body).get("error", body.decode(errors="replace"))
         except (json.JSONDecodeError, AttributeError):
             message = body.decode(errors="replace")[:300]
-        raise ServiceError(exc.code, str(message)) from None
+        retry = exc.headers.get("Retry-After", "") if exc.headers else ""
+        raise ServiceError(exc.code, str(message), int(retry) if retry.isdigit() else None) from None
     except urllib.error.URLError as exc:
         raise ServiceError(0, f"cannot reach the leaderboard service at {req.full_url} ({exc.reason})") from None
 

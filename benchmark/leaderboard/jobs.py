@@ -119,6 +119,15 @@ def recent_submissions(con: sqlite3.Connection, token_name: str, seconds: float 
                        (token_name, time.time() - seconds)).fetchone()[0]
 
 
+def submit_again_in(con: sqlite3.Connection, token_name: str, limit: int, seconds: float = 86400.0) -> float:
+    """Seconds until ``token_name`` has fewer than ``limit`` submissions in the last ``seconds``
+    (0 if it has already)."""
+    r = con.execute("SELECT created_at FROM submissions WHERE token_name = ? AND created_at > ? "
+                    "ORDER BY created_at DESC LIMIT 1 OFFSET ?",
+                    (token_name, time.time() - seconds, max(limit - 1, 0))).fetchone()
+    return 0.0 if r is None else max(r["created_at"] + seconds - time.time(), 0.0)
+
+
 def duplicate(con: sqlite3.Connection, sha256: str, track: str) -> str | None:
     """Why a file with ``sha256`` cannot be submitted to ``track`` again, or None."""
     r = con.execute("SELECT id, name FROM results WHERE sha256 = ? AND track = ? AND protocol_version = ? LIMIT 1",

@@ -23,15 +23,21 @@ import tempfile
 import threading
 from contextlib import asynccontextmanager
 from pathlib import Path
+from typing import Literal
 
-from fastapi import FastAPI, HTTPException, Request
+from fastapi import FastAPI, HTTPException, Query, Request
+from fastapi import Path as PathParam
 from fastapi.concurrency import run_in_threadpool
+from fastapi.exceptions import RequestValidationError
+from fastapi.openapi.utils import get_openapi
 from fastapi.responses import HTMLResponse, JSONResponse
 from python_multipart.multipart import MultipartParser, parse_options_header
+from starlette.exceptions import HTTPException as StarletteHTTPException
 
-from benchmark.leaderboard import jobs
+from benchmark.leaderboard import contract, jobs
 from benchmark.leaderboard.html import render_page
 from benchmark.leaderboard.ranking import api_rows
+from benchmark.leaderboard.rate import RequestRate
 from benchmark.leaderboard.submission import MAX_BYTES, declared_budget, name_problem
 from benchmark.scoring.ceilings import CeilingError, load_ceilings
 from benchmark.tracks import TRACKS, hidden_seed
@@ -112,6 +118,20 @@ class _Form:
             self.file_path.unlink(missing_ok=True)
 
 
+def closed_why(track: str) -> str | None:
+    """Why this service cannot score ``track`` now (no hidden seed, no ceilings), or None."""
+    if track == "hidden":
+        try:
+            hidden_seed()
+        except ValueError:
+            return "the hidden track is closed on this service: its operator has set no hidden seed"
+    try:
+        load_ceilings(track)   # the ranking needs them
+    except CeilingError as exc:
+        return f"the {track} track cannot be scored on this service: {exc.problem}"
+    return None
+
+
 class Runners:
     """``n`` job-runner processes, started again when one dies, stopped with the server."""
 
@@ -151,8 +171,11 @@ class _Submissions:
     """What the routes share: the database (one sqlite3 connection per server thread, as
     connections are not shared across threads), the uploads' folder and the limits."""
 
-    def __init__(self, db: Path, folder: Path, max_bytes: int, daily_limit: int):
+    def __init__(self, db: Path, folder: Path, max_bytes: int, daily_limit: int, rate_per_minute: int):
         self.db, self.folder, self.max_bytes, self.daily_limit = db, folder, max_bytes, daily_limit
+        self.rate = RequestRate(rate_per_minute)
+        #: the tracks this service can score, as its schema lists them (the rest are refused with 422)
+        self.tracks = tuple(t for t in TRACKS if closed_why(t) is None)
         self._local = threading.local()
 
     def con(self):
@@ -168,6 +191,10 @@ class _Submissions:
         if name is None:
             raise HTTPException(401, "a valid token is needed: Authorization: Bearer TOKEN",
                                 headers={"WWW-Authenticate": "Bearer"})
+        wait = self.rate.wait_s(name)
+        if wait:
+            raise HTTPException(429, f"{name} is over {self.rate.per_minute} requests a minute: try again in "
+                                     f"{wait} s", headers={"Retry-After": str(wait)})
         return name
 
     async def read_form(self, request: Request) -> _Form:
@@ -205,13 +232,14 @@ class _Submissions:
             pass
 
     def check(self, form: _Form) -> tuple[str, str, dict]:
-        """The form's name, track and declared budget; a 422 for a bad field, a 503 for a track
-        this service cannot score (refused now, not after the upload has waited in the queue)."""
+        """The form's name, track and declared budget; a 422 for a bad field or a track this
+        service cannot score (refused now, not after the upload has waited in the queue)."""
         name, track = form.fields.get("name", ""), form.fields.get("track", "")
         if form.file_path is None or form.file_bytes == 0:
             problem = "no file: send the .onnx as the field 'file'"
-        elif track not in TRACKS:
-            problem = f"unknown track {track!r} (known: {', '.join(TRACKS)})"
+        elif track not in self.tracks:
+            problem = closed_why(track) if track in TRACKS else f"unknown track {track!r}"
+            problem += f" (this service scores: {', '.join(self.tracks) or 'none'})"
         else:
             problem = name_problem(name)
         declared = {}
@@ -222,16 +250,9 @@ class _Submissions:
                 problem = str(exc)
         if problem:
             raise HTTPException(422, problem)
-        if track == "hidden":
-            try:
-                hidden_seed()
-            except ValueError:
-                raise HTTPException(503, "the hidden track is closed on this service: its operator has set no "
-                                         "hidden seed") from None
-        try:
-            load_ceilings(track)   # the ranking needs them
-        except CeilingError as exc:
-            raise HTTPException(503, f"the {track} track cannot be scored on this service: {exc.problem}") from None
+        why = closed_why(track)   # open when the service started, and closed since
+        if why:
+            raise HTTPException(503, why)
         return name, track, declared
 
     def queue(self, form: _Form, who: str, name: str, track: str, declared: dict) -> int:
@@ -239,8 +260,9 @@ class _Submissions:
         submissions a day, 409 for a file already on the track."""
         c, sha = self.con(), form.sha.hexdigest()
         if jobs.recent_submissions(c, who) >= self.daily_limit:
+            wait = max(1, int(jobs.submit_again_in(c, who, self.daily_limit)) + 1)
             raise HTTPException(429, f"{who} has made {self.daily_limit} submissions in the last 24 hours, "
-                                     "the limit: try again later")
+                                     f"the limit: try again in {wait} s", headers={"Retry-After": str(wait)})
         dup = jobs.duplicate(c, sha, track)
         if dup:
             raise HTTPException(409, dup)
@@ -251,9 +273,11 @@ class _Submissions:
 
 
 def create_app(db: str | Path, uploads: str | Path | None = None, max_bytes: int = MAX_BYTES,
-               daily_limit: int = 10, runners: int = 0, runner_args: list[str] | None = None) -> FastAPI:
+               daily_limit: int = 10, runners: int = 0, runner_args: list[str] | None = None,
+               rate_per_minute: int = 120) -> FastAPI:
     """The service over the leaderboard database ``db``; uploaded files are kept in ``uploads``
-    (default: ``submissions/`` beside the database), ``runners`` job runners score them."""
+    (default: ``submissions/`` beside the database), ``runners`` job runners score them; a token
+    may make ``rate_per_minute`` requests a minute (0: no limit) and ``daily_limit`` submissions a day."""
     db = Path(db)
     folder = Path(uploads) if uploads else db.parent / "submissions"
     folder.mkdir(parents=True, exist_ok=True)
@@ -269,14 +293,49 @@ def create_app(db: str | Path, uploads: str | Path | None = None, max_bytes: int
             pool.stop()
 
     app = FastAPI(title="Houses3K next-best-view leaderboard", lifespan=lifespan)
-    _add_routes(app, _Submissions(db, folder, max_bytes, daily_limit))
+    subs = _Submissions(db, folder, max_bytes, daily_limit, rate_per_minute)
+    _add_routes(app, subs)
+    _add_error_bodies(app)
+    app.openapi = lambda: _openapi(app)
     return app
+
+
+def _openapi(app: FastAPI) -> dict:
+    """The schema FastAPI builds from the routes, with the bearer scheme the token routes name."""
+    if app.openapi_schema is None:
+        doc = get_openapi(title=app.title, version=app.version, routes=app.routes,
+                          description="Submit a next-best-view policy (ONNX) and read the leaderboard.")
+        doc.setdefault("components", {})["securitySchemes"] = contract.BEARER
+        # FastAPI's own 422 body is replaced by the service's one error body (_add_error_bodies)
+        for path in doc["paths"].values():
+            for op in path.values():
+                err = op.get("responses", {}).get("422")
+                if err:
+                    err["content"] = {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}
+        for name in ("HTTPValidationError", "ValidationError"):
+            doc["components"].get("schemas", {}).pop(name, None)
+        app.openapi_schema = doc
+    return app.openapi_schema
+
+
+def _add_error_bodies(app: FastAPI) -> None:
+    """Every refusal as ``{"error": "..."}``: the routes' own, a request the schema refuses, and
+    Starlette's 404 and 405."""
+
+    @app.exception_handler(StarletteHTTPException)
+    async def http_error(request: Request, exc: StarletteHTTPException):
+        return JSONResponse({"error": str(exc.detail)}, status_code=exc.status_code, headers=exc.headers)
+
+    @app.exception_handler(RequestValidationError)
+    async def invalid(request: Request, exc: RequestValidationError):
+        where = [f"{'.'.join(str(x) for x in e.get('loc', ()))}: {e.get('msg', '')}" for e in exc.errors()]
+        return JSONResponse({"error": "; ".join(where) or "invalid request"}, status_code=422)
 
 
 def _add_routes(app: FastAPI, subs: _Submissions) -> None:
     """The API, the page and the health check over ``subs``."""
 
-    @app.post("/api/v1/submissions", status_code=202)
+    @app.post("/api/v1/submissions", **contract.submit_operation(subs.tracks))
     async def submit(request: Request):
         who = await run_in_threadpool(subs.owner, request)
         form = await subs.read_form(request)
@@ -287,8 +346,8 @@ def _add_routes(app: FastAPI, subs: _Submissions) -> None:
             form.discard()
         return {"id": job_id, "status": "queued"}
 
-    @app.get("/api/v1/submissions/{job_id}")
-    def status(job_id: int, request: Request):
+    @app.get("/api/v1/submissions/{job_id}", **contract.status_operation())
+    def status(request: Request, job_id: int = PathParam(ge=1, le=contract.MAX_ID)):
         who = subs.owner(request)
         job = jobs.get(subs.con(), job_id)
         if job is None or job["token_name"] != who:
@@ -296,30 +355,26 @@ def _add_routes(app: FastAPI, subs: _Submissions) -> None:
         return {k: job[k] for k in ("id", "name", "track", "status", "reason", "houses_done", "houses_total")} \
             | {"row": job["row_id"]}
 
-    @app.get("/api/v1/leaderboard")
-    def leaderboard(track: str | None = None):
-        if track is not None and track not in TRACKS:
-            raise HTTPException(422, f"unknown track {track!r} (known: {', '.join(TRACKS)})")
+    @app.get("/api/v1/leaderboard", **contract.leaderboard_operation())
+    def leaderboard(track: Literal[TRACKS] = Query(None, description="one track (default: all)")):
         return api_rows(subs.db, track)
 
-    @app.get("/healthz")
+    @app.get("/healthz", response_model=contract.Health, operation_id="health")
     def healthz():
         c = jobs.counts(subs.con())
         return {"ok": True, "queued": c["queued"], "running": c["running"]}
 
-    @app.get("/", response_class=HTMLResponse)
+    @app.get("/", response_class=HTMLResponse, operation_id="page")
     def page():
         return HTMLResponse(render_page(subs.db, jobs.counts(subs.con())))
 
-    @app.exception_handler(HTTPException)
-    async def http_error(request: Request, exc: HTTPException):
-        return JSONResponse({"error": exc.detail}, status_code=exc.status_code, headers=exc.headers)
-
 
 def serve(db: str | Path, host: str = "127.0.0.1", port: int = 8000, runners: int = 1,
-          runner_args: list[str] | None = None, daily_limit: int = 10, max_bytes: int = MAX_BYTES) -> None:
+          runner_args: list[str] | None = None, daily_limit: int = 10, max_bytes: int = MAX_BYTES,
+          rate_per_minute: int = 120) -> None:
     # uvicorn: the [serve] extra
     import uvicorn
 
-    app = create_app(db, runners=runners, runner_args=runner_args, daily_limit=daily_limit, max_bytes=max_bytes)
+    app = create_app(db, runners=runners, runner_args=runner_args, daily_limit=daily_limit, max_bytes=max_bytes,
+                     rate_per_minute=rate_per_minute)
     uvicorn.run(app, host=host, port=port, log_level="warning")

@@ -8,6 +8,7 @@ no external data), then the input and output shapes and types as onnxruntime see
 """
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -52,39 +53,56 @@ def check_size(path: Path, max_bytes: int = MAX_BYTES) -> int:
     return size
 
 
+#: A submission's name and a declared hardware, as the service's OpenAPI schema states them
+#: (:mod:`benchmark.leaderboard.contract`): printable ASCII, so that what the schema admits and what
+#: the check admits are one set (a JSON-schema pattern cannot say Python's ``isprintable``).
+NAME_PATTERN = r"[\x20-\x7e]{1,80}"
+HARDWARE_PATTERN = r"\x20*[\x21-\x7e][\x20-\x7e]*"
+HARDWARE_MAX = 120
+#: the largest declared budget: env steps, and wall seconds (about 30 years)
+MAX_ENV_STEPS = 10**12
+MAX_TRAIN_WALL_S = 1e9
+# the JSON grammar of a whole number and of a number, as a form field carries them
+_WHOLE = re.compile(r"[0-9]+")
+_NUMBER = re.compile(r"-?(0|[1-9][0-9]*)(\.[0-9]+)?([eE][+-]?[0-9]+)?")
+
+
 def name_problem(name: str) -> str | None:
     """Why ``name`` cannot name a submission, or None."""
-    if not name or len(name) > 80 or not name.isprintable():
-        return "a submission needs a name of 1-80 printable characters"
+    if not isinstance(name, str) or not re.fullmatch(NAME_PATTERN, name):
+        return "a submission needs a name of 1-80 printable ASCII characters"
     return None
 
 
 def declared_budget(env_steps=None, train_wall_s=None, hardware=None) -> dict:
-    """The training budget a submission declares, checked: ``env_steps`` a whole number >= 0,
-    ``train_wall_s`` seconds >= 0, ``hardware`` 1-120 printable characters; a value not given
-    (None or "") is left out. A ValueError names the field and what is wrong."""
+    """The training budget a submission declares, checked: ``env_steps`` a whole number in
+    [0, MAX_ENV_STEPS], ``train_wall_s`` seconds in [0, MAX_TRAIN_WALL_S] (JSON's number grammar),
+    ``hardware`` 1-120 printable ASCII characters, not all spaces (the spaces around it dropped);
+    a value not given (None) is left out, an empty one refused. A ValueError names the field and
+    what is wrong."""
     out: dict = {}
-    if env_steps not in (None, ""):
-        try:
-            steps = int(str(env_steps).strip())
-        except ValueError:
-            raise ValueError(f"env_steps must be a whole number of env steps, got {env_steps!r}") from None
-        if steps < 0:
-            raise ValueError(f"env_steps must be >= 0, got {steps}")
-        out["env_steps"] = steps
-    if train_wall_s not in (None, ""):
-        try:
-            wall = float(str(train_wall_s).strip())
-        except ValueError:
-            raise ValueError(f"train_wall_s must be a number of seconds, got {train_wall_s!r}") from None
-        if not (wall >= 0 and wall < float("inf")):
-            raise ValueError(f"train_wall_s must be a finite number of seconds >= 0, got {train_wall_s!r}")
+    if env_steps is not None:
+        text = str(env_steps)
+        if text.startswith("-") and _WHOLE.fullmatch(text[1:]):
+            raise ValueError(f"env_steps must be >= 0, got {text}")
+        if not _WHOLE.fullmatch(text):
+            raise ValueError(f"env_steps must be a whole number of env steps, got {env_steps!r}")
+        if int(text) > MAX_ENV_STEPS:
+            raise ValueError(f"env_steps must be at most {MAX_ENV_STEPS}, got {text}")
+        out["env_steps"] = int(text)
+    if train_wall_s is not None:
+        text = str(train_wall_s)
+        wall = float(text) if _NUMBER.fullmatch(text) else float("nan")
+        if not 0 <= wall <= MAX_TRAIN_WALL_S:
+            raise ValueError(f"train_wall_s must be a finite number of seconds in [0, {MAX_TRAIN_WALL_S:g}], "
+                             f"got {train_wall_s!r}")
         out["train_wall_s"] = wall
-    if hardware not in (None, ""):
-        text = str(hardware).strip()
-        if not (1 <= len(text) <= 120) or not text.isprintable():
-            raise ValueError("hardware must be 1-120 printable characters (e.g. '1x A100, 16 CPU cores')")
-        out["hardware"] = text
+    if hardware is not None:
+        text = str(hardware)
+        if len(text) > HARDWARE_MAX or not re.fullmatch(HARDWARE_PATTERN, text):
+            raise ValueError(f"hardware must be 1-{HARDWARE_MAX} printable ASCII characters "
+                             "(e.g. '1x A100, 16 CPU cores')")
+        out["hardware"] = text.strip(" ")
     return out
 
 

@@ -107,9 +107,11 @@ def test_an_older_database_gains_the_new_columns_and_keeps_its_rows(tmp_path):
 def test_declared_budgets_are_checked_and_read_from_a_card():
     assert declared_budget("150000", "5400", " 1x H100 ") == {"env_steps": 150000, "train_wall_s": 5400.0,
                                                             "hardware": "1x H100"}
-    assert declared_budget(None, "", None) == {}
+    assert declared_budget(None, None, None) == {}
     for bad, match in ((("-1", None, None), "env_steps must be >= 0"), (("lots", None, None), "whole number"),
-                       ((None, "inf", None), "finite"), ((None, None, "x" * 121), "1-120 printable")):
+                       (("", None, None), "whole number"), ((None, None, ""), "1-120 printable ASCII"),
+                       ((None, "1e400", None), "finite"), (("1_000", None, None), "whole number"),
+                       ((None, "inf", None), "finite"), ((None, None, "x" * 121), "1-120 printable ASCII")):
         with pytest.raises(ValueError, match=match):
             declared_budget(*bad)
     card = {"env_steps": 133152, "wall_s": 1807.5, "machine": {"cpu": "AMD EPYC", "cores": 2}}
