@@ -10,7 +10,7 @@ LATEST ?= .venv-latest
 # Python (TEST_WORKERS=0: all in one process)
 TEST_WORKERS ?= $(shell nproc 2>/dev/null || echo 2)
 
-.PHONY: setup sysdeps browser demo test test-latest lock perf perf-smoke wheel-check docs clean
+.PHONY: setup sysdeps browser demo test fuzz test-latest lock perf perf-smoke wheel-check docs clean
 
 # open3d needs the system library libusb-1.0 to import: install it where it is missing.
 sysdeps:
@@ -53,6 +53,13 @@ test: setup browser
 	@$(MAKE) --no-print-directory wheel-check
 	@$(MAKE) --no-print-directory docs
 	$(BIN)/python -m pytest -q -ra -n $(TEST_WORKERS)
+
+# Longer than CI: the service fuzzed against its schema with many more examples an operation, and
+# the property tests (tests/*/test_properties.py) at the hypothesis profile "fuzz", fresh randomness
+FUZZ_EXAMPLES ?= 400
+fuzz: setup
+	FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) HYPOTHESIS_PROFILE=fuzz $(BIN)/python -m pytest -q -ra -n $(TEST_WORKERS) \
+	  tests/benchmark/test_api_contract.py tests/houses3k/test_properties.py tests/scanrl/test_properties.py
 
 # The documentation site (docs/, mkdocs.yml) into site/; a broken link or reference fails it.
 docs: setup

@@ -1,3 +1,4 @@
+import os
 import shutil
 
 import pytest
@@ -36,3 +37,14 @@ def modules_copy(tmp_path):
     dst = tmp_path / "modules"
     shutil.copytree(DEFAULT_MODULES_DIR, dst)
     return dst
+
+
+# hypothesis: "ci" (the default) draws the default number of examples, derandomized so that a
+# run is the same run on every machine; "fuzz" (make fuzz) draws many more, from fresh randomness
+from hypothesis import HealthCheck, settings  # noqa: E402
+
+settings.register_profile("ci", derandomize=True, deadline=None, print_blob=True,
+                          suppress_health_check=[HealthCheck.too_slow])
+settings.register_profile("fuzz", max_examples=1000, deadline=None, print_blob=True,
+                          suppress_health_check=[HealthCheck.too_slow])
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
