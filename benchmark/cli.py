@@ -234,6 +234,18 @@ def _cmd_token(ns) -> int:
     return 0
 
 
+def _cmd_db(ns) -> int:
+    from benchmark.leaderboard.backup import backup, restore
+
+    if ns.action == "backup":
+        counts = backup(_existing_db(ns.db), ns.path)
+        print(f"backed up {ns.db or DEFAULT_DB} to {ns.path}: " + ", ".join(f"{n} {t}" for t, n in counts.items()))
+    else:
+        counts = restore(ns.path, ns.db or DEFAULT_DB, force=ns.force)
+        print(f"restored {ns.path} to {ns.db or DEFAULT_DB}: " + ", ".join(f"{n} {t}" for t, n in counts.items()))
+    return 0
+
+
 def _cmd_baselines(ns) -> int:
     from benchmark.leaderboard.ranking import table_text
     from benchmark.leaderboard.scoring import add_baselines
@@ -559,6 +571,16 @@ def _add_token(tk) -> None:
     tk.set_defaults(func=_cmd_token)
 
 
+def _add_db(d) -> None:
+    d.add_argument("action", choices=("backup", "restore"), help="backup: copy the database while the service runs; "
+                   "restore: make a backup the database")
+    d.add_argument("path", help="backup: the copy to write; restore: the backup to read")
+    d.add_argument("--db", default=None, help=f"the leaderboard database (default: {DEFAULT_DB})")
+    d.add_argument("--force", action="store_true", help="restore: replace a database that is there (stop the "
+                                                         "service first)")
+    d.set_defaults(func=_cmd_db)
+
+
 def _add_baselines(b) -> None:
     b.add_argument("--players", nargs="+", default=["circ27", "random", "infogain", "oracle"],
                    help="baselines scored")
@@ -591,6 +613,7 @@ SUBCOMMANDS = (
     Subcommand("submit", "validate, score and record an ONNX policy (here, or on --server)", _add_submit),
     Subcommand("serve", "run the leaderboard as an HTTP service with a job queue", _add_serve),
     Subcommand("token", "API tokens of the leaderboard service", _add_token),
+    Subcommand("db", "back up the leaderboard database while the service runs, or restore a backup", _add_db),
     Subcommand("baselines", "score and record the non-learned baselines on a track", _add_baselines),
     Subcommand("leaderboard", "print the leaderboard (or write --html / --json)", _add_leaderboard),
     Subcommand("tracks", "the leaderboard's tracks: their houses, metric and the env each is scored in", _add_tracks),

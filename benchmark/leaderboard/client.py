@@ -3,6 +3,7 @@ with ``wait``, follow it until it is scored or refused. Standard library only (u
 participant needs nothing beyond the package."""
 from __future__ import annotations
 
+import http.client
 import itertools
 import json
 import sys
@@ -39,6 +40,12 @@ def _request(req: urllib.request.Request, timeout: float = 120.0) -> dict:
         raise ServiceError(exc.code, str(message), int(retry) if retry.isdigit() else None) from None
     except urllib.error.URLError as exc:
         raise ServiceError(0, f"cannot reach the leaderboard service at {req.full_url} ({exc.reason})") from None
+    except (http.client.HTTPException, ConnectionError, TimeoutError) as exc:
+        # the service went away mid-request: it commits a submission before it answers 202, so an
+        # upload it did not answer is not stored, and sending it again is safe (a copy it did
+        # store is answered 409, naming it)
+        raise ServiceError(0, f"the leaderboard service at {req.full_url} dropped the connection before it answered "
+                              f"({type(exc).__name__}: {exc}): send the request again") from None
 
 
 def upload(server: str, token: str, path: str | Path, name: str, track: str, declared: dict | None = None) -> dict:
@@ -70,7 +77,13 @@ def wait(server: str, token: str, job_id: int, poll_s: float = 1.0, show: bool =
     spin = itertools.cycle("|/-\\")
     t0 = time.monotonic()
     while True:
-        st = status(server, token, job_id)
+        try:
+            st = status(server, token, job_id)
+        except ServiceError as exc:
+            if exc.status != 429 or not exc.retry_after:
+                raise
+            time.sleep(exc.retry_after)   # over the token's request rate: come back when told
+            continue
         if st["status"] in FINAL:
             if show:
                 print(f"\rsubmission {job_id}: {st['status']}{' ' * 30}", file=sys.stderr)

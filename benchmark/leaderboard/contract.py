@@ -65,7 +65,7 @@ _WHY = {
     413: "the file is over the service's upload limit (nothing of it is kept)",
     422: "a request that breaks this schema: a bad field, an unknown track, a body that is not the form",
     429: "over the token's submissions a day, or its requests a minute: see Retry-After",
-    503: "the track cannot be scored on this service now",
+    503: "the track cannot be scored on this service now, or the service is out of disk space (see Retry-After)",
 }
 _RETRY_AFTER = {"Retry-After": {"description": "seconds until the token may submit again",
                                 "schema": {"type": "integer", "minimum": 1}}}
@@ -101,6 +101,8 @@ def submit_operation(tracks: tuple[str, ...]) -> dict[str, Any]:
     responses = _errors(401, 409, 413, 422, 429, 503)
     responses[401]["headers"] = _WWW_AUTH
     responses[429]["headers"] = _RETRY_AFTER
+    responses[503]["headers"] = {"Retry-After": {"description": "seconds to wait, where the disk is full",
+                                                 "schema": {"type": "integer", "minimum": 1}}}
     return {
         "status_code": 202, "response_model": Queued, "operation_id": "submit", "responses": responses,
         "summary": "Submit a policy to be scored",

@@ -15,6 +15,7 @@ Statuses: ``queued``, ``running``, ``scored``, ``refused`` (the file broke a rul
 """
 from __future__ import annotations
 
+import errno
 import hashlib
 import secrets
 import sqlite3
@@ -77,6 +78,14 @@ def set_progress(con: sqlite3.Connection, job_id: int, worker: str, done: int, t
     with con:
         con.execute("UPDATE submissions SET houses_done = ?, houses_total = ? WHERE id = ? AND worker = ?",
                     (int(done), int(total), job_id, worker))
+
+
+def out_of_space(exc: BaseException) -> bool:
+    """Whether ``exc`` says the disk (or the database's quota) is full: SQLite's SQLITE_FULL, or
+    ENOSPC / EDQUOT from the file system."""
+    if isinstance(exc, sqlite3.OperationalError):
+        return "full" in str(exc).lower()
+    return isinstance(exc, OSError) and exc.errno in (errno.ENOSPC, errno.EDQUOT)
 
 
 def token_digest(token: str) -> str:

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import sqlite3
 import sys
 import threading
 import time
@@ -26,16 +27,23 @@ from benchmark.leaderboard.submission import SubmissionError
 from benchmark.tracks import hidden_seed
 
 
-def run_job(db: str | Path, job: dict, worker: str, limits: Limits, lease_s: float, eval_workers: int = 1) -> str:
-    """Score one claimed job; the status it ended with ("" if its lease was lost meanwhile)."""
+def run_job(db: str | Path, job: dict, worker: str, limits: Limits, lease_s: float, eval_workers: int = 1,
+            full_disk_retry_s: float = 5.0) -> str:
+    """Score one claimed job; the status it ended with ("" if its lease was lost meanwhile). On a
+    full disk its result is held, and written once there is space (tried every ``full_disk_retry_s``)."""
     stop = threading.Event()
 
     def heartbeat() -> None:
         con = jobs.open_db(db)
         try:
             while not stop.wait(lease_s / 3):
-                if not jobs.renew(con, job["id"], worker, lease_s):
-                    return
+                try:
+                    if not jobs.renew(con, job["id"], worker, lease_s):
+                        return
+                except sqlite3.OperationalError as exc:
+                    if not jobs.out_of_space(exc):
+                        raise
+                    # a full disk: no other runner can claim the job either; try again next beat
         finally:
             con.close()
 
@@ -45,7 +53,11 @@ def run_job(db: str | Path, job: dict, worker: str, limits: Limits, lease_s: flo
     con = jobs.open_db(db)   # this thread's: the progress while scoring, then the job's end
 
     def progress(done: int, total: int) -> None:
-        jobs.set_progress(con, job["id"], worker, done, total)
+        try:
+            jobs.set_progress(con, job["id"], worker, done, total)
+        except sqlite3.OperationalError as exc:   # progress is for show: a full disk does not stop the scoring
+            if not jobs.out_of_space(exc):
+                raise
 
     try:
         try:
@@ -64,9 +76,29 @@ def run_job(db: str | Path, job: dict, worker: str, limits: Limits, lease_s: flo
         finally:
             stop.set()
             beat.join()
-        return status if jobs.finish(con, job["id"], worker, status, reason, result) else ""
+        return status if finish_when_space(con, job, worker, status, reason, result, full_disk_retry_s) else ""
     finally:
         con.close()
+
+
+def finish_when_space(con, job: dict, worker: str, status: str, reason: str | None, result: dict | None,
+                      retry_s: float = 5.0) -> bool:
+    """:func:`jobs.finish`, tried again every ``retry_s`` while the disk is full: the result is held
+    here, the database is left as it was (the failed transaction rolled back), and the job is
+    ended once space returns (False if its lease was lost meanwhile)."""
+    told = False
+    while True:
+        try:
+            return jobs.finish(con, job["id"], worker, status, reason, result)
+        except sqlite3.OperationalError as exc:
+            if not jobs.out_of_space(exc):
+                raise
+            if not told:
+                print(f"runner {worker}: cannot write submission {job['id']}'s result: {exc} (the database is "
+                      f"unchanged; trying again every {retry_s:g} s until there is space)", file=sys.stderr,
+                      flush=True)
+                told = True
+            time.sleep(retry_s)
 
 
 def main(argv=None) -> int:

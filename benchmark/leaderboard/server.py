@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import sqlite3
 import subprocess
 import sys
 import tempfile
@@ -118,6 +119,11 @@ class _Form:
             self.file_path.unlink(missing_ok=True)
 
 
+def _no_space() -> HTTPException:
+    return HTTPException(503, "the service is out of disk space: nothing of this upload was kept; send it again "
+                              "later", headers={"Retry-After": "60"})
+
+
 def closed_why(track: str) -> str | None:
     """Why this service cannot score ``track`` now (no hidden seed, no ceilings), or None."""
     if track == "hidden":
@@ -215,6 +221,11 @@ class _Submissions:
                 raise HTTPException(422, f"the field {exc.args[0]!r} is over {FIELD_BYTES} bytes "
                                          "(a submission needs a name of 1-80 printable characters)") from None
             raise HTTPException(413, f"the upload is over the {self.max_bytes / 2**20:g} MiB limit") from None
+        except OSError as exc:
+            form.discard()
+            if jobs.out_of_space(exc):
+                raise _no_space() from None
+            raise
         except Exception as exc:   # a malformed body: python-multipart raises its own errors
             form.discard()
             raise HTTPException(422, f"malformed multipart body ({type(exc).__name__})") from None
@@ -269,7 +280,13 @@ class _Submissions:
         final = self.folder / f"{sha}.onnx"
         os.replace(form.file_path, final)
         form.file_path = None
-        return jobs.enqueue(c, name, track, sha, who, str(final), declared)
+        try:
+            return jobs.enqueue(c, name, track, sha, who, str(final), declared)
+        except sqlite3.OperationalError as exc:
+            final.unlink(missing_ok=True)   # no job, so no file: nothing of the refused upload is kept
+            if jobs.out_of_space(exc):
+                raise _no_space() from None
+            raise
 
 
 def create_app(db: str | Path, uploads: str | Path | None = None, max_bytes: int = MAX_BYTES,
@@ -281,6 +298,8 @@ def create_app(db: str | Path, uploads: str | Path | None = None, max_bytes: int
     db = Path(db)
     folder = Path(uploads) if uploads else db.parent / "submissions"
     folder.mkdir(parents=True, exist_ok=True)
+    for part in folder.glob("*.part"):   # an upload a killed server was receiving: never queued
+        part.unlink(missing_ok=True)
     jobs.open_db(db).close()
     pool = Runners(runners, ["--db", str(db), *(runner_args or [])]) if runners else None
 

@@ -24,8 +24,11 @@ def free_port() -> int:
 
 
 class Service:
-    def __init__(self, db: Path, workers: int = 2, daily_limit: int = 24, extra: tuple[str, ...] = ()):
-        self.db, self.workers, self.daily_limit, self.extra = db, workers, daily_limit, list(extra)
+    def __init__(self, db: Path, workers: int = 2, daily_limit: int = 24, rate_limit: int = 0,
+                 extra: tuple[str, ...] = ()):
+        # no request rate by default: the tests poll their jobs faster than a person would
+        self.db, self.workers, self.daily_limit = db, workers, daily_limit
+        self.extra = ["--rate-limit", str(rate_limit), *extra]
         self.port = free_port()
         self.url = f"http://127.0.0.1:{self.port}"
         self.proc = None

@@ -47,7 +47,7 @@ def test_schemathesis_finds_nothing_and_refused_requests_change_no_row(tmp_path,
     con = jobs.open_db(db)
     token = jobs.add_token(con, "alice")
     con.close()
-    svc = Service(db, workers=0, daily_limit=10**6, extra=("--rate-limit", "0")).start()
+    svc = Service(db, workers=0, daily_limit=10**6).start()
     try:
         runs = [_schemathesis(svc.url, tmp_path / f"har{i}.json", seed, tok)
                 for i, (seed, tok) in enumerate(((1, token), (2, None)))]
@@ -145,7 +145,7 @@ def test_a_token_over_its_rate_or_its_day_is_told_when_to_come_back(tmp_path, mo
     con = jobs.open_db(db)
     alice, bob = jobs.add_token(con, "alice"), jobs.add_token(con, "bob")
     con.close()
-    svc = Service(db, workers=0, daily_limit=1, extra=("--rate-limit", "3")).start()
+    svc = Service(db, workers=0, daily_limit=1, rate_limit=3).start()
     try:
         sub = client.upload(svc.url, alice, constant_policy(tmp_path / "a.onnx", 1), "a", "gennbv")["id"]
         client.upload(svc.url, bob, constant_policy(tmp_path / "b.onnx", 1, tag="b"), "b", "gennbv")

@@ -19,18 +19,6 @@ from tests.benchmark.onnx_models import constant_policy, endless_policy, memory_
 from tests.benchmark.service import TIME_LIMIT, Service, expect, free_port, result_rows, wait_final
 
 
-@pytest.fixture(scope="module")
-def gennbv_house_built():
-    """The houses the jobs here score (the first two of the gennbv track), built into this
-    session's target store first: the tests time the service's limits, not a first build of a
-    house, which can take longer than TIME_LIMIT on a busy machine."""
-    from benchmark.tracks import track_episodes
-    from scanrl.target_store import prepare
-
-    (group,) = track_episodes("gennbv", max_houses=2)
-    prepare(list(group.houses), group.env, workers=1, progress=False)
-
-
 @pytest.mark.slow
 def test_the_service_end_to_end(tmp_path, monkeypatch, gennbv_house_built):
     db = tmp_path / "lb.sqlite"
