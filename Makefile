@@ -101,6 +101,7 @@ perf: setup
 	$(BIN)/python perf/agents.py
 	$(BIN)/python perf/executor.py
 	$(BIN)/python perf/leaderboard_service.py
+	$(BIN)/python perf/leaderboard_load.py
 	$(BIN)/python perf/plan.py
 	$(BIN)/python perf/qc.py
 	$(BIN)/python perf/cli_help.py
@@ -119,6 +120,7 @@ perf-smoke: setup
 	$(BIN)/python perf/agents.py --steps 2 --train-steps 64 --houses 2
 	$(BIN)/python perf/executor.py --batches 1 --sets A --houses 1-2 --workers 2
 	$(BIN)/python perf/leaderboard_service.py --submissions 2 --max-houses 1
+	$(BIN)/python perf/leaderboard_load.py --clients 4 --seconds 4 --board 1
 	$(BIN)/python perf/plan.py --max-views 5
 	$(BIN)/python perf/ceiling.py --houses BAT10_SETA_HOUSE12
 	$(BIN)/python perf/qc.py --houses BAT1_SETA_HOUSE11 --azimuths 6

@@ -53,7 +53,8 @@ def start(db: Path, runners: int, max_houses: int) -> tuple[subprocess.Popen, st
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
     proc = subprocess.Popen([sys.executable, "-m", "benchmark.cli", "serve", "--db", str(db), "--port", str(port),
-                             "--workers", str(runners), "--max-houses", str(max_houses), "--daily-limit", "1000"],
+                             "--workers", str(runners), "--max-houses", str(max_houses), "--daily-limit", "1000",
+                             "--rate-limit", "0"],
                             start_new_session=True)
     url = f"http://127.0.0.1:{port}"
     for _ in range(300):

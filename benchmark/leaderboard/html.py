@@ -99,9 +99,6 @@ table.earlier { color: #666; }
 def _png(fig) -> str:
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=90)
-    import matplotlib.pyplot as plt
-
-    plt.close(fig)
     return base64.b64encode(buf.getvalue()).decode()
 
 
@@ -115,15 +112,14 @@ def _plots(track_rows: list[dict], track: str) -> str:
     """The track's figures as one embedded PNG: the mean coverage curves; for ranked rows, the
     ranking metric's mean and IQM with their intervals; and the performance profile (share of
     houses scoring at least tau), the ceiling's at 1 (100 for normalized AUC)."""
-    # matplotlib: loaded only to draw a figure
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    # matplotlib: loaded only to draw a figure. A Figure of its own, not pyplot's: the service
+    # renders pages on several threads, and pyplot's figure registry is one global
     import numpy as np
+    from matplotlib.figure import Figure
 
     now = [r for r in track_rows if r.get("rank")]
-    fig, axes = plt.subplots(1, 3 if now else 1, figsize=(16 if now else 6.5, 3.8), squeeze=False)
+    fig = Figure(figsize=(16 if now else 6.5, 3.8))
+    axes = fig.subplots(1, 3 if now else 1, squeeze=False)
     ax = axes[0][0]
     for r in track_rows:
         c = json.loads(r["curve"])
@@ -209,8 +205,9 @@ def _table(track: str, rs: list[dict], cols: tuple[str, ...], total: int, cls: s
     return "".join(out)
 
 
-def render_page(db: str | Path, counts: dict | None = None) -> str:
-    """The page from the database as it is now; ``counts`` (queued, running) when served."""
+def render_page(db: str | Path, counts: dict | None = None, board: str | None = None) -> str:
+    """The page from the database as it is now; ``counts`` (queued, running) when served;
+    ``board``: :func:`render_board`'s part, where the caller has it already."""
     parts = ["<!DOCTYPE html><html><head><meta charset='utf-8'><title>Houses3K Scan-RL leaderboard</title>",
              f"<style>{STYLE}</style></head><body><h1>Houses3K next-best-view leaderboard</h1>",
              f"<p>Protocol {PROTOCOL_VERSION}. {html.escape(RANKING)} Click a column header to sort. Baselines "
@@ -218,25 +215,34 @@ def render_page(db: str | Path, counts: dict | None = None) -> str:
     if counts is not None:
         parts.append(f"<p class='queue'>Submissions queued: <b id='queued'>{int(counts.get('queued', 0))}</b>, "
                      f"being scored: <b id='running'>{int(counts.get('running', 0))}</b>.</p>")
-    for track in TRACKS:
-        rs = ranked(track, rows(db, track))
-        total = track_size(track)
-        parts.append(f"<h2 id='track-{track}'>{track} track</h2><p class='note'>{html.escape(TRACK_NOTES[track])}</p>")
-        if not rs:
-            parts.append("<p>No rows yet.</p>")
-            continue
-        now = [r for r in rs if r["rank"]]
-        earlier = [r for r in rs if not r["rank"]]
-        if now:
-            parts.append(_table(track, now, NO_EARLY_STOP if track == "gennbv" else EARLY_STOP, total))
-        else:
-            parts.append(f"<p>No rows scored under protocol {PROTOCOL_VERSION} yet.</p>")
-        if earlier:
-            parts.append(f"<p class='note'>Scored under an earlier protocol: listed, not ranked (submit the file "
-                         f"again to rank it).</p>{_table(track, earlier, EARLIER, total, 'lb earlier')}")
-        parts.append(f"<img alt='coverage curves, ranking and performance profile, {track} track' "
-                     f"src='data:image/png;base64,{_plots(rs, track)}'>")
+    parts.append(render_board(db) if board is None else board)
     parts.append(f"<script>{SCRIPT}</script></body></html>")
+    return "\n".join(parts)
+
+
+def render_board(db: str | Path) -> str:
+    """The tracks' part of the page (tables and figures): what depends on the results table alone."""
+    return "\n".join(render_track(db, track) for track in TRACKS)
+
+
+def render_track(db: str | Path, track: str) -> str:
+    """One track's part of the page: its heading, tables and figures, from its rows alone."""
+    rs = ranked(track, rows(db, track))
+    parts = [f"<h2 id='track-{track}'>{track} track</h2><p class='note'>{html.escape(TRACK_NOTES[track])}</p>"]
+    if not rs:
+        return "\n".join([*parts, "<p>No rows yet.</p>"])
+    total = track_size(track)
+    now = [r for r in rs if r["rank"]]
+    earlier = [r for r in rs if not r["rank"]]
+    if now:
+        parts.append(_table(track, now, NO_EARLY_STOP if track == "gennbv" else EARLY_STOP, total))
+    else:
+        parts.append(f"<p>No rows scored under protocol {PROTOCOL_VERSION} yet.</p>")
+    if earlier:
+        parts.append(f"<p class='note'>Scored under an earlier protocol: listed, not ranked (submit the file "
+                     f"again to rank it).</p>{_table(track, earlier, EARLIER, total, 'lb earlier')}")
+    parts.append(f"<img alt='coverage curves, ranking and performance profile, {track} track' "
+                 f"src='data:image/png;base64,{_plots(rs, track)}'>")
     return "\n".join(parts)
 
 

@@ -113,7 +113,11 @@ def main(argv=None) -> int:
     p.add_argument("--eval-workers", type=int, default=1, help="evaluation processes per job")
     p.add_argument("--parent-pid", type=int, default=0,
                    help="exit, between jobs, once this process is no longer the runner's parent (0: never)")
+    p.add_argument("--nice", type=int, default=10, help="CPU priority given up by the runner and its evaluations "
+                   "(os.nice): scoring is batch work, and the service's requests go first")
     ns = p.parse_args(argv)
+    if ns.nice:
+        os.nice(ns.nice)
     limits = Limits(wall_s=ns.time_limit, memory_bytes=int(ns.memory_limit_gb * 2**30), max_houses=ns.max_houses)
     worker = f"{os.uname().nodename}:{os.getpid()}"
     con = jobs.open_db(ns.db)

@@ -16,12 +16,14 @@ evaluation process under the limits; one that dies is started again.
 from __future__ import annotations
 
 import hashlib
+import multiprocessing
 import os
 import sqlite3
 import subprocess
 import sys
 import tempfile
 import threading
+from concurrent.futures import ProcessPoolExecutor
 from contextlib import asynccontextmanager
 from pathlib import Path
 from typing import Literal
@@ -36,7 +38,8 @@ from python_multipart.multipart import MultipartParser, parse_options_header
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from benchmark.leaderboard import contract, jobs
-from benchmark.leaderboard.html import render_page
+from benchmark.leaderboard.cache import ResultsCache
+from benchmark.leaderboard.html import render_page, render_track
 from benchmark.leaderboard.ranking import api_rows
 from benchmark.leaderboard.rate import RequestRate
 from benchmark.leaderboard.submission import MAX_BYTES, declared_budget, name_problem
@@ -180,9 +183,23 @@ class _Submissions:
     def __init__(self, db: Path, folder: Path, max_bytes: int, daily_limit: int, rate_per_minute: int):
         self.db, self.folder, self.max_bytes, self.daily_limit = db, folder, max_bytes, daily_limit
         self.rate = RequestRate(rate_per_minute)
+        self._painter: ProcessPoolExecutor | None = None
+        self._painter_lock = threading.Lock()
+        self.cache = ResultsCache(background=self.painter)
         #: the tracks this service can score, as its schema lists them (the rest are refused with 422)
         self.tracks = tuple(t for t in TRACKS if closed_why(t) is None)
         self._local = threading.local()
+
+    def painter(self) -> ProcessPoolExecutor:
+        """The process that draws the page's figures again when a track gains a row."""
+        with self._painter_lock:
+            if self._painter is None:
+                self._painter = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"))
+        return self._painter
+
+    def close(self) -> None:
+        if self._painter is not None:
+            self._painter.shutdown(wait=False, cancel_futures=True)
 
     def con(self):
         if getattr(self._local, "con", None) is None:
@@ -303,6 +320,8 @@ def create_app(db: str | Path, uploads: str | Path | None = None, max_bytes: int
     jobs.open_db(db).close()
     pool = Runners(runners, ["--db", str(db), *(runner_args or [])]) if runners else None
 
+    subs = _Submissions(db, folder, max_bytes, daily_limit, rate_per_minute)
+
     @asynccontextmanager
     async def lifespan(app):
         if pool:
@@ -310,9 +329,9 @@ def create_app(db: str | Path, uploads: str | Path | None = None, max_bytes: int
         yield
         if pool:
             pool.stop()
+        subs.close()
 
     app = FastAPI(title="Houses3K next-best-view leaderboard", lifespan=lifespan)
-    subs = _Submissions(db, folder, max_bytes, daily_limit, rate_per_minute)
     _add_routes(app, subs)
     _add_error_bodies(app)
     app.openapi = lambda: _openapi(app)
@@ -376,7 +395,7 @@ def _add_routes(app: FastAPI, subs: _Submissions) -> None:
 
     @app.get("/api/v1/leaderboard", **contract.leaderboard_operation())
     def leaderboard(track: Literal[TRACKS] = Query(None, description="one track (default: all)")):
-        return api_rows(subs.db, track)
+        return subs.cache.get(subs.con(), ("rows", track), api_rows, (subs.db, track), track)
 
     @app.get("/healthz", response_model=contract.Health, operation_id="health")
     def healthz():
@@ -385,7 +404,10 @@ def _add_routes(app: FastAPI, subs: _Submissions) -> None:
 
     @app.get("/", response_class=HTMLResponse, operation_id="page")
     def page():
-        return HTMLResponse(render_page(subs.db, jobs.counts(subs.con())))
+        # a track's part is drawn again only when its own rows change
+        board = "\n".join(subs.cache.get(subs.con(), ("page", t), render_track, (subs.db, t), t, dear=True)
+                           for t in TRACKS)
+        return HTMLResponse(render_page(subs.db, jobs.counts(subs.con()), board=board))
 
 
 def serve(db: str | Path, host: str = "127.0.0.1", port: int = 8000, runners: int = 1,

@@ -8,6 +8,7 @@ import shutil
 import sqlite3
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -182,3 +183,47 @@ def test_the_request_rate_is_a_sliding_minute():
     assert RequestRate(0).wait_s("a") == 0
     with pytest.raises(ValueError, match="requests a minute"):
         RequestRate(-1)
+
+
+def test_the_board_is_built_once_a_change_and_a_dear_part_in_the_background(tmp_path):
+    from concurrent.futures import ThreadPoolExecutor
+
+    from benchmark.leaderboard.cache import ResultsCache, results_state
+    from benchmark.leaderboard.db import connect
+
+    con = connect(tmp_path / "lb.sqlite")
+    builds = []
+
+    def build(tag, track=None):   # a connection of its own: the background build runs on another thread
+        builds.append(tag)
+        own = connect(tmp_path / "lb.sqlite")
+        try:
+            return (tag, results_state(own, track))
+        finally:
+            own.close()
+
+    def add_row(track):
+        con.execute("INSERT INTO results (name, track, sha256, kind, submitted_at, episodes, curve, package_version, "
+                    "protocol_version, split_version, dataset_hash) VALUES ('r', ?, ?, 'discrete', 'now', 1, '[]', "
+                    "'v', 'p', 's', 'd')", (track, str(len(builds)) + track))
+
+    with ThreadPoolExecutor(1) as pool:
+        cache = ResultsCache(background=lambda: pool)
+        assert cache.get(con, "a", build, ("a",)) == ("a", (0, 0))
+        assert cache.get(con, "a", build, ("a",)) == ("a", (0, 0)) and builds == ["a"]   # unchanged: kept
+        add_row("gennbv")
+        assert cache.get(con, "a", build, ("a",)) == ("a", (1, 1)) and builds == ["a", "a"]   # a cheap one: now
+        def page():
+            return cache.get(con, "p", build, ("p", "random"), "random", dear=True)
+
+        # a dear one: the first build is the reader's; after a change the value before, until rebuilt
+        assert page() == ("p", (0, 0))
+        add_row("gennbv")   # another track's row: nothing to rebuild
+        assert page() == ("p", (0, 0)) and builds.count("p") == 1
+        add_row("random")
+        assert page() == ("p", (0, 0))   # stale, being rebuilt
+        deadline = time.monotonic() + 10
+        while page()[1] == (0, 0) and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert page() == ("p", (1, 3)) and builds.count("p") == 2
+    con.close()
