@@ -39,13 +39,19 @@ def _request(req: urllib.request.Request, timeout: float = 120.0) -> dict:
         retry = exc.headers.get("Retry-After", "") if exc.headers else ""
         raise ServiceError(exc.code, str(message), int(retry) if retry.isdigit() else None) from None
     except urllib.error.URLError as exc:
+        if isinstance(exc.reason, (ConnectionResetError, BrokenPipeError)):   # reached, then cut off
+            raise _dropped(req, exc.reason) from None
         raise ServiceError(0, f"cannot reach the leaderboard service at {req.full_url} ({exc.reason})") from None
     except (http.client.HTTPException, ConnectionError, TimeoutError) as exc:
-        # the service went away mid-request: it commits a submission before it answers 202, so an
-        # upload it did not answer is not stored, and sending it again is safe (a copy it did
-        # store is answered 409, naming it)
-        raise ServiceError(0, f"the leaderboard service at {req.full_url} dropped the connection before it answered "
-                              f"({type(exc).__name__}: {exc}): send the request again") from None
+        raise _dropped(req, exc) from None
+
+
+def _dropped(req: urllib.request.Request, exc: BaseException) -> ServiceError:
+    # the service went away mid-request: it commits a submission before it answers 202, so an
+    # upload it did not answer is not stored, and sending it again is safe (a copy it did store
+    # is answered 409, naming it)
+    return ServiceError(0, f"the leaderboard service at {req.full_url} dropped the connection before it answered "
+                           f"({type(exc).__name__}: {exc}): send the request again")
 
 
 def upload(server: str, token: str, path: str | Path, name: str, track: str, declared: dict | None = None) -> dict:

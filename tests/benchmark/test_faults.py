@@ -94,7 +94,7 @@ def test_a_connection_dropped_mid_request_is_answered_with_send_it_again(tmp_pat
     finally:
         t.join()
         srv.close()
-    assert "send the request again" in msg or "cannot reach" in msg, msg
+    assert "dropped the connection before it answered" in msg and msg.endswith("send the request again"), msg
 
 
 def _mount_small_disk(where: Path, mib: int) -> None:
