@@ -55,11 +55,11 @@ test: setup browser
 	$(BIN)/python -m pytest -q -ra -n $(TEST_WORKERS)
 
 # Longer than CI: the service fuzzed against its schema with many more examples an operation, and
-# the property tests (tests/*/test_properties.py) at the hypothesis profile "fuzz", fresh randomness
+# the property tests (tests/*/test_*_properties.py) at the hypothesis profile "fuzz", fresh randomness
 FUZZ_EXAMPLES ?= 400
 fuzz: setup
 	FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) HYPOTHESIS_PROFILE=fuzz $(BIN)/python -m pytest -q -ra -n $(TEST_WORKERS) \
-	  tests/benchmark/test_api_contract.py tests/houses3k/test_properties.py tests/scanrl/test_properties.py
+	  tests/benchmark/test_api_contract.py tests/houses3k/test_house_properties.py tests/scanrl/test_config_properties.py
 
 # The documentation site (docs/, mkdocs.yml) into site/; a broken link or reference fails it.
 docs: setup

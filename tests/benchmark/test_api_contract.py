@@ -59,7 +59,8 @@ def test_schemathesis_finds_nothing_and_refused_requests_change_no_row(tmp_path,
         assert entries, "schemathesis sent nothing"
         statuses = {e["response"]["status"] for e in entries}
         assert not {s for s in statuses if s >= 500}, out[-4000:]
-    print("\n".join(line for rc, out, _ in runs for line in out.splitlines() if "generated" in line))
+    said = [line for _, out, _ in runs for line in out.splitlines() if "generated" in line or "dropped" in line]
+    print("\n".join(said))
     with_token, without = runs[0][2], runs[1][2]
     assert {e["response"]["status"] for e in without if "/api/v1/submissions" in e["request"]["url"]} <= \
         {401, 404, 405, 422}
