@@ -1,6 +1,7 @@
 """Properties that hold for every input (hypothesis): an env config survives the trip through a
-dict and a policy card, a config with a bad key or value is refused naming it, and the plan frame
-maps a mesh's points to the scene and back for every unit and up axis."""
+dict and a policy card, a training config through its TOML, a config or a --set with a bad key or
+value is refused naming it, and the plan frame maps a mesh's points to the scene and back for every
+unit and up axis."""
 import dataclasses
 import json
 
@@ -111,3 +112,29 @@ def test_the_plan_frame_maps_mesh_points_to_the_scene_and_back(units, up, shift,
     assert np.allclose(out[:3, :3] @ out[:3, :3].T, np.eye(3)) and np.isclose(np.linalg.det(out[:3, :3]), 1.0)
     # z-up in the scene is the mesh's own up axis
     assert np.allclose(frame.rotation_to_mesh(np.eye(3))[:, 2], np.eye(3)["xyz".index(up)])
+
+
+@given(env=env_configs(), seed=st.integers(0, 2**31 - 1), episodes=st.integers(1, 10**6),
+       gamma=st.floats(0.5, 0.999, **finite), data=st.data())
+def test_a_training_config_survives_its_toml(tmp_path_factory, env, seed, episodes, gamma, data):
+    from scanrl.agents.runconfig import bundled_configs, config_to_toml, load_config
+
+    base = load_config(data.draw(st.sampled_from(bundled_configs())))
+    cfg = dataclasses.replace(base, seed=seed, episodes=episodes, gamma=gamma,
+                              env=dataclasses.replace(env, action_space=base.env.action_space))
+    path = tmp_path_factory.mktemp("toml") / "run.toml"
+    path.write_text(config_to_toml(cfg))
+    assert load_config(path) == cfg
+
+
+@given(seed=st.integers(0, 2**31 - 1), steps=st.integers(1, 500), key=st.sampled_from(["sead", "env.max_stepz"]))
+def test_settings_set_what_they_name_and_refuse_an_unknown_key_in_one_line(seed, steps, key):
+    from scanrl.agents.runconfig import load_config, parse_settings, with_settings
+
+    base = load_config("single_3lv_45")
+    cfg = with_settings(base, parse_settings([f"seed={seed}", f"env.max_steps={steps}"]))
+    assert (cfg.seed, cfg.env.max_steps) == (seed, steps) and cfg.env.frame_stack == base.env.frame_stack
+    with pytest.raises(ValueError) as info:
+        parse_settings([f"{key}=1"])
+    msg = str(info.value)
+    assert "\n" not in msg and msg.startswith("--set") and key.rsplit(".")[-1] in msg
