@@ -23,6 +23,7 @@ import subprocess
 import sys
 import tempfile
 import threading
+import time
 from concurrent.futures import ProcessPoolExecutor
 from contextlib import asynccontextmanager
 from pathlib import Path
@@ -122,6 +123,19 @@ class _Form:
             self.file_path.unlink(missing_ok=True)
 
 
+def _exit_with_parent(parent: int) -> None:
+    """In the page's painter process: exit once the server that started it is gone. A pool's
+    worker holds both ends of its own task pipe, so a server killed outright would leave it
+    waiting for ever (the job runners check their parent the same way)."""
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(1.0)
+        os._exit(0)
+
+    threading.Thread(target=watch, daemon=True).start()
+
+
 def _no_space() -> HTTPException:
     return HTTPException(503, "the service is out of disk space: nothing of this upload was kept; send it again "
                               "later", headers={"Retry-After": "60"})
@@ -194,12 +208,13 @@ class _Submissions:
         """The process that draws the page's figures again when a track gains a row."""
         with self._painter_lock:
             if self._painter is None:
-                self._painter = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"))
+                self._painter = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"),
+                                                    initializer=_exit_with_parent, initargs=(os.getpid(),))
         return self._painter
 
     def close(self) -> None:
         if self._painter is not None:
-            self._painter.shutdown(wait=False, cancel_futures=True)
+            self._painter.shutdown(wait=True, cancel_futures=True)
 
     def con(self):
         if getattr(self._local, "con", None) is None:

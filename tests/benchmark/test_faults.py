@@ -230,3 +230,56 @@ def test_a_backup_taken_while_jobs_run_restores_to_a_database_a_server_starts_on
     with pytest.raises(BackupError, match="not an SQLite database"):
         restore(broken, tmp_path / "other.sqlite")
     assert not (tmp_path / "other.sqlite").exists()
+
+
+def _children(pid: int, marker: str) -> list[int]:
+    """PIDs of ``pid``'s child processes whose command line holds ``marker`` (read from /proc)."""
+    out = []
+    for proc in Path("/proc").iterdir():
+        try:
+            ppid = int((proc / "stat").read_text().rsplit(")", 1)[1].split()[1])
+            args = (proc / "cmdline").read_bytes().decode(errors="replace")
+        except (OSError, ValueError, IndexError):
+            continue
+        if proc.name.isdigit() and ppid == pid and marker in args:
+            out.append(int(proc.name))
+    return out
+
+
+def test_a_server_killed_outright_leaves_no_page_painter_behind(tmp_path, monkeypatch):
+    import urllib.request
+
+    import numpy as np
+
+    from benchmark.leaderboard.db import connect, insert_row
+    from tests.benchmark.rows import HOUSES, episodes, result_doc
+
+    monkeypatch.setenv("HOME", str(tmp_path))
+    db = tmp_path / "lb.sqlite"
+    con = connect(db)
+    rng = np.random.default_rng(0)
+    steps = {h: int(rng.integers(9, 14)) for h in HOUSES}
+    insert_row(con, "a", "geometry", "sha-a", "discrete", result_doc(episodes(steps.get)), baseline=False)
+    svc = Service(db, workers=0).start()
+    try:
+        urllib.request.urlopen(svc.url + "/", timeout=60).read()   # the first page: drawn by its reader
+        insert_row(con, "b", "geometry", "sha-b", "discrete", result_doc(episodes(lambda h: 8)), baseline=False)
+        urllib.request.urlopen(svc.url + "/", timeout=60).read()   # the track redrawn in the painter
+        deadline = time.monotonic() + 30
+        while not (painters := _children(svc.proc.pid, "multiprocessing")) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert painters, "no painter process was started"
+        deadline = time.monotonic() + 60   # the new row shows once the painter has drawn it
+        while "data-v='b'" not in urllib.request.urlopen(svc.url + "/", timeout=60).read().decode() and \
+                time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert "data-v='b'" in urllib.request.urlopen(svc.url + "/", timeout=60).read().decode()
+        svc.proc.send_signal(signal.SIGKILL)
+        svc.proc.wait()
+        deadline = time.monotonic() + 10
+        while any(Path(f"/proc/{p}").exists() for p in painters) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert not [p for p in painters if Path(f"/proc/{p}").exists()], "the painter outlived its server"
+    finally:
+        svc.stop(signal.SIGKILL)
+        con.close()
