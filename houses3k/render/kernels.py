@@ -40,16 +40,21 @@ def _house_rgb(f, b1, b2, normals, uv, tex, sun, ambient, textured):
     y = min(max((1.0 - v) * H - 0.5, 0.0), H - 1.001)
     x0, y0 = int(x), int(y)
     fx, fy = x - x0, y - y0
-    out = [0.0, 0.0, 0.0]
-    for c in range(3):
-        t00 = _BYTE_TO_UNIT[tex[y0, x0, c]]
-        t01 = _BYTE_TO_UNIT[tex[y0, x0 + 1, c]]
-        t10 = _BYTE_TO_UNIT[tex[y0 + 1, x0, c]]
-        t11 = _BYTE_TO_UNIT[tex[y0 + 1, x0 + 1, c]]
-        top = t00 * (1 - fx) + t01 * fx
-        bot = t10 * (1 - fx) + t11 * fx
-        out[c] = (top * (1 - fy) + bot * fy) * shade
-    return out[0], out[1], out[2]
+    # three scalars, not a list: a list is a heap allocation a pixel
+    return (_bilinear(tex, y0, x0, 0, fx, fy) * shade, _bilinear(tex, y0, x0, 1, fx, fy) * shade,
+            _bilinear(tex, y0, x0, 2, fx, fy) * shade)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _bilinear(tex, y0, x0, c, fx, fy):
+    """Channel ``c`` of ``tex`` (uint8) at (y0 + fy, x0 + fx), in [0, 1]."""
+    t00 = _BYTE_TO_UNIT[tex[y0, x0, c]]
+    t01 = _BYTE_TO_UNIT[tex[y0, x0 + 1, c]]
+    t10 = _BYTE_TO_UNIT[tex[y0 + 1, x0, c]]
+    t11 = _BYTE_TO_UNIT[tex[y0 + 1, x0 + 1, c]]
+    top = t00 * (1 - fx) + t01 * fx
+    bot = t10 * (1 - fx) + t11 * fx
+    return top * (1 - fy) + bot * fy
 
 
 @njit(cache=True, nogil=True, inline="always")
