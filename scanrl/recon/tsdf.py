@@ -239,6 +239,7 @@ def _fuse(depth, pose, fx, fy, cx, cy, lo, voxel, n, trunc, max_depth, K, table,
     ox, oy, oz = pose[0, 3], pose[1, 3], pose[2, 3]
     nb = -(-n // BRICK)
     nt = 0
+    inv_voxel = exact_reciprocal(voxel)
     for r in range(H):
         for c in range(W):
             z = depth[r, c]
@@ -257,9 +258,9 @@ def _fuse(depth, pose, fx, fy, cx, cy, lo, voxel, n, trunc, max_depth, K, table,
                 zs = z + k * step
                 if zs <= 0.0:
                     continue
-                ix = int(math.floor((ox + zs * wx - lo) / voxel))
-                iy = int(math.floor((oy + zs * wy - lo) / voxel))
-                iz = int(math.floor((oz + zs * wz - lo) / voxel))
+                ix = _cell(ox + zs * wx - lo, voxel, inv_voxel)
+                iy = _cell(oy + zs * wy - lo, voxel, inv_voxel)
+                iz = _cell(oz + zs * wz - lo, voxel, inv_voxel)
                 if ix < 0 or iy < 0 or iz < 0 or ix >= n or iy >= n or iz >= n:
                     continue
                 # projective signed distance of the voxel centre along this ray
@@ -281,6 +282,21 @@ def _fuse(depth, pose, fx, fy, cx, cy, lo, voxel, n, trunc, max_depth, K, table,
                 pool[f, 3] = count + 1.0
     _integrate(nt, pool, touched, old_t, old_w, band, brick_slot, slot_pool, offsets, owners, counts, covered)
     return nt
+
+
+@njit(cache=True, nogil=True)
+def exact_reciprocal(x):
+    """``1 / x`` where multiplying by it gives the bits dividing by ``x`` gives (``x`` a power
+    of two: both are the exact quotient, rounded once), else 0. A division a coordinate is most
+    of a fusion sample's cost."""
+    return 1.0 / x if x > 0.0 and math.frexp(x)[0] == 0.5 else 0.0
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _cell(offset, voxel, inv_voxel):
+    """The voxel index of a coordinate ``offset`` units above the grid's lower bound:
+    ``floor(offset / voxel)``, by the reciprocal ``inv_voxel`` where that is exact (else 0)."""
+    return int(math.floor(offset * inv_voxel if inv_voxel > 0.0 else offset / voxel))
 
 
 @njit(cache=True, nogil=True, inline="always")

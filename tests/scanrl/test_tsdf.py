@@ -38,9 +38,11 @@ def _numpy_fusion(frames, cfg: TSDFConfig, fx, fy, cx, cy):
     return tsdf, weight
 
 
-def test_bricked_fusion_equals_dense_numpy_fusion():
-    # 2-unit voxels: a 100^3 grid, so its last bricks along each axis are cut at 4 of 8 voxels
-    cfg = TSDFConfig(voxel=2.0)
+@pytest.mark.parametrize("voxel", [2.0, 1.5])
+def test_bricked_fusion_equals_dense_numpy_fusion(voxel):
+    # 2-unit voxels: a 100^3 grid, so its last bricks along each axis are cut at 4 of 8 voxels;
+    # 1.5 (not a power of two) takes the kernel's dividing path and a grid bound off the voxels
+    cfg = TSDFConfig(voxel=voxel)
     env = ScanEnv(house="BAT1_SETA_HOUSE3", config=EnvConfig(tsdf=cfg, keep_frames=True))
     env.reset(seed=0)
     for a in (0, 0, 2, 4, 1):
@@ -108,3 +110,19 @@ def test_the_coverage_probe_lists_exactly_the_voxels_of_the_numpy_rule():
         index, owner = _probe_by_numpy(pts, cfg, threshold)
         assert np.array_equal(probe.index, index) and np.array_equal(probe.owner, owner)
         assert probe.voxel_table() is probe.voxel_table()   # computed once
+
+
+def test_the_fusions_reciprocal_is_used_only_where_it_gives_the_quotients_bits():
+    from scanrl.recon.tsdf import exact_reciprocal
+
+    rng = np.random.Generator(np.random.PCG64(5))
+    x = rng.uniform(-300.0, 300.0, 200_000)
+    for v in (0.25, 0.5, 1.0, 2.0, 4.0):
+        assert exact_reciprocal(v) == 1.0 / v
+        assert np.array_equal(x * exact_reciprocal(v), x / v)
+    for v in (1.5, 0.3, 3.0, 0.0):
+        assert exact_reciprocal(v) == 0.0
+    # and why: by another voxel the product and the quotient differ in the last bit, at times
+    # where the floor of a sample's voxel index would too
+    assert all((x * (1.0 / v) != x / v).any() for v in (1.5, 0.75, 0.1))
+
