@@ -3,7 +3,7 @@
 
 SB3 wants an env reset in the step that ends its episode, with the last observation in
 ``info["terminal_observation"]``: the wrapped env runs in Gymnasium's SAME_STEP autoreset mode and
-its vector infos are split into one dict per env, the final step's info for an env whose episode
+hands over its envs' own info dicts (``step_envs``), the final step's info for an env whose episode
 ended (the reset's info is in ``reset_infos``, as SB3's own vector envs keep it).
 """
 from __future__ import annotations
@@ -15,20 +15,6 @@ from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
 from scanrl.vector import ScanVecEnv, ShardedScanVecEnv
-
-
-def unbatch_infos(infos: dict[str, Any], n: int) -> list[dict[str, Any]]:
-    """Gymnasium's vector infos (arrays over the envs with ``_key`` masks) as ``n`` per-env dicts."""
-    out: list[dict[str, Any]] = [{} for _ in range(n)]
-    for key, value in infos.items():
-        if key.startswith("_"):
-            continue
-        mask = infos.get(f"_{key}", np.ones(n, dtype=bool))
-        per_env = unbatch_infos(value, n) if isinstance(value, dict) else None
-        for i in np.flatnonzero(mask):
-            item = per_env[i] if per_env is not None else value[i]
-            out[i][key] = item.item() if isinstance(item, np.generic) else item
-    return out
 
 
 class SB3VecEnv(VecEnv):
@@ -58,8 +44,7 @@ class SB3VecEnv(VecEnv):
     def reset(self) -> np.ndarray:
         seeds = None if all(s is None for s in self._seeds) else list(self._seeds)
         options = self._options[0] or None   # one options dict for all envs (Gymnasium's vector reset)
-        obs, infos = self.venv.reset(seed=seeds, options=options)
-        self.reset_infos = unbatch_infos(infos, self.num_envs)
+        obs, self.reset_infos = self.venv.reset_envs(seed=seeds, options=options)
         self._reset_seeds()
         self._reset_options()
         return obs
@@ -68,18 +53,15 @@ class SB3VecEnv(VecEnv):
         self._actions = np.asarray(actions)
 
     def step_wait(self):
-        obs, rewards, term, trunc, infos = self.venv.step(self._actions)
-        per_env = unbatch_infos(infos, self.num_envs)
-        final_obs = infos.get("final_obs")
-        for i, info in enumerate(per_env):
-            if term[i] or trunc[i]:
-                last = info.pop("final_info")
-                self.reset_infos[i] = {k: v for k, v in info.items() if k != "final_obs"}
-                info.clear()
-                info.update(last)
-                info["terminal_observation"] = final_obs[i]
+        # the envs' own info dicts: batching them into Gymnasium's arrays only to split them
+        # again here cost more than the step's Python
+        obs, rewards, term, trunc, infos, finals = self.venv.step_envs(self._actions)
+        for i, (final_obs, final_info) in finals.items():
+            self.reset_infos[i] = infos[i]
+            infos[i] = {**final_info, "terminal_observation": final_obs}
+        for i, info in enumerate(infos):
             info["TimeLimit.truncated"] = bool(trunc[i] and not term[i])
-        return obs, rewards.astype(np.float32), term | trunc, per_env
+        return obs, rewards.astype(np.float32), term | trunc, infos
 
     def close(self) -> None:
         self.venv.close()

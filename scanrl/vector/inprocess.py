@@ -37,6 +37,19 @@ def autoreset_mode_of(mode: AutoresetMode | str) -> AutoresetMode:
     return mode
 
 
+def vector_infos(venv: VectorEnv, infos: list[dict], finals: dict[int, tuple[np.ndarray, dict]] | None = None
+                 ) -> dict[str, Any]:
+    """Gymnasium's vector convention, whole: every key of the per-env ``infos`` as an array over
+    the envs, beside a boolean ``_key`` mask of the envs that set it (nested dicts alike); with
+    ``finals`` (env -> (final_obs, final_info)), those two keys for the envs that ended."""
+    out: dict[str, Any] = {}
+    for i, info in enumerate(infos):
+        out = venv._add_info(out, info, i)
+    for i, (final_obs, final_info) in (finals or {}).items():
+        out = venv._add_info(out, {"final_obs": final_obs, "final_info": final_info}, i)
+    return out
+
+
 class ScanVecEnv(VectorEnv):
     """``num_envs`` copies of :class:`scanrl.env.ScanEnv` built with the same arguments."""
 
@@ -62,13 +75,26 @@ class ScanVecEnv(VectorEnv):
         self._needs_reset = np.zeros(num_envs, dtype=bool)
 
     def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None):
+        obs, infos = self.reset_envs(seed=seed, options=options)
+        return obs, vector_infos(self, infos)
+
+    def reset_envs(self, *, seed: int | list[int] | None = None, options: dict | None = None):
+        """:meth:`reset` with the infos as one dict per env (a list), not batched."""
         seeds = seed if isinstance(seed, list) else [None if seed is None else seed + i for i in range(self.num_envs)]
         # one after another: parallel resets would each build a house that is not cached yet
         out = [e.reset(seed=seeds[i], options=options) for i, e in enumerate(self.envs)]
         self._needs_reset[:] = False
-        return np.stack([o for o, _ in out]), self._infos([i for _, i in out])
+        return np.stack([o for o, _ in out]), [i for _, i in out]
 
     def step(self, actions):
+        obs, rewards, term, trunc, infos, finals = self.step_envs(actions)
+        return obs, rewards, term, trunc, vector_infos(self, infos, finals)
+
+    def step_envs(self, actions):
+        """:meth:`step` with the infos as one dict per env (a list), not batched, and the
+        SAME_STEP autoreset's ends as ``{env: (final_obs, final_info)}``: what a shard sends its
+        caller (a few small dicts pickle several times faster than the batched arrays) and what
+        stable-baselines3 wants."""
         n = self.num_envs
         moved = np.zeros(n)
         active = [i for i in range(n) if not self._needs_reset[i]]
@@ -101,25 +127,14 @@ class ScanVecEnv(VectorEnv):
         if self.metadata["autoreset_mode"] == AutoresetMode.SAME_STEP:
             for i in np.flatnonzero(term | trunc):
                 final_obs, reward, terminated, truncated, final_info = results[i]
-                finals[i] = final_obs, final_info
+                finals[int(i)] = final_obs, final_info
                 obs_i, info_i = self.envs[i].reset()
                 results[i] = (obs_i, reward, terminated, truncated, info_i)
         else:
             self._needs_reset = term | trunc
         obs = np.stack([r[0] for r in results])
         rewards = np.array([r[1] for r in results], dtype=np.float64)
-        infos = self._infos([r[4] for r in results])
-        for i, (final_obs, final_info) in finals.items():
-            infos = self._add_info(infos, {"final_obs": final_obs, "final_info": final_info}, i)
-        return obs, rewards, term, trunc, infos
-
-    def _infos(self, infos: list[dict]) -> dict[str, Any]:
-        """Gymnasium's vector convention, whole: every key of the envs' infos as an array over the
-        envs, beside a boolean ``_key`` mask of the envs that set it (nested dicts alike)."""
-        out: dict[str, Any] = {}
-        for i, info in enumerate(infos):
-            out = self._add_info(out, info, i)
-        return out
+        return obs, rewards, term, trunc, [r[4] for r in results], finals
 
     def close_extras(self, **kwargs) -> None:
         if self._pool:

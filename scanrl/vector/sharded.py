@@ -23,7 +23,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from groundwork.executor import default_workers
-from scanrl.vector.inprocess import ScanVecEnv, autoreset_mode_of
+from scanrl.vector.inprocess import ScanVecEnv, autoreset_mode_of, vector_infos
 
 
 def _shard_worker(conn, num_envs: int, autoreset_mode: AutoresetMode, env_kwargs: dict[str, Any]) -> None:
@@ -43,9 +43,9 @@ def _shard_worker(conn, num_envs: int, autoreset_mode: AutoresetMode, env_kwargs
             break
         try:
             if cmd == "reset":
-                out = venv.reset(seed=args[0], options=args[1])
+                out = venv.reset_envs(seed=args[0], options=args[1])
             elif cmd == "step":
-                out = venv.step(args)
+                out = venv.step_envs(args)
             else:
                 raise ValueError(f"unknown command {cmd!r}")
             conn.send(("ok", out, None))
@@ -125,42 +125,35 @@ class ShardedScanVecEnv(VectorEnv):
         return values[self._bounds[i]:self._bounds[i + 1]]
 
     def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None):
+        obs, infos = self.reset_envs(seed=seed, options=options)
+        return obs, vector_infos(self, infos)
+
+    def reset_envs(self, *, seed: int | list[int] | None = None, options: dict | None = None):
+        """:meth:`reset` with one info dict per env (:meth:`ScanVecEnv.reset_envs`)."""
         n = self.num_envs
         seeds = seed if isinstance(seed, list) else [None if seed is None else seed + i for i in range(n)]
         for i, conn in enumerate(self._conns):
             conn.send(("reset", (list(self._shard(seeds, i)), options)))
-        outs = self._gather(lambda: self._local.reset(seed=list(self._shard(seeds, len(self._conns))),
-                                                      options=options))
-        return np.concatenate([o for o, _ in outs]), self._merge([inf for _, inf in outs], self._sizes)
+        outs = self._gather(lambda: self._local.reset_envs(seed=list(self._shard(seeds, len(self._conns))),
+                                                           options=options))
+        return np.concatenate([o for o, _ in outs]), [info for _, infos in outs for info in infos]
 
     def step(self, actions):
+        obs, rewards, term, trunc, infos, finals = self.step_envs(actions)
+        return obs, rewards, term, trunc, vector_infos(self, infos, finals)
+
+    def step_envs(self, actions):
+        """:meth:`step` with one info dict per env and the ends apart
+        (:meth:`ScanVecEnv.step_envs`): the shards' replies as they came, joined."""
         actions = np.asarray(actions)
         if len(actions) != self.num_envs:
             raise ValueError(f"expected {self.num_envs} actions, got {len(actions)}")
         for i, conn in enumerate(self._conns):
             conn.send(("step", self._shard(actions, i)))
-        outs = self._gather(lambda: self._local.step(self._shard(actions, len(self._conns))))
+        outs = self._gather(lambda: self._local.step_envs(self._shard(actions, len(self._conns))))
         obs, rew, term, trunc = (np.concatenate([o[j] for o in outs]) for j in range(4))
-        return obs, rew, term, trunc, self._merge([o[4] for o in outs], self._sizes)
-
-    @staticmethod
-    def _merge(infos: list[dict[str, Any]], sizes: list[int]) -> dict[str, Any]:
-        """The shards' vector infos as one: arrays and ``_key`` masks concatenated in shard order,
-        nested dicts alike. A key that only some shards set (``final_obs``: only shards where an
-        episode ended) is zeros, None or False in the others, as Gymnasium fills it."""
-        keys = list(dict.fromkeys(k for inf in infos for k in inf))
-        out: dict[str, Any] = {}
-        for k in keys:
-            parts = [inf.get(k) for inf in infos]
-            like = next(p for p in parts if p is not None)
-            if isinstance(like, dict):
-                out[k] = ShardedScanVecEnv._merge([p if p is not None else {} for p in parts], sizes)
-            else:
-                out[k] = np.concatenate([p if p is not None else
-                                         (np.full(n, None, dtype=object) if like.dtype == object
-                                          else np.zeros((n, *like.shape[1:]), dtype=like.dtype))
-                                         for p, n in zip(parts, sizes, strict=True)])
-        return out
+        finals = {int(self._bounds[k]) + i: end for k, o in enumerate(outs) for i, end in o[5].items()}
+        return obs, rew, term, trunc, [info for o in outs for info in o[4]], finals
 
     def close_extras(self, **kwargs) -> None:
         if getattr(self, "_closed", True):
