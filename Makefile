@@ -96,6 +96,7 @@ perf: setup
 	$(BIN)/python perf/texel_density.py
 	$(BIN)/python perf/render.py
 	$(BIN)/python perf/env_step.py
+	$(BIN)/python perf/step_costs.py
 	$(BIN)/python perf/reset.py
 	$(BIN)/python perf/csg_bodies.py
 	$(BIN)/python perf/agents.py
@@ -115,6 +116,7 @@ perf-smoke: setup
 	$(BIN)/python perf/texel_density.py --densities 25,50 --batches 1 --houses 1
 	$(BIN)/python perf/render.py
 	$(BIN)/python perf/env_step.py --steps 20 --envs 2 --ref-steps 2
+	$(BIN)/python perf/step_costs.py --steps 20 --envs 2
 	$(BIN)/python perf/reset.py --houses BAT1_SETA_HOUSE1
 	$(BIN)/python perf/csg_bodies.py --batches 1 --houses 1-2 --workers 1
 	$(BIN)/python perf/agents.py --steps 2 --train-steps 64 --houses 2
