@@ -78,6 +78,10 @@ class TrainConfig:
                  "(nature's strides, half the channels; the default, chosen by benchmark study)")
     n_envs: int = option(16, "envs collected from together (the paper's: 1)")
     processes: int = option(0, "processes the n_envs are sharded over, this one included (0: one per core)")
+    collector: str = option(
+        "processes", "where the envs step: processes (on this machine) or ray (as many Ray actors as processes "
+                     "would be, on the cluster at ray_address); the same episodes either way")
+    ray_address: str = option("", "the Ray cluster of collector = ray (empty: this process's Ray, or a local one)")
     features_dim: int = option(256, "width of the dense layer after the convolutions")
     gamma: float = option(0.95, "discount (DQN 0.95; the ddpg configs set 0.99)")
     checkpoint_every: int = option(25, "episodes between checkpoints (model, replay, progress)")
@@ -142,7 +146,9 @@ class TrainConfig:
         if self.processes < 0:
             raise ValueError(f"processes must be >= 0 (0: one per core), got {self.processes}")
         self.off_policy.validate()
-        if self.target_mesh and self.processes != 1:
+        if self.collector not in ("processes", "ray"):
+            raise ValueError(f"collector must be processes or ray, got {self.collector!r}")
+        if self.target_mesh and (self.processes != 1 or self.collector != "processes"):
             raise ValueError("a target_mesh run steps its envs in one process: set processes = 1")
         for name in registry.names():
             getattr(self, name).validate()

@@ -77,8 +77,10 @@ def make_env(cfg: TrainConfig) -> ScanEnv:
 
 
 def make_vec_env(cfg: TrainConfig) -> SB3VecEnv:
-    """The ``n_envs`` envs a run collects from, over ``processes`` processes, as an SB3 VecEnv."""
-    return SB3VecEnv(cfg.n_envs, processes=cfg.processes, **env_kwargs(cfg))
+    """The ``n_envs`` envs a run collects from, over ``processes`` processes (or Ray actors), as
+    an SB3 VecEnv."""
+    return SB3VecEnv(cfg.n_envs, processes=cfg.processes, collector=cfg.collector, ray_address=cfg.ray_address,
+                     **env_kwargs(cfg))
 
 
 def build_model(cfg: TrainConfig, venv):

@@ -14,7 +14,10 @@ import numpy as np
 from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
-from scanrl.vector import ScanVecEnv, ShardedScanVecEnv
+from scanrl.vector import RayScanVecEnv, ScanVecEnv, ShardedScanVecEnv
+
+#: where a run's envs step: worker processes on this machine, or Ray actors
+COLLECTORS = ("processes", "ray")
 
 
 class SB3VecEnv(VecEnv):
@@ -23,20 +26,30 @@ class SB3VecEnv(VecEnv):
     - ``num_envs``: envs stepped together (at least 1);
     - ``processes``: processes they are sharded over, the caller's included (1: all in this
       process, :class:`scanrl.vector.ScanVecEnv`; 0: one per core, at most one per env);
+    - ``collector``: ``"processes"`` (those processes, on this machine) or ``"ray"`` (that many
+      Ray actors instead, :class:`scanrl.vector.RayScanVecEnv`, on the cluster at ``ray_address``
+      or a local Ray instance);
     - ``env_kwargs``: :class:`scanrl.env.ScanEnv`'s arguments (house ids and a config: they must
-      pickle when ``processes`` > 1).
+      pickle when ``processes`` > 1 or on Ray).
 
     Env ``i`` is seeded with ``seed + i`` by ``seed(seed)`` before the first reset, as SB3 seeds.
     """
 
-    def __init__(self, num_envs: int, processes: int = 1, **env_kwargs: Any):
+    def __init__(self, num_envs: int, processes: int = 1, collector: str = "processes", ray_address: str = "",
+                 **env_kwargs: Any):
         if num_envs < 1:
             raise ValueError(f"n_envs must be at least 1, got {num_envs}")
-        if processes == 1 or num_envs == 1:
-            self.venv = ScanVecEnv(num_envs, threads=1, autoreset_mode=AutoresetMode.SAME_STEP, **env_kwargs)
+        if collector not in COLLECTORS:
+            raise ValueError(f"collector must be one of {', '.join(COLLECTORS)}, got {collector!r}")
+        same_step = AutoresetMode.SAME_STEP
+        if collector == "ray":
+            self.venv = RayScanVecEnv(num_envs, actors=processes or None, autoreset_mode=same_step,
+                                      ray_address=ray_address or None, **env_kwargs)
+        elif processes == 1 or num_envs == 1:
+            self.venv = ScanVecEnv(num_envs, threads=1, autoreset_mode=same_step, **env_kwargs)
         else:
-            self.venv = ShardedScanVecEnv(num_envs, processes=processes or None,
-                                          autoreset_mode=AutoresetMode.SAME_STEP, **env_kwargs)
+            self.venv = ShardedScanVecEnv(num_envs, processes=processes or None, autoreset_mode=same_step,
+                                          **env_kwargs)
         self._render_mode = env_kwargs.get("render_mode")
         super().__init__(num_envs, self.venv.single_observation_space, self.venv.single_action_space)
         self._actions: np.ndarray | None = None
