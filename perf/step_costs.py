@@ -164,9 +164,9 @@ def vector_table(venv, n_envs: int, steps: int, sharded: bool) -> tuple[dict[str
     if sharded:
         reply = ("ok", venv._local.step_envs(actions(venv._sizes[-1], 7)), None)
         t = time.perf_counter()
-        for _ in range(20):
+        for _ in range(200):
             pickle.loads(pickle.dumps(reply, protocol=pickle.HIGHEST_PROTOCOL))
-        ms["IPC (pickle, both ends)"] = 1e3 * (time.perf_counter() - t) / 20 / venv._sizes[-1]
+        ms["IPC (pickle, both ends)"] = 1e3 * (time.perf_counter() - t) / 200 / venv._sizes[-1]
     venv.close()
     return ms, 1e3 * wall / (rounds * n_envs)
 
