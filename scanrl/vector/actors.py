@@ -63,7 +63,11 @@ class RayScanVecEnv(ShardedVecEnv):
                                probe.action_space)
         if not ray.is_initialized():
             kw: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False}
-            ray.init(address=ray_address, **kw) if ray_address else ray.init(num_cpus=len(sizes), **kw)
+            if ray_address:
+                kw["address"] = ray_address
+            else:
+                kw["num_cpus"] = len(sizes)   # a local instance: a CPU per actor
+            ray.init(**kw)
         self._ray = ray
         actor = ray.remote(num_cpus=1, max_restarts=0)(_Shard)
         self._actors = [actor.remote(size, mode, env_kwargs) for size in sizes]

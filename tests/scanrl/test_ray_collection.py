@@ -78,3 +78,18 @@ def test_training_on_ray_actors_gives_the_weights_of_one_process(ray_local, tmp_
 
     a, b = (algo_class("dqn").load(r.policy, device="cpu").policy.state_dict() for r in (here, there))
     assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a), digest
+
+
+def test_collection_on_ray_without_ray_says_how_to_install_it(monkeypatch):
+    import builtins
+
+    real = builtins.__import__
+
+    def no_ray(name, *a, **k):
+        if name == "ray" or name.startswith("ray."):
+            raise ImportError("No module named 'ray'")
+        return real(name, *a, **k)
+
+    monkeypatch.setattr(builtins, "__import__", no_ray)
+    with pytest.raises(ImportError, match=r"pip install 'houses3k\[ray\]'"):
+        RayScanVecEnv(2, actors=2, house=HOUSES[0], config=SMALL)
