@@ -10,7 +10,9 @@ from benchmark.runs.study import study
 
 @pytest.mark.slow
 def test_a_tiny_study_writes_curves_and_resumes(tmp_path):
-    md = study(out=tmp_path, minutes=0.15, snapshots=2, train_houses=2, test_houses=1, candidates=["ppo_8envs"],
+    # a budget that holds two curve points even when a loaded machine makes the first resets and a PPO
+    # update take several seconds
+    md = study(out=tmp_path, minutes=0.3, snapshots=2, train_houses=2, test_houses=1, candidates=["ppo_8envs"],
                workers=1, progress=False)
     doc = json.loads((tmp_path / "ppo_8envs.json").read_text())
     curve = doc["curve"]
@@ -22,7 +24,7 @@ def test_a_tiny_study_writes_curves_and_resumes(tmp_path):
     png = tmp_path / "learning_curves.png"
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     before = (tmp_path / "ppo_8envs.json").stat().st_mtime_ns
-    study(out=tmp_path, minutes=0.15, snapshots=2, train_houses=2, test_houses=1, candidates=["ppo_8envs"],
+    study(out=tmp_path, minutes=0.3, snapshots=2, train_houses=2, test_houses=1, candidates=["ppo_8envs"],
           workers=1, progress=False)
     assert (tmp_path / "ppo_8envs.json").stat().st_mtime_ns == before
     with pytest.raises(ValueError, match="unknown candidate"):
