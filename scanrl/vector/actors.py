@@ -20,15 +20,14 @@ from gymnasium.vector import AutoresetMode
 
 from groundwork.executor import default_workers
 from scanrl.env import ScanEnv
-from scanrl.vector.inprocess import ScanVecEnv, autoreset_mode_of
-from scanrl.vector.shards import ShardedVecEnv, run_on_shard, shard_sizes
+from scanrl.vector.shards import ShardedVecEnv, build_shard, run_on_shard, shard_sizes
 
 
 class _Shard:
     """A Ray actor's state: one shard, built on the node the actor runs on."""
 
     def __init__(self, num_envs: int, autoreset_mode: AutoresetMode, env_kwargs: dict[str, Any]):
-        self.venv = ScanVecEnv(num_envs, threads=1, render_threads=1, autoreset_mode=autoreset_mode, **env_kwargs)
+        self.venv = build_shard(num_envs, autoreset_mode, env_kwargs)
 
     def run(self, cmd: str, args: tuple):
         return run_on_shard(self.venv, cmd, args)
@@ -59,8 +58,7 @@ class RayScanVecEnv(ShardedVecEnv):
         # bad arguments fail here, in the caller's process, before any actor starts: an env
         # builds nothing until its first reset
         probe = ScanEnv(**env_kwargs)
-        mode = self._set_shape(num_envs, sizes, autoreset_mode_of(autoreset_mode), probe.observation_space,
-                               probe.action_space)
+        mode = self._set_shape(num_envs, sizes, autoreset_mode, probe.observation_space, probe.action_space)
         if not ray.is_initialized():
             kw: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False}
             if ray_address:

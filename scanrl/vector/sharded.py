@@ -21,13 +21,12 @@ from typing import Any
 from gymnasium.vector import AutoresetMode
 
 from groundwork.executor import default_workers
-from scanrl.vector.inprocess import ScanVecEnv
-from scanrl.vector.shards import ShardedVecEnv, run_on_shard, shard_sizes
+from scanrl.vector.shards import ShardedVecEnv, build_shard, run_on_shard, shard_sizes
 
 
 def _shard_worker(conn, num_envs: int, autoreset_mode: AutoresetMode, env_kwargs: dict[str, Any]) -> None:
     try:
-        venv = ScanVecEnv(num_envs, threads=1, render_threads=1, autoreset_mode=autoreset_mode, **env_kwargs)
+        venv = build_shard(num_envs, autoreset_mode, env_kwargs)
     except BaseException as exc:   # report a bad env argument to the parent, not to a log nobody reads
         conn.send(("error", exc, traceback.format_exc()))
         conn.close()
@@ -61,8 +60,7 @@ class ShardedScanVecEnv(ShardedVecEnv):
         sizes = shard_sizes(num_envs, processes or default_workers())
         # the last shard, the smallest, is stepped here: this process also gathers the others'
         # results. Bad arguments fail here, in the caller's process, before any worker starts.
-        self._local = ScanVecEnv(sizes[-1], threads=1, render_threads=1, autoreset_mode=autoreset_mode,
-                                 **env_kwargs)
+        self._local = build_shard(sizes[-1], autoreset_mode, env_kwargs)
         mode = self._set_shape(num_envs, sizes, autoreset_mode, self._local.single_observation_space,
                                self._local.single_action_space)
         ctx = mp.get_context("spawn")   # open3d and numba state do not survive a fork safely

@@ -26,6 +26,12 @@ def shard_sizes(num_envs: int, shards: int) -> list[int]:
     return [num_envs // k + (1 if i < num_envs % k else 0) for i in range(k)]
 
 
+def build_shard(num_envs: int, autoreset_mode: AutoresetMode | str, env_kwargs: dict[str, Any]) -> ScanVecEnv:
+    """A shard: ``num_envs`` envs stepped one after another, their ray casts on one thread (the
+    process or actor that holds it has one core for it)."""
+    return ScanVecEnv(num_envs, threads=1, render_threads=1, autoreset_mode=autoreset_mode, **env_kwargs)
+
+
 def run_on_shard(venv: ScanVecEnv, cmd: str, args: tuple):
     """What a shard does with a command of :meth:`ShardedVecEnv._call`."""
     if cmd == "reset_envs":
