@@ -43,6 +43,10 @@ def _flat_keys() -> dict[str, tuple[str, str]]:
     return {**out, **{f.name: ("off_policy", f.name) for f in dataclasses.fields(OffPolicyConfig)}}
 
 
+#: where a run's envs step (``collector``): worker processes on this machine, or Ray actors
+COLLECTORS = ("processes", "ray")
+
+
 @dataclass(init=False)
 class TrainConfig:
     """One training run: the part every algorithm shares, the replay settings of the off-policy
@@ -146,8 +150,8 @@ class TrainConfig:
         if self.processes < 0:
             raise ValueError(f"processes must be >= 0 (0: one per core), got {self.processes}")
         self.off_policy.validate()
-        if self.collector not in ("processes", "ray"):
-            raise ValueError(f"collector must be processes or ray, got {self.collector!r}")
+        if self.collector not in COLLECTORS:
+            raise ValueError(f"collector must be one of {', '.join(COLLECTORS)}, got {self.collector!r}")
         if self.target_mesh and (self.processes != 1 or self.collector != "processes"):
             raise ValueError("a target_mesh run steps its envs in one process: set processes = 1")
         for name in registry.names():

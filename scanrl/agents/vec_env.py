@@ -14,10 +14,8 @@ import numpy as np
 from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
+from scanrl.agents.runconfig import COLLECTORS
 from scanrl.vector import RayScanVecEnv, ScanVecEnv, ShardedScanVecEnv
-
-#: where a run's envs step: worker processes on this machine, or Ray actors
-COLLECTORS = ("processes", "ray")
 
 
 class SB3VecEnv(VecEnv):
