@@ -435,6 +435,11 @@ def _add_difficulty(df) -> None:
     df.set_defaults(func=_cmd_difficulty)
 
 
+def _points(share: float | None) -> str:
+    """A coverage difference (a share) in percentage points, or "none"."""
+    return "none" if share is None else f"{100 * share:+.2f} points"
+
+
 def _cmd_ceiling(ns) -> int:
     import shutil
 
@@ -447,16 +452,16 @@ def _cmd_ceiling(ns) -> int:
 
         # the hidden track's go where the service reads them: the operator's folder
         ns.out = str(hidden_ceilings_path().parent) if ns.track == "hidden" else "results/ceilings"
-    if ns.exact:
-        return _exact_ceiling(ns)
     doc = compute_ceilings(ns.track, ns.out, beam=ns.beam, workers=ns.workers, executor=ns.executor,
                            ray_address=ns.ray_address or None, max_houses=ns.max_houses, data_dir=ns.data_dir)
-    rows = list(doc["houses"].values())
+    rows, s = list(doc["houses"].values()), doc["summary"]
     solved = [r["fewest"] for r in rows if r["fewest"] is not None]
     print(f"{ns.track}: {len(rows)} houses; fewest steps {min(solved, default=0)}-{max(solved, default=0)} "
-          f"({len(solved)} reachable), ceiling AUC@30 {100 * min(r['auc_30'] for r in rows):.1f}-"
-          f"{100 * max(r['auc_30'] for r in rows):.1f}%; {doc['replay_misses']} replay miss(es) -> "
-          f"{ns.out}/{ns.track}.json")
+          f"({len(solved)} reachable, {s['proven']} of {s['searched']} searched proven), ceiling AUC@30 "
+          f"{100 * min(r['auc_30'] for r in rows):.1f}-{100 * max(r['auc_30'] for r in rows):.1f}%; reachable share "
+          f"{100 * s['reachable_share_min']:.2f}% at the least; fused minus union coverage: "
+          f"{_points(s['search_max_excess'])} at most in the searches, {_points(s['walk_excess_min'])} to "
+          f"{_points(s['walk_excess_max'])} on random walks -> {ns.out}/{ns.track}.json")
     if ns.ship:
         CEILING_DIR.mkdir(parents=True, exist_ok=True)
         shutil.copy(f"{ns.out}/{ns.track}.json", CEILING_DIR / f"{ns.track}.json")
@@ -472,25 +477,6 @@ def _cmd_ceiling(ns) -> int:
     return 0
 
 
-def _exact_ceiling(ns) -> int:
-    import shutil
-
-    from benchmark.scoring.ceilings import CEILING_DIR, compute_exact
-
-    doc = compute_exact(ns.track, ns.out, workers=ns.workers, executor=ns.executor,
-                        ray_address=ns.ray_address or None, max_houses=ns.max_houses, data_dir=ns.data_dir)
-    s = doc["summary"]
-    path = Path(ns.out) / f"{ns.track}-exact.json"
-    print(f"{ns.track}: {s['houses']} houses; {s['proven']} of {s['searched']} searched proven, {s['unreached']} "
-          f"with no sequence found; reachable share {100 * s['reachable_share_min']:.2f}% at the least; "
-          f"fused minus union coverage: up to {s['search_max_excess']} in the searches, "
-          f"{s['walk_excess_min']} to {s['walk_excess_max']} on random walks -> {path}")
-    if ns.ship:
-        shutil.copy(path, CEILING_DIR / path.name)
-        print(f"shipped -> {CEILING_DIR / path.name}")
-    return 0
-
-
 def _add_ceiling(c) -> None:
     from benchmark.scoring.ceilings import CEILING_BEAM
     from benchmark.tracks import TRACKS
@@ -502,9 +488,6 @@ def _add_ceiling(c) -> None:
     c.add_argument("--beam", type=int, default=CEILING_BEAM, help="the searches' beam width (the protocol's)")
     c.add_argument("--max-houses", type=int, default=0, help="houses per group (0 = the whole track)")
     c.add_argument("--ship", action="store_true", help="copy the track's file into the package (benchmark/ceilings)")
-    c.add_argument("--exact", action="store_true",
-                   help="the exact search instead (scanrl.bounds.exact: proven fewest steps, the path-free bound, "
-                        "the reachable share) -> TRACK-exact.json")
     add_execution_args(c, executor=True, data_dir=True)
     c.set_defaults(func=_cmd_ceiling)
 

@@ -2,9 +2,12 @@
 and training budgets. Change any of these and the scores are no longer comparable, which is why
 every score records the versions it was made with.
 
-Protocol 2 scores every episode against its house's ceiling (:mod:`benchmark.scoring.ceilings`, the beam
-width fixed there) and ranks the paper's tracks by view efficiency, the gennbv track by normalized
-AUC@30, each with intervals over geometries (:mod:`benchmark.scoring.against_ceilings`). Its env is protocol 1's."""
+Protocol 2 scores every episode against its house's ceiling (:mod:`benchmark.scoring.ceilings`)
+and ranks the paper's tracks by view efficiency, the gennbv track by normalized AUC@30, each with
+intervals over geometries (:mod:`benchmark.scoring.against_ceilings`). Protocol 3 is protocol 2
+with the fewest steps of a house taken from the exact search (proven, where protocol 2's came from
+a beam search that policies could beat); the AUC's ceiling and every env are as before, so only
+view efficiency and beats-the-ceiling change. Its env is protocol 1's."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
@@ -19,7 +22,7 @@ __all__ = ["PROTOCOL_VERSION", "Protocol", "Budget", "BUDGETS", "budget", "versi
 
 #: Part of every score: bump it whenever a change alters how a policy is scored, so that scores of
 #: different protocols are never ranked together.
-PROTOCOL_VERSION = "2"
+PROTOCOL_VERSION = "3"
 
 
 def version_details() -> str:

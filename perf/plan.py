@@ -64,12 +64,12 @@ def made_meshes(d: Path) -> list[tuple[str, Path, str, str]]:
 def houses_compare(out: Path, per_batch: int = 2) -> None:
     """The default planner's views on ``per_batch`` geometry test houses of each batch, in each
     batch's env, against the shipped exact ceiling: OUT/houses_views.md and .json."""
-    from benchmark.scoring.ceilings import load_exact_ceilings
+    from benchmark.scoring.ceilings import load_ceilings
     from benchmark.tracks import track_episodes
     from scanrl.env import ScanEnv
     from scanrl.view_selection import select_views
 
-    exact = load_exact_ceilings("geometry")
+    exact = load_ceilings("geometry")
     rows = []
     for g in track_episodes("geometry", "discrete", 0):
         for h in list(g.houses)[::13][:per_batch]:
@@ -94,7 +94,7 @@ def houses_compare(out: Path, per_batch: int = 2) -> None:
              f"{per_batch} houses a batch, each in its batch's env (goal: the batch's terminal coverage), planned by "
              "`scanrl.view_selection` for coverage alone (and, in views only, for 90% of the surface in 3 views) "
              "and set beside the shipped exact ceiling "
-             "(`benchmark/ceilings/geometry-exact.json`; its views are its steps plus the start view). "
+             "(`benchmark/ceilings/geometry.json`; its views are its steps plus the start view). "
              f"The goal is reached on {solved} of {len(rows)}, in no more views than the ceiling on {fewer}. "
              f"Made by `python perf/plan.py --houses {out}` ({cpu_model()}).",
              "", "| house | goal | views | coverage | views, overlap 3 | ceiling's views | s |",

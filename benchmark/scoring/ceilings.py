@@ -1,21 +1,27 @@
 """The ceiling of every house of a track: the best any discrete policy can do there, found by the
-beam searches of :mod:`scanrl.bounds`, every sequence replayed in the env.
+searches of :mod:`scanrl.bounds`, every sequence replayed in the env.
 
-For each house:
+For each house (:func:`ceiling_record`), from the exact search (:func:`house_exact`):
 
-- ``fewest``: the fewest steps to the house's terminal coverage. A sequence whose estimated
-  coverage passes the goal but whose replay does not is not taken: the search goes on to a longer
-  length (``replay_misses`` counts how often). None where no sequence reaches the goal within
-  the protocol's step limit (the GenNBV track, which never stops early).
+- ``fewest``: the fewest steps to the house's terminal coverage, proven (``fewest_proven``) or,
+  where the search stopped short, the best sequence found, with ``fewest_lower`` its proven lower
+  bound; a sequence counts only if its replay in the env passes the goal. None where no sequence
+  reaches the goal (the GenNBV track, which never stops early).
+- ``path_free_bound``: the fewest poses of the pose set that cover the goal, moves ignored;
+  ``reachable_share``: the share of the ground truth some pose sees.
+
+and from the beam searches of width :data:`CEILING_BEAM` (:func:`house_ceiling`):
+
 - ``auc_30``, ``coverage_5``, ``coverage_10``: the AUC over the protocol's horizon and the coverage
   after 5 and 10 steps of the sequence with the largest running area, replayed.
 - ``random_auc_30``: the random policy's AUC on the house, with the seed the track scores it
   with (the protocol's evaluation seed plus the house's place in its group): the 0 of the
   normalized AUC, as the ceiling's ``auc_30`` is its 100.
+- ``beam_fewest``: the beam search's fewest steps (protocol 2 scored against it), for comparison.
 
 ``benchmark ceiling --track T`` writes one JSON a track (under ``benchmark/ceilings/``; the hidden
-track's stays with the operator), keyed by the dataset hash, the protocol version and the beam
-width. :func:`load_ceilings` refuses a file made for another dataset or protocol.
+track's stays with the operator), keyed by the dataset hash, the protocol version, the beam width
+and the exact search's version. :func:`load_ceilings` refuses a file made for another.
 """
 from __future__ import annotations
 
@@ -177,8 +183,10 @@ def random_auc(house: str, env: dict[str, Any], horizon: int, data_dir: str | No
 
 
 def _key(track: str, beam: int) -> dict[str, Any]:
+    from scanrl.bounds.exact import SEARCH_VERSION
+
     key = {"track": track, "dataset_hash": RELEASED_DATASET["dataset_hash"], "protocol_version": PROTOCOL_VERSION,
-           "beam": beam}
+           "beam": beam, "search": "exact", "search_version": SEARCH_VERSION}
     if track == "hidden":
         # the hidden houses come from the operator's seed: a file for another seed is refused
         # (its digest, not the seed, is written)
@@ -189,67 +197,96 @@ def _key(track: str, beam: int) -> dict[str, Any]:
 def compute_ceilings(track: str, out: str | Path, beam: int = CEILING_BEAM, workers: int = 0,
                      executor: str = "local", ray_address: str | None = None, max_houses: int = 0,
                      data_dir: str | None = None, progress: bool = True) -> dict[str, Any]:
-    """Every house's ceiling on ``track``, each cached in ``out/houses/`` as it finishes (a rerun
-    does only the rest); returns the track's document (written to ``out/{track}.json``)."""
+    """Every house's ceiling on ``track`` under the current protocol: the beam searches'
+    (:func:`house_ceiling`: the running area, the random policy's AUC, the beam's fewest steps)
+    and the exact search's (:func:`house_exact`: the proven fewest steps, the path-free bound, the
+    reachable share), one record a house (:func:`ceiling_record`). Each house's two parts are
+    cached as they finish (``out/houses/``, ``out/exact/``: a rerun does only the rest); returns
+    the track's document (written to ``out/{track}.json``) with its :func:`exact_summary`."""
     protocol = Protocol()
     out = Path(out)
     key = _key(track, beam)
-    cache = out / "houses"
-    tasks, partial, got, paths = [], [], {}, {}
-    for group in track_episodes(track, "discrete", max_houses, protocol):
-        env = {k: v for k, v in dataclasses.asdict(group.env).items() if v is not None}
-        # a house's searches depend on the dataset, the env it is scanned in (the same house has
-        # another goal and step limit on another track), the beam and the horizon: the cache names
-        # them all, and nothing else (a protocol that leaves them alone reuses them)
-        env_tag = hashlib.sha256(json.dumps(env, sort_keys=True).encode()).hexdigest()[:10]
-        tag = f"{key['dataset_hash'][:16]}-b{beam}-e{env_tag}-h{protocol.horizon}"
-        for i, h in enumerate(group.houses):
-            path = paths[h] = cache / f"{h}-{tag}.json"
-            seed = protocol.eval_seed + i
-            if path.exists():
-                got[h] = json.loads(path.read_text())
-                if got[h].get("random_seed") != seed:   # searched before the random policy was part of it
-                    partial.append((h, env, protocol.horizon, data_dir, seed))
-            else:
-                tasks.append((h, env, protocol.horizon, beam, data_dir, seed))
-    bar = tqdm(total=len(tasks) + len(got), initial=len(got) - len(partial), desc=f"ceiling {track}",
-               unit="house", disable=not progress)
-    for fn, todo in ((random_auc, partial), (house_ceiling, tasks)):
-        for task, res in run_tasks(fn, todo, workers, executor, ray_address):
-            got[task[0]] = {**got.get(task[0], {}), **res}
-            write_text(paths[task[0]], json.dumps(got[task[0]]) + "\n")
-            bar.update()
-    bar.close()
-    doc = {**key, "houses": {h: got[h] for h in sorted(got)},
-           "replay_misses": sum(r["replay_misses"] for r in got.values())}
+    houses = _track_envs(track, max_houses, protocol)
+    beams = _beam_records(track, houses, out / "houses", key["dataset_hash"], beam, protocol, data_dir,
+                          (workers, executor, ray_address), progress)
+    exact = _exact_records(track, houses, out / "exact", key["dataset_hash"], data_dir,
+                           (workers, executor, ray_address), progress)
+    merged = {h: ceiling_record(beams[h], exact[h]) for h in sorted(beams)}
+    doc = {**key, "summary": exact_summary(merged),
+           "replay_misses": sum(r["beam_replay_misses"] for r in merged.values()), "houses": merged}
     write_text(out / f"{track}.json", json.dumps(doc, indent=1) + "\n")
     return doc
 
 
-def _track_envs(track: str, max_houses: int, protocol: Protocol) -> list[tuple[str, dict[str, Any], str]]:
-    """(house, env as a dict, env tag) of every house of ``track``."""
+#: The beam search's answer to the fewest-steps question, kept under ``beam_`` in a ceiling
+#: record (the exact search's answers the question).
+BEAM_FEWEST = ("fewest", "fewest_actions", "fewest_replayed_coverage", "replay_misses")
+
+
+def ceiling_record(beam: dict[str, Any], exact: dict[str, Any]) -> dict[str, Any]:
+    """One house's ceiling: its beam searches' record (:func:`house_ceiling`, whose fewest-steps
+    fields become ``beam_fewest`` and the like) and its exact search's (:func:`house_exact`, whose
+    ``fewest`` the house is scored against). A ValueError if the two were made for different goals."""
+    if beam["house"] != exact["house"] or beam["goal"] != exact["goal"]:
+        raise ValueError(f"{beam['house']}: beam and exact records of different houses or goals "
+                         f"({exact['house']}, goal {beam['goal']} against {exact['goal']})")
+    rec = {k: v for k, v in beam.items() if k not in BEAM_FEWEST}
+    rec.update({f"beam_{k}": beam.get(k) for k in BEAM_FEWEST})
+    rec.update(exact)
+    return rec
+
+
+#: How the searches run: (workers, executor, Ray address), as :func:`groundwork.executor.run_tasks` takes them.
+Runner = tuple[int, str, str | None]
+
+
+def _beam_records(track: str, houses: list[tuple[str, dict[str, Any], str, int]], cache: Path, dataset_hash: str,
+                  beam: int, protocol: Protocol, data_dir: str | None, runner: Runner,
+                  progress: bool) -> dict[str, dict[str, Any]]:
+    """Every house's :func:`house_ceiling`, read from ``cache`` or searched (and cached)."""
+    tasks, partial, got, paths = [], [], {}, {}
+    for h, env, env_tag, seed in houses:
+        # a house's searches depend on the dataset, the env it is scanned in (the same house has
+        # another goal and step limit on another track), the beam and the horizon: the cache names
+        # them all, and nothing else (a protocol that leaves them alone reuses them)
+        path = paths[h] = cache / f"{h}-{dataset_hash[:16]}-b{beam}-e{env_tag}-h{protocol.horizon}.json"
+        if path.exists():
+            got[h] = json.loads(path.read_text())
+            if got[h].get("random_seed") != seed:   # searched before the random policy was part of it
+                partial.append((h, env, protocol.horizon, data_dir, seed))
+        else:
+            tasks.append((h, env, protocol.horizon, beam, data_dir, seed))
+    bar = tqdm(total=len(tasks) + len(got), initial=len(got) - len(partial), desc=f"beam ceiling {track}",
+               unit="house", disable=not progress)
+    for fn, todo in ((random_auc, partial), (house_ceiling, tasks)):
+        for task, res in run_tasks(fn, todo, *runner):
+            got[task[0]] = {**got.get(task[0], {}), **res}
+            write_text(paths[task[0]], json.dumps(got[task[0]]) + "\n")
+            bar.update()
+    bar.close()
+    return got
+
+
+def _track_envs(track: str, max_houses: int, protocol: Protocol) -> list[tuple[str, dict[str, Any], str, int]]:
+    """(house, env as a dict, env tag, random policy's seed) of every house of ``track``: the seed
+    is the protocol's evaluation seed plus the house's place in its group, as the track scores it."""
     out = []
     for group in track_episodes(track, "discrete", max_houses, protocol):
         env = {k: v for k, v in dataclasses.asdict(group.env).items() if v is not None}
         tag = hashlib.sha256(json.dumps(env, sort_keys=True).encode()).hexdigest()[:10]
-        out.extend((h, env, tag) for h in group.houses)
+        out.extend((h, env, tag, protocol.eval_seed + i) for i, h in enumerate(group.houses))
     return out
 
 
-def compute_exact(track: str, out: str | Path, workers: int = 0, executor: str = "local",
-                  ray_address: str | None = None, max_houses: int = 0, data_dir: str | None = None,
-                  progress: bool = True) -> dict[str, Any]:
-    """Every house's :func:`house_exact` on ``track``, each cached in ``out/exact/`` as it
-    finishes (a rerun does only the rest); returns the track's document, written to
-    ``out/{track}-exact.json`` with its summary (houses proven, bounded, the excesses seen)."""
+def _exact_records(track: str, houses: list[tuple[str, dict[str, Any], str, int]], cache: Path, dataset_hash: str,
+                   data_dir: str | None, runner: Runner, progress: bool) -> dict[str, dict[str, Any]]:
+    """Every house's :func:`house_exact`, read from ``cache`` (if made by this search version) or
+    searched (and cached)."""
     from scanrl.bounds.exact import SEARCH_VERSION
 
-    protocol = Protocol()
-    out = Path(out)
-    key = {**_key(track, CEILING_BEAM), "search": "exact", "search_version": SEARCH_VERSION}
     got, tasks, paths = {}, [], {}
-    for h, env, tag in _track_envs(track, max_houses, protocol):
-        path = paths[h] = out / "exact" / f"{h}-{key['dataset_hash'][:16]}-e{tag}.json"
+    for h, env, tag, _ in houses:
+        path = paths[h] = cache / f"{h}-{dataset_hash[:16]}-e{tag}.json"
         cached = json.loads(path.read_text()) if path.exists() else None
         if cached is not None and cached.get("search_version") == SEARCH_VERSION:
             got[h] = cached
@@ -257,25 +294,19 @@ def compute_exact(track: str, out: str | Path, workers: int = 0, executor: str =
             tasks.append((h, env, data_dir))
     bar = tqdm(total=len(tasks) + len(got), initial=len(got), desc=f"exact ceiling {track}", unit="house",
                disable=not progress)
-    for task, res in run_tasks(house_exact, tasks, workers, executor, ray_address):
+    for task, res in run_tasks(house_exact, tasks, *runner):
         got[task[0]] = res
         write_text(paths[task[0]], json.dumps(res) + "\n")
         bar.update()
     bar.close()
-    try:
-        beam = load_ceilings(track)
-    except CeilingError:   # none shipped (the hidden track): no comparison
-        beam = None
-    doc = {**key, "summary": exact_summary(got, beam), "houses": {h: got[h] for h in sorted(got)}}
-    write_text(out / f"{track}-exact.json", json.dumps(doc, indent=1) + "\n")
-    return doc
+    return got
 
 
-def exact_summary(houses: dict[str, dict[str, Any]], beam: dict[str, dict[str, Any]] | None = None) -> dict[str, Any]:
-    """A track's exact ceilings in a few numbers: houses proven and left bounded, the reachable
-    share's minimum and mean, the union-versus-replay excess (the exact searches' and the random
-    walks'), and per batch the reachable share and, given the beam search's ceilings ``beam``,
-    the houses whose fewest steps the exact search lowered."""
+def exact_summary(houses: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    """A track's ceilings (:func:`ceiling_record`) in a few numbers: houses proven and left
+    bounded, the reachable share's minimum and mean, the union-versus-replay excess (the exact
+    searches' and the random walks'), and per batch the reachable share and the houses whose
+    fewest steps the exact search found below the beam search's."""
     rows = list(houses.values())
     searched = [r for r in rows if r["goal"] < 1.0]
     walks = [x for r in rows for x in r.get("walk_excess", [])]
@@ -289,42 +320,28 @@ def exact_summary(houses: dict[str, dict[str, Any]], beam: dict[str, dict[str, A
     by_batch: dict[int, list[dict[str, Any]]] = {}
     for r in rows:
         by_batch.setdefault(parse_house_id(r["house"]).batch, []).append(r)
-    out["by_batch"] = {str(b): _batch_summary(rs, beam) for b, rs in sorted(by_batch.items())}
+    out["by_batch"] = {str(b): _batch_summary(rs) for b, rs in sorted(by_batch.items())}
     return out
 
 
-def _batch_summary(rows: list[dict[str, Any]], beam: dict[str, dict[str, Any]] | None) -> dict[str, Any]:
+def _batch_summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
     share = [r["reachable_share"] for r in rows]
     d = {"houses": len(rows), "goal": rows[0]["goal"], "reachable_share_min": min(share),
          "reachable_share_mean": float(np.mean(share)),
          # a goal of 1 is never passed by design (the gennbv track runs to its horizon): not counted
-         "goal_out_of_reach": sum(r["goal"] < 1.0 and x <= r["goal"] for x, r in zip(share, rows, strict=True))}
-    if beam is not None:
-        lowered = [r["house"] for r in rows if r["fewest"] is not None and r["house"] in beam
-                   and beam[r["house"]].get("fewest") is not None and r["fewest"] < beam[r["house"]]["fewest"]]
-        d["fewer_than_the_beam"] = lowered
+         "goal_out_of_reach": sum(r["goal"] < 1.0 and x <= r["goal"] for x, r in zip(share, rows, strict=True)),
+         "fewer_than_the_beam": [r["house"] for r in rows if r["fewest"] is not None
+                                 and r.get("beam_fewest") is not None and r["fewest"] < r["beam_fewest"]]}
     return d
 
 
 def load_ceilings(track: str, path: str | Path | None = None, beam: int = CEILING_BEAM) -> dict[str, dict]:
     """The ceilings of ``track`` by house (default: the file the package ships); a CeilingError
-    for a missing file or one made for another dataset, protocol or beam."""
+    for a missing file or one made for another dataset, protocol, beam or exact search version."""
     p = Path(path) if path else (hidden_ceilings_path() if track == "hidden" else CEILING_DIR / f"{track}.json")
     hint = f" --out {p.parent}" if track == "hidden" else ""
     return _read_ceilings(p, _key(track, beam), f"ceilings for the {track} track",
                           f"benchmark ceiling --track {track}{hint}", f"benchmark ceiling --track {track}")
-
-
-def load_exact_ceilings(track: str, path: str | Path | None = None) -> dict[str, dict]:
-    """The exact ceilings of ``track`` by house (default: the file the package ships,
-    ``benchmark/ceilings/{track}-exact.json``); a CeilingError for a missing file or one made for
-    another dataset, protocol or search version."""
-    from scanrl.bounds.exact import SEARCH_VERSION
-
-    p = Path(path) if path else CEILING_DIR / f"{track}-exact.json"
-    want = {**_key(track, CEILING_BEAM), "search": "exact", "search_version": SEARCH_VERSION}
-    return _read_ceilings(p, want, f"exact ceilings for the {track} track",
-                          f"benchmark ceiling --track {track} --exact")
 
 
 def _read_ceilings(p: Path, want: dict[str, Any], what: str, command: str, again: str | None = None) -> dict[str, dict]:

@@ -15,6 +15,18 @@ def _env_dict(cfg):
     return {k: v for k, v in dataclasses.asdict(cfg).items() if v is not None}
 
 
+def _fake_exact(fewest=7):
+    """A stand-in for the exact search: a proven ``fewest`` where the house's goal is below 1."""
+    from scanrl.bounds.exact import SEARCH_VERSION
+
+    def exact(h, env, data_dir):
+        goal = env["terminal_coverage"]
+        return {"house": h, "goal": goal, "search_version": SEARCH_VERSION, "reachable_share": 1.0,
+                "fewest": fewest if goal < 1 else None, "fewest_lower": fewest if goal < 1 else None,
+                "fewest_proven": goal < 1, "path_free_bound": 3, "walk_excess": [0.0], "max_excess": 0.0}
+    return exact
+
+
 def test_a_ceilings_sequences_replay_to_its_figures():
     cfg = dataclasses.replace(Protocol().env_config("geometry", 1), max_steps=20)
     house = "BAT1_SETA_HOUSE3"
@@ -38,13 +50,14 @@ def test_a_ceiling_file_for_another_dataset_or_protocol_is_refused(tmp_path, mon
     import benchmark.scoring.ceilings as ceilings
 
     monkeypatch.setattr(ceilings, "house_ceiling", lambda h, env, horizon, beam, data_dir, random_seed: {
-        "house": h, "goal": 0.96, "fewest": 8, "fewest_actions": [0] * 8, "fewest_replayed_coverage": 0.97,
-        "replay_misses": 0, "area_actions": [0] * 30, "auc_30": 0.9, "coverage_5": 0.7, "coverage_10": 0.95,
-        "random_seed": random_seed, "random_auc_30": 0.5})
+        "house": h, "goal": env["terminal_coverage"], "fewest": 8, "fewest_actions": [0] * 8,
+        "fewest_replayed_coverage": 0.97, "replay_misses": 0, "area_actions": [0] * 30, "auc_30": 0.9,
+        "coverage_5": 0.7, "coverage_10": 0.95, "random_seed": random_seed, "random_auc_30": 0.5})
+    monkeypatch.setattr(ceilings, "house_exact", _fake_exact())
     doc = compute_ceilings("gennbv", tmp_path, workers=1, max_houses=2, progress=False)
     assert len(doc["houses"]) == 2 and (tmp_path / "gennbv.json").exists()
     assert set(load_ceilings("gennbv", tmp_path / "gennbv.json")) == set(doc["houses"])
-    for key, value in (("dataset_hash", "0" * 64), ("protocol_version", "0"), ("beam", 7)):
+    for key, value in (("dataset_hash", "0" * 64), ("protocol_version", "0"), ("beam", 7), ("search_version", 0)):
         bad = dict(doc, **{key: value})
         (tmp_path / "bad.json").write_text(json.dumps(bad))
         with pytest.raises(CeilingError, match=f"bad.json: made for {key} .*compute them again"):
@@ -53,6 +66,7 @@ def test_a_ceiling_file_for_another_dataset_or_protocol_is_refused(tmp_path, mon
         load_ceilings("random", tmp_path / "none.json")
     # a rerun reads the houses it has back instead of searching again
     monkeypatch.setattr(ceilings, "house_ceiling", lambda *a: pytest.fail("searched again"))
+    monkeypatch.setattr(ceilings, "house_exact", lambda *a: pytest.fail("searched again"))
     assert compute_ceilings("gennbv", tmp_path, workers=1, max_houses=2, progress=False) == doc
 
 
@@ -63,6 +77,7 @@ def test_a_house_on_two_tracks_gets_the_ceiling_of_each_tracks_env(tmp_path, mon
         "house": h, "goal": env["terminal_coverage"], "fewest": None, "fewest_actions": [],
         "fewest_replayed_coverage": None, "replay_misses": 0, "area_actions": [], "auc_30": 0.9,
         "coverage_5": 0.5, "coverage_10": 0.8, "random_seed": random_seed, "random_auc_30": 0.5})
+    monkeypatch.setattr(ceilings, "house_exact", _fake_exact())
     gennbv = compute_ceilings("gennbv", tmp_path, workers=1, progress=False)
     geometry = compute_ceilings("geometry", tmp_path, workers=1, progress=False)
     shared = set(gennbv["houses"]) & set(geometry["houses"])
@@ -90,8 +105,10 @@ def test_normalized_auc_is_0_for_the_random_policy_and_100_for_the_ceilings_sequ
     import benchmark.scoring.ceilings as ceilings
 
     monkeypatch.setattr(ceilings, "house_ceiling", lambda h, env, horizon, beam, data_dir, random_seed: {
-        "house": h, "goal": 1.0, "fewest": None, "fewest_actions": [], "fewest_replayed_coverage": None,
+        "house": h, "goal": env["terminal_coverage"], "fewest": None, "fewest_actions": [],
+        "fewest_replayed_coverage": None,
         "replay_misses": 0, "area_actions": [0] * 30, "auc_30": 0.9, "coverage_5": 0.7, "coverage_10": 0.95})
+    monkeypatch.setattr(ceilings, "house_exact", _fake_exact())
     old = compute_ceilings("gennbv", tmp_path, workers=1, max_houses=2, progress=False)
     assert all("random_auc_30" not in r for r in old["houses"].values())
     monkeypatch.setattr(ceilings, "house_ceiling", lambda *a: pytest.fail("searched again"))
@@ -109,6 +126,7 @@ def test_the_hidden_tracks_ceilings_are_the_operators_and_name_their_seed(tmp_pa
         "house": h, "goal": env["terminal_coverage"], "fewest": 7, "fewest_actions": [0] * 7,
         "fewest_replayed_coverage": 0.97, "replay_misses": 0, "area_actions": [], "auc_30": 0.9,
         "coverage_5": 0.5, "coverage_10": 0.8, "random_seed": random_seed, "random_auc_30": 0.5})
+    monkeypatch.setattr(ceilings, "house_exact", _fake_exact())
     monkeypatch.setenv("HOUSES3K_HIDDEN_SEED", "12345")
     monkeypatch.setenv("HOUSES3K_HIDDEN_CEILINGS", str(tmp_path / "op" / "hidden.json"))
     with pytest.raises(CeilingError, match=r"op/hidden.json: no ceilings for the hidden track .*--out"):
@@ -121,24 +139,39 @@ def test_the_hidden_tracks_ceilings_are_the_operators_and_name_their_seed(tmp_pa
         load_ceilings("hidden")
 
 
-def test_the_exact_ceiling_of_a_track_is_written_summarised_and_resumed(tmp_path, monkeypatch, capsys):
+def test_a_tracks_ceiling_holds_both_searches_and_is_summarised_and_resumed(tmp_path, monkeypatch, capsys):
     import benchmark.scoring.ceilings as ceilings
     from benchmark.cli import main
 
-    assert main(["ceiling", "--track", "gennbv", "--exact", "--max-houses", "1", "--out", str(tmp_path),
-                 "--workers", "1"]) == 0
-    doc = json.loads((tmp_path / "gennbv-exact.json").read_text())
+    assert main(["ceiling", "--track", "gennbv", "--max-houses", "1", "--out", str(tmp_path), "--workers", "1"]) == 0
+    doc = json.loads((tmp_path / "gennbv.json").read_text())
     (rec,) = doc["houses"].values()
-    # the gennbv track never stops early: no fewest, but the views the reachable surface needs
+    # the gennbv track never stops early: no fewest, but the views the reachable surface needs,
+    # beside the beam search's running area
     assert rec["fewest"] is None and rec["path_free_bound"] >= 2 and 0.9 < rec["reachable_share"] <= 1.0
+    assert rec["beam_fewest"] is None and 0 < rec["random_auc_30"] < rec["auc_30"] <= 1
     assert doc["summary"]["houses"] == 1 and doc["search"] == "exact" and "1 houses" in capsys.readouterr().out
 
     def boom(*_a, **_k):
         raise AssertionError("a finished house is not searched again")
 
     monkeypatch.setattr(ceilings, "house_exact", boom)
-    again = ceilings.compute_exact("gennbv", tmp_path, workers=1, max_houses=1, progress=False)
+    monkeypatch.setattr(ceilings, "house_ceiling", boom)
+    again = ceilings.compute_ceilings("gennbv", tmp_path, workers=1, max_houses=1, progress=False)
     assert again["houses"] == doc["houses"]
+
+
+def test_a_ceiling_record_takes_fewest_from_the_exact_search_and_keeps_the_beams_beside():
+    from benchmark.scoring.ceilings import ceiling_record
+
+    beam = {"house": "H", "goal": 0.96, "fewest": 8, "fewest_actions": [0] * 8, "fewest_replayed_coverage": 0.97,
+            "replay_misses": 1, "auc_30": 0.9, "random_auc_30": 0.5}
+    exact = {"house": "H", "goal": 0.96, "fewest": 7, "fewest_proven": True, "path_free_bound": 4}
+    rec = ceiling_record(beam, exact)
+    assert (rec["fewest"], rec["beam_fewest"], rec["beam_replay_misses"], rec["auc_30"]) == (7, 8, 1, 0.9)
+    assert "fewest_actions" not in rec and rec["beam_fewest_actions"] == [0] * 8
+    with pytest.raises(ValueError, match="different houses or goals"):
+        ceiling_record(beam, {**exact, "goal": 0.87})
 
 
 @pytest.mark.slow
@@ -162,9 +195,7 @@ def test_no_episode_of_the_shipped_generalist_beats_a_proven_ceiling():
     # a proven ceiling is the fewest steps, so no recorded episode may take fewer
     from pathlib import Path
 
-    from benchmark.scoring.ceilings import load_exact_ceilings
-
-    exact = load_exact_ceilings("geometry")
+    exact = load_ceilings("geometry")
     results = Path(__file__).resolve().parents[2] / "docs" / "results" / "generalist" / "geometry"
     episodes = [ep for f in sorted((results / "seeds").glob("seed_*.json"))
                 for ep in json.loads(f.read_text())["tracks"]["geometry"]["episodes"]]
