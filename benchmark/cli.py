@@ -390,9 +390,15 @@ def _cmd_seeds(ns) -> int:
         onnx, card = ship_median(ns.results, ns.split, dest=ns.ship_to, weights=ns.weights)
         print(f"{onnx}: shipped, the median seed ({card.name} beside it lists every seed)")
         return 0
+    if ns.rescore:
+        from benchmark.protocol import PROTOCOL_VERSION
+        from benchmark.runs.seeds import rescore_seeds
+
+        for p in rescore_seeds(ns.results, ns.split):
+            print(f"{p}: rescored under protocol {PROTOCOL_VERSION}")
     from scanrl.agents.runconfig import parse_settings
 
-    md = seeds_table(ns.results, ns.split, ns.against) if ns.table else seeds(
+    md = seeds_table(ns.results, ns.split, ns.against) if ns.table or ns.rescore else seeds(
         ns.split, ns.seeds, ns.env_steps, out=ns.out, results=ns.results, data_dir=ns.data_dir, workers=ns.workers,
         max_houses=ns.max_houses, settings=parse_settings(ns.set or []), against=ns.against, weights=ns.weights)
     print(open(md).read())
@@ -420,6 +426,8 @@ def _add_seeds(s) -> None:
                    help="compare with the seeds under RESULTS/SPLIT/seeds (a variant against the generalist's: "
                         "docs/results/generalist)")
     s.add_argument("--table", action="store_true", help="no training: tabulate the seeds that are done")
+    s.add_argument("--rescore", action="store_true", help="no training: score the finished seeds again under the "
+                                                          "current protocol from the episodes they keep, then tabulate")
     s.add_argument("--ship", action="store_true", help="no training: ship the median seed to --ship-to")
     s.add_argument("--ship-to", default="assets/policies", help="where scanrl_SPLIT.onnx and its card go")
     add_execution_args(s, workers_help="evaluation processes", data_dir=True)
@@ -588,8 +596,8 @@ SUBCOMMANDS = (
     Subcommand("study", "learning curves of the training candidates on a fixed multi-house set", _add_study),
     Subcommand("generalist", "train one Scan-RL policy on every batch's train houses, ship it as ONNX and score it "
                              "per batch (Table 3's trained column); resumable", _add_generalist),
-    Subcommand("seeds", "train the generalist with several seeds at one env-step budget, score each under "
-                        "protocol 2 (one JSON a seed, resumable), tabulate; --ship the median", _add_seeds),
+    Subcommand("seeds", "train the generalist with several seeds at one env-step budget, score each against "
+                        "the ceilings (one JSON a seed, resumable), tabulate; --ship the median", _add_seeds),
     Subcommand("difficulty", "steps Circ-27, the oracle and information gain need, per batch", _add_difficulty),
     Subcommand("splits", "show the shipped split files and their versions", _add_splits),
     Subcommand("ceiling", "the best any discrete policy can do on every house of a track (resumable)", _add_ceiling),

@@ -1,5 +1,5 @@
 """``benchmark seeds``: the generalist trained with several seeds at one budget in env steps,
-each seed scored under protocol 2, and the median seed shipped.
+each seed scored against the tracks' ceilings, and the median seed shipped.
 
 One seed's result says little about a training method: the spread over seeds is part of the
 result. Each seed is the run of :func:`benchmark.runs.generalist.generalist_config` with its own
@@ -12,7 +12,8 @@ goes under ``WEIGHTS/SPLIT/`` (``results/seeds/weights`` by default, outside the
 results are committed, weights only when shipped.
 
 - :func:`run_seed` trains one seed (resuming), picks its policy as the generalist does, exports it
-  and scores it on the split's track and on the gennbv track.
+  and scores it on the split's track and on the gennbv track. A seed scored under an earlier
+  protocol is rescored from the episodes it keeps (:func:`rescore_seed`), not trained again.
 - :func:`seeds_table` tabulates the seeds that are done: each seed's view efficiency and
   normalized AUC@30 with its interval over geometries, and the interval over seeds and
   geometries together (a geometry's unit: its mean over houses and seeds); a variant's table
@@ -34,7 +35,7 @@ import numpy as np
 from benchmark.protocol import PROTOCOL_VERSION, Protocol
 from benchmark.runs.batches import versions
 from benchmark.runs.generalist import _card, generalist_config, pick
-from benchmark.scoring.against_ceilings import METRICS_V2, interval_text, ranking_metric, score_track
+from benchmark.scoring.against_ceilings import METRICS_V2, interval_text, ranking_metric, score_track, scored_stats
 from benchmark.scoring.evaluate import policy_digest
 from benchmark.scoring.intervals import geometry_scores, iqm, mean, probability_of_improvement, stratified_interval
 from benchmark.splits import check_dataset
@@ -159,9 +160,9 @@ def run_seed(split: str, seed: int, env_steps: int = SEED_ENV_STEPS, out: str | 
     info = versions(split)
     if path.exists():
         old = json.loads(path.read_text())
-        if (old.get("budget_env_steps"), old.get("dataset_hash"), old.get("protocol_version"),
-                old.get("max_houses", 0), old.get("settings", {})) == (
-                    env_steps, info["dataset_version"]["dataset_hash"], PROTOCOL_VERSION, max_houses, settings):
+        if (old.get("budget_env_steps"), old.get("dataset_hash"), old.get("max_houses", 0),
+                old.get("settings", {})) == (env_steps, info["dataset_version"]["dataset_hash"], max_houses, settings):
+            rescore_seed(path)   # scored under an earlier protocol: its episodes say what the new one needs
             return path
     check_dataset(data_dir, split)
     protocol = Protocol()
@@ -197,6 +198,34 @@ def run_seed(split: str, seed: int, env_steps: int = SEED_ENV_STEPS, out: str | 
            "tracks": scores, "card": card}
     write_text(path, json.dumps(doc, indent=1) + "\n")
     return path
+
+
+def rescore_seed(path: str | Path) -> bool:
+    """Score the seed file ``path`` again under the current protocol, from the episodes it keeps
+    (steps, solved, AUC and early coverage: what a ceiling is set against), so a protocol that
+    changes only the ceilings needs neither the policy nor a new evaluation. The file keeps the
+    protocol it was first scored under as ``rescored_from``. False (and the file untouched) where
+    it is already of the current protocol."""
+    path = Path(path)
+    doc = json.loads(path.read_text())
+    if doc.get("protocol_version") == PROTOCOL_VERSION:
+        return False
+    tracks = {}
+    for t, old in doc["tracks"].items():
+        rows, stats = scored_stats(old["episodes"], t)
+        summary = {**old["summary"], **{m: stats["metrics"][m]["mean"]["value"] for m in METRICS_V2}}
+        tracks[t] = {"summary": summary, "stats": {k: v for k, v in stats.items() if k != "units"},
+                     "curve": old["curve"], "episodes": _compact(rows)}
+    doc.update({"protocol_version": PROTOCOL_VERSION, "tracks": tracks,
+                "rescored_from": doc.get("rescored_from", doc.get("protocol_version"))})
+    write_text(path, json.dumps(doc, indent=1) + "\n")
+    return True
+
+
+def rescore_seeds(results: str | Path, split: str) -> list[Path]:
+    """:func:`rescore_seed` for every finished seed under ``RESULTS/SPLIT/seeds/``; the files
+    that changed."""
+    return [p for p in sorted(seed_dir(results, split).glob("seed_*.json")) if rescore_seed(p)]
 
 
 def load_seeds(results: str | Path, split: str) -> list[dict]:

@@ -1,5 +1,5 @@
-"""A track's scores under protocol 2: every episode measured against its house's ceiling, every
-row summarised with intervals.
+"""A track's scores under protocols 2 and 3: every episode measured against its house's ceiling,
+every row summarised with intervals.
 
 Per episode (:func:`ceiling_scores`): ``view_efficiency`` (SPL-style, against the fewest steps),
 ``beats_ceiling``, ``normalized_auc_30`` (0 the random policy, 100 the ceiling), ``coverage_5``
@@ -32,10 +32,15 @@ def ranking_metric(track: str) -> str:
 
 
 def ceiling_scores(row: dict[str, Any], ceiling: dict[str, Any]) -> dict[str, Any]:
-    """One episode's protocol-2 scores (``row``: an evaluated episode, its ``coverage`` a
-    space-separated curve or a list) against its house's ``ceiling``."""
-    cov = row["coverage"]
-    curve = [float(c) for c in (cov.split() if isinstance(cov, str) else cov)]
+    """One episode's scores against its house's ``ceiling``. ``row``: an evaluated episode, its
+    ``coverage`` a space-separated curve or a list, or a scored episode kept without its curve
+    (a seed file's: its ``coverage_5`` and ``coverage_10``, which no ceiling changes, are kept)."""
+    cov = row.get("coverage")
+    if cov is None:
+        early = {"coverage_5": float(row["coverage_5"]), "coverage_10": float(row["coverage_10"])}
+    else:
+        curve = [float(c) for c in (cov.split() if isinstance(cov, str) else cov)]
+        early = {"coverage_5": final_coverage(curve, 5), "coverage_10": final_coverage(curve, 10)}
     solved, steps, fewest = bool(row["solved"]), int(row["steps"]), ceiling.get("fewest")
     if fewest is None:
         # no sequence reaches the goal (the gennbv track never stops, or the search found none):
@@ -45,8 +50,7 @@ def ceiling_scores(row: dict[str, Any], ceiling: dict[str, Any]) -> dict[str, An
         ve, beats = view_efficiency(solved, int(fewest), steps), beats_ceiling(solved, int(fewest), steps)
     return {"fewest": fewest, "view_efficiency": ve, "beats_ceiling": bool(beats),
             "normalized_auc_30": normalized_auc(float(row["auc_30"]), float(ceiling["random_auc_30"]),
-                                                float(ceiling["auc_30"])),
-            "coverage_5": final_coverage(curve, 5), "coverage_10": final_coverage(curve, 10)}
+                                                float(ceiling["auc_30"])), **early}
 
 
 def with_ceilings(rows: list[dict[str, Any]], ceilings: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
@@ -86,10 +90,10 @@ def _by_house(rows: list[dict[str, Any]], metric: str) -> list[dict[str, Any]]:
 
 
 def scored_stats(rows: list[dict[str, Any]], track: str, reps: int = 2000) -> tuple[list[dict[str, Any]], dict]:
-    """Episodes scored before (a batch's or a table's, with their coverage curves) under protocol
-    2 against the shipped ceilings of ``track``: the rows with their :func:`ceiling_scores` and
-    their :func:`geometry_intervals`. A CeilingError where the track has no ceilings for the current
-    dataset."""
+    """Episodes scored before (a batch's or a table's with their coverage curves, or a seed
+    file's kept episodes) against the shipped ceilings of ``track``, under the current protocol:
+    the rows with their :func:`ceiling_scores` and their :func:`geometry_intervals`. A
+    CeilingError where the track has no ceilings for the current dataset."""
     scored = with_ceilings(rows, load_ceilings(track))
     return scored, geometry_intervals(scored, track, reps)
 
@@ -102,7 +106,7 @@ def interval_text(iv: dict[str, float], scale: float = 1.0, digits: int = 3) -> 
 def score_track(player: str, track: str, kind: str = "discrete", max_houses: int = 0, workers: int = 0,
                 progress: bool = False, on_group: Callable[[int, int], None] | None = None) -> dict[str, Any]:
     """Score ``player`` (a baseline's name or a policy file) on every house of ``track`` under
-    protocol 2: ``{"summary", "stats", "curve", "episodes"}``. ``summary``: the protocol-1 means
+    the current protocol: ``{"summary", "stats", "curve", "episodes"}``. ``summary``: the protocol-1 means
     with the protocol-2 metrics' means; ``stats``: :func:`geometry_intervals`; ``curve``: the mean
     coverage after each step (steps 0..horizon); ``episodes``: every episode with its
     :func:`ceiling_scores`. The ceilings are loaded first: a track without them fails before any

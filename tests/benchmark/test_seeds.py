@@ -52,7 +52,7 @@ def test_the_median_seed_is_shipped_with_every_seed_on_its_card(tmp_path):
     assert [d["seed"] for d in docs] == [0, 1, 2, 3, 4]
     assert median_seed(docs, "geometry")["seed"] == 2
     assert median_seed(docs[:4], "geometry")["seed"] == 2   # an even count: the lower middle one
-    onnx, card_path = ship_median(tmp_path, "geometry", dest=tmp_path / "policies")
+    onnx, card_path = ship_median(tmp_path, "geometry", dest=tmp_path / "policies", weights=tmp_path / "weights")
     assert onnx.read_bytes() == b"policy of seed 2"
     card = json.loads(card_path.read_text())
     assert [s["seed"] for s in card["seeds"]] == [0, 1, 2, 3, 4] and "median of 5 seeds" in card["kept"]
@@ -112,10 +112,10 @@ def test_seeds_of_other_budgets_or_too_few_are_refused(tmp_path):
         run_seed("geometry", 1, results=tmp_path, settings={"seed": 2, "houses": ["BAT1_SETA_HOUSE1"]})
     seed_doc(tmp_path, 1, lambda h: 9)
     with pytest.raises(SeedsError, match="2 of 5 seeds finished"):
-        ship_median(tmp_path, "geometry", dest=tmp_path / "policies")
+        ship_median(tmp_path, "geometry", dest=tmp_path / "policies", weights=tmp_path / "weights")
     (seed_dir(tmp_path, "geometry") / "seed_1.onnx").write_bytes(b"another file")
     with pytest.raises(SeedsError, match="not the file seed 1 was scored with"):
-        ship_median(tmp_path, "geometry", dest=tmp_path / "policies", expect=2)
+        ship_median(tmp_path, "geometry", dest=tmp_path / "policies", expect=2, weights=tmp_path / "weights")
     assert not (tmp_path / "policies" / "scanrl_geometry.onnx").exists()
 
 
@@ -179,7 +179,7 @@ def test_the_gennbv_table_gives_the_shipped_policys_seeds_beside_its_row(tmp_pat
         body = seed_doc(tmp_path, k, lambda h, k=k: 8 + k)
         body["tracks"]["gennbv"] = body["tracks"]["geometry"]   # stand-in episodes for the second track
         (seed_dir(tmp_path, "geometry") / f"seed_{k}.json").write_text(json.dumps(body))
-    onnx, card_path = ship_median(tmp_path, "geometry", dest=tmp_path / "policies")
+    onnx, card_path = ship_median(tmp_path, "geometry", dest=tmp_path / "policies", weights=tmp_path / "weights")
     text = _over_seeds(read_card(onnx))
     card = json.loads(card_path.read_text())
     m = card["over_seeds"]["gennbv"]["normalized_auc_30"]["mean"]
@@ -187,3 +187,80 @@ def test_the_gennbv_table_gives_the_shipped_policys_seeds_beside_its_row(tmp_pat
     assert all(f"seed {k} " in text for k in range(5))
     card_path.unlink()   # a policy without a card of seeds gets no such line
     assert read_card(onnx) is None and _over_seeds({}) == ""
+
+
+def _as_first_scored(doc):
+    """A rescored seed file as it was first written: its first protocol back, no note of rescoring."""
+    old = {k: v for k, v in doc.items() if k != "rescored_from"}
+    return {**old, "protocol_version": doc["rescored_from"]}
+
+
+def test_the_committed_seeds_are_what_rescoring_their_episodes_gives(tmp_path):
+    # each committed seed was scored under protocol 2 and rescored from the episodes it keeps:
+    # doing that again here gives the file back, number for number
+    from pathlib import Path
+
+    from benchmark.protocol import PROTOCOL_VERSION
+    from benchmark.runs.seeds import rescore_seed
+
+    root = Path(__file__).resolve().parents[2] / "docs" / "results" / "generalist" / "geometry" / "seeds"
+    committed = json.loads((root / "seed_2.json").read_text())
+    assert committed["protocol_version"] == PROTOCOL_VERSION and committed["rescored_from"] == "2"
+    path = tmp_path / "seed_2.json"
+    path.write_text(json.dumps(_as_first_scored(committed)))
+    assert rescore_seed(path) is True
+    assert json.loads(path.read_text()) == committed
+    before = path.read_bytes()
+    assert rescore_seed(path) is False and path.read_bytes() == before   # already current: untouched
+
+
+def test_rescoring_against_proven_ceilings_lowers_view_efficiency_only_where_the_beam_was_beaten(tmp_path,
+                                                                                              monkeypatch):
+    from pathlib import Path
+
+    import benchmark.scoring.against_ceilings as against
+    from benchmark.runs.seeds import rescore_seed
+    from benchmark.scoring.ceilings import load_ceilings
+
+    root = Path(__file__).resolve().parents[2] / "docs" / "results" / "generalist" / "geometry" / "seeds"
+    first = _as_first_scored(json.loads((root / "seed_2.json").read_text()))   # beat the beam once
+    exact = {t: load_ceilings(t) for t in first["tracks"]}
+    # protocol 2's ceilings: the beam search's fewest steps in the place of the exact search's
+    beam = {t: {h: {**r, "fewest": r["beam_fewest"]} for h, r in c.items()} for t, c in exact.items()}
+    docs = {}
+    for name, ceilings in (("beam", beam), ("exact", exact)):
+        monkeypatch.setattr(against, "load_ceilings", lambda t, c=ceilings: c[t])
+        path = tmp_path / f"{name}.json"
+        path.write_text(json.dumps(first))
+        rescore_seed(path)
+        docs[name] = json.loads(path.read_text())["tracks"]["geometry"]
+    lowered = {h for h, r in exact["geometry"].items() if r["fewest"] < r["beam_fewest"]}
+    assert lowered   # BAT10 house 12 of every set: 6 steps proven against the beam's 7
+    pairs = list(zip(docs["beam"]["episodes"], docs["exact"]["episodes"], strict=True))
+    changed = {a["house"] for a, b in pairs if a["view_efficiency"] != b["view_efficiency"]}
+    assert changed and changed <= lowered
+    assert all(b["view_efficiency"] <= a["view_efficiency"] and not b["beats_ceiling"] for a, b in pairs)
+    for key in ("normalized_auc_30", "coverage_5", "coverage_10", "steps", "solved"):
+        assert [a[key] for a, _ in pairs] == [b[key] for _, b in pairs]
+    assert docs["exact"]["summary"]["view_efficiency"] < docs["beam"]["summary"]["view_efficiency"]
+    assert docs["beam"]["stats"]["beats_ceiling"] > 0 == docs["exact"]["stats"]["beats_ceiling"]
+
+
+def test_a_seed_of_an_earlier_protocol_is_rescored_not_trained_again(tmp_path, monkeypatch):
+    import benchmark.runs.seeds as seeds_mod
+    from benchmark.protocol import PROTOCOL_VERSION
+    from benchmark.runs.batches import versions
+
+    dataset = versions("geometry")["dataset_version"]["dataset_hash"]
+    seed_doc(tmp_path, 0, lambda h: 9, dataset=dataset)
+    import benchmark.scoring.against_ceilings as against
+
+    # ceilings that a later protocol proved shorter: 6 steps where the seed was scored against 8
+    monkeypatch.setattr(against, "load_ceilings", lambda t: {h: {**CEILING, "fewest": 6} for h in HOUSES})
+    monkeypatch.setattr(seeds_mod, "train", lambda *a, **k: pytest.fail("trained again"))
+    path = run_seed("geometry", 0, 1000, out=tmp_path / "runs", results=tmp_path)
+    doc = json.loads(path.read_text())
+    assert (doc["protocol_version"], doc["rescored_from"]) == (PROTOCOL_VERSION, "2")
+    ves = [e["view_efficiency"] for e in doc["tracks"]["geometry"]["episodes"]]
+    assert ves == pytest.approx([6 / 9] * len(HOUSES))
+    assert doc["tracks"]["geometry"]["summary"]["view_efficiency"] == pytest.approx(6 / 9)
