@@ -73,7 +73,11 @@ def _cmd_generalist(ns) -> int:
     from houses3k.model.ids import parse_int_range
 
     batches = parse_int_range(ns.batches, 1, 12, "batches")
-    if ns.rescore:
+    if ns.table:
+        from benchmark.runs.generalist import shipped_table
+
+        md = shipped_table(ns.split, dest=ns.ship_to, results=ns.results)
+    elif ns.rescore:
         md = rescore(ns.split, dest=ns.ship_to, results=ns.results, batches=batches, data_dir=ns.data_dir,
                      workers=ns.workers, train_eval_houses=ns.train_houses)
     else:
@@ -380,6 +384,9 @@ def _add_generalist(g) -> None:
     add_execution_args(g, workers_help="evaluation processes", data_dir=True)
     g.add_argument("--rescore", action="store_true",
                    help="no training: score the policy shipped in --ship-to on the released dataset")
+    g.add_argument("--table", action="store_true",
+                   help="no training, no scoring: the table of the batches scored (its ceiling columns against the "
+                        "current protocol's ceilings)")
     g.set_defaults(func=_cmd_generalist)
 
 

@@ -18,7 +18,7 @@ import os
 from dataclasses import asdict, replace
 from pathlib import Path
 
-from benchmark.protocol import Budget, Protocol
+from benchmark.protocol import PROTOCOL_VERSION, Budget, Protocol
 from benchmark.published import TABLE3, TABLE3_COLUMNS, cell_ratio
 from benchmark.runs.batches import eval_houses, run_batch, versions
 from benchmark.runs.report import solved_cell
@@ -224,7 +224,7 @@ def table(results: Path, split: str, card: dict) -> Path:
         mean = f"{sum(r['steps'] for r in solved) / len(solved):.1f}" if solved else "-"
         lines += ["", f"Test houses solved at least as often as by the paper's per-batch policy: {at_least_paper} of "
                       f"{len(docs)} batches; mean steps on every solved test house: {mean}."]
-        lines += _protocol2_lines(docs, split, rows)
+        lines += _ceiling_lines(docs, split, rows)
     md = results / f"table3_generalist_{split}.md"
     write_text(md, "\n".join(lines) + "\n")
     write_csv(results / f"table3_generalist_{split}.csv", rows)
@@ -233,8 +233,8 @@ def table(results: Path, split: str, card: dict) -> Path:
     return md
 
 
-def _protocol2_lines(docs: dict[int, dict], split: str, rows: list[dict]) -> list[str]:
-    """Protocol 2 on the same test episodes: per batch, the generalist's and Circ-27's view
+def _ceiling_lines(docs: dict[int, dict], split: str, rows: list[dict]) -> list[str]:
+    """The current protocol on the same test episodes: per batch, the generalist's and Circ-27's view
     efficiency with 95% intervals over the batch's geometries (added to the CSV ``rows``), and
     over all the test houses, stratified by batch. Nothing where the split's track has no
     ceilings for the dataset the batches were scored on."""
@@ -243,10 +243,10 @@ def _protocol2_lines(docs: dict[int, dict], split: str, rows: list[dict]) -> lis
                          for pl in ("scanrl", "circ27")} for b, d in docs.items()}
     except (CeilingError, KeyError):
         return []
-    lines = ["", "## Under protocol 2", "",
+    lines = ["", f"## Under protocol {PROTOCOL_VERSION}", "",
              "View efficiency (SPL-style: solved x fewest steps / max(fewest, steps), the fewest from the "
-             f"track's ceilings, `benchmark/ceilings/{split}.json`), mean [95% stratified-bootstrap interval over "
-             "geometries], on the same test episodes:", "",
+             f"track's ceilings, `benchmark/ceilings/{split}.json`: proven by the exact search), mean [95% "
+             "stratified-bootstrap interval over geometries], on the same test episodes:", "",
              "| batch | generalist | Circ-27 |", "|---|---|---|"]
     for row in rows:
         b = row["batch"]
@@ -335,6 +335,17 @@ def generalist(split: str = "geometry", minutes: float = DEFAULT_MINUTES, out: s
     print(f"{onnx}: shipped ({card_path.name} beside it)", flush=True)
     score(onnx, card_path, split, Path(results), batches, protocol, data_dir, workers, progress, train_eval_houses,
           test_eval_houses)
+    return table(Path(results), split, json.loads(card_path.read_text()))
+
+
+def shipped_table(split: str = "geometry", dest: str | Path = "assets/policies",
+                  results: str | Path = "docs/results/generalist") -> Path:
+    """:func:`table` of the batches scored under ``results`` for the policy shipped in ``dest``,
+    scoring nothing: the ceiling columns are computed from the batches' episodes against the
+    current protocol's ceilings."""
+    card_path = Path(dest) / f"scanrl_{split}.json"
+    if not card_path.exists():
+        raise FileNotFoundError(f"{card_path}: no shipped {split} policy (train one with `benchmark generalist`)")
     return table(Path(results), split, json.loads(card_path.read_text()))
 
 

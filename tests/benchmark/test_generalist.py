@@ -92,3 +92,21 @@ def test_the_shipped_policy_loads_and_its_card_names_the_split_dataset(split):
     actions = policy.act(obs)
     assert actions.shape == (5,) and set(np.asarray(actions).tolist()) <= set(range(6))
     assert len(card["scores"]) == 12 and all(s["test/scanrl"]["episodes"] == 25 for s in card["scores"].values())
+
+
+def test_the_committed_table_3_is_what_its_batches_give_against_the_shipped_ceilings(tmp_path):
+    # `benchmark generalist --table` scores nothing: the table comes from the batches' episodes
+    import shutil
+
+    from benchmark.protocol import PROTOCOL_VERSION
+    from benchmark.runs.generalist import shipped_table
+
+    root = Path(__file__).resolve().parents[2]
+    shutil.copytree(root / "docs" / "results" / "generalist" / "geometry", tmp_path / "geometry",
+                    ignore=shutil.ignore_patterns("seeds"))
+    md = shipped_table("geometry", dest=root / "assets" / "policies", results=tmp_path)
+    committed = root / "docs" / "results" / "generalist" / "table3_generalist_geometry.md"
+    assert md.read_text() == committed.read_text()
+    assert f"## Under protocol {PROTOCOL_VERSION}" in md.read_text()
+    with pytest.raises(FileNotFoundError, match="no shipped geometry policy"):
+        shipped_table("geometry", dest=tmp_path / "none", results=tmp_path)
