@@ -454,7 +454,8 @@ def ship_median(results: str | Path, split: str, dest: str | Path = "assets/poli
                 expect: int = len(DEFAULT_SEEDS), weights: str | Path = DEFAULT_WEIGHTS) -> tuple[Path, Path]:
     """Ship the median seed's ONNX as ``dest/scanrl_SPLIT.onnx`` with its card, which lists every
     seed (``seeds``) with its scores and the interval over seeds; refused until ``expect`` seeds
-    are done (a median of fewer is another claim)."""
+    are done (a median of fewer is another claim). Shipping the file already there again (after
+    a rescore, say) keeps the per-batch scores its card holds: they are that file's."""
     docs = load_seeds(results, split)
     if len(docs) < expect:
         raise SeedsError(f"{seed_dir(results, split)}: {len(docs)} of {expect} seeds finished; "
@@ -464,6 +465,7 @@ def ship_median(results: str | Path, split: str, dest: str | Path = "assets/poli
     dest = Path(dest)
     dest.mkdir(parents=True, exist_ok=True)
     onnx, card_path = dest / f"scanrl_{split}.onnx", dest / f"scanrl_{split}.json"
+    same = onnx.exists() and card_path.exists() and policy_digest(onnx) == policy_digest(src)
     with atomic_path(onnx) as tmp:
         shutil.copyfile(src, tmp)
     card = dict(med["card"])
@@ -476,7 +478,11 @@ def ship_median(results: str | Path, split: str, dest: str | Path = "assets/poli
                      for r in seed_rows(docs, split)]
     card["over_seeds"] = {t: {m: over_seeds(docs, t, m) for m in ("view_efficiency", "normalized_auc_30")}
                           for t in docs[0]["tracks"]}
-    card["scores"] = {}
+    card["protocol_version"] = docs[0]["protocol_version"]
+    before = json.loads(card_path.read_text()) if same else {}
+    card["scores"] = before.get("scores", {}) if same else {}
+    if same and "scores_dataset_hash" in before:
+        card["scores_dataset_hash"] = before["scores_dataset_hash"]
     write_text(card_path, json.dumps(card, indent=1) + "\n")
     return onnx, card_path
 

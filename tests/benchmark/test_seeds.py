@@ -264,3 +264,20 @@ def test_a_seed_of_an_earlier_protocol_is_rescored_not_trained_again(tmp_path, m
     ves = [e["view_efficiency"] for e in doc["tracks"]["geometry"]["episodes"]]
     assert ves == pytest.approx([6 / 9] * len(HOUSES))
     assert doc["tracks"]["geometry"]["summary"]["view_efficiency"] == pytest.approx(6 / 9)
+
+
+def test_shipping_the_same_median_again_keeps_its_cards_batch_scores(tmp_path):
+    for k in range(5):
+        seed_doc(tmp_path, k, lambda h, k=k: 8 + k)
+    kw = {"dest": tmp_path / "policies", "weights": tmp_path / "weights"}
+    _, card_path = ship_median(tmp_path, "geometry", **kw)
+    card = json.loads(card_path.read_text())
+    card["scores"] = {"batch_01": {"test/scanrl": {"solved_ratio": 1.0}}}
+    card_path.write_text(json.dumps(card))
+    ship_median(tmp_path, "geometry", **kw)
+    again = json.loads(card_path.read_text())
+    assert again["scores"] == card["scores"] and again["protocol_version"] == "2"   # the same file: its scores stand
+    for k in range(5):   # another median: seed 1 now (seed k needs 8 + (k + 1) % 5 steps)
+        seed_doc(tmp_path, k, lambda h, k=k: 8 + (k + 1) % 5)
+    onnx, _ = ship_median(tmp_path, "geometry", **kw)
+    assert onnx.read_bytes() == b"policy of seed 1" and json.loads(card_path.read_text())["scores"] == {}
