@@ -18,6 +18,7 @@ from pathlib import Path
 from benchmark.leaderboard.db import rows
 from benchmark.leaderboard.ranking import ranked
 from benchmark.protocol import PROTOCOL_VERSION
+from benchmark.scoring.ceilings import ceiling_status
 from benchmark.tracks import TRACKS, track_size
 from groundwork.atomic import write_text
 
@@ -228,7 +229,8 @@ def render_board(db: str | Path) -> str:
 def render_track(db: str | Path, track: str) -> str:
     """One track's part of the page: its heading, tables and figures, from its rows alone."""
     rs = ranked(track, rows(db, track))
-    parts = [f"<h2 id='track-{track}'>{track} track</h2><p class='note'>{html.escape(TRACK_NOTES[track])}</p>"]
+    parts = [f"<h2 id='track-{track}'>{track} track</h2><p class='note'>{html.escape(TRACK_NOTES[track])}</p>",
+             f"<p class='note ceiling'>{html.escape(ceiling_status(track))}</p>"]
     if not rs:
         return "\n".join([*parts, "<p>No rows yet.</p>"])
     total = track_size(track)

@@ -18,6 +18,7 @@ from typing import Any
 from benchmark.leaderboard.db import rows
 from benchmark.protocol import PROTOCOL_VERSION
 from benchmark.scoring.against_ceilings import ranking_metric
+from benchmark.scoring.ceilings import ceiling_status
 from benchmark.scoring.intervals import MIN_GEOMETRIES, Interval, probability_of_improvement
 from benchmark.tracks import TRACKS
 
@@ -89,7 +90,8 @@ def api_rows(db: str | Path, track: str | None = None) -> list[dict[str, Any]]:
 def table_text(db: str | Path, track: str | None = None) -> str:
     """The leaderboard as text, a table a track in rank order
     (:func:`ranked`): rank (``=`` where tied), the ranking metric
-    with its interval, then the paper's columns; rows of an earlier protocol last, unranked."""
+    with its interval, then the paper's columns; rows of an earlier protocol last, unranked.
+    Each track's table opens with its ceilings' proof status (:func:`ceiling_status`)."""
     out = []
     for tr in ([track] if track else TRACKS):
         rs = ranked(tr, rows(db, tr))
@@ -97,6 +99,7 @@ def table_text(db: str | Path, track: str | None = None) -> str:
             continue
         metric = "nAUC30 [95% CI]" if tr == "gennbv" else "view eff. [95% CI]"
         out.append(f"== {tr} ==")
+        out.append(ceiling_status(tr))
         out.append(f"{'#':>4} {'name':24s} {'kind':4s} {'eps':>4} {metric:>22} {'solved':>7} {'steps':>6} "
                    f"{'AUC30':>6} {'cov@5':>6} {'chamfer':>8} {'row':>4}")
         for r in rs:

@@ -358,3 +358,29 @@ def _read_ceilings(p: Path, want: dict[str, Any], what: str, command: str, again
         if doc.get(k) != v:
             raise CeilingError(p, f"made for {k} {doc.get(k)!r}, not {v!r}: compute them again ({again or command})")
     return doc["houses"]
+
+
+def ceiling_status(track: str, path: str | Path | None = None) -> str:
+    """One line on how sure ``track``'s ceilings are: the houses whose fewest steps are proven,
+    those left between proven bounds, the reachable share; or why there are none here."""
+    try:
+        houses = load_ceilings(track, path)
+    except (CeilingError, ValueError) as exc:   # ValueError: the hidden track without the operator's seed
+        return f"Ceilings not available here: {exc}"
+    rows = list(houses.values())
+    reach = min(r["reachable_share"] for r in rows)
+    searched = [r for r in rows if r["goal"] < 1.0]
+    if not searched:
+        return (f"Ceilings of {len(rows)} houses: the goal is never reached by design, so the AUC@30 ceiling is the "
+                f"beam search's best running area; at least {100 * reach:.2f}% of each house's surface is reachable.")
+    proven = [r for r in searched if r["fewest_proven"]]
+    bounded = [r for r in searched if not r["fewest_proven"] and r["fewest"] is not None]
+    text = (f"Ceilings of {len(rows)} houses: the fewest steps proven by the exact search on {len(proven)} of "
+            f"{len(searched)}")
+    if bounded:
+        text += (f"; {len(bounded)} left between proven bounds ({min(r['fewest_lower'] for r in bounded)}-"
+                 f"{max(r['fewest'] for r in bounded)} steps), scored against their best sequence found")
+    unreached = len(searched) - len(proven) - len(bounded)
+    if unreached:
+        text += f"; {unreached} with no sequence reaching the goal"
+    return text + f"; at least {100 * reach:.2f}% of each house's surface is reachable."

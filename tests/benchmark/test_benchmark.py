@@ -273,6 +273,8 @@ def test_leaderboard_page_in_headless_chromium(tmp_path):
     assert ranks == sorted(ranks) and text.count("5 of 50 houses") == 4
     assert text.index("normalized AUC@30, mean") < text.index("Chamfer") and "table class='lb earlier'" in text
     assert "data-rank='1'" in text and text.count(">not declared<") == 1 and text.count(">n/a (baseline)<") == 2
+    # each track says how sure its ceilings are
+    assert "proven by the exact search on 300 of 300" in text and "never reached by design" in text
     # click the "normalized AUC" header (column 2: ascending) after load, then dump the DOM
     clicker = tmp_path / "click.html"
     clicker.write_text(

@@ -210,3 +210,24 @@ def test_no_episode_of_the_shipped_generalist_beats_a_proven_ceiling():
     assert checked > 0.9 * len(episodes) > 1500
     # and the houses the beam's ceiling was beaten on are among those it lowered
     assert exact["BAT10_SETA_HOUSE12"]["fewest"] == 6 and exact["BAT10_SETA_HOUSE12"]["fewest_proven"]
+
+
+def test_the_ceilings_proof_status_counts_proven_bounded_and_unreached_houses(tmp_path):
+    from benchmark.scoring.ceilings import _key, ceiling_status
+
+    def rec(fewest, lower, proven, share, goal=0.96):
+        return {"goal": goal, "fewest": fewest, "fewest_lower": lower, "fewest_proven": proven,
+                "reachable_share": share}
+
+    houses = {"A": rec(7, 7, True, 1.0), "B": rec(9, 7, False, 0.995), "C": rec(8, 6, False, 1.0),
+              "D": rec(None, 12, False, 0.9)}
+    path = tmp_path / "geometry.json"
+    path.write_text(json.dumps({**_key("geometry", 300), "houses": houses}))
+    text = ceiling_status("geometry", path)
+    assert "proven by the exact search on 1 of 4" in text and "2 left between proven bounds (6-9 steps)" in text
+    assert "1 with no sequence" in text and "at least 90.00%" in text
+    path.write_text(json.dumps({**_key("gennbv", 300), "houses": {"A": rec(None, None, False, 0.98, goal=1.0)}}))
+    assert "never reached by design" in ceiling_status("gennbv", path)
+    assert ceiling_status("random", tmp_path / "none.json").startswith("Ceilings not available here:")
+    # the shipped tracks: every house proven
+    assert "on 300 of 300;" in ceiling_status("geometry") and "on 300 of 300;" in ceiling_status("random")

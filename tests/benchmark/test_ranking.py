@@ -64,7 +64,7 @@ def test_rows_rank_by_view_efficiency_with_ties_and_earlier_protocols_apart(tmp_
     assert "an interval over 24 geometries: too few to mean much" in _row_line(by[best])
     assert "too few" not in _row_line({**by[best], "interval_meaningful": True})
     text = table_text(db, "geometry")
-    assert "=2" in text and "(protocol 1)" in text
+    assert "=2" in text and "(protocol 1)" in text and "proven by the exact search on 300 of 300" in text
     got = api_rows(db, "geometry")
     json.dumps(got, allow_nan=False)   # JSON without inf or NaN
     assert got[0]["rank"] == 1 and len(got[0]["curve"]) == 31 and got[0]["interval"]["lo"] <= 1.0
