@@ -10,6 +10,7 @@ nav:
   - Home: index.md
   - Dataset:
       - Generator and dataset format: generator.md
+      - Shapes beyond houses: shapes.md
       - Texture QC: qc.md
   - Scan-RL:
       - The environment: env.md

@@ -69,6 +69,25 @@ def _cmd_gallery(ns: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_shapes(ns: argparse.Namespace) -> int:
+    from houses3k.shapes.collection import generate_shapes
+
+    if ns.workers < 0:
+        raise ValueError(f"workers: must be 0 (all cores) or more, got {ns.workers}")
+    manifest = generate_shapes(ns.out, ns.count, seed=ns.seed, workers=ns.workers, executor=ns.executor,
+                               ray_address=ns.ray_address or None)
+    families = ", ".join(f"{f} {n}" for f, n in manifest["families"].items() if n)
+    print(f"{manifest['count']} shapes of seed {ns.seed} in {ns.out} (shapes hash {manifest['shapes_hash'][:16]}): "
+          f"{families}; manifest: {Path(ns.out) / 'manifest.json'}")
+    if ns.gallery:
+        from houses3k.gallery import save_png
+        from houses3k.shapes.gallery import shape_sheet
+
+        save_png(shape_sheet(ns.out, manifest), ns.gallery)
+        print(f"contact sheet -> {ns.gallery}")
+    return 0
+
+
 def _cmd_qc(ns: argparse.Namespace) -> int:
     from houses3k.model.ids import parse_int_range, parse_set_range
     from houses3k.qc.campaign import run_qc
@@ -165,6 +184,16 @@ def _add_show(s) -> None:
     s.set_defaults(func=_cmd_show)
 
 
+def _add_shapes(c) -> None:
+    """``houses3k shapes`` and its options."""
+    c.add_argument("--out", type=Path, default=Path("out/shapes"), help="where the shapes go (default: out/shapes)")
+    c.add_argument("--count", type=int, default=22, help="shapes 0..COUNT-1, the families in turn (default: 22)")
+    c.add_argument("--seed", type=int, default=0, help="the set's seed (default: 0)")
+    c.add_argument("--gallery", type=Path, default=None, help="also write a contact sheet of them to this PNG")
+    add_execution_args(c, executor=True)
+    c.set_defaults(func=_cmd_shapes)
+
+
 def _add_gallery(c) -> None:
     """``houses3k gallery`` and its options."""
     c.add_argument("--out", type=Path, required=True, help="PNG file to write")
@@ -244,6 +273,8 @@ SUBCOMMANDS = (
     Subcommand("generate", "build houses and write OBJ/USD, ground truth and a manifest", _add_generate),
     Subcommand("show", "render a preview of one house", _add_show),
     Subcommand("gallery", "contact sheet: one house per batch (rows) and set (columns)", _add_gallery),
+    Subcommand("shapes", "non-house solids (towers, domes, arches, bridges, blobs...): OBJ, ground truth, manifest",
+               _add_shapes),
     Subcommand("qc", "texture QC: 108 circular views of 2 houses a set through pycolmap SfM", _add_qc),
     Subcommand("qc-house", "the texture QC of named houses (built in memory), no redesign: probe QC settings on "
                            "the houses that decide them", _add_qc_house),
