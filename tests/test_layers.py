@@ -28,6 +28,7 @@ HOUSES3K_RANKS = {
     "dataset": 8,   # generate: the dataset on disk
     "gallery": 8,   # contact sheets
     "reader": 8,    # Dataset: a generated dataset read back
+    "shapes": 8,    # non-house solids: families, a shape, a set on disk, its contact sheet
     "qc": 9,        # the texture quality check (re-exports the sets it redesigns)
     "cli": 10, "__init__": 10,
 }
