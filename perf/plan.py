@@ -106,6 +106,64 @@ def houses_compare(out: Path, per_batch: int = 2) -> None:
     (out / "houses_views.md").write_text("\n".join(lines) + "\n")
 
 
+#: The planners set side by side on a mesh: (name, scanrl.plan.plan_mesh's arguments).
+PLANNERS = (("views", {}), ("views_coverage", {"overlap": 1}), ("generalist", {"policy": "shipped"}),
+            ("ceiling", {"baseline": "ceiling"}), ("circ27", {"baseline": "circ27"}))
+#: Their names in a table.
+LABELS = {"views": "views (default)", "views_coverage": "views, coverage alone", "generalist": "generalist",
+          "ceiling": "ceiling", "circ27": "Circ-27"}
+
+
+def shapes_compare(out: Path, count: int = 22, seed: int = 1, max_views: int = 50) -> None:
+    """Every planner on ``count`` shapes of ``seed`` (:mod:`houses3k.shapes`, metres, z up), none of
+    them trained on: OUT/plan_shapes.md and .json."""
+    from houses3k.shapes.collection import generate_shapes
+
+    manifest = generate_shapes(out / "shapes", count, seed=seed, progress=False)
+    rows = []
+    for s in manifest["shapes"]:
+        row = {"shape": s["name"], "family": s["family"], "size_m": s["size_m"]}
+        for who, kw in PLANNERS:
+            t, p = timed(out / "shapes" / f"{s['name']}.obj", units="m", up="z", max_views=max_views, **kw)
+            row[who] = {"views": len(p.poses), "coverage": round(p.coverage[-1], 4), "solved": p.solved,
+                        "proven": "proven" in p.planner, "seconds": round(t, 1)}
+            row["reachable_share"] = round(p.reachable_share, 4)
+        rows.append(row)
+        print(s["name"], s["family"], json.dumps({w: row[w]["views"] for w, _ in PLANNERS}), flush=True)
+    shutil.rmtree(out / "shapes")
+    (out / "plan_shapes.json").write_text(json.dumps({"cpu": cpu_model(), "seed": seed,
+                                                      "shapes_hash": manifest["shapes_hash"], "rows": rows}, indent=1))
+    lines = [f"# scanrl plan on {count} shapes that are not houses", "",
+             f"Shapes 0-{count - 1} of seed {seed} (`houses3k shapes --seed {seed} --count {count}`, shapes hash "
+             f"`{manifest['shapes_hash'][:16]}...`; no policy trained on any shape), each planned to 96% of its "
+             f"reachable surface in at most {max_views} views by every planner, as in "
+             f"[plan_meshes.md](plan_meshes.md). Made by `python perf/plan.py --shapes docs/results/plan` "
+             f"({cpu_model()}). Cells: views (the start view included), and where the goal was not reached the "
+             "coverage reached.", "", "| shape | family | reachable | " + " | ".join(LABELS[w] for w, _ in PLANNERS)
+             + " |",
+             "|---|---|---|" + "---|" * len(PLANNERS)]
+    for r in rows:
+        cells = [f"{r[w]['views']}" + ("" if r[w]["solved"] else f" ({100 * r[w]['coverage']:.0f}%, not reached)")
+                 for w, _ in PLANNERS]
+        lines.append(f"| {r['shape']} | {r['family']} | {100 * r['reachable_share']:.1f}% | "
+                     + " | ".join(cells) + " |")
+    lines += ["", _shapes_summary(rows)]
+    (out / "plan_shapes.md").write_text("\n".join(lines) + "\n")
+
+
+def _shapes_summary(rows: list[dict]) -> str:
+    """Per planner: the shapes whose goal it reached, and its mean views against the ceiling's."""
+    parts = []
+    for who, _ in PLANNERS:
+        solved = [r for r in rows if r[who]["solved"]]
+        both = [r for r in solved if r["ceiling"]["solved"]]
+        ratio = np.mean([r[who]["views"] / r["ceiling"]["views"] for r in both]) if both else float("nan")
+        parts.append(f"{LABELS[who]}: {len(solved)} of {len(rows)} reached, {ratio:.2f}x the ceiling's views")
+    return ("Goal reached, and views against the ceiling's (the mean ratio over the shapes both reached; the "
+            "ceiling is the fewest steps of the discrete env, which the default planner's free views can beat): "
+            + "; ".join(parts) + ".")
+
+
 def timed(path: Path, **kw) -> tuple[float, object]:
     t = time.perf_counter()
     plan = plan_mesh(path, **kw)
@@ -119,9 +177,14 @@ def main() -> None:
     ap.add_argument("--beam", type=int, default=300, help="the ceiling's beam width")
     ap.add_argument("--houses", type=Path, default=None,
                     help="instead: the default planner on 2 geometry test houses a batch, written here")
+    ap.add_argument("--shapes", type=Path, default=None,
+                    help="instead: every planner on 22 shapes of seed 1 (houses3k.shapes), written here")
     ns = ap.parse_args()
     if ns.houses is not None:
         houses_compare(ns.houses)
+        return
+    if ns.shapes is not None:
+        shapes_compare(ns.shapes, max_views=ns.max_views)
         return
     work = Path(tempfile.mkdtemp())
     try:
