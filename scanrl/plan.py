@@ -47,6 +47,7 @@ from groundwork.problems import PathProblem
 from groundwork.seeding import rng_for
 from houses3k.mesh.groundtruth import sample_surface
 from scanrl.config import EnvConfig
+from scanrl.poses import Pose
 
 #: Metres per unit of each ``--units``.
 UNITS_M = {"m": 1.0, "cm": 0.01, "mm": 0.001, "ft": 0.3048, "in": 0.0254}
@@ -162,7 +163,8 @@ class Plan:
     reconstruction: np.ndarray
     mesh_vertices: np.ndarray
     mesh_faces: np.ndarray
-    scene_path: list[tuple[float, float, float]] = field(default_factory=list)
+    #: the env's poses along the path (scene units: azimuth, elevation, distance, aim height)
+    scene_path: list[Pose] = field(default_factory=list)
     watertight: bool = True
     #: the share of the ground truth some pose can cover; ``coverage`` and ``goal`` are shares of it
     reachable_share: float = 1.0
@@ -327,7 +329,7 @@ def plan_mesh(mesh: str | Path, policy: str | Path | None = None, baseline: str 
     return Plan(mesh=mesh, planner=name, planner_sha256=sha, frame=frame, camera=camera or env.depth_camera,
                 poses=poses, coverage=[float(c) for c in env.coverage_curve], goal=coverage, reconstruction=recon,
                 mesh_vertices=np.asarray(loaded.vertices, dtype=np.float64), mesh_faces=faces,
-                scene_path=[tuple(p.as_array().tolist()) for p in env.path], watertight=_watertight(loaded),
+                scene_path=list(env.path), watertight=_watertight(loaded),
                 reachable_share=reach, final_coverage_all=all_surface, overlap=overlap, overlap_share=shared,
                 gt_points=frame.scene_to_mesh(env.target.gt_points), coverage_threshold=cfg.coverage_threshold)
 

@@ -1,7 +1,9 @@
 """Camera poses (azimuth, elevation, distance) and the actions that move them.
 
 Angles in degrees, distance in scene units. Position: x = d cos(el) sin(az), y = d cos(el)
-cos(az), z = d sin(el); the camera looks at the origin. Discrete actions (6): 0 +azimuth,
+cos(az), z = d sin(el); the camera looks at the point ``aim_height`` up the vertical axis (the
+origin, the ground under the target's centre, in the env; a planner of views may aim higher, at the
+target's middle). Discrete actions (6): 0 +azimuth,
 1 -azimuth, 2 +elevation, 3 -elevation, 4 +distance (back off), 5 -distance (move in);
 azimuth wraps at 360, elevation and distance move between levels and clamp at the ends.
 Continuous actions: (d_az, d_el, d_dist) within the configured range; elevation and distance
@@ -23,6 +25,8 @@ class Pose:
     azimuth_deg: float
     elevation_deg: float
     distance: float
+    #: the height (scene units) of the point on the vertical axis the camera looks at
+    aim_height: float = 0.0
 
     def position(self) -> np.ndarray:
         """(3,) camera position (scene units)."""
@@ -30,8 +34,8 @@ class Pose:
                                                                  self.distance))
 
     def camera_to_world(self) -> np.ndarray:
-        """(4, 4) camera-to-world matrix, looking at the origin."""
-        return self._cached("_matrix", lambda: look_at(self.position(), (0.0, 0.0, 0.0)))
+        """(4, 4) camera-to-world matrix, looking at (0, 0, ``aim_height``)."""
+        return self._cached("_matrix", lambda: look_at(self.position(), (0.0, 0.0, self.aim_height)))
 
     def _cached(self, name: str, make) -> np.ndarray:
         # computed once per pose, as a step asks for both several times (render, fuse, info);

@@ -4,8 +4,9 @@ short flight (the offline planners of aerial scanning, as in Roberts et al. 2017
 
 Candidates: the orbit poses at half the env's azimuth step, at ``ELEVATIONS`` levels spread over
 the env's elevation range, and at each of its distance levels (240 by default, against the discrete
-env's 72). Each candidate's view is fused alone once (:class:`scanrl.bounds.views.ViewMasks`),
-giving the points it covers.
+env's 72), each aimed at the middle of the target's height (the env's poses aim at the ground under
+its centre, which leaves a tall target's top at the image's edge). Each candidate's view is fused
+alone once (:class:`scanrl.bounds.views.ViewMasks`), giving the points it covers.
 
 1. **Choose.** From the start pose, add the candidate that covers the most points not yet covered
    (greedy, the classic (1 - 1/e) rule for a submodular objective) until the union passes the goal.
@@ -30,14 +31,20 @@ from scanrl.poses import Pose
 ELEVATIONS = 5
 
 
-def candidate_poses(cfg) -> list[Pose]:
-    """The dense candidate set of the module doc."""
+def candidate_poses(cfg, aim_height: float = 0.0) -> list[Pose]:
+    """The dense candidate set of the module doc, aimed at (0, 0, ``aim_height``) (scene units)."""
     step = cfg.azimuth_step_deg / 2.0
     n_az = int(round(360.0 / step))
     lo, hi = min(cfg.elevation_levels_deg), max(cfg.elevation_levels_deg)
     els = np.unique(np.concatenate([np.linspace(lo, hi, ELEVATIONS), cfg.elevation_levels_deg]))
-    return [Pose(float(np.mod(cfg.start_azimuth_deg + i * step, 360.0)), float(el), float(d))
+    return [Pose(float(np.mod(cfg.start_azimuth_deg + i * step, 360.0)), float(el), float(d), float(aim_height))
             for i in range(n_az) for el in els for d in cfg.distance_levels]
+
+
+def middle_height(env) -> float:
+    """The middle of ``env``'s target's height (scene units): what the candidates aim at."""
+    z = env.target.vertices[:, 2]
+    return float((z.min() + z.max()) / 2)
 
 
 def overlap_share(masks: np.ndarray, k: int) -> float:
@@ -100,7 +107,8 @@ def densify(views: list[Pose], max_angle_deg: float) -> list[Pose]:
             else:   # opposite directions: no great circle is the one; go round in azimuth
                 az = float((a.azimuth_deg + t * 180.0) % 360.0)
                 el = float((1 - t) * a.elevation_deg + t * b.elevation_deg)
-            out.append(Pose(az, el, float((1 - t) * a.distance + t * b.distance)))
+            out.append(Pose(az, el, float((1 - t) * a.distance + t * b.distance),
+                            float((1 - t) * a.aim_height + t * b.aim_height)))
         out.append(b)
     return out
 
@@ -113,7 +121,7 @@ def select_views(env, goal: float, max_views: int, overlap: int = 1, overlap_goa
     each point in several images, from directions apart). The env is left reset."""
     env.reset(seed=0)
     start = env.pose
-    sel = _Selection(env, [start] + [p for p in candidate_poses(env.cfg) if p != start])
+    sel = _Selection(env, [start] + [p for p in candidate_poses(env.cfg, middle_height(env)) if p != start])
     while sel.masks[sel.chosen].any(axis=0).mean() <= goal and len(sel.chosen) < max_views:
         if not sel.add_best(~sel.masks[sel.chosen].any(axis=0)):
             break

@@ -85,7 +85,6 @@ def test_the_files_load_in_colmap_see_the_mesh_and_replay_to_the_recorded_covera
 
     # the recorded path, replayed pose by pose in a fresh env, gives the recorded coverage
     from scanrl.plan import _env_for, load_mesh
-    from scanrl.poses import Pose
 
     loaded, v, frame = load_mesh(y_up, "m", "y")
     from scanrl.config import EnvConfig
@@ -94,8 +93,8 @@ def test_the_files_load_in_colmap_see_the_mesh_and_replay_to_the_recorded_covera
                       EnvConfig.from_card(BUNNY_PATH.parent.parent / "policies" / "scanrl_geometry.onnx"))
     env.reset(seed=0)
     got = [env.coverage]
-    for az, el, dist in plan.scene_path[1:]:
-        env.pose = Pose(az, el, dist)
+    for pose in plan.scene_path[1:]:
+        env.pose = pose
         gray, depth = env.view()
         env.score(gray, depth, 0.0)
         got.append(env.coverage)
@@ -191,8 +190,13 @@ def test_by_default_the_views_are_chosen_for_the_mesh_fewer_than_the_ceilings(bu
     sfm = plan_mesh(y_up, units="m", up="y")
     assert sfm.solved and sfm.overlap == 3 and sfm.overlap_share >= 0.9 > ceiling.overlap_share
     assert len(chosen.poses) < len(sfm.poses) <= 50
-    rays = {(round(az, 6), round(el, 6)) for az, el, _ in sfm.scene_path}
+    rays = {(round(p.azimuth_deg, 6), round(p.elevation_deg, 6)) for p in sfm.scene_path}
     assert len(rays) == len(sfm.scene_path)
+    # every view but the start (the env's) aims at the middle of the mesh's height, not the ground
+    from scanrl.view_selection import middle_height
+
+    aims = {round(p.aim_height, 9) for p in sfm.scene_path[1:]}
+    assert sfm.scene_path[0].aim_height == 0.0 and len(aims) == 1 and aims.pop() > 0
     # the same views, flown in another order, cover the same (fusion does not care for order)
     from scanrl.plan import _env_for
 
@@ -201,10 +205,9 @@ def test_by_default_the_views_are_chosen_for_the_mesh_fewer_than_the_ceilings(bu
 
     env, *_ = _env_for(y_up, v, np.asarray(loaded.faces), frame, EnvConfig(terminal_coverage=0.96))
     env.reset(seed=0)
-    from scanrl.poses import Pose
-
-    for az, el, dist in reversed(chosen.scene_path[1:]):
-        env.pose = Pose(az, el, dist)
+    assert {round(p.aim_height, 9) for p in chosen.scene_path[1:]} == {round(middle_height(env), 9)}
+    for pose in reversed(chosen.scene_path[1:]):
+        env.pose = pose
         env.score(*env.view(), 0.0)
     assert env.coverage == pytest.approx(chosen.coverage[-1], abs=2e-3)
     # `--policy` alone is the shipped generalist, as the default was before

@@ -23,6 +23,15 @@ def test_position_follows_the_stated_convention_and_the_camera_looks_at_the_orig
     assert np.isclose(abs(np.dot(m[:3, 2], to_origin)), 1.0)
 
 
+def test_a_pose_aimed_higher_keeps_its_position_and_looks_at_its_aim():
+    low, high = Pose(30.0, 20.0, 100.0), Pose(30.0, 20.0, 100.0, aim_height=15.0)
+    assert np.array_equal(low.position(), high.position()) and low != high
+    assert np.array_equal(low.camera_to_world(), Pose(30.0, 20.0, 100.0, 0.0).camera_to_world())
+    m = high.camera_to_world()
+    to_aim = np.array([0.0, 0.0, 15.0]) - high.position()
+    assert np.isclose(abs(np.dot(m[:3, 2], to_aim / np.linalg.norm(to_aim))), 1.0)
+
+
 def test_cached_matrices_are_copies_and_ignored_by_equality():
     a = Pose(10.0, 20.0, 100.0)
     m = a.camera_to_world()
