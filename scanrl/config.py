@@ -44,6 +44,8 @@ class EnvConfig:
     max_distance: float = option(150.0, "continuous: farthest camera distance (125 or 150)")
     image_size: int = option(84, "observation side in pixels")
     frame_stack: int = option(6, "frames in an observation: the current one and the previous 5")
+    sensor: str = option("gray", "what a frame is (scanrl.sensors): gray (the paper's), depth (no texture needed), "
+                         "gray+seen or depth+seen (the oldest frame's place taken by the map of the surface seen)")
     depth_width: int = option(160, "rendered image width (pixels): depth for fusion, RGB resized to the observation")
     depth_height: int = option(120, "rendered image height (pixels)")
     tsdf: TSDFConfig = option(factory=TSDFConfig, help="reconstruction settings")
@@ -112,6 +114,11 @@ class EnvConfig:
             raise ValueError(f"distance_levels must be increasing, got {self.distance_levels}")
         if min(self.distance_levels) <= self.scene_radius or self.min_distance <= self.scene_radius:
             raise ValueError("camera distances must exceed scene_radius (the camera would enter the house)")
+        from scanrl.sensors import check_sensor, has_seen_map
+
+        check_sensor(self.sensor)
+        if has_seen_map(self.sensor) and self.frame_stack < 2:
+            raise ValueError(f"sensor {self.sensor} needs frame_stack >= 2 (a frame and the seen map)")
         if self.renderer not in ("raster", "embree"):
             raise ValueError(f"renderer must be 'raster' or 'embree', got {self.renderer!r}")
         if not 0 < self.terminal_coverage <= 1:

@@ -15,13 +15,13 @@ from typing import Any, Sequence
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
-from PIL import Image
 
 from houses3k.model.ids import DEFAULT_HOUSE, parse_house_id
 from houses3k.render.camera import Camera
 from scanrl.config import EnvConfig
 from scanrl.poses import Pose, continuous_step, discrete_step
 from scanrl.recon.tsdf import TSDF
+from scanrl.sensors import SeenMap, depth_frame, depth_range, gray_frame, has_seen_map, image_kind
 from scanrl.target_store import TargetStore
 from scanrl.targets import Target, env_house_target
 
@@ -53,7 +53,9 @@ class ScanEnv(gym.Env):
     ## Observation space
     ``Box(0, 255, (frame_stack, image_size, image_size), uint8)``, by default (6, 84, 84): channel 0 the
     current grayscale frame (a 160x120 render, box-filtered to 84x84), channel k the frame k steps
-    earlier; at reset every channel holds the first frame.
+    earlier; at reset every channel holds the first frame. ``sensor`` (:mod:`scanrl.sensors`) changes
+    what a frame is: ``depth`` the depth image (no texture needed); with ``+seen`` the last channel
+    is the map of the target's surface seen so far, turned to the camera, not an old frame.
 
     ## Rewards
     ``k_c * dC - k_x * dX - step_penalty`` per step, with dC the coverage gained in percentage points
@@ -148,8 +150,11 @@ class ScanEnv(gym.Env):
         self.target: Target | None = None
         self.terminal_coverage = cfg.terminal_coverage   # the current house's (EnvConfig.terminal_for)
         self._tracking: Target | None = None
-        # the observation: the last frame_stack grayscale views, newest first
+        # the observation: the last frame_stack grayscale views, newest first (with a +seen
+        # sensor, the seen map last: scanrl.sensors)
         self._obs_stack = np.zeros((cfg.frame_stack, s, s), dtype=np.uint8)
+        self._depth_frames = depth_range(cfg) if image_kind(cfg.sensor) == "depth" else None
+        self._seen_maps: OrderedDict[str, SeenMap] | None = OrderedDict() if has_seen_map(cfg.sensor) else None
         self._last_rgb: np.ndarray | None = None
         self.pose = Pose(cfg.start_azimuth_deg, cfg.start_elevation_deg, cfg.start_pose_distance())
         self.coverage = 0.0
@@ -255,6 +260,7 @@ class ScanEnv(gym.Env):
         gray, depth = self.view()
         self.coverage = self._fuse(depth)
         self._obs_stack[:] = gray
+        self._put_seen_map()
         self.steps = 0
         self.path = [self.pose]
         self.coverage_curve = [self.coverage]
@@ -300,8 +306,10 @@ class ScanEnv(gym.Env):
         cfg = self.cfg
         before = self.coverage
         self.coverage = self._fuse(depth)
-        self._obs_stack[1:] = self._obs_stack[:-1].copy()
+        frames = len(self._obs_stack) - (1 if self._seen_maps is not None else 0)
+        self._obs_stack[1:frames] = self._obs_stack[:frames - 1].copy()
         self._obs_stack[0] = gray
+        self._put_seen_map()
         self.steps += 1
         self.path.append(self.pose)
         self.coverage_curve.append(self.coverage)
@@ -321,14 +329,29 @@ class ScanEnv(gym.Env):
         return ("gray", "depth", "mask", "rgb") if self.render_mode == "rgb_array" else ("gray", "depth", "mask")
 
     def frame_from(self, out: dict[str, np.ndarray], k: int) -> tuple[np.ndarray, np.ndarray]:
-        """Observation frame and fusable depth from render ``out``'s ``k``-th view, as the paper
-        did: the image in grayscale, resized to the observation size (box filter); the ground is
-        never fused."""
+        """Observation frame and fusable depth from render ``out``'s ``k``-th view: the image in
+        grayscale, resized to the observation size (box filter), as the paper did, or the depth
+        image (``sensor`` depth, :func:`scanrl.sensors.depth_frame`); the ground is never fused."""
         if "rgb" in out:
             self._last_rgb = out["rgb"][k]
         s = self.cfg.image_size
-        small = np.asarray(Image.fromarray(out["gray"][k]).resize((s, s), Image.BOX))
+        if self._depth_frames is not None:
+            small = depth_frame(out["depth"][k], s, *self._depth_frames)
+        else:
+            small = gray_frame(out["gray"][k], s)
         return small, np.where(out["mask"][k], out["depth"][k], np.inf)
+
+    def _put_seen_map(self) -> None:
+        """With a ``+seen`` sensor, the seen map of the target as fused now into the last channel."""
+        if self._seen_maps is None:
+            return
+        m = self._seen_maps.get(self.target.name)
+        if m is None:
+            m = self._seen_maps[self.target.name] = SeenMap(self.target.gt_points, self.target.vertices,
+                                                            self.cfg.image_size)
+            while len(self._seen_maps) > 8:
+                self._seen_maps.popitem(last=False)
+        self._obs_stack[-1] = m.draw(self.grid.covered_points(), self.pose.azimuth_deg, self.pose.elevation_deg)
 
     def _info(self, reward_terms, moved: float, d_cov_pct: float = 0.0) -> dict[str, Any]:
         extra = {"coverage_reachable": self.coverage_reachable} if self.report_reachable else {}
