@@ -42,9 +42,12 @@ METRICS = ("solved_ratio", "mean_steps", "mean_distance", "auc_30", "final_cover
 METRICS_V2 = ("view_efficiency", "normalized_auc_30", "coverage_5", "coverage_10")
 #: What a submission may declare of its training: env steps, wall seconds, hardware (text).
 DECLARED = {"env_steps": "INTEGER", "train_wall_s": "REAL", "hardware": "TEXT"}
+#: What a row was scored through: the policy's sensor (scanrl.sensors; NULL for a baseline, which
+#: sees no frames, and for rows from before it was recorded, all of them gray).
+SCORED_WITH = {"sensor": "TEXT"}
 #: Columns added to the results table since it was first made: a database of before gains them
 #: (its rows keep NULL there: a protocol-1 row has no ceiling metrics, nor declared budgets).
-ADDED_COLUMNS = {**{m: "REAL" for m in METRICS_V2}, "stats": "TEXT", **DECLARED}
+ADDED_COLUMNS = {**{m: "REAL" for m in METRICS_V2}, "stats": "TEXT", **DECLARED, **SCORED_WITH}
 
 
 class LeaderboardError(ValueError):
@@ -82,7 +85,7 @@ def insert_values(name: str, track: str, sha: str, kind: str, doc: dict, baselin
            "submitted_at": datetime.now(timezone.utc).isoformat(timespec="seconds"), "episodes": s["episodes"],
            **{m: s[m] for m in METRICS}, **{m: s.get(m) for m in METRICS_V2},
            "stats": json.dumps(doc["stats"]) if doc.get("stats") is not None else None,
-           **{k: (declared or {}).get(k) for k in DECLARED},
+           **{k: (declared or {}).get(k) for k in DECLARED}, "sensor": doc.get("sensor"),
            "curve": json.dumps(doc["curve"]), "eval_wall_s": doc["eval_wall_s"],
            "package_version": __version__, "protocol_version": PROTOCOL_VERSION, "split_version": SPLIT_VERSION,
            "dataset_hash": DATASET_VERSION["dataset_hash"]}

@@ -22,7 +22,7 @@ from benchmark.scoring.ceilings import ceiling_status
 from benchmark.tracks import TRACKS, track_size
 from groundwork.atomic import write_text
 
-COLUMN = {"rank": ("#", "{}"), "name": ("name", "{}"), "solved_ratio": ("solved", "{:.1%}"),
+COLUMN = {"rank": ("#", "{}"), "name": ("name", "{}"), "sensor": ("sensor", "{}"), "solved_ratio": ("solved", "{:.1%}"),
           "mean_steps": ("mean steps", "{:.1f}"), "mean_distance": ("distance (units)", "{:.0f}"),
           "auc_30": ("AUC 30", "{:.1%}"), "final_coverage_30": ("coverage @30", "{:.1%}"),
           "chamfer": ("Chamfer (units)", "{:.2f}"), "chamfer_m": ("Chamfer (m)", "{:.3f}"),
@@ -32,9 +32,9 @@ COLUMN = {"rank": ("#", "{}"), "name": ("name", "{}"), "solved_ratio": ("solved"
           "iqm": ("IQM [95% CI]", "{}"), "p_better_than_next": ("P(> next)", "{:.2f}"),
           "coverage_5": ("cov. @5", "{:.1%}"), "coverage_10": ("cov. @10", "{:.1%}"),
           "budget": ("training (declared)", "{}"), "protocol_version": ("protocol", "{}")}
-EARLY_STOP = ("rank", "name", "view_efficiency", "iqm", "p_better_than_next", "solved_ratio", "mean_steps",
+EARLY_STOP = ("rank", "name", "sensor", "view_efficiency", "iqm", "p_better_than_next", "solved_ratio", "mean_steps",
               "coverage_5", "coverage_10", "auc_30", "chamfer_m", "budget", "episodes", "submitted_at", "id")
-NO_EARLY_STOP = ("rank", "name", "normalized_auc_30", "iqm", "p_better_than_next", "auc_30", "coverage_5",
+NO_EARLY_STOP = ("rank", "name", "sensor", "normalized_auc_30", "iqm", "p_better_than_next", "auc_30", "coverage_5",
                  "coverage_10", "final_coverage_30", "chamfer_m", "budget", "episodes", "submitted_at", "id")
 #: The columns of rows scored under an earlier protocol: listed, not ranked.
 EARLIER = ("name", "protocol_version", "solved_ratio", "mean_steps", "auc_30", "final_coverage_30", "chamfer",
@@ -177,6 +177,9 @@ def _cell(k: str, r: dict, total: int) -> tuple[str, str]:
         return str(q["value"]), html.escape(f"{fmt.format(q['value'])} [{fmt.format(q['lo'])}, {fmt.format(q['hi'])}]")
     if k == "budget":
         text = _budget(r)
+        return text, html.escape(text)
+    if k == "sensor":   # a baseline sees no frames; a row from before sensors were recorded saw gray ones
+        text = "none (a baseline)" if r["is_baseline"] else (r.get("sensor") or "gray")
         return text, html.escape(text)
     v = r.get(k)
     if v is None or (isinstance(v, float) and not math.isfinite(v)):

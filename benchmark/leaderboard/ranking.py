@@ -90,7 +90,8 @@ def api_rows(db: str | Path, track: str | None = None) -> list[dict[str, Any]]:
 def table_text(db: str | Path, track: str | None = None) -> str:
     """The leaderboard as text, a table a track in rank order
     (:func:`ranked`): rank (``=`` where tied), the ranking metric
-    with its interval, then the paper's columns; rows of an earlier protocol last, unranked.
+    with its interval, the sensor a policy saw through (``-`` for a baseline), then the paper's
+    columns; rows of an earlier protocol last, unranked.
     Each track's table opens with its ceilings' proof status (:func:`ceiling_status`)."""
     out = []
     for tr in ([track] if track else TRACKS):
@@ -100,10 +101,11 @@ def table_text(db: str | Path, track: str | None = None) -> str:
         metric = "nAUC30 [95% CI]" if tr == "gennbv" else "view eff. [95% CI]"
         out.append(f"== {tr} ==")
         out.append(ceiling_status(tr))
-        out.append(f"{'#':>4} {'name':24s} {'kind':4s} {'eps':>4} {metric:>22} {'solved':>7} {'steps':>6} "
-                   f"{'AUC30':>6} {'cov@5':>6} {'chamfer':>8} {'row':>4}")
+        out.append(f"{'#':>4} {'name':24s} {'kind':4s} {'sensor':10s} {'eps':>4} {metric:>22} {'solved':>7} "
+                   f"{'steps':>6} {'AUC30':>6} {'cov@5':>6} {'chamfer':>8} {'row':>4}")
         for r in rs:
             tag = "base" if r["is_baseline"] else "sub"
+            sensor = "-" if r["is_baseline"] else (r.get("sensor") or "gray")
             if r["rank"]:
                 iv = r["interval"]
                 fmt = "{:.1f}" if tr == "gennbv" else "{:.3f}"
@@ -112,7 +114,7 @@ def table_text(db: str | Path, track: str | None = None) -> str:
             else:
                 score, rank = f"(protocol {r['protocol_version']})", "-"
             cov5 = f"{100 * r['coverage_5']:5.1f}%" if r.get("coverage_5") is not None else "   n/a"
-            out.append(f"{rank:>4} {r['name'][:24]:24s} {tag:4s} {r['episodes']:>4} {score:>22} "
+            out.append(f"{rank:>4} {r['name'][:24]:24s} {tag:4s} {sensor:10s} {r['episodes']:>4} {score:>22} "
                        f"{100 * r['solved_ratio']:6.1f}% {r['mean_steps']:6.1f} {100 * r['auc_30']:5.1f}% {cov5} "
                        f"{r['chamfer']:8.2f} {r['id']:>4}")
     return "\n".join(out) if out else "(no rows yet)"

@@ -17,10 +17,11 @@ from typing import Any, Callable
 import numpy as np
 
 from benchmark.scoring.ceilings import load_ceilings
-from benchmark.scoring.evaluate import episode_means, evaluate_player
+from benchmark.scoring.evaluate import BASELINE_PLAYERS, episode_means, evaluate_player
 from benchmark.scoring.intervals import geometry_scores, iqm, mean, stratified_interval
 from benchmark.scoring.metrics import beats_ceiling, final_coverage, normalized_auc, padded_curve, view_efficiency
 from benchmark.tracks import track_episodes
+from scanrl.agents.policy_card import policy_sensor
 
 #: The metrics every protocol-2 row carries, each with its mean, IQM and intervals.
 METRICS_V2 = ("view_efficiency", "normalized_auc_30", "coverage_5", "coverage_10")
@@ -106,7 +107,8 @@ def interval_text(iv: dict[str, float], scale: float = 1.0, digits: int = 3) -> 
 def score_track(player: str, track: str, kind: str = "discrete", max_houses: int = 0, workers: int = 0,
                 progress: bool = False, on_group: Callable[[int, int], None] | None = None) -> dict[str, Any]:
     """Score ``player`` (a baseline's name or a policy file) on every house of ``track`` under
-    the current protocol: ``{"summary", "stats", "curve", "episodes"}``. ``summary``: the protocol-1 means
+    the current protocol, a policy through the sensor its card declares: ``{"summary", "stats",
+    "curve", "episodes", "sensor"}`` (``sensor`` None for a baseline). ``summary``: the protocol-1 means
     with the protocol-2 metrics' means; ``stats``: :func:`geometry_intervals`; ``curve``: the mean
     coverage after each step (steps 0..horizon); ``episodes``: every episode with its
     :func:`ceiling_scores`. The ceilings are loaded first: a track without them fails before any
@@ -129,4 +131,5 @@ def score_track(player: str, track: str, kind: str = "discrete", max_houses: int
     rows = with_ceilings(rows, ceilings)
     summary, stats = episode_means(rows), geometry_intervals(rows, track)
     summary.update({m: stats["metrics"][m]["mean"]["value"] for m in METRICS_V2})
-    return {"summary": summary, "stats": stats, "curve": curve, "episodes": rows}
+    sensor = None if player in BASELINE_PLAYERS else policy_sensor(player)
+    return {"summary": summary, "stats": stats, "curve": curve, "episodes": rows, "sensor": sensor}

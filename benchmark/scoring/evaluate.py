@@ -7,7 +7,7 @@ the number of workers.
 """
 from __future__ import annotations
 
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from pathlib import Path
 
 import numpy as np
@@ -17,6 +17,7 @@ from benchmark.protocol import Protocol
 from benchmark.scoring.metrics import score_episode
 from groundwork.executor import run_tasks
 from scanrl.agents.evaluate import evaluate_batched
+from scanrl.agents.policy_card import policy_sensor
 from scanrl.agents.policy_file import check_compatible, load_policy, policy_digest  # noqa: F401 (re-exported)
 from scanrl.baselines import run_episode
 from scanrl.config import EnvConfig, default_store_dir
@@ -44,12 +45,14 @@ def _eval_chunk(players: tuple[str, ...], houses: list[str], first_index: int, e
     for player in players:
         if player in BASELINE_PLAYERS:
             continue
-        # a policy scans the chunk's houses side by side, called once a round on their batch
+        # a policy scans the chunk's houses side by side, called once a round on their batch,
+        # through the sensor its card declares (the track fixes everything else)
         loaded = load_policy(player)
         check_compatible(loaded, env)
+        pcfg = replace(cfg, sensor=policy_sensor(player))
         scored = evaluate_batched(
             loaded, houses, n_envs=len(houses), max_steps=cfg.max_steps, seed=seed + first_index,
-            name=Path(player).name, threads=1, data_dir=data_dir, config=cfg, target_store=store,
+            name=Path(player).name, threads=1, data_dir=data_dir, config=pcfg, target_store=store,
             finish=lambda e, r: score_episode(r, e.reconstruction_points(), e.target.gt_points, e.target.scale,
                                               horizon))
         rows[player] = [{"index": first_index + k, **s.as_row()} for k, (_, s) in enumerate(scored)]

@@ -104,3 +104,22 @@ def read_card(policy: str | Path) -> dict[str, Any] | None:
     if not isinstance(card, dict) or not isinstance(card.get("env"), dict):
         raise ValueError(f"{path}: not a policy card (no 'env' table)")
     return card
+
+
+def policy_sensor(policy: str | Path) -> str:
+    """The sensor (:mod:`scanrl.sensors`) ``policy`` (an ONNX or SB3 file) was trained with: its
+    card's env's (``NAME.json`` beside an ONNX; a run's ``config.toml`` for SB3), ``gray`` where
+    it declares none."""
+    import tomllib
+
+    from scanrl.sensors import check_sensor
+
+    p = Path(policy)
+    if p.suffix == ".zip":
+        run = run_dir_of(p)
+        env = tomllib.loads((run / "config.toml").read_text()).get("env", {}) if run is not None else {}
+    else:
+        env = (read_card(p) or {}).get("env") or {}
+    sensor = env.get("sensor", "gray")
+    check_sensor(sensor)
+    return sensor

@@ -72,3 +72,14 @@ def memory_hog_policy(path: Path, gib: int = 64) -> Path:
     nodes.append(helper.make_node("Cast", ["z2"], ["action"], to=TensorProto.INT64))
     onnx.save(_model(nodes, inits, "memory hog"), str(path))
     return path
+
+
+def brightness_policy(path: Path) -> Path:
+    """A valid discrete policy whose action is the observation's mean brightness in six bands
+    (0-42 -> 0, ..., 213-255 -> 5): one that acts on what it sees."""
+    nodes, inits = _reduce_to_batch()
+    inits.append(numpy_helper.from_array(np.array(6.0 / 256.0, np.float32), "bands"))
+    nodes += [helper.make_node("Mul", ["m", "bands"], ["b"]), helper.make_node("Floor", ["b"], ["fb"]),
+              helper.make_node("Cast", ["fb"], ["action"], to=TensorProto.INT64)]
+    onnx.save(_model(nodes, inits, "brightness"), str(path))
+    return path

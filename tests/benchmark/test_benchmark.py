@@ -396,3 +396,38 @@ def test_a_refused_dataset_names_the_library_versions_that_differ(small_dataset,
     (other / "manifest.json").write_text(json.dumps(doc))
     with pytest.raises(SplitError, match="versions match, so the seed, the settings or the files differ"):
         check_dataset(other, "geometry")
+
+
+def test_a_policy_is_scored_through_the_sensor_its_card_declares_and_its_row_says_so(tmp_path):
+    import shutil
+
+    from benchmark.leaderboard.db import connect, insert_row, rows
+    from benchmark.leaderboard.html import render_track
+    from benchmark.leaderboard.ranking import table_text
+    from benchmark.scoring.against_ceilings import score_track
+    from scanrl.agents.policy_card import policy_sensor
+    from tests.benchmark.onnx_models import brightness_policy
+
+    gray = brightness_policy(tmp_path / "gray.onnx")
+    depth = tmp_path / "depth.onnx"
+    shutil.copy(gray, depth)
+    (tmp_path / "depth.json").write_text(json.dumps({"env": {"sensor": "depth"}}))
+    assert policy_sensor(gray) == "gray" and policy_sensor(depth) == "depth"
+    plain = score_track(str(gray), "gennbv", max_houses=1, workers=1)
+    seen = score_track(str(depth), "gennbv", max_houses=1, workers=1)
+    assert (plain["sensor"], seen["sensor"]) == ("gray", "depth")
+    # the same model sees other frames through another sensor, so it flies another path
+    assert plain["episodes"][0]["coverage"] != seen["episodes"][0]["coverage"]
+    assert score_track("circ27", "gennbv", max_houses=1, workers=1)["sensor"] is None
+    db = tmp_path / "lb.sqlite"
+    con = connect(db)
+    insert_row(con, "depth policy", "gennbv", "s1", "discrete", {**seen, "eval_wall_s": 1.0}, False)
+    insert_row(con, "gray policy", "gennbv", "s2", "discrete", {**plain, "eval_wall_s": 1.0}, False)
+    con.close()
+    assert {r["name"]: r["sensor"] for r in rows(db)} == {"depth policy": "depth", "gray policy": "gray"}
+    text = table_text(db, "gennbv")
+    assert "sensor" in text.splitlines()[2] and " depth " in text and " gray " in text
+    assert ">depth</td>" in render_track(db, "gennbv")
+    (tmp_path / "depth.json").write_text(json.dumps({"env": {"sensor": "sonar"}}))
+    with pytest.raises(ValueError, match="sensor must be one of"):
+        policy_sensor(depth)
