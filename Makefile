@@ -97,6 +97,7 @@ perf: setup
 	$(BIN)/python perf/render.py
 	$(BIN)/python perf/env_step.py
 	$(BIN)/python perf/step_costs.py
+	$(BIN)/python perf/sensors.py
 	$(BIN)/python perf/ray_collection.py
 	$(BIN)/python perf/reset.py
 	$(BIN)/python perf/csg_bodies.py
@@ -118,6 +119,7 @@ perf-smoke: setup
 	$(BIN)/python perf/render.py
 	$(BIN)/python perf/env_step.py --steps 20 --envs 2 --ref-steps 2
 	$(BIN)/python perf/step_costs.py --steps 20 --envs 2
+	$(BIN)/python perf/sensors.py --steps 10 --rounds 1
 	$(BIN)/python perf/ray_collection.py --envs 2 --steps 10 --actors 1,2
 	$(BIN)/python perf/reset.py --houses BAT1_SETA_HOUSE1
 	$(BIN)/python perf/csg_bodies.py --batches 1 --houses 1-2 --workers 1
