@@ -360,13 +360,16 @@ def _check_plan_args(mesh: Path, policy, baseline, coverage: float, overlap: int
 
 
 def _overlap_share(env, k: int) -> float:
-    """The share of the reachable surface that at least ``k`` of the env's path's views cover,
-    each view counted by what it covers alone."""
+    """The share of the reachable surface that at least ``k`` of the env's path's views cover, two
+    of them from directions apart (:func:`scanrl.view_selection.k_seen`), each view counted by what
+    it covers alone."""
     from scanrl.bounds.views import ViewMasks
     from scanrl.view_selection import overlap_share
 
     seen = ViewMasks(env)
-    return overlap_share(np.stack([seen(p) for p in dict.fromkeys(env.path)]), k)
+    views = list(dict.fromkeys(env.path))
+    return overlap_share(np.stack([seen(p) for p in views]), k, np.stack([p.position() for p in views]),
+                         env.target.gt_points)
 
 
 def _run_planner(env, baseline: str | None, goal: float, max_views: int, beam: int, overlap: int,

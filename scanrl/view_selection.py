@@ -10,9 +10,11 @@ alone once (:class:`scanrl.bounds.views.ViewMasks`), giving the points it covers
 
 1. **Choose.** From the start pose, add the candidate that covers the most points not yet covered
    (greedy, the classic (1 - 1/e) rule for a submodular objective) until the union passes the goal.
-2. **Overlap.** With an overlap of k, views are added (greedy on the points seen fewer than k
-   times) until the wanted share of points is seen by k views. Throughout, one view a ray from the
-   centre, so that no view is a zoom of another and any two are apart.
+2. **Overlap.** With an overlap of k, views are added (greedy on the points not yet k-seen) until
+   the wanted share of points is k-seen: covered by at least k views, two of which see it at least
+   :data:`MIN_TRIANGULATION_DEG` apart (the angle at the point between their rays; structure from
+   motion cannot place a point whose rays are near parallel). Throughout, one view a ray from the
+   centre, so that no view is a zoom of another.
 3. **Check.** The chosen views are fused together, as the env does; while the fusion falls short,
    the candidate covering most of what it misses is added.
 4. **Prune.** A view whose removal keeps the fused coverage above the goal (and the overlap) is
@@ -29,6 +31,9 @@ from scanrl.poses import Pose
 
 #: Elevation levels of the candidate set, spread evenly over the env's elevation levels' range.
 ELEVATIONS = 5
+#: The least angle (degrees) at a point between two of the rays that see it for the point to count
+#: as seen in overlap: photogrammetry's minimum triangulation angle.
+MIN_TRIANGULATION_DEG = 5.0
 
 
 def candidate_poses(cfg, aim_height: float = 0.0) -> list[Pose]:
@@ -47,9 +52,29 @@ def middle_height(env) -> float:
     return float((z.min() + z.max()) / 2)
 
 
-def overlap_share(masks: np.ndarray, k: int) -> float:
-    """The share of points that at least ``k`` of the (n_views, P) bool ``masks`` cover."""
-    return float((np.asarray(masks).sum(axis=0) >= k).mean()) if len(masks) else 0.0
+def k_seen(masks: np.ndarray, k: int, cameras: np.ndarray, points: np.ndarray,
+           min_angle_deg: float = MIN_TRIANGULATION_DEG) -> np.ndarray:
+    """(P,) bool: the points at least ``k`` of the (n_views, P) bool ``masks`` cover, two of those
+    views seeing the point at least ``min_angle_deg`` apart. ``cameras`` (n_views, 3) the views'
+    positions, ``points`` (P, 3) the points, in one frame."""
+    masks = np.asarray(masks, dtype=bool)
+    enough = masks.sum(axis=0) >= k
+    if k < 2 or not enough.any():
+        return enough
+    rays = np.asarray(cameras, dtype=np.float64)[:, None, :] - np.asarray(points, dtype=np.float64)[None, :, :]
+    rays /= np.maximum(np.linalg.norm(rays, axis=-1, keepdims=True), 1e-12)
+    cos_max = np.cos(np.radians(min_angle_deg))
+    apart = np.zeros(masks.shape[1], dtype=bool)
+    for a in range(len(masks)):
+        for b in range(a + 1, len(masks)):
+            both = masks[a] & masks[b] & ~apart
+            apart[both] = np.einsum("pi,pi->p", rays[a, both], rays[b, both]) <= cos_max
+    return enough & apart
+
+
+def overlap_share(masks: np.ndarray, k: int, cameras: np.ndarray, points: np.ndarray) -> float:
+    """The share of ``points`` that are :func:`k_seen` by the views of ``masks`` at ``cameras``."""
+    return float(k_seen(masks, k, cameras, points).mean()) if len(masks) else 0.0
 
 
 class _Selection:
@@ -59,6 +84,8 @@ class _Selection:
         self.cands = cands
         self.seen = ViewMasks(env)
         self.masks = np.stack([self.seen(p) for p in cands])
+        self.positions = np.stack([p.position() for p in cands])
+        self.points = env.target.gt_points
         # views on one ray from the centre (the same azimuth and elevation) see the same sides: a
         # second one is a zoom that adds no baseline, so one a ray
         self.ray = np.unique(np.round([[p.azimuth_deg, p.elevation_deg] for p in cands], 6), axis=0,
@@ -81,8 +108,12 @@ class _Selection:
     def fused(self, chosen: list[int] | None = None) -> float:
         return self.seen.fused_coverage([self.cands[i] for i in (self.chosen if chosen is None else chosen)])
 
+    def k_seen(self, k: int, chosen: list[int] | None = None) -> np.ndarray:
+        views = self.chosen if chosen is None else chosen
+        return k_seen(self.masks[views], k, self.positions[views], self.points)
+
     def overlap(self, k: int, chosen: list[int] | None = None) -> float:
-        return overlap_share(self.masks[self.chosen if chosen is None else chosen], k)
+        return float(self.k_seen(k, chosen).mean())
 
 
 def densify(views: list[Pose], max_angle_deg: float) -> list[Pose]:
@@ -126,7 +157,7 @@ def select_views(env, goal: float, max_views: int, overlap: int = 1, overlap_goa
         if not sel.add_best(~sel.masks[sel.chosen].any(axis=0)):
             break
     while overlap > 1 and sel.overlap(overlap) < overlap_goal and len(sel.chosen) < max_views:
-        if not sel.add_best(sel.masks[sel.chosen].sum(axis=0) < overlap):
+        if not sel.add_best(~sel.k_seen(overlap)):
             break
     fused = sel.fused()
     while fused <= goal and len(sel.chosen) < max_views:

@@ -332,3 +332,19 @@ def test_a_textured_house_obj_is_watertight_once_its_seams_are_welded(small_data
     box = trimesh.creation.box((4, 3, 2.5))
     box.update_faces(np.arange(len(box.faces)) != 0)
     assert not _watertight(box)
+
+
+def test_a_point_counts_as_seen_in_overlap_only_with_two_rays_apart():
+    from scanrl.view_selection import MIN_TRIANGULATION_DEG, k_seen, overlap_share
+
+    points = np.array([[0.0, 0.0, 0.0], [50.0, 0.0, 0.0]])
+    # three cameras nearly on one line through the first point (a zoom and a step aside), and a
+    # fourth well apart
+    cams = np.array([[0.0, -100.0, 0.0], [0.0, -150.0, 0.0], [1.0, -200.0, 0.0], [100.0, -100.0, 0.0]])
+    all_see = np.ones((4, 2), dtype=bool)
+    assert not k_seen(all_see[:3], 3, cams[:3], points)[0]   # 0.3 degrees apart at most
+    assert k_seen(all_see, 3, cams, points).all()          # the fourth is 45 degrees off
+    assert k_seen(all_see[:3], 3, cams[:3], points, min_angle_deg=0.0)[0]
+    assert not k_seen(all_see[:2], 3, cams[:2], points).any()    # two views are not three
+    assert overlap_share(all_see[:3], 3, cams[:3], points) == 0.5   # the second point sees them apart
+    assert 0 < MIN_TRIANGULATION_DEG < 45
