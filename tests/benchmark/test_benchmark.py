@@ -275,11 +275,10 @@ def test_leaderboard_page_in_headless_chromium(tmp_path):
     assert "data-rank='1'" in text and text.count(">not declared<") == 1 and text.count(">n/a (baseline)<") == 2
     # each track says how sure its ceilings are
     assert "proven by the exact search on 300 of 300" in text and "never reached by design" in text
-    # click the "normalized AUC" header (column 2: ascending) after load, then dump the DOM
+    # click the "normalized AUC" header (ascending) after load, then dump the DOM
     clicker = tmp_path / "click.html"
-    clicker.write_text(
-        text.replace("</body>", "<script>document.querySelectorAll('th')[2].click();</script></body>")
-    )
+    clicker.write_text(text.replace(
+        "</body>", "<script>document.querySelector(\"th[data-key='normalized_auc_30']\").click();</script></body>"))
     flags = [
         "--headless",
         "--no-sandbox",
