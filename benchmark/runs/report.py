@@ -136,8 +136,8 @@ def gennbv_markdown(results: dict[str, dict], n_houses: int, protocol: Protocol)
     for name, pub in GENNBV.items():
         if name not in results and name not in ("uniform hemisphere",):
             lines.append(f"| {name} (published only) | [{pub[0]}] | [{pub[1]}] | [{pub[2]}] | - | - |")
-    lines += ["", "Normalized AUC@30 (since protocol 2): 0 is the random policy's AUC on each house, 100 the best AUC the "
-                  "ceiling's beam search replayed there (`benchmark/ceilings/gennbv.json`); the mean with its 95% "
+    lines += ["", "Normalized AUC@30 (since protocol 2): 0 is the random policy's AUC on each house, 100 the best AUC "
+                  "the ceiling's beam search replayed there (`benchmark/ceilings/gennbv.json`); the mean with its 95% "
                   "stratified-bootstrap interval over the houses' geometries."]
     return "\n".join(lines) + "\n"
 
