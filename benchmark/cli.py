@@ -163,14 +163,20 @@ def _row_line(row: dict) -> str:
 
 
 def _cmd_submit(ns) -> int:
+    from scanrl.agents.policy_card import policy_sensor
+    from scanrl.sensors import check_sensor
+
     _check_card(ns.policy)
     declared = _declared(ns)
+    if ns.sensor is not None:
+        check_sensor(ns.sensor)
+    sensor = ns.sensor or policy_sensor(ns.policy)   # the card's, which the service does not get
     if ns.server:
         from benchmark.leaderboard import client
 
         if not ns.token:
             raise ValueError("--server needs --token (ask the operator for one)")
-        got = client.upload(ns.server, ns.token, ns.policy, ns.name, ns.track, declared)
+        got = client.upload(ns.server, ns.token, ns.policy, ns.name, ns.track, {**declared, "sensor": sensor})
         print(f"submission {got['id']}: {got['status']}")
         if not ns.wait:
             return 0
@@ -184,7 +190,7 @@ def _cmd_submit(ns) -> int:
     from benchmark.leaderboard.ranking import table_text
     from benchmark.leaderboard.scoring import submit
 
-    row = submit(ns.db, ns.policy, ns.name, ns.track, _limits(ns), ns.workers, declared=declared)
+    row = submit(ns.db, ns.policy, ns.name, ns.track, _limits(ns), ns.workers, declared=declared, sensor=sensor)
     print(f"accepted: row {row} on the {ns.track} track")
     if ns.baselines is not None:   # rows to compare with, on the same houses (a database holds each once)
         from benchmark.leaderboard.scoring import add_baselines
@@ -536,6 +542,9 @@ def _add_submit(u) -> None:
                                                         "card's, else not declared)")
     u.add_argument("--hardware", default=None, help="declare what it was trained on, e.g. '1x H100, 16 cores' "
                                                     "(default: its card's machine, else not declared)")
+    u.add_argument("--sensor", default=None,
+                   help="what the policy sees through, one of scanrl.sensors.SENSORS (default: its card's env's, "
+                        "else gray)")
     u.add_argument("--baselines", nargs="*", default=None, metavar="NAME",
                    help="here: also score these baselines (none named: circ27, random, infogain, oracle) on the same "
                         "houses into --db, to compare with (a quick local score: --max-houses 1 --baselines --db "

@@ -20,6 +20,7 @@ from benchmark.leaderboard.submission import (
     MAX_TRAIN_WALL_S,
     NAME_PATTERN,
 )
+from scanrl.sensors import SENSORS
 
 #: the largest id SQLite stores (a signed 64-bit integer)
 MAX_ID = 2**63 - 1
@@ -77,6 +78,7 @@ def upload_form(tracks: tuple[str, ...]) -> dict[str, Any]:
     return {
         "type": "object",
         "required": ["file", "name", "track"],
+        "additionalProperties": False,
         "properties": {
             "file": {"type": "string", "format": "binary", "minLength": 1,
                      "description": "the policy, an .onnx file (the service stores it; a runner checks it)"},
@@ -89,6 +91,8 @@ def upload_form(tracks: tuple[str, ...]) -> dict[str, Any]:
                              "description": "declared: its training wall time, seconds"},
             "hardware": {"type": "string", "pattern": f"^{HARDWARE_PATTERN}$", "minLength": 1,
                          "maxLength": HARDWARE_MAX, "description": "declared: what it was trained on"},
+            "sensor": {"type": "string", "enum": list(SENSORS),
+                       "description": "what the policy sees through (scanrl.sensors; default: gray)"},
         },
     }
 

@@ -58,7 +58,7 @@ MAX_TRIES = 3
 
 
 #: Columns added to the submissions table since it was first made: a database of before gains them.
-ADDED_COLUMNS = {"houses_done": "INTEGER", "houses_total": "INTEGER", **DECLARED}
+ADDED_COLUMNS = {"houses_done": "INTEGER", "houses_total": "INTEGER", **DECLARED, "sensor": "TEXT"}
 
 
 def open_db(db: str | Path) -> sqlite3.Connection:
@@ -153,15 +153,16 @@ def duplicate(con: sqlite3.Connection, sha256: str, track: str) -> str | None:
 def enqueue(con: sqlite3.Connection, name: str, track: str, sha256: str, token_name: str, path: str,
             declared: dict | None = None) -> int:
     """Queue a submission (``declared``: the training budget it states, keys of
-    :data:`~benchmark.leaderboard.db.DECLARED`); committed when this returns."""
+    :data:`~benchmark.leaderboard.db.DECLARED`, and the ``sensor`` it sees through, if it names one);
+    committed when this returns."""
     now = time.time()
     d = declared or {}
     with con:
         con.execute("BEGIN IMMEDIATE")
         cur = con.execute("INSERT INTO submissions (name, track, sha256, token_name, path, created_at, updated_at, "
-                          "env_steps, train_wall_s, hardware) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                          "env_steps, train_wall_s, hardware, sensor) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
                           (name, track, sha256, token_name, path, now, now, d.get("env_steps"),
-                           d.get("train_wall_s"), d.get("hardware")))
+                           d.get("train_wall_s"), d.get("hardware"), d.get("sensor")))
     return int(cur.lastrowid)
 
 

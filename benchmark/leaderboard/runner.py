@@ -64,7 +64,7 @@ def run_job(db: str | Path, job: dict, worker: str, limits: Limits, lease_s: flo
             if job["track"] == "hidden":
                 hidden_seed()
             doc = score_in_worker(job["path"], job["track"], "discrete", limits, eval_workers, validate_file=True,
-                                  progress=progress)
+                                  progress=progress, sensor=job.get("sensor"))
             status = "scored"
             result = {"name": job["name"], "track": job["track"], "sha": job["sha256"], "kind": doc["kind"],
                       "doc": doc, "baseline": False,

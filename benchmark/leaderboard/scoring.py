@@ -71,7 +71,8 @@ def _report(path: Path, progress: Callable[[int, int], None] | None, seen):
 
 
 def score_in_worker(player: str, track: str, kind: str, limits: Limits, workers: int = 0,
-                    validate_file: bool = False, progress: Callable[[int, int], None] | None = None) -> dict:
+                    validate_file: bool = False, progress: Callable[[int, int], None] | None = None,
+                    sensor: str | None = None) -> dict:
     """Run :mod:`benchmark.leaderboard.worker` in a child process (its own process group) under
     ``limits``; its result dict. ``validate_file``: the child checks the submitted file first
     (a :class:`~benchmark.leaderboard.submission.SubmissionError` if it breaks a rule). Past the
@@ -83,6 +84,8 @@ def score_in_worker(player: str, track: str, kind: str, limits: Limits, workers:
                "--kind", kind, "--max-houses", str(limits.max_houses), "--workers", str(workers), "--out", str(out)]
         if validate_file:
             cmd.append("--validate")
+        if sensor:
+            cmd += ["--sensor", sensor]
         t0 = time.perf_counter()
         # the child's output goes to files: polled for progress, a pipe it filled would block it
         with open(Path(tmp) / "stdout", "w+") as so, open(Path(tmp) / "stderr", "w+") as se:
@@ -143,12 +146,13 @@ def check_submission(path: str | Path, name: str, track: str, max_bytes: int = M
 
 def submit(
     db: str | Path, onnx_file: str | Path, name: str, track: str, limits: Limits = Limits(), workers: int = 0,
-    declared: dict | None = None,
+    declared: dict | None = None, sensor: str | None = None,
 ) -> int:
     """Validate, score and record a submission; returns its row id. The checks that run the
     model (its test forward pass included) and the scoring run in a child process under
     ``limits``. ``declared``: the training budget it states
-    (:func:`~benchmark.leaderboard.submission.declared_budget`)."""
+    (:func:`~benchmark.leaderboard.submission.declared_budget`); ``sensor``: what it sees through
+    (default: its card's, else gray)."""
     sha = check_submission(onnx_file, name, track)
     con = connect(db)
     try:
@@ -162,7 +166,8 @@ def submit(
         if track == "hidden":
             hidden_seed()  # fail before the evaluation, not inside it
         load_ceilings(track)
-        doc = score_in_worker(str(Path(onnx_file).resolve()), track, "discrete", limits, workers, validate_file=True)
+        doc = score_in_worker(str(Path(onnx_file).resolve()), track, "discrete", limits, workers, validate_file=True,
+                              sensor=sensor)
         return insert_row(con, name, track, sha, doc["kind"], doc, baseline=False, declared=declared)
     finally:
         con.close()

@@ -46,6 +46,7 @@ from benchmark.leaderboard.rate import RequestRate
 from benchmark.leaderboard.submission import MAX_BYTES, declared_budget, name_problem
 from benchmark.scoring.ceilings import CeilingError, load_ceilings
 from benchmark.tracks import TRACKS, hidden_seed
+from scanrl.sensors import check_sensor
 
 FIELD_BYTES = 1024   # the name and track fields
 
@@ -275,10 +276,15 @@ class _Submissions:
             pass
 
     def check(self, form: _Form) -> tuple[str, str, dict]:
-        """The form's name, track and declared budget; a 422 for a bad field or a track this
-        service cannot score (refused now, not after the upload has waited in the queue)."""
+        """The form's name, track and declared budget (with the sensor, if it names one); a 422 for
+        a bad field or a track this service cannot score (refused now, not after the upload has
+        waited in the queue)."""
         name, track = form.fields.get("name", ""), form.fields.get("track", "")
-        if form.file_path is None or form.file_bytes == 0:
+        known = set(contract.upload_form(self.tracks)["properties"])
+        unknown = sorted(set(form.fields) - known)
+        if unknown:
+            problem = f"unknown field {unknown[0]!r} (the form's fields: {', '.join(sorted(known))})"
+        elif form.file_path is None or form.file_bytes == 0:
             problem = "no file: send the .onnx as the field 'file'"
         elif track not in self.tracks:
             problem = closed_why(track) if track in TRACKS else f"unknown track {track!r}"
@@ -289,6 +295,9 @@ class _Submissions:
         if not problem:
             try:
                 declared = declared_budget(*(form.fields.get(k) for k in ("env_steps", "train_wall_s", "hardware")))
+                if "sensor" in form.fields:   # what it sees through; a file uploaded alone has no card to say
+                    check_sensor(form.fields["sensor"])
+                    declared["sensor"] = form.fields["sensor"]
             except ValueError as exc:
                 problem = str(exc)
         if problem:

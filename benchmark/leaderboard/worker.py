@@ -24,6 +24,7 @@ def main(argv=None) -> int:
     p.add_argument("--max-houses", type=int, default=0)
     p.add_argument("--workers", type=int, default=0)
     p.add_argument("--out", required=True)
+    p.add_argument("--sensor", default=None, help="the sensor the policy sees through (default: its card's, else gray)")
     p.add_argument("--validate", action="store_true", help="check the submitted file before scoring it")
     ns = p.parse_args(argv)
     try:
@@ -45,7 +46,8 @@ def _score(ns) -> int:
     def report(done: int, total: int) -> None:
         write_text(progress, json.dumps({"done": done, "total": total}))
 
-    doc = score_track(ns.player, ns.track, ns.kind, ns.max_houses, workers=ns.workers, on_group=report)
+    doc = score_track(ns.player, ns.track, ns.kind, ns.max_houses, workers=ns.workers, on_group=report,
+                      sensor=ns.sensor)
     write_text(ns.out, json.dumps({**doc, "kind": ns.kind}))
     return 0
 

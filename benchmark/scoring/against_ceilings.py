@@ -105,9 +105,10 @@ def interval_text(iv: dict[str, float], scale: float = 1.0, digits: int = 3) -> 
 
 
 def score_track(player: str, track: str, kind: str = "discrete", max_houses: int = 0, workers: int = 0,
-                progress: bool = False, on_group: Callable[[int, int], None] | None = None) -> dict[str, Any]:
+                progress: bool = False, on_group: Callable[[int, int], None] | None = None,
+                sensor: str | None = None) -> dict[str, Any]:
     """Score ``player`` (a baseline's name or a policy file) on every house of ``track`` under
-    the current protocol, a policy through the sensor its card declares: ``{"summary", "stats",
+    the current protocol, a policy through ``sensor``, else the sensor its card declares: ``{"summary", "stats",
     "curve", "episodes", "sensor"}`` (``sensor`` None for a baseline). ``summary``: the protocol-1 means
     with the protocol-2 metrics' means; ``stats``: :func:`geometry_intervals`; ``curve``: the mean
     coverage after each step (steps 0..horizon); ``episodes``: every episode with its
@@ -120,7 +121,7 @@ def score_track(player: str, track: str, kind: str = "discrete", max_houses: int
         on_group(0, total)
     for group in groups:
         rows += evaluate_player(player, list(group.houses), group.env, workers=workers, progress=progress,
-                                desc=f"{track} {len(rows)}/{total}")
+                                desc=f"{track} {len(rows)}/{total}", sensor=sensor)
         if on_group is not None:
             on_group(len(rows), total)
     coverages = [[float(c) for c in r["coverage"].split()] for r in rows]
@@ -131,5 +132,5 @@ def score_track(player: str, track: str, kind: str = "discrete", max_houses: int
     rows = with_ceilings(rows, ceilings)
     summary, stats = episode_means(rows), geometry_intervals(rows, track)
     summary.update({m: stats["metrics"][m]["mean"]["value"] for m in METRICS_V2})
-    sensor = None if player in BASELINE_PLAYERS else policy_sensor(player)
+    sensor = None if player in BASELINE_PLAYERS else (sensor or policy_sensor(player))
     return {"summary": summary, "stats": stats, "curve": curve, "episodes": rows, "sensor": sensor}

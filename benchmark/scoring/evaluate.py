@@ -28,7 +28,7 @@ BASELINE_PLAYERS = ("circ27", "random", "infogain", "oracle", "circ1", "circ2", 
 
 
 def _eval_chunk(players: tuple[str, ...], houses: list[str], first_index: int, env_cfg: dict, horizon: int,
-                seed: int, data_dir: str | None) -> dict[str, list[dict]]:
+                seed: int, data_dir: str | None, sensor: str | None = None) -> dict[str, list[dict]]:
     """Every player on every house of the chunk: the baselines house by house, a policy on all
     the chunk's houses at once (:func:`scanrl.agents.evaluate.evaluate_batched`); a house is
     built once, then read from the target store."""
@@ -46,10 +46,10 @@ def _eval_chunk(players: tuple[str, ...], houses: list[str], first_index: int, e
         if player in BASELINE_PLAYERS:
             continue
         # a policy scans the chunk's houses side by side, called once a round on their batch,
-        # through the sensor its card declares (the track fixes everything else)
+        # through ``sensor``, else the one its card declares (the track fixes everything else)
         loaded = load_policy(player)
         check_compatible(loaded, env)
-        pcfg = replace(cfg, sensor=policy_sensor(player))
+        pcfg = replace(cfg, sensor=sensor or policy_sensor(player))
         scored = evaluate_batched(
             loaded, houses, n_envs=len(houses), max_steps=cfg.max_steps, seed=seed + first_index,
             name=Path(player).name, threads=1, data_dir=data_dir, config=pcfg, target_store=store,
@@ -68,14 +68,17 @@ def _eval_chunk(players: tuple[str, ...], houses: list[str], first_index: int, e
 
 def evaluate_players(players: list[str], houses: list[str], env_cfg: EnvConfig, protocol: Protocol = Protocol(),
                      data_dir: str | None = None, workers: int = 0, progress: bool = True, desc: str = "",
-                     chunk: int = 5, executor: str = "local", ray_address: str | None = None) -> dict[str, list[dict]]:
+                     chunk: int = 5, executor: str = "local", ray_address: str | None = None,
+                     sensor: str | None = None) -> dict[str, list[dict]]:
     """Score each of ``players`` (baseline names or policy files) once on each of ``houses``;
-    per player, rows in the order of ``houses``."""
+    per player, rows in the order of ``houses``. A policy sees through ``sensor``, else the
+    sensor its card declares (:func:`scanrl.agents.policy_card.policy_sensor`)."""
 
     for player in players:
         if player not in BASELINE_PLAYERS and not Path(player).is_file():
             raise FileNotFoundError(f"{player}: not a baseline ({', '.join(BASELINE_PLAYERS)}) nor a policy file")
-    tasks = [(tuple(players), houses[i:i + chunk], i, asdict(env_cfg), protocol.horizon, protocol.eval_seed, data_dir)
+    tasks = [(tuple(players), houses[i:i + chunk], i, asdict(env_cfg), protocol.horizon, protocol.eval_seed, data_dir,
+              sensor)
              for i in range(0, len(houses), chunk)]
     rows: dict[str, list[dict]] = {p: [] for p in players}
     with tqdm(total=len(houses), desc=desc or "eval", unit="house", disable=not progress, dynamic_ncols=True) as bar:

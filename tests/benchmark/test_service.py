@@ -220,6 +220,10 @@ def test_bad_uploads_are_answered_in_one_line_not_a_server_error(tmp_path, monke
         # a track this service cannot score is not in its schema's enum: refused as a bad field
         msg = expect(422, client.upload, svc.url, token, onnx, "ok", "hidden")
         assert "the hidden track is closed on this service" in msg and "this service scores: geometry" in msg
+        msg = expect(422, client.upload, svc.url, token, onnx, "ok", "geometry", {"sensor": "sonar"})
+        assert "sensor must be one of gray, depth" in msg
+        msg = expect(422, client.upload, svc.url, token, onnx, "ok", "geometry", {"sensr": "depth"})
+        assert "unknown field 'sensr'" in msg and "sensor" in msg
     finally:
         svc.stop()
     down = f"http://127.0.0.1:{free_port()}"
@@ -253,3 +257,24 @@ def test_a_job_reports_the_houses_it_has_scored(tmp_path, gennbv_house_built):
     after = jobs.get(con, job_id)
     assert (after["houses_done"], after["houses_total"]) == (2, 2)
     con.close()
+
+
+def test_a_job_is_scored_through_the_sensor_its_upload_named(tmp_path, gennbv_house_built):
+    from benchmark.leaderboard.runner import run_job
+    from benchmark.leaderboard.scoring import Limits
+    from tests.benchmark.onnx_models import brightness_policy
+
+    db = tmp_path / "lb.sqlite"
+    con = jobs.open_db(db)
+    for sensor, name in (("depth", "sees depth"), (None, "sees gray")):
+        policy = brightness_policy(tmp_path / f"{name}.onnx")
+        declared = {"sensor": sensor} if sensor else {}
+        job_id = jobs.enqueue(con, name, "gennbv", f"{len(name):02d}" * 32, "alice", str(policy), declared)
+        job = jobs.claim(con, "runner-1", 30.0)
+        assert job["id"] == job_id and job["sensor"] == sensor
+        assert run_job(db, job, "runner-1", Limits(wall_s=TIME_LIMIT, memory_bytes=3 * 2**30, max_houses=1),
+                       30.0) == "scored"
+    con.close()
+    rows = {r["name"]: r for r in result_rows(db)}
+    assert (rows["sees depth"]["sensor"], rows["sees gray"]["sensor"]) == ("depth", "gray")
+    assert rows["sees depth"]["auc_30"] != rows["sees gray"]["auc_30"]   # another sensor, another path
