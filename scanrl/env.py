@@ -347,7 +347,7 @@ class ScanEnv(gym.Env):
             return
         m = self._seen_maps.get(self.target.name)
         if m is None:
-            m = self._seen_maps[self.target.name] = SeenMap(self.target.gt_points, self.target.vertices,
+            m = self._seen_maps[self.target.name] = SeenMap(self.target.gt_points, self.target.middle_height,
                                                             self.cfg.image_size)
             while len(self._seen_maps) > 8:
                 self._seen_maps.popitem(last=False)

@@ -73,9 +73,9 @@ class SeenMap:
     """The seen map of one target (see the module doc): its ground-truth points' directions from
     the target's middle, binned once; :meth:`draw` per step."""
 
-    def __init__(self, gt_points: np.ndarray, vertices: np.ndarray, size: int):
-        z = vertices[:, 2]
-        rel = np.asarray(gt_points, dtype=np.float64) - np.array([0.0, 0.0, (z.min() + z.max()) / 2])
+    def __init__(self, gt_points: np.ndarray, middle_height: float, size: int):
+        """``gt_points`` (P, 3) scene units, drawn by their direction from (0, 0, ``middle_height``)."""
+        rel = np.asarray(gt_points, dtype=np.float64) - np.array([0.0, 0.0, middle_height])
         horiz = np.hypot(rel[:, 0], rel[:, 1])
         #: (P,) azimuth (degrees, the poses' convention: 0 on +y, 90 on +x) and elevation (degrees)
         self.azimuth = np.degrees(np.arctan2(rel[:, 0], rel[:, 1])) % 360.0

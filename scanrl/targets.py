@@ -45,6 +45,13 @@ class Target:
     def height(self) -> float:
         return float(self.vertices[:, 2].max())
 
+    @property
+    def middle_height(self) -> float:
+        """The middle of the target's height (scene units): what planned views aim at and the
+        seen map is drawn around."""
+        z = self.vertices[:, 2]
+        return float((z.min() + z.max()) / 2)
+
 
 def fit_scale(vertices_m: np.ndarray, radius: float) -> float:
     """Units per metre that fit ``vertices_m`` (base at z = 0, footprint centred) in a sphere."""

@@ -46,12 +46,6 @@ def candidate_poses(cfg, aim_height: float = 0.0) -> list[Pose]:
             for i in range(n_az) for el in els for d in cfg.distance_levels]
 
 
-def middle_height(env) -> float:
-    """The middle of ``env``'s target's height (scene units): what the candidates aim at."""
-    z = env.target.vertices[:, 2]
-    return float((z.min() + z.max()) / 2)
-
-
 def k_seen(masks: np.ndarray, k: int, cameras: np.ndarray, points: np.ndarray,
            min_angle_deg: float = MIN_TRIANGULATION_DEG) -> np.ndarray:
     """(P,) bool: the points at least ``k`` of the (n_views, P) bool ``masks`` cover, two of those
@@ -152,7 +146,7 @@ def select_views(env, goal: float, max_views: int, overlap: int = 1, overlap_goa
     each point in several images, from directions apart). The env is left reset."""
     env.reset(seed=0)
     start = env.pose
-    sel = _Selection(env, [start] + [p for p in candidate_poses(env.cfg, middle_height(env)) if p != start])
+    sel = _Selection(env, [start] + [p for p in candidate_poses(env.cfg, env.target.middle_height) if p != start])
     while sel.masks[sel.chosen].any(axis=0).mean() <= goal and len(sel.chosen) < max_views:
         if not sel.add_best(~sel.masks[sel.chosen].any(axis=0)):
             break

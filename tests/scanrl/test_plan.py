@@ -193,8 +193,6 @@ def test_by_default_the_views_are_chosen_for_the_mesh_fewer_than_the_ceilings(bu
     rays = {(round(p.azimuth_deg, 6), round(p.elevation_deg, 6)) for p in sfm.scene_path}
     assert len(rays) == len(sfm.scene_path)
     # every view but the start (the env's) aims at the middle of the mesh's height, not the ground
-    from scanrl.view_selection import middle_height
-
     aims = {round(p.aim_height, 9) for p in sfm.scene_path[1:]}
     assert sfm.scene_path[0].aim_height == 0.0 and len(aims) == 1 and aims.pop() > 0
     # the same views, flown in another order, cover the same (fusion does not care for order)
@@ -205,7 +203,7 @@ def test_by_default_the_views_are_chosen_for_the_mesh_fewer_than_the_ceilings(bu
 
     env, *_ = _env_for(y_up, v, np.asarray(loaded.faces), frame, EnvConfig(terminal_coverage=0.96))
     env.reset(seed=0)
-    assert {round(p.aim_height, 9) for p in chosen.scene_path[1:]} == {round(middle_height(env), 9)}
+    assert {round(p.aim_height, 9) for p in chosen.scene_path[1:]} == {round(env.target.middle_height, 9)}
     for pose in reversed(chosen.scene_path[1:]):
         env.pose = pose
         env.score(*env.view(), 0.0)

@@ -43,7 +43,7 @@ def test_the_seen_map_is_the_fusion_state_and_turns_with_the_camera():
     unseen = [(m == UNSEEN).sum() for m in maps]
     assert unseen[-1] < unseen[0] and all(b <= a for a, b in zip(unseen[:-1], unseen[1:], strict=True))
     assert np.array_equal(obs[-1, 1], obs[-2, 0])   # the frames shift; the map stays last
-    seen = SeenMap(env.target.gt_points, env.target.vertices, 84)
+    seen = SeenMap(env.target.gt_points, env.target.middle_height, 84)
     covered = env.grid.covered_points()
     a = seen.draw(covered, 0.0, 45.0)
     b = seen.draw(covered, 120.0, 45.0)
