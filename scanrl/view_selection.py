@@ -150,8 +150,9 @@ def select_views(env, goal: float, max_views: int, overlap: int = 1, overlap_goa
     while sel.masks[sel.chosen].any(axis=0).mean() <= goal and len(sel.chosen) < max_views:
         if not sel.add_best(~sel.masks[sel.chosen].any(axis=0)):
             break
-    while overlap > 1 and sel.overlap(overlap) < overlap_goal and len(sel.chosen) < max_views:
-        if not sel.add_best(~sel.k_seen(overlap)):
+    while overlap > 1 and len(sel.chosen) < max_views:
+        seen_k = sel.k_seen(overlap)
+        if seen_k.mean() >= overlap_goal or not sel.add_best(~seen_k):
             break
     fused = sel.fused()
     while fused <= goal and len(sel.chosen) < max_views:
