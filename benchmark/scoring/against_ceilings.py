@@ -17,11 +17,10 @@ from typing import Any, Callable
 import numpy as np
 
 from benchmark.scoring.ceilings import load_ceilings
-from benchmark.scoring.evaluate import BASELINE_PLAYERS, episode_means, evaluate_player
+from benchmark.scoring.evaluate import episode_means, evaluate_player, player_sensor
 from benchmark.scoring.intervals import geometry_scores, iqm, mean, stratified_interval
 from benchmark.scoring.metrics import beats_ceiling, final_coverage, normalized_auc, padded_curve, view_efficiency
 from benchmark.tracks import track_episodes
-from scanrl.agents.policy_card import policy_sensor
 
 #: The metrics every protocol-2 row carries, each with its mean, IQM and intervals.
 METRICS_V2 = ("view_efficiency", "normalized_auc_30", "coverage_5", "coverage_10")
@@ -132,5 +131,5 @@ def score_track(player: str, track: str, kind: str = "discrete", max_houses: int
     rows = with_ceilings(rows, ceilings)
     summary, stats = episode_means(rows), geometry_intervals(rows, track)
     summary.update({m: stats["metrics"][m]["mean"]["value"] for m in METRICS_V2})
-    sensor = None if player in BASELINE_PLAYERS else (sensor or policy_sensor(player))
-    return {"summary": summary, "stats": stats, "curve": curve, "episodes": rows, "sensor": sensor}
+    return {"summary": summary, "stats": stats, "curve": curve, "episodes": rows,
+            "sensor": player_sensor(player, sensor)}

@@ -27,6 +27,12 @@ from scanrl.recon.tsdf import TSDFConfig
 BASELINE_PLAYERS = ("circ27", "random", "infogain", "oracle", "circ1", "circ2", "circ3")
 
 
+def player_sensor(player: str, sensor: str | None = None) -> str | None:
+    """The sensor ``player`` is scored through: None for a baseline (it sees no frames), else
+    ``sensor``, else the one its card declares (:func:`scanrl.agents.policy_card.policy_sensor`)."""
+    return None if player in BASELINE_PLAYERS else (sensor or policy_sensor(player))
+
+
 def _eval_chunk(players: tuple[str, ...], houses: list[str], first_index: int, env_cfg: dict, horizon: int,
                 seed: int, data_dir: str | None, sensor: str | None = None) -> dict[str, list[dict]]:
     """Every player on every house of the chunk: the baselines house by house, a policy on all
@@ -49,7 +55,7 @@ def _eval_chunk(players: tuple[str, ...], houses: list[str], first_index: int, e
         # through ``sensor``, else the one its card declares (the track fixes everything else)
         loaded = load_policy(player)
         check_compatible(loaded, env)
-        pcfg = replace(cfg, sensor=sensor or policy_sensor(player))
+        pcfg = replace(cfg, sensor=player_sensor(player, sensor))
         scored = evaluate_batched(
             loaded, houses, n_envs=len(houses), max_steps=cfg.max_steps, seed=seed + first_index,
             name=Path(player).name, threads=1, data_dir=data_dir, config=pcfg, target_store=store,
