@@ -480,8 +480,8 @@ def ship_median(results: str | Path, split: str, dest: str | Path = "assets/poli
                           for t in docs[0]["tracks"]}
     card["protocol_version"] = docs[0]["protocol_version"]
     before = json.loads(card_path.read_text()) if same else {}
-    card["scores"] = before.get("scores", {}) if same else {}
-    if same and "scores_dataset_hash" in before:
+    card["scores"] = before.get("scores", {})
+    if "scores_dataset_hash" in before:
         card["scores_dataset_hash"] = before["scores_dataset_hash"]
     write_text(card_path, json.dumps(card, indent=1) + "\n")
     return onnx, card_path
