@@ -16,7 +16,7 @@ import math
 from pathlib import Path
 
 from benchmark.leaderboard.db import rows
-from benchmark.leaderboard.ranking import ranked
+from benchmark.leaderboard.ranking import ranked, row_sensor
 from benchmark.protocol import PROTOCOL_VERSION
 from benchmark.scoring.ceilings import ceiling_status
 from benchmark.tracks import TRACKS, track_size
@@ -178,8 +178,8 @@ def _cell(k: str, r: dict, total: int) -> tuple[str, str]:
     if k == "budget":
         text = _budget(r)
         return text, html.escape(text)
-    if k == "sensor":   # a baseline sees no frames; a row from before sensors were recorded saw gray ones
-        text = "none (a baseline)" if r["is_baseline"] else (r.get("sensor") or "gray")
+    if k == "sensor":
+        text = row_sensor(r) or "none (a baseline)"
         return text, html.escape(text)
     v = r.get(k)
     if v is None or (isinstance(v, float) and not math.isfinite(v)):

@@ -87,6 +87,12 @@ def api_rows(db: str | Path, track: str | None = None) -> list[dict[str, Any]]:
     return _json_safe(out)
 
 
+def row_sensor(row: dict[str, Any]) -> str | None:
+    """The sensor a row was scored through: None for a baseline (it sees no frames), gray for a
+    row from before sensors were recorded (all of them saw gray frames)."""
+    return None if row["is_baseline"] else (row.get("sensor") or "gray")
+
+
 def table_text(db: str | Path, track: str | None = None) -> str:
     """The leaderboard as text, a table a track in rank order
     (:func:`ranked`): rank (``=`` where tied), the ranking metric
@@ -105,7 +111,7 @@ def table_text(db: str | Path, track: str | None = None) -> str:
                    f"{'steps':>6} {'AUC30':>6} {'cov@5':>6} {'chamfer':>8} {'row':>4}")
         for r in rs:
             tag = "base" if r["is_baseline"] else "sub"
-            sensor = "-" if r["is_baseline"] else (r.get("sensor") or "gray")
+            sensor = row_sensor(r) or "-"
             if r["rank"]:
                 iv = r["interval"]
                 fmt = "{:.1f}" if tr == "gennbv" else "{:.3f}"
