@@ -203,6 +203,8 @@ class _Submissions:
         self.cache = ResultsCache(background=self.painter)
         #: the tracks this service can score, as its schema lists them (the rest are refused with 422)
         self.tracks = tuple(t for t in TRACKS if closed_why(t) is None)
+        #: the upload form's fields, as its schema lists them (any other is refused with 422)
+        self.form_fields = frozenset(contract.upload_form(self.tracks)["properties"])
         self._local = threading.local()
 
     def painter(self) -> ProcessPoolExecutor:
@@ -280,10 +282,9 @@ class _Submissions:
         a bad field or a track this service cannot score (refused now, not after the upload has
         waited in the queue)."""
         name, track = form.fields.get("name", ""), form.fields.get("track", "")
-        known = set(contract.upload_form(self.tracks)["properties"])
-        unknown = sorted(set(form.fields) - known)
+        unknown = sorted(set(form.fields) - self.form_fields)
         if unknown:
-            problem = f"unknown field {unknown[0]!r} (the form's fields: {', '.join(sorted(known))})"
+            problem = f"unknown field {unknown[0]!r} (the form's fields: {', '.join(sorted(self.form_fields))})"
         elif form.file_path is None or form.file_bytes == 0:
             problem = "no file: send the .onnx as the field 'file'"
         elif track not in self.tracks:
