@@ -204,9 +204,8 @@ def main() -> None:
         rows = []
         for name, path, units, up in meshes:
             row = {"mesh": name}
-            for who, kw in (("views", {}), ("views_coverage", {"overlap": 1}), ("generalist", {"policy": "shipped"}),
-                            ("ceiling", {"baseline": "ceiling", "beam": ns.beam}), ("circ27", {"baseline": "circ27"})):
-                s, p = timed(path, units=units, up=up, max_views=ns.max_views, **kw)
+            for who, kw in PLANNERS:   # only the ceiling searches, ns.beam wide
+                s, p = timed(path, units=units, up=up, max_views=ns.max_views, beam=ns.beam, **kw)
                 row[who] = {"views": len(p.poses), "coverage": round(p.coverage[-1], 4), "solved": p.solved,
                             "coverage_all_surface": round(p.final_coverage_all, 4), "planner": p.planner,
                             "seconds": round(s, 1)}
