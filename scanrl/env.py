@@ -16,14 +16,14 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from houses3k.model.ids import DEFAULT_HOUSE, parse_house_id
+from houses3k.model.ids import DEFAULT_HOUSE
 from houses3k.render.camera import Camera
 from scanrl.config import EnvConfig
 from scanrl.poses import Pose, continuous_step, discrete_step
 from scanrl.recon.tsdf import TSDF
 from scanrl.sensors import SeenMap, depth_frame, depth_range, gray_frame, has_seen_map, image_kind
 from scanrl.target_store import TargetStore
-from scanrl.targets import Target, env_house_target
+from scanrl.targets import Target, env_target, target_kind
 
 #: The parts of a step's reward, the keys of ``info["reward_terms"]``.
 REWARD_TERMS = ("coverage", "movement", "step", "terminal")
@@ -66,7 +66,9 @@ class ScanEnv(gym.Env):
     ## Starting state
     Azimuth ``start_azimuth_deg`` (0), elevation ``start_elevation_deg`` (45), the farthest distance;
     an empty TSDF, into which the first view is fused. The target is ``house``, or one of ``houses``
-    drawn from the env's RNG (``reset(seed=)``), or ``options={"house": ID}`` for one reset.
+    drawn from the env's RNG (``reset(seed=)``), or ``options={"house": ID}`` for one reset. Each is
+    a target id (:func:`scanrl.targets.target_kind`): a Houses3K house, a shape of houses3k.shapes
+    (``SHAPE_S0_0007``, untextured) or ``stanford_bunny``.
 
     ## Episode end
     Terminated when coverage exceeds ``terminal_coverage`` (0.96), or the house's batch's entry of
@@ -129,7 +131,7 @@ class ScanEnv(gym.Env):
         self._fixed_target = target
         self._house_ids = list(houses) if houses else ([house] if house else [])
         for h in self._house_ids:
-            parse_house_id(h)   # an unknown house fails here, with the expected form
+            target_kind(h)   # an unknown id fails here, with the expected forms
         self._data_dir = data_dir
         self._store = None if not target_store else TargetStore(None if target_store == "auto" else target_store)
         # shared by the envs of a vector env, so envs scanning one house render it in one call
@@ -170,7 +172,7 @@ class ScanEnv(gym.Env):
         t = self._targets.get(name)
         if t is None:
             t = (self._store.get(name, self.cfg, self._data_dir) if self._store is not None
-                 else env_house_target(name, self.cfg, self._data_dir))
+                 else env_target(name, self.cfg, self._data_dir))
             self._targets[name] = t
             while len(self._targets) > 8:   # bounded memory when a split has hundreds of houses
                 self._targets.popitem(last=False)

@@ -26,18 +26,19 @@ import numpy as np
 from groundwork.atomic import atomic_path, sha256_file
 from houses3k.release import installed_versions
 from houses3k.render.scene import Scene
+from houses3k.shapes.shape import SHAPES_VERSION
 from houses3k.version import GENERATOR_VERSION
 from scanrl.config import EnvConfig, default_store_dir
 from scanrl.recon.coverage import CoverageProbe
 from scanrl.recon.tsdf import TSDF
-from scanrl.targets import Target, dataset_house_files, env_house_target
+from scanrl.targets import BUNNY_PATH, Target, dataset_house_files, env_target, target_kind
 
 STORE_VERSION = 1
 
 #: (package, the parts of it that shape a built target): the house's geometry, textures and
 #: scene, and the target's scaling, ground truth, coverage probe and the grid's tracking tables
 TARGET_CODE = (("houses3k", ("mesh", "model", "design", "parts", "texture", "render", "modules", "builder.py",
-                             "reader.py", "version.py")),
+                             "reader.py", "version.py", "shapes")),
                ("scanrl", ("targets.py", "recon")))
 
 
@@ -82,8 +83,14 @@ def _prepare_one(house_id: str, cfg: EnvConfig, data_dir: str | None, root: str)
 
 
 def source_of(house_id: str, data_dir: str | Path | None) -> dict:
-    """What a house's target is built from: the generator and its libraries (in memory) or the
-    digests of its dataset files."""
+    """What a target is built from: the generator and its libraries (a house in memory), the
+    digests of its dataset files (a house of ``data_dir``), the shapes generator and its
+    libraries (a shape), or the mesh file's digest (the bunny)."""
+    kind = target_kind(house_id)
+    if kind == "shape":
+        return {"shapes": SHAPES_VERSION, "libraries": installed_versions()}
+    if kind == "mesh":
+        return {"file": sha256_file(BUNNY_PATH)}
     if data_dir is None:
         return {"generator": GENERATOR_VERSION, "libraries": installed_versions()}
     return {"files": {p.name: sha256_file(p) for p in dataset_house_files(house_id, data_dir)}}
@@ -104,12 +111,12 @@ class TargetStore:
 
     def get(self, house_id: str, cfg: EnvConfig, data_dir: str | Path | None = None) -> Target:
         """The target of ``house_id`` under env settings ``cfg``: read from the store, or built
-        (:func:`scanrl.targets.env_house_target`), given the tracking tables of ``cfg``'s grid,
+        (:func:`scanrl.targets.env_target`), given the tracking tables of ``cfg``'s grid,
         and stored."""
         key = self.key(house_id, cfg, data_dir)
         t = self.load(key, house_id)
         if t is None:
-            t = env_house_target(house_id, cfg, data_dir)
+            t = env_target(house_id, cfg, data_dir)
             TSDF(cfg.tsdf).track(t.probe)   # fills the probe's tracking tables, the costly part of a reset
             self.save(key, t)
         return t

@@ -24,6 +24,7 @@ from houses3k.export.ply import read_ply
 from houses3k.mesh.groundtruth import ground_truth_points, sample_surface
 from houses3k.model.ids import HouseId, parse_house_id
 from houses3k.render.scene import Scene
+from houses3k.shapes.shape import ShapeError, ShapeId, build_shape
 from scanrl.config import EnvConfig
 from scanrl.recon.coverage import CoverageProbe
 from scanrl.recon.tsdf import TSDFConfig
@@ -125,6 +126,49 @@ def env_house_target(house_id: str, cfg: EnvConfig, data_dir: str | Path | None 
     return house_target(house_id, seed=cfg.seed, data_dir=data_dir, texels_per_m=cfg.texels_per_m,
                         radius=cfg.scene_radius, tsdf=cfg.tsdf,
                         threshold=cfg.coverage_threshold, ground=cfg.ground)
+
+
+def shape_target(shape_id: str, **kw) -> Target:
+    """The target for a shape of :mod:`houses3k.shapes` (``SHAPE_S<seed>_<index>``), built in
+    memory, untextured (plain shaded), with its ground-truth points; ``kw`` as :func:`make_target`."""
+    s = build_shape(ShapeId.parse(shape_id))
+    return make_target(s.id.name, s.vertices, s.faces, s.points, **kw)
+
+
+#: A target id of the env (``ScanEnv(houses=...)``): a house (``BAT1_SETA_HOUSE1``), a shape of
+#: houses3k.shapes (``SHAPE_S0_0007``) or the bundled Stanford Bunny (``stanford_bunny``).
+BUNNY_ID = "stanford_bunny"
+TARGET_ID_FORMS = "a house (BAT<b>_SET<s>_HOUSE<n>), a shape (SHAPE_S<seed>_<index>) or stanford_bunny"
+
+
+def target_kind(name: str) -> str:
+    """``"house"``, ``"shape"`` or ``"mesh"`` (the bunny) for a target id; a ValueError names an
+    id of none of these forms."""
+    if name == BUNNY_ID:
+        return "mesh"
+    if name.startswith("SHAPE_"):
+        try:
+            ShapeId.parse(name)
+        except ShapeError as exc:
+            raise ValueError(f"{exc}; a target is {TARGET_ID_FORMS}") from None
+        return "shape"
+    try:
+        parse_house_id(name)
+    except ValueError as exc:
+        raise ValueError(f"{exc}; a target is {TARGET_ID_FORMS}") from None
+    return "house"
+
+
+def env_target(name: str, cfg: EnvConfig, data_dir: str | Path | None = None) -> Target:
+    """The target of id ``name`` (:func:`target_kind`) with an env's settings; a house as
+    :func:`env_house_target` (``data_dir`` applies to houses only)."""
+    kind = target_kind(name)
+    if kind == "house":
+        return env_house_target(name, cfg, data_dir)
+    kw = dict(radius=cfg.scene_radius, tsdf=cfg.tsdf, threshold=cfg.coverage_threshold, ground=cfg.ground)
+    if kind == "shape":
+        return shape_target(name, **kw)
+    return mesh_target(BUNNY_PATH, seed=cfg.seed, **kw)
 
 
 def mesh_target(path: str | Path, n_points: int = 10_000, seed: int = 0, **kw) -> Target:

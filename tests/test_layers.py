@@ -95,7 +95,8 @@ def test_scanrl_and_benchmark_import_of_houses3k_only_its_public_api(graph):
     floor is ``groundwork``."""
     public = {"houses3k", "houses3k.builder", "houses3k.reader", "houses3k.model.ids", "houses3k.version",
               "houses3k.release", "houses3k.render.camera", "houses3k.render.scene", "houses3k.mesh.groundtruth",
-              "houses3k.export.obj", "houses3k.export.ply", "houses3k.export.house_files", "houses3k.qc.sfm"}
+              "houses3k.export.obj", "houses3k.export.ply", "houses3k.export.house_files", "houses3k.qc.sfm",
+              "houses3k.shapes.shape", "houses3k.shapes.collection"}
     bad = sorted(f"{m} imports {t}" for m, ts in graph.items() if m.split(".")[0] in ("scanrl", "benchmark")
                  for t in ts if t.startswith("houses3k") and t not in public)
     assert not bad, "\n".join(bad)

@@ -113,8 +113,9 @@ def _card(cfg: TrainConfig, run: RunResult, split: str, onnx: Path, minutes: flo
         "name": onnx.stem, "file": onnx.name, "sha256": policy_digest(onnx),
         "algorithm": cfg.algo, "network": cfg.extractor, "action_space": cfg.env.action_space,
         "observation": f"(N, {cfg.env.frame_stack}, {cfg.env.image_size}, {cfg.env.image_size}) uint8",
-        "trained_on": {"split": split, "part": "train", "batches": list(BATCHES),
-                       "houses": len(cfg.houses)},
+        "trained_on": {"split": split, "part": "train", "batches": list(BATCHES), "houses": len(cfg.houses),
+                       **({"shapes": cfg.shapes, "shapes_seed": cfg.shapes_seed, "shape_share": cfg.shape_share}
+                          if cfg.shapes else {})},
         "dataset_hash": info["dataset_version"]["dataset_hash"],
         "generator_version": info["dataset_version"]["generator_version"], "versions": info,
         "env_steps": int(done[-1]["timesteps"]) if done else run.timesteps, "episodes": len(done),
@@ -327,7 +328,7 @@ def generalist(split: str = "geometry", minutes: float = DEFAULT_MINUTES, out: s
     cfg = generalist_config(split, protocol, data_dir, **overrides)
     batches = batches or list(BATCHES)
     tests = [h for b in batches for h in eval_houses(load_split(split, b).test, test_eval_houses, f"{split}-{b}-test")]
-    prepare(list(cfg.houses) + tests, cfg.env, data_dir=data_dir, progress=progress)
+    prepare(list(dict.fromkeys(cfg.target_ids() + tests)), cfg.env, data_dir=data_dir, progress=progress)
     run = train(cfg, out=out, progress=progress, max_wall_s=60 * minutes)
     chosen, why = _shipped_pick(run, Path(dest) / f"scanrl_{split}.json") or pick(
         cfg, run, split, protocol, data_dir, workers, progress)

@@ -171,7 +171,7 @@ def run_seed(split: str, seed: int, env_steps: int = SEED_ENV_STEPS, out: str | 
     cfg = with_settings(cfg, settings)
     tracks = (split, *EXTRA_TRACKS)
     scored = [h for t in tracks for g in track_episodes(t, max_houses=max_houses) for h in g.houses]
-    prepare(list(cfg.houses) + scored, cfg.env, data_dir=data_dir, progress=progress)
+    prepare(list(dict.fromkeys(cfg.target_ids() + scored)), cfg.env, data_dir=data_dir, progress=progress)
     run = train(cfg, out=out, progress=progress, max_env_steps=env_steps)
     chosen, why = pick(cfg, run, split, protocol, data_dir, workers, progress)
     from scanrl.agents.onnx_export import export_onnx

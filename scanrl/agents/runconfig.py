@@ -70,6 +70,10 @@ class TrainConfig:
     algo: str = option("dqn", "the algorithm: dqn (discrete actions), ppo (discrete) or ddpg (continuous)")
     house: str = option(DEFAULT_HOUSE, "house to scan (single-house runs)")
     houses: tuple[str, ...] = option((), "houses drawn one per episode (multi-house runs); overrides house")
+    shapes: int = option(0, "shapes of houses3k.shapes (seed shapes_seed, indices 0..shapes-1) drawn beside the "
+                            "houses (untextured targets that are not houses)")
+    shapes_seed: int = option(0, "the shapes' seed (the plan results use seed 1, the outside track the operator's)")
+    shape_share: float = option(0.5, "the share of episodes on a shape when both houses and shapes are given")
     target_mesh: str = option("", "a mesh to scan instead of a house ('bunny' = the bundled Stanford Bunny)")
     data_dir: str = option("", "a generated dataset to read houses from (default: build them in memory)")
     target_store: str = option(
@@ -149,6 +153,10 @@ class TrainConfig:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
         if self.processes < 0:
             raise ValueError(f"processes must be >= 0 (0: one per core), got {self.processes}")
+        if self.shapes < 0 or self.shapes_seed < 0:
+            raise ValueError(f"shapes and shapes_seed must be >= 0, got {self.shapes} and {self.shapes_seed}")
+        if not 0.0 < self.shape_share < 1.0:
+            raise ValueError(f"shape_share must be in (0, 1), got {self.shape_share}")
         self.off_policy.validate()
         if self.collector not in COLLECTORS:
             raise ValueError(f"collector must be one of {', '.join(COLLECTORS)}, got {self.collector!r}")
@@ -157,6 +165,20 @@ class TrainConfig:
         for name in registry.names():
             getattr(self, name).validate()
         self.env.validate()
+
+    def target_ids(self) -> list[str]:
+        """The target ids the envs draw from (uniformly): ``houses``, then the ``shapes``, repeated so
+        that about ``shape_share`` of the episodes are on a shape."""
+        houses = list(self.houses)
+        if not self.shapes:
+            return houses
+        from houses3k.shapes.shape import ShapeId
+
+        shapes = [ShapeId(self.shapes_seed, i).name for i in range(self.shapes)]
+        if not houses:
+            return shapes
+        repeat = max(1, round(self.shape_share * len(houses) / ((1 - self.shape_share) * len(shapes))))
+        return houses + shapes * repeat
 
     def store_dir(self) -> str | None:
         """The target store's directory, None for none."""

@@ -67,7 +67,8 @@ def env_kwargs(cfg: TrainConfig) -> dict:
         target = mesh_target(path, radius=e.scene_radius, tsdf=e.tsdf, threshold=e.coverage_threshold,
                              ground=e.ground)
         return {"target": target, "config": e}
-    return {"house": None if cfg.houses else cfg.house, "houses": list(cfg.houses) or None,
+    ids = cfg.target_ids()
+    return {"house": None if ids else cfg.house, "houses": ids or None,
             "data_dir": cfg.data_dir or None, "config": e, "target_store": cfg.store_dir()}
 
 
