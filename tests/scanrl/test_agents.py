@@ -351,3 +351,17 @@ def test_short_ppo_training_beats_a_random_policy(tmp_path):
     rand = [run_episode(env, "random", max_steps=25, seed=s) for s in range(8)]
     assert sum(learned.rewards) > np.mean([sum(x.rewards) for x in rand]) + 50
     assert learned.solved and learned.steps < np.mean([x.steps for x in rand])
+
+
+def test_a_run_mixes_shapes_into_its_houses_at_the_share_it_asks():
+    from scanrl.agents.runconfig import TrainConfig
+
+    houses = tuple(f"BAT1_SETA_HOUSE{n}" for n in range(1, 41))
+    cfg = TrainConfig(houses=houses, shapes=5, shape_share=0.2)
+    ids = cfg.target_ids()
+    assert ids[:40] == list(houses) and set(ids[40:]) == {f"SHAPE_S0_000{i}" for i in range(5)}
+    assert sum(i.startswith("SHAPE_") for i in ids) / len(ids) == pytest.approx(0.2, abs=0.02)
+    assert TrainConfig(houses=houses).target_ids() == list(houses)
+    assert TrainConfig(shapes=2, shapes_seed=3).target_ids() == ["SHAPE_S3_0000", "SHAPE_S3_0001"]
+    with pytest.raises(ValueError, match="shape_share"):
+        TrainConfig(houses=houses, shapes=5, shape_share=1.0).validate()

@@ -242,3 +242,33 @@ def test_visit_flies_straight_to_a_pose_and_steps_there_as_an_action_would():
     visited = b.visit(Pose(a.pose.azimuth_deg, a.pose.elevation_deg, a.pose.distance))
     assert np.array_equal(stepped[0], visited[0]) and stepped[1:4] == visited[1:4]
     assert visited[4]["distance_moved"] == pytest.approx(25.0) and b.path[-1] == a.pose
+
+
+def test_shapes_and_the_bunny_are_target_ids_stored_like_houses(tmp_path):
+    """A shape id and ``stanford_bunny`` scan like a house: drawn by id, stored, and read back
+    from the store to the same episode; an id of no known form says which forms there are."""
+    from houses3k.shapes.shape import ShapeId, build_shape
+
+    cfg = EnvConfig(max_steps=4)
+    shape = ShapeId(0, 3).name
+    curves = []
+    for _ in range(2):   # built and stored, then read from the store
+        e = ScanEnv(houses=[shape, "stanford_bunny"], config=cfg, target_store=str(tmp_path))
+        got = []
+        for h in (shape, "stanford_bunny"):
+            e.reset(seed=0, options={"house": h})
+            for a in (0, 0, 5):
+                e.step(a)
+            got.append(list(e.coverage_curve))
+        curves.append(got)
+    assert curves[0] == curves[1]
+    assert len(list(tmp_path.glob(f"{shape}-*.npz"))) == 1 and len(list(tmp_path.glob("stanford_bunny-*.npz"))) == 1
+    assert all(c[-1] > c[0] for c in curves[0])
+    e = ScanEnv(house=shape, config=cfg, target_store=None)
+    e.reset(seed=0)
+    built = build_shape(ShapeId(0, 3))
+    assert len(e.target.faces) == len(built.faces) and e.target.scene.texture is None
+    assert np.linalg.norm(e.target.vertices, axis=1).max() == pytest.approx(cfg.scene_radius)
+    for bad in ("SHAPE_S0_7", "bunny", "BAT6_HOUSE44"):
+        with pytest.raises(ValueError, match="a shape \\(SHAPE_S<seed>_<index>\\) or stanford_bunny"):
+            ScanEnv(house=bad)
