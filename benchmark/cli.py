@@ -269,28 +269,33 @@ def _cmd_baselines(ns) -> int:
 TRACK_WHAT = {"geometry": "the geometry split's test houses (geometries never trained on), 25 a batch",
               "random": "the random split's test houses, 25 a batch",
               "gennbv": "batch 12 set A houses 1-50, GenNBV's protocol: 30 steps, no early stop",
-              "hidden": "5 houses a batch of a dataset seed only the operator holds"}
+              "hidden": "5 houses a batch of a dataset seed only the operator holds",
+              "outside": "50 shapes that are not houses, of a shapes seed only the operator holds, and the Stanford "
+                         "Bunny: never trained on"}
 
 
 def _track_description(track: str) -> dict:
     """What ``benchmark tracks`` prints of ``track``: its houses, what they are, the metric it
     ranks by, and its env as the fields that differ from :class:`~scanrl.config.EnvConfig`'s
-    defaults (the hidden track's: but for its dataset seed, the operator's)."""
+    defaults (the operator's tracks': but for their seeds, the operator's)."""
     from dataclasses import asdict, fields
 
     from benchmark.protocol import Protocol
     from benchmark.scoring.against_ceilings import ranking_metric
-    from benchmark.tracks import track_episodes, track_size
+    from benchmark.tracks import OPERATOR_TRACKS, track_episodes, track_size
     from scanrl.config import EnvConfig
 
     protocol = Protocol()
 
-    env = (protocol.env_config("random", 1) if track == "hidden"
+    env = (protocol.env_config("random", 1) if track in OPERATOR_TRACKS
            else track_episodes(track, max_houses=1, protocol=protocol)[0].env)
     default, got = asdict(EnvConfig()), asdict(env)
     differs = {f.name: got[f.name] for f in fields(EnvConfig) if got[f.name] != default[f.name]}
     if track == "gennbv":
         terminal = "none (1.0: every episode runs its steps)"
+    elif track == "outside":
+        terminal = f"{protocol.terminal_default:g}"
+        differs.pop("terminal_coverage", None)
     else:
         low = ", ".join(str(b) for b in protocol.low_batches("random" if track == "hidden" else track))
         terminal = f"{protocol.terminal_default:g}, {protocol.terminal_low:g} on batches {low}"
@@ -465,14 +470,14 @@ def _cmd_ceiling(ns) -> int:
     import shutil
 
     from benchmark.scoring.ceilings import CEILING_DIR, compute_ceilings
+    from benchmark.tracks import OPERATOR_TRACKS, operator_ceilings_path
 
-    if ns.ship and ns.track == "hidden":
-        raise ValueError("the hidden track's ceilings stay with the operator: they are never shipped")
+    operators = ns.track in OPERATOR_TRACKS
+    if ns.ship and operators:
+        raise ValueError(f"the {ns.track} track's ceilings stay with the operator: they are never shipped")
     if ns.out is None:
-        from benchmark.tracks import hidden_ceilings_path
-
-        # the hidden track's go where the service reads them: the operator's folder
-        ns.out = str(hidden_ceilings_path().parent) if ns.track == "hidden" else "results/ceilings"
+        # an operator's track's go where the service reads them: the operator's folder
+        ns.out = str(operator_ceilings_path(ns.track).parent) if operators else "results/ceilings"
     doc = compute_ceilings(ns.track, ns.out, beam=ns.beam, workers=ns.workers, executor=ns.executor,
                            ray_address=ns.ray_address or None, max_houses=ns.max_houses, data_dir=ns.data_dir)
     rows, s = list(doc["houses"].values()), doc["summary"]
@@ -487,13 +492,12 @@ def _cmd_ceiling(ns) -> int:
         CEILING_DIR.mkdir(parents=True, exist_ok=True)
         shutil.copy(f"{ns.out}/{ns.track}.json", CEILING_DIR / f"{ns.track}.json")
         print(f"shipped -> {CEILING_DIR / (ns.track + '.json')}")
-    if ns.track == "hidden":
-        from benchmark.tracks import hidden_ceilings_path
+    if operators:
         from groundwork.atomic import write_text
 
-        target = hidden_ceilings_path()
-        if target.resolve() != (Path(ns.out) / "hidden.json").resolve():
-            write_text(target, (Path(ns.out) / "hidden.json").read_text())
+        target, made = operator_ceilings_path(ns.track), Path(ns.out) / f"{ns.track}.json"
+        if target.resolve() != made.resolve():
+            write_text(target, made.read_text())
         print(f"the service reads them from {target}")
     return 0
 
@@ -504,8 +508,9 @@ def _add_ceiling(c) -> None:
 
     c.add_argument("--track", choices=TRACKS, required=True)
     c.add_argument("--out", default=None, help="per-house results and the track's file (default: results/ceilings; "
-                                               "the hidden track's: where the service reads them, "
-                                               "~/.config/houses3k/ceilings or $HOUSES3K_HIDDEN_CEILINGS's folder)")
+                                               "the hidden and outside tracks': where the service reads "
+                                               "them, ~/.config/houses3k/ceilings or "
+                                               "$HOUSES3K_<TRACK>_CEILINGS's folder)")
     c.add_argument("--beam", type=int, default=CEILING_BEAM, help="the searches' beam width (the protocol's)")
     c.add_argument("--max-houses", type=int, default=0, help="houses per group (0 = the whole track)")
     c.add_argument("--ship", action="store_true", help="copy the track's file into the package (benchmark/ceilings)")

@@ -6,6 +6,13 @@
 - ``hidden``: 5 houses a batch (60) generated with a dataset seed only the operator holds, so
   nobody can train on them: ``HOUSES3K_HIDDEN_SEED`` in the environment or ``hidden_seed`` in
   ``~/.config/houses3k/leaderboard.toml``; never in the repository.
+- ``outside``: what is not a house, never trained on: :data:`OUTSIDE_SHAPES` shapes of
+  houses3k.shapes of a shapes seed only the operator holds (``HOUSES3K_OUTSIDE_SEED`` or
+  ``outside_seed``; not 0, the seed training mixes shapes from) and the Stanford Bunny; the paper's
+  multi-house env at its default terminal coverage, 50 steps.
+
+The hidden and outside tracks are the operator's (:data:`OPERATOR_TRACKS`): their seeds and their
+ceilings stay with the operator.
 """
 from __future__ import annotations
 
@@ -21,8 +28,13 @@ from groundwork.seeding import rng_for
 from houses3k.model.ids import BATCHES, N_BATCHES, SETS, HouseId
 from scanrl.config import EnvConfig
 
-TRACKS = ("geometry", "random", "gennbv", "hidden")
+TRACKS = ("geometry", "random", "gennbv", "hidden", "outside")
+#: tracks made from a seed only the operator holds
+OPERATOR_TRACKS = ("hidden", "outside")
 HIDDEN_PER_BATCH = 5
+OUTSIDE_SHAPES = 50
+#: the shapes seed training mixes shapes from (TrainConfig.shapes_seed's default): never the outside track's
+TRAINING_SHAPES_SEED = 0
 OPERATOR_CONFIG = Path.home() / ".config" / "houses3k" / "leaderboard.toml"
 
 
@@ -34,43 +46,64 @@ class Episodes:
     env: EnvConfig
 
 
-def hidden_seed() -> int:
-    env = os.environ.get("HOUSES3K_HIDDEN_SEED")
-    if env is not None:
-        try:
-            return int(env)
-        except ValueError:
-            raise ValueError(f"HOUSES3K_HIDDEN_SEED must be an integer, got {env!r}") from None
-    if OPERATOR_CONFIG.exists():
-        try:
-            return int(tomllib.loads(OPERATOR_CONFIG.read_text())["hidden_seed"])
-        except (KeyError, ValueError, tomllib.TOMLDecodeError) as exc:
-            raise ValueError(f"{OPERATOR_CONFIG}: needs an integer hidden_seed ({exc})") from None
-    raise ValueError("the hidden track needs the operator's seed: set HOUSES3K_HIDDEN_SEED or hidden_seed in "
-                     f"{OPERATOR_CONFIG} (it is never in the repository)")
+def _operator_config() -> dict:
+    if not OPERATOR_CONFIG.exists():
+        return {}
+    try:
+        return tomllib.loads(OPERATOR_CONFIG.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"{OPERATOR_CONFIG}: not TOML ({exc})") from None
 
 
-def hidden_ceilings_path() -> Path:
-    """Where the operator keeps the hidden track's ceilings (never in the repository):
-    ``HOUSES3K_HIDDEN_CEILINGS``, else ``hidden_ceilings`` in the operator's config, else
-    ``ceilings/hidden.json`` beside that config."""
-    env = os.environ.get("HOUSES3K_HIDDEN_CEILINGS")
+def operator_seed(track: str) -> int:
+    """The seed of an operator's track (``hidden``: the dataset seed of its houses; ``outside``:
+    the shapes seed): ``HOUSES3K_<TRACK>_SEED`` in the environment, else ``<track>_seed`` in the
+    operator's config; a ValueError saying where to set it (it is never in the repository)."""
+    var, key = f"HOUSES3K_{track.upper()}_SEED", f"{track}_seed"
+    given = os.environ.get(var)
+    where = var
+    if given is None and key in (conf := _operator_config()):
+        given, where = conf[key], f"{OPERATOR_CONFIG}: {key}"
+    if given is None:
+        raise ValueError(f"the {track} track needs the operator's seed: set {var} or {key} in {OPERATOR_CONFIG} "
+                         "(it is never in the repository)")
+    try:
+        seed = int(given)
+    except (TypeError, ValueError):
+        raise ValueError(f"{where} must be an integer, got {given!r}") from None
+    if track == "outside" and seed == TRAINING_SHAPES_SEED:
+        raise ValueError(f"{where}: the outside track's shapes seed cannot be {TRAINING_SHAPES_SEED}, the seed "
+                         "training mixes shapes from (its shapes would not be unseen)")
+    return seed
+
+
+def operator_ceilings_path(track: str) -> Path:
+    """Where the operator keeps an operator track's ceilings (never in the repository):
+    ``HOUSES3K_<TRACK>_CEILINGS``, else ``<track>_ceilings`` in the operator's config, else
+    ``ceilings/<track>.json`` beside that config."""
+    env = os.environ.get(f"HOUSES3K_{track.upper()}_CEILINGS")
     if env:
         return Path(env)
-    if OPERATOR_CONFIG.exists():
-        try:
-            given = tomllib.loads(OPERATOR_CONFIG.read_text()).get("hidden_ceilings")
-        except tomllib.TOMLDecodeError as exc:
-            raise ValueError(f"{OPERATOR_CONFIG}: not TOML ({exc})") from None
-        if given:
-            return Path(given).expanduser()
-    return OPERATOR_CONFIG.parent / "ceilings" / "hidden.json"
+    given = _operator_config().get(f"{track}_ceilings")
+    if given:
+        return Path(given).expanduser()
+    return OPERATOR_CONFIG.parent / "ceilings" / f"{track}.json"
+
+
+def outside_targets(seed: int) -> tuple[str, ...]:
+    """The outside track's target ids for shapes seed ``seed``: its shapes, then the bunny."""
+    from houses3k.shapes.shape import ShapeId
+    from scanrl.targets import BUNNY_ID
+
+    return (*(ShapeId(seed, i).name for i in range(OUTSIDE_SHAPES)), BUNNY_ID)
 
 
 def track_size(track: str) -> int:
     """Houses of the whole track (the hidden one's count needs no seed)."""
     if track == "hidden":
         return HIDDEN_PER_BATCH * N_BATCHES
+    if track == "outside":
+        return OUTSIDE_SHAPES + 1
     return sum(len(g.houses) for g in track_episodes(track))
 
 
@@ -92,7 +125,7 @@ def track_episodes(
     if track == "gennbv":
         return [Episodes(cut(load_split("gennbv", 0).test), protocol.env_config("gennbv", 12, kind))]
     if track == "hidden":
-        seed = hidden_seed()
+        seed = operator_seed("hidden")
         groups = []
         for b in BATCHES:
             rng = rng_for("hidden-track", seed, b)
@@ -101,4 +134,6 @@ def track_episodes(
             env = protocol.env_config("random", b, kind)
             groups.append(Episodes(cut(houses), replace(env, seed=seed)))
         return groups
+    if track == "outside":
+        return [Episodes(cut(outside_targets(operator_seed("outside"))), protocol.env_config("random", 1, kind))]
     raise ValueError(f"unknown track {track!r} (known: {', '.join(TRACKS)})")

@@ -46,6 +46,8 @@ TRACK_NOTES = {"gennbv": "30 steps without early stop: ranked by normalized AUC@
                          "100: the house's ceiling, the best running area a beam search found).",
                "hidden": "Houses generated from a dataset seed only the operator holds: nobody can train on "
                          "them. Ranked by view efficiency.",
+               "outside": "Shapes that are not houses (of a shapes seed only the operator holds) and the "
+                          "Stanford Bunny, never trained on: ranked by view efficiency against each one's ceiling.",
                "geometry": "Test houses of the geometry split (unseen geometries): ranked by view efficiency, "
                            "solved x fewest / max(fewest, steps), against each house's ceiling (the fewest "
                            "steps any discrete policy needs).",

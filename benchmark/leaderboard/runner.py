@@ -24,7 +24,7 @@ from benchmark.leaderboard import jobs
 from benchmark.leaderboard.db import DECLARED, LeaderboardError
 from benchmark.leaderboard.scoring import Limits, Refused, score_in_worker
 from benchmark.leaderboard.submission import SubmissionError
-from benchmark.tracks import hidden_seed
+from benchmark.tracks import OPERATOR_TRACKS, operator_seed
 
 
 def run_job(db: str | Path, job: dict, worker: str, limits: Limits, lease_s: float, eval_workers: int = 1,
@@ -61,8 +61,8 @@ def run_job(db: str | Path, job: dict, worker: str, limits: Limits, lease_s: flo
 
     try:
         try:
-            if job["track"] == "hidden":
-                hidden_seed()
+            if job["track"] in OPERATOR_TRACKS:
+                operator_seed(job["track"])
             doc = score_in_worker(job["path"], job["track"], "discrete", limits, eval_workers, validate_file=True,
                                   progress=progress, sensor=job.get("sensor"))
             status = "scored"

@@ -24,7 +24,7 @@ from benchmark.leaderboard.submission import (
     name_problem,
 )
 from benchmark.scoring.ceilings import load_ceilings
-from benchmark.tracks import TRACKS, hidden_seed
+from benchmark.tracks import OPERATOR_TRACKS, TRACKS, operator_seed
 from groundwork.atomic import sha256_file
 
 
@@ -163,8 +163,8 @@ def submit(
                 f"({dup['name']!r}, {dup['submitted_at']}): identical file (sha256 "
                 f"{sha[:12]})"
             )
-        if track == "hidden":
-            hidden_seed()  # fail before the evaluation, not inside it
+        if track in OPERATOR_TRACKS:
+            operator_seed(track)  # fail before the evaluation, not inside it
         load_ceilings(track)
         doc = score_in_worker(str(Path(onnx_file).resolve()), track, "discrete", limits, workers, validate_file=True,
                               sensor=sensor)

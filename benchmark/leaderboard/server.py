@@ -45,7 +45,7 @@ from benchmark.leaderboard.ranking import api_rows
 from benchmark.leaderboard.rate import RequestRate
 from benchmark.leaderboard.submission import MAX_BYTES, declared_budget, name_problem
 from benchmark.scoring.ceilings import CeilingError, load_ceilings
-from benchmark.tracks import TRACKS, hidden_seed
+from benchmark.tracks import OPERATOR_TRACKS, TRACKS, operator_seed
 from scanrl.sensors import check_sensor
 
 FIELD_BYTES = 1024   # the name and track fields
@@ -143,12 +143,12 @@ def _no_space() -> HTTPException:
 
 
 def closed_why(track: str) -> str | None:
-    """Why this service cannot score ``track`` now (no hidden seed, no ceilings), or None."""
-    if track == "hidden":
+    """Why this service cannot score ``track`` now (no operator's seed, no ceilings), or None."""
+    if track in OPERATOR_TRACKS:
         try:
-            hidden_seed()
+            operator_seed(track)
         except ValueError:
-            return "the hidden track is closed on this service: its operator has set no hidden seed"
+            return f"the {track} track is closed on this service: its operator has set no {track} seed"
     try:
         load_ceilings(track)   # the ranking needs them
     except CeilingError as exc:

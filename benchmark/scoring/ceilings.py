@@ -20,7 +20,7 @@ and from the beam searches of width :data:`CEILING_BEAM` (:func:`house_ceiling`)
 - ``beam_fewest``: the beam search's fewest steps (protocol 2 scored against it), for comparison.
 
 ``benchmark ceiling --track T`` writes one JSON a track (under ``benchmark/ceilings/``; the hidden
-track's stays with the operator), keyed by the dataset hash, the protocol version, the beam width
+and outside tracks' stay with the operator), keyed by the dataset hash, the protocol version, the beam width
 and the exact search's version. :func:`load_ceilings` refuses a file made for another.
 """
 from __future__ import annotations
@@ -36,13 +36,13 @@ import numpy as np
 from tqdm import tqdm
 
 from benchmark.protocol import PROTOCOL_VERSION, Protocol
+from benchmark.scoring.intervals import stratum
 from benchmark.scoring.metrics import coverage_auc, final_coverage
-from benchmark.tracks import hidden_ceilings_path, hidden_seed, track_episodes
+from benchmark.tracks import OPERATOR_TRACKS, operator_ceilings_path, operator_seed, track_episodes
 from groundwork.atomic import write_text
 from groundwork.executor import run_tasks
 from groundwork.problems import PathProblem
 from groundwork.seeding import rng_for
-from houses3k.model.ids import parse_house_id
 from houses3k.release import RELEASED_DATASET
 
 #: The beam width of the ceiling's searches: part of the protocol (a wider beam finds more).
@@ -187,10 +187,10 @@ def _key(track: str, beam: int) -> dict[str, Any]:
 
     key = {"track": track, "dataset_hash": RELEASED_DATASET["dataset_hash"], "protocol_version": PROTOCOL_VERSION,
            "beam": beam, "search": "exact", "search_version": SEARCH_VERSION}
-    if track == "hidden":
-        # the hidden houses come from the operator's seed: a file for another seed is refused
+    if track in OPERATOR_TRACKS:
+        # the track's targets come from the operator's seed: a file for another seed is refused
         # (its digest, not the seed, is written)
-        key["hidden_seed_digest"] = hashlib.sha256(str(hidden_seed()).encode()).hexdigest()[:16]
+        key[f"{track}_seed_digest"] = hashlib.sha256(str(operator_seed(track)).encode()).hexdigest()[:16]
     return key
 
 
@@ -319,7 +319,7 @@ def exact_summary(houses: dict[str, dict[str, Any]]) -> dict[str, Any]:
            "walk_excess_min": min(walks, default=None), "walk_excess_max": max(walks, default=None)}
     by_batch: dict[int, list[dict[str, Any]]] = {}
     for r in rows:
-        by_batch.setdefault(parse_house_id(r["house"]).batch, []).append(r)
+        by_batch.setdefault(stratum(r["house"])[0], []).append(r)
     out["by_batch"] = {str(b): _batch_summary(rs) for b, rs in sorted(by_batch.items())}
     return out
 
@@ -338,8 +338,9 @@ def _batch_summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
 def load_ceilings(track: str, path: str | Path | None = None, beam: int = CEILING_BEAM) -> dict[str, dict]:
     """The ceilings of ``track`` by house (default: the file the package ships); a CeilingError
     for a missing file or one made for another dataset, protocol, beam or exact search version."""
-    p = Path(path) if path else (hidden_ceilings_path() if track == "hidden" else CEILING_DIR / f"{track}.json")
-    hint = f" --out {p.parent}" if track == "hidden" else ""
+    p = Path(path) if path else (operator_ceilings_path(track) if track in OPERATOR_TRACKS
+                                 else CEILING_DIR / f"{track}.json")
+    hint = f" --out {p.parent}" if track in OPERATOR_TRACKS else ""
     return _read_ceilings(p, _key(track, beam), f"ceilings for the {track} track",
                           f"benchmark ceiling --track {track}{hint}", f"benchmark ceiling --track {track}")
 
@@ -365,7 +366,7 @@ def ceiling_status(track: str, path: str | Path | None = None) -> str:
     those left between proven bounds, the reachable share; or why there are none here."""
     try:
         houses = load_ceilings(track, path)
-    except (CeilingError, ValueError) as exc:   # ValueError: the hidden track without the operator's seed
+    except (CeilingError, ValueError) as exc:   # ValueError: an operator's track without the operator's seed
         return f"Ceilings not available here: {exc}"
     rows = list(houses.values())
     reach = min(r["reachable_share"] for r in rows)

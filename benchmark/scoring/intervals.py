@@ -7,7 +7,8 @@ shape, coverage depends only on shape and path, and a policy often gives the sam
 set, so houses are not independent. A geometry's score is the mean over its houses (and over
 training seeds, where a row has several). The strata are the batches: each bootstrap replicate
 resamples the geometries of every batch within that batch, so that every replicate keeps the
-track's mix of batches, however many geometries each holds.
+track's mix of batches, however many geometries each holds. Targets that are not houses (the
+outside track's) are each their own unit, in one stratum of their own (:func:`stratum`).
 """
 from __future__ import annotations
 
@@ -33,14 +34,30 @@ def mean(x: np.ndarray) -> float:
     return float(np.mean(x))
 
 
+#: The stratum of targets that are not houses (the outside track's shapes and meshes): batch 0.
+OUTSIDE_STRATUM = 0
+
+
+def stratum(target: str) -> tuple[int, str]:
+    """(stratum, unit) of a target id: a house's (batch, geometry), each geometry a unit resampled
+    with its texture sets; a shape or mesh is its own unit in stratum :data:`OUTSIDE_STRATUM`."""
+    try:
+        h = parse_house_id(target)
+    except ValueError:
+        from scanrl.targets import target_kind
+
+        target_kind(target)   # an id of no known form fails here, naming the forms
+        return OUTSIDE_STRATUM, target
+    return h.batch, h.geometry_key
+
+
 def geometry_scores(scores: Mapping[str, float | Iterable[float]]) -> dict[int, dict[str, float]]:
     """House id -> score (or a seed's scores) -> batch -> geometry -> the mean over its houses and
     seeds: the units that are resampled."""
     sums: dict[tuple[int, str], list[float]] = {}
     for house, value in scores.items():
-        h = parse_house_id(house)
         vals = [float(value)] if np.isscalar(value) else [float(v) for v in value]
-        sums.setdefault((h.batch, h.geometry_key), []).extend(vals)
+        sums.setdefault(stratum(house), []).extend(vals)
     out: dict[int, dict[str, float]] = {}
     for (batch, geometry), vals in sorted(sums.items()):
         out.setdefault(batch, {})[geometry] = float(np.mean(vals))

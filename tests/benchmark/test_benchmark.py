@@ -236,6 +236,35 @@ def test_hidden_track_needs_the_operator_seed(monkeypatch):
     assert [g.houses for g in track_episodes("hidden")] != [g.houses for g in a]
 
 
+def test_outside_track_is_unseen_shapes_of_the_operators_seed_and_the_bunny(monkeypatch, tmp_path):
+    from benchmark.scoring.intervals import OUTSIDE_STRATUM, geometry_scores, stratum
+    from benchmark.tracks import OUTSIDE_SHAPES, track_episodes, track_size
+
+    monkeypatch.delenv("HOUSES3K_OUTSIDE_SEED", raising=False)
+    conf = tmp_path / "leaderboard.toml"
+    monkeypatch.setattr("benchmark.tracks.OPERATOR_CONFIG", conf)
+    with pytest.raises(ValueError, match="HOUSES3K_OUTSIDE_SEED or outside_seed"):
+        track_episodes("outside")
+    conf.write_text("outside_seed = 0\n")   # the seed training draws its shapes from
+    with pytest.raises(ValueError, match="cannot be 0, the seed training mixes shapes from"):
+        track_episodes("outside")
+    conf.write_text("outside_seed = 41\n")
+    (g,) = track_episodes("outside")
+    assert g.houses[0] == "SHAPE_S41_0000" and g.houses[-1] == "stanford_bunny"
+    assert len(g.houses) == OUTSIDE_SHAPES + 1 == track_size("outside")
+    assert g.env.terminal_coverage == 0.96 and g.env.max_steps == 50
+    monkeypatch.setenv("HOUSES3K_OUTSIDE_SEED", "seven")
+    with pytest.raises(ValueError, match="HOUSES3K_OUTSIDE_SEED must be an integer"):
+        track_episodes("outside")
+    # each target is its own unit, in a stratum apart from the batches
+    assert stratum("SHAPE_S41_0003") == (OUTSIDE_STRATUM, "SHAPE_S41_0003")
+    assert stratum("BAT2_SETC_HOUSE7") == (2, stratum("BAT2_SETA_HOUSE7")[1])
+    assert geometry_scores({"SHAPE_S41_0003": 0.5, "stanford_bunny": 1.0}) == {
+        OUTSIDE_STRATUM: {"SHAPE_S41_0003": 0.5, "stanford_bunny": 1.0}}
+    with pytest.raises(ValueError, match="a target is a house"):
+        stratum("TEAPOT")
+
+
 def _chromium() -> str | None:
     return shutil.which("chromium") or shutil.which("chromium-browser") or shutil.which("google-chrome")
 
