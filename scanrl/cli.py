@@ -128,6 +128,14 @@ def _cmd_export(ns) -> int:
     return 0
 
 
+def _own_views(plan) -> str:
+    """What of a topped-up plan was the planner's own: its views and their coverage."""
+    if plan.planner_views is None or plan.planner_views == len(plan.poses):
+        return ""
+    return (f"; the planner's own {plan.planner_views} views: {100 * plan.planner_coverage:.1f}%, then "
+            f"{len(plan.poses) - plan.planner_views} for overlap")
+
+
 def _verify_plan(plan, out) -> None:
     import json
 
@@ -166,7 +174,8 @@ def _cmd_plan(ns) -> int:
     print(f"{plan.mesh.name}: {len(plan.poses)} views ({plan.planner}), coverage {100 * plan.coverage[-1]:.1f}% "
           f"of the reachable surface (goal {100 * plan.goal:g}%: {'reached' if plan.solved else 'not reached'}; "
           f"{100 * plan.reachable_share:.1f}% of the surface is reachable, {100 * plan.final_coverage_all:.1f}% of "
-          f"all of it covered; {100 * plan.overlap_share:.1f}% seen by {plan.overlap} views or more); scale "
+          f"all of it covered; {100 * plan.overlap_share:.1f}% seen by {plan.overlap} views or more"
+          f"{_own_views(plan)}); scale "
           f"{f.scale * f.m_per_unit:.4g} scene units per {f.units}; {time.perf_counter() - t0:.1f} s -> {out}")
     if ns.verify:
         _verify_plan(plan, out)
@@ -274,7 +283,8 @@ def _add_plan(pl) -> None:
     pl.add_argument("--max-views", type=int, default=50, help="the most views planned")
     pl.add_argument("--overlap", type=int, default=3,
                     help="views each point should be seen by, for structure from motion (1: coverage alone); the "
-                         "default planner plans for it, every plan reports it")
+                         "default planner plans for it, a policy's or a baseline's path is followed by views added "
+                         "for it, every plan reports it")
     pl.add_argument("--overlap-goal", type=float, default=0.9,
                     help="the share of the reachable surface that --overlap views should see")
     pl.add_argument("--beam", type=int, default=300, help="--baseline ceiling: the beam search's width")

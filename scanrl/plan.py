@@ -173,6 +173,9 @@ class Plan:
     #: the share of the reachable surface at least ``overlap`` views (distinct poses) cover
     overlap: int = 1
     overlap_share: float | None = None
+    #: the views of the planner's own path: a policy's or a baseline's is followed by views added
+    #: for ``overlap`` (:func:`scanrl.view_selection.top_up`); None: all of them are the planner's
+    planner_views: int | None = None
     #: (P, 3) the ground truth coverage is a share of (the reachable surface), in the mesh's frame
     gt_points: np.ndarray | None = None
     #: the coverage threshold, scene units
@@ -181,6 +184,11 @@ class Plan:
     @property
     def solved(self) -> bool:
         return bool(self.coverage) and self.coverage[-1] > self.goal
+
+    @property
+    def planner_coverage(self) -> float:
+        """The coverage after the planner's own views (before any added for overlap)."""
+        return self.coverage[(self.planner_views or len(self.coverage)) - 1]
 
 
 def load_mesh(path: str | Path, units: str = "m", up: str = "z"):
@@ -288,7 +296,9 @@ def plan_mesh(mesh: str | Path, policy: str | Path | None = None, baseline: str 
     the exact search for the fewest steps of the discrete env, the beam search ``beam`` wide its
     incumbent). Until ``coverage`` (a share of the reachable surface) or ``max_views`` views; the
     default planner also until ``overlap_goal`` of it is seen by ``overlap`` views (1: coverage
-    alone), and every plan reports its ``overlap``-view share. ``camera``: the drone's camera
+    alone); a policy's or a baseline's path is then followed by views added until it is
+    (:func:`scanrl.view_selection.top_up`; ``planner_views`` counts the planner's own), and every
+    plan reports its ``overlap``-view share. ``camera``: the drone's camera
     (a :class:`houses3k.render.camera.Camera`, see :func:`parse_camera`): views are fused and scored
     with its field of view, at :data:`FUSION_WIDTH` pixels across, and COLMAP's files name it.
     ``max_angle_deg`` > 0: the default planner's tour gets views between any two the centre sees
@@ -317,11 +327,14 @@ def plan_mesh(mesh: str | Path, policy: str | Path | None = None, baseline: str 
     fusion = None if camera is None else camera.resized(FUSION_WIDTH, max(8, round(FUSION_WIDTH * camera.height
                                                                                  / camera.width)))
     env, frame, reach, every = _env_for(mesh, v, faces, frame, cfg, fusion)
+    own = None
     if policy_path is not None and baseline is None:
         run_episode(env, _policy_actor(policy_path, env), max_steps=max_views - 1)
         name, sha = policy_path.name, policy_digest(policy_path)
     else:
         name, sha = _run_planner(env, baseline, coverage, max_views, beam, overlap, overlap_goal, max_angle_deg), None
+    if (policy_path is not None or baseline is not None) and overlap > 1:
+        own = _top_up(env, overlap, overlap_goal, max_views)
     poses = [frame_pose(frame, p.camera_to_world()) for p in env.path]
     recon = frame.scene_to_mesh(np.asarray(env.reconstruction_points()).reshape(-1, 3))
     all_surface = float(every.observed(env.grid.surface_mask()).mean())
@@ -331,7 +344,8 @@ def plan_mesh(mesh: str | Path, policy: str | Path | None = None, baseline: str 
                 mesh_vertices=np.asarray(loaded.vertices, dtype=np.float64), mesh_faces=faces,
                 scene_path=list(env.path), watertight=_watertight(loaded),
                 reachable_share=reach, final_coverage_all=all_surface, overlap=overlap, overlap_share=shared,
-                gt_points=frame.scene_to_mesh(env.target.gt_points), coverage_threshold=cfg.coverage_threshold)
+                planner_views=own, gt_points=frame.scene_to_mesh(env.target.gt_points),
+                coverage_threshold=cfg.coverage_threshold)
 
 
 def _watertight(loaded) -> bool:
@@ -397,6 +411,20 @@ def _run_selected(env, goal: float, max_views: int, overlap: int, overlap_goal: 
     for p in views[1:]:
         env.visit(p)
     return "views (chosen for the mesh)"
+
+
+def _top_up(env, overlap: int, overlap_goal: float, max_views: int) -> int:
+    """Follow the env's path (a policy's or a baseline's) with the views
+    :func:`scanrl.view_selection.top_up` adds for overlap, the path flown again without its repeated
+    views (a pose seen twice adds nothing to a drone's photographs); returns how many distinct views
+    the path had."""
+    from scanrl.view_selection import top_up
+
+    path = list(dict.fromkeys(env.path))
+    extra = top_up(env, path, overlap, overlap_goal, max_views)
+    for p in path[1:] + extra:   # top_up left the env reset: the same views fuse to the same grid
+        env.visit(p)
+    return len(path)
 
 
 def _run_ceiling(env, goal: float, limit: int, beam: int) -> str:
@@ -483,6 +511,7 @@ def _write_all(plan: Plan, d: Path) -> None:
            "reachable_share": plan.reachable_share, "coverage_goal": plan.goal, "final_coverage": plan.coverage[-1],
            "final_coverage_all_surface": plan.final_coverage_all, "solved": plan.solved,
            "overlap_views": plan.overlap, "overlap_share": plan.overlap_share,
+           "planner_views": plan.planner_views or len(views), "planner_coverage": plan.planner_coverage,
            "views_count": len(views), "distance_flown": flown, "watertight": plan.watertight,
            "orientation": "camera-to-world, OpenCV axes: x right, y down, z forward (the view direction)",
            "intrinsics": {"model": "PINHOLE", "width": cam.width, "height": cam.height, "fx": cam.fx, "fy": cam.fy,

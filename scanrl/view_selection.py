@@ -21,6 +21,10 @@ alone once (:class:`scanrl.bounds.views.ViewMasks`), giving the points it covers
    dropped (the start stays), the least useful first.
 5. **Order.** The views are visited from the start pose by the shortest open tour found
    (nearest neighbour, then 2-opt on the camera positions' distances).
+
+Any other planner's path (a policy's, a baseline's) is topped up for overlap the same way
+(:func:`top_up`): the path's views count as chosen, candidates are added by step 2's rule, and the
+added views are flown as a tour from the path's last pose.
 """
 from __future__ import annotations
 
@@ -74,7 +78,7 @@ def overlap_share(masks: np.ndarray, k: int, cameras: np.ndarray, points: np.nda
 class _Selection:
     """The candidates, their masks and rays, and the views chosen so far (the start first)."""
 
-    def __init__(self, env, cands: list[Pose]):
+    def __init__(self, env, cands: list[Pose], chosen: int = 1):
         self.cands = cands
         self.seen = ViewMasks(env)
         self.masks = np.stack([self.seen(p) for p in cands])
@@ -84,7 +88,7 @@ class _Selection:
         # second one is a zoom that adds no baseline, so one a ray
         self.ray = np.unique(np.round([[p.azimuth_deg, p.elevation_deg] for p in cands], 6), axis=0,
                              return_inverse=True)[1].reshape(-1)
-        self.chosen = [0]
+        self.chosen = list(range(chosen))
 
     def free(self) -> np.ndarray:
         """(n,) bool: candidates on a ray no chosen view is on."""
@@ -165,6 +169,31 @@ def select_views(env, goal: float, max_views: int, overlap: int = 1, overlap_goa
     order = _tour([sel.cands[i].position() for i in sel.chosen])
     env.reset(seed=0)
     return [sel.cands[sel.chosen[i]] for i in order]
+
+
+def top_up(env, path: list[Pose], overlap: int, overlap_goal: float, max_views: int) -> list[Pose]:
+    """Views to fly after ``path`` (the poses a planner visited, the start first) so that
+    ``overlap_goal`` of the points are seen by ``overlap`` views (:func:`k_seen`): candidates of the
+    dense set added greedily on the points not yet so seen (one a ray from the centre), until the
+    goal or ``max_views`` distinct views in all, ordered as a tour from the path's last pose.
+    Empty where the path meets the goal already. The env is left reset."""
+    env.reset(seed=0)
+    flown = list(dict.fromkeys(path))
+    if overlap < 2 or not flown:
+        return []
+    known = set(flown)
+    cands = flown + [p for p in candidate_poses(env.cfg, env.target.middle_height) if p not in known]
+    sel = _Selection(env, cands, chosen=len(flown))
+    while len(sel.chosen) < max_views:
+        seen_k = sel.k_seen(overlap)
+        if seen_k.mean() >= overlap_goal or not sel.add_best(~seen_k):
+            break
+    added = sel.chosen[len(flown):]
+    env.reset(seed=0)
+    if not added:
+        return []
+    order = _tour([path[-1].position()] + [cands[i].position() for i in added])
+    return [cands[added[i - 1]] for i in order[1:]]
 
 
 def _prune(sel: _Selection, goal: float, overlap: int, need: float) -> list[int]:

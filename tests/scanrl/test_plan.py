@@ -185,10 +185,12 @@ def test_by_default_the_views_are_chosen_for_the_mesh_fewer_than_the_ceilings(bu
     y_up, _ = bunny_files
     chosen = plan_mesh(y_up, units="m", up="y", overlap=1)
     ceiling = plan_mesh(y_up, baseline="ceiling", units="m", up="y")
-    assert chosen.planner.startswith("views") and chosen.solved and len(chosen.poses) < len(ceiling.poses)
-    # planned for structure from motion too: 90% of the surface in 3 views on 3 rays, no zoom-ins
+    assert chosen.planner.startswith("views") and chosen.solved and len(chosen.poses) < ceiling.planner_views
+    # planned for structure from motion too: 90% of the surface in 3 views on 3 rays, no zoom-ins; the
+    # ceiling's fewest steps are too thin for it, and views were added after them
     sfm = plan_mesh(y_up, units="m", up="y")
-    assert sfm.solved and sfm.overlap == 3 and sfm.overlap_share >= 0.9 > ceiling.overlap_share
+    assert sfm.solved and sfm.overlap == 3 and sfm.overlap_share >= 0.9 and sfm.planner_views is None
+    assert ceiling.planner_views < len(ceiling.poses) and ceiling.overlap_share >= 0.9
     assert len(chosen.poses) < len(sfm.poses) <= 50
     rays = {(round(p.azimuth_deg, 6), round(p.elevation_deg, 6)) for p in sfm.scene_path}
     assert len(rays) == len(sfm.scene_path)
@@ -346,3 +348,37 @@ def test_a_point_counts_as_seen_in_overlap_only_with_two_rays_apart():
     assert not k_seen(all_see[:2], 3, cams[:2], points).any()    # two views are not three
     assert overlap_share(all_see[:3], 3, cams[:3], points) == 0.5   # the second point sees them apart
     assert 0 < MIN_TRIANGULATION_DEG < 45
+
+
+def test_a_policys_or_a_baselines_path_is_topped_up_for_overlap_without_its_repeats(bunny_files, tmp_path):
+    """A planner that is not the default one flies its path, its repeated views left out, then the
+    views top_up adds until the overlap goal; the plan says which views were the planner's."""
+    from scanrl.view_selection import top_up
+
+    y_up, _ = bunny_files
+    alone = plan_mesh(y_up, baseline="circ27", units="m", up="y", overlap=1)
+    topped = plan_mesh(y_up, baseline="circ27", units="m", up="y", overlap=3, overlap_goal=0.95)
+    own = topped.planner_views
+    assert alone.planner_views is None and own == len(alone.poses) < len(topped.poses) <= 50
+    assert topped.planner == "circ27"
+    np.testing.assert_allclose(topped.coverage[:own], alone.coverage, atol=1e-12)
+    assert topped.planner_coverage == alone.coverage[-1] and topped.overlap_share >= 0.95
+    for a, b in zip(topped.poses[:own], alone.poses, strict=True):
+        np.testing.assert_allclose(a, b)
+    doc = json.loads((write_plan(topped, tmp_path / "t") / "path.json").read_text())
+    assert doc["planner_views"] == own and doc["planner_coverage"] == alone.coverage[-1]
+    # a path that meets the goal already gets nothing, and a looping one loses its repeats
+    from scanrl.config import EnvConfig
+    from scanrl.plan import _env_for
+
+    loaded, v, frame = load_mesh(y_up, "m", "y")
+    env, *_ = _env_for(y_up, v, np.asarray(loaded.faces), frame, EnvConfig())
+    assert top_up(env, topped.scene_path, 3, 0.95, 50) == []
+    assert top_up(env, topped.scene_path, 1, 0.95, 50) == []
+    env.reset(seed=0)
+    loop = [env.pose]
+    for a in (0, 1, 0, 1, 0, 1):   # back and forth between two poses
+        env.step(a)
+        loop.append(env.pose)
+    added = top_up(env, loop, 3, 0.9, 6)
+    assert len(added) == 6 - len(set(loop)) and not set(added) & set(loop)
