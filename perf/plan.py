@@ -114,22 +114,22 @@ LABELS = {"views": "views (default)", "views_coverage": "views, coverage alone",
           "ceiling": "ceiling", "circ27": "Circ-27"}
 
 
-def shapes_compare(out: Path, count: int = 22, seed: int = 1, max_views: int = 50) -> None:
-    """Every planner on ``count`` shapes of ``seed`` (:mod:`houses3k.shapes`, metres, z up), none of
-    them trained on: OUT/plan_shapes.md and .json."""
+def shapes_compare(out: Path, count: int = 22, seed: int = 1, max_views: int = 50,
+                   planners: tuple = PLANNERS) -> None:
+    """Every planner of ``planners`` (the ceiling among them) on ``count`` shapes of ``seed``
+    (:mod:`houses3k.shapes`, metres, z up), none of them trained on: OUT/plan_shapes.md and .json."""
     from houses3k.shapes.collection import generate_shapes
 
     manifest = generate_shapes(out / "shapes", count, seed=seed, progress=False)
     rows = []
     for s in manifest["shapes"]:
         row = {"shape": s["name"], "family": s["family"], "size_m": s["size_m"]}
-        for who, kw in PLANNERS:
+        for who, kw in planners:
             t, p = timed(out / "shapes" / f"{s['name']}.obj", units="m", up="z", max_views=max_views, **kw)
-            row[who] = {"views": len(p.poses), "coverage": round(p.coverage[-1], 4), "solved": p.solved,
-                        "proven": "proven" in p.planner, "seconds": round(t, 1)}
+            row[who] = {**figures(p, t), "proven": "proven" in p.planner}
             row["reachable_share"] = round(p.reachable_share, 4)
         rows.append(row)
-        print(s["name"], s["family"], json.dumps({w: row[w]["views"] for w, _ in PLANNERS}), flush=True)
+        print(s["name"], s["family"], json.dumps({w: row[w]["views"] for w, _ in planners}), flush=True)
     shutil.rmtree(out / "shapes")
     (out / "plan_shapes.json").write_text(json.dumps({"cpu": cpu_model(), "seed": seed,
                                                       "shapes_hash": manifest["shapes_hash"], "rows": rows}, indent=1))
@@ -138,30 +138,51 @@ def shapes_compare(out: Path, count: int = 22, seed: int = 1, max_views: int = 5
              f"`{manifest['shapes_hash'][:16]}...`; no policy trained on any shape), each planned to 96% of its "
              f"reachable surface in at most {max_views} views by every planner, as in "
              f"[plan_meshes.md](plan_meshes.md). Made by `python perf/plan.py --shapes docs/results/plan` "
-             f"({cpu_model()}). Cells: views (the start view included), and where the goal was not reached the "
-             "coverage reached.", "", "| shape | family | reachable | " + " | ".join(LABELS[w] for w, _ in PLANNERS)
+             f"({cpu_model()}). Cells: the planner's own views (the start view included; distinct poses, so a "
+             "policy's repeated poses are not counted), where the goal was not reached the coverage "
+             "reached, and the views added after them for 90% of the surface in 3 views "
+             "(`--overlap 3`, the default; the default planner plans for it itself).", "",
+             "| shape | family | reachable | " + " | ".join(LABELS[w] for w, _ in planners)
              + " |",
-             "|---|---|---|" + "---|" * len(PLANNERS)]
+             "|---|---|---|" + "---|" * len(planners)]
     for r in rows:
         cells = [f"{r[w]['views']}" + ("" if r[w]["solved"] else f" ({100 * r[w]['coverage']:.0f}%, not reached)")
-                 for w, _ in PLANNERS]
+                 + topped(r[w]) for w, _ in planners]
         lines.append(f"| {r['shape']} | {r['family']} | {100 * r['reachable_share']:.1f}% | "
                      + " | ".join(cells) + " |")
-    lines += ["", _shapes_summary(rows)]
+    lines += ["", _shapes_summary(rows, planners)]
     (out / "plan_shapes.md").write_text("\n".join(lines) + "\n")
 
 
-def _shapes_summary(rows: list[dict]) -> str:
+def _shapes_summary(rows: list[dict], planners: tuple) -> str:
     """Per planner: the shapes whose goal it reached, and its mean views against the ceiling's."""
     parts = []
-    for who, _ in PLANNERS:
+    for who, _ in planners:
         solved = [r for r in rows if r[who]["solved"]]
         both = [r for r in solved if r["ceiling"]["solved"]]
         ratio = np.mean([r[who]["views"] / r["ceiling"]["views"] for r in both]) if both else float("nan")
-        parts.append(f"{LABELS[who]}: {len(solved)} of {len(rows)} reached, {ratio:.2f}x the ceiling's views")
+        sfm = sum(r[who]["overlap_share"] >= 0.9 for r in rows)
+        parts.append(f"{LABELS[who]}: {len(solved)} of {len(rows)} reached, {ratio:.2f}x the ceiling's views; "
+                     f"{sfm} of {len(rows)} with 90% of the surface in 3 views, in "
+                     f"{np.mean([r[who]['views_with_overlap'] for r in rows]):.1f} views on average")
     return ("Goal reached, and views against the ceiling's (the mean ratio over the shapes both reached; the "
             "ceiling is the fewest steps of the discrete env, which the default planner's free views can beat): "
             + "; ".join(parts) + ".")
+
+
+def figures(p, seconds: float) -> dict:
+    """A plan's figures in a table: the planner's own views, coverage and whether they reached the
+    goal, then the views and the 3-view share after any top-up for overlap."""
+    own = p.planner_views or len(p.poses)
+    return {"views": own, "coverage": round(p.planner_coverage, 4), "solved": p.planner_coverage > p.goal,
+            "views_with_overlap": len(p.poses), "overlap_share": round(p.overlap_share, 4),
+            "coverage_all_surface": round(p.final_coverage_all, 4), "planner": p.planner, "seconds": round(seconds, 1)}
+
+
+def topped(r: dict) -> str:
+    """`` (+N for overlap)`` where views were added after the planner's own."""
+    extra = r["views_with_overlap"] - r["views"]
+    return f" (+{extra} for overlap)" if extra else ""
 
 
 def timed(path: Path, **kw) -> tuple[float, object]:
@@ -179,12 +200,21 @@ def main() -> None:
                     help="instead: the default planner on 2 geometry test houses a batch, written here")
     ap.add_argument("--shapes", type=Path, default=None,
                     help="instead: every planner on 22 shapes of seed 1 (houses3k.shapes), written here")
+    ap.add_argument("--policy", type=Path, default=None,
+                    help="--shapes: the generalist column plans with this policy file, not the shipped one")
+    ap.add_argument("--planners", default=",".join(w for w, _ in PLANNERS),
+                    help="--shapes: the planners, comma-separated (the ceiling among them; default: all)")
     ns = ap.parse_args()
     if ns.houses is not None:
         houses_compare(ns.houses)
         return
     if ns.shapes is not None:
-        shapes_compare(ns.shapes, max_views=ns.max_views)
+        wanted = ns.planners.split(",")
+        planners = tuple((w, {"policy": str(ns.policy)} if w == "generalist" and ns.policy else kw)
+                         for w, kw in PLANNERS if w in wanted)
+        if "ceiling" not in wanted or len(planners) != len(wanted):
+            ap.error(f"--planners: some of {', '.join(LABELS)}, the ceiling among them")
+        shapes_compare(ns.shapes, max_views=ns.max_views, planners=planners)
         return
     work = Path(tempfile.mkdtemp())
     try:
@@ -206,9 +236,7 @@ def main() -> None:
             row = {"mesh": name}
             for who, kw in PLANNERS:   # only the ceiling searches, ns.beam wide
                 s, p = timed(path, units=units, up=up, max_views=ns.max_views, beam=ns.beam, **kw)
-                row[who] = {"views": len(p.poses), "coverage": round(p.coverage[-1], 4), "solved": p.solved,
-                            "coverage_all_surface": round(p.final_coverage_all, 4), "planner": p.planner,
-                            "seconds": round(s, 1)}
+                row[who] = figures(p, s)
                 row["reachable_share"] = round(p.reachable_share, 4)
                 if who in ("views", "generalist"):
                     pic = ns.compare / (path.stem + ("_views" if who == "views" else "") + ".png")
@@ -228,14 +256,16 @@ def main() -> None:
                  f"the ceiling is "
                  f"the exact search "
                  f"of `scanrl.bounds` (the beam search of width {ns.beam} its incumbent), \"proven\" where it "
-                 f"proved its views the fewest. Made by `python perf/plan.py --compare docs/results/plan` "
+                 f"proved its views the fewest; \"+N for overlap\": the views added after a planner's own for "
+                 f"90% of the surface in 3 views (`scanrl.view_selection.top_up`). Made by "
+                 f"`python perf/plan.py --compare docs/results/plan` "
                  f"({cpu_model()}).", "",
                  "| mesh | reachable | views | views, coverage alone | generalist | ceiling | Circ-27 |",
                  "|---|---|---|---|---|---|---|"]
         for r in rows:
             cells = [f"{r[w]['views']} views, {100 * r[w]['coverage']:.1f}%"
                      + ("" if r[w]["solved"] else " (not reached)")
-                     + (" (proven)" if w == "ceiling" and "proven" in r[w]["planner"] else "")
+                     + (" (proven)" if w == "ceiling" and "proven" in r[w]["planner"] else "") + topped(r[w])
                      for w in ("views", "views_coverage", "generalist", "ceiling", "circ27")]
             lines.append(f"| {r['mesh']} | {100 * r['reachable_share']:.1f}% | " + " | ".join(cells) + " |")
         (ns.compare / "plan_meshes.md").write_text("\n".join(lines) + "\n")
