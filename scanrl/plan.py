@@ -327,14 +327,13 @@ def plan_mesh(mesh: str | Path, policy: str | Path | None = None, baseline: str 
     fusion = None if camera is None else camera.resized(FUSION_WIDTH, max(8, round(FUSION_WIDTH * camera.height
                                                                                  / camera.width)))
     env, frame, reach, every = _env_for(mesh, v, faces, frame, cfg, fusion)
-    own = None
     if policy_path is not None and baseline is None:
         run_episode(env, _policy_actor(policy_path, env), max_steps=max_views - 1)
         name, sha = policy_path.name, policy_digest(policy_path)
     else:
         name, sha = _run_planner(env, baseline, coverage, max_views, beam, overlap, overlap_goal, max_angle_deg), None
-    if (policy_path is not None or baseline is not None) and overlap > 1:
-        own = _top_up(env, overlap, overlap_goal, max_views)
+    # the default planner plans for the overlap itself; any other is topped up for it
+    own = _top_up(env, overlap, overlap_goal, max_views) if (policy_path or baseline) and overlap > 1 else None
     poses = [frame_pose(frame, p.camera_to_world()) for p in env.path]
     recon = frame.scene_to_mesh(np.asarray(env.reconstruction_points()).reshape(-1, 3))
     all_surface = float(every.observed(env.grid.surface_mask()).mean())

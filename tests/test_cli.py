@@ -156,11 +156,12 @@ def test_benchmark_tracks_says_which_env_each_track_scores_in(capsys):
     assert main(["tracks", "--json"]) == 0
     docs = {d["track"]: d for d in json.loads(capsys.readouterr().out)}
     p = Protocol()
-    assert set(docs) == {"geometry", "random", "gennbv", "hidden"}
+    assert set(docs) == {"geometry", "random", "gennbv", "hidden", "outside"}
     assert (docs["geometry"]["houses"], docs["geometry"]["max_episode_steps"]) == (300, p.eval_steps)
     assert "0.87 on batches 7, 8, 10" in docs["geometry"]["terminal_coverage"]
     assert docs["gennbv"]["max_episode_steps"] == p.gennbv_steps and docs["gennbv"]["env"]["terminal_coverage"] == 1.0
     assert docs["hidden"]["houses"] == 60   # described without the operator's seed
+    assert docs["outside"]["houses"] == 51 and docs["outside"]["terminal_coverage"] == "0.96"
     assert main(["tracks"]) == 0
     assert "gymnasium.make('ScanRL-v0', max_episode_steps=50" in capsys.readouterr().out
 
