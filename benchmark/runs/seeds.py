@@ -182,7 +182,9 @@ def run_seed(split: str, seed: int, env_steps: int = SEED_ENV_STEPS, out: str | 
         export_onnx(chosen, tmp)
     scores = {}
     for t in tracks:
-        doc = score_track(str(onnx), t, max_houses=max_houses, workers=workers, progress=progress)
+        # through the sensor it was trained with: the file has no card beside it to say so
+        doc = score_track(str(onnx), t, max_houses=max_houses, workers=workers, progress=progress,
+                          sensor=cfg.env.sensor)
         scores[t] = {"summary": doc["summary"], "stats": {k: v for k, v in doc["stats"].items() if k != "units"},
                      "curve": [round(c, 5) for c in doc["curve"]], "episodes": _compact(doc["episodes"])}
     episodes = read_episodes(run.run_dir / "episodes.csv")

@@ -281,3 +281,24 @@ def test_shipping_the_same_median_again_keeps_its_cards_batch_scores(tmp_path):
         seed_doc(tmp_path, k, lambda h, k=k: 8 + (k + 1) % 5)
     onnx, _ = ship_median(tmp_path, "geometry", **kw)
     assert onnx.read_bytes() == b"policy of seed 1" and json.loads(card_path.read_text())["scores"] == {}
+
+
+def test_a_seed_trained_through_another_sensor_is_scored_through_it(tmp_path, monkeypatch):
+    """The seed's ONNX has no card beside it: its scoring is told the sensor of its training env
+    (scored through the default sensor, a depth-trained policy sees what it never saw)."""
+    import benchmark.runs.seeds as seeds
+
+    seen = []
+
+    def spy(player, track, **kw):
+        seen.append((track, kw.get("sensor")))
+        return score_track(player, track, **kw)
+
+    from benchmark.scoring.against_ceilings import score_track
+
+    monkeypatch.setattr(seeds, "score_track", spy)
+    kw = dict(env_steps=32, out=tmp_path / "runs", results=tmp_path / "results", workers=1, progress=False,
+              max_houses=1, houses=("BAT1_SETA_HOUSE3",), n_envs=2, processes=1, weights=tmp_path / "weights")
+    p = run_seed("geometry", 1, settings={"env": {"sensor": "depth"}}, **kw)
+    assert seen == [("geometry", "depth"), ("gennbv", "depth")]
+    assert json.loads(p.read_text())["card"]["env"]["sensor"] == "depth"
