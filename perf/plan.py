@@ -11,7 +11,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import shlex
 import shutil
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -137,7 +139,7 @@ def shapes_compare(out: Path, count: int = 22, seed: int = 1, max_views: int = 5
              f"Shapes 0-{count - 1} of seed {seed} (`houses3k shapes --seed {seed} --count {count}`, shapes hash "
              f"`{manifest['shapes_hash'][:16]}...`; no policy trained on any shape), each planned to 96% of its "
              f"reachable surface in at most {max_views} views by every planner, as in "
-             f"[plan_meshes.md](plan_meshes.md). Made by `python perf/plan.py --shapes docs/results/plan` "
+             f"[plan_meshes.md](plan_meshes.md). Made by `{made_by()}` "
              f"({cpu_model()}). Cells: the planner's own views (the start view included; distinct poses, so a "
              "policy's repeated poses are not counted), where the goal was not reached the coverage "
              "reached, and the views added after them for 90% of the surface in 3 views "
@@ -168,6 +170,11 @@ def _shapes_summary(rows: list[dict], planners: tuple) -> str:
     return ("Goal reached, and views against the ceiling's (the mean ratio over the shapes both reached; the "
             "ceiling is the fewest steps of the discrete env, which the default planner's free views can beat): "
             + "; ".join(parts) + ".")
+
+
+def made_by() -> str:
+    """The command that made this run's tables, as it was given."""
+    return shlex.join(["python", "perf/plan.py", *sys.argv[1:]])
 
 
 def figures(p, seconds: float) -> dict:
