@@ -296,9 +296,9 @@ def plan_mesh(mesh: str | Path, policy: str | Path | None = None, baseline: str 
     the exact search for the fewest steps of the discrete env, the beam search ``beam`` wide its
     incumbent). Until ``coverage`` (a share of the reachable surface) or ``max_views`` views; the
     default planner also until ``overlap_goal`` of it is seen by ``overlap`` views (1: coverage
-    alone); a policy's or a baseline's path is then followed by views added until it is
-    (:func:`scanrl.view_selection.top_up`; ``planner_views`` counts the planner's own), and every
-    plan reports its ``overlap``-view share. ``camera``: the drone's camera
+    alone); with overlap > 1, a policy's or a baseline's path is then followed by views added until
+    both goals are met (:func:`scanrl.view_selection.top_up`; ``planner_views`` counts the planner's
+    own), and every plan reports its ``overlap``-view share. ``camera``: the drone's camera
     (a :class:`houses3k.render.camera.Camera`, see :func:`parse_camera`): views are fused and scored
     with its field of view, at :data:`FUSION_WIDTH` pixels across, and COLMAP's files name it.
     ``max_angle_deg`` > 0: the default planner's tour gets views between any two the centre sees
@@ -333,7 +333,8 @@ def plan_mesh(mesh: str | Path, policy: str | Path | None = None, baseline: str 
     else:
         name, sha = _run_planner(env, baseline, coverage, max_views, beam, overlap, overlap_goal, max_angle_deg), None
     # the default planner plans for the overlap itself; any other is topped up for it
-    own = _top_up(env, overlap, overlap_goal, max_views) if (policy_path or baseline) and overlap > 1 else None
+    topped = (policy_path or baseline) and overlap > 1
+    own = _top_up(env, coverage, overlap, overlap_goal, max_views) if topped else None
     poses = [frame_pose(frame, p.camera_to_world()) for p in env.path]
     recon = frame.scene_to_mesh(np.asarray(env.reconstruction_points()).reshape(-1, 3))
     all_surface = float(every.observed(env.grid.surface_mask()).mean())
@@ -412,7 +413,7 @@ def _run_selected(env, goal: float, max_views: int, overlap: int, overlap_goal: 
     return "views (chosen for the mesh)"
 
 
-def _top_up(env, overlap: int, overlap_goal: float, max_views: int) -> int:
+def _top_up(env, goal: float, overlap: int, overlap_goal: float, max_views: int) -> int:
     """Follow the env's path (a policy's or a baseline's) with the views
     :func:`scanrl.view_selection.top_up` adds for overlap, the path flown again without its repeated
     views (a pose seen twice adds nothing to a drone's photographs); returns how many distinct views
@@ -420,7 +421,7 @@ def _top_up(env, overlap: int, overlap_goal: float, max_views: int) -> int:
     from scanrl.view_selection import top_up
 
     path = list(dict.fromkeys(env.path))
-    extra = top_up(env, path, overlap, overlap_goal, max_views)
+    extra = top_up(env, path, goal, overlap, overlap_goal, max_views)
     for p in path[1:] + extra:   # top_up left the env reset: the same views fuse to the same grid
         env.visit(p)
     return len(path)

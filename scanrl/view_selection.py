@@ -22,9 +22,9 @@ alone once (:class:`scanrl.bounds.views.ViewMasks`), giving the points it covers
 5. **Order.** The views are visited from the start pose by the shortest open tour found
    (nearest neighbour, then 2-opt on the camera positions' distances).
 
-Any other planner's path (a policy's, a baseline's) is topped up for overlap the same way
-(:func:`top_up`): the path's views count as chosen, candidates are added by step 2's rule, and the
-added views are flown as a tour from the path's last pose.
+Any other planner's path (a policy's, a baseline's) is topped up the same way (:func:`top_up`): the
+path's views count as chosen, candidates are added by steps 1-3, and the added views are flown as a
+tour from the path's last pose.
 """
 from __future__ import annotations
 
@@ -151,6 +151,20 @@ def select_views(env, goal: float, max_views: int, overlap: int = 1, overlap_goa
     env.reset(seed=0)
     start = env.pose
     sel = _Selection(env, [start] + [p for p in candidate_poses(env.cfg, env.target.middle_height) if p != start])
+    fused = _fill(sel, env, goal, max_views, overlap, overlap_goal)
+    if fused > goal:
+        need = min(overlap_goal, sel.overlap(overlap)) if overlap > 1 else 0.0
+        sel.chosen = _prune(sel, goal, overlap, need)
+    order = _tour([sel.cands[i].position() for i in sel.chosen])
+    env.reset(seed=0)
+    return [sel.cands[sel.chosen[i]] for i in order]
+
+
+def _fill(sel: _Selection, env, goal: float, max_views: int, overlap: int, overlap_goal: float) -> float:
+    """Steps 1-3 of the module doc on ``sel`` (its chosen views kept): candidates added until
+    the union covers ``goal``, then until ``overlap_goal`` is ``overlap``-seen, then while the
+    views fused together fall short of ``goal``; at most ``max_views`` chosen. Returns the fused
+    coverage."""
     while sel.masks[sel.chosen].any(axis=0).mean() <= goal and len(sel.chosen) < max_views:
         if not sel.add_best(~sel.masks[sel.chosen].any(axis=0)):
             break
@@ -163,20 +177,16 @@ def select_views(env, goal: float, max_views: int, overlap: int = 1, overlap_goa
         if not sel.add_best(~env.grid.covered_points()):      # the grid holds the last fusion
             break
         fused = sel.fused()
-    if fused > goal:
-        need = min(overlap_goal, sel.overlap(overlap)) if overlap > 1 else 0.0
-        sel.chosen = _prune(sel, goal, overlap, need)
-    order = _tour([sel.cands[i].position() for i in sel.chosen])
-    env.reset(seed=0)
-    return [sel.cands[sel.chosen[i]] for i in order]
+    return fused
 
 
-def top_up(env, path: list[Pose], overlap: int, overlap_goal: float, max_views: int) -> list[Pose]:
-    """Views to fly after ``path`` (the poses a planner visited, the start first) so that
-    ``overlap_goal`` of the points are seen by ``overlap`` views (:func:`k_seen`): candidates of the
-    dense set added greedily on the points not yet so seen (one a ray from the centre), until the
-    goal or ``max_views`` distinct views in all, ordered as a tour from the path's last pose.
-    Empty where the path meets the goal already. The env is left reset."""
+def top_up(env, path: list[Pose], goal: float, overlap: int, overlap_goal: float, max_views: int) -> list[Pose]:
+    """Views to fly after ``path`` (the poses a planner visited, the start first) so that the plan
+    meets the default planner's goals: ``goal`` of the points covered and ``overlap_goal`` of them
+    seen by ``overlap`` views (:func:`k_seen`), candidates of the dense set added as steps 1-3 of
+    the module doc add them (one a ray from the centre), up to ``max_views`` distinct views in all,
+    and ordered as a tour from the path's last pose. Empty where the path meets the goals already
+    or ``overlap`` is 1 (a path for coverage alone is left as flown). The env is left reset."""
     env.reset(seed=0)
     flown = list(dict.fromkeys(path))
     if overlap < 2 or not flown:
@@ -184,10 +194,7 @@ def top_up(env, path: list[Pose], overlap: int, overlap_goal: float, max_views: 
     known = set(flown)
     cands = flown + [p for p in candidate_poses(env.cfg, env.target.middle_height) if p not in known]
     sel = _Selection(env, cands, chosen=len(flown))
-    while len(sel.chosen) < max_views:
-        seen_k = sel.k_seen(overlap)
-        if seen_k.mean() >= overlap_goal or not sel.add_best(~seen_k):
-            break
+    _fill(sel, env, goal, max_views, overlap, overlap_goal)
     added = sel.chosen[len(flown):]
     env.reset(seed=0)
     if not added:

@@ -373,12 +373,12 @@ def test_a_policys_or_a_baselines_path_is_topped_up_for_overlap_without_its_repe
 
     loaded, v, frame = load_mesh(y_up, "m", "y")
     env, *_ = _env_for(y_up, v, np.asarray(loaded.faces), frame, EnvConfig())
-    assert top_up(env, topped.scene_path, 3, 0.95, 50) == []
-    assert top_up(env, topped.scene_path, 1, 0.95, 50) == []
+    assert top_up(env, topped.scene_path, 0.96, 3, 0.95, 50) == []
+    assert top_up(env, alone.scene_path, 0.96, 1, 0.95, 50) == []
     env.reset(seed=0)
     loop = [env.pose]
     for a in (0, 1, 0, 1, 0, 1):   # back and forth between two poses
         env.step(a)
         loop.append(env.pose)
-    added = top_up(env, loop, 3, 0.9, 6)
+    added = top_up(env, loop, 0.96, 3, 0.9, 6)
     assert len(added) == 6 - len(set(loop)) and not set(added) & set(loop)
