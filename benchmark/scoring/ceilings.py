@@ -371,12 +371,15 @@ def ceiling_status(track: str, path: str | Path | None = None) -> str:
     rows = list(houses.values())
     reach = min(r["reachable_share"] for r in rows)
     searched = [r for r in rows if r["goal"] < 1.0]
+    # the outside track's are shapes and meshes, not houses
+    unit = "targets" if track == "outside" else "houses"
+    each = "target" if track == "outside" else "house"
     if not searched:
-        return (f"Ceilings of {len(rows)} houses: the goal is never reached by design, so the AUC@30 ceiling is the "
-                f"beam search's best running area; at least {100 * reach:.2f}% of each house's surface is reachable.")
+        return (f"Ceilings of {len(rows)} {unit}: the goal is never reached by design, so the AUC@30 ceiling is the "
+                f"beam search's best running area; at least {100 * reach:.2f}% of each {each}'s surface is reachable.")
     proven = [r for r in searched if r["fewest_proven"]]
     bounded = [r for r in searched if not r["fewest_proven"] and r["fewest"] is not None]
-    text = (f"Ceilings of {len(rows)} houses: the fewest steps proven by the exact search on {len(proven)} of "
+    text = (f"Ceilings of {len(rows)} {unit}: the fewest steps proven by the exact search on {len(proven)} of "
             f"{len(searched)}")
     if bounded:
         text += (f"; {len(bounded)} left between proven bounds ({min(r['fewest_lower'] for r in bounded)}-"
@@ -384,4 +387,4 @@ def ceiling_status(track: str, path: str | Path | None = None) -> str:
     unreached = len(searched) - len(proven) - len(bounded)
     if unreached:
         text += f"; {unreached} with no sequence reaching the goal"
-    return text + f"; at least {100 * reach:.2f}% of each house's surface is reachable."
+    return text + f"; at least {100 * reach:.2f}% of each {each}'s surface is reachable."
