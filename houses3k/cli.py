@@ -83,7 +83,7 @@ def _cmd_shapes(ns: argparse.Namespace) -> int:
         from houses3k.gallery import save_png
         from houses3k.shapes.gallery import shape_sheet
 
-        save_png(shape_sheet(ns.out, manifest), ns.gallery)
+        save_png(shape_sheet(ns.out, manifest, texture_set=ns.texture_set), ns.gallery)
         print(f"contact sheet -> {ns.gallery}")
     return 0
 
@@ -190,6 +190,9 @@ def _add_shapes(c) -> None:
     c.add_argument("--count", type=int, default=22, help="shapes 0..COUNT-1, the families in turn (default: 22)")
     c.add_argument("--seed", type=int, default=0, help="the set's seed (default: 0)")
     c.add_argument("--gallery", type=Path, default=None, help="also write a contact sheet of them to this PNG")
+    c.add_argument("--texture-set", choices=tuple("ABCDE"), default=None,
+                   help="the contact sheet's shapes painted with this texture set, as the env's SHAPE_..._SET<X> "
+                        "targets are (default: plain grey)")
     add_execution_args(c, executor=True)
     c.set_defaults(func=_cmd_shapes)
 

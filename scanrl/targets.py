@@ -24,7 +24,7 @@ from houses3k.export.ply import read_ply
 from houses3k.mesh.groundtruth import ground_truth_points, sample_surface
 from houses3k.model.ids import HouseId, parse_house_id
 from houses3k.render.scene import Scene
-from houses3k.shapes.shape import ShapeError, ShapeId, build_shape
+from houses3k.shapes.shape import ShapeError, build_shape, parse_target
 from scanrl.config import EnvConfig
 from scanrl.recon.coverage import CoverageProbe
 from scanrl.recon.tsdf import TSDFConfig
@@ -128,17 +128,27 @@ def env_house_target(house_id: str, cfg: EnvConfig, data_dir: str | Path | None 
                         threshold=cfg.coverage_threshold, ground=cfg.ground)
 
 
-def shape_target(shape_id: str, **kw) -> Target:
-    """The target for a shape of :mod:`houses3k.shapes` (``SHAPE_S<seed>_<index>``), built in
-    memory, untextured (plain shaded), with its ground-truth points; ``kw`` as :func:`make_target`."""
-    s = build_shape(ShapeId.parse(shape_id))
-    return make_target(s.id.name, s.vertices, s.faces, s.points, **kw)
+def shape_target(shape_id: str, texels_per_m: float | None = None, **kw) -> Target:
+    """The target for a shape of :mod:`houses3k.shapes`, built in memory with its ground-truth
+    points: ``SHAPE_S<seed>_<index>`` untextured (plain shaded), ``..._SET<A-E>`` painted with that
+    texture set at ``texels_per_m`` (default: the houses' dataset density); ``kw`` as :func:`make_target`."""
+    sid, texture_set = parse_target(shape_id)
+    s = build_shape(sid)
+    if texture_set is None:
+        return make_target(shape_id, s.vertices, s.faces, s.points, **kw)
+    from houses3k.shapes.texture import texture_shape
+    from houses3k.texture.paint import DEFAULT_TEXELS_PER_M
+
+    uv, texture, material = texture_shape(s, texture_set, texels_per_m or DEFAULT_TEXELS_PER_M)
+    return make_target(shape_id, s.vertices, s.faces, s.points, uv, texture, material, **kw)
 
 
 #: A target id of the env (``ScanEnv(houses=...)``): a house (``BAT1_SETA_HOUSE1``), a shape of
-#: houses3k.shapes (``SHAPE_S0_0007``) or the bundled Stanford Bunny (``stanford_bunny``).
+#: houses3k.shapes (``SHAPE_S0_0007``; painted with a texture set: ``SHAPE_S0_0007_SETB``) or the
+#: bundled Stanford Bunny (``stanford_bunny``).
 BUNNY_ID = "stanford_bunny"
-TARGET_ID_FORMS = "a house (BAT<b>_SET<s>_HOUSE<n>), a shape (SHAPE_S<seed>_<index>) or stanford_bunny"
+TARGET_ID_FORMS = ("a house (BAT<b>_SET<s>_HOUSE<n>), a shape (SHAPE_S<seed>_<index>, textured ..._SET<A-E>) or "
+                   "stanford_bunny")
 
 
 def target_kind(name: str) -> str:
@@ -148,7 +158,7 @@ def target_kind(name: str) -> str:
         return "mesh"
     if name.startswith("SHAPE_"):
         try:
-            ShapeId.parse(name)
+            parse_target(name)
         except ShapeError as exc:
             raise ValueError(f"{exc}; a target is {TARGET_ID_FORMS}") from None
         return "shape"
@@ -167,7 +177,7 @@ def env_target(name: str, cfg: EnvConfig, data_dir: str | Path | None = None) ->
         return env_house_target(name, cfg, data_dir)
     kw = dict(radius=cfg.scene_radius, tsdf=cfg.tsdf, threshold=cfg.coverage_threshold, ground=cfg.ground)
     if kind == "shape":
-        return shape_target(name, **kw)
+        return shape_target(name, texels_per_m=cfg.texels_per_m, **kw)
     return mesh_target(BUNNY_PATH, seed=cfg.seed, **kw)
 
 

@@ -114,8 +114,8 @@ def _card(cfg: TrainConfig, run: RunResult, split: str, onnx: Path, minutes: flo
         "algorithm": cfg.algo, "network": cfg.extractor, "action_space": cfg.env.action_space,
         "observation": f"(N, {cfg.env.frame_stack}, {cfg.env.image_size}, {cfg.env.image_size}) uint8",
         "trained_on": {"split": split, "part": "train", "batches": list(BATCHES), "houses": len(cfg.houses),
-                       **({"shapes": cfg.shapes, "shapes_seed": cfg.shapes_seed, "shape_share": cfg.shape_share}
-                          if cfg.shapes else {})},
+                       **({"shapes": cfg.shapes, "shapes_seed": cfg.shapes_seed, "shape_share": cfg.shape_share,
+                           "shape_sets": cfg.shape_sets} if cfg.shapes else {})},
         "dataset_hash": info["dataset_version"]["dataset_hash"],
         "generator_version": info["dataset_version"]["generator_version"], "versions": info,
         "env_steps": int(done[-1]["timesteps"]) if done else run.timesteps, "episodes": len(done),

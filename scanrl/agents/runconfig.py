@@ -74,6 +74,8 @@ class TrainConfig:
                             "houses (untextured targets that are not houses)")
     shapes_seed: int = option(0, "the shapes' seed (the plan results use seed 1, the outside track the operator's)")
     shape_share: float = option(0.5, "the share of episodes on a shape when both houses and shapes are given")
+    shape_sets: str = option("", "texture sets (letters of ABCDE) each shape is also drawn painted with "
+                                 "(SHAPE_..._SET<X>); empty: plain shapes only")
     target_mesh: str = option("", "a mesh to scan instead of a house ('bunny' = the bundled Stanford Bunny)")
     data_dir: str = option("", "a generated dataset to read houses from (default: build them in memory)")
     target_store: str = option(
@@ -157,6 +159,8 @@ class TrainConfig:
             raise ValueError(f"shapes and shapes_seed must be >= 0, got {self.shapes} and {self.shapes_seed}")
         if not 0.0 < self.shape_share < 1.0:
             raise ValueError(f"shape_share must be in (0, 1), got {self.shape_share}")
+        if not set(self.shape_sets) <= set("ABCDE") or len(set(self.shape_sets)) != len(self.shape_sets):
+            raise ValueError(f"shape_sets must be distinct letters of ABCDE, got {self.shape_sets!r}")
         self.off_policy.validate()
         if self.collector not in COLLECTORS:
             raise ValueError(f"collector must be one of {', '.join(COLLECTORS)}, got {self.collector!r}")
@@ -167,14 +171,16 @@ class TrainConfig:
         self.env.validate()
 
     def target_ids(self) -> list[str]:
-        """The target ids the envs draw from (uniformly): ``houses``, then the ``shapes``, repeated so
-        that about ``shape_share`` of the episodes are on a shape."""
+        """The target ids the envs draw from (uniformly): ``houses``, then the ``shapes`` (plain, then
+        painted with each of ``shape_sets``), repeated so that about ``shape_share`` of the episodes
+        are on a shape."""
         houses = list(self.houses)
         if not self.shapes:
             return houses
         from houses3k.shapes.shape import ShapeId
 
-        shapes = [ShapeId(self.shapes_seed, i).name for i in range(self.shapes)]
+        plain = [ShapeId(self.shapes_seed, i).name for i in range(self.shapes)]
+        shapes = plain + [f"{name}_SET{t}" for name in plain for t in self.shape_sets]
         if not houses:
             return shapes
         repeat = max(1, round(self.shape_share * len(houses) / ((1 - self.shape_share) * len(shapes))))

@@ -89,3 +89,23 @@ def test_the_command_writes_the_set_and_its_contact_sheet(tmp_path, capsys):
     assert "3 shapes of seed 0" in out and "footprint 1, tower 1, dome 1" in out
     img = np.asarray(Image.open(tmp_path / "sheet.png"))
     assert img.shape[1] == 6 * 240 and img.std() > 20   # drawn, not blank
+
+
+def test_a_shape_painted_with_a_texture_set_keeps_its_body_and_takes_the_sets_paints():
+    from houses3k.model.materials import MATERIALS
+    from houses3k.shapes.shape import parse_target
+    from houses3k.shapes.texture import paint_house_of, texture_shape
+
+    assert parse_target("SHAPE_S0_0003_SETB") == (ShapeId(0, 3), "B")
+    assert parse_target("SHAPE_S0_0003") == (ShapeId(0, 3), None)
+    with pytest.raises(ShapeError, match="textured"):
+        parse_target("SHAPE_S0_0003_SETZ")
+    shape = build_shape(ShapeId(0, 5))   # terraced: flat tops and walls
+    uv, image, material = texture_shape(shape, "B", texels_per_m=10.0)
+    assert uv.shape == (len(shape.faces), 3, 2) and 0 <= uv.min() and uv.max() <= 1
+    tops = shape.vertices[shape.faces].mean(axis=1)[:, 2] > 0.1   # not the base
+    names = {MATERIALS[m] for m in np.unique(material[tops])}
+    assert names == {"wall", "roof"} and image.dtype == np.uint8 and image.std() > 5
+    again, other = texture_shape(shape, "B", texels_per_m=10.0)[1], texture_shape(shape, "D", texels_per_m=10.0)[1]
+    assert np.array_equal(image, again) and not np.array_equal(image, other)
+    assert paint_house_of(shape, "D").set == "D"

@@ -363,5 +363,9 @@ def test_a_run_mixes_shapes_into_its_houses_at_the_share_it_asks():
     assert sum(i.startswith("SHAPE_") for i in ids) / len(ids) == pytest.approx(0.2, abs=0.02)
     assert TrainConfig(houses=houses).target_ids() == list(houses)
     assert TrainConfig(shapes=2, shapes_seed=3).target_ids() == ["SHAPE_S3_0000", "SHAPE_S3_0001"]
+    assert TrainConfig(shapes=1, shape_sets="BD").target_ids() == ["SHAPE_S0_0000", "SHAPE_S0_0000_SETB",
+                                                                   "SHAPE_S0_0000_SETD"]
+    with pytest.raises(ValueError, match="shape_sets"):
+        TrainConfig(shapes=1, shape_sets="BF").validate()
     with pytest.raises(ValueError, match="shape_share"):
         TrainConfig(houses=houses, shapes=5, shape_share=1.0).validate()

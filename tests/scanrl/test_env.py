@@ -269,6 +269,10 @@ def test_shapes_and_the_bunny_are_target_ids_stored_like_houses(tmp_path):
     built = build_shape(ShapeId(0, 3))
     assert len(e.target.faces) == len(built.faces) and e.target.scene.texture is None
     assert np.linalg.norm(e.target.vertices, axis=1).max() == pytest.approx(cfg.scene_radius)
-    for bad in ("SHAPE_S0_7", "bunny", "BAT6_HOUSE44"):
-        with pytest.raises(ValueError, match="a shape \\(SHAPE_S<seed>_<index>\\) or stanford_bunny"):
+    painted = ScanEnv(house=f"{shape}_SETC", config=cfg, target_store=str(tmp_path))
+    painted.reset(seed=0)
+    assert painted.target.scene.texture is not None and len(painted.target.faces) == len(built.faces)
+    assert not np.array_equal(painted.view()[0], e.view()[0])   # the same body, painted
+    for bad in ("SHAPE_S0_7", "SHAPE_S0_0003_SETF", "bunny", "BAT6_HOUSE44"):
+        with pytest.raises(ValueError, match=r"a shape \(SHAPE_S<seed>_<index>, textured \.\.\._SET<A-E>\) or "):
             ScanEnv(house=bad)
