@@ -163,10 +163,12 @@ def _shapes_summary(rows: list[dict], planners: tuple) -> str:
         solved = [r for r in rows if r[who]["solved"]]
         both = [r for r in solved if r["ceiling"]["solved"]]
         ratio = np.mean([r[who]["views"] / r["ceiling"]["views"] for r in both]) if both else float("nan")
-        sfm = sum(r[who]["overlap_share"] >= 0.9 for r in rows)
-        parts.append(f"{LABELS[who]}: {len(solved)} of {len(rows)} reached, {ratio:.2f}x the ceiling's views; "
-                     f"{sfm} of {len(rows)} with 90% of the surface in 3 views, in "
+        part = f"{LABELS[who]}: {len(solved)} of {len(rows)} reached, {ratio:.2f}x the ceiling's views"
+        if all(r[who]["overlap"] >= 3 for r in rows):   # a plan for coverage alone reports its 1-view share
+            sfm = sum(r[who]["overlap_share"] >= 0.9 for r in rows)
+            part += (f"; {sfm} of {len(rows)} with 90% of the surface in 3 views, in "
                      f"{np.mean([r[who]['views_with_overlap'] for r in rows]):.1f} views on average")
+        parts.append(part)
     return ("Goal reached, and views against the ceiling's (the mean ratio over the shapes both reached; the "
             "ceiling is the fewest steps of the discrete env, which the default planner's free views can beat): "
             + "; ".join(parts) + ".")
@@ -182,7 +184,7 @@ def figures(p, seconds: float) -> dict:
     goal, then the views and the 3-view share after any top-up for overlap."""
     own = p.planner_views or len(p.poses)
     return {"views": own, "coverage": round(p.planner_coverage, 4), "solved": p.planner_coverage > p.goal,
-            "views_with_overlap": len(p.poses), "overlap_share": round(p.overlap_share, 4),
+            "views_with_overlap": len(p.poses), "overlap": p.overlap, "overlap_share": round(p.overlap_share, 4),
             "coverage_all_surface": round(p.final_coverage_all, 4), "planner": p.planner, "seconds": round(seconds, 1)}
 
 
