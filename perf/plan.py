@@ -184,7 +184,8 @@ def figures(p, seconds: float) -> dict:
     goal, then the views and the 3-view share after any top-up for overlap."""
     own = p.planner_views or len(p.poses)
     return {"views": own, "coverage": round(p.planner_coverage, 4), "solved": p.planner_coverage > p.goal,
-            "views_with_overlap": len(p.poses), "overlap": p.overlap, "overlap_share": round(p.overlap_share, 4),
+            "views_with_overlap": len(p.poses), "final_coverage": round(p.coverage[-1], 4), "final_solved": p.solved,
+            "overlap": p.overlap, "overlap_share": round(p.overlap_share, 4),
             "coverage_all_surface": round(p.final_coverage_all, 4), "planner": p.planner, "seconds": round(seconds, 1)}
 
 
