@@ -139,7 +139,7 @@ def shapes_compare(out: Path, count: int = 22, seed: int = 1, max_views: int = 5
              f"Shapes 0-{count - 1} of seed {seed} (`houses3k shapes --seed {seed} --count {count}`, shapes hash "
              f"`{manifest['shapes_hash'][:16]}...`; no policy trained on any shape), each planned to 96% of its "
              f"reachable surface in at most {max_views} views by every planner, as in "
-             f"[plan_meshes.md](plan_meshes.md). Made by `{made_by()}` "
+             f"[plan_meshes.md]({meshes_link(out)}). Made by `{made_by()}`{policy_named(planners)} "
              f"({cpu_model()}). Cells: the planner's own views (the start view included; distinct poses, so a "
              "policy's repeated poses are not counted), where the goal was not reached the coverage "
              "reached, and the views added after them for 90% of the surface in 3 views "
@@ -172,6 +172,25 @@ def _shapes_summary(rows: list[dict], planners: tuple) -> str:
     return ("Goal reached, and views against the ceiling's (the mean ratio over the shapes both reached; the "
             "ceiling is the fewest steps of the discrete env, which the default planner's free views can beat): "
             + "; ".join(parts) + ".")
+
+
+def meshes_link(out: Path) -> str:
+    """The link from ``out`` to docs/results/plan's meshes table."""
+    import os
+
+    return os.path.relpath(Path(__file__).resolve().parents[1] / "docs" / "results" / "plan" / "plan_meshes.md",
+                           Path(out).resolve())
+
+
+def policy_named(planners: tuple) -> str:
+    """Where the generalist column plans with a policy file other than the shipped one: its name
+    and digest (the file's path is this machine's)."""
+    from scanrl.agents.policy_file import policy_digest
+
+    given = [kw["policy"] for w, kw in planners if w == "generalist" and kw.get("policy") != "shipped"]
+    if not given:
+        return ""
+    return f" (the generalist column: {Path(given[0]).name}, sha256 {policy_digest(Path(given[0]))[:12]}...)"
 
 
 def made_by() -> str:
