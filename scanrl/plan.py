@@ -305,7 +305,6 @@ def plan_mesh(mesh: str | Path, policy: str | Path | None = None, baseline: str 
     further apart (:func:`scanrl.view_selection.densify`), for structure from motion. An
     ONNX policy plans in the env its card names; one without a card only with ``default_env``
     (EnvConfig's defaults), as ``scanrl eval`` asks."""
-    from scanrl.agents.policy_card import read_card, shipped_policy
     from scanrl.agents.policy_file import policy_digest
     from scanrl.baselines import run_episode
 
@@ -313,13 +312,7 @@ def plan_mesh(mesh: str | Path, policy: str | Path | None = None, baseline: str 
     _check_plan_args(mesh, policy, baseline, coverage, overlap, overlap_goal, max_views)
     loaded, v, frame = load_mesh(mesh, units, up)
     faces = np.asarray(loaded.faces)
-    policy_path = None if baseline or policy is None else shipped_policy() if str(policy) == SHIPPED else Path(policy)
-    card = read_card(policy_path) if policy_path is not None and policy_path.suffix == ".onnx" else None
-    if policy_path is not None and policy_path.suffix == ".onnx" and card is None and not default_env:
-        raise PlanError(policy_path, f"no card beside it ({policy_path.with_suffix('.json').name}, written by scanrl "
-                                     "export) to say which env it drives: pass --default-env to plan in the default "
-                                     "env")
-    base = EnvConfig.from_dict(card["env"], f"{policy_path} card env") if card else EnvConfig()
+    policy_path, base = _policy_env(policy, baseline, default_env)
     # a view is the start view or a step's: max_views views are max_views - 1 steps
     cfg = dataclasses.replace(base, terminal_coverage=coverage, max_steps=max(1, max_views - 1),
                               terminal_coverage_by_batch=())
@@ -346,6 +339,21 @@ def plan_mesh(mesh: str | Path, policy: str | Path | None = None, baseline: str 
                 reachable_share=reach, final_coverage_all=all_surface, overlap=overlap, overlap_share=shared,
                 planner_views=own, gt_points=frame.scene_to_mesh(env.target.gt_points),
                 coverage_threshold=cfg.coverage_threshold)
+
+
+def _policy_env(policy, baseline: str | None, default_env: bool) -> tuple[Path | None, EnvConfig]:
+    """The policy file a plan runs (None for the default planner and the baselines) and the env
+    config it plans in: the one its card names, else EnvConfig's defaults (an ONNX without a card
+    only with ``default_env``: a PlanError says so)."""
+    from scanrl.agents.policy_card import read_card, shipped_policy
+
+    policy_path = None if baseline or policy is None else shipped_policy() if str(policy) == SHIPPED else Path(policy)
+    card = read_card(policy_path) if policy_path is not None and policy_path.suffix == ".onnx" else None
+    if policy_path is not None and policy_path.suffix == ".onnx" and card is None and not default_env:
+        raise PlanError(policy_path, f"no card beside it ({policy_path.with_suffix('.json').name}, written by scanrl "
+                                     "export) to say which env it drives: pass --default-env to plan in the default "
+                                     "env")
+    return policy_path, EnvConfig.from_dict(card["env"], f"{policy_path} card env") if card else EnvConfig()
 
 
 def _watertight(loaded) -> bool:

@@ -137,9 +137,8 @@ def shape_target(shape_id: str, texels_per_m: float | None = None, **kw) -> Targ
     if texture_set is None:
         return make_target(shape_id, s.vertices, s.faces, s.points, **kw)
     from houses3k.shapes.texture import texture_shape
-    from houses3k.texture.paint import DEFAULT_TEXELS_PER_M
 
-    uv, texture, material = texture_shape(s, texture_set, texels_per_m or DEFAULT_TEXELS_PER_M)
+    uv, texture, material = texture_shape(s, texture_set, texels_per_m)
     return make_target(shape_id, s.vertices, s.faces, s.points, uv, texture, material, **kw)
 
 

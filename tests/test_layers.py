@@ -96,7 +96,7 @@ def test_scanrl_and_benchmark_import_of_houses3k_only_its_public_api(graph):
     public = {"houses3k", "houses3k.builder", "houses3k.reader", "houses3k.model.ids", "houses3k.version",
               "houses3k.release", "houses3k.render.camera", "houses3k.render.scene", "houses3k.mesh.groundtruth",
               "houses3k.export.obj", "houses3k.export.ply", "houses3k.export.house_files", "houses3k.qc.sfm",
-              "houses3k.shapes.shape", "houses3k.shapes.collection"}
+              "houses3k.shapes.shape", "houses3k.shapes.collection", "houses3k.shapes.texture"}
     bad = sorted(f"{m} imports {t}" for m, ts in graph.items() if m.split(".")[0] in ("scanrl", "benchmark")
                  for t in ts if t.startswith("houses3k") and t not in public)
     assert not bad, "\n".join(bad)
@@ -163,13 +163,15 @@ def test_the_checker_sees_a_circle_and_a_layer_break():
 
 
 def test_house_ids_are_built_and_parsed_only_by_the_ids_module():
+    """House ids by houses3k/model/ids.py; the shapes' target ids (``..._SET<A-E>`` for a painted
+    shape) by houses3k/shapes/shape.py, their own ids module."""
     import re
 
     hand_made = re.compile(r"""f["'][^"']*BAT\{|_SET\{|split\(["']_SET|index\(["']_["']\)""")
     bad = []
     for pkg in PACKAGES:
         for f in sorted((ROOT / pkg).rglob("*.py")):
-            if f.relative_to(ROOT).as_posix() == "houses3k/model/ids.py":
+            if f.relative_to(ROOT).as_posix() in ("houses3k/model/ids.py", "houses3k/shapes/shape.py"):
                 continue
             bad += [f"{f.relative_to(ROOT)}:{i}" for i, line in enumerate(f.read_text().splitlines(), 1)
                     if hand_made.search(line)]

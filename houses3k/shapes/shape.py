@@ -42,6 +42,12 @@ class ShapeId:
     def name(self) -> str:
         return f"SHAPE_S{self.seed}_{self.index:04d}"
 
+    def painted(self, texture_set: str) -> str:
+        """The target id of this shape painted with texture set ``texture_set`` (A-E)."""
+        if texture_set not in "ABCDE" or len(texture_set) != 1:
+            raise ShapeError(f"a texture set is one of A-E, got {texture_set!r}")
+        return f"{self.name}_SET{texture_set}"
+
     @property
     def family(self) -> str:
         return list(FAMILIES)[self.index % len(FAMILIES)]

@@ -29,10 +29,12 @@ def paint_house_of(shape: Shape, texture_set: str) -> HouseId:
     return HouseId(1 + shape.id.index % N_BATCHES, texture_set, 1 + shape.id.index % N_HOUSES)
 
 
-def texture_shape(shape: Shape, texture_set: str, texels_per_m: float = DEFAULT_TEXELS_PER_M
+def texture_shape(shape: Shape, texture_set: str, texels_per_m: float | None = None
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Paint ``shape`` with texture set ``texture_set`` at ``texels_per_m``: its per-corner UVs
-    (F, 3, 2) float32, the atlas (H, W, 3) uint8 sRGB and each face's material index (F,)."""
+    """Paint ``shape`` with texture set ``texture_set`` at ``texels_per_m`` (default: the houses'
+    dataset density): its per-corner UVs (F, 3, 2) float32, the atlas (H, W, 3) uint8 sRGB and each
+    face's material index (F,)."""
+    texels_per_m = texels_per_m or DEFAULT_TEXELS_PER_M
     tri = shape.vertices[shape.faces]
     n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)

@@ -179,8 +179,8 @@ class TrainConfig:
             return houses
         from houses3k.shapes.shape import ShapeId
 
-        plain = [ShapeId(self.shapes_seed, i).name for i in range(self.shapes)]
-        shapes = plain + [f"{name}_SET{t}" for name in plain for t in self.shape_sets]
+        ids = [ShapeId(self.shapes_seed, i) for i in range(self.shapes)]
+        shapes = [s.name for s in ids] + [s.painted(t) for s in ids for t in self.shape_sets]
         if not houses:
             return shapes
         repeat = max(1, round(self.shape_share * len(houses) / ((1 - self.shape_share) * len(shapes))))
