@@ -148,12 +148,26 @@ def test_the_learning_curve_bins_training_episodes_by_env_steps():
 
 
 @pytest.mark.slow
-def test_a_tiny_seed_is_trained_to_its_steps_scored_and_not_redone(tmp_path):
+def test_a_tiny_seed_is_trained_to_its_steps_scored_and_not_redone(tmp_path, monkeypatch):
+    """Trained through the depth sensor, as a variant sets it: its ONNX has no card beside it, so
+    its scoring is told the sensor (through the default one it would see what it never saw)."""
+    import benchmark.runs.seeds as seeds
+    from benchmark.scoring.against_ceilings import score_track
+
+    sensors = []
+
+    def spy(player, track, **kw):
+        sensors.append((track, kw.get("sensor")))
+        return score_track(player, track, **kw)
+
+    monkeypatch.setattr(seeds, "score_track", spy)
     kw = dict(env_steps=64, out=tmp_path / "runs", results=tmp_path / "results", workers=1, progress=False,
               max_houses=1, houses=("BAT1_SETA_HOUSE3", "BAT7_SETB_HOUSE5"), n_envs=2, processes=1,
-              weights=tmp_path / "weights")
+              weights=tmp_path / "weights", settings={"env": {"sensor": "depth"}})
     p = run_seed("geometry", 3, **kw)
+    assert sensors == [("geometry", "depth"), ("gennbv", "depth")]
     doc = json.loads(p.read_text())
+    assert doc["card"]["env"]["sensor"] == "depth"
     assert doc["env_steps"] == 64 and doc["budget_env_steps"] == 64 and doc["seed"] == 3
     assert doc["card"]["config"]["seed"] == 3
     assert set(doc["tracks"]) == {"geometry", "gennbv"}
@@ -162,10 +176,11 @@ def test_a_tiny_seed_is_trained_to_its_steps_scored_and_not_redone(tmp_path):
     for r in geo["episodes"]:
         assert 0.0 <= r["view_efficiency"] <= 1.0 and "normalized_auc_30" in r
     # the weights go outside the results, named in them by both digests and the rebuild command
-    onnx = tmp_path / "weights" / "geometry" / "seed_3.onnx"
+    onnx = seeds.seed_onnx(tmp_path / "weights", "geometry", 3, {"env": {"sensor": "depth"}})
+    assert onnx.parent == tmp_path / "weights" / "geometry" and onnx.name.startswith("seed_3")
     assert not p.with_suffix(".onnx").exists() and policy_digest(onnx) == doc["onnx_sha256"]
     assert doc["weights_sha256"] == weights_digest(onnx) != doc["onnx_sha256"]
-    assert doc["rebuild"].startswith("benchmark seeds --split geometry --seeds 3 --env-steps 64 --results ")
+    assert doc["rebuild"].startswith("benchmark seeds --split geometry --seeds 3 --env-steps 64 --set env.sensor=")
     stamp = p.stat().st_mtime_ns
     assert run_seed("geometry", 3, **kw) == p and p.stat().st_mtime_ns == stamp
     assert "Quick run: 1 house(s) a group" in seeds_table(tmp_path / "results", "geometry").read_text()
@@ -282,23 +297,3 @@ def test_shipping_the_same_median_again_keeps_its_cards_batch_scores(tmp_path):
     onnx, _ = ship_median(tmp_path, "geometry", **kw)
     assert onnx.read_bytes() == b"policy of seed 1" and json.loads(card_path.read_text())["scores"] == {}
 
-
-def test_a_seed_trained_through_another_sensor_is_scored_through_it(tmp_path, monkeypatch):
-    """The seed's ONNX has no card beside it: its scoring is told the sensor of its training env
-    (scored through the default sensor, a depth-trained policy sees what it never saw)."""
-    import benchmark.runs.seeds as seeds
-
-    seen = []
-
-    def spy(player, track, **kw):
-        seen.append((track, kw.get("sensor")))
-        return score_track(player, track, **kw)
-
-    from benchmark.scoring.against_ceilings import score_track
-
-    monkeypatch.setattr(seeds, "score_track", spy)
-    kw = dict(env_steps=32, out=tmp_path / "runs", results=tmp_path / "results", workers=1, progress=False,
-              max_houses=1, houses=("BAT1_SETA_HOUSE3",), n_envs=2, processes=1, weights=tmp_path / "weights")
-    p = run_seed("geometry", 1, settings={"env": {"sensor": "depth"}}, **kw)
-    assert seen == [("geometry", "depth"), ("gennbv", "depth")]
-    assert json.loads(p.read_text())["card"]["env"]["sensor"] == "depth"
