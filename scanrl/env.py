@@ -68,7 +68,7 @@ class ScanEnv(gym.Env):
     an empty TSDF, into which the first view is fused. The target is ``house``, or one of ``houses``
     drawn from the env's RNG (``reset(seed=)``), or ``options={"house": ID}`` for one reset. Each is
     a target id (:func:`scanrl.targets.target_kind`): a Houses3K house, a shape of houses3k.shapes
-    (``SHAPE_S0_0007``, untextured) or ``stanford_bunny``.
+    (``SHAPE_S0_0007`` plain, ``SHAPE_S0_0007_SETB`` painted with a texture set) or ``stanford_bunny``.
 
     ## Episode end
     Terminated when coverage exceeds ``terminal_coverage`` (0.96), or the house's batch's entry of

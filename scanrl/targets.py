@@ -120,12 +120,17 @@ def house_target(house_id: str, seed: int = 0, data_dir: str | Path | None = Non
     return make_target(str(hid), verts, faces, pts, uv, texture, mats, **kw)
 
 
+def env_settings(cfg: EnvConfig) -> dict:
+    """:func:`make_target`'s arguments that an env's settings fix: its scene radius, grid,
+    coverage threshold and ground."""
+    return dict(radius=cfg.scene_radius, tsdf=cfg.tsdf, threshold=cfg.coverage_threshold, ground=cfg.ground)
+
+
 def env_house_target(house_id: str, cfg: EnvConfig, data_dir: str | Path | None = None) -> Target:
-    """:func:`house_target` with an env's settings: its seed, scene radius, grid, coverage
-    threshold and ground."""
+    """:func:`house_target` with an env's settings: its seed, texture density and
+    :func:`env_settings`."""
     return house_target(house_id, seed=cfg.seed, data_dir=data_dir, texels_per_m=cfg.texels_per_m,
-                        radius=cfg.scene_radius, tsdf=cfg.tsdf,
-                        threshold=cfg.coverage_threshold, ground=cfg.ground)
+                        **env_settings(cfg))
 
 
 def shape_target(shape_id: str, texels_per_m: float | None = None, **kw) -> Target:
@@ -174,10 +179,9 @@ def env_target(name: str, cfg: EnvConfig, data_dir: str | Path | None = None) ->
     kind = target_kind(name)
     if kind == "house":
         return env_house_target(name, cfg, data_dir)
-    kw = dict(radius=cfg.scene_radius, tsdf=cfg.tsdf, threshold=cfg.coverage_threshold, ground=cfg.ground)
     if kind == "shape":
-        return shape_target(name, texels_per_m=cfg.texels_per_m, **kw)
-    return mesh_target(BUNNY_PATH, seed=cfg.seed, **kw)
+        return shape_target(name, texels_per_m=cfg.texels_per_m, **env_settings(cfg))
+    return mesh_target(BUNNY_PATH, seed=cfg.seed, **env_settings(cfg))
 
 
 def mesh_target(path: str | Path, n_points: int = 10_000, seed: int = 0, **kw) -> Target:

@@ -39,7 +39,7 @@ from scanrl.agents.vec_env import SB3VecEnv
 from scanrl.baselines import run_episode
 from scanrl.env import ScanEnv
 from scanrl.limits import EVAL_STEPS
-from scanrl.targets import BUNNY_PATH, mesh_target
+from scanrl.targets import BUNNY_PATH, env_settings, mesh_target
 
 EPISODE_FIELDS = ("episode", "reward", "steps", "coverage", "distance", "solved", "timesteps", "wall_s")
 EVAL_FIELDS = ("episode", "greedy_return", "steps", "coverage", "best")
@@ -64,8 +64,7 @@ def env_kwargs(cfg: TrainConfig) -> dict:
         path = BUNNY_PATH if cfg.target_mesh == "bunny" else Path(cfg.target_mesh)
         if not path.exists():
             raise FileNotFoundError(f"target mesh {path} does not exist")
-        target = mesh_target(path, radius=e.scene_radius, tsdf=e.tsdf, threshold=e.coverage_threshold,
-                             ground=e.ground)
+        target = mesh_target(path, **env_settings(e))
         return {"target": target, "config": e}
     ids = cfg.target_ids()
     return {"house": None if ids else cfg.house, "houses": ids or None,
