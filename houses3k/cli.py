@@ -11,7 +11,7 @@ from pathlib import Path
 from groundwork.atomic import write_text
 from groundwork.cliargs import add_dataclass_args, add_execution_args, dataclass_from_args
 from groundwork.command import Subcommand, add_subcommands, command_parser, run_command
-from houses3k.model.ids import ALL_BATCHES
+from houses3k.model.ids import ALL_BATCHES, SETS
 from houses3k.release import version_details
 
 # Each subcommand imports what it runs when it runs: `--help` and the light commands start
@@ -190,7 +190,7 @@ def _add_shapes(c) -> None:
     c.add_argument("--count", type=int, default=22, help="shapes 0..COUNT-1, the families in turn (default: 22)")
     c.add_argument("--seed", type=int, default=0, help="the set's seed (default: 0)")
     c.add_argument("--gallery", type=Path, default=None, help="also write a contact sheet of them to this PNG")
-    c.add_argument("--texture-set", choices=tuple("ABCDE"), default=None,
+    c.add_argument("--texture-set", choices=tuple(SETS), default=None,
                    help="the contact sheet's shapes painted with this texture set, as the env's SHAPE_..._SET<X> "
                         "targets are (default: plain grey)")
     add_execution_args(c, executor=True)

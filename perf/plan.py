@@ -202,7 +202,7 @@ def figures(p, seconds: float) -> dict:
     """A plan's figures in a table: the planner's own views, coverage and whether they reached the
     goal, then the views and the 3-view share after any top-up for overlap."""
     own = p.planner_views or len(p.poses)
-    return {"views": own, "coverage": round(p.planner_coverage, 4), "solved": p.planner_coverage > p.goal,
+    return {"views": own, "coverage": round(p.planner_coverage, 4), "solved": p.planner_solved,
             "views_with_overlap": len(p.poses), "final_coverage": round(p.coverage[-1], 4), "final_solved": p.solved,
             "overlap": p.overlap, "overlap_share": round(p.overlap_share, 4),
             "coverage_all_surface": round(p.final_coverage_all, 4), "planner": p.planner, "seconds": round(seconds, 1)}
@@ -287,7 +287,7 @@ def main() -> None:
                  f"of `scanrl.bounds` (the beam search of width {ns.beam} its incumbent), \"proven\" where it "
                  f"proved its views the fewest; \"+N for overlap\": the views added after a planner's own for "
                  f"90% of the surface in 3 views (`scanrl.view_selection.top_up`). Made by "
-                 f"`python perf/plan.py --compare docs/results/plan` "
+                 f"`{made_by()}` "
                  f"({cpu_model()}).", "",
                  "| mesh | reachable | views | views, coverage alone | generalist | ceiling | Circ-27 |",
                  "|---|---|---|---|---|---|---|"]

@@ -190,6 +190,11 @@ class Plan:
         """The coverage after the planner's own views (before any added for overlap)."""
         return self.coverage[(self.planner_views or len(self.coverage)) - 1]
 
+    @property
+    def planner_solved(self) -> bool:
+        """Whether the planner's own views passed the goal (:attr:`solved`: the whole plan's)."""
+        return bool(self.coverage) and self.planner_coverage > self.goal
+
 
 def load_mesh(path: str | Path, units: str = "m", up: str = "z"):
     """The mesh at ``path`` (any format trimesh reads), checked: a PlanError names an unreadable or

@@ -14,6 +14,7 @@ import trimesh
 
 from groundwork.seeding import rng_for
 from houses3k.mesh.groundtruth import N_POINTS, sample_surface
+from houses3k.model.ids import SETS
 from houses3k.shapes.families import FAMILIES
 
 #: The shape generator's version: in every shape's metadata and the set's manifest. Bump it
@@ -44,7 +45,7 @@ class ShapeId:
 
     def painted(self, texture_set: str) -> str:
         """The target id of this shape painted with texture set ``texture_set`` (A-E)."""
-        if texture_set not in "ABCDE" or len(texture_set) != 1:
+        if texture_set not in SETS or len(texture_set) != 1:
             raise ShapeError(f"a texture set is one of A-E, got {texture_set!r}")
         return f"{self.name}_SET{texture_set}"
 

@@ -14,7 +14,7 @@ from typing import Any
 import tomllib
 
 from groundwork.options import from_dict, option
-from houses3k.model.ids import DEFAULT_HOUSE
+from houses3k.model.ids import DEFAULT_HOUSE, SETS
 from scanrl.agents import registry
 from scanrl.agents.ddpg import DDPGConfig
 from scanrl.agents.dqn import DQNConfig
@@ -159,7 +159,7 @@ class TrainConfig:
             raise ValueError(f"shapes and shapes_seed must be >= 0, got {self.shapes} and {self.shapes_seed}")
         if not 0.0 < self.shape_share < 1.0:
             raise ValueError(f"shape_share must be in (0, 1), got {self.shape_share}")
-        if not set(self.shape_sets) <= set("ABCDE") or len(set(self.shape_sets)) != len(self.shape_sets):
+        if not set(self.shape_sets) <= set(SETS) or len(set(self.shape_sets)) != len(self.shape_sets):
             raise ValueError(f"shape_sets must be distinct letters of ABCDE, got {self.shape_sets!r}")
         self.off_policy.validate()
         if self.collector not in COLLECTORS:
